@@ -1,0 +1,93 @@
+// Bindings of snake/reflex.hpp: force normalization, contact vector, local
+// reflex, R2's action decoder and event trigger. Each takes one sample (1-D)
+// or a batch (one sample per row) and answers in the same form.
+#include <pybind11/stl.h>
+
+#include "numpy_args.hpp"
+#include "snake/reflex.hpp"
+
+namespace snake::bindings {
+
+namespace {
+
+py::tuple pair_result(const FeedbackPair& p, bool single) {
+  return py::make_tuple(samples_result(p.p_e, single), samples_result(p.p_f, single));
+}
+
+}  // namespace
+
+void bind_reflex(py::module_& m) {
+  m.attr("NUM_BODIES") = kNumBodies;
+  m.attr("NUM_LINKS") = kNumLinks;
+  m.attr("SENSORS_PER_SIDE") = kSensorsPerSide;
+
+  m.def(
+      "normalize_force",
+      [](const py::object& force, double a) -> py::object {
+        Array f = to_array(force, "F");
+        const Eigen::Map<const Eigen::ArrayXd> flat(f.data(), f.size());
+        const Eigen::ArrayXd out = normalize_force(flat, a);
+        if (f.ndim() == 0) return py::float_(out[0]);
+        std::vector<py::ssize_t> shape(f.shape(), f.shape() + f.ndim());
+        py::array_t<double> result(shape);
+        std::copy(out.data(), out.data() + out.size(), result.mutable_data());
+        return std::move(result);
+      },
+      py::arg("F"), py::arg("a"),
+      "Normalized contact signal sigma(F) = 2 / (1 + exp(-a|F|)) - 1, in [0, 1). F: force "
+      "magnitude(s) [N], any shape; a > 0 [1/N]. Returns a float for a scalar F, else an array "
+      "of F's shape.");
+
+  m.def(
+      "contact_vector",
+      [](const py::object& left, const py::object& right) {
+        auto [l, single_l] = samples_arg(left, kSensorsPerSide, "left");
+        auto [r, single_r] = samples_arg(right, kSensorsPerSide, "right");
+        if (single_l != single_r || (!single_l && l.shape(0) != r.shape(0)))
+          throw py::value_error("left " + shape_str(l) + " and right " + shape_str(r) +
+                                " must have the same shape");
+        return samples_result(contact_vector(samples_view(l), samples_view(r)), single_l);
+      },
+      py::arg("left"), py::arg("right"),
+      "Contact vector N from normalized sensors. left, right: (6,) or (B, 6), ordered "
+      "[B1 sensor 1, B1 sensor 2, B2, B3, B4, B5]. Returns (5,) or (B, 5): "
+      "N1 = l1 + l2 - r1 - r2, Nk = lk - rk.");
+
+  m.def(
+      "local_reflex",
+      [](const py::object& contact, double delta) {
+        auto [n, single] = samples_arg(contact, kNumBodies, "N");
+        return pair_result(local_reflex(samples_view(n), delta), single);
+      },
+      py::arg("N"), py::arg("delta") = 1e-6,
+      "Local reflex map (paper eq. localreflexiverule, D1={1}, D2={2,3}, D3={3,4,5}, D4={5}, "
+      "J=[-1,-1,1,1,-1]). N: (5,) or (B, 5). Returns (p_e, p_f), each (4,) or (B, 4), in [0, 1].");
+
+  m.def(
+      "decode_regulator_action",
+      [](const py::object& action) {
+        auto [a, single] = samples_arg(action, kNumLinks, "a");
+        return pair_result(decode_regulator_action(samples_view(a)), single);
+      },
+      py::arg("a"),
+      "R2's action decoder: p_e = sigmoid(a), p_f = 1 - p_e. a: (4,) or (B, 4). Returns "
+      "(p_e, p_f) of a's shape.");
+
+  m.def(
+      "contact_triggered",
+      [](const py::object& force, double eps) -> py::object {
+        Array f = to_array(force, "f");
+        if (f.ndim() == 0 || f.ndim() > 2)
+          throw py::value_error("f must have shape (k,) or (B, k), got " + shape_str(f));
+        const std::vector<bool> hit = contact_triggered(samples_view(f), eps);
+        if (f.ndim() == 1) return py::bool_(hit[0]);
+        py::array_t<bool> out(static_cast<py::ssize_t>(hit.size()));
+        for (size_t k = 0; k < hit.size(); ++k) out.mutable_data()[k] = hit[k];
+        return std::move(out);
+      },
+      py::arg("f"), py::arg("eps"),
+      "Contact event trigger ||f||_2 > eps. f: (k,) -> bool, or (B, k) -> (B,) bool array; "
+      "eps >= 0.");
+}
+
+}  // namespace snake::bindings

@@ -1,0 +1,96 @@
+#include "snake/reflex.hpp"
+
+#include <cmath>
+
+#include "snake/validate.hpp"
+
+namespace snake {
+
+using detail::fail;
+
+namespace {
+void check_gain(double a) { detail::require_positive(a, "a"); }
+}  // namespace
+
+double normalize_force(double force, double a) {
+  check_gain(a);
+  detail::require_finite(force, "force");
+  return std::tanh(0.5 * a * std::abs(force));
+}
+
+Eigen::ArrayXd normalize_force(const Eigen::Ref<const Eigen::ArrayXd>& force, double a) {
+  check_gain(a);
+  detail::require_all_finite(force, "force");
+  return (0.5 * a * force.abs()).tanh();
+}
+
+RowMatrixXd contact_vector(const Eigen::Ref<const RowMatrixXd>& left,
+                           const Eigen::Ref<const RowMatrixXd>& right) {
+  if (left.cols() != kSensorsPerSide)
+    fail("left must have ", kSensorsPerSide, " sensor values per sample, got ", left.cols());
+  detail::require_shape(right, left.rows(), left.cols(), "right");
+  detail::require_all_finite(left, "left");
+  detail::require_all_finite(right, "right");
+  RowMatrixXd n(left.rows(), kNumBodies);
+  n.col(0) = left.col(0) + left.col(1) - right.col(0) - right.col(1);
+  n.rightCols(kNumBodies - 1) = left.rightCols(kNumBodies - 1) - right.rightCols(kNumBodies - 1);
+  return n;
+}
+
+const std::array<std::vector<int>, kNumLinks>& reflex_sets() {
+  static const std::array<std::vector<int>, kNumLinks> sets{
+      std::vector<int>{0}, std::vector<int>{1, 2}, std::vector<int>{2, 3, 4}, std::vector<int>{4}};
+  return sets;
+}
+
+const std::array<double, kNumBodies>& reflex_markers() {
+  static const std::array<double, kNumBodies> markers{-1.0, -1.0, 1.0, 1.0, -1.0};
+  return markers;
+}
+
+FeedbackPair local_reflex(const Eigen::Ref<const RowMatrixXd>& contact, double delta) {
+  if (contact.cols() != kNumBodies)
+    fail("contact vector N must have ", kNumBodies, " values per sample, got ", contact.cols());
+  detail::require_all_finite(contact, "N");
+  detail::require_positive(delta, "delta");
+  const auto& sets = reflex_sets();
+  const auto& marker = reflex_markers();
+  FeedbackPair p{RowMatrixXd::Zero(contact.rows(), kNumLinks),
+                 RowMatrixXd::Zero(contact.rows(), kNumLinks)};
+  for (Eigen::Index r = 0; r < contact.rows(); ++r) {
+    for (int i = 0; i < kNumLinks; ++i) {
+      double total = 0.0, to_e = 0.0, to_f = 0.0;
+      for (int k : sets[i]) {
+        const double nk = contact(r, k);
+        const double signed_marker = marker[k] * nk;
+        total += std::abs(nk);
+        if (signed_marker < 0.0) to_e += std::abs(nk);  // I^e = max(0, -sgn(J N)) = 1
+        if (signed_marker > 0.0) to_f += std::abs(nk);  // I^f = max(0,  sgn(J N)) = 1
+      }
+      p.p_e(r, i) = to_e / (total + delta);
+      p.p_f(r, i) = to_f / (total + delta);
+    }
+  }
+  return p;
+}
+
+FeedbackPair decode_regulator_action(const Eigen::Ref<const RowMatrixXd>& actions) {
+  if (actions.cols() != kNumLinks)
+    fail("regulator action must have ", kNumLinks, " values per sample, got ", actions.cols());
+  detail::require_all_finite(actions, "action");
+  FeedbackPair p;
+  p.p_e = (1.0 + (-actions.array()).exp()).inverse().matrix();
+  p.p_f = (1.0 - p.p_e.array()).matrix();
+  return p;
+}
+
+std::vector<bool> contact_triggered(const Eigen::Ref<const RowMatrixXd>& force, double eps) {
+  detail::require_finite(eps, "eps");
+  if (eps < 0.0) fail("eps must be >= 0, got ", eps);
+  detail::require_all_finite(force, "f");
+  std::vector<bool> out(static_cast<size_t>(force.rows()));
+  for (Eigen::Index r = 0; r < force.rows(); ++r) out[r] = force.row(r).norm() > eps;
+  return out;
+}
+
+}  // namespace snake

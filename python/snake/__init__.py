@@ -1,0 +1,37 @@
+"""snake: the open software stack for a contact-aware soft snake robot.
+
+The compiled core (:mod:`snake._core`) holds the one implementation of the
+Matsuoka CPG network and the contact reflexes; this package re-exports it.
+"""
+
+from snake._core import (
+    NUM_BODIES,
+    NUM_LINKS,
+    SENSORS_PER_SIDE,
+    MatsuokaBatch,
+    MatsuokaNetwork,
+    MatsuokaParams,
+    __version__,
+    contact_triggered,
+    contact_vector,
+    decode_regulator_action,
+    default_coupling,
+    local_reflex,
+    normalize_force,
+)
+
+__all__ = [
+    "NUM_BODIES",
+    "NUM_LINKS",
+    "SENSORS_PER_SIDE",
+    "MatsuokaBatch",
+    "MatsuokaNetwork",
+    "MatsuokaParams",
+    "__version__",
+    "contact_triggered",
+    "contact_vector",
+    "decode_regulator_action",
+    "default_coupling",
+    "local_reflex",
+    "normalize_force",
+]

@@ -1,0 +1,88 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "snake/reflex.hpp"
+
+namespace {
+
+using snake::RowMatrixXd;
+
+RowMatrixXd row(std::initializer_list<double> values) {
+  RowMatrixXd m(1, static_cast<Eigen::Index>(values.size()));
+  Eigen::Index k = 0;
+  for (double v : values) m(0, k++) = v;
+  return m;
+}
+
+TEST(NormalizeForce, IsZeroAtRestAndSaturates) {
+  EXPECT_DOUBLE_EQ(snake::normalize_force(0.0, 2.0), 0.0);
+  EXPECT_NEAR(snake::normalize_force(1.0, 2.0), 2.0 / (1.0 + std::exp(-2.0)) - 1.0, 1e-15);
+  EXPECT_DOUBLE_EQ(snake::normalize_force(-1.0, 2.0), snake::normalize_force(1.0, 2.0));
+  EXPECT_NEAR(snake::normalize_force(50.0, 2.0), 1.0, 1e-12);
+  EXPECT_LT(snake::normalize_force(0.5, 2.0), snake::normalize_force(0.6, 2.0));
+  EXPECT_THROW(snake::normalize_force(1.0, 0.0), std::invalid_argument);
+  EXPECT_THROW(snake::normalize_force(NAN, 1.0), std::invalid_argument);
+}
+
+TEST(ContactVector, HeadSumsTwoPairs) {
+  const RowMatrixXd n = snake::contact_vector(row({0.1, 0.2, 0.3, 0.0, 0.5, 0.0}),
+                                              row({0.05, 0.0, 0.0, 0.4, 0.5, 0.9}));
+  EXPECT_NEAR(n(0, 0), 0.25, 1e-15);
+  EXPECT_NEAR(n(0, 1), 0.3, 1e-15);
+  EXPECT_NEAR(n(0, 2), -0.4, 1e-15);
+  EXPECT_NEAR(n(0, 3), 0.0, 1e-15);
+  EXPECT_NEAR(n(0, 4), -0.9, 1e-15);
+  EXPECT_THROW(snake::contact_vector(RowMatrixXd::Zero(1, 5), RowMatrixXd::Zero(1, 5)),
+               std::invalid_argument);
+}
+
+TEST(LocalReflex, NoContactNoFeedback) {
+  const auto p = snake::local_reflex(RowMatrixXd::Zero(1, 5));
+  EXPECT_EQ(p.p_e.norm(), 0.0);
+  EXPECT_EQ(p.p_f.norm(), 0.0);
+}
+
+// Left contact on the head (N1 > 0) activates L1's extensor (same side), so the
+// left chamber inflates and the head bends away to the right (Case I).
+TEST(LocalReflex, HeadContactFeedsTheSameSide) {
+  const auto p = snake::local_reflex(row({0.7, 0, 0, 0, 0}));
+  EXPECT_NEAR(p.p_e(0, 0), 1.0, 1e-5);
+  EXPECT_EQ(p.p_f(0, 0), 0.0);
+  EXPECT_EQ(p.p_e.rightCols(3).norm() + p.p_f.rightCols(3).norm(), 0.0);
+}
+
+TEST(LocalReflex, TailContactReachesL3AndL4) {
+  const auto p = snake::local_reflex(row({0, 0, 0, 0, -0.6}));  // right contact on B5
+  EXPECT_NEAR(p.p_f(0, 3), 1.0, 1e-5);  // L4 same side
+  EXPECT_NEAR(p.p_f(0, 2), 1.0, 1e-5);  // L3 same side for B5
+  EXPECT_EQ(p.p_e(0, 2) + p.p_e(0, 3), 0.0);
+}
+
+TEST(LocalReflex, NormalizesByTotalContact) {
+  // L2 sees B2 left (0.6 -> same side, e) and B3 left (0.2 -> opposite, f): Case II.
+  const auto p = snake::local_reflex(row({0, 0.6, 0.2, 0, 0}), 1e-6);
+  EXPECT_NEAR(p.p_e(0, 1), 0.75, 1e-5);
+  EXPECT_NEAR(p.p_f(0, 1), 0.25, 1e-5);
+  EXPECT_THROW(snake::local_reflex(row({0, 0, 0, 0, 0}), 0.0), std::invalid_argument);
+}
+
+TEST(Decoder, IsALogisticPair) {
+  const auto p = snake::decode_regulator_action(row({0.0, 2.0, -2.0, 800.0}));
+  EXPECT_DOUBLE_EQ(p.p_e(0, 0), 0.5);
+  EXPECT_NEAR(p.p_e(0, 1), 1.0 / (1.0 + std::exp(-2.0)), 1e-15);
+  EXPECT_NEAR(p.p_e(0, 2) + p.p_e(0, 1), 1.0, 1e-15);
+  EXPECT_DOUBLE_EQ(p.p_e(0, 3), 1.0);
+  EXPECT_NEAR((p.p_e + p.p_f).array().maxCoeff(), 1.0, 1e-15);
+}
+
+TEST(Trigger, ComparesTheNorm) {
+  RowMatrixXd f(2, 2);
+  f << 0.3, 0.4, 0.1, 0.1;
+  const auto hit = snake::contact_triggered(f, 0.45);
+  EXPECT_TRUE(hit[0]);  // norm 0.5
+  EXPECT_FALSE(hit[1]);
+  EXPECT_THROW(snake::contact_triggered(f, -1.0), std::invalid_argument);
+}
+
+}  // namespace
