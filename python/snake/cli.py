@@ -1,22 +1,61 @@
-"""Command line entry point ``snake``."""
+"""``snake``: command line entry point of the snake stack.
+
+Each sub-command lives next to the code it drives and registers itself here
+through an ``add_parser(subparsers)`` function that sets ``func`` on its parser.
+"""
 
 from __future__ import annotations
 
 import argparse
 import logging
 import sys
+from collections.abc import Callable, Sequence
+
+import snake
+
+log = logging.getLogger("snake")
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="snake", description=__doc__)
-    parser.add_argument("--version", action="store_true")
+def _demo_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake import demo
+
+    demo.add_parser(subparsers)
+
+
+# Sub-command registrations, in the order they appear in --help.
+_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_demo_parser]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="snake",
+        description="Contact-aware soft snake robot stack (CPG, reflexes, tactile sensing).",
+    )
+    parser.add_argument("--version", action="version", version=f"snake {snake.__version__}")
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for register in _COMMANDS:
+        register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``snake`` command; returns the process exit code."""
+    parser = build_parser()
     args = parser.parse_args(argv)
-    if args.version:
-        import snake
-        print(snake.__version__)
-    return 0
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileNotFoundError) as err:
+        log.error("%s", err)
+        return 1
 
 
 if __name__ == "__main__":
-    logging.basicConfig(level=logging.INFO)
     sys.exit(main())

@@ -1,0 +1,125 @@
+"""Type stub of the compiled core snake._core (kept in sync by tests/python/test_stub.py)."""
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+NUM_BODIES: int
+NUM_LINKS: int
+SENSORS_PER_SIDE: int
+
+_Array = npt.NDArray[np.float64]
+
+class MatsuokaParams:
+    a: float
+    b: float
+    tau_r: float
+    tau_a: float
+    c: float
+    a_psi: float
+    w_desc: float
+    w_asc: float
+    def __init__(
+        self,
+        *,
+        a: float = 4.6062,
+        b: float = 10.0355,
+        tau_r: float = 0.7696,
+        tau_a: float = 1.7728,
+        c: float = 0.5,
+        a_psi: float = 2.0935,
+        w_desc: float = 8.8669,
+        w_asc: float = 0.7844,
+    ) -> None: ...
+    def validate(self) -> None: ...
+    def as_dict(self) -> dict[str, float]: ...
+    def __eq__(self, arg0: object) -> bool: ...
+    def __getstate__(self) -> tuple[float, ...]: ...
+    def __setstate__(self, arg0: tuple[float, ...]) -> None: ...
+
+def default_coupling(n_links: int = 4, params: MatsuokaParams | None = None) -> _Array: ...
+
+class MatsuokaNetwork:
+    def __init__(
+        self,
+        n_links: int = 4,
+        params: MatsuokaParams | None = None,
+        feedback: str = "af",
+        coupling: npt.ArrayLike | None = None,
+    ) -> None: ...
+    @property
+    def n_links(self) -> int: ...
+    @property
+    def feedback(self) -> str: ...
+    @property
+    def params(self) -> MatsuokaParams: ...
+    @property
+    def coupling(self) -> _Array: ...
+    @property
+    def state(self) -> _Array: ...
+    @state.setter
+    def state(self, arg1: npt.ArrayLike) -> None: ...
+    @property
+    def output(self) -> _Array: ...
+    def reset(self) -> None: ...
+    def step(
+        self,
+        dt: float,
+        u_e: npt.ArrayLike,
+        u_f: npt.ArrayLike,
+        p_e: npt.ArrayLike | None = None,
+        p_f: npt.ArrayLike | None = None,
+        kf: float = 1.0,
+    ) -> _Array: ...
+    def rollout(
+        self,
+        dt: float,
+        n_steps: int,
+        u_e: npt.ArrayLike,
+        u_f: npt.ArrayLike,
+        p_e: npt.ArrayLike | None = None,
+        p_f: npt.ArrayLike | None = None,
+        kf: npt.ArrayLike = 1.0,
+    ) -> _Array: ...
+
+class MatsuokaBatch:
+    def __init__(
+        self,
+        batch: int,
+        n_links: int = 4,
+        params: MatsuokaParams | None = None,
+        feedback: str = "af",
+        coupling: npt.ArrayLike | None = None,
+    ) -> None: ...
+    @property
+    def batch(self) -> int: ...
+    @property
+    def n_links(self) -> int: ...
+    @property
+    def feedback(self) -> str: ...
+    @property
+    def params(self) -> MatsuokaParams: ...
+    @property
+    def coupling(self) -> _Array: ...
+    @property
+    def state(self) -> _Array: ...
+    @state.setter
+    def state(self, arg1: npt.ArrayLike) -> None: ...
+    @property
+    def output(self) -> _Array: ...
+    def reset(self) -> None: ...
+    def step(
+        self,
+        dt: float,
+        u_e: npt.ArrayLike,
+        u_f: npt.ArrayLike,
+        p_e: npt.ArrayLike | None = None,
+        p_f: npt.ArrayLike | None = None,
+        kf: npt.ArrayLike = 1.0,
+    ) -> _Array: ...
+
+def normalize_force(F: npt.ArrayLike, a: float) -> float | _Array: ...
+def contact_vector(left: npt.ArrayLike, right: npt.ArrayLike) -> _Array: ...
+def local_reflex(N: npt.ArrayLike, delta: float = 1e-06) -> tuple[_Array, _Array]: ...
+def decode_regulator_action(a: npt.ArrayLike) -> tuple[_Array, _Array]: ...
+def contact_triggered(f: npt.ArrayLike, eps: float) -> bool | npt.NDArray[np.bool_]: ...
