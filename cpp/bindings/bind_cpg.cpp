@@ -168,14 +168,15 @@ void bind_cpg(py::module_& m) {
             const std::string shape = "(" + std::to_string(k) + ",)";
             const Array ue = matrix_arg(u_e, 1, k, "u_e", shape.c_str());
             const Array uf = matrix_arg(u_f, 1, k, "u_f", shape.c_str());
+            // p = None reads zeros; a default-constructed array_t is an empty array
+            // (truthy), so presence is tracked explicitly.
             const Eigen::VectorXd zero = Eigen::VectorXd::Zero(k);
-            Array pe, pf;
-            if (!p_e.is_none()) pe = matrix_arg(p_e, 1, k, "p_e", shape.c_str());
-            if (!p_f.is_none()) pf = matrix_arg(p_f, 1, k, "p_f", shape.c_str());
+            const bool has_pe = !p_e.is_none(), has_pf = !p_f.is_none();
+            const Array pe = has_pe ? matrix_arg(p_e, 1, k, "p_e", shape.c_str()) : Array();
+            const Array pf = has_pf ? matrix_arg(p_f, 1, k, "p_f", shape.c_str()) : Array();
             return to_numpy(n.step(dt, ConstVecMap(ue.data(), k), ConstVecMap(uf.data(), k),
-                                   pe ? ConstVecMap(pe.data(), k) : ConstVecMap(zero.data(), k),
-                                   pf ? ConstVecMap(pf.data(), k) : ConstVecMap(zero.data(), k),
-                                   kf));
+                                   ConstVecMap(has_pe ? pe.data() : zero.data(), k),
+                                   ConstVecMap(has_pf ? pf.data() : zero.data(), k), kf));
           },
           py::arg("dt"), py::arg("u_e"), py::arg("u_f"), py::arg("p_e") = py::none(),
           py::arg("p_f") = py::none(), py::arg("kf") = 1.0,

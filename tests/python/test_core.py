@@ -47,6 +47,28 @@ def test_rollout_equals_repeated_steps() -> None:
     np.testing.assert_array_equal(a.state, b.state)
 
 
+def test_missing_feedback_means_zero_feedback() -> None:
+    # Many calls, so stale memory read in place of the default would show up.
+    rng = np.random.default_rng(8)
+    for feedback in ("af", "mpf"):
+        a, b = snake.MatsuokaNetwork(feedback=feedback), snake.MatsuokaNetwork(feedback=feedback)
+        for _ in range(300):
+            u_e, u_f, p = rng.uniform(0, 1, (3, 4))
+            np.testing.assert_array_equal(
+                a.step(DT, u_e, u_f, p_e=p), b.step(DT, u_e, u_f, p_e=p, p_f=np.zeros(4))
+            )
+            np.testing.assert_array_equal(
+                a.step(DT, u_e, u_f, p_f=p), b.step(DT, u_e, u_f, p_e=np.zeros(4), p_f=p)
+            )
+        batch_a = snake.MatsuokaBatch(3, feedback=feedback)
+        batch_b = snake.MatsuokaBatch(3, feedback=feedback)
+        for _ in range(100):
+            u, p = rng.uniform(0, 1, (2, 3, 4))
+            np.testing.assert_array_equal(
+                batch_a.step(DT, u, u, p_e=p), batch_b.step(DT, u, u, p, np.zeros((3, 4)))
+            )
+
+
 def test_batch_rows_are_independent_networks() -> None:
     rng = np.random.default_rng(5)
     batch = snake.MatsuokaBatch(5, feedback="af")
