@@ -1,0 +1,346 @@
+"""Base class of the snake Gymnasium environments.
+
+One environment = one PyBullet client (DIRECT, or GUI for ``render_mode="human"``),
+one :class:`snake.sim.SnakeSimulator` and one CPG network of the compiled core.
+A control step (20 ms) is: decode the action into tonic inputs ``u_e, u_f``,
+frequency ratio ``K_f`` and sensory feedback ``p_e, p_f`` -> one CPG step ->
+actuation ``psi = a_psi z`` -> chambers and physics -> task bookkeeping.
+
+Subclasses fill the hooks, in the style of gym-pybullet-drones:
+``_action_space``, ``_observation_space``, ``_build_task``, ``_sample_goal``,
+``_preprocess_action``, ``_compute_obs``, ``_compute_reward``,
+``_compute_terminated``, ``_compute_truncated``, ``_compute_info``.
+
+Task rules (paper Sec. "Simulated Training and Evaluation"): the goal is
+resampled when the head enters the accepting circle; the task fails and the
+goal is resampled (or, with ``failure="terminate"``, the episode ends) when the
+robot is jammed for 900 ms or when its velocity towards the goal stays negative
+for 360 control steps.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import logging
+from dataclasses import dataclass, field
+
+import gymnasium
+import numpy as np
+
+import snake
+from snake.envs.reward import RewardConfig, total_reward
+from snake.sim.randomization import DomainRandomization, PhysicsParams
+from snake.sim.sensors import TactileParams
+from snake.sim.simulator import SimConfig, SnakeSimulator
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class EnvConfig:
+    """Settings shared by the snake environments.
+
+    Attributes
+    ----------
+    feedback : {"af", "mpf", "none"}
+        Form of the sensory feedback in the Matsuoka oscillator.
+    coupling : {"head_leading", "core"}
+        Inter-oscillator coupling. ``"core"`` is :func:`snake.default_coupling`
+        (W[i, i-1] = w_desc = 8.8669): its wave travels from the tail to the head,
+        and the one-way wheels then block the robot (measured in
+        ``tests/python/test_sim_physics.py``). ``"head_leading"`` uses its
+        transpose (the strong weight from the tail-side neighbour), which gives the
+        head-to-tail wave of forward serpentine locomotion.
+    c : float
+        Free-response tonic input of the CPG (paper: 0.2 or 0.5).
+    u_max : float
+        Tonic input scale: u_e = u_max sigmoid(alpha), u_f = u_max sigmoid(-alpha).
+    alpha_scale : float
+        alpha = alpha_scale * action (actions in [-1, 1]).
+    options : tuple of float
+        The K_f values selectable as options.
+    force_gain : float
+        Gain ``a`` of :func:`snake.normalize_force` [1/N].
+    contact_eps : float
+        Event-trigger threshold on the norm of the 12 normalized readings.
+    regulator_scale : float
+        R2 action a = regulator_scale * action before :func:`snake.decode_regulator_action`.
+    jam_time, jam_distance : float
+        Jammed = COM moved less than ``jam_distance`` [m] during ``jam_time`` [s].
+    backward_steps : int
+        Failure after this many consecutive steps with negative velocity towards the goal.
+    failure : {"resample", "terminate"}
+    """
+
+    feedback: str = "af"
+    coupling: str = "head_leading"
+    c: float = 0.5
+    u_max: float = 2.0
+    alpha_scale: float = 4.0
+    options: tuple[float, ...] = (0.5, 0.75, 1.0, 1.25, 1.5)
+    force_gain: float = 4.0
+    contact_eps: float = 0.05
+    regulator_scale: float = 6.0
+    jam_time: float = 0.9
+    jam_distance: float = 0.01
+    backward_steps: int = 360
+    failure: str = "resample"
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    sim: SimConfig = field(default_factory=SimConfig)
+    tactile: TactileParams = field(default_factory=TactileParams)
+    physics: PhysicsParams = field(default_factory=PhysicsParams)
+    randomization: DomainRandomization | None = field(default_factory=DomainRandomization)
+    render_size: tuple[int, int] = (320, 240)
+
+    def __post_init__(self) -> None:
+        if self.coupling not in ("head_leading", "core"):
+            raise ValueError(f"coupling must be 'head_leading' or 'core', got {self.coupling!r}")
+        if self.failure not in ("resample", "terminate"):
+            raise ValueError(f"failure must be 'resample' or 'terminate', got {self.failure!r}")
+        if not self.options:
+            raise ValueError("at least one K_f option is needed")
+
+
+#: Bounds of the observation entries (obs are clipped to them): rho_g [m], v_g [m/s],
+#: theta_g [rad], its rate [rad/s] (a wrapped difference over 20 ms is < pi / 0.02),
+#: link curvature [rad/m] (4 rad over a 0.0625 m link is 64 rad/m).
+DYNAMIC_LOW = np.array([0.0, -5.0, -np.pi, -200.0])
+DYNAMIC_HIGH = np.array([20.0, 5.0, np.pi, 200.0])
+CURVATURE_LIMIT = 100.0
+
+
+def observation_box(extra_low, extra_high) -> gymnasium.spaces.Box:
+    """Box of [dynamic state (4), curvatures (4), *extra], float32."""
+    low = np.concatenate([DYNAMIC_LOW, np.full(4, -CURVATURE_LIMIT), extra_low])
+    high = np.concatenate([DYNAMIC_HIGH, np.full(4, CURVATURE_LIMIT), extra_high])
+    return gymnasium.spaces.Box(low.astype(np.float32), high.astype(np.float32),
+                                dtype=np.float32)
+
+
+def wrap_angle(a: float) -> float:
+    """Angle wrapped to [-pi, pi) [rad]."""
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+class SnakeEnv(gymnasium.Env):
+    """Common machinery; see the module docstring for the hooks.
+
+    Parameters
+    ----------
+    config : EnvConfig, optional
+    render_mode : {None, "rgb_array"}
+        ``"rgb_array"``: :meth:`render` returns a top-down image.
+    gui : bool
+        Open PyBullet's interactive viewer (needs a display). Not a Gymnasium
+        render mode, so that ``check_env`` never opens windows.
+    **overrides
+        Replace fields of ``config`` (e.g. ``feedback="mpf"``).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012 (gymnasium API)
+
+    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None,
+                 gui: bool = False, **overrides):
+        config = config or self.default_config()
+        if overrides:
+            config = dataclasses.replace(config, **overrides)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
+        self.config = config
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / config.sim.control_dt)}
+        self.gui = gui
+        self.sim = SnakeSimulator(config.sim, config.tactile, gui=gui)
+        params = snake.MatsuokaParams(c=config.c)
+        self._a_psi = params.a_psi
+        coupling = np.asarray(snake.default_coupling(snake.NUM_LINKS, params))
+        if config.coupling == "head_leading":
+            coupling = np.ascontiguousarray(coupling.T)
+        self.cpg = snake.MatsuokaNetwork(n_links=snake.NUM_LINKS, params=params,
+                                         feedback=config.feedback, coupling=coupling)
+        self.action_space = self._action_space()
+        self.observation_space = self._observation_space()
+        self.goal = np.zeros(2)
+        self._zero_p = np.zeros(snake.NUM_LINKS)
+
+    # ---------------------------------------------------------------- hooks
+    @classmethod
+    def default_config(cls) -> EnvConfig:
+        """Configuration used when none is given."""
+        return EnvConfig()
+
+    def _action_space(self) -> gymnasium.Space:
+        raise NotImplementedError
+
+    def _observation_space(self) -> gymnasium.Space:
+        raise NotImplementedError
+
+    def _build_task(self, rng: np.random.Generator):
+        """Return ``(obstacles (M, 2), head_xy (2,), heading, joint_angles | None, goal (2,))``."""
+        raise NotImplementedError
+
+    def _sample_goal(self, rng: np.random.Generator) -> np.ndarray:
+        """Next goal after a success or failure, shape (2,)."""
+        raise NotImplementedError
+
+    def _preprocess_action(self, action):
+        """Return ``(u_e (4,), u_f (4,), kf, p_e (4,) | None, p_f (4,) | None)``."""
+        raise NotImplementedError
+
+    def _compute_obs(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _compute_reward(self) -> float:
+        cfg = self.config.reward
+        r, self._r_goal, self._r_att = total_reward(self.theta_g, self.rho_g, self.com_vel,
+                                                    self.head, self.goal, cfg)
+        return r
+
+    def _compute_terminated(self) -> bool:
+        return self._diverged or (self.config.failure == "terminate"
+                                  and self._failure is not None)
+
+    def _compute_truncated(self) -> bool:
+        return False
+
+    def _compute_info(self) -> dict:
+        return {
+            "time": self.sim.time,
+            "goal": self.goal.copy(),
+            "distance": self.rho_g,
+            "heading_error": self.theta_g,
+            "goal_speed": self.v_g,
+            "com": self.com_pos.copy(),
+            "success": self._success,
+            "failure": self._failure,
+            "n_success": self.n_success,
+            "n_failure": self.n_failure,
+            "r_goal": self._r_goal,
+            "r_att": self._r_att,
+            "contact": self.contact.copy(),
+            "pressure": self.sim.pneumatics.pressure.copy(),
+            "cpg_output": self.z.copy(),
+        }
+
+    # ------------------------------------------------------------- gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        rng = self.np_random
+        cfg = self.config
+        physics = (cfg.randomization.sample(rng, cfg.physics) if cfg.randomization
+                   else cfg.physics)
+        obstacles, head_xy, heading, joints, goal = self._build_task(rng)
+        self.sim.reset(physics, obstacles, head_xy, heading, joints)
+        self.cpg.reset()
+        self.goal = np.asarray(goal, float)
+        self.z = np.zeros(snake.NUM_LINKS)
+        self.prev_alpha = np.zeros(snake.NUM_LINKS)
+        self.prev_option = float(cfg.options[len(cfg.options) // 2])
+        self.prev_termination = 0.0
+        self.n_success = 0
+        self.n_failure = 0
+        self._r_goal = 0.0
+        self._r_att = 0.0
+        self._success = False
+        self._failure = None
+        self._diverged = False
+        self._goal_marker = None
+        self._update_kinematics(first=True)
+        self._start_goal()
+        if self.gui:
+            self._draw_goal()
+        return self._compute_obs(), self._compute_info()
+
+    def step(self, action):
+        u_e, u_f, kf, p_e, p_f = self._preprocess_action(action)
+        # explicit zeros rather than None: one code path into the core
+        p_e = self._zero_p if p_e is None else p_e
+        p_f = self._zero_p if p_f is None else p_f
+        self.z = np.asarray(self.cpg.step(self.config.sim.control_dt, u_e, u_f, p_e, p_f, kf))
+        self.sim.step(self._a_psi * self.z)
+        self._update_kinematics()
+        reward = self._compute_reward()
+        self._update_task()
+        terminated = self._compute_terminated()
+        truncated = self._compute_truncated()
+        obs = self._compute_obs()
+        info = self._compute_info()
+        if self.gui:
+            self._draw_goal()
+        return obs, reward, terminated, truncated, info
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        from snake.envs.rendering import render_top_down
+
+        self._draw_goal()
+        return render_top_down(self.sim, self.goal, *self.config.render_size)
+
+    def close(self) -> None:
+        if getattr(self, "sim", None) is not None:
+            self.sim.close()
+            self.sim = None
+
+    # -------------------------------------------------------------- helpers
+    def _update_kinematics(self, first: bool = False) -> None:
+        st = self.sim.robot.state
+        self.head = st.pos[0].copy()
+        self.com_pos, self.com_vel = self.sim.robot.com()
+        to_goal = self.goal - self.head
+        self.rho_g = float(np.hypot(*to_goal))
+        heading_vec = self.head - self.com_pos
+        self.heading = float(np.arctan2(heading_vec[1], heading_vec[0]))
+        theta = wrap_angle(np.arctan2(to_goal[1], to_goal[0]) - self.heading)
+        dt = self.config.sim.control_dt
+        self.theta_rate = 0.0 if first else wrap_angle(theta - self.theta_g) / dt
+        self.theta_g = theta
+        self.v_g = float(np.dot(self.com_vel, to_goal) / max(self.rho_g, 1e-9))
+        gain = self.config.force_gain
+        self.sigma_left = np.asarray(snake.normalize_force(self.sim.tactile.left, gain))
+        self.sigma_right = np.asarray(snake.normalize_force(self.sim.tactile.right, gain))
+        self.contact = np.asarray(snake.contact_vector(self.sigma_left, self.sigma_right))
+        if not (np.all(np.isfinite(st.pos)) and np.all(np.abs(st.vel) < 5.0)):
+            log.warning("simulation diverged at t=%.2f s", self.sim.time)
+            self._diverged = True
+
+    def _start_goal(self) -> None:
+        n_jam = max(1, round(self.config.jam_time / self.config.sim.control_dt))
+        self._com_history = collections.deque([self.com_pos.copy()], maxlen=n_jam + 1)
+        self._backward = 0
+
+    def _update_task(self) -> None:
+        cfg = self.config
+        self._success = self.rho_g < cfg.reward.accept_radius
+        self._failure = None
+        hist = self._com_history
+        hist.append(self.com_pos.copy())
+        if len(hist) == hist.maxlen and np.hypot(*(hist[-1] - hist[0])) < cfg.jam_distance:
+            self._failure = "jammed"
+        self._backward = self._backward + 1 if self.v_g < 0 else 0
+        if self._backward >= cfg.backward_steps:
+            self._failure = "backward"
+        if self._success:
+            self.n_success += 1
+        elif self._failure is not None:
+            self.n_failure += 1
+        if self._success or (self._failure is not None and cfg.failure == "resample"):
+            self.goal = np.asarray(self._sample_goal(self.np_random), float)
+            self._update_kinematics(first=True)
+            self._start_goal()
+
+    def _tonic_from_alpha(self, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        u_max = self.config.u_max
+        u_e = u_max / (1.0 + np.exp(-alpha))
+        return u_e, u_max - u_e
+
+    def _draw_goal(self) -> None:
+        pb = self.sim.client
+        pos = [float(self.goal[0]), float(self.goal[1]), 0.01]
+        if self._goal_marker is None:
+            vis = pb.createVisualShape(pb.GEOM_CYLINDER, radius=self.config.reward.accept_radius,
+                                       length=0.002, rgbaColor=[0.1, 0.8, 0.2, 0.5])
+            self._goal_marker = pb.createMultiBody(0.0, -1, vis, pos)
+        else:
+            pb.resetBasePositionAndOrientation(self._goal_marker, pos, [0, 0, 0, 1])

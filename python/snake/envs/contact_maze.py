@@ -1,0 +1,159 @@
+"""``snake/ContactMaze-v0``: goal reaching through the random 6 x 5 maze (R2's task).
+
+The goal is 1.5 m from the head, the initial heading deviates U(0, 60) deg
+(random side) from the goal direction, and the maze lies between start and goal
+(:func:`snake.sim.world.maze_layout`). New goals after a success or failure use
+the same rule from the current pose, in the same maze.
+
+Observation (19, float32), the paper's zeta:
+``zeta_1:4 = [rho_g, v_g, theta_g, d theta_g/dt]``, ``zeta_5:8`` link curvatures
+[rad/m], ``zeta_9:14`` = previous tonic action (4), previous K_f and the option
+termination probability, ``zeta_15:19`` = contact vector N (normalized, N > 0 =
+left contact).
+
+``feedback_owner`` selects who sets the CPG's sensory feedback p:
+
+* ``"regulator"`` (AF-/MPF-learning): the agent is R2, action ``Box(-1, 1, (4,))``,
+  ``a = regulator_scale * action`` is decoded by :func:`snake.decode_regulator_action`
+  and applied only while :func:`snake.contact_triggered` fires (else p = 0); the tonic
+  inputs come from ``tonic_policy`` (a frozen C1; default :class:`HeadingTonicPolicy`).
+* ``"local"`` (AF-/MPF-local): p from :func:`snake.local_reflex` of N; the agent owns
+  the tonic inputs (action as GoalTracking plus ``"termination"``).
+* ``"none"`` (C1+): p = 0; the agent owns the tonic inputs.
+
+``feedback`` ("af" / "mpf" / "none") is the form of the oscillator.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+import snake
+from snake.envs.base import EnvConfig, SnakeEnv, observation_box
+from snake.envs.reward import RewardConfig
+from snake.envs.tonic import HeadingTonicPolicy
+from snake.sim.world import MazeSpec, maze_layout
+
+FEEDBACK_OWNERS = ("regulator", "local", "none")
+
+
+class ContactMazeEnv(SnakeEnv):
+    """Contact-aware goal reaching in the random maze.
+
+    Parameters
+    ----------
+    config : EnvConfig, optional
+    render_mode : str, optional
+    gui : bool
+        Open PyBullet's viewer.
+    feedback_owner : {"regulator", "local", "none"}
+    tonic_policy : callable, optional
+        ``f(c1_obs (13,)) -> (action (4,), option index, termination prob)``; used
+        with ``feedback_owner="regulator"``.
+    maze : MazeSpec, optional
+    **overrides
+        Fields of :class:`EnvConfig`.
+    """
+
+    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None,
+                 gui: bool = False, feedback_owner: str = "regulator",
+                 tonic_policy: Callable | None = None, maze: MazeSpec | None = None,
+                 **overrides):
+        if feedback_owner not in FEEDBACK_OWNERS:
+            raise ValueError(f"feedback_owner must be one of {FEEDBACK_OWNERS}")
+        self.feedback_owner = feedback_owner
+        self.tonic_policy = tonic_policy or HeadingTonicPolicy()
+        self.maze = maze or MazeSpec()
+        super().__init__(config, render_mode, gui, **overrides)
+        self.feedback_p = (np.zeros(4), np.zeros(4))
+
+    @classmethod
+    def default_config(cls) -> EnvConfig:
+        # accepting radius 0.15 m: the curriculum level at which C1 handles +-45 deg turns
+        return EnvConfig(reward=RewardConfig(level=6))
+
+    def _action_space(self) -> gymnasium.Space:
+        if self.feedback_owner == "regulator":
+            return spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        return spaces.Dict({
+            "tonic": spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32),
+            "option": spaces.Discrete(len(self.config.options)),
+            "termination": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
+        })
+
+    def _observation_space(self) -> gymnasium.Space:
+        # N_1 sums two pairs (|N_1| < 2), N_2..5 are differences of two sigmas (< 1)
+        k_max = max(self.config.options)
+        return observation_box(np.r_[np.full(4, -1.0), 0.0, 0.0, -2.0, np.full(4, -1.0)],
+                               np.r_[np.full(4, 1.0), k_max, 1.0, 2.0, np.full(4, 1.0)])
+
+    def _goal_from(self, rng, head, heading) -> np.ndarray:
+        lo, hi = self.maze.heading_deviation
+        dev = rng.uniform(lo, hi) * (1.0 if rng.uniform() < 0.5 else -1.0)
+        ang = heading + dev
+        return head + self.maze.goal_distance * np.array([np.cos(ang), np.sin(ang)])
+
+    def _build_task(self, rng):
+        heading = rng.uniform(-np.pi, np.pi)
+        head = np.zeros(2)
+        goal = self._goal_from(rng, head, heading)
+        obstacles = maze_layout(rng, head, goal, self.maze)
+        return obstacles, head, heading, None, goal
+
+    def _sample_goal(self, rng) -> np.ndarray:
+        return self._goal_from(rng, self.head, self.heading)
+
+    def c1_observation(self) -> np.ndarray:
+        """What a frozen C1 sees (13,): its 8 states, previous action and K_f."""
+        return np.concatenate([[self.rho_g, self.v_g, self.theta_g, self.theta_rate],
+                               self.sim.robot.curvatures(), self.prev_alpha,
+                               [self.prev_option]])
+
+    def _preprocess_action(self, action):
+        cfg = self.config
+        if self.feedback_owner == "regulator":
+            tonic, option, term = self.tonic_policy(self.c1_observation())
+            tonic = np.clip(np.asarray(tonic, dtype=float), -1.0, 1.0)
+            sigma = np.concatenate([self.sigma_left, self.sigma_right])
+            if snake.contact_triggered(sigma, cfg.contact_eps):
+                a = cfg.regulator_scale * np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+                p_e, p_f = snake.decode_regulator_action(a)
+            else:
+                p_e, p_f = np.zeros(4), np.zeros(4)
+        else:
+            tonic = np.clip(np.asarray(action["tonic"], dtype=float), -1.0, 1.0)
+            option = int(action["option"])
+            term = float(np.asarray(action["termination"]).reshape(-1)[0])
+            if self.feedback_owner == "local":
+                p_e, p_f = snake.local_reflex(self.contact)
+            else:
+                p_e, p_f = np.zeros(4), np.zeros(4)
+        self.prev_alpha = tonic
+        self.prev_option = float(cfg.options[int(option)])
+        self.prev_termination = float(term)
+        self.feedback_p = (np.asarray(p_e), np.asarray(p_f))
+        u_e, u_f = self._tonic_from_alpha(cfg.alpha_scale * tonic)
+        return u_e, u_f, self.prev_option, self.feedback_p[0], self.feedback_p[1]
+
+    def _compute_obs(self) -> np.ndarray:
+        obs = np.concatenate([[self.rho_g, self.v_g, self.theta_g, self.theta_rate],
+                              self.sim.robot.curvatures(), self.prev_alpha,
+                              [self.prev_option, self.prev_termination], self.contact])
+        sp = self.observation_space
+        return np.clip(obs, sp.low, sp.high).astype(np.float32)
+
+    def _compute_info(self) -> dict:
+        info = super()._compute_info()
+        info["feedback_p_e"] = self.feedback_p[0].copy()
+        info["feedback_p_f"] = self.feedback_p[1].copy()
+        return info
+
+
+def make_config(**overrides) -> EnvConfig:
+    """:meth:`ContactMazeEnv.default_config` with fields replaced."""
+    return dataclasses.replace(ContactMazeEnv.default_config(), **overrides)

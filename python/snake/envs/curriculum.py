@@ -1,0 +1,33 @@
+"""The goal-tracking curriculum of C1 (commented-out table ``tab:curriculum`` in the paper).
+
+Each level gives the range of the goal distance [m], of the goal direction
+relative to the robot's heading [deg] and the accepting radius [m].
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+
+class Level(NamedTuple):
+    """One curriculum level."""
+
+    distance: tuple[float, float]
+    angle_deg: tuple[float, float]
+    radius: float
+
+
+CURRICULUM: tuple[Level, ...] = (
+    Level((1.2, 1.5), (-10, 10), 0.5),
+    Level((1.2, 1.5), (-10, 10), 0.4),
+    Level((1.2, 1.5), (-15, 15), 0.3),
+    Level((1.2, 1.5), (-20, 20), 0.25),
+    Level((1.2, 1.5), (-30, 30), 0.2),
+    Level((1.0, 1.5), (-40, 40), 0.18),
+    Level((1.0, 1.5), (-45, 45), 0.15),
+    Level((1.0, 1.5), (-50, 50), 0.12),
+    Level((0.9, 1.5), (-60, 60), 0.09),
+    Level((0.9, 1.5), (-60, 70), 0.06),
+    Level((0.9, 1.5), (-70, 70), 0.05),
+    Level((0.8, 1.5), (-80, 80), 0.05),
+)

@@ -1,0 +1,84 @@
+"""The shared reward of the paper (Sec. "Design of the shared reward function").
+
+``R = w1 R_goal + w2 R_att`` with
+
+* ``R_goal = cos(theta_g) * sum_{k=0..i} (1 / l_k) 1(rho_g < l_k)``, the terminal
+  reward of reaching the accepting circle; ``l_k`` are the accepting radii of the
+  task levels 0..i (the curriculum), ``theta_g`` the deviation between the
+  locomotion direction and the goal direction, ``rho_g`` the head-goal distance;
+* ``R_att = v . F_att(p)`` with ``F_att(p) = -k_att (p - p_g)``, the power of the
+  attracting potential field along the robot's velocity.
+
+``R_goal`` is paid only at the step that reaches the current level's accepting
+circle (``rho_g < l_i``), as the paper calls it a termination reward.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Accepting radii [m] of the 12 curriculum levels (commented-out Table in the paper).
+CURRICULUM_RADII = (0.5, 0.4, 0.3, 0.25, 0.2, 0.18, 0.15, 0.12, 0.09, 0.06, 0.05, 0.05)
+
+
+@dataclass
+class RewardConfig:
+    """Weights and constants of the reward.
+
+    Attributes
+    ----------
+    w_goal, w_att : float
+        Weights w1, w2 [-].
+    k_att : float
+        Strength of the attracting field [1/s] (F_att in m/s^2 per m, so that
+        ``R_att`` has units m^2/s^3 scaled by 1).
+    radii : tuple of float
+        Accepting radii l_0..l_n of the task levels [m].
+    level : int
+        Current task level i; the accepting radius of the task is ``radii[level]``.
+    """
+
+    w_goal: float = 1.0
+    w_att: float = 5.0
+    k_att: float = 1.0
+    radii: tuple[float, ...] = CURRICULUM_RADII
+    level: int = 0
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.level < len(self.radii):
+            raise ValueError(f"level must be in [0, {len(self.radii)}), got {self.level}")
+        if any(r <= 0 for r in self.radii):
+            raise ValueError("accepting radii must be > 0")
+
+    @property
+    def accept_radius(self) -> float:
+        """Accepting radius l_i of the current level [m]."""
+        return float(self.radii[self.level])
+
+
+def attracting_force(p: np.ndarray, goal: np.ndarray, k_att: float) -> np.ndarray:
+    """``F_att(p) = -k_att (p - p_g)``, shape (2,)."""
+    return -k_att * (np.asarray(p, float) - np.asarray(goal, float))
+
+
+def goal_reward(theta_g: float, rho_g: float, cfg: RewardConfig) -> float:
+    """``R_goal = cos(theta_g) sum_{k<=i} 1(rho_g < l_k) / l_k``; 0 unless the task is reached."""
+    if rho_g >= cfg.accept_radius:
+        return 0.0
+    radii = np.asarray(cfg.radii[: cfg.level + 1])
+    return float(np.cos(theta_g) * np.sum((rho_g < radii) / radii))
+
+
+def attracting_reward(v: np.ndarray, p: np.ndarray, goal: np.ndarray, k_att: float) -> float:
+    """``R_att = v . F_att(p)``."""
+    return float(np.dot(v, attracting_force(p, goal, k_att)))
+
+
+def total_reward(theta_g: float, rho_g: float, v: np.ndarray, p: np.ndarray, goal: np.ndarray,
+                 cfg: RewardConfig) -> tuple[float, float, float]:
+    """``(R, R_goal, R_att)`` with ``R = w1 R_goal + w2 R_att``."""
+    r_goal = goal_reward(theta_g, rho_g, cfg)
+    r_att = attracting_reward(v, p, goal, cfg.k_att)
+    return cfg.w_goal * r_goal + cfg.w_att * r_att, r_goal, r_att

@@ -1,0 +1,41 @@
+"""Tonic-input policy used when the learning agent owns only the sensory feedback (R2).
+
+In the paper's AF-/MPF-learning schemes R2 is trained while a pre-trained,
+frozen C1 sets the tonic inputs. :class:`HeadingTonicPolicy` is the default
+stand-in until a trained C1 is plugged in (any callable with the same
+signature): a proportional steering law on the heading error, the classic
+"oscillation bias steers" rule of the CPG, with constant K_f.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class HeadingTonicPolicy:
+    """alpha_i = clip(-gain * theta_g, -1, 1) for every link, constant option.
+
+    Attributes
+    ----------
+    gain : float
+        Steering gain [1/rad] on the heading error theta_g (obs[2]).
+    option : int
+        Index of the K_f option to use.
+
+    Notes
+    -----
+    theta_g > 0 means the goal is on the robot's left; a negative bias
+    (u_f > u_e) curves the links with the right chamber, which turns the robot
+    left (checked by ``test_biased_tonic_turns``).
+    """
+
+    gain: float = 2.0
+    option: int = 2
+
+    def __call__(self, c1_obs: np.ndarray) -> tuple[np.ndarray, int, float]:
+        """``(action (4,) in [-1, 1], option index, termination probability)`` for C1's obs."""
+        a = float(np.clip(-self.gain * c1_obs[2], -1.0, 1.0))
+        return np.full(4, a), self.option, 0.0

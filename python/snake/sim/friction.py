@@ -1,0 +1,106 @@
+"""Anisotropic ground friction of the elastic one-direction wheels.
+
+PyBullet's ``anisotropicFriction`` scales friction symmetrically along the body
+axes, so it cannot block one direction only. The ground contact of the robot is
+therefore frictionless in PyBullet (the plane has ``lateralFriction = 0``) and
+this module applies the friction of every rigid body B_i as an explicit force
+at its COM, computed in the body's heading frame from the body velocity:
+
+* forward (v_t > 0): the wheels roll, coefficient ``wheel_mu`` (0.05..0.10);
+* backward (v_t < 0): the one-way wheels lock and slide, ``backward_mu``
+  (default: the ground coefficient);
+* lateral: the wheels slide sideways, ``ground_mu`` (0.1..1.5).
+
+Each component is Coulomb friction ``-mu N sign(v)`` with the normal load
+``N = m_support g``, capped by the force that would stop the body within one
+physics step, ``stick_gain * m_support |v| / dt``. The cap is the explicit
+(stable) stand-in for static friction: a force larger than that would reverse
+the velocity in one step and make the integration chatter.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class FrictionParams:
+    """Friction coefficients [-] and the stick regularisation.
+
+    Attributes
+    ----------
+    ground_mu : float
+        Lateral sliding coefficient (Table II: 0.1..1.5).
+    wheel_mu : float
+        Forward rolling coefficient (Table II: 0.05..0.10).
+    backward_mu : float or None
+        Coefficient of the locked wheels sliding backwards; None = ``ground_mu``.
+    stick_gain : float
+        Fraction of the body's velocity the friction may remove per physics step.
+    """
+
+    ground_mu: float = 0.8
+    wheel_mu: float = 0.075
+    backward_mu: float | None = None
+    stick_gain: float = 0.8
+
+    def __post_init__(self) -> None:
+        for name in ("ground_mu", "wheel_mu"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v}")
+        if self.backward_mu is not None and not (np.isfinite(self.backward_mu)
+                                                 and self.backward_mu >= 0):
+            raise ValueError(f"backward_mu must be finite and >= 0, got {self.backward_mu}")
+        if not 0 < self.stick_gain <= 1:
+            raise ValueError(f"stick_gain must be in (0, 1], got {self.stick_gain}")
+
+    @property
+    def effective_backward_mu(self) -> float:
+        """Backward coefficient actually used [-]."""
+        return self.ground_mu if self.backward_mu is None else self.backward_mu
+
+
+class WheelFriction:
+    """Per-body anisotropic friction forces.
+
+    Parameters
+    ----------
+    params : FrictionParams
+    support_masses : ndarray, shape (5,)
+        Mass carried by each body's wheels [kg].
+    gravity_z : float
+        Magnitude of the gravity component normal to the ground [m/s^2].
+    dt : float
+        Physics step [s].
+    """
+
+    def __init__(self, params: FrictionParams, support_masses: np.ndarray, gravity_z: float,
+                 dt: float):
+        self.params = params
+        m = np.asarray(support_masses, dtype=float)
+        self._normal = m * gravity_z  # N, (5,)
+        self._stick = params.stick_gain * m / dt  # N s/m, (5,)
+
+    def forces(self, vel: np.ndarray, fwd: np.ndarray) -> np.ndarray:
+        """Friction forces [N], shape (5, 2), for body velocities and headings.
+
+        Parameters
+        ----------
+        vel : ndarray, shape (5, 2)
+            COM velocities [m/s].
+        fwd : ndarray, shape (5, 2)
+            Unit heading axes.
+        """
+        pr = self.params
+        vt = np.einsum("ij,ij->i", vel, fwd)
+        vn = fwd[:, 0] * vel[:, 1] - fwd[:, 1] * vel[:, 0]  # along left = (-fy, fx)
+        mu_t = np.where(vt > 0, pr.wheel_mu, pr.effective_backward_mu)
+        ft = -np.sign(vt) * np.minimum(mu_t * self._normal, self._stick * np.abs(vt))
+        fn = -np.sign(vn) * np.minimum(pr.ground_mu * self._normal, self._stick * np.abs(vn))
+        out = np.empty_like(vel)
+        out[:, 0] = ft * fwd[:, 0] - fn * fwd[:, 1]
+        out[:, 1] = ft * fwd[:, 1] + fn * fwd[:, 0]
+        return out

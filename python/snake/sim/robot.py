@@ -1,0 +1,343 @@
+"""Rigid-body model of the 4-link pneumatic soft snake robot in PyBullet.
+
+The robot is one PyBullet multibody moving in the ground plane: a static
+anchor, an x and a y slider and the head's yaw joint carry the head B1, followed
+by the chain L1, B2, L2, B3, L3, B4, L4, B5 towards the tail. Each soft link
+L_i is a chain of ``n_segments`` box sub-segments joined by ``n_segments + 1``
+revolute joints about the vertical axis (first joint at the rear face of
+B_i, last at the front face of B_{i+1}). Passive stiffness, damping and the
+pneumatic bending moment act on these joints as joint torques (see
+:meth:`SnakeRobot.apply_link_moments`).
+
+Sign convention (shared with the CPG core and the tactile sensors): left and
+right are taken along the heading of the robot. A positive joint angle rotates
+the tail-side body counter-clockwise (about +z) relative to the head-side one,
+which is what inflating the LEFT chamber does: the left side of the link
+elongates, the link curves with its centre of curvature on the right, so the
+head turns to the RIGHT of the following body. Hence psi > 0 (z > 0, extensor)
+inflates the left chamber and bends the link towards the right; the link
+curvature ``kappa_i = sum(sub-joint angles) / link_length`` [rad/m] is positive
+then.
+
+All constants are documented in ``docs/sim.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+#: Number of rigid bodies (B1 head .. B5 tail) and soft links (L1 .. L4).
+N_BODIES = 5
+N_LINKS = 4
+#: Mass of each of the two planar slider links [kg] (0.14 % of the robot; not zero,
+#: as Featherstone's algorithm needs positive link masses).
+SLIDER_MASS = 1.0e-3
+
+
+@dataclass
+class RobotParams:
+    """Geometry, masses and passive joint properties of the robot.
+
+    Lengths in m, masses in kg, stiffness in N m/rad, damping in N m s/rad.
+    The default total length is 0.53 m (head 0.07 + 3 x 0.05 + tail 0.06 +
+    4 soft links of 0.0625) and the total mass 0.70 kg, as the real robot.
+    """
+
+    head_length: float = 0.07
+    body_length: float = 0.05
+    tail_length: float = 0.06
+    link_length: float = 0.0625
+    body_width: float = 0.05
+    body_height: float = 0.04
+    link_width: float = 0.04
+    link_height: float = 0.03
+    head_mass: float = 0.100
+    body_mass: float = 0.055
+    tail_mass: float = 0.075
+    link_mass: float = 0.090
+    n_segments: int = 3
+    joint_stiffness: float = 0.5
+    joint_damping: float = 3.0e-4
+    #: Friction coefficient of the acrylic scales against obstacles (paper: ~0.3).
+    scale_friction: float = 0.3
+
+    def __post_init__(self) -> None:
+        if self.n_segments < 3:
+            raise ValueError(f"n_segments must be >= 3, got {self.n_segments}")
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name != "n_segments" and not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{f.name} must be finite and > 0, got {v}")
+        if self.link_height >= self.body_height:
+            raise ValueError("soft links must be lower than the rigid bodies (no ground contact)")
+
+    @property
+    def body_lengths(self) -> np.ndarray:
+        """Lengths of B1..B5 [m], shape (5,)."""
+        return np.array(
+            [self.head_length, self.body_length, self.body_length, self.body_length,
+             self.tail_length]
+        )
+
+    @property
+    def body_masses(self) -> np.ndarray:
+        """Masses of B1..B5 [kg], shape (5,)."""
+        return np.array(
+            [self.head_mass, self.body_mass, self.body_mass, self.body_mass, self.tail_mass]
+        )
+
+    @property
+    def total_length(self) -> float:
+        """Head-to-tail length of the straight robot [m]."""
+        return float(self.body_lengths.sum() + N_LINKS * self.link_length)
+
+    @property
+    def total_mass(self) -> float:
+        """Total mass [kg]."""
+        return float(self.body_masses.sum() + N_LINKS * self.link_mass)
+
+    @property
+    def support_masses(self) -> np.ndarray:
+        """Mass carried by each rigid body's wheels [kg], shape (5,).
+
+        The soft links do not touch the ground; half of each link's weight is
+        carried by each neighbouring rigid body.
+        """
+        m = self.body_masses.copy()
+        m[:-1] += 0.5 * self.link_mass
+        m[1:] += 0.5 * self.link_mass
+        return m
+
+
+@dataclass
+class RobotState:
+    """Planar state of the rigid bodies, read once per physics step.
+
+    Attributes
+    ----------
+    pos : ndarray, shape (5, 2)
+        COM positions of B1..B5 [m].
+    vel : ndarray, shape (5, 2)
+        COM velocities [m/s].
+    fwd : ndarray, shape (5, 2)
+        Unit heading (body x) axes in the ground plane.
+    """
+
+    pos: np.ndarray = field(default_factory=lambda: np.zeros((N_BODIES, 2)))
+    vel: np.ndarray = field(default_factory=lambda: np.zeros((N_BODIES, 2)))
+    fwd: np.ndarray = field(default_factory=lambda: np.tile([1.0, 0.0], (N_BODIES, 1)))
+
+    @property
+    def left(self) -> np.ndarray:
+        """Unit left axes (fwd rotated by +90 deg), shape (5, 2)."""
+        return np.stack([-self.fwd[:, 1], self.fwd[:, 0]], axis=1)
+
+
+def _yaw_quat(yaw: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, float(np.sin(yaw / 2)), float(np.cos(yaw / 2)))
+
+
+class SnakeRobot:
+    """The snake multibody inside one PyBullet client.
+
+    Parameters
+    ----------
+    client : pybullet_utils.bullet_client.BulletClient
+        The physics client that owns the robot.
+    params : RobotParams
+        Geometry and masses (possibly domain-randomized).
+    head_xy : array_like, shape (2,)
+        Initial head COM position [m].
+    heading : float
+        Initial heading of the straight robot [rad] (0 = +x).
+    """
+
+    def __init__(self, client, params: RobotParams, head_xy=(0.0, 0.0), heading: float = 0.0):
+        self.p = client
+        self.params = params
+        pr = params
+        pb = client
+        z0 = 0.5 * pr.body_height
+        bl = pr.body_lengths
+        seg_len = pr.link_length / pr.n_segments
+        colors = {"head": [0.85, 0.25, 0.2, 1], "body": [0.2, 0.4, 0.8, 1],
+                  "link": [0.95, 0.95, 0.95, 1]}
+
+        def box(length, width, height, offset_x, rgba):
+            half = [length / 2, width / 2, height / 2]
+            col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half,
+                                          collisionFramePosition=[offset_x, 0, 0])
+            vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=rgba,
+                                       visualFramePosition=[offset_x, 0, 0])
+            return col, vis
+
+        # Planar mechanism: a static anchor, two massless-like sliders (x, y) and the head's
+        # yaw joint, then the chain. Motion is exactly planar, so no ground contact and no
+        # gravity are needed in PyBullet (the wheels' friction and normal load are analytic).
+        masses, cols, viss, poss, parents, inertial, types, axes = [], [], [], [], [], [], [], []
+
+        def add(mass, col, vis, pos, inert, jtype, axis):
+            masses.append(float(mass))
+            cols.append(col)
+            viss.append(vis)
+            poss.append(pos)
+            inertial.append(inert)
+            parents.append(len(masses) - 1)  # createMultiBody parents are 1-based (0 = base)
+            types.append(jtype)
+            axes.append(axis)
+            return len(masses) - 1
+
+        add(SLIDER_MASS, -1, -1, [0, 0, 0], [0, 0, 0], pb.JOINT_PRISMATIC, [1, 0, 0])
+        add(SLIDER_MASS, -1, -1, [0, 0, 0], [0, 0, 0], pb.JOINT_PRISMATIC, [0, 1, 0])
+        c, v = box(bl[0], pr.body_width, pr.body_height, 0.0, colors["head"])
+        head = add(pr.head_mass, c, v, [0, 0, 0], [0, 0, 0], pb.JOINT_REVOLUTE, [0, 0, 1])
+        self.planar_joints = [0, 1, head]
+        self.body_links: list[int] = [head]  # PyBullet link index of B1..B5
+        self.joint_ids: list[int] = []  # all soft-link sub-joints, head to tail
+        # offset from the parent link frame to the next joint [m]
+        next_joint_x = -bl[0] / 2
+        for i in range(N_LINKS):
+            for _ in range(pr.n_segments):
+                c, v = box(seg_len, pr.link_width, pr.link_height, -seg_len / 2, colors["link"])
+                j = add(pr.link_mass / pr.n_segments, c, v, [next_joint_x, 0, 0],
+                        [-seg_len / 2, 0, 0], pb.JOINT_REVOLUTE, [0, 0, 1])
+                self.joint_ids.append(j)
+                next_joint_x = -seg_len
+            c, v = box(bl[i + 1], pr.body_width, pr.body_height, -bl[i + 1] / 2, colors["body"])
+            j = add(pr.body_masses[i + 1], c, v, [next_joint_x, 0, 0], [-bl[i + 1] / 2, 0, 0],
+                    pb.JOINT_REVOLUTE, [0, 0, 1])
+            self.joint_ids.append(j)
+            self.body_links.append(j)
+            next_joint_x = -bl[i + 1]
+        n = len(masses)
+        self.body_id = pb.createMultiBody(
+            baseMass=0.0,
+            baseCollisionShapeIndex=-1,
+            baseVisualShapeIndex=-1,
+            basePosition=[0.0, 0.0, z0],
+            baseOrientation=[0, 0, 0, 1],
+            linkMasses=masses,
+            linkCollisionShapeIndices=cols,
+            linkVisualShapeIndices=viss,
+            linkPositions=poss,
+            linkOrientations=[[0, 0, 0, 1]] * n,
+            linkInertialFramePositions=inertial,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * n,
+            linkParentIndices=parents,
+            linkJointTypes=types,
+            linkJointAxis=axes,
+            useMaximalCoordinates=False,
+        )
+        all_joints = list(range(n))
+        pb.setJointMotorControlArray(self.body_id, all_joints, pb.VELOCITY_CONTROL,
+                                     forces=[0.0] * n)
+        pb.resetJointState(self.body_id, 0, float(head_xy[0]))
+        pb.resetJointState(self.body_id, 1, float(head_xy[1]))
+        pb.resetJointState(self.body_id, head, float(heading))
+        self.n_joints = len(self.joint_ids)
+        self.joints_per_link = pr.n_segments + 1
+        for link in range(2, n):
+            pb.changeDynamics(self.body_id, link, lateralFriction=pr.scale_friction,
+                              rollingFriction=0.0, spinningFriction=0.0,
+                              linearDamping=0.0, angularDamping=0.0, jointDamping=0.0)
+        # direct pybullet functions bound to this client: BulletClient's __getattr__
+        # costs more than the calls themselves in the per-physics-step loop
+        cid = pb._client
+        import pybullet
+
+        self._get_link_states = functools.partial(pybullet.getLinkStates, physicsClientId=cid)
+        self._get_joint_states = functools.partial(pybullet.getJointStates, physicsClientId=cid)
+        self._set_joint_motors = functools.partial(pybullet.setJointMotorControlArray,
+                                                   physicsClientId=cid)
+        self._apply_force = functools.partial(pybullet.applyExternalForce, physicsClientId=cid)
+        self._torque_mode = pybullet.TORQUE_CONTROL
+        self._world_frame = pybullet.WORLD_FRAME
+        self.state = RobotState()
+        self._q = np.zeros(self.n_joints)
+        self._qd = np.zeros(self.n_joints)
+        self.read_state()
+
+    # ------------------------------------------------------------------ state
+    def read_state(self) -> RobotState:
+        """Read positions, velocities and headings of B1..B5 into :attr:`state`."""
+        st = self.state
+        quats = []
+        for k, ls in enumerate(self._get_link_states(self.body_id, self.body_links,
+                                                     computeLinkVelocity=1)):
+            st.pos[k] = ls[0][:2]
+            st.vel[k] = ls[6][:2]
+            quats.append(ls[1])
+        q = np.asarray(quats)
+        x, y, zq, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+        fx = 1.0 - 2.0 * (y * y + zq * zq)
+        fy = 2.0 * (x * y + zq * w)
+        norm = np.hypot(fx, fy)
+        st.fwd[:, 0] = fx / norm
+        st.fwd[:, 1] = fy / norm
+        return st
+
+    def read_joints(self) -> tuple[np.ndarray, np.ndarray]:
+        """Sub-joint angles [rad] and rates [rad/s], each shape (n_joints,)."""
+        js = self._get_joint_states(self.body_id, self.joint_ids)
+        for k, s in enumerate(js):
+            self._q[k] = s[0]
+            self._qd[k] = s[1]
+        return self._q, self._qd
+
+    def link_angles(self) -> np.ndarray:
+        """Total bending angle of L1..L4 [rad], shape (4,), from the last :meth:`read_joints`."""
+        return self._q.reshape(N_LINKS, self.joints_per_link).sum(axis=1)
+
+    def curvatures(self) -> np.ndarray:
+        """Mean curvature of L1..L4 [rad/m], shape (4,); > 0 when bent by the left chamber."""
+        return self.link_angles() / self.params.link_length
+
+    def com(self) -> tuple[np.ndarray, np.ndarray]:
+        """Mass-weighted planar COM position [m] and velocity [m/s] of the rigid bodies."""
+        m = self.params.support_masses
+        w = m / m.sum()
+        return w @ self.state.pos, w @ self.state.vel
+
+    # --------------------------------------------------------------- actuation
+    def apply_link_moments(self, moments: np.ndarray) -> None:
+        """Apply pneumatic bending moments plus passive stiffness and damping.
+
+        Parameters
+        ----------
+        moments : ndarray, shape (4,)
+            Bending moment of each link [N m]; > 0 bends towards the right
+            (left chamber). A uniform moment acts on every sub-joint of the
+            link, as a pressure moment applied at the two ends of a chamber.
+        """
+        q, qd = self.read_joints()
+        pr = self.params
+        tau = np.repeat(moments, self.joints_per_link) - pr.joint_stiffness * q \
+            - pr.joint_damping * qd
+        self._set_joint_motors(self.body_id, self.joint_ids, self._torque_mode,
+                               forces=tau.tolist())
+
+    def apply_body_forces(self, forces: np.ndarray, points: np.ndarray | None = None) -> None:
+        """Apply horizontal world-frame forces on B1..B5 for the next physics step.
+
+        Parameters
+        ----------
+        forces : ndarray, shape (5, 2)
+            Forces [N].
+        points : ndarray, shape (5, 2), optional
+            World application points [m]; default the body COMs.
+        """
+        z = 0.5 * self.params.body_height
+        pts = self.state.pos if points is None else points
+        for k, link in enumerate(self.body_links):
+            f = forces[k]
+            if f[0] == 0.0 and f[1] == 0.0:
+                continue
+            self._apply_force(self.body_id, link, [f[0], f[1], 0.0],
+                              [pts[k, 0], pts[k, 1], z], self._world_frame)

@@ -1,0 +1,243 @@
+"""Obstacle worlds: cylinder pegs, the random training maze, the escape pocket and waypoints.
+
+Obstacles are the paper's tin cans: fixed cylinders of 100 mm diameter and
+80 mm height. Obstacle spacings given by the paper (maze 120..180 mm, escape
+85..150 mm) are read as edge-to-edge clearances between neighbouring cans:
+centre spacings of 120 mm between 100 mm cans would leave 20 mm gaps, too narrow
+for the 50 mm wide robot that the paper shows passing between them.
+All positions are planar (x, y) in m, angles in rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+OBSTACLE_DIAMETER = 0.100
+OBSTACLE_HEIGHT = 0.080
+
+
+@dataclass
+class MazeSpec:
+    """The 6 x 5 random maze of the training task (paper Sec. "Simulated Training").
+
+    Attributes
+    ----------
+    cols, rows : int
+        Obstacles along / across the start-goal axis (6 x 5).
+    gap : tuple of float
+        Range of the edge-to-edge clearance between neighbours [m].
+    noise_clip : float
+        Clip of the N(0, 1) noise added to every coordinate [m] (|w| < 0.01).
+    goal_distance : float
+        Start-to-goal distance [m] (1.5).
+    heading_deviation : tuple of float
+        Range of the initial heading deviation from the goal direction [rad].
+    goal_clearance : float
+        Minimum clearance of any can from the goal [m].
+    """
+
+    cols: int = 6
+    rows: int = 5
+    gap: tuple[float, float] = (0.120, 0.180)
+    noise_clip: float = 0.01
+    goal_distance: float = 1.5
+    heading_deviation: tuple[float, float] = (0.0, np.deg2rad(60.0))
+    goal_clearance: float = 0.08
+
+
+def clipped_noise(rng: np.random.Generator, shape, clip: float) -> np.ndarray:
+    """Standard normal samples w ~ N(0, 1) clipped to (-clip, clip), as the paper's maze noise."""
+    return np.clip(rng.standard_normal(shape), -clip, clip)
+
+
+def maze_layout(rng: np.random.Generator, start: np.ndarray, goal: np.ndarray,
+                spec: MazeSpec | None = None) -> np.ndarray:
+    """Cylinder centres of a random maze between ``start`` and ``goal``.
+
+    The grid is aligned with the start-goal axis and centred on its midpoint;
+    the spacings between neighbouring columns and rows are drawn independently
+    (clearance U(gap) plus the diameter), then every coordinate gets clipped
+    noise. Cans closer than ``goal_clearance`` to the goal are removed.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    start, goal : ndarray, shape (2,)
+        Head start and goal positions [m].
+    spec : MazeSpec, optional
+
+    Returns
+    -------
+    ndarray, shape (M, 2), M <= cols * rows
+    """
+    spec = spec or MazeSpec()
+    start = np.asarray(start, float)
+    goal = np.asarray(goal, float)
+    axis = goal - start
+    length = np.linalg.norm(axis)
+    ex = axis / length
+    ey = np.array([-ex[1], ex[0]])
+    dx = OBSTACLE_DIAMETER + rng.uniform(*spec.gap, size=spec.cols - 1)
+    dy = OBSTACLE_DIAMETER + rng.uniform(*spec.gap, size=spec.rows - 1)
+    xs = np.concatenate([[0.0], np.cumsum(dx)])
+    ys = np.concatenate([[0.0], np.cumsum(dy)])
+    xs += 0.5 * length - 0.5 * xs[-1]
+    ys -= 0.5 * ys[-1]
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    local = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    local += clipped_noise(rng, local.shape, spec.noise_clip)
+    centers = start + local[:, :1] * ex + local[:, 1:] * ey
+    keep = np.linalg.norm(centers - goal, axis=1) > OBSTACLE_DIAMETER / 2 + spec.goal_clearance
+    return centers[keep]
+
+
+@dataclass
+class EscapeSpec:
+    """The goal-oriented escaping task (paper Sec. "Escaping experiment").
+
+    A pocket of cans around the robot, which starts bent to its left with its
+    bodies touching cans on both sides. The pocket is closed behind and on the
+    right; its exit is on the left, opposite to the goal, which lies
+    ``goal_from_exit`` beyond the exit on the right side of the pocket.
+
+    Attributes
+    ----------
+    gap : tuple of float
+        Edge-to-edge clearance between neighbouring cans of a wall [m] (85..150 mm).
+    channel_clearance : float
+        Free width of the channel on each side of the robot's body [m].
+    bend : float
+        Initial bending angle of every link (to the left, i.e. < 0) [rad].
+    goal_from_exit : float
+        Distance from the pocket's exit to the goal [m] (540 mm).
+    """
+
+    gap: tuple[float, float] = (0.085, 0.150)
+    channel_clearance: float = 0.004
+    bend: float = -0.35
+    goal_from_exit: float = 0.540
+
+
+def escape_layout(rng: np.random.Generator, body_xy: np.ndarray, body_fwd: np.ndarray,
+                  body_width: float, spec: EscapeSpec | None = None):
+    """Cans around a bent robot pose, with the exit on the robot's left.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    body_xy : ndarray, shape (5, 2)
+        COM positions of B1..B5 in the initial (bent) pose [m].
+    body_fwd : ndarray, shape (5, 2)
+        Heading axes of B1..B5.
+    body_width : float
+        Width of the rigid bodies [m].
+    spec : EscapeSpec, optional
+
+    Returns
+    -------
+    centers : ndarray, shape (M, 2)
+        Can centres [m].
+    exit_point : ndarray, shape (2,)
+        Middle of the pocket's exit [m].
+    goal : ndarray, shape (2,)
+        Goal position [m].
+    """
+    spec = spec or EscapeSpec()
+    r = OBSTACLE_DIAMETER / 2
+    off = body_width / 2 + spec.channel_clearance + r
+    left = np.stack([-body_fwd[:, 1], body_fwd[:, 0]], axis=1)
+    centers = []
+    # right wall: along the whole body and curving across the front of the head
+    for k in range(1, 5):
+        centers.append(body_xy[k] - off * left[k])
+    # left wall: only beside the rear bodies B4, B5 (the front left is the exit)
+    for k in (3, 4):
+        centers.append(body_xy[k] + off * left[k])
+    # one can beside the head on the left, so that four bodies touch cans
+    centers.append(body_xy[0] + off * left[0] + 0.5 * r * body_fwd[0])
+    # back wall behind the tail
+    centers.append(body_xy[4] - (0.03 + r + 0.005) * body_fwd[4])
+    # front wall: cans ahead of the head, continuing the right wall, spaced by the gap
+    p = body_xy[0] - off * left[0]
+    direction = body_fwd[0]
+    for _ in range(2):
+        step = 2 * r + rng.uniform(*spec.gap)
+        p = p + step * direction
+        centers.append(p.copy())
+    centers = np.asarray(centers)
+    centers += clipped_noise(rng, centers.shape, 0.005)
+    exit_point = body_xy[0] + (off + r) * left[0]
+    # the goal is on the robot's right, opposite to the exit
+    goal = centers[-1] - (spec.goal_from_exit + r) * left[0]
+    return centers, exit_point, goal
+
+
+def waypoints(shape: str, center=(0.0, 0.0), size: float = 1.0, heading: float = 0.0) -> np.ndarray:
+    """Closed waypoint sequences of the evaluation tasks.
+
+    Parameters
+    ----------
+    shape : {"square", "triangle"}
+    center : array_like, shape (2,)
+        Centre of the figure [m].
+    size : float
+        Side length [m].
+    heading : float
+        Rotation of the figure [rad].
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        Waypoints in visiting order (the figure's corners, back to the first).
+    """
+    if shape == "square":
+        h = size / 2
+        pts = np.array([[h, -h], [h, h], [-h, h], [-h, -h], [h, -h]])
+    elif shape == "triangle":
+        rad = size / np.sqrt(3.0)
+        ang = np.deg2rad([-30.0, 90.0, 210.0, -30.0])
+        pts = rad * np.stack([np.cos(ang), np.sin(ang)], axis=1)
+    else:
+        raise ValueError(f"unknown waypoint shape {shape!r}; use 'square' or 'triangle'")
+    c, s = np.cos(heading), np.sin(heading)
+    rot = np.array([[c, -s], [s, c]])
+    return pts @ rot.T + np.asarray(center, float)
+
+
+class ObstacleField:
+    """Static cylinders in one PyBullet client plus fast neighbour queries.
+
+    Parameters
+    ----------
+    client : BulletClient
+    centers : ndarray, shape (M, 2)
+        Cylinder centres [m].
+    friction : float
+        PyBullet lateral friction of the cans (the robot's scales set the pair's value).
+    """
+
+    def __init__(self, client, centers: np.ndarray, friction: float = 1.0):
+        self.centers = np.asarray(centers, dtype=float).reshape(-1, 2)
+        self.radius = OBSTACLE_DIAMETER / 2
+        self.ids: list[int] = []
+        if len(self.centers) == 0:
+            return
+        col = client.createCollisionShape(client.GEOM_CYLINDER, radius=self.radius,
+                                          height=OBSTACLE_HEIGHT)
+        vis = client.createVisualShape(client.GEOM_CYLINDER, radius=self.radius,
+                                       length=OBSTACLE_HEIGHT, rgbaColor=[0.6, 0.6, 0.55, 1])
+        for c in self.centers:
+            bid = client.createMultiBody(0.0, col, vis,
+                                         [float(c[0]), float(c[1]), OBSTACLE_HEIGHT / 2])
+            client.changeDynamics(bid, -1, lateralFriction=friction)
+            self.ids.append(bid)
+
+    def near(self, points: np.ndarray, reach: float) -> np.ndarray:
+        """Centres of cylinders whose axis is within ``reach`` [m] of any of ``points`` (P, 2)."""
+        if len(self.centers) == 0:
+            return self.centers
+        d = self.centers[:, None, :] - points[None, :, :]
+        close = (np.einsum("mpk,mpk->mp", d, d) < reach * reach).any(axis=1)
+        return self.centers[close]

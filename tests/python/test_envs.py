@@ -1,0 +1,173 @@
+"""The snake Gymnasium environments: API compliance, determinism, task rules, rendering."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pybullet")
+gymnasium = pytest.importorskip("gymnasium")
+
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+
+import snake.envs  # noqa: E402,F401  (registers the ids)
+from snake.envs.reward import RewardConfig, goal_reward, total_reward  # noqa: E402
+from snake.sim import DomainRandomization, maze_layout, waypoints  # noqa: E402
+from snake.sim.world import OBSTACLE_DIAMETER, MazeSpec  # noqa: E402
+
+CASES = [
+    ("snake/GoalTracking-v0", {}),
+    ("snake/ContactMaze-v0", {"feedback_owner": "regulator", "feedback": "af"}),
+    ("snake/ContactMaze-v0", {"feedback_owner": "regulator", "feedback": "mpf"}),
+    ("snake/ContactMaze-v0", {"feedback_owner": "local", "feedback": "af"}),
+    ("snake/ContactMaze-v0", {"feedback_owner": "none", "feedback": "none"}),
+]
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), CASES)
+def test_check_env(env_id, kwargs):
+    env = gymnasium.make(env_id, **kwargs)
+    try:
+        check_env(env.unwrapped)
+    finally:
+        env.close()
+
+
+def _rollout(env_id, kwargs, seed, n=60):
+    env = gymnasium.make(env_id, **kwargs)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(n)]
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    rewards = []
+    for a in actions:
+        obs, r, *_ = env.step(a)
+        out.append(obs)
+        rewards.append(r)
+    env.close()
+    return np.array(out), np.array(rewards)
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), [CASES[0], CASES[3]])
+def test_same_seed_same_trajectory(env_id, kwargs):
+    runs = [_rollout(env_id, kwargs, seed=7) for _ in range(3)]
+    for obs, rew in runs[1:]:
+        np.testing.assert_array_equal(obs, runs[0][0])
+        np.testing.assert_array_equal(rew, runs[0][1])
+    other, _ = _rollout(env_id, kwargs, seed=8)
+    assert not np.array_equal(other, runs[0][0])
+
+
+def test_several_envs_coexist():
+    a = gymnasium.make("snake/GoalTracking-v0")
+    b = gymnasium.make("snake/GoalTracking-v0")
+    oa, _ = a.reset(seed=3)
+    ob, _ = b.reset(seed=3)
+    act = {"tonic": np.zeros(4, np.float32), "option": 2}
+    for _ in range(20):
+        oa, *_ = a.step(act)
+        ob, *_ = b.step(act)
+    np.testing.assert_array_equal(oa, ob)
+    a.close()
+    b.close()
+
+
+def test_maze_observation_sees_contacts():
+    env = gymnasium.make("snake/ContactMaze-v0", feedback_owner="local")
+    env.reset(seed=0)
+    act = {"tonic": np.zeros(4, np.float32), "option": 2,
+           "termination": np.zeros(1, np.float32)}
+    seen = 0.0
+    for _ in range(600):
+        obs, *_ = env.step(act)
+        seen = max(seen, float(np.abs(obs[14:19]).max()))
+    env.close()
+    assert obs.shape == (19,)
+    assert seen > 0.1  # 12 s straight into a 6 x 5 maze: the sensors must fire
+
+
+def test_jam_failure_resamples_goal():
+    """A saturated bias stops the oscillation: no motion -> 'jammed' after 900 ms."""
+    env = gymnasium.make("snake/GoalTracking-v0", randomization=None)
+    env.reset(seed=1)
+    goal0 = env.unwrapped.goal.copy()
+    act = {"tonic": np.ones(4, np.float32), "option": 2}
+    failures = []
+    for k in range(80):
+        *_, info = env.step(act)
+        if info["failure"]:
+            failures.append((k, info["failure"]))
+    env.close()
+    assert failures, "the robot never counted as jammed"
+    k, reason = failures[0]
+    assert reason == "jammed"
+    assert 44 <= k <= 79  # the 45-step (900 ms) window must be full first
+    assert not np.array_equal(info["goal"], goal0)
+
+
+def test_reward_terms():
+    cfg = RewardConfig(radii=(0.5, 0.2, 0.1), level=2, w_goal=2.0, w_att=3.0, k_att=0.5)
+    # inside all three circles, heading error 60 deg: cos = 0.5
+    assert goal_reward(np.pi / 3, 0.05, cfg) == pytest.approx(0.5 * (2 + 5 + 10))
+    assert goal_reward(0.0, 0.15, cfg) == 0.0  # not yet inside the task's circle
+    r, r_goal, r_att = total_reward(0.0, 1.0, np.array([0.1, 0.0]), np.array([0.0, 0.0]),
+                                    np.array([1.0, 0.0]), cfg)
+    assert r_att == pytest.approx(0.1 * 0.5 * 1.0)  # v . (-k (p - g))
+    assert r == pytest.approx(3.0 * r_att) and r_goal == 0.0
+
+
+def test_maze_geometry():
+    rng = np.random.default_rng(0)
+    start, goal = np.zeros(2), np.array([1.5, 0.0])
+    spec = MazeSpec()
+    c = maze_layout(rng, start, goal, spec)
+    assert 28 <= len(c) <= 30
+    xs = np.unique(np.round(c[:, 0], 1))
+    assert len(xs) >= 5
+    # neighbour clearances: U(120, 180) mm plus noise of at most 2 x 10 mm
+    grid = maze_layout(np.random.default_rng(0), start, goal,
+                       MazeSpec(goal_clearance=-1.0)).reshape(6, 5, 2)
+    gaps_x = np.linalg.norm(np.diff(grid, axis=0), axis=2) - OBSTACLE_DIAMETER
+    gaps_y = np.linalg.norm(np.diff(grid, axis=1), axis=2) - OBSTACLE_DIAMETER
+    for g in (gaps_x, gaps_y):
+        assert g.min() > 0.120 - 0.02 - 1e-9 and g.max() < 0.180 + 0.02 + 1e-3
+
+
+def test_domain_randomization_ranges():
+    dr = DomainRandomization()
+    rng = np.random.default_rng(5)
+    samples = [dr.sample(rng) for _ in range(200)]
+    ground = np.array([s.friction.ground_mu for s in samples])
+    assert ground.min() >= 0.1 and ground.max() <= 1.5 and np.ptp(ground) > 1.0
+    assert all(0.05 <= s.friction.wheel_mu <= 0.10 for s in samples)
+    assert all(0.075 <= s.robot.head_mass <= 0.125 for s in samples)
+    assert all(5.0 <= s.pneumatics.max_pressure <= 12.0 for s in samples)
+    assert all(abs(s.gravity_angle) <= 0.001 for s in samples)
+    again = [dr.sample(np.random.default_rng(5)) for _ in range(1)]
+    assert again[0] == samples[0]
+
+
+def test_waypoints():
+    sq = waypoints("square", size=1.0)
+    assert sq.shape == (5, 2) and np.allclose(sq[0], sq[-1])
+    assert np.allclose(np.linalg.norm(np.diff(sq, axis=0), axis=1), 1.0)
+    tri = waypoints("triangle", size=0.8)
+    assert np.allclose(np.linalg.norm(np.diff(tri, axis=0), axis=1), 0.8)
+    with pytest.raises(ValueError):
+        waypoints("circle")
+
+
+def test_rgb_render_and_gif(tmp_path):
+    from snake.envs.rendering import save_animation
+
+    env = gymnasium.make("snake/ContactMaze-v0", render_mode="rgb_array", render_size=(96, 72))
+    env.reset(seed=2)
+    frames = [env.render()]
+    for _ in range(3):
+        env.step(env.action_space.sample())
+        frames.append(env.render())
+    env.close()
+    assert frames[0].shape == (72, 96, 3) and frames[0].dtype == np.uint8
+    assert frames[0].std() > 5  # not a blank image: ground, cans and robot differ in colour
+    path = save_animation(frames, tmp_path / "maze.gif", fps=10)
+    assert path.stat().st_size > 500

@@ -1,0 +1,137 @@
+"""Physical behaviour of the PyBullet snake model, with measured numbers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pybullet")
+
+import snake
+from snake.sim import PhysicsParams, RobotParams, SnakeSimulator
+
+DT = 0.02
+A_PSI = snake.MatsuokaParams().a_psi
+
+
+def _sim(obstacles=None) -> SnakeSimulator:
+    sim = SnakeSimulator()
+    sim.reset(PhysicsParams(), np.zeros((0, 2)) if obstacles is None else obstacles, (0, 0), 0.0)
+    return sim
+
+
+def _network(coupling: str = "head_leading") -> snake.MatsuokaNetwork:
+    w = np.asarray(snake.default_coupling(4))
+    if coupling == "head_leading":
+        w = np.ascontiguousarray(w.T)
+    return snake.MatsuokaNetwork(n_links=4, params=snake.MatsuokaParams(c=0.5), feedback="af",
+                                 coupling=w)
+
+
+def _heading(sim) -> float:
+    v = sim.robot.state.pos[0] - sim.robot.com()[0]
+    return float(np.arctan2(v[1], v[0]))
+
+
+@pytest.mark.parametrize(("direction", "label"), [((1, 0), "forward"), ((-1, 0), "backward"),
+                                                   ((0, 1), "sideways")])
+def test_wheels_push(direction, label):
+    """0.3 N on each body for 0.5 s: rolling forward, blocked backward and sideways."""
+    sim = _sim()
+    x0 = sim.robot.com()[0].copy()
+    push = np.tile(0.3 * np.asarray(direction, float), (5, 1))
+    for _ in range(25):
+        sim.step(np.zeros(4), push)
+    d = sim.robot.com()[0] - x0
+    pr = sim.physics
+    m = pr.robot.total_mass
+    weight = pr.robot.support_masses.sum() * pr.gravity
+    if label == "forward":
+        # constant acceleration (F - mu_w N) / M; 5 % covers the 0.14 % slider mass
+        # and the zero-order hold of the friction over one physics step
+        expected = 0.5 * (1.5 - pr.friction.wheel_mu * weight) / m * 0.5**2
+        assert d[0] == pytest.approx(expected, rel=0.05)
+        assert abs(d[1]) < 1e-6
+    else:
+        # 1.5 N < mu_g N = 5.4 N: only the stick regularisation's creep (measured 3.3 mm)
+        assert np.hypot(*d) < 0.01
+        assert np.dot(d, direction) > -1e-9  # it never moves against the push
+
+
+def _open_loop(coupling: str, alpha: float, seconds: float):
+    sim = _sim()
+    net = _network(coupling)
+    u_e = np.full(4, 2.0 / (1.0 + np.exp(-alpha)))
+    u_f = 2.0 - u_e
+    zero = np.zeros(4)
+    x0 = sim.robot.com()[0].copy()
+    headings = []
+    for _ in range(round(seconds / DT)):
+        z = net.step(DT, u_e, u_f, zero, zero, 1.0)
+        sim.step(A_PSI * z)
+        headings.append(_heading(sim))
+    return sim, sim.robot.com()[0] - x0, np.unwrap(headings)
+
+
+def test_open_loop_cpg_moves_forward():
+    """Constant tonic input u_e = u_f = 1 (u_max = 2, alpha = 0), c = 0.5, K_f = 1.
+
+    Measured: 0.98 m in 20 s from rest, i.e. 0.049 m/s = 0.092 body lengths/s
+    averaged over the start-up (0.080 m/s in steady state, see docs/sim.md).
+    """
+    sim, d, _ = _open_loop("head_leading", 0.0, 20.0)
+    speed = d[0] / 20.0
+    body_lengths = speed / sim.physics.robot.total_length
+    # 0.03 m/s is well below the measured 0.049 m/s and far above the core
+    # coupling's 0.001 m/s (test below); the robot keeps its heading within 15 deg
+    assert speed > 0.03, f"{speed:.4f} m/s = {body_lengths:.3f} BL/s"
+    assert abs(np.arctan2(d[1], d[0])) < np.deg2rad(15)
+
+
+def test_core_coupling_wave_runs_backwards():
+    """With ``default_coupling`` the wave travels tail->head: the one-way wheels block it."""
+    _, d, _ = _open_loop("core", 0.0, 12.0)
+    assert np.hypot(*d) / 12.0 < 0.015  # measured 0.001 m/s steady, about 0.008 m/s start-up
+
+
+@pytest.mark.parametrize("alpha", [0.4, -0.4])
+def test_biased_tonic_turns(alpha):
+    """alpha > 0 (u_e > u_f): links bent by the left chamber, curving to the right -> the
+    robot turns right (heading decreases); alpha < 0 turns left. Measured +-0.6 rad in 20 s
+    versus 0.11 rad drift without bias."""
+    _, _, h = _open_loop("head_leading", alpha, 20.0)
+    turn = h[-1] - h[0]
+    assert np.sign(turn) == -np.sign(alpha)
+    assert abs(turn) > 0.3
+
+
+def _case_i(side: int):
+    robot = RobotParams()
+    cylinder = np.array([[0.0, side * (robot.body_width / 2 + 0.006 + 0.05)]])
+    sim = _sim(cylinder if side else None)
+    net = _network()
+    z1, n_max = [], np.zeros(5)
+    for _ in range(50):
+        left = snake.normalize_force(sim.tactile.left, 4.0)
+        right = snake.normalize_force(sim.tactile.right, 4.0)
+        n = np.asarray(snake.contact_vector(left, right))
+        n_max = np.where(np.abs(n) > np.abs(n_max), n, n_max)
+        p_e, p_f = snake.local_reflex(n)
+        z = net.step(DT, np.ones(4), np.ones(4), p_e, p_f, 1.0)
+        z1.append(z[0])
+        sim.step(A_PSI * z)
+    return float(np.mean(z1)), float(sim.robot.link_angles()[0]), n_max
+
+
+def test_case_i_head_bends_away_from_contact():
+    """A can touching the head's left sensors: AF-local drives L1's left chamber and the head
+    turns right, away from the can (paper Case I); mirrored for the right side.
+    Measured after 1 s: L1 angle +0.80 rad (left contact), +0.24 (none), -0.66 (right)."""
+    z_l, ang_l, n_l = _case_i(+1)
+    z_0, ang_0, _ = _case_i(0)
+    z_r, ang_r, n_r = _case_i(-1)
+    assert n_l[0] > 0.1 and n_r[0] < -0.1  # the head's sensors did feel the can
+    assert z_l > z_0 > z_r
+    # 0.3 rad margins: half the measured separation from the no-contact run
+    assert ang_l > ang_0 + 0.3
+    assert ang_r < ang_0 - 0.3
