@@ -14,6 +14,7 @@ project(snake VERSION ${SNAKE_VERSION} LANGUAGES C CXX)
 
 option(SNAKE_BUILD_PYTHON "Build the pybind11 module snake._core" OFF)
 option(SNAKE_BUILD_TESTS "Build the googletest suite (run with ctest)" ON)
+option(SNAKE_BUILD_FIRMWARE "Host build of the firmware logic and its tests" ON)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -87,4 +88,9 @@ if(SNAKE_BUILD_TESTS)
   )
   target_link_libraries(snake_core_tests PRIVATE snake::core GTest::gtest GTest::gtest_main)
   gtest_discover_tests(snake_core_tests DISCOVERY_TIMEOUT 60)
+endif()
+
+# ---- firmware: host build of the ESP32 logic and its tests ----
+if(SNAKE_BUILD_FIRMWARE AND SNAKE_BUILD_TESTS)
+  add_subdirectory(firmware)
 endif()

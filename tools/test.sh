@@ -8,7 +8,8 @@ PYTHON=${PYTHON:-python3}
 # System packages for the C++ tests: googletest and Eigen (Debian).
 if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
   missing=()
-  for pkg in libgtest-dev libeigen3-dev; do
+  # clang + libclang-rt-14-dev: libFuzzer for the protocol decoder (tools/fuzz.sh)
+  for pkg in libgtest-dev libeigen3-dev clang libclang-rt-14-dev; do
     dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
   done
   if [ ${#missing[@]} -gt 0 ]; then
@@ -31,3 +32,6 @@ echo "== ruff =="
 
 echo "== pytest =="
 "$PYTHON" -m pytest
+
+echo "== fuzz (protocol decoders, C libFuzzer + Python atheris) =="
+PYTHON="$PYTHON" RUNS=1000000 bash tools/fuzz.sh

@@ -1,0 +1,60 @@
+# Host build of the snake firmware logic (the ESP32 glue in esp32/ is not built
+# here: it needs ESP-IDF). Usable as a subdirectory of the top-level project
+# (SNAKE_BUILD_FIRMWARE) or standalone: `cmake -S firmware -B build/fw`
+# (what snake.hw.fwsim does when it needs the simulator and finds no build).
+if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
+  cmake_minimum_required(VERSION 3.18)
+  project(snake_firmware LANGUAGES C CXX)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  if(NOT CMAKE_BUILD_TYPE)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  endif()
+  option(SNAKE_FW_TESTS "Build the firmware googletest suite" OFF)
+  if(SNAKE_FW_TESTS)
+    enable_testing()
+  endif()
+else()
+  set(SNAKE_FW_TESTS ON)
+endif()
+
+set(_fw_warn)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  set(_fw_warn -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+endif()
+
+# Firmware logic: protocol, MLX90393 driver, sensor node, head node (all C11).
+add_library(snake_fw STATIC
+  common/protocol.c
+  sensor_node/mlx90393_driver.c
+  sensor_node/sensor_node.c
+  head_node/head_node.c
+)
+target_include_directories(snake_fw PUBLIC common hal sensor_node head_node)
+set_target_properties(snake_fw PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(snake_fw PRIVATE ${_fw_warn})
+
+# Firmware simulator: the whole robot on the host (chip models + in-memory bus).
+add_library(snake_fwsim_core STATIC sim/mlx90393_model.c sim/sim_robot.c)
+target_include_directories(snake_fwsim_core PUBLIC sim)
+target_link_libraries(snake_fwsim_core PUBLIC snake_fw)
+set_target_properties(snake_fwsim_core PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
+target_compile_options(snake_fwsim_core PRIVATE ${_fw_warn})
+
+# Shared library for snake.hw.fwsim (ctypes) and the UDP simulator executable.
+add_library(snake_fwsim SHARED sim/mlx90393_model.c sim/sim_robot.c
+  common/protocol.c sensor_node/mlx90393_driver.c sensor_node/sensor_node.c head_node/head_node.c)
+target_include_directories(snake_fwsim PRIVATE common hal sensor_node head_node sim)
+set_target_properties(snake_fwsim PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
+
+add_executable(snk_fw_sim sim/fw_sim_udp.c)
+target_link_libraries(snk_fw_sim PRIVATE snake_fwsim_core)
+set_target_properties(snk_fw_sim PROPERTIES C_STANDARD 11)
+
+# Codec throughput benchmark (tools/bench_protocol.py runs it).
+add_executable(snk_bench_protocol ${CMAKE_CURRENT_SOURCE_DIR}/../tools/bench_protocol.c)
+target_link_libraries(snk_bench_protocol PRIVATE snake_fw)
+set_target_properties(snk_bench_protocol PROPERTIES C_STANDARD 11)
+
+if(SNAKE_FW_TESTS)
+  add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../tests/firmware ${CMAKE_CURRENT_BINARY_DIR}/tests)
+endif()

@@ -1,0 +1,91 @@
+/*
+ * Head node logic (B1): its own 4 sensors, aggregation of the 12 sensor frames
+ * of all bodies, the PC uplink, valve commands -> PWM with per-link duty clamps,
+ * and the safety rules:
+ *   - watchdog: no valid VALVE_CMD (CRC ok and sequence advancing) for
+ *     `watchdog_ms` (100 ms) -> every chamber vented, WDT flag, re-sync needed;
+ *   - CAN bus-off -> safe state at once, recovery requested;
+ *   - ESTOP engage -> safe state latched until ESTOP release.
+ * Sequence rule: the first valid command after boot / a trip / a release only
+ * synchronises the counter; each later one must advance it (protocol.h).
+ *
+ * Uplink: with `forward_sensors` (UDP/WiFi to the PC) each accepted command is
+ * answered by one batch: VALVE_STATE, the head STATUS and the latest frame of
+ * each of the 12 sensors (STALE flag when not refreshed since the previous
+ * batch) plus body STATUS frames received since. On CAN (`uplink` == `bus`) the
+ * PC sees the sensor frames on the bus, so only VALVE_STATE and STATUS are sent.
+ * Without commands a batch still goes out every `idle_report_ms`.
+ */
+#ifndef SNAKE_FIRMWARE_HEAD_NODE_H
+#define SNAKE_FIRMWARE_HEAD_NODE_H
+
+#include "hal.h"
+#include "protocol.h"
+#include "sensor_node.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define SNK_WATCHDOG_MS 100
+#define SNK_IDLE_REPORT_MS 100
+
+typedef struct {
+  uint16_t duty_clamp[SNK_NUM_LINKS]; /* per-mille, |duty| is limited to this */
+  uint32_t watchdog_ms;
+  uint32_t idle_report_ms;
+  uint32_t sample_period_ms;
+  int forward_sensors;
+} snk_head_config_t;
+
+void snk_head_default_config(snk_head_config_t *cfg);
+
+typedef struct {
+  snk_head_config_t cfg;
+  const snk_clock_t *clock;
+  const snk_link_t *bus;
+  const snk_link_t *uplink;
+  const snk_pwm_t *pwm;
+  snk_link_t local_link; /* where the local sensor node's frames go */
+  snk_sensor_node_t local;
+  snk_frame_t latest[SNK_NUM_SENSORS];
+  uint8_t have[SNK_NUM_SENSORS];
+  uint8_t fresh[SNK_NUM_SENSORS];
+  snk_frame_t body_status[SNK_NUM_BODIES];
+  uint8_t body_status_fresh[SNK_NUM_BODIES];
+  int16_t applied[SNK_NUM_LINKS];
+  uint8_t safe;
+  uint8_t synced;
+  uint8_t last_seq;
+  uint8_t wdt_tripped;
+  uint8_t estop;
+  uint8_t bus_off_seen;
+  uint8_t reply_due;
+  uint8_t status_seq;
+  uint32_t last_cmd_ms;
+  uint32_t last_report_ms;
+  /* counters */
+  uint32_t cmds_accepted;
+  uint32_t seq_rejects;
+  uint32_t bad_frames;
+  uint32_t wdt_trips;
+  uint32_t bus_off_events;
+  uint32_t reports_sent;
+} snk_head_node_t;
+
+/* `uplink` may equal `bus` (CAN-only robot). Starts in the safe state. */
+void snk_head_init(snk_head_node_t *h, const snk_head_config_t *cfg, const snk_i2c_t *i2c,
+                   const snk_clock_t *clock, const snk_link_t *bus, const snk_link_t *uplink,
+                   const snk_pwm_t *pwm);
+
+/* One scheduler pass: bus state, drain links, local sampling, watchdog, reports. */
+void snk_head_poll(snk_head_node_t *h);
+
+/* Handle one frame from the bus or the uplink (exposed for tests). */
+void snk_head_handle(snk_head_node_t *h, const snk_frame_t *f);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SNAKE_FIRMWARE_HEAD_NODE_H */

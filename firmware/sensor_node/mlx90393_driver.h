@@ -1,0 +1,139 @@
+/*
+ * MLX90393 on-chip byte protocol (I2C) for the sensor nodes.
+ *
+ * References are to the Melexis MLX90393 datasheet (3901090393, rev. 005+):
+ *   §15.1 "Command List"  - command bytes (EX 0x80, SB 0x1zyxt, SM 0x3zyxt,
+ *                           RM 0x4zyxt, RR 0x50, WR 0x60, RT 0xF0, NOP 0x00)
+ *   §15.2 "Status byte"   - BURST_MODE, WOC_MODE, SM_MODE, ERROR, SED, RS, D1:D0
+ *   §16.2 "Register map"  - reg 0 GAIN_SEL/HALLCONF, reg 1 BURST_SEL/BURST_DATA_RATE,
+ *                           reg 2 OSR/DIG_FILT/RES_XYZ/OSR2
+ *   §16.2.4/table "TCONV" - conversion time vs OSR/DIG_FILT; the combinations
+ *                           (OSR, DIG_FILT) = (0,0), (0,1), (1,0) are not permitted
+ *   §16.2.5 "RES_XYZ"     - RES 0/1: signed 16-bit; RES 2: unsigned, 0x8000 = 0 field;
+ *                           RES 3: unsigned, 0x4000 = 0 field
+ * Counts -> microtesla lives in the host tactile model (cpp/include/snake/mlx90393.hpp);
+ * this driver only moves raw counts.
+ */
+#ifndef SNAKE_FIRMWARE_MLX90393_DRIVER_H
+#define SNAKE_FIRMWARE_MLX90393_DRIVER_H
+
+#include <stdint.h>
+
+#include "hal.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* command bytes (§15.1); the low nibble of SB/SM/RM selects z,y,x,t */
+#define MLX_CMD_NOP 0x00
+#define MLX_CMD_SB 0x10
+#define MLX_CMD_SWOC 0x20
+#define MLX_CMD_SM 0x30
+#define MLX_CMD_RM 0x40
+#define MLX_CMD_RR 0x50
+#define MLX_CMD_WR 0x60
+#define MLX_CMD_EX 0x80
+#define MLX_CMD_RT 0xF0
+#define MLX_AXIS_T 0x01
+#define MLX_AXIS_X 0x02
+#define MLX_AXIS_Y 0x04
+#define MLX_AXIS_Z 0x08
+#define MLX_AXES_XYZ (MLX_AXIS_X | MLX_AXIS_Y | MLX_AXIS_Z)
+
+/* status byte bits (§15.2) */
+#define MLX_ST_BURST 0x80
+#define MLX_ST_WOC 0x40
+#define MLX_ST_SM 0x20
+#define MLX_ST_ERROR 0x10
+#define MLX_ST_SED 0x08 /* single-bit memory error detected and corrected: warning only */
+#define MLX_ST_RS 0x04  /* device has been reset (power-on / RT): configuration lost */
+#define MLX_ST_D_MASK 0x03 /* response data bytes = 2 * D + 2 */
+
+/* register addresses and field positions (§16.2) */
+#define MLX_REG0 0x00
+#define MLX_REG1 0x01
+#define MLX_REG2 0x02
+#define MLX_REG0_HALLCONF_SHIFT 0
+#define MLX_REG0_GAIN_SHIFT 4
+#define MLX_REG1_BURST_RATE_SHIFT 0
+#define MLX_REG1_BURST_SEL_SHIFT 6
+#define MLX_REG1_TCMP_EN 0x0400
+#define MLX_REG2_OSR_SHIFT 0
+#define MLX_REG2_DIG_FILT_SHIFT 2
+#define MLX_REG2_RES_X_SHIFT 5
+#define MLX_REG2_RES_Y_SHIFT 7
+#define MLX_REG2_RES_Z_SHIFT 9
+#define MLX_REG2_OSR2_SHIFT 11
+
+#define MLX_MAX_RETRIES 2          /* extra attempts per transaction */
+#define MLX_REINIT_AFTER_FAILURES 3 /* consecutive failed reads before a re-init */
+#define MLX_RESET_WAIT_MS 2         /* power-on/reset time before the first command */
+
+typedef struct {
+  uint8_t gain_sel; /* 0..7 */
+  uint8_t hallconf; /* 0..15, 0xC is the datasheet default */
+  uint8_t res_x, res_y, res_z; /* 0..3 */
+  uint8_t osr;      /* 0..3 */
+  uint8_t osr2;     /* 0..3 (temperature) */
+  uint8_t dig_filt; /* 0..7 */
+  uint8_t burst_data_rate; /* 0..63, interval = rate * 20 ms, 0 = back-to-back */
+} mlx_config_t;
+
+/* Default used by the nodes: gain 7 (the most sensitive setting for the small
+ * fields of the tactile magnet), RES 0, OSR 1, DIG_FILT 2, continuous burst. */
+void mlx_default_config(mlx_config_t *cfg);
+
+/* Magnetic conversion time of `n_axes` axes (+ temperature if `with_t`), in µs:
+ * per axis 67 + 64 * 2^OSR * (2 + 2^DIG_FILT), temperature 67 + 192 * 2^OSR2. */
+uint32_t mlx_conversion_time_us(const mlx_config_t *cfg, int n_axes, int with_t);
+
+/* 1 when every field is in range, the (OSR, DIG_FILT) pair is permitted and one
+ * XYZ conversion fits in `sample_period_ms`; 0 otherwise. */
+int mlx_config_valid(const mlx_config_t *cfg, uint32_t sample_period_ms);
+
+typedef enum {
+  MLX_OK = 0,
+  MLX_E_I2C = -1,     /* transfer failed (NACK, timeout) */
+  MLX_E_STATUS = -2,  /* ERROR bit set in the status byte */
+  MLX_E_COUNT = -3,   /* D1:D0 disagrees with the bytes asked for */
+  MLX_E_MODE = -4,    /* chip not in the expected mode (e.g. burst left after a reset) */
+  MLX_E_VERIFY = -5,  /* register read-back differs from what was written */
+  MLX_E_CONFIG = -6   /* configuration rejected by mlx_config_valid */
+} mlx_result_t;
+
+typedef struct {
+  const snk_i2c_t *i2c;
+  const snk_clock_t *clock;
+  uint8_t addr;
+  mlx_config_t cfg;
+  uint8_t last_status;
+  uint8_t ready; /* configured and in burst mode */
+  uint8_t consecutive_failures;
+  /* error counters (saturating) */
+  uint16_t err_i2c;
+  uint16_t err_status;
+  uint16_t err_count;
+  uint16_t err_mode;
+  uint16_t retries_ok; /* transactions that succeeded after a retry */
+  uint16_t reinits;
+  uint16_t sed_warnings;
+} mlx_dev_t;
+
+/* Configure the chip (EX, RT, read-modify-write-verify regs 0..2, SB xyz). */
+int mlx_init(mlx_dev_t *dev, const snk_i2c_t *i2c, const snk_clock_t *clock, uint8_t addr,
+             const mlx_config_t *cfg);
+
+/* Read the latest burst sample (RM xyz) as signed counts relative to zero field.
+ * Retries failed transactions, re-initialises after repeated failures or when
+ * the status shows a reset / burst mode lost. */
+int mlx_read(mlx_dev_t *dev, int16_t xyz[3]);
+
+/* Total of all error counters (for the STATUS frame). */
+uint32_t mlx_error_total(const mlx_dev_t *dev);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* SNAKE_FIRMWARE_MLX90393_DRIVER_H */

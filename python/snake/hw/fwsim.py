@@ -1,0 +1,242 @@
+"""Start the host build of the robot firmware (``firmware/sim``) for the host link.
+
+Two ways to reach the same C firmware logic (head node + 4 body nodes with
+MLX90393 chip models, see ``firmware/sim/sim_robot.h``):
+
+* :class:`UdpFirmwareSim` runs the ``snk_fw_sim`` executable as a separate
+  process bound to a loopback UDP port (the head's WiFi link);
+* :class:`CanFirmwareSim` loads ``libsnake_fwsim.so`` with ctypes and bridges it
+  to a python-can bus in a background thread (python-can's ``virtual``
+  interface is in-process, so the bridge lives in the test's process).
+
+:func:`build_firmware` compiles both with CMake from ``firmware/`` when no build
+is given (``SNAKE_FW_BUILD_DIR`` or an existing ``build/*/firmware``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+import os
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+REPO_ROOT = Path(__file__).resolve().parents[3]
+FIRMWARE_DIR = REPO_ROOT / "firmware"
+
+
+def _has_artifacts(d: Path) -> bool:
+    return (d / "snk_fw_sim").is_file() and (d / "libsnake_fwsim.so").is_file()
+
+
+def build_firmware(
+    build_dir: str | os.PathLike | None = None,
+    source_dir: str | os.PathLike | None = None,
+    timeout_s: float = 300.0,
+) -> Path:
+    """Return a directory holding ``snk_fw_sim`` and ``libsnake_fwsim.so``, building if needed.
+
+    Looks at ``build_dir``, then ``$SNAKE_FW_BUILD_DIR``, then the CMake trees
+    ``build/ctest/firmware`` and ``build/hw-ctest/firmware`` of the repository;
+    otherwise configures ``source_dir`` (default: ``firmware/`` of this checkout)
+    standalone into ``build_dir`` (default ``build/fwsim``) and builds the two
+    targets. ``timeout_s`` bounds each CMake call [s].
+    """
+    candidates = []
+    if build_dir is not None:
+        candidates.append(Path(build_dir))
+    if os.environ.get("SNAKE_FW_BUILD_DIR"):
+        candidates.append(Path(os.environ["SNAKE_FW_BUILD_DIR"]))
+    candidates += [REPO_ROOT / "build" / name / "firmware" for name in ("ctest", "hw-ctest")]
+    for c in candidates:
+        if _has_artifacts(c):
+            return c
+    src = Path(source_dir) if source_dir is not None else FIRMWARE_DIR
+    if not (src / "CMakeLists.txt").is_file():
+        raise FileNotFoundError(f"firmware sources not found at {src}")
+    out = Path(build_dir) if build_dir is not None else REPO_ROOT / "build" / "fwsim"
+    log.info("building the firmware simulator in %s", out)
+    subprocess.run(
+        ["cmake", "-S", str(src), "-B", str(out), "-DCMAKE_BUILD_TYPE=Release"],
+        check=True, capture_output=True, timeout=timeout_s,
+    )
+    subprocess.run(
+        ["cmake", "--build", str(out), "--target", "snk_fw_sim", "snake_fwsim", "-j", "2"],
+        check=True, capture_output=True, timeout=timeout_s,
+    )
+    if not _has_artifacts(out):
+        raise FileNotFoundError(f"build in {out} did not produce the simulator")
+    return out
+
+
+class UdpFirmwareSim:
+    """The ``snk_fw_sim`` process on a loopback UDP port.
+
+    Parameters
+    ----------
+    build_dir : path, optional
+        Passed to :func:`build_firmware`.
+    max_seconds : float
+        The process exits by itself after this long [s] (bounded network loop).
+    """
+
+    def __init__(
+        self, build_dir: str | os.PathLike | None = None, max_seconds: float = 60.0
+    ) -> None:
+        exe = build_firmware(build_dir) / "snk_fw_sim"
+        self.proc = subprocess.Popen(
+            [str(exe), "--port", "0", "--max-seconds", str(max_seconds)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )
+        line = self.proc.stdout.readline() if self.proc.stdout else ""
+        if not line.startswith("port "):
+            self.stop()
+            raise RuntimeError(f"snk_fw_sim did not start: {line!r}")
+        self.port = int(line.split()[1])
+        self.host = "127.0.0.1"
+        self.log = ""
+
+    @property
+    def url(self) -> str:
+        """``udp://127.0.0.1:PORT`` for :func:`snake.hw.link.open_link`."""
+        return f"udp://{self.host}:{self.port}"
+
+    def stop(self, timeout: float = 5.0) -> str:
+        """Terminate the process; returns its stderr (final counters)."""
+        if self.proc.poll() is None:
+            self.proc.terminate()
+        try:
+            _, err = self.proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            _, err = self.proc.communicate()
+        self.log = err or ""
+        return self.log
+
+    def __enter__(self) -> UdpFirmwareSim:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+class FirmwareLib:
+    """ctypes binding of ``libsnake_fwsim.so`` (``firmware/sim/sim_robot.h``)."""
+
+    def __init__(self, build_dir: str | os.PathLike | None = None) -> None:
+        lib = ctypes.CDLL(str(build_firmware(build_dir) / "libsnake_fwsim.so"))
+        u8p = ctypes.POINTER(ctypes.c_uint8)
+        lib.snk_sim_create.restype = ctypes.c_void_p
+        lib.snk_sim_create.argtypes = [ctypes.c_int, ctypes.c_uint32]
+        lib.snk_sim_destroy.argtypes = [ctypes.c_void_p]
+        lib.snk_sim_step.argtypes = [ctypes.c_void_p, ctypes.c_uint32]
+        lib.snk_sim_push.argtypes = [ctypes.c_void_p, ctypes.c_uint16, ctypes.c_uint8, u8p]
+        lib.snk_sim_pop.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint16), u8p, u8p]
+        lib.snk_sim_pwm.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint16)]
+        lib.snk_sim_head_counters.argtypes = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint32)]
+        lib.snk_sim_set_bus_state.argtypes = [ctypes.c_void_p, ctypes.c_int]
+        lib.snk_sim_inject_i2c_failures.argtypes = [
+            ctypes.c_void_p, ctypes.c_int, ctypes.c_int, ctypes.c_uint32]
+        self.lib = lib
+
+
+class CanFirmwareSim:
+    """The firmware (CAN variant) bridged to a python-can bus in a thread.
+
+    Parameters
+    ----------
+    bus : can.BusABC
+        The robot's end of the bus (e.g. a second ``virtual`` bus on the same
+        channel as the host's).
+    build_dir : path, optional
+        Passed to :func:`build_firmware`.
+    max_seconds : float
+        The bridge thread stops by itself after this long [s].
+    """
+
+    COUNTER_NAMES = ("accepted", "seq_rejects", "bad_frames", "wdt_trips", "bus_off_events",
+                     "reports_sent", "safe", "synced")
+
+    def __init__(self, bus, build_dir: str | os.PathLike | None = None,
+                 max_seconds: float = 60.0) -> None:
+        import can
+
+        self._can = can
+        self.bus = bus
+        self._lib = FirmwareLib(build_dir).lib
+        self._sim = self._lib.snk_sim_create(0, 0)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._max_seconds = max_seconds
+        self._thread = threading.Thread(target=self._loop, name="fwsim-can", daemon=True)
+        self._t0 = time.monotonic()
+        self._thread.start()
+
+    def _now_ms(self) -> int:
+        return int((time.monotonic() - self._t0) * 1000) & 0xFFFFFFFF
+
+    def _loop(self) -> None:
+        lib, sim = self._lib, self._sim
+        cid = ctypes.c_uint16()
+        ln = ctypes.c_uint8()
+        buf = (ctypes.c_uint8 * 8)()
+        deadline = self._t0 + self._max_seconds
+        while not self._stop.is_set() and time.monotonic() < deadline:
+            msg = self.bus.recv(timeout=0.001)  # 1 ms scheduler tick
+            with self._lock:
+                for _ in range(64):
+                    if msg is None:
+                        break
+                    if not msg.is_error_frame and not msg.is_extended_id:
+                        data = bytes(msg.data)[:8]
+                        arr = (ctypes.c_uint8 * 8).from_buffer_copy(data.ljust(8, b"\0"))
+                        lib.snk_sim_push(sim, msg.arbitration_id, len(msg.data), arr)
+                    msg = self.bus.recv(timeout=0)
+                lib.snk_sim_step(sim, self._now_ms())
+                out = []
+                while lib.snk_sim_pop(sim, ctypes.byref(cid), ctypes.byref(ln), buf):
+                    out.append((cid.value, bytes(buf[: ln.value])))
+            for can_id, data in out:
+                try:
+                    self.bus.send(self._can.Message(arbitration_id=can_id, data=data,
+                                                    is_extended_id=False))
+                except self._can.CanError as err:
+                    log.debug("fwsim CAN send failed: %s", err)
+
+    def counters(self) -> dict[str, int]:
+        """Head-node counters (accepted commands, watchdog trips, ...)."""
+        arr = (ctypes.c_uint32 * 8)()
+        with self._lock:
+            self._lib.snk_sim_head_counters(self._sim, arr)
+        return dict(zip(self.COUNTER_NAMES, list(arr), strict=True))
+
+    def pwm(self) -> list[int]:
+        """Per-mille duty of the 8 valve channels (2i = left, 2i+1 = right of link i)."""
+        arr = (ctypes.c_uint16 * 8)()
+        with self._lock:
+            self._lib.snk_sim_pwm(self._sim, arr)
+        return list(arr)
+
+    def set_bus_off(self, off: bool) -> None:
+        """Simulate CAN bus-off seen by the head (True) or recovery (False)."""
+        with self._lock:
+            self._lib.snk_sim_set_bus_state(self._sim, 2 if off else 0)
+
+    def stop(self) -> None:
+        """Stop the thread and free the simulator (the bus is left open)."""
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        with self._lock:
+            if self._sim:
+                self._lib.snk_sim_destroy(self._sim)
+                self._sim = None
+
+    def __enter__(self) -> CanFirmwareSim:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()

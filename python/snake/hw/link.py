@@ -1,0 +1,415 @@
+"""Host link to the robot: a 30 Hz command/sensor loop over python-can or UDP.
+
+:class:`RobotLink` sends :class:`~snake.hw.protocol.ValveCommand` frames with an
+advancing 8-bit sequence counter and folds every frame the robot sends back into
+a :class:`RobotState`. The head answers each accepted command with a
+``VALVE_STATE`` echo carrying the command's sequence number; the time from send to
+echo is the control-loop latency recorded in :class:`LinkStats`. Bad frames (CRC,
+length, unknown id, out-of-range fields, malformed datagrams, CAN error frames)
+never raise: they are counted by reason and logged at debug level.
+
+Transports: :class:`CanTransport` wraps any ``can.BusABC`` (tests use the
+``virtual`` interface); :class:`UdpTransport` talks to the head over UDP (the
+paper's WiFi link).
+"""
+
+from __future__ import annotations
+
+import logging
+import select
+import socket
+import time
+from collections import Counter, deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from snake.hw import protocol as p
+
+log = logging.getLogger(__name__)
+
+
+class CanTransport:
+    """Frames over a python-can bus (11-bit ids, classic CAN).
+
+    Parameters
+    ----------
+    bus : can.BusABC
+        An open bus, e.g. ``can.Bus(interface="virtual", channel="snake")``.
+    own_bus : bool
+        Shut the bus down in :meth:`close`.
+    """
+
+    def __init__(self, bus, own_bus: bool = True) -> None:
+        import can
+
+        self._can = can
+        self.bus = bus
+        self.own_bus = own_bus
+        self.bad: Counter[str] = Counter()
+
+    def send(self, frames: Sequence[p.Frame]) -> None:
+        """Send frames one CAN message each."""
+        for f in frames:
+            msg = self._can.Message(arbitration_id=f.can_id, data=f.data, is_extended_id=False)
+            try:
+                self.bus.send(msg, timeout=0.01)
+            except self._can.CanError as err:
+                self.bad["send_error"] += 1
+                log.debug("CAN send failed: %s", err)
+
+    def recv(self, timeout: float) -> list[p.Frame]:
+        """Frames received within ``timeout`` seconds (returns early once any arrive)."""
+        out: list[p.Frame] = []
+        wait = max(timeout, 0.0)
+        # bounded: a flooded bus cannot keep the loop here for more than 256 frames
+        for _ in range(256):
+            msg = self.bus.recv(timeout=wait)
+            if msg is None:
+                break
+            wait = 0.0
+            if msg.is_error_frame or msg.is_remote_frame or msg.is_extended_id:
+                self.bad["can_error_or_foreign_frame"] += 1
+                continue
+            out.append(p.Frame(msg.arbitration_id, bytes(msg.data)))
+        return out
+
+    def close(self) -> None:
+        """Shut the bus down if we own it."""
+        if self.own_bus:
+            self.bus.shutdown()
+
+
+class UdpTransport:
+    """Frames over UDP datagrams (protocol.h "UDP transport").
+
+    Parameters
+    ----------
+    host, port : str, int
+        Address of the head node (or the firmware simulator).
+    bind : tuple of (str, int)
+        Local address; the default picks a free loopback port.
+    """
+
+    def __init__(self, host: str, port: int, bind: tuple[str, int] = ("127.0.0.1", 0)) -> None:
+        self.addr = (host, int(port))
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(bind)
+        self.sock.setblocking(False)
+        self.bad: Counter[str] = Counter()
+
+    def send(self, frames: Sequence[p.Frame]) -> None:
+        """Send all frames in as few datagrams as possible (32 frames each)."""
+        for i in range(0, len(frames), p.UDP_MAX_FRAMES):
+            try:
+                self.sock.sendto(p.udp_pack(frames[i : i + p.UDP_MAX_FRAMES]), self.addr)
+            except OSError as err:  # e.g. ECONNREFUSED reported by a previous send
+                self.bad["send_error"] += 1
+                log.debug("UDP send failed: %s", err)
+
+    def recv(self, timeout: float) -> list[p.Frame]:
+        """Frames of the datagrams received within ``timeout`` seconds."""
+        out: list[p.Frame] = []
+        ready, _, _ = select.select([self.sock], [], [], max(timeout, 0.0))
+        if not ready:
+            return out
+        for _ in range(64):  # bounded drain
+            try:
+                buf, _addr = self.sock.recvfrom(4096)
+            except BlockingIOError:
+                break
+            except OSError as err:
+                self.bad["recv_error"] += 1
+                log.debug("UDP recv failed: %s", err)
+                break
+            try:
+                out.extend(p.udp_unpack(buf))
+            except p.FrameError as err:
+                self.bad[p.ERROR_NAMES[err.code]] += 1
+                log.debug("bad datagram (%d bytes): %s", len(buf), err)
+        return out
+
+    def close(self) -> None:
+        """Close the socket."""
+        self.sock.close()
+
+
+@dataclass
+class RobotState:
+    """Latest view of the robot, updated by every received frame.
+
+    Attributes
+    ----------
+    counts : ndarray, shape (12, 3), int
+        Raw MLX90393 counts (x, y, z; zero field = 0) per sensor, in the core's
+        order: per side [B1 s1, B1 s2, B2, B3, B4, B5], left side first.
+    sensor_seq, sensor_flags : ndarray, shape (12,), int
+        6-bit sequence counter and SENSOR_FLAG_* bits of each sensor's last frame.
+    sensor_stamp : ndarray, shape (12,), float
+        ``time.monotonic()`` [s] of each sensor's last frame (nan = never).
+    applied_duty : ndarray, shape (4,), int
+        Duty the head applied per link [per-mille], + = left chamber.
+    head_flags : int
+        STATUS_* flags of the head's last STATUS frame.
+    body_status : dict
+        Last :class:`~snake.hw.protocol.Status` per body number.
+    """
+
+    counts: np.ndarray = field(default_factory=lambda: np.zeros((p.NUM_SENSORS, 3), np.int32))
+    sensor_seq: np.ndarray = field(default_factory=lambda: np.full(p.NUM_SENSORS, -1, np.int32))
+    sensor_flags: np.ndarray = field(default_factory=lambda: np.zeros(p.NUM_SENSORS, np.int32))
+    sensor_stamp: np.ndarray = field(default_factory=lambda: np.full(p.NUM_SENSORS, np.nan))
+    applied_duty: np.ndarray = field(default_factory=lambda: np.zeros(p.NUM_LINKS, np.int32))
+    head_flags: int = 0
+    last_echo_seq: int = -1
+    body_status: dict[int, p.Status] = field(default_factory=dict)
+
+    @property
+    def safe(self) -> bool:
+        """True when the head reports its outputs vented."""
+        return bool(self.head_flags & p.STATUS_SAFE)
+
+
+@dataclass
+class LinkStats:
+    """Counters and latency samples of a :class:`RobotLink`.
+
+    Attributes
+    ----------
+    commands_sent, replies : int
+        Valve commands sent and VALVE_STATE echoes matched to one of them.
+    reply_timeouts : int
+        Commands whose echo did not arrive before the next command (drops).
+    frames_received : int
+        Valid frames decoded.
+    bad : Counter
+        Rejected frames/datagrams by reason (``bad_crc``, ``bad_length``, ...).
+    status_seq_gaps, sensor_seq_gaps : int
+        Frames missing according to the head STATUS / per-sensor sequence
+        counters (sensor gaps are only meaningful on CAN, where every sample is
+        seen; over UDP the head forwards the latest sample per reply).
+    latency_s : deque of float
+        Send-to-echo times [s] of the most recent commands.
+    """
+
+    commands_sent: int = 0
+    replies: int = 0
+    reply_timeouts: int = 0
+    frames_received: int = 0
+    bad: Counter = field(default_factory=Counter)
+    status_seq_gaps: int = 0
+    sensor_seq_gaps: int = 0
+    deadline_misses: int = 0
+    latency_s: deque = field(default_factory=lambda: deque(maxlen=100_000))
+
+    def latency_percentiles(self, q: Sequence[float] = (50, 99)) -> dict[float, float]:
+        """Latency percentiles in milliseconds (nan when no sample)."""
+        if not self.latency_s:
+            return {k: float("nan") for k in q}
+        arr = np.asarray(self.latency_s) * 1e3
+        return {k: float(np.percentile(arr, k)) for k in q}
+
+    @property
+    def bad_total(self) -> int:
+        """Total number of rejected frames and datagrams."""
+        return int(sum(self.bad.values()))
+
+
+class RobotLink:
+    """Command/sensor loop with the robot over a transport.
+
+    Parameters
+    ----------
+    transport : CanTransport or UdpTransport
+        Where frames go.
+    rate_hz : float
+        Control rate of :meth:`run` [Hz]; the paper uses 30 Hz.
+    first_seq : int
+        Initial command sequence number (0..255).
+    """
+
+    def __init__(self, transport, rate_hz: float = 30.0, first_seq: int = 0) -> None:
+        if rate_hz <= 0:
+            raise ValueError("rate_hz must be positive")
+        self.transport = transport
+        self.rate_hz = float(rate_hz)
+        self.state = RobotState()
+        self.stats = LinkStats()
+        self._seq = first_seq & 0xFF
+        self._pending: dict[int, float] = {}
+        self._last_status_seq: int | None = None
+        self._aux_seq = 0
+        self._closed = False
+
+    # ---- sending ----
+    def send_command(self, duty: Sequence[int] | np.ndarray) -> int:
+        """Send one valve command.
+
+        Parameters
+        ----------
+        duty : sequence of 4 int
+            Per-link duty in per-mille (+ left chamber, - right, 0 vent); values
+            are clipped to ±1000.
+
+        Returns
+        -------
+        int
+            The command's sequence number.
+        """
+        d = np.clip(np.rint(np.asarray(duty, dtype=float)), -p.DUTY_MAX, p.DUTY_MAX).astype(int)
+        if d.shape != (p.NUM_LINKS,):
+            raise ValueError(f"duty must have {p.NUM_LINKS} entries")
+        seq = self._seq
+        self._seq = (self._seq + 1) & 0xFF
+        frame = p.encode(p.ValveCommand(tuple(int(x) for x in d), seq))
+        if self._pending:
+            self.stats.reply_timeouts += len(self._pending)
+            self._pending.clear()
+        self._pending[seq] = time.monotonic()
+        self.transport.send([frame])
+        self.stats.commands_sent += 1
+        return seq
+
+    def estop(self, engage: bool = True) -> None:
+        """Send an emergency stop (``engage``) or its release."""
+        self.transport.send([p.encode(p.Estop(int(engage), self._aux_seq))])
+        self._aux_seq = (self._aux_seq + 1) & 0xFF
+
+    def configure_sensors(self, config: p.SensorConfig) -> None:
+        """Send a SENSOR_CONFIG frame (its ``seq`` is replaced by the link's)."""
+        cfg = p.SensorConfig(**{**config.__dict__, "seq": self._aux_seq})
+        self._aux_seq = (self._aux_seq + 1) & 0xFF
+        self.transport.send([p.encode(cfg)])
+
+    # ---- receiving ----
+    def poll(self, timeout: float = 0.0) -> int:
+        """Receive for up to ``timeout`` s and apply the frames; returns how many were valid."""
+        frames = self.transport.recv(timeout)
+        now = time.monotonic()
+        valid = 0
+        for f in frames:
+            try:
+                msg = p.decode_frame(f)
+            except p.FrameError as err:
+                self.stats.bad[p.ERROR_NAMES[err.code]] += 1
+                log.debug("rejected frame id=0x%03x data=%s: %s", f.can_id, f.data.hex(), err)
+                continue
+            valid += 1
+            self._apply(msg, now)
+        for reason, n in self.transport.bad.items():
+            if n:
+                self.stats.bad[reason] += n
+        self.transport.bad.clear()
+        self.stats.frames_received += valid
+        return valid
+
+    def _apply(self, msg: p.Message, now: float) -> None:
+        st = self.state
+        if isinstance(msg, p.SensorData):
+            i = msg.sensor
+            last = int(st.sensor_seq[i])
+            if last >= 0:
+                gap = (msg.seq - last) % p.SENSOR_SEQ_MOD
+                if gap > 1:
+                    self.stats.sensor_seq_gaps += gap - 1
+            st.counts[i] = (msg.x, msg.y, msg.z)
+            st.sensor_seq[i] = msg.seq
+            st.sensor_flags[i] = msg.flags
+            st.sensor_stamp[i] = now
+        elif isinstance(msg, p.ValveState):
+            st.applied_duty[:] = msg.duty
+            st.last_echo_seq = msg.seq
+            sent = self._pending.pop(msg.seq, None)
+            if sent is not None:
+                self.stats.replies += 1
+                self.stats.latency_s.append(now - sent)
+        elif isinstance(msg, p.Status):
+            if msg.body == 1:
+                st.head_flags = msg.flags
+                if self._last_status_seq is not None:
+                    gap = (msg.seq - self._last_status_seq) & 0xFF
+                    if gap > 1:
+                        self.stats.status_seq_gaps += gap - 1
+                self._last_status_seq = msg.seq
+            st.body_status[msg.body] = msg
+        # ESTOP / VALVE_CMD / SENSOR_CONFIG echoes on a shared CAN bus: nothing to do
+
+    # ---- loops ----
+    def step(self, duty: Sequence[int] | np.ndarray, timeout: float | None = None) -> RobotState:
+        """Send ``duty`` and wait (at most ``timeout`` s, default one period) for its echo."""
+        seq = self.send_command(duty)
+        deadline = time.monotonic() + (1.0 / self.rate_hz if timeout is None else timeout)
+        while seq in self._pending:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            self.poll(min(left, 0.005))
+        return self.state
+
+    def run(
+        self,
+        controller: Callable[[RobotState, float], Sequence[int] | np.ndarray],
+        n_steps: int,
+    ) -> LinkStats:
+        """Run ``controller(state, t)`` -> duty at ``rate_hz`` for ``n_steps`` periods.
+
+        The loop keeps absolute deadlines (no drift); a period that overruns is
+        counted in ``stats.deadline_misses`` and the schedule restarts from now.
+        """
+        period = 1.0 / self.rate_hz
+        t0 = time.monotonic()
+        next_t = t0
+        for _ in range(int(n_steps)):
+            duty = controller(self.state, time.monotonic() - t0)
+            self.step(duty, timeout=period * 0.9)
+            next_t += period
+            now = time.monotonic()
+            if now > next_t:
+                self.stats.deadline_misses += 1
+                next_t = now
+            # keep receiving until the next deadline (sensor frames, status)
+            while (left := next_t - time.monotonic()) > 0:
+                self.poll(min(left, 0.005))
+        return self.stats
+
+    def close(self, safe_repeats: int = 3) -> None:
+        """Send the safe state (all chambers vented) ``safe_repeats`` times, then close."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            for _ in range(safe_repeats):
+                self.send_command(np.zeros(p.NUM_LINKS, int))
+                self.poll(0.005)
+        finally:
+            self._pending.clear()
+            self.transport.close()
+
+    def __enter__(self) -> RobotLink:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def open_link(url: str, rate_hz: float = 30.0) -> RobotLink:
+    """Open a :class:`RobotLink` from a URL.
+
+    ``udp://HOST:PORT`` (head node over WiFi / firmware simulator) or
+    ``can://INTERFACE/CHANNEL`` (any python-can interface, e.g.
+    ``can://socketcan/can0`` or ``can://virtual/snake``).
+    """
+    if url.startswith("udp://"):
+        host, _, port = url[len("udp://") :].rpartition(":")
+        if not host or not port.isdigit():
+            raise ValueError(f"expected udp://HOST:PORT, got {url!r}")
+        return RobotLink(UdpTransport(host, int(port)), rate_hz)
+    if url.startswith("can://"):
+        import can
+
+        interface, _, channel = url[len("can://") :].partition("/")
+        if not interface or not channel:
+            raise ValueError(f"expected can://INTERFACE/CHANNEL, got {url!r}")
+        return RobotLink(CanTransport(can.Bus(interface=interface, channel=channel)), rate_hz)
+    raise ValueError(f"unknown robot URL {url!r} (udp://HOST:PORT or can://IFACE/CHANNEL)")

@@ -1,0 +1,393 @@
+"""Option-critic actor-critic policy for :class:`snake.learning.ppoc.PPOC` (torch, SB3 style).
+
+Heads (``B`` = batch, ``O`` = number of options, ``A`` = primitive action dimension):
+
+* intra-option Gaussian policies ``pi_o(a | s)``: means ``(B, O, A)`` from the ``pi``
+  trunk, state-independent log-std parameter ``(O, A)``;
+* option-value critic ``Q(s, o)``: ``(B, O)`` from the ``vf`` trunk;
+* policy over options ``pi_Omega(o | s)``: logits ``(B, O)`` and termination functions
+  ``beta(s, o) = sigmoid(.)``: ``(B, O)``, both from the ``opt`` trunk.
+
+``V(s) = sum_o pi_Omega(o | s) Q(s, o)`` and the value of continuing option ``o`` into
+``s`` is ``U(s, o) = (1 - beta(s, o)) Q(s, o) + beta(s, o) V(s)``.
+
+The option is the recurrent state of the policy: :meth:`OptionCriticPolicy.predict`
+takes and returns ``state = (options,)`` (int64, shape ``(n_envs,)``), like SB3's
+recurrent policies, and re-selects the option at ``episode_start``.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import Any, NamedTuple
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.torch_layers import (
+    BaseFeaturesExtractor,
+    FlattenExtractor,
+    create_mlp,
+)
+from stable_baselines3.common.type_aliases import PyTorchObs, Schedule
+from torch import nn
+
+from snake.learning.interface import n_options_of, primitive_space_of
+
+__all__ = ["OptionCriticPolicy", "OptionHeads", "OptionStep"]
+
+
+class OptionHeads(NamedTuple):
+    """All network outputs for a batch of observations (shapes in the module docstring)."""
+
+    mean: th.Tensor  # (B, O, A)
+    log_std: th.Tensor  # (O, A)
+    q: th.Tensor  # (B, O)
+    option_logits: th.Tensor  # (B, O)
+    beta: th.Tensor  # (B, O), termination probabilities in (0, 1)
+
+    @property
+    def option_log_probs(self) -> th.Tensor:
+        """``log pi_Omega(o | s)``, shape (B, O)."""
+        return th.log_softmax(self.option_logits, dim=-1)
+
+    @property
+    def state_value(self) -> th.Tensor:
+        """``V(s) = sum_o pi_Omega(o|s) Q(s, o)``, shape (B,)."""
+        return (th.softmax(self.option_logits, dim=-1) * self.q).sum(dim=-1)
+
+
+class OptionStep(NamedTuple):
+    """Result of one acting step (all tensors have leading dimension B)."""
+
+    actions: th.Tensor  # (B, A) primitive actions (unclipped samples)
+    options: th.Tensor  # (B,) int64 active option after termination/selection
+    selected: th.Tensor  # (B,) bool, option (re-)selected by pi_Omega this step
+    log_prob: th.Tensor  # (B,) log pi_o(a | s) of the active option
+    q: th.Tensor  # (B,) Q(s, o) of the active option
+    state_value: th.Tensor  # (B,) V(s)
+    q_prev: th.Tensor  # (B,) Q(s, o_prev) (0 where there is no previous option)
+    beta_prev: th.Tensor  # (B,) beta(s, o_prev) (0 where there is no previous option)
+    option_log_prob: th.Tensor  # (B,) log pi_Omega(o | s)
+
+
+def _gather(x: th.Tensor, idx: th.Tensor) -> th.Tensor:
+    """``x[b, idx[b]]`` for x of shape (B, O, ...) and idx of shape (B,)."""
+    index = idx.long().view(-1, *([1] * (x.dim() - 1))).expand(-1, 1, *x.shape[2:])
+    return x.gather(1, index).squeeze(1)
+
+
+class OptionCriticPolicy(BasePolicy):
+    """Actor-critic policy with options, intra-option Gaussians and terminations.
+
+    Parameters
+    ----------
+    observation_space : gymnasium.spaces.Box
+        Observation space.
+    action_space : gymnasium.spaces.Box
+        Flat option action space ``[primitive..., option]`` (see
+        :mod:`snake.learning.interface`); ``n_options = high[-1] + 1``.
+    lr_schedule : callable
+        Learning-rate schedule (progress remaining -> learning rate).
+    net_arch : dict or list of int, optional
+        Hidden layer sizes; a list is used for all three trunks, a dict may set
+        ``"pi"``, ``"vf"`` and ``"opt"`` separately. Default ``[64, 64]`` each.
+    activation_fn : type of torch.nn.Module, default torch.nn.Tanh
+        Activation of the hidden layers.
+    log_std_init : float, default 0.0
+        Initial log standard deviation of the intra-option Gaussians.
+    ortho_init : bool, default True
+        Orthogonal initialization as in SB3's ``ActorCriticPolicy``.
+    use_sde : bool, default False
+        Must be False (gSDE is not supported); accepted for SB3 compatibility.
+    features_extractor_class, features_extractor_kwargs, normalize_images,
+    optimizer_class, optimizer_kwargs :
+        As in SB3's ``ActorCriticPolicy``.
+    """
+
+    def __init__(
+        self,
+        observation_space: spaces.Space,
+        action_space: spaces.Box,
+        lr_schedule: Schedule,
+        net_arch: list[int] | dict[str, list[int]] | None = None,
+        activation_fn: type[nn.Module] = nn.Tanh,
+        log_std_init: float = 0.0,
+        ortho_init: bool = True,
+        use_sde: bool = False,
+        features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
+        features_extractor_kwargs: dict[str, Any] | None = None,
+        normalize_images: bool = True,
+        optimizer_class: type[th.optim.Optimizer] = th.optim.Adam,
+        optimizer_kwargs: dict[str, Any] | None = None,
+    ) -> None:
+        if use_sde:
+            raise ValueError("OptionCriticPolicy does not support gSDE")
+        if optimizer_kwargs is None:
+            optimizer_kwargs = {}
+            if optimizer_class == th.optim.Adam:
+                optimizer_kwargs["eps"] = 1e-5
+        super().__init__(
+            observation_space,
+            action_space,
+            features_extractor_class,
+            features_extractor_kwargs,
+            optimizer_class=optimizer_class,
+            optimizer_kwargs=optimizer_kwargs,
+            normalize_images=normalize_images,
+            squash_output=False,
+        )
+        self.n_options = n_options_of(action_space)
+        self.primitive_space = primitive_space_of(action_space)
+        self.primitive_dim = int(self.primitive_space.shape[0])
+        if net_arch is None:
+            net_arch = [64, 64]
+        if isinstance(net_arch, dict):
+            arch = {k: list(net_arch.get(k, [64, 64])) for k in ("pi", "vf", "opt")}
+        else:
+            arch = {k: list(net_arch) for k in ("pi", "vf", "opt")}
+        self.net_arch = net_arch
+        self.activation_fn = activation_fn
+        self.log_std_init = log_std_init
+        self.ortho_init = ortho_init
+
+        self.features_extractor = self.make_features_extractor()
+        self.features_dim = self.features_extractor.features_dim
+        n_o, n_a = self.n_options, self.primitive_dim
+
+        def trunk(sizes: list[int]) -> tuple[nn.Module, int]:
+            layers = create_mlp(self.features_dim, -1, sizes, activation_fn)
+            return nn.Sequential(*layers), (sizes[-1] if sizes else self.features_dim)
+
+        self.pi_net, pi_dim = trunk(arch["pi"])
+        self.vf_net, vf_dim = trunk(arch["vf"])
+        self.opt_net, opt_dim = trunk(arch["opt"])
+        self.mean_head = nn.Linear(pi_dim, n_o * n_a)
+        self.log_std = nn.Parameter(th.full((n_o, n_a), float(log_std_init)))
+        self.q_head = nn.Linear(vf_dim, n_o)
+        self.option_head = nn.Linear(opt_dim, n_o)
+        self.termination_head = nn.Linear(opt_dim, n_o)
+
+        if ortho_init:
+            gains = {
+                self.features_extractor: np.sqrt(2),
+                self.pi_net: np.sqrt(2),
+                self.vf_net: np.sqrt(2),
+                self.opt_net: np.sqrt(2),
+                self.mean_head: 0.01,
+                self.q_head: 1.0,
+                self.option_head: 0.01,
+                self.termination_head: 0.01,
+            }
+            for module, gain in gains.items():
+                module.apply(partial(self.init_weights, gain=gain))
+        self.optimizer = self.optimizer_class(
+            self.parameters(), lr=lr_schedule(1), **self.optimizer_kwargs
+        )
+
+    def _get_constructor_parameters(self) -> dict[str, Any]:
+        data = super()._get_constructor_parameters()
+        data.update(
+            {
+                "net_arch": self.net_arch,
+                "activation_fn": self.activation_fn,
+                "log_std_init": self.log_std_init,
+                "ortho_init": self.ortho_init,
+                "lr_schedule": self._dummy_schedule,
+            }
+        )
+        return data
+
+    # ------------------------------------------------------------------ networks
+    def heads(self, obs: PyTorchObs) -> OptionHeads:
+        """Evaluate every head.
+
+        Parameters
+        ----------
+        obs : torch.Tensor, shape (B, *obs_shape)
+
+        Returns
+        -------
+        OptionHeads
+        """
+        features = self.extract_features(obs, self.features_extractor)
+        mean = self.mean_head(self.pi_net(features)).view(-1, self.n_options, self.primitive_dim)
+        q = self.q_head(self.vf_net(features))
+        latent_opt = self.opt_net(features)
+        return OptionHeads(
+            mean=mean,
+            log_std=self.log_std,
+            q=q,
+            option_logits=self.option_head(latent_opt),
+            beta=th.sigmoid(self.termination_head(latent_opt)),
+        )
+
+    def forward(self, obs: PyTorchObs, deterministic: bool = False) -> OptionStep:
+        """Act from scratch (every env re-selects its option); see :meth:`act`."""
+        n = obs.shape[0]  # type: ignore[union-attr]
+        zeros = th.zeros(n, dtype=th.long, device=self.device)
+        return self.act(obs, zeros, th.ones(n, dtype=th.bool, device=self.device), deterministic)
+
+    def act(
+        self,
+        obs: PyTorchObs,
+        prev_options: th.Tensor,
+        episode_starts: th.Tensor,
+        deterministic: bool = False,
+    ) -> OptionStep:
+        """One call-and-return step: terminate, maybe select a new option, sample an action.
+
+        Parameters
+        ----------
+        obs : torch.Tensor, shape (B, *obs_shape)
+        prev_options : torch.Tensor, shape (B,), int64
+            Option active at the previous step (ignored where ``episode_starts``).
+        episode_starts : torch.Tensor, shape (B,), bool
+            True where a new episode starts: the option is always (re-)selected.
+        deterministic : bool, default False
+            Terminate iff ``beta > 0.5``, pick the most probable option, use the mean action.
+
+        Returns
+        -------
+        OptionStep
+        """
+        h = self.heads(obs)
+        prev = prev_options.long()
+        has_prev = ~episode_starts.bool()
+        beta_prev = _gather(h.beta, prev) * has_prev
+        if deterministic:
+            terminate = beta_prev > 0.5
+        else:
+            terminate = th.bernoulli(beta_prev).bool()
+        selected = terminate | ~has_prev
+        dist_omega = th.distributions.Categorical(logits=h.option_logits)
+        new_options = h.option_logits.argmax(dim=-1) if deterministic else dist_omega.sample()
+        options = th.where(selected, new_options, prev)
+        mean = _gather(h.mean, options)
+        std = th.exp(h.log_std)[options]
+        dist = th.distributions.Normal(mean, std)
+        actions = mean if deterministic else dist.sample()
+        return OptionStep(
+            actions=actions,
+            options=options,
+            selected=selected,
+            log_prob=dist.log_prob(actions).sum(dim=-1),
+            q=_gather(h.q, options),
+            state_value=h.state_value,
+            q_prev=_gather(h.q, prev) * has_prev,
+            beta_prev=beta_prev,
+            option_log_prob=dist_omega.log_prob(options),
+        )
+
+    def continuation_value(self, obs: PyTorchObs, options: th.Tensor) -> th.Tensor:
+        """``U(s, o) = (1 - beta(s, o)) Q(s, o) + beta(s, o) V(s)``, shape (B,).
+
+        Used to bootstrap at rollout ends and time-limit truncations.
+        """
+        h = self.heads(obs)
+        beta = _gather(h.beta, options)
+        return (1.0 - beta) * _gather(h.q, options) + beta * h.state_value
+
+    def evaluate(
+        self,
+        obs: PyTorchObs,
+        actions: th.Tensor,
+        options: th.Tensor,
+        prev_options: th.Tensor,
+    ) -> dict[str, th.Tensor]:
+        """Quantities for the PPOC losses on a minibatch.
+
+        Parameters
+        ----------
+        obs : torch.Tensor, shape (B, *obs_shape)
+        actions : torch.Tensor, shape (B, A)
+            Primitive actions that were executed (before clipping).
+        options : torch.Tensor, shape (B,)
+            Active options.
+        prev_options : torch.Tensor, shape (B,)
+            Options active at the previous step (any value where there was none).
+
+        Returns
+        -------
+        dict of torch.Tensor, each shape (B,)
+            ``log_prob``, ``entropy`` (intra-option), ``q`` (Q(s, o)),
+            ``option_log_prob``, ``option_entropy``, ``beta_prev`` (beta(s, o_prev));
+            and of shape (B, O): ``option_probs`` (pi_Omega(. | s)), ``q_all`` (Q(s, .)).
+        """
+        h = self.heads(obs)
+        options = options.long()
+        mean = _gather(h.mean, options)
+        std = th.exp(h.log_std)[options]
+        dist = th.distributions.Normal(mean, std)
+        dist_omega = th.distributions.Categorical(logits=h.option_logits)
+        return {
+            "log_prob": dist.log_prob(actions).sum(dim=-1),
+            "entropy": dist.entropy().sum(dim=-1),
+            "q": _gather(h.q, options),
+            "option_log_prob": dist_omega.log_prob(options),
+            "option_entropy": dist_omega.entropy(),
+            "beta_prev": _gather(h.beta, prev_options.long()),
+            "option_probs": th.softmax(h.option_logits, dim=-1),
+            "q_all": h.q,
+        }
+
+    # ---------------------------------------------------------------- prediction
+    def _predict(self, observation: PyTorchObs, deterministic: bool = False) -> th.Tensor:
+        """Full env action ``[primitive..., option]`` with the option re-selected (B, A + 1)."""
+        step = self.forward(observation, deterministic)
+        return th.cat([step.actions, step.options.unsqueeze(-1).to(step.actions.dtype)], dim=-1)
+
+    def predict(
+        self,
+        observation: np.ndarray | dict[str, np.ndarray],
+        state: tuple[np.ndarray, ...] | None = None,
+        episode_start: np.ndarray | None = None,
+        deterministic: bool = False,
+    ) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+        """Env action from observations, carrying the active option as state.
+
+        Parameters
+        ----------
+        observation : numpy.ndarray, shape (*obs_shape,) or (n_envs, *obs_shape)
+        state : tuple of one numpy.ndarray (n_envs,) int64, optional
+            Options active at the previous step; ``None`` = start of episode everywhere.
+        episode_start : numpy.ndarray, shape (n_envs,), bool, optional
+            True where an episode starts (option re-selected). ``None`` means False if
+            ``state`` is given, else True.
+        deterministic : bool, default False
+            See :meth:`act`.
+
+        Returns
+        -------
+        action : numpy.ndarray, shape (A + 1,) or (n_envs, A + 1), float32
+            ``[primitive (clipped to bounds)..., option index]``.
+        state : tuple of one numpy.ndarray (n_envs,) int64
+            Active options, to pass back at the next call.
+        """
+        self.set_training_mode(False)
+        obs_tensor, vectorized = self.obs_to_tensor(observation)
+        n = obs_tensor.shape[0]  # type: ignore[union-attr]
+        if state is None:
+            prev = np.zeros(n, dtype=np.int64)
+            starts = np.ones(n, dtype=bool) if episode_start is None else episode_start
+        else:
+            prev = np.asarray(state[0], dtype=np.int64).reshape(n)
+            starts = np.zeros(n, dtype=bool) if episode_start is None else episode_start
+        starts = np.asarray(starts, dtype=bool).reshape(n)
+        with th.no_grad():
+            step = self.act(
+                obs_tensor,
+                th.as_tensor(prev, device=self.device),
+                th.as_tensor(starts, device=self.device),
+                deterministic,
+            )
+        prim = np.clip(
+            step.actions.cpu().numpy(), self.primitive_space.low, self.primitive_space.high
+        )
+        options = step.options.cpu().numpy().astype(np.int64)
+        action = np.concatenate([prim, options[:, None].astype(prim.dtype)], axis=1)
+        action = action.astype(self.action_space.dtype)
+        if not vectorized:
+            action = action.squeeze(axis=0)
+        return action, (options,)

@@ -1,0 +1,575 @@
+"""PPO option-critic (PPOC, Klissarov et al. 2017) for continuous primitive actions.
+
+Algorithm
+---------
+Call-and-return execution with ``O`` options, per env and step ``t``:
+
+1. at an episode start the policy over options picks ``o_t ~ pi_Omega(. | s_t)``;
+   otherwise the previous option terminates with probability ``beta(s_t, o_{t-1})``
+   and, if it does, ``o_t ~ pi_Omega(. | s_t)``, else ``o_t = o_{t-1}``;
+2. the intra-option Gaussian policy gives ``a_t ~ pi_{o_t}(. | s_t)``;
+3. the env receives ``[clip(a_t), o_t]`` (see :mod:`snake.learning.interface`).
+
+Learning from a rollout of ``n_steps x n_envs`` transitions:
+
+* critic ``Q(s, o)``: GAE(lambda) on the sequence ``Q(s_t, o_t)`` (an on-policy estimate of
+  the call-and-return option value); bootstrap at rollout ends and time-limit truncations
+  with ``U(s', o) = (1 - beta(s', o)) Q(s', o) + beta(s', o) V(s')``,
+  ``V(s) = sum_o pi_Omega(o|s) Q(s, o)``. Loss ``vf_coef * (G_t - Q(s_t, o_t))^2``.
+* intra-option policies: PPO clipped surrogate with the GAE advantage ``A_t``
+  (normalized per minibatch), entropy bonus ``ent_coef``.
+* policy over options: PPO clipped surrogate on ``log pi_Omega(o_t | s_t)`` restricted to
+  steps where the option was (re-)selected, advantage ``A^Omega_t = G_t - V(s_t)``
+  (standardized over the rollout), weight ``option_coef``, entropy bonus
+  ``option_ent_coef``.
+* terminations (option-critic termination gradient with deliberation cost ``xi``):
+  ``termination_coef * mean_t[ beta(s_t, o_{t-1}) * (Q(s_t, o_{t-1}) - V(s_t) + xi) ]``
+  over steps that have a previous option, with ``Q`` and ``V`` from collection time
+  (constants). ``xi > 0`` (reward units) makes terminating costlier, so options last longer.
+
+Rollout data recorded per step (see :class:`snake.learning.buffers.OptionRolloutBuffer`):
+the active option, the previous option, whether it (re-)selected (terminated), the
+log-probabilities under both policies and ``Q``/``V`` values.
+
+Logged extras: ``rollout/termination_rate`` (previous option terminated, per step),
+``rollout/switch_rate`` (active option changed, per step), ``rollout/option_<k>_frac``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import Any, ClassVar, TypeVar
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor
+from stable_baselines3.common.vec_env import VecEnv
+
+from snake.learning.buffers import OptionRolloutBuffer
+from snake.learning.interface import n_options_of, primitive_space_of
+from snake.learning.policies import OptionCriticPolicy
+
+__all__ = ["PPOC", "run_episodes"]
+
+logger = logging.getLogger(__name__)
+
+SelfPPOC = TypeVar("SelfPPOC", bound="PPOC")
+
+
+class PPOC(OnPolicyAlgorithm):
+    """PPO option-critic with Gaussian intra-option policies (SB3 ``OnPolicyAlgorithm``).
+
+    Parameters
+    ----------
+    policy : str or type
+        ``"MlpPolicy"`` or a subclass of :class:`~snake.learning.policies.OptionCriticPolicy`.
+    env : gymnasium.Env, VecEnv or str
+        Env whose action space is the flat option Box ``[primitive..., option]``.
+    learning_rate : float or callable, default 3e-4
+    n_steps : int, default 2048
+        Steps per env per rollout.
+    batch_size : int, default 64
+        Minibatch size.
+    n_epochs : int, default 10
+    gamma : float, default 0.99
+    gae_lambda : float, default 0.95
+    clip_range : float or callable, default 0.2
+        PPO clip for both the intra-option policies and the policy over options.
+    clip_range_vf : float, callable or None, default None
+        Clip of the critic update (None = no clipping).
+    normalize_advantage : bool, default True
+        Normalize ``A_t`` per minibatch and ``A^Omega_t`` over the rollout.
+    ent_coef : float, default 0.0
+        Entropy bonus of the intra-option policies.
+    option_ent_coef : float, default 0.01
+        Entropy bonus of the policy over options.
+    vf_coef : float, default 0.5
+    option_coef : float, default 1.0
+        Weight of the policy-over-options surrogate.
+    termination_coef : float, default 1.0
+        Weight of the termination loss.
+    option_critic_coef : float, default 0.0
+        Weight of an extra, dense objective for the policy over options that ascends
+        ``sum_o pi_Omega(o|s) (Q(s, o) - V(s))`` at every state (Q, V constant). Off by
+        default: on the toy env it made ``pi_Omega`` greedy with respect to the early,
+        poor ``Q`` estimates and locked in a single option.
+    deliberation_cost : float, default 0.01
+        Termination regularizer ``xi`` (reward units), ``>= 0``.
+    max_grad_norm : float, default 0.5
+    target_kl : float or None, default None
+        Early stop of the epochs when the intra-option KL exceeds ``1.5 * target_kl``.
+    stats_window_size, tensorboard_log, policy_kwargs, verbose, seed, device,
+    _init_setup_model :
+        As in SB3's ``PPO``.
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": OptionCriticPolicy}
+    policy: OptionCriticPolicy
+    rollout_buffer: OptionRolloutBuffer
+
+    def __init__(
+        self,
+        policy: str | type[OptionCriticPolicy],
+        env: GymEnv | str | None,
+        learning_rate: float | Schedule = 3e-4,
+        n_steps: int = 2048,
+        batch_size: int = 64,
+        n_epochs: int = 10,
+        gamma: float = 0.99,
+        gae_lambda: float = 0.95,
+        clip_range: float | Schedule = 0.2,
+        clip_range_vf: float | Schedule | None = None,
+        normalize_advantage: bool = True,
+        ent_coef: float = 0.0,
+        option_ent_coef: float = 0.01,
+        vf_coef: float = 0.5,
+        option_coef: float = 1.0,
+        termination_coef: float = 1.0,
+        option_critic_coef: float = 0.0,
+        deliberation_cost: float = 0.01,
+        max_grad_norm: float = 0.5,
+        target_kl: float | None = None,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        _init_setup_model: bool = True,
+    ) -> None:
+        super().__init__(
+            policy,
+            env,  # type: ignore[arg-type]
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            ent_coef=ent_coef,
+            vf_coef=vf_coef,
+            max_grad_norm=max_grad_norm,
+            use_sde=False,
+            sde_sample_freq=-1,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+            _init_setup_model=False,
+            supported_action_spaces=(spaces.Box,),
+        )
+        if deliberation_cost < 0:
+            raise ValueError(f"deliberation_cost must be >= 0, got {deliberation_cost}")
+        if batch_size < 2 and normalize_advantage:
+            raise ValueError("batch_size must be > 1 when normalize_advantage=True")
+        if env is not None:
+            buffer_size = self.env.num_envs * n_steps  # type: ignore[union-attr]
+            if buffer_size <= 1 and normalize_advantage:
+                raise ValueError("n_steps * n_envs must be > 1 when normalize_advantage=True")
+            if buffer_size % batch_size > 0:
+                logger.warning(
+                    "minibatch size %d does not divide the rollout size %d; the last "
+                    "minibatch has %d transitions",
+                    batch_size,
+                    buffer_size,
+                    buffer_size % batch_size,
+                )
+        self.batch_size = batch_size
+        self.n_epochs = n_epochs
+        self.clip_range = clip_range
+        self.clip_range_vf = clip_range_vf
+        self.normalize_advantage = normalize_advantage
+        self.option_ent_coef = option_ent_coef
+        self.option_coef = option_coef
+        self.termination_coef = termination_coef
+        self.option_critic_coef = option_critic_coef
+        self.deliberation_cost = deliberation_cost
+        self.target_kl = target_kl
+        self._last_options: np.ndarray | None = None
+        if _init_setup_model:
+            self._setup_model()
+
+    # ----------------------------------------------------------------- setup
+    def _setup_model(self) -> None:
+        self._setup_lr_schedule()
+        self.set_random_seed(self.seed)
+        self.n_options = n_options_of(self.action_space)
+        self.primitive_space = primitive_space_of(self.action_space)  # type: ignore[arg-type]
+        self.rollout_buffer = OptionRolloutBuffer(
+            self.n_steps,
+            self.observation_space,  # type: ignore[arg-type]
+            self.primitive_space,
+            device=self.device,
+            gamma=self.gamma,
+            gae_lambda=self.gae_lambda,
+            n_envs=self.n_envs,
+            normalize_option_advantage=self.normalize_advantage,
+        )
+        self.policy = self.policy_class(  # type: ignore[assignment]
+            self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs
+        )
+        self.policy = self.policy.to(self.device)
+        self.clip_range = FloatSchedule(self.clip_range)
+        if self.clip_range_vf is not None:
+            if isinstance(self.clip_range_vf, (float, int)) and self.clip_range_vf <= 0:
+                raise ValueError("clip_range_vf must be positive or None")
+            self.clip_range_vf = FloatSchedule(self.clip_range_vf)
+
+    # -------------------------------------------------------------- rollouts
+    def collect_rollouts(
+        self,
+        env: VecEnv,
+        callback: BaseCallback,
+        rollout_buffer: OptionRolloutBuffer,  # type: ignore[override]
+        n_rollout_steps: int,
+    ) -> bool:
+        """Collect ``n_rollout_steps`` per env with call-and-return option execution.
+
+        Returns
+        -------
+        bool
+            False if a callback stopped training during the rollout.
+        """
+        assert self._last_obs is not None, "No previous observation was provided"
+        self.policy.set_training_mode(False)
+        if self._last_options is None or self._last_options.shape != (env.num_envs,):
+            self._last_options = np.zeros(env.num_envs, dtype=np.int64)
+            self._last_episode_starts = np.ones(env.num_envs, dtype=bool)
+        rollout_buffer.reset()
+        callback.on_rollout_start()
+        n_steps = 0
+        n_term = n_switch = n_cont = 0
+        option_counts = np.zeros(self.n_options, dtype=np.int64)
+        low, high = self.primitive_space.low, self.primitive_space.high
+        while n_steps < n_rollout_steps:
+            starts = np.asarray(self._last_episode_starts, dtype=bool)
+            prev = self._last_options
+            with th.no_grad():
+                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
+                step = self.policy.act(
+                    obs_tensor,
+                    th.as_tensor(prev, device=self.device),
+                    th.as_tensor(starts, device=self.device),
+                )
+            actions = step.actions.cpu().numpy()
+            options = step.options.cpu().numpy().astype(np.int64)
+            selected = step.selected.cpu().numpy()
+            env_actions = np.concatenate(
+                [np.clip(actions, low, high), options[:, None].astype(actions.dtype)], axis=1
+            )
+            new_obs, rewards, dones, infos = env.step(env_actions)
+            self.num_timesteps += env.num_envs
+
+            callback.update_locals(locals())
+            if not callback.on_step():
+                return False
+            self._update_info_buffer(infos, dones)
+            n_steps += 1
+
+            has_prev = ~starts
+            n_cont += int(has_prev.sum())
+            n_term += int((selected & has_prev).sum())
+            n_switch += int((has_prev & (options != prev)).sum())
+            option_counts += np.bincount(options, minlength=self.n_options)
+
+            for idx, done in enumerate(dones):
+                if (
+                    done
+                    and infos[idx].get("terminal_observation") is not None
+                    and infos[idx].get("TimeLimit.truncated", False)
+                ):
+                    terminal_obs = self.policy.obs_to_tensor(infos[idx]["terminal_observation"])[0]
+                    with th.no_grad():
+                        terminal_value = self.policy.continuation_value(
+                            terminal_obs,  # type: ignore[arg-type]
+                            th.as_tensor(options[idx : idx + 1], device=self.device),
+                        )[0]
+                    rewards[idx] += self.gamma * float(terminal_value)
+
+            rollout_buffer.add_option_step(
+                self._last_obs,  # type: ignore[arg-type]
+                actions,
+                rewards,
+                starts,
+                step.q,
+                step.log_prob,
+                options=options,
+                prev_options=prev,
+                selected=selected,
+                option_log_prob=step.option_log_prob,
+                state_value=step.state_value,
+                q_prev=step.q_prev,
+            )
+            self._last_obs = new_obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+            self._last_options = options
+
+        with th.no_grad():
+            last_values = self.policy.continuation_value(
+                obs_as_tensor(new_obs, self.device),  # type: ignore[arg-type]
+                th.as_tensor(self._last_options, device=self.device),
+            )
+        rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
+
+        total = max(n_steps * env.num_envs, 1)
+        self.logger.record("rollout/termination_rate", n_term / max(n_cont, 1))
+        self.logger.record("rollout/switch_rate", n_switch / max(n_cont, 1))
+        for k in range(self.n_options):
+            self.logger.record(f"rollout/option_{k}_frac", option_counts[k] / total)
+
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    # -------------------------------------------------------------- training
+    def train(self) -> None:
+        """Run ``n_epochs`` of minibatch PPOC updates on the current rollout."""
+        self.policy.set_training_mode(True)
+        self._update_learning_rate(self.policy.optimizer)
+        clip_range = self.clip_range(self._current_progress_remaining)  # type: ignore[operator]
+        clip_range_vf = None
+        if self.clip_range_vf is not None:
+            clip_range_vf = self.clip_range_vf(self._current_progress_remaining)  # type: ignore[operator]
+
+        stats: dict[str, list[float]] = {
+            k: []
+            for k in (
+                "policy_gradient_loss",
+                "value_loss",
+                "entropy_loss",
+                "option_policy_loss",
+                "option_entropy",
+                "termination_loss",
+                "beta_prev",
+                "clip_fraction",
+                "approx_kl",
+            )
+        }
+        continue_training = True
+        loss = th.zeros(())
+        for epoch in range(self.n_epochs):
+            approx_kl_divs: list[float] = []
+            for data in self.rollout_buffer.get(self.batch_size):
+                ev = self.policy.evaluate(
+                    data.observations, data.actions, data.options, data.prev_options
+                )
+                # intra-option policies
+                advantages = data.advantages
+                if self.normalize_advantage and len(advantages) > 1:
+                    advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+                ratio = th.exp(ev["log_prob"] - data.old_log_prob)
+                policy_loss = -th.min(
+                    advantages * ratio, advantages * th.clamp(ratio, 1 - clip_range, 1 + clip_range)
+                ).mean()
+                entropy_loss = -ev["entropy"].mean()
+
+                # critic Q(s, o)
+                q = ev["q"]
+                if clip_range_vf is not None:
+                    q = data.old_values + th.clamp(
+                        q - data.old_values, -clip_range_vf, clip_range_vf
+                    )
+                value_loss = th.nn.functional.mse_loss(data.returns, q)
+
+                # policy over options: only where the option was (re-)selected
+                sel = data.selected
+                n_sel = sel.sum().clamp(min=1.0)
+                ratio_o = th.exp(ev["option_log_prob"] - data.old_option_log_prob)
+                adv_o = data.option_advantages
+                option_loss = (
+                    -(
+                        th.min(
+                            adv_o * ratio_o,
+                            adv_o * th.clamp(ratio_o, 1 - clip_range, 1 + clip_range),
+                        )
+                        * sel
+                    ).sum()
+                    / n_sel
+                )
+                if self.option_critic_coef > 0:
+                    # expected ("all options") gradient of V(s) w.r.t. pi_Omega at every state
+                    q_all = ev["q_all"].detach()
+                    adv_all = q_all - (ev["option_probs"].detach() * q_all).sum(-1, keepdim=True)
+                    if self.normalize_advantage:
+                        adv_all = adv_all / (adv_all.std() + 1e-8)
+                    option_loss = (
+                        option_loss
+                        - self.option_critic_coef * (ev["option_probs"] * adv_all).sum(-1).mean()
+                    )
+                option_entropy = ev["option_entropy"].mean()
+
+                # terminations with deliberation cost
+                has_prev = data.has_prev
+                n_prev = has_prev.sum().clamp(min=1.0)
+                termination_loss = (
+                    ev["beta_prev"]
+                    * (data.termination_advantages + self.deliberation_cost)
+                    * has_prev
+                ).sum() / n_prev
+
+                loss = (
+                    policy_loss
+                    + self.ent_coef * entropy_loss
+                    + self.vf_coef * value_loss
+                    + self.option_coef * option_loss
+                    - self.option_ent_coef * option_entropy
+                    + self.termination_coef * termination_loss
+                )
+
+                with th.no_grad():
+                    log_ratio = ev["log_prob"] - data.old_log_prob
+                    approx_kl = float(th.mean((th.exp(log_ratio) - 1) - log_ratio))
+                approx_kl_divs.append(approx_kl)
+                if self.target_kl is not None and approx_kl > 1.5 * self.target_kl:
+                    continue_training = False
+                    logger.info("early stop at epoch %d: approx KL %.4f", epoch, approx_kl)
+                    break
+
+                self.policy.optimizer.zero_grad()
+                loss.backward()
+                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                self.policy.optimizer.step()
+
+                stats["policy_gradient_loss"].append(policy_loss.item())
+                stats["value_loss"].append(value_loss.item())
+                stats["entropy_loss"].append(entropy_loss.item())
+                stats["option_policy_loss"].append(option_loss.item())
+                stats["option_entropy"].append(option_entropy.item())
+                stats["termination_loss"].append(termination_loss.item())
+                stats["beta_prev"].append(
+                    float((ev["beta_prev"].detach() * has_prev).sum() / n_prev)
+                )
+                stats["clip_fraction"].append(
+                    float(th.mean((th.abs(ratio - 1) > clip_range).float()))
+                )
+            stats["approx_kl"].extend(approx_kl_divs)
+            self._n_updates += 1
+            if not continue_training:
+                break
+
+        explained_var = explained_variance(
+            self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten()
+        )
+        for key, values in stats.items():
+            if values:
+                self.logger.record(f"train/{key}", float(np.mean(values)))
+        self.logger.record("train/loss", float(loss.item()))
+        self.logger.record("train/explained_variance", float(explained_var))
+        self.logger.record("train/std", float(th.exp(self.policy.log_std).mean().item()))
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/clip_range", clip_range)
+        if clip_range_vf is not None:
+            self.logger.record("train/clip_range_vf", clip_range_vf)
+
+    def learn(
+        self: SelfPPOC,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 1,
+        tb_log_name: str = "PPOC",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfPPOC:
+        """Train for ``total_timesteps`` env steps (summed over envs); see SB3 ``learn``."""
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )
+
+    # ------------------------------------------------------------- inspection
+    def option_probabilities(self, observation: np.ndarray) -> np.ndarray:
+        """Policy over options ``pi_Omega(. | s)``.
+
+        Parameters
+        ----------
+        observation : numpy.ndarray, shape (*obs_shape,) or (B, *obs_shape)
+
+        Returns
+        -------
+        numpy.ndarray, shape (B, n_options)
+        """
+        obs_tensor, _ = self.policy.obs_to_tensor(observation)
+        with th.no_grad():
+            heads = self.policy.heads(obs_tensor)
+        return th.softmax(heads.option_logits, dim=-1).cpu().numpy()
+
+    def termination_probabilities(self, observation: np.ndarray) -> np.ndarray:
+        """Termination functions ``beta(s, o)``, shape (B, n_options)."""
+        obs_tensor, _ = self.policy.obs_to_tensor(observation)
+        with th.no_grad():
+            heads = self.policy.heads(obs_tensor)
+        return heads.beta.cpu().numpy()
+
+
+def run_episodes(
+    model: BaseAlgorithm,
+    env_fn: Callable[[], Any],
+    n_episodes: int,
+    deterministic: bool = True,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Roll out full episodes with ``model.predict`` carrying the option state.
+
+    Parameters
+    ----------
+    model : PPOC (or any SB3 model whose ``predict`` returns ``[primitive..., option]``)
+    env_fn : callable
+        Returns a fresh gymnasium env (not vectorized).
+    n_episodes : int
+    deterministic : bool, default True
+    seed : int, default 0
+        Episode ``i`` is reset with ``seed + i``.
+
+    Returns
+    -------
+    dict
+        ``"returns"``: (n_episodes,) undiscounted returns; ``"lengths"``: (n_episodes,);
+        ``"switches"``: (n_episodes,) number of steps whose option differs from the
+        previous step's; ``"options"``: list of int arrays (length = episode length);
+        ``"infos"``: list of lists of the step infos.
+    """
+    env = env_fn()
+    returns, lengths, switches, all_options, all_infos = [], [], [], [], []
+    try:
+        for i in range(n_episodes):
+            obs, _ = env.reset(seed=seed + i)
+            state = None
+            start = np.ones(1, dtype=bool)
+            ret, opts, infos = 0.0, [], []
+            done = False
+            while not done:
+                action, state = model.predict(
+                    obs, state=state, episode_start=start, deterministic=deterministic
+                )
+                opts.append(int(state[0][0]))  # type: ignore[index]
+                obs, reward, terminated, truncated, info = env.step(action)
+                ret += float(reward)
+                infos.append(info)
+                start = np.zeros(1, dtype=bool)
+                done = terminated or truncated
+            options = np.asarray(opts, dtype=np.int64)
+            returns.append(ret)
+            lengths.append(options.size)
+            switches.append(int(np.count_nonzero(np.diff(options))))
+            all_options.append(options)
+            all_infos.append(infos)
+    finally:
+        env.close()
+    return {
+        "returns": np.asarray(returns),
+        "lengths": np.asarray(lengths),
+        "switches": np.asarray(switches),
+        "options": all_options,
+        "infos": all_infos,
+    }

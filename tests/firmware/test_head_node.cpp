@@ -1,0 +1,207 @@
+// Head node: command acceptance, duty clamps, watchdog timing, bus-off, e-stop, aggregation.
+#include <gtest/gtest.h>
+
+#include "fakes.hpp"
+
+extern "C" {
+#include "head_node.h"
+}
+
+namespace {
+
+struct Head : ::testing::Test {
+  ModelI2c i2c;
+  FakeClock clock;
+  FakeLink bus, uplink;
+  FakePwm pwm;
+  snk_head_node_t h{};
+  snk_head_config_t cfg{};
+  uint8_t seq = 0;
+
+  void SetUp() override {
+    snk_head_default_config(&cfg);
+    cfg.duty_clamp[2] = 600;
+    snk_head_init(&h, &cfg, &i2c.hal, &clock.hal, &bus.hal, &uplink.hal, &pwm.hal);
+  }
+  void send_cmd(int16_t a, int16_t b, int16_t c, int16_t d, uint8_t s) {
+    snk_valve_t v = {{a, b, c, d}, s};
+    snk_frame_t f;
+    snk_encode_valve_cmd(&v, &f);
+    uplink.inbox.push_back(f);
+  }
+  void cmd(int16_t a, int16_t b, int16_t c, int16_t d) { send_cmd(a, b, c, d, seq++); }
+  void run_ms(uint32_t ms) {
+    for (uint32_t t = 0; t < ms; ++t) {
+      snk_head_poll(&h);
+      ++clock.now;
+    }
+  }
+  std::vector<snk_msg_t> sent_of(snk_msg_type_t type) const {
+    std::vector<snk_msg_t> v;
+    for (auto &f : uplink.sent) {
+      snk_msg_t m;
+      if (snk_decode(&f, &m) == SNK_OK && m.type == type) v.push_back(m);
+    }
+    return v;
+  }
+};
+
+}  // namespace
+
+TEST_F(Head, StartsVentedAndNeedsASyncCommandFirst) {
+  run_ms(5);
+  EXPECT_TRUE(pwm.all_vented());
+  EXPECT_EQ(h.safe, 1);
+  cmd(500, 0, 0, 0);  // first command only synchronises the sequence counter
+  run_ms(1);
+  EXPECT_TRUE(pwm.all_vented());
+  EXPECT_EQ(h.synced, 1);
+  cmd(500, -400, 900, 0);
+  run_ms(1);
+  EXPECT_EQ(h.safe, 0);
+  EXPECT_EQ(pwm.duty[0], 500);  // L1 left
+  EXPECT_EQ(pwm.duty[1], 0);
+  EXPECT_EQ(pwm.duty[2], 0);    // L2 left
+  EXPECT_EQ(pwm.duty[3], 400);  // L2 right
+  EXPECT_EQ(pwm.duty[4], 600);  // L3 clamped from 900 to its 600 limit
+  EXPECT_EQ(h.applied[2], 600);
+  auto vs = sent_of(SNK_MSG_VALVE_STATE);
+  ASSERT_FALSE(vs.empty());
+  EXPECT_EQ(vs.back().u.valve.duty[2], 600);
+  EXPECT_EQ(vs.back().u.valve.seq, 1);  // echo of the command it answers
+}
+
+TEST_F(Head, WatchdogVentsExactlyAfterOneHundredMilliseconds) {
+  cmd(0, 0, 0, 0);
+  run_ms(1);
+  // 30 Hz commands keep it alive for 1 s
+  for (int i = 0; i < 30; ++i) {
+    cmd(300, 300, 300, 300);
+    run_ms(33);
+    ASSERT_EQ(h.safe, 0) << "tripped while commands were flowing, i=" << i;
+  }
+  EXPECT_EQ(h.wdt_trips, 0u);
+  // host stops at t_last (last accepted command); trip when now - t_last > 100 ms
+  uint32_t t_last = h.last_cmd_ms;
+  while (!h.safe && clock.now < t_last + 500) run_ms(1);
+  EXPECT_EQ(clock.now - 1 - t_last, SNK_WATCHDOG_MS + 1u);  // the poll at t_last + 101 ms tripped
+  EXPECT_TRUE(pwm.all_vented());
+  EXPECT_EQ(h.wdt_trips, 1u);
+  auto st = sent_of(SNK_MSG_STATUS);
+  ASSERT_FALSE(st.empty());
+  EXPECT_TRUE(st.back().u.status.flags & SNK_STATUS_WDT_TRIPPED);
+  EXPECT_TRUE(st.back().u.status.flags & SNK_STATUS_SAFE);
+  // resuming needs a re-sync then an advancing command
+  cmd(200, 0, 0, 0);
+  run_ms(1);
+  EXPECT_TRUE(pwm.all_vented());
+  cmd(200, 0, 0, 0);
+  run_ms(1);
+  EXPECT_EQ(pwm.duty[0], 200);
+  EXPECT_EQ(h.wdt_tripped, 0);
+}
+
+TEST_F(Head, FramesThatFailCrcOrDoNotAdvanceDoNotFeedTheWatchdog) {
+  cmd(0, 0, 0, 0);
+  cmd(100, 0, 0, 0);
+  run_ms(1);
+  ASSERT_EQ(h.safe, 0);
+  uint8_t repeated = (uint8_t)(seq - 1);
+  for (int i = 0; i < 20; ++i) {
+    send_cmd(100, 0, 0, 0, repeated);  // replay: same seq
+    snk_valve_t v = {{100, 0, 0, 0}, seq};
+    snk_frame_t f;
+    snk_encode_valve_cmd(&v, &f);
+    f.data[3] ^= 0x10;  // corrupted
+    uplink.inbox.push_back(f);
+    run_ms(10);
+  }
+  EXPECT_EQ(h.safe, 1);
+  EXPECT_EQ(h.wdt_trips, 1u);
+  // 20 replays, but the first one after the trip (at ~100 ms) only re-synchronises
+  // the counter (and actuates nothing), so 19 are counted as sequence rejects.
+  EXPECT_EQ(h.seq_rejects, 19u);
+  EXPECT_EQ(h.bad_frames, 20u);
+}
+
+TEST_F(Head, BusOffGoesSafeAtOnceAndRequestsRecovery) {
+  cmd(0, 0, 0, 0);
+  cmd(700, 700, 0, 0);
+  run_ms(1);
+  ASSERT_EQ(pwm.duty[0], 700);
+  bus.bus = SNK_BUS_OFF;
+  run_ms(1);
+  EXPECT_TRUE(pwm.all_vented());
+  EXPECT_EQ(h.bus_off_seen, 1);
+  EXPECT_GE(bus.recover_calls, 1);
+  bus.bus = SNK_BUS_ACTIVE;
+  cmd(700, 0, 0, 0);  // re-sync
+  cmd(700, 0, 0, 0);
+  run_ms(1);
+  EXPECT_EQ(pwm.duty[0], 700);
+  auto st = sent_of(SNK_MSG_STATUS);
+  EXPECT_TRUE(st.back().u.status.flags & SNK_STATUS_BUS_OFF);
+}
+
+TEST_F(Head, EstopLatchesUntilReleased) {
+  cmd(0, 0, 0, 0);
+  cmd(400, 0, 0, 0);
+  run_ms(1);
+  snk_estop_t e = {1, 0};
+  snk_frame_t f;
+  snk_encode_estop(&e, &f);
+  uplink.inbox.push_back(f);
+  run_ms(1);
+  EXPECT_TRUE(pwm.all_vented());
+  for (int i = 0; i < 5; ++i) {
+    cmd(400, 0, 0, 0);
+    run_ms(20);
+    EXPECT_TRUE(pwm.all_vented());
+  }
+  e = {0, 1};
+  snk_encode_estop(&e, &f);
+  uplink.inbox.push_back(f);
+  cmd(400, 0, 0, 0);
+  cmd(400, 0, 0, 0);
+  run_ms(1);
+  EXPECT_EQ(pwm.duty[0], 400);
+}
+
+TEST_F(Head, ForwardsAllTwelveSensorsWithStaleFlags) {
+  // body nodes' frames arrive on the bus; the head's own 4 come from I2C
+  for (uint8_t i : {2, 3, 4, 5, 8, 9, 10, 11}) {
+    snk_sensor_data_t s = {i, (int16_t)(i * 10), 0, (int16_t)-i, 1, 0};
+    snk_frame_t f;
+    snk_encode_sensor_data(&s, &f);
+    bus.inbox.push_back(f);
+  }
+  i2c.chip[0].field[0] = 42;
+  cmd(0, 0, 0, 0);
+  run_ms(1);
+  auto batch = sent_of(SNK_MSG_SENSOR_DATA);
+  ASSERT_EQ(batch.size(), 12u);
+  bool seen[12] = {};
+  for (auto &m : batch) {
+    seen[m.u.sensor.sensor] = true;
+    EXPECT_EQ(m.u.sensor.flags & SNK_SENSOR_FLAG_STALE, 0);
+    if (m.u.sensor.sensor == 0) EXPECT_EQ(m.u.sensor.x, 42);
+    if (m.u.sensor.sensor == 9) EXPECT_EQ(m.u.sensor.x, 90);
+  }
+  for (bool s : seen) EXPECT_TRUE(s);
+  uplink.sent.clear();
+  cmd(0, 0, 0, 0);
+  run_ms(1);  // no new body frames, no new local sample (20 ms period)
+  batch = sent_of(SNK_MSG_SENSOR_DATA);
+  ASSERT_EQ(batch.size(), 12u);
+  for (auto &m : batch) EXPECT_TRUE(m.u.sensor.flags & SNK_SENSOR_FLAG_STALE);
+  EXPECT_EQ(h.bad_frames, 0u);
+}
+
+TEST_F(Head, ReportsPeriodicallyWithoutCommands) {
+  run_ms(1000);
+  auto st = sent_of(SNK_MSG_STATUS);
+  // one report per SNK_IDLE_REPORT_MS: 10 in 1 s (first at t = 100 ms ... 1000 excluded)
+  EXPECT_GE(st.size(), 9u);
+  EXPECT_LE(st.size(), 10u);
+  for (auto &m : st) EXPECT_TRUE(m.u.status.flags & SNK_STATUS_SAFE);
+}

@@ -1,0 +1,180 @@
+// MLX90393 driver against scripted I2C byte exchanges (datasheet §15-16 protocol).
+#include <gtest/gtest.h>
+
+#include "fakes.hpp"
+
+extern "C" {
+#include "mlx90393_driver.h"
+}
+
+namespace {
+
+constexpr uint8_t kAddr = 0x0C;
+
+// Exact bytes of a successful init with the default configuration
+// (gain 7, HALLCONF 0xC, RES 0, OSR 1, DIG_FILT 2, burst rate 0).
+void script_default_init(ScriptedI2c &i2c) {
+  i2c.expect(kAddr, {0x80}, {0x00});                        // EX
+  i2c.expect(kAddr, {0xF0}, {0x00});                        // RT
+  i2c.expect(kAddr, {0x50, 0x00}, {0x04, 0x00, 0x7C});      // RR reg0 (RS set after reset)
+  i2c.expect(kAddr, {0x60, 0x00, 0x7C, 0x00}, {0x00});      // WR reg0 GAIN 7 | HALLCONF C
+  i2c.expect(kAddr, {0x50, 0x00}, {0x00, 0x00, 0x7C});      // verify
+  i2c.expect(kAddr, {0x50, 0x04}, {0x00, 0x80, 0x00});      // RR reg1 (bit 15 set: kept)
+  i2c.expect(kAddr, {0x60, 0x83, 0x80, 0x04}, {0x00});      // WR reg1 BURST_SEL=zyx
+  i2c.expect(kAddr, {0x50, 0x04}, {0x00, 0x83, 0x80});
+  i2c.expect(kAddr, {0x50, 0x08}, {0x00, 0x00, 0x00});      // RR reg2
+  i2c.expect(kAddr, {0x60, 0x00, 0x09, 0x08}, {0x00});      // WR reg2 OSR 1 | DIG_FILT 2
+  i2c.expect(kAddr, {0x50, 0x08}, {0x00, 0x00, 0x09});
+  i2c.expect(kAddr, {0x1E}, {0x80});                        // SB zyx -> BURST_MODE
+}
+
+struct Driver : ::testing::Test {
+  ScriptedI2c i2c;
+  FakeClock clock;
+  mlx_dev_t dev{};
+  mlx_config_t cfg{};
+  void SetUp() override {
+    mlx_default_config(&cfg);
+    script_default_init(i2c);
+    ASSERT_EQ(mlx_init(&dev, &i2c.hal, &clock.hal, kAddr, &cfg), MLX_OK);
+    ASSERT_TRUE(i2c.mismatches.empty()) << i2c.mismatches.front();
+    ASSERT_TRUE(i2c.script.empty());
+  }
+};
+
+}  // namespace
+
+TEST_F(Driver, InitProgramsRegistersAndWaitsAfterReset) {
+  EXPECT_EQ(dev.ready, 1);
+  EXPECT_EQ(clock.delayed, (uint32_t)MLX_RESET_WAIT_MS);
+  EXPECT_EQ(i2c.calls, 12);
+  EXPECT_EQ(mlx_error_total(&dev), 0u);
+}
+
+TEST_F(Driver, BurstReadDecodesSignedCountsBigEndian) {
+  // status 0x82: BURST_MODE | D=2 (6 data bytes); x=-200, y=+300, z=-32768
+  i2c.expect(kAddr, {0x4E}, {0x82, 0xFF, 0x38, 0x01, 0x2C, 0x80, 0x00});
+  int16_t xyz[3];
+  ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_EQ(xyz[0], -200);
+  EXPECT_EQ(xyz[1], 300);
+  EXPECT_EQ(xyz[2], -32768);
+  EXPECT_TRUE(i2c.mismatches.empty());
+}
+
+TEST_F(Driver, Res2AndRes3RemoveTheUnsignedOffset) {
+  dev.cfg.res_x = 2;  // 0x8000 = zero field
+  dev.cfg.res_y = 3;  // 0x4000 = zero field
+  i2c.expect(kAddr, {0x4E}, {0x82, 0x80, 0x10, 0x3F, 0xF0, 0x00, 0x05});
+  int16_t xyz[3];
+  ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_EQ(xyz[0], 16);
+  EXPECT_EQ(xyz[1], -16);
+  EXPECT_EQ(xyz[2], 5);
+}
+
+TEST_F(Driver, ErrorStatusIsRetriedAndCounted) {
+  i2c.expect(kAddr, {0x4E}, {0x92, 0, 0, 0, 0, 0, 0});  // ERROR bit
+  i2c.expect(kAddr, {0x4E}, {0x82, 0x00, 0x01, 0x00, 0x02, 0x00, 0x03});
+  int16_t xyz[3];
+  ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_EQ(xyz[2], 3);
+  EXPECT_EQ(dev.err_status, 1);
+  EXPECT_EQ(dev.retries_ok, 1);
+}
+
+TEST_F(Driver, WrongByteCountInStatusIsRejected) {
+  // D=1 announces 4 bytes while 6 were read: counted, retried
+  for (int i = 0; i <= MLX_MAX_RETRIES; ++i) i2c.expect(kAddr, {0x4E}, {0x81, 1, 2, 3, 4, 5, 6});
+  int16_t xyz[3];
+  EXPECT_EQ(mlx_read(&dev, xyz), MLX_E_COUNT);
+  EXPECT_EQ(dev.err_count, MLX_MAX_RETRIES + 1);
+}
+
+TEST_F(Driver, SedIsOnlyAWarning) {
+  i2c.expect(kAddr, {0x4E}, {0x8A, 0x00, 0x07, 0x00, 0x08, 0x00, 0x09});
+  int16_t xyz[3];
+  ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_EQ(dev.sed_warnings, 1);
+  EXPECT_EQ(mlx_error_total(&dev), 0u);
+}
+
+TEST_F(Driver, PersistentNackTriggersReinitAfterThreeFailedReads) {
+  int16_t xyz[3];
+  for (int r = 0; r < MLX_REINIT_AFTER_FAILURES; ++r) {
+    for (int i = 0; i <= MLX_MAX_RETRIES; ++i) i2c.expect(kAddr, {0x4E}, {}, -1);
+    EXPECT_EQ(mlx_read(&dev, xyz), MLX_E_I2C);
+  }
+  EXPECT_EQ(dev.err_i2c, MLX_REINIT_AFTER_FAILURES * (MLX_MAX_RETRIES + 1));
+  EXPECT_EQ(dev.ready, 0);
+  script_default_init(i2c);
+  i2c.expect(kAddr, {0x4E}, {0x82, 0, 1, 0, 1, 0, 1});
+  EXPECT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_EQ(dev.reinits, 1);
+  EXPECT_TRUE(i2c.script.empty());
+  EXPECT_TRUE(i2c.mismatches.empty());
+}
+
+TEST_F(Driver, ResetBitDuringBurstForcesReconfiguration) {
+  // a brown-out reset: RS set and BURST_MODE gone
+  i2c.expect(kAddr, {0x4E}, {0x06, 0, 0, 0, 0, 0, 0});
+  int16_t xyz[3];
+  EXPECT_EQ(mlx_read(&dev, xyz), MLX_E_MODE);
+  EXPECT_EQ(dev.ready, 0);
+  EXPECT_EQ(dev.err_mode, 1);
+  script_default_init(i2c);
+  i2c.expect(kAddr, {0x4E}, {0x82, 0, 4, 0, 5, 0, 6});
+  ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_EQ(xyz[0], 4);
+}
+
+TEST(DriverConfig, ReadBackMismatchFailsInit) {
+  ScriptedI2c i2c;
+  FakeClock clock;
+  mlx_config_t cfg;
+  mlx_default_config(&cfg);
+  i2c.expect(kAddr, {0x80}, {0x00});
+  i2c.expect(kAddr, {0xF0}, {0x00});
+  i2c.expect(kAddr, {0x50, 0x00}, {0x00, 0x00, 0x00});
+  i2c.expect(kAddr, {0x60, 0x00, 0x7C, 0x00}, {0x00});
+  i2c.expect(kAddr, {0x50, 0x00}, {0x00, 0x00, 0x70});  // HALLCONF did not stick
+  mlx_dev_t dev;
+  EXPECT_EQ(mlx_init(&dev, &i2c.hal, &clock.hal, kAddr, &cfg), MLX_E_VERIFY);
+  EXPECT_EQ(dev.ready, 0);
+}
+
+TEST(DriverConfig, ForbiddenOsrDigFiltPairsAreRejected) {
+  mlx_config_t c;
+  mlx_default_config(&c);
+  int allowed = 0;
+  for (uint8_t osr = 0; osr < 4; ++osr) {
+    for (uint8_t df = 0; df < 8; ++df) {
+      c.osr = osr;
+      c.dig_filt = df;
+      bool forbidden = (osr == 0 && df <= 1) || (osr == 1 && df == 0);
+      if (forbidden) EXPECT_FALSE(mlx_config_valid(&c, 1000)) << int(osr) << "," << int(df);
+      allowed += mlx_config_valid(&c, 1000);
+    }
+  }
+  // 32 pairs - 3 forbidden - those too slow for 1 s: OSR 3 / DIG_FILT 7 takes
+  // 3 * 66.6 ms = 200 ms so every remaining pair fits in 1 s.
+  EXPECT_EQ(allowed, 29);
+}
+
+TEST(DriverConfig, ConversionTimeFollowsTheDatasheetFormula) {
+  mlx_config_t c;
+  mlx_default_config(&c);  // OSR 1, DIG_FILT 2
+  EXPECT_EQ(mlx_conversion_time_us(&c, 1, 0), 67u + 64u * 2u * 6u);
+  EXPECT_EQ(mlx_conversion_time_us(&c, 3, 1), 3u * 835u + 67u + 192u);
+  c.osr = 3;
+  c.dig_filt = 7;
+  EXPECT_EQ(mlx_conversion_time_us(&c, 3, 0), 3u * (67u + 64u * 8u * 130u));
+  EXPECT_FALSE(mlx_config_valid(&c, 20));  // 200 ms > the 20 ms sample period
+  mlx_default_config(&c);
+  c.burst_data_rate = 2;  // 40 ms burst interval: staler than a 20 ms period
+  EXPECT_FALSE(mlx_config_valid(&c, 20));
+  c.burst_data_rate = 1;
+  EXPECT_TRUE(mlx_config_valid(&c, 20));
+  c.gain_sel = 8;
+  EXPECT_FALSE(mlx_config_valid(&c, 20));
+}

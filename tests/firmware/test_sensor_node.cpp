@@ -1,0 +1,157 @@
+// Sensor node: sampling rate, frames out, faults and configuration, on chip models.
+#include <gtest/gtest.h>
+
+#include "fakes.hpp"
+
+extern "C" {
+#include "sensor_node.h"
+}
+
+namespace {
+
+struct Node : ::testing::Test {
+  ModelI2c i2c;
+  FakeClock clock;
+  FakeLink out;
+  snk_sensor_node_t node{};
+
+  // Poll every simulated millisecond until `ms` have passed (a re-init's reset
+  // delay also advances the fake clock).
+  void run_ms(uint32_t ms) {
+    const uint32_t end = clock.now + ms;
+    while (clock.now < end) {
+      snk_sensor_node_poll(&node);
+      ++clock.now;
+    }
+  }
+  std::vector<snk_sensor_data_t> sensor_frames() const {
+    std::vector<snk_sensor_data_t> v;
+    for (auto &f : out.sent) {
+      snk_msg_t m;
+      if (snk_decode(&f, &m) == SNK_OK && m.type == SNK_MSG_SENSOR_DATA) v.push_back(m.u.sensor);
+    }
+    return v;
+  }
+  std::vector<snk_status_t> status_frames() const {
+    std::vector<snk_status_t> v;
+    for (auto &f : out.sent) {
+      snk_msg_t m;
+      if (snk_decode(&f, &m) == SNK_OK && m.type == SNK_MSG_STATUS) v.push_back(m.u.status);
+    }
+    return v;
+  }
+};
+
+}  // namespace
+
+TEST(SensorIndex, MatchesTheCoreOrder) {
+  // per side [B1 s1, B1 s2, B2, B3, B4, B5], left side first
+  EXPECT_EQ(snk_sensor_index_of(1, 0), 0);
+  EXPECT_EQ(snk_sensor_index_of(1, 1), 1);
+  EXPECT_EQ(snk_sensor_index_of(1, 2), 6);
+  EXPECT_EQ(snk_sensor_index_of(1, 3), 7);
+  EXPECT_EQ(snk_sensor_index_of(2, 0), 2);
+  EXPECT_EQ(snk_sensor_index_of(2, 1), 8);
+  EXPECT_EQ(snk_sensor_index_of(5, 0), 5);
+  EXPECT_EQ(snk_sensor_index_of(5, 1), 11);
+  EXPECT_EQ(snk_sensor_index_of(5, 2), -1);
+  EXPECT_EQ(snk_sensor_index_of(6, 0), -1);
+}
+
+TEST_F(Node, SamplesAtFiftyHertzAndSendsOneFramePerSensor) {
+  i2c.chip[0].field[0] = -123;
+  i2c.chip[0].field[2] = 4567;
+  i2c.chip[1].field[1] = 89;
+  ASSERT_EQ(snk_sensor_node_init(&node, 3, &i2c.hal, &clock.hal, &out.hal, 20), 2);
+  EXPECT_EQ(i2c.chip[0].burst, 1);
+  run_ms(1000);
+  auto frames = sensor_frames();
+  ASSERT_EQ(frames.size(), 100u);  // 50 samples (t = 0, 20, ..., 980 ms) x 2 sensors
+  EXPECT_EQ(node.samples, 50u);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const auto &s = frames[i];
+    EXPECT_EQ(s.sensor, i % 2 == 0 ? 3 : 9);  // B3 left = pos 3, right = 6 + 3
+    EXPECT_EQ(s.seq, (i / 2) % SNK_SENSOR_SEQ_MOD);
+    EXPECT_EQ(s.flags, 0);
+  }
+  EXPECT_EQ(frames[0].x, -123);
+  EXPECT_EQ(frames[0].z, 4567);
+  EXPECT_EQ(frames[1].y, 89);
+  auto st = status_frames();
+  ASSERT_EQ(st.size(), 2u);  // samples 0 and 25
+  EXPECT_EQ(st[0].body, 3);
+  EXPECT_EQ(st[1].seq, 1);
+  EXPECT_EQ(st[1].err_count, 0);
+}
+
+TEST_F(Node, HeadBodyHasFourSensors) {
+  ASSERT_EQ(snk_sensor_node_init(&node, 1, &i2c.hal, &clock.hal, &out.hal, 20), 4);
+  run_ms(1);
+  auto frames = sensor_frames();
+  ASSERT_EQ(frames.size(), 4u);
+  EXPECT_EQ(frames[0].sensor, 0);
+  EXPECT_EQ(frames[1].sensor, 1);
+  EXPECT_EQ(frames[2].sensor, 6);
+  EXPECT_EQ(frames[3].sensor, 7);
+}
+
+TEST_F(Node, I2cFailuresGiveFaultFramesAndRecover) {
+  ASSERT_EQ(snk_sensor_node_init(&node, 2, &i2c.hal, &clock.hal, &out.hal, 20), 2);
+  i2c.chip[1].field[2] = 77;
+  // 3 reads x 3 attempts fail -> 3 fault samples, then re-init and recovery
+  i2c.chip[1].fail_next = MLX_REINIT_AFTER_FAILURES * (MLX_MAX_RETRIES + 1);
+  run_ms(200);  // 10 samples
+  auto frames = sensor_frames();
+  ASSERT_EQ(frames.size(), 20u);
+  int faults = 0;
+  for (auto &s : frames) {
+    if (s.sensor != 8) {
+      EXPECT_EQ(s.flags, 0);
+      continue;
+    }
+    if (s.flags & SNK_SENSOR_FLAG_FAULT) {
+      ++faults;
+      EXPECT_EQ(s.z, 0);
+    } else {
+      EXPECT_EQ(s.z, 77);
+    }
+  }
+  EXPECT_EQ(faults, MLX_REINIT_AFTER_FAILURES);
+  EXPECT_EQ(node.dev[1].err_i2c, MLX_REINIT_AFTER_FAILURES * (MLX_MAX_RETRIES + 1));
+  EXPECT_EQ(node.dev[1].reinits, 1);
+  EXPECT_EQ(snk_sensor_node_errors(&node), (uint32_t)MLX_REINIT_AFTER_FAILURES * (MLX_MAX_RETRIES + 1));
+  auto st = status_frames();
+  ASSERT_FALSE(st.empty());
+  EXPECT_TRUE(st[0].flags & SNK_STATUS_SENSOR_FAULT);  // sample 0 had faulted
+}
+
+TEST_F(Node, ConfigFramesAreAppliedOrRejected) {
+  ASSERT_EQ(snk_sensor_node_init(&node, 4, &i2c.hal, &clock.hal, &out.hal, 20), 2);
+  snk_frame_t f;
+  snk_sensor_config_t bad = {4, 5, 0xC, 0, 0, 0, /*osr*/ 0, 0, /*dig_filt*/ 1, 0, 1};
+  snk_encode_sensor_config(&bad, &f);
+  snk_sensor_node_handle(&node, &f);
+  EXPECT_EQ(node.config_rejected, 1);
+  EXPECT_EQ(node.cfg.gain_sel, 7);  // unchanged
+  snk_sensor_config_t other = {2, 5, 0xC, 1, 1, 1, 2, 0, 3, 0, 2};  // for body 2 only
+  snk_encode_sensor_config(&other, &f);
+  snk_sensor_node_handle(&node, &f);
+  EXPECT_EQ(node.cfg.gain_sel, 7);
+  snk_sensor_config_t good = {SNK_CONFIG_TARGET_ALL, 5, 0xC, 2, 2, 3, 2, 0, 3, 0, 3};
+  snk_encode_sensor_config(&good, &f);
+  snk_sensor_node_handle(&node, &f);
+  EXPECT_EQ(node.config_rejected, 0);
+  i2c.chip[0].field[2] = -300;
+  run_ms(1);
+  uint16_t reg2 = i2c.chip[0].reg[MLX_REG2];
+  EXPECT_EQ((reg2 >> MLX_REG2_RES_Z_SHIFT) & 3u, 3u);
+  EXPECT_EQ((reg2 >> MLX_REG2_OSR_SHIFT) & 3u, 2u);
+  EXPECT_EQ((reg2 >> MLX_REG2_DIG_FILT_SHIFT) & 7u, 3u);
+  EXPECT_EQ((i2c.chip[0].reg[MLX_REG0] >> MLX_REG0_GAIN_SHIFT) & 7u, 5u);
+  auto frames = sensor_frames();
+  ASSERT_EQ(frames.size(), 2u);
+  EXPECT_EQ(frames[0].z, -300);  // RES 3 offset applied by the chip and removed by the driver
+  f.data[2] ^= 0x01;              // corrupted frame: counted, ignored
+  snk_sensor_node_handle(&node, &f);
+  EXPECT_EQ(node.bad_frames, 1);
+}

@@ -1,0 +1,200 @@
+"""PPO option-critic: learning on a toy env where options matter, save/load, VecEnvs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("stable_baselines3")
+
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv  # noqa: E402
+
+from snake.learning.interface import (  # noqa: E402
+    OptionValueWrapper,
+    n_options_of,
+    option_action_space,
+    split_option_action,
+)
+from snake.learning.ppoc import PPOC, run_episodes  # noqa: E402
+from snake.learning.toy_envs import RegimeGearEnv, make_regime_gear_env  # noqa: E402
+
+torch.set_num_threads(1)
+
+# Hyperparameters for the toy task: a short horizon (gamma = 0.9, 32-step episodes) and
+# a large learning rate so that 8192 env steps (16 rollouts of 4 x 128) suffice.
+TOY_KWARGS = {
+    "n_steps": 128,
+    "batch_size": 128,
+    "n_epochs": 4,
+    "learning_rate": 3e-3,
+    "gamma": 0.9,
+    "device": "cpu",
+}
+SEED = 3
+TRAIN_STEPS = 8192
+N_EVAL = 20
+# Observations [regime sign, time fraction] of the two regimes at five episode phases.
+OBS_REGIME = {
+    r: np.array([[2.0 * r - 1.0, t] for t in (0.0, 0.25, 0.5, 0.75, 0.97)], dtype=np.float32)
+    for r in (0, 1)
+}
+
+
+def _train(deliberation_cost: float) -> tuple[PPOC, dict, dict]:
+    venv = make_vec_env(RegimeGearEnv, n_envs=4, seed=SEED, vec_env_cls=DummyVecEnv)
+    model = PPOC("MlpPolicy", venv, seed=SEED, deliberation_cost=deliberation_cost, **TOY_KWARGS)
+    before = run_episodes(model, RegimeGearEnv, N_EVAL, deterministic=True, seed=1000)
+    model.learn(TRAIN_STEPS)
+    after = run_episodes(model, RegimeGearEnv, N_EVAL, deterministic=True, seed=1000)
+    venv.close()
+    return model, before, after
+
+
+@pytest.fixture(scope="module")
+def trained() -> tuple[PPOC, dict, dict]:
+    """Model trained with a small deliberation cost (xi = 0.01) on 4 DummyVecEnv envs."""
+    return _train(0.01)
+
+
+def test_learning_improves_return(trained: tuple[PPOC, dict, dict]) -> None:
+    model, before, after = trained
+    assert model.num_timesteps == TRAIN_STEPS
+    # The best expected return is about -6.1 (toy_envs docstring); always using one gear
+    # (the local optimum "gear 0 everywhere") gives about -24, the untrained policy about
+    # -60. Requiring > -12 means the agent switches gears with the regime; requiring an
+    # improvement of > 30 rules out a lucky untrained policy.
+    assert before["returns"].mean() < -30.0
+    assert after["returns"].mean() > -12.0
+    assert after["returns"].mean() - before["returns"].mean() > 30.0
+
+
+def test_policy_over_options_prefers_matching_option(trained: tuple[PPOC, dict, dict]) -> None:
+    model, _, after = trained
+    for regime in (0, 1):
+        probs = model.option_probabilities(OBS_REGIME[regime])
+        # the matching option is better by >= 0.34 reward per step; 0.8 leaves room for
+        # the entropy bonus of the policy over options
+        assert np.all(probs[:, regime] > 0.8), (regime, probs)
+    # executed options: the active option equals the regime on almost every step (the
+    # termination is evaluated on the observation that already shows the new regime)
+    match = [
+        np.mean([opt == info["regime"] for opt, info in zip(opts, infos, strict=True)])
+        for opts, infos in zip(after["options"], after["infos"], strict=True)
+    ]
+    assert np.mean(match) > 0.9
+
+
+def test_terminations_follow_regime(trained: tuple[PPOC, dict, dict]) -> None:
+    model, _, after = trained
+    for regime in (0, 1):
+        beta = model.termination_probabilities(OBS_REGIME[regime])
+        assert np.all(beta[:, regime] < 0.2), beta  # keep the matching option
+        assert np.all(beta[:, 1 - regime] > 0.8), beta  # leave the wrong one
+    # deterministic switches = regime flips: 0.1 flips per step -> ~3.1 per episode
+    assert 1.5 < after["switches"].mean() < 5.0
+
+
+def test_rollout_buffer_records_call_and_return(trained: tuple[PPOC, dict, dict]) -> None:
+    buf = trained[0].rollout_buffer
+    has_prev = buf.has_prev.ravel() > 0.5
+    selected = buf.selected.ravel() > 0.5
+    options = buf.options.ravel()
+    prev = buf.prev_options.ravel()
+    assert np.all(selected[~has_prev])  # a new episode always selects an option
+    kept = has_prev & ~selected
+    assert np.all(options[kept] == prev[kept])  # no termination -> same option
+    assert kept.any() and (selected & has_prev).any()  # both happen during training
+    assert set(np.unique(options)) == {0.0, 1.0}
+
+
+def test_deliberation_cost_reduces_switches(trained: tuple[PPOC, dict, dict]) -> None:
+    low_model = trained[0]
+    high_model, _, _ = _train(2.0)
+    low = run_episodes(low_model, RegimeGearEnv, N_EVAL, deterministic=False, seed=2000)
+    high = run_episodes(high_model, RegimeGearEnv, N_EVAL, deterministic=False, seed=2000)
+    # xi = 2 exceeds the cost of staying in the wrong gear for the remaining
+    # (discounted) steps, so the termination loss drives beta -> 0: options are kept
+    # for whole episodes. With xi = 0.01 the agent switches at each of the ~3 flips.
+    assert low["switches"].mean() > 1.5
+    assert high["switches"].mean() < 0.25 * low["switches"].mean()
+    obs = np.concatenate([OBS_REGIME[0], OBS_REGIME[1]])
+    assert high_model.termination_probabilities(obs).mean() < 0.5 * (
+        low_model.termination_probabilities(obs).mean()
+    )
+
+
+def test_save_load_same_actions(trained: tuple[PPOC, dict, dict], tmp_path) -> None:
+    model = trained[0]
+    path = tmp_path / "ppoc.zip"
+    model.save(path)
+    loaded = PPOC.load(path, device="cpu")
+    assert loaded.deliberation_cost == model.deliberation_cost
+    assert loaded.n_options == 2
+    rng = np.random.default_rng(0)
+    obs = np.stack([rng.choice([-1.0, 1.0], 16), rng.uniform(0, 1, 16)], axis=1)
+    obs = obs.astype(np.float32)
+    state = (rng.integers(0, 2, 16),)
+    starts = rng.random(16) < 0.5
+    a0, s0 = model.predict(obs, state=state, episode_start=starts, deterministic=True)
+    a1, s1 = loaded.predict(obs, state=state, episode_start=starts, deterministic=True)
+    np.testing.assert_array_equal(a0, a1)
+    np.testing.assert_array_equal(s0[0], s1[0])
+    assert a0.shape == (16, 2) and set(np.unique(a0[:, 1])) <= {0.0, 1.0}
+    # the loaded model keeps training on a new env
+    venv = make_vec_env(RegimeGearEnv, n_envs=2, seed=0, vec_env_cls=DummyVecEnv)
+    resumed = PPOC.load(path, env=venv, device="cpu")
+    resumed.learn(256, reset_num_timesteps=False)
+    assert resumed.num_timesteps == TRAIN_STEPS + 256
+    venv.close()
+
+
+def test_subproc_vec_env() -> None:
+    venv = make_vec_env(make_regime_gear_env, n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
+    try:
+        model = PPOC("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, seed=0, device="cpu")
+        model.learn(128)
+        assert model.num_timesteps == 128
+        assert model.rollout_buffer.options.size == 64
+    finally:
+        venv.close()
+
+
+def test_toy_env_and_option_wrapper_pass_check_env() -> None:
+    check_env(RegimeGearEnv(), skip_render_check=True)
+    # reversed option values: learner index 0 -> inner option 1
+    # (check_env itself refuses wrapped envs with a warning, so check the wrapper directly)
+    wrapped = OptionValueWrapper(RegimeGearEnv(), values=(1.0, 0.0))
+    assert wrapped.action_space == RegimeGearEnv().action_space
+    wrapped.reset(seed=0)
+    wrapped.action_space.seed(0)
+    for index, inner in ((0.0, 1), (1.0, 0), (0.4, 1), (0.6, 0)):
+        _, _, _, _, info = wrapped.step(np.array([0.0, index], dtype=np.float32))
+        assert info["option"] == inner
+    for _ in range(5):
+        assert 0 <= wrapped.action(wrapped.action_space.sample())[-1] <= 1
+
+
+def test_interface_helpers() -> None:
+    space = option_action_space([-2.0, -2.0], [2.0, 2.0], 5)
+    assert space.shape == (3,) and n_options_of(space) == 5
+    prim, opt = split_option_action([0.5, -0.5, 2.6], 5)
+    np.testing.assert_array_equal(prim, [0.5, -0.5])
+    assert opt == 3
+    assert split_option_action([0.0, 9.0], 5)[1] == 4  # clipped
+    assert split_option_action([0.0, -3.0], 5)[1] == 0
+    with pytest.raises(ValueError):
+        n_options_of(option_action_space([0.0], [1.0], 2).__class__(-1.0, 1.0, (2,)))
+
+
+def test_untrained_stochastic_policy_switches_more_than_deterministic() -> None:
+    # sanity of run_episodes' switch count: beta ~ 0.5 at init -> sampled terminations
+    # re-draw the option about every second step (~0.5 * 0.5 switches per step)
+    venv = make_vec_env(RegimeGearEnv, n_envs=1, seed=0, vec_env_cls=DummyVecEnv)
+    model = PPOC("MlpPolicy", venv, n_steps=32, batch_size=32, seed=0, device="cpu")
+    stoch = run_episodes(model, RegimeGearEnv, 5, deterministic=False)
+    assert 4.0 < stoch["switches"].mean() < 12.0
+    assert np.all(stoch["lengths"] == 32)
+    venv.close()
