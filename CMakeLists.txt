@@ -53,6 +53,9 @@ message(STATUS "snake ${SNAKE_VERSION}: Eigen ${Eigen3_VERSION} from ${Eigen3_DI
 add_library(snake_core
   cpp/src/cpg.cpp
   cpp/src/reflex.cpp
+  cpp/src/mlx90393.cpp
+  cpp/src/tactile.cpp
+  cpp/src/tactile_conditioning.cpp
 )
 add_library(snake::core ALIAS snake_core)
 target_include_directories(snake_core PUBLIC
@@ -72,6 +75,7 @@ if(SNAKE_BUILD_PYTHON)
     cpp/bindings/module.cpp
     cpp/bindings/bind_cpg.cpp
     cpp/bindings/bind_reflex.cpp
+    cpp/bindings/bind_tactile.cpp
   )
   target_link_libraries(_core PRIVATE snake::core)
   install(TARGETS _core LIBRARY DESTINATION snake)
@@ -85,6 +89,7 @@ if(SNAKE_BUILD_TESTS)
   add_executable(snake_core_tests
     tests/cpp/test_cpg.cpp
     tests/cpp/test_reflex.cpp
+    tests/cpp/test_tactile.cpp
   )
   target_link_libraries(snake_core_tests PRIVATE snake::core GTest::gtest GTest::gtest_main)
   gtest_discover_tests(snake_core_tests DISCOVERY_TIMEOUT 60)

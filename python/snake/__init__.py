@@ -19,14 +19,30 @@ from snake._core import (
     local_reflex,
     normalize_force,
 )
+from snake.tactile import (
+    TACTILE_MAX_ORDER,
+    DipoleTactileSensor,
+    Mlx90393Config,
+    TactileConditioning,
+    TactileForceModel,
+    TactileModel,
+    tactile_basis,
+    tactile_basis_size,
+)
 
 __all__ = [
     "NUM_BODIES",
     "NUM_LINKS",
     "SENSORS_PER_SIDE",
+    "TACTILE_MAX_ORDER",
+    "DipoleTactileSensor",
     "MatsuokaBatch",
     "MatsuokaNetwork",
     "MatsuokaParams",
+    "Mlx90393Config",
+    "TactileConditioning",
+    "TactileForceModel",
+    "TactileModel",
     "__version__",
     "contact_triggered",
     "contact_vector",
@@ -34,4 +50,6 @@ __all__ = [
     "default_coupling",
     "local_reflex",
     "normalize_force",
+    "tactile_basis",
+    "tactile_basis_size",
 ]

@@ -22,8 +22,14 @@ def _demo_parser(subparsers: argparse._SubParsersAction) -> None:
     demo.add_parser(subparsers)
 
 
+def _calibrate_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake import calibration
+
+    calibration.add_parser(subparsers)
+
+
 # Sub-command registrations, in the order they appear in --help.
-_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_demo_parser]
+_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_demo_parser, _calibrate_parser]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -18,7 +18,7 @@ namespace snake {
 
 /// Measurement settings of one MLX90393 (registers 0x00 and 0x02).
 struct Mlx90393Config {
-  int gain_sel = 7;     ///< GAIN_SEL, 0 (highest gain, 5x) .. 7 (lowest, 1x)
+  int gain_sel = 7;     ///< GAIN_SEL, 0 (largest LSB, widest range) .. 7 (smallest LSB)
   int res_x = 0;        ///< RES_X, 0..3: each step doubles the LSB size (and the range)
   int res_y = 0;        ///< RES_Y, 0..3
   int res_z = 0;        ///< RES_Z, 0..3

@@ -1,0 +1,37 @@
+"""Magnetic tactile sensors: MLX90393 units, force models and a synthetic sensor.
+
+* :class:`TactileModel` -- field (uT) -> force (N) model with save / load.
+* :class:`DipoleTactileSensor`, :func:`press_sequence` -- synthetic sensor data
+  from a point-dipole magnet in a linear-elastic hemisphere (not the fitting model).
+* :func:`block_split`, :func:`select_hyperparameters` -- honest held-out selection.
+"""
+
+from snake._core import (
+    TACTILE_MAX_ORDER,
+    Mlx90393Config,
+    TactileConditioning,
+    TactileForceModel,
+    tactile_basis,
+    tactile_basis_size,
+)
+from snake.tactile.dipole import DipoleTactileSensor, default_sensor_config, press_sequence
+from snake.tactile.model import TactileModel, atomic_write_text
+from snake.tactile.selection import block_split, full_scale, relative_rmse, select_hyperparameters
+
+__all__ = [
+    "TACTILE_MAX_ORDER",
+    "DipoleTactileSensor",
+    "Mlx90393Config",
+    "TactileConditioning",
+    "TactileForceModel",
+    "TactileModel",
+    "atomic_write_text",
+    "block_split",
+    "default_sensor_config",
+    "full_scale",
+    "press_sequence",
+    "relative_rmse",
+    "select_hyperparameters",
+    "tactile_basis",
+    "tactile_basis_size",
+]

@@ -1,0 +1,251 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "snake/mlx90393.hpp"
+#include "snake/tactile.hpp"
+#include "snake/tactile_conditioning.hpp"
+
+namespace {
+
+using snake::RowMatrixXd;
+using snake::TactileFitOptions;
+using snake::TactileForceModel;
+using snake::TactileMethod;
+
+// Fields on a disc of shear radius up to 800 uT and Bz in [-200, 1500] uT, the
+// order of magnitude of the dipole sensor's conditioned fields.
+RowMatrixXd random_fields(int m, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> uz(-200.0, 1500.0), ur(0.0, 800.0), ua(-M_PI, M_PI);
+  RowMatrixXd b(m, 3);
+  for (int k = 0; k < m; ++k) {
+    const double r = ur(rng), a = ua(rng);
+    b.row(k) << r * std::cos(a), r * std::sin(a), uz(rng);
+  }
+  return b;
+}
+
+// Forces from given (F_z, F_r) functions of (Bz, Br), shear along the field.
+template <typename Fz, typename Fr>
+RowMatrixXd forces_of(const RowMatrixXd& b, Fz fz, Fr fr) {
+  RowMatrixXd f(b.rows(), 3);
+  for (Eigen::Index k = 0; k < b.rows(); ++k) {
+    const double br = std::hypot(b(k, 0), b(k, 1));
+    const double s = fr(b(k, 2), br);
+    f.row(k) << b(k, 0) / br * s, b(k, 1) / br * s, fz(b(k, 2), br);
+  }
+  return f;
+}
+
+double rmse(const RowMatrixXd& a, const RowMatrixXd& b) {
+  return std::sqrt((a - b).squaredNorm() / static_cast<double>(a.size()));
+}
+
+TEST(TactileBasis, SizeAndPaperOrder) {
+  EXPECT_EQ(snake::tactile_basis_size(0), 1);
+  EXPECT_EQ(snake::tactile_basis_size(3), 10);
+  EXPECT_THROW(snake::tactile_basis_size(-1), std::invalid_argument);
+  EXPECT_THROW(snake::tactile_basis_size(snake::kTactileMaxOrder + 1), std::invalid_argument);
+  // k = 0: 1; k = 1: r, z; k = 2: r^2, z r, z^2.
+  const Eigen::VectorXd phi = snake::tactile_basis(2.0, 3.0, 2);
+  ASSERT_EQ(phi.size(), 6);
+  const double expected[] = {1.0, 3.0, 2.0, 9.0, 6.0, 4.0};
+  for (int j = 0; j < 6; ++j) EXPECT_DOUBLE_EQ(phi[j], expected[j]);
+}
+
+TEST(Mlx90393, SensitivityFollowsDatasheetTables) {
+  snake::Mlx90393Config c;  // GAIN_SEL 7, RES 0, HALLCONF 0xC
+  EXPECT_DOUBLE_EQ(c.sensitivity()[0], 0.150);
+  EXPECT_DOUBLE_EQ(c.sensitivity()[2], 0.242);
+  c.gain_sel = 0;
+  c.res_z = 3;
+  EXPECT_DOUBLE_EQ(c.sensitivity()[1], 0.751);
+  EXPECT_DOUBLE_EQ(c.sensitivity()[2], 1.210 * 8.0);
+  c.hallconf = 0x0;
+  EXPECT_DOUBLE_EQ(c.sensitivity()[0], 0.787);
+  c.gain_sel = 8;
+  EXPECT_THROW(c.sensitivity(), std::invalid_argument);
+  c.gain_sel = 0;
+  c.hallconf = 0x5;
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  // T_CONVM = 67 + 64 * 2^OSR * (2 + 2^DIG_FILT): OSR 1, DIG_FILT 2 -> 67 + 128 * 6.
+  snake::Mlx90393Config t;
+  t.osr = 1;
+  t.dig_filt = 2;
+  EXPECT_DOUBLE_EQ(t.conversion_time_us(), 67.0 + 768.0);
+}
+
+TEST(Mlx90393, WordFormatsPerResolution) {
+  snake::Mlx90393Config c;
+  c.res_x = 0;
+  c.res_y = 2;
+  c.res_z = 3;
+  RowMatrixXd raw(2, 3);
+  raw << 65535, 32768 + 10, 16384 - 4,  // -1 count, +10 counts, -4 counts
+      100, 32768, 16384;               // +100, 0, 0
+  const RowMatrixXd b = snake::mlx90393_to_microtesla(c, raw);
+  const Eigen::Vector3d s = c.sensitivity();
+  EXPECT_DOUBLE_EQ(b(0, 0), -1.0 * s[0]);
+  EXPECT_DOUBLE_EQ(b(0, 1), 10.0 * s[1]);
+  EXPECT_DOUBLE_EQ(b(0, 2), -4.0 * s[2]);
+  EXPECT_DOUBLE_EQ(b(1, 0), 100.0 * s[0]);
+  EXPECT_DOUBLE_EQ(b(1, 1), 0.0);
+  // Round trip through the quantizer is exact on representable fields.
+  EXPECT_EQ((snake::mlx90393_to_words(c, b) - raw).cwiseAbs().maxCoeff(), 0.0);
+  // Saturation at the end of the word range instead of wrap-around.
+  RowMatrixXd huge(1, 3);
+  huge << 1e9, -1e9, 1e9;
+  const RowMatrixXd w = snake::mlx90393_to_words(c, huge);
+  EXPECT_EQ(w(0, 0), 32767.0);
+  EXPECT_EQ(w(0, 1), 0.0);
+  RowMatrixXd bad = raw;
+  bad(1, 2) = 70000;
+  EXPECT_THROW(snake::mlx90393_to_microtesla(c, bad), std::invalid_argument);
+  bad(1, 2) = 1.5;
+  EXPECT_THROW(snake::mlx90393_to_microtesla(c, bad), std::invalid_argument);
+  Eigen::VectorXd tw(2);
+  tw << 46244, 46244 + 452;
+  const Eigen::VectorXd t = snake::mlx90393_temperature(c, tw);
+  EXPECT_DOUBLE_EQ(t[0], 25.0);
+  EXPECT_NEAR(t[1], 35.0, 1e-12);
+}
+
+TEST(TactileConditioning, RecoversBaselineAndDrift) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> ut(15.0, 45.0);
+  const int k = 200;
+  RowMatrixXd b(k, 3);
+  Eigen::VectorXd t(k);
+  const Eigen::Vector3d b0(12.0, -7.0, 4100.0), d(0.5, -0.2, -4.9);
+  for (int r = 0; r < k; ++r) {
+    t[r] = ut(rng);
+    b.row(r) = (b0 + d * (t[r] - 30.0)).transpose();
+  }
+  auto c = snake::TactileConditioning::from_no_contact(b, t, -0.0012);
+  EXPECT_TRUE(c.use_temperature);
+  EXPECT_NEAR((c.drift - d).norm(), 0.0, 1e-9);
+  const RowMatrixXd z = c.apply(b, t);
+  EXPECT_LT(z.cwiseAbs().maxCoeff(), 1e-8);
+  // Re-zeroing after an offset jump keeps the drift.
+  RowMatrixXd shifted = b.rowwise() + Eigen::RowVector3d(5.0, 5.0, -30.0);
+  c.rezero(shifted, t);
+  EXPECT_LT(c.apply(shifted, t).cwiseAbs().maxCoeff(), 1e-8);
+  EXPECT_THROW(c.apply(b, Eigen::VectorXd()), std::invalid_argument);
+  auto plain = snake::TactileConditioning::from_no_contact(b, Eigen::VectorXd());
+  EXPECT_FALSE(plain.use_temperature);
+  EXPECT_THROW(plain.apply(b, t), std::invalid_argument);
+}
+
+// Both methods reproduce a field -> force map that lies in the basis' span:
+// the global fit exactly, and MLS too (moving least squares with a complete
+// polynomial basis reproduces polynomials of that degree).
+TEST(TactileForceModel, ReproducesPolynomialOfItsOrder) {
+  const RowMatrixXd b = random_fields(3000, 1);
+  auto fz = [](double z, double r) { return 0.1 + 2e-3 * z - 1e-6 * z * z + 3e-9 * z * z * r; };
+  auto fr = [](double z, double r) { return 1e-3 * r + 5e-7 * z * r - 2e-10 * r * r * r; };
+  const RowMatrixXd f = forces_of(b, fz, fr);
+  for (TactileMethod method : {TactileMethod::kPoly, TactileMethod::kMls}) {
+    TactileFitOptions o;
+    o.method = method;
+    o.order = 3;
+    snake::TactileFitStats stats;
+    const TactileForceModel model = TactileForceModel::fit(b, f, o, &stats);
+    const RowMatrixXd q = random_fields(500, 2);
+    // Relative to forces of order 1 N, 1e-7 N is rounding of an exact fit.
+    EXPECT_LT(rmse(model.predict(q), forces_of(q, fz, fr)), 1e-7) << snake::to_string(method);
+    EXPECT_LT(stats.rmse.maxCoeff(), 1e-7);
+    EXPECT_EQ(stats.samples, 3000);
+    EXPECT_EQ(stats.coefficients, 10);
+  }
+  TactileFitOptions o;
+  o.method = TactileMethod::kPoly;
+  const auto model = TactileForceModel::fit(b, f, o);
+  auto [cz, cr] = model.paper_coefficients();
+  // Paper order for n = 3: 1, r, z, r^2, zr, z^2, r^3, zr^2, z^2r, z^3.
+  EXPECT_NEAR(cz[0], 0.1, 1e-9);
+  EXPECT_NEAR(cz[2], 2e-3, 1e-11);
+  EXPECT_NEAR(cz[5], -1e-6, 1e-13);
+  EXPECT_NEAR(cz[8], 3e-9, 1e-15);
+  EXPECT_NEAR(cr[1], 1e-3, 1e-11);
+  EXPECT_NEAR(cr[4], 5e-7, 1e-13);
+  EXPECT_NEAR(cr[6], -2e-10, 1e-16);
+}
+
+// On a map outside the basis (a saturating normal force and a rational shear
+// law, like an elastomer approaching the magnet) MLS's local fits beat the
+// global polynomial of the same order.
+TEST(TactileForceModel, MlsBeatsGlobalFitOnNonPolynomialMap) {
+  const RowMatrixXd b = random_fields(6000, 4);
+  auto fz = [](double z, double r) { return 1.5 * std::tanh(z / 500.0) + 0.2 * std::exp(-r / 300.0); };
+  auto fr = [](double z, double r) { return r / (400.0 + 0.3 * std::abs(z)); };
+  const RowMatrixXd f = forces_of(b, fz, fr);
+  const RowMatrixXd q = random_fields(1000, 5);
+  TactileFitOptions o;
+  o.order = 2;
+  o.method = TactileMethod::kPoly;
+  const double e_poly = rmse(TactileForceModel::fit(b, f, o).predict(q), forces_of(q, fz, fr));
+  o.method = TactileMethod::kMls;
+  o.h = 0.2;
+  const double e_mls = rmse(TactileForceModel::fit(b, f, o).predict(q), forces_of(q, fz, fr));
+  EXPECT_LT(e_mls, 0.25 * e_poly) << "poly " << e_poly << " mls " << e_mls;
+  o.weight = snake::MlsWeight::kGaussian;
+  o.h = 0.08;
+  const double e_gauss = rmse(TactileForceModel::fit(b, f, o).predict(q), forces_of(q, fz, fr));
+  EXPECT_LT(e_gauss, 0.5 * e_poly) << "poly " << e_poly << " gauss " << e_gauss;
+}
+
+TEST(TactileForceModel, ShearDirectionAndZeroShearField) {
+  const RowMatrixXd b = random_fields(2000, 6);
+  // Shear force points against the shear field (magnet mounted the other way).
+  auto fz = [](double z, double) { return 1e-3 * z; };
+  auto fr = [](double, double r) { return -1e-3 * r; };
+  const RowMatrixXd f = forces_of(b, fz, fr);
+  TactileFitOptions o;
+  const auto model = TactileForceModel::fit(b, f, o);
+  const Eigen::Vector3d p = model.predict_one(Eigen::Vector3d(300.0, 0.0, 100.0));
+  EXPECT_NEAR(p[0], -0.3, 1e-6);
+  EXPECT_NEAR(p[1], 0.0, 1e-9);
+  const Eigen::Vector3d z = model.predict_one(Eigen::Vector3d(0.0, 0.0, 100.0));
+  ASSERT_TRUE(z.allFinite());
+  EXPECT_EQ(z[0], 0.0);
+  EXPECT_EQ(z[1], 0.0);
+  EXPECT_NEAR(z[2], 0.1, 1e-6);
+}
+
+TEST(TactileForceModel, BadInputThrows) {
+  const RowMatrixXd b = random_fields(50, 7);
+  const RowMatrixXd f = RowMatrixXd::Ones(50, 3);
+  TactileFitOptions o;
+  o.order = 8;  // 45 coefficients
+  EXPECT_NO_THROW(TactileForceModel::fit(b, f, TactileFitOptions{}));
+  o.order = 9;
+  EXPECT_THROW(TactileForceModel::fit(b, f, o), std::invalid_argument);
+  o.order = 3;
+  EXPECT_THROW(TactileForceModel::fit(b.topRows(9), f.topRows(9), o), std::invalid_argument);
+  RowMatrixXd nan = b;
+  nan(3, 1) = std::nan("");
+  EXPECT_THROW(TactileForceModel::fit(nan, f, o), std::invalid_argument);
+  EXPECT_THROW(TactileForceModel::fit(b, f.topRows(40), o), std::invalid_argument);
+  RowMatrixXd flat = b;
+  flat.col(2).setConstant(3.0);  // Bz constant: no z information
+  EXPECT_THROW(TactileForceModel::fit(flat, f, o), std::invalid_argument);
+  // Only two distinct field samples repeated: rank 2 < 10 coefficients.
+  RowMatrixXd two(40, 3);
+  for (int k = 0; k < 40; ++k) two.row(k) = b.row(k % 2);
+  for (TactileMethod method : {TactileMethod::kPoly, TactileMethod::kMls}) {
+    o.method = method;
+    EXPECT_THROW(TactileForceModel::fit(two, f.topRows(40), o), std::invalid_argument);
+  }
+  o.method = TactileMethod::kPoly;
+  o.sample_weights = -Eigen::VectorXd::Ones(50);
+  EXPECT_THROW(TactileForceModel::fit(b, f, o), std::invalid_argument);
+  const auto model = TactileForceModel::fit(b, f, TactileFitOptions{});
+  EXPECT_THROW(model.predict(nan), std::invalid_argument);
+  auto state = model.state();
+  state.coef_z.conservativeResize(state.coef_z.rows() - 1, Eigen::NoChange);
+  EXPECT_THROW(TactileForceModel{state}, std::invalid_argument);
+}
+
+}  // namespace
