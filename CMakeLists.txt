@@ -93,6 +93,9 @@ if(SNAKE_BUILD_TESTS)
   )
   target_link_libraries(snake_core_tests PRIVATE snake::core GTest::gtest GTest::gtest_main)
   gtest_discover_tests(snake_core_tests DISCOVERY_TIMEOUT 60)
+  # Benchmarks are built with the tests but not run by ctest (timings are not tests).
+  add_executable(snake_bench_tactile_eval tools/bench_tactile_eval.cpp)
+  target_link_libraries(snake_bench_tactile_eval PRIVATE snake::core)
 endif()
 
 # ---- firmware: host build of the ESP32 logic and its tests ----
