@@ -34,18 +34,6 @@ py::array_t<double> read_only(py::array_t<double> a) {
   return a;
 }
 
-py::array_t<double> to_numpy(const Eigen::VectorXd& v) {
-  py::array_t<double> out(v.size());
-  std::copy(v.data(), v.data() + v.size(), out.mutable_data());
-  return out;
-}
-
-py::array_t<double> to_numpy(const RowMatrixXd& m) {
-  py::array_t<double> out({m.rows(), m.cols()});
-  std::copy(m.data(), m.data() + m.size(), out.mutable_data());
-  return out;
-}
-
 // Rollout inputs: scalar or (n,) held constant, or (n_steps, n) per step.
 Array rollout_arg(const py::handle& obj, int n_steps, int n, const char* name) {
   Array a = to_array(obj, name);

@@ -13,18 +13,6 @@ namespace snake::bindings {
 
 namespace {
 
-py::array_t<double> vec_to_numpy(const Eigen::VectorXd& v) {
-  py::array_t<double> out(v.size());
-  std::copy(v.data(), v.data() + v.size(), out.mutable_data());
-  return out;
-}
-
-py::array_t<double> mat_to_numpy(const RowMatrixXd& m) {
-  py::array_t<double> out({m.rows(), m.cols()});
-  std::copy(m.data(), m.data() + m.size(), out.mutable_data());
-  return out;
-}
-
 Eigen::VectorXd vector_arg(const py::object& obj, const char* name) {
   if (obj.is_none()) return Eigen::VectorXd();
   Array a = to_array(obj, name);
@@ -48,7 +36,7 @@ py::dict stats_dict(const TactileFitStats& s) {
   py::dict d;
   d["samples"] = s.samples;
   d["coefficients"] = s.coefficients;
-  d["rmse"] = vec_to_numpy(s.rmse);
+  d["rmse"] = to_numpy(s.rmse);
   d["rmse_magnitude"] = s.rmse_magnitude;
   d["condition"] = s.condition;
   d["grown_nodes"] = s.grown_nodes;
@@ -61,13 +49,13 @@ py::dict state_dict(const TactileForceModel::State& s) {
   d["order"] = s.order;
   d["weight"] = to_string(s.weight);
   d["h"] = s.h;
-  d["offset"] = vec_to_numpy(s.offset);
-  d["scale"] = vec_to_numpy(s.scale);
+  d["offset"] = to_numpy(s.offset);
+  d["scale"] = to_numpy(s.scale);
   d["br_epsilon"] = s.br_epsilon;
   d["grid"] = py::make_tuple(s.grid_z, s.grid_r);
-  d["node_radius"] = vec_to_numpy(s.node_radius);
-  d["coef_z"] = mat_to_numpy(s.coef_z);
-  d["coef_r"] = mat_to_numpy(s.coef_r);
+  d["node_radius"] = to_numpy(s.node_radius);
+  d["coef_z"] = to_numpy(s.coef_z);
+  d["coef_r"] = to_numpy(s.coef_r);
   return d;
 }
 
@@ -110,7 +98,7 @@ void bind_tactile(py::module_& m) {
         "Number of basis terms (n + 1)(n + 2) / 2 of the tactile force polynomial of order n.");
   m.def(
       "tactile_basis",
-      [](double z, double r, int order) { return vec_to_numpy(tactile_basis(z, r, order)); },
+      [](double z, double r, int order) { return to_numpy(tactile_basis(z, r, order)); },
       py::arg("bz"), py::arg("br"), py::arg("order"),
       "The paper's basis z^i r^(k-i) for k = 0..n, i = 0..k at (Bz, Br). Returns (p,).");
 
@@ -136,10 +124,10 @@ void bind_tactile(py::module_& m) {
       .def_readwrite("tref", &Mlx90393Config::tref)
       .def("validate", &Mlx90393Config::validate, "Raise ValueError if a field is out of range.")
       .def(
-          "sensitivity", [](const Mlx90393Config& c) { return vec_to_numpy(c.sensitivity()); },
+          "sensitivity", [](const Mlx90393Config& c) { return to_numpy(c.sensitivity()); },
           "Sensitivity of the x, y, z channels, (3,) uT/LSB (datasheet sensitivity tables).")
       .def(
-          "word_range", [](const Mlx90393Config& c) { return vec_to_numpy(c.word_range()); },
+          "word_range", [](const Mlx90393Config& c) { return to_numpy(c.word_range()); },
           "Largest |B| each channel's 16-bit word represents, (3,) uT.")
       .def("conversion_time_us", &Mlx90393Config::conversion_time_us,
            "Conversion time of one magnetic axis, us (datasheet T_CONVM).")
@@ -161,7 +149,7 @@ void bind_tactile(py::module_& m) {
       .def(
           "temperature",
           [](const Mlx90393Config& c, const py::object& word) {
-            return vec_to_numpy(mlx90393_temperature(c, vector_arg(word, "word")));
+            return to_numpy(mlx90393_temperature(c, vector_arg(word, "word")));
           },
           py::arg("word"), "Temperature words (m,) to degC: 25 + (word - tref) / 45.2.")
       .def("__repr__", [](const Mlx90393Config& c) {
@@ -177,11 +165,11 @@ void bind_tactile(py::module_& m) {
       "(1 + alpha (T - t0)).")
       .def(py::init<>())
       .def_property(
-          "baseline", [](const TactileConditioning& c) { return vec_to_numpy(c.baseline); },
+          "baseline", [](const TactileConditioning& c) { return to_numpy(c.baseline); },
           [](TactileConditioning& c, const py::object& v) { c.baseline = vec3_arg(v, "baseline"); },
           "b0, (3,) uT")
       .def_property(
-          "drift", [](const TactileConditioning& c) { return vec_to_numpy(c.drift); },
+          "drift", [](const TactileConditioning& c) { return to_numpy(c.drift); },
           [](TactileConditioning& c, const py::object& v) { c.drift = vec3_arg(v, "drift"); },
           "d, (3,) uT/degC")
       .def_readwrite("t_ref", &TactileConditioning::t_ref, "t0, degC")
@@ -277,7 +265,7 @@ void bind_tactile(py::module_& m) {
             auto [b, single] = samples_arg(field, 3, "B");
             const Eigen::VectorXd out = mdl.magnitude(samples_view(b));
             if (single) return py::float_(out[0]);
-            return vec_to_numpy(out);
+            return to_numpy(out);
           },
           py::arg("B"), "|F| N of fields B: float for (3,), (m,) for (m, 3).")
       .def(
@@ -291,7 +279,7 @@ void bind_tactile(py::module_& m) {
           "paper_coefficients",
           [](const TactileForceModel& mdl) {
             auto [cz, cr] = mdl.paper_coefficients();
-            return py::make_tuple(vec_to_numpy(cz), vec_to_numpy(cr));
+            return py::make_tuple(to_numpy(cz), to_numpy(cr));
           },
           "poly only: (C_z, C_r), each (p,), in the paper's raw basis Bz^i Br^(k-i), N/uT^k.");
 }

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <sstream>
 #include <string>
+#include <type_traits>
 
 #include "snake/cpg.hpp"
 
@@ -85,15 +86,28 @@ inline ConstRowMap samples_view(const Array& a) {
   return ConstRowMap(a.data(), rows, cols);
 }
 
-/// Copy a (B, k) result to numpy, as (k,) when the input was a single sample.
-inline py::array_t<double> samples_result(const RowMatrixXd& m, bool single) {
-  if (single) {
-    py::array_t<double> out(m.cols());
-    std::copy(m.data(), m.data() + m.cols(), out.mutable_data());
-    return out;
-  }
+/// Copy a column vector (fixed or dynamic size) to a new (n,) numpy array.
+template <typename Derived,
+          typename = std::enable_if_t<Eigen::MatrixBase<Derived>::ColsAtCompileTime == 1>>
+py::array_t<double> to_numpy(const Eigen::MatrixBase<Derived>& v) {
+  py::array_t<double> out(v.size());
+  double* dst = out.mutable_data();
+  for (Eigen::Index k = 0; k < v.size(); ++k) dst[k] = v(k);
+  return out;
+}
+
+/// Copy a row-major matrix to a new (rows, cols) numpy array.
+inline py::array_t<double> to_numpy(const RowMatrixXd& m) {
   py::array_t<double> out({m.rows(), m.cols()});
   std::copy(m.data(), m.data() + m.size(), out.mutable_data());
+  return out;
+}
+
+/// Copy a (B, k) result to numpy, as (k,) when the input was a single sample.
+inline py::array_t<double> samples_result(const RowMatrixXd& m, bool single) {
+  if (!single) return to_numpy(m);
+  py::array_t<double> out(m.cols());
+  std::copy(m.data(), m.data() + m.cols(), out.mutable_data());
   return out;
 }
 
