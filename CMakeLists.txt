@@ -53,6 +53,7 @@ message(STATUS "snake ${SNAKE_VERSION}: Eigen ${Eigen3_VERSION} from ${Eigen3_DI
 add_library(snake_core
   cpp/src/cpg.cpp
   cpp/src/reflex.cpp
+  cpp/src/planar_snake.cpp
   cpp/src/mlx90393.cpp
   cpp/src/tactile.cpp
   cpp/src/tactile_conditioning.cpp
@@ -75,6 +76,7 @@ if(SNAKE_BUILD_PYTHON)
     cpp/bindings/module.cpp
     cpp/bindings/bind_cpg.cpp
     cpp/bindings/bind_reflex.cpp
+    cpp/bindings/bind_sim.cpp
     cpp/bindings/bind_tactile.cpp
   )
   target_link_libraries(_core PRIVATE snake::core)

@@ -1,12 +1,19 @@
 """Simulation speed: bare PyBullet chain versus the full closed loop, in one run.
 
-Baseline: a planar PyBullet chain with the robot's body count (same multibody,
-no obstacles), stepping physics only at the simulator's physics rate.
-Closed loop: ``snake/ContactMaze-v0`` with AF-local feedback (physics, chambers,
-wheel friction, 12 tactile sensors among the maze's cans, CPG, reward, task).
-Prints steps/s, the ratio and the real-time factor (target: ratio >= 0.4, >= 25x).
+Baseline: the robot's planar PyBullet multibody (same bodies and joints, no
+obstacles, no forces), stepping physics only at the simulator's physics rate.
+Closed loops: ``snake/GoalTracking-v0`` and ``snake/ContactMaze-v0`` with
+AF-local feedback (physics, chambers, wheel friction, 12 tactile sensors among
+the maze's cans, CPG, reward, task), each one continuing episode.
 
-    python tools/bench_sim.py [--seconds 20]
+The parts are measured in ``--rounds`` interleaved rounds of ``--seconds``
+simulated time each and the best round of each part is reported, so that a
+burst of load from other processes on a shared machine hits all parts alike and
+drops out. Rates use this process's CPU time (``time.process_time``; PyBullet
+DIRECT runs in-process), the real-time factors also wall-clock time.
+Target (issue 4): closed loop >= 0.4 x bare physics steps/s, >= 25x real time.
+
+    python tools/bench_sim.py [--seconds 4] [--rounds 5]
 """
 
 from __future__ import annotations
@@ -17,53 +24,101 @@ import time
 import numpy as np
 
 
-def bare_physics(sim_seconds: float) -> tuple[float, float]:
-    """(physics steps/s, real-time factor) of the bare chain."""
-    from snake.sim import PhysicsParams, SimConfig, SnakeSimulator
+class BarePhysics:
+    """The bare chain: ``stepSimulation`` only."""
 
-    cfg = SimConfig()
-    sim = SnakeSimulator(cfg)
-    sim.reset(PhysicsParams(), np.zeros((0, 2)), (0, 0), 0.0)
-    n = round(sim_seconds / cfg.physics_dt)
-    step = sim.client.stepSimulation
-    t0 = time.perf_counter()
-    for _ in range(n):
-        step()
-    wall = time.perf_counter() - t0
-    sim.close()
-    return n / wall, sim_seconds / wall
+    name = "bare physics"
 
+    def __init__(self):
+        from snake.sim import PhysicsParams, SimConfig, SnakeSimulator
 
-def closed_loop(sim_seconds: float) -> tuple[float, float, float]:
-    """(control steps/s, physics steps/s, real-time factor) of the maze env."""
-    import gymnasium
+        self.cfg = SimConfig()
+        self.sim = SnakeSimulator(self.cfg)
+        self.sim.reset(PhysicsParams(), np.zeros((0, 2)), (0, 0), 0.0)
+        self.step = self.sim.client.stepSimulation
 
-    import snake.envs  # noqa: F401
+    def run(self, sim_seconds: float) -> int:
+        """Simulate ``sim_seconds``; return the number of physics steps."""
+        n = round(sim_seconds / self.cfg.physics_dt)
+        for _ in range(n):
+            self.step()
+        return n
 
-    env = gymnasium.make("snake/ContactMaze-v0", feedback_owner="local")
-    unwrapped = env.unwrapped
-    env.reset(seed=0)
-    act = {"tonic": np.zeros(4, np.float32), "option": 2, "termination": np.zeros(1, np.float32)}
-    n = round(sim_seconds / unwrapped.config.sim.control_dt)
-    t0 = time.perf_counter()
-    for _ in range(n):
-        unwrapped.step(act)
-    wall = time.perf_counter() - t0
-    env.close()
-    sub = unwrapped.config.sim.physics_substeps
-    return n / wall, n * sub / wall, sim_seconds / wall
+    def close(self):
+        self.sim.close()
 
 
-def main() -> None:
+class ClosedLoop:
+    """One environment stepped with a constant action (straight tonic input, K_f = 1)."""
+
+    def __init__(self, env_id: str, **kwargs):
+        import gymnasium
+
+        import snake.envs  # noqa: F401
+
+        self.name = env_id.split("/")[1] + (" AF-local" if kwargs else "")
+        self.env = gymnasium.make(env_id, **kwargs)
+        self.unwrapped = self.env.unwrapped
+        self.env.reset(seed=0)
+        self.action = {"tonic": np.zeros(4, np.float32), "option": 2}
+        if "termination" in self.env.action_space.spaces:
+            self.action["termination"] = np.zeros(1, np.float32)
+        self.substeps = self.unwrapped.config.sim.physics_substeps
+
+    def run(self, sim_seconds: float) -> int:
+        n = round(sim_seconds / self.unwrapped.config.sim.control_dt)
+        for _ in range(n):
+            *_, terminated, truncated, _ = self.unwrapped.step(self.action)
+            if terminated or truncated:
+                self.env.reset()
+        return n * self.substeps
+
+    def close(self):
+        self.env.close()
+
+
+def measure(parts, sim_seconds: float, rounds: int) -> dict[str, tuple[float, float]]:
+    """Best (physics steps per CPU second, real-time factor by wall clock) of each part."""
+    best = {p.name: (0.0, 0.0) for p in parts}
+    for _ in range(rounds):
+        for p in parts:
+            c0, w0 = time.process_time(), time.perf_counter()
+            n = p.run(sim_seconds)
+            cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+            rate, rt = best[p.name]
+            best[p.name] = (max(rate, n / cpu), max(rt, sim_seconds / wall))
+    return best
+
+
+def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=20.0, help="simulated time per part")
-    args = parser.parse_args()
-    bare_sps, bare_rt = bare_physics(args.seconds)
-    ctrl_sps, phys_sps, loop_rt = closed_loop(args.seconds)
-    print(f"bare physics : {bare_sps:9.0f} physics steps/s  ({bare_rt:6.1f}x real time)")
-    print(f"closed loop  : {ctrl_sps:9.0f} control steps/s = {phys_sps:.0f} physics steps/s "
-          f"({loop_rt:6.1f}x real time)")
-    print(f"ratio closed/bare: {phys_sps / bare_sps:.3f}  (target >= 0.4; >= 25x real time)")
+    parser.add_argument("--seconds", type=float, default=4.0, help="simulated time per round")
+    parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds")
+    args = parser.parse_args(argv)
+    bare = BarePhysics()
+    parts = [
+        bare,
+        ClosedLoop("snake/GoalTracking-v0"),
+        ClosedLoop("snake/ContactMaze-v0", feedback_owner="local"),
+    ]
+    try:
+        best = measure(parts, args.seconds, args.rounds)
+    finally:
+        for p in parts:
+            p.close()
+    dt = bare.cfg.physics_dt
+    bare_rate = best[bare.name][0]
+    print(f"physics dt {dt * 1e3:.2f} ms, best of {args.rounds} rounds x {args.seconds:g} s")
+    for name, (rate, rt_wall) in best.items():
+        line = (
+            f"{name:24s}: {rate:8.0f} physics steps/s = {rate * dt:6.1f}x real time per CPU s"
+            f" (wall {rt_wall:6.1f}x)"
+        )
+        if name != bare.name:
+            line += f"  ratio {rate / bare_rate:.3f}"
+        print(line)
+    print("target: ratio >= 0.4 and >= 25x real time")
+    return best
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ namespace py = pybind11;
 namespace snake::bindings {
 void bind_cpg(py::module_& m);
 void bind_reflex(py::module_& m);
+void bind_sim(py::module_& m);
 void bind_tactile(py::module_& m);
 }  // namespace snake::bindings
 
@@ -15,5 +16,6 @@ PYBIND11_MODULE(_core, m) {
   m.attr("__version__") = SNAKE_VERSION;
   snake::bindings::bind_cpg(m);
   snake::bindings::bind_reflex(m);
+  snake::bindings::bind_sim(m);
   snake::bindings::bind_tactile(m);
 }

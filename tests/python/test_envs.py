@@ -75,8 +75,7 @@ def test_several_envs_coexist():
 def test_maze_observation_sees_contacts():
     env = gymnasium.make("snake/ContactMaze-v0", feedback_owner="local")
     env.reset(seed=0)
-    act = {"tonic": np.zeros(4, np.float32), "option": 2,
-           "termination": np.zeros(1, np.float32)}
+    act = {"tonic": np.zeros(4, np.float32), "option": 2, "termination": np.zeros(1, np.float32)}
     seen = 0.0
     for _ in range(600):
         obs, *_ = env.step(act)
@@ -110,8 +109,9 @@ def test_reward_terms():
     # inside all three circles, heading error 60 deg: cos = 0.5
     assert goal_reward(np.pi / 3, 0.05, cfg) == pytest.approx(0.5 * (2 + 5 + 10))
     assert goal_reward(0.0, 0.15, cfg) == 0.0  # not yet inside the task's circle
-    r, r_goal, r_att = total_reward(0.0, 1.0, np.array([0.1, 0.0]), np.array([0.0, 0.0]),
-                                    np.array([1.0, 0.0]), cfg)
+    r, r_goal, r_att = total_reward(
+        0.0, 1.0, np.array([0.1, 0.0]), np.array([0.0, 0.0]), np.array([1.0, 0.0]), cfg
+    )
     assert r_att == pytest.approx(0.1 * 0.5 * 1.0)  # v . (-k (p - g))
     assert r == pytest.approx(3.0 * r_att) and r_goal == 0.0
 
@@ -125,8 +125,9 @@ def test_maze_geometry():
     xs = np.unique(np.round(c[:, 0], 1))
     assert len(xs) >= 5
     # neighbour clearances: U(120, 180) mm plus noise of at most 2 x 10 mm
-    grid = maze_layout(np.random.default_rng(0), start, goal,
-                       MazeSpec(goal_clearance=-1.0)).reshape(6, 5, 2)
+    grid = maze_layout(
+        np.random.default_rng(0), start, goal, MazeSpec(goal_clearance=-1.0)
+    ).reshape(6, 5, 2)
     gaps_x = np.linalg.norm(np.diff(grid, axis=0), axis=2) - OBSTACLE_DIAMETER
     gaps_y = np.linalg.norm(np.diff(grid, axis=1), axis=2) - OBSTACLE_DIAMETER
     for g in (gaps_x, gaps_y):

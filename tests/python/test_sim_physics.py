@@ -24,8 +24,9 @@ def _network(coupling: str = "head_leading") -> snake.MatsuokaNetwork:
     w = np.asarray(snake.default_coupling(4))
     if coupling == "head_leading":
         w = np.ascontiguousarray(w.T)
-    return snake.MatsuokaNetwork(n_links=4, params=snake.MatsuokaParams(c=0.5), feedback="af",
-                                 coupling=w)
+    return snake.MatsuokaNetwork(
+        n_links=4, params=snake.MatsuokaParams(c=0.5), feedback="af", coupling=w
+    )
 
 
 def _heading(sim) -> float:
@@ -33,8 +34,9 @@ def _heading(sim) -> float:
     return float(np.arctan2(v[1], v[0]))
 
 
-@pytest.mark.parametrize(("direction", "label"), [((1, 0), "forward"), ((-1, 0), "backward"),
-                                                   ((0, 1), "sideways")])
+@pytest.mark.parametrize(
+    ("direction", "label"), [((1, 0), "forward"), ((-1, 0), "backward"), ((0, 1), "sideways")]
+)
 def test_wheels_push(direction, label):
     """0.3 N on each body for 0.5 s: rolling forward, blocked backward and sideways."""
     sim = _sim()

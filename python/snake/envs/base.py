@@ -29,6 +29,7 @@ import gymnasium
 import numpy as np
 
 import snake
+from snake.control.observation import c1_vector, goal_relative_state, robot_heading, wrap_angle
 from snake.envs.reward import RewardConfig, total_reward
 from snake.sim.randomization import DomainRandomization, PhysicsParams
 from snake.sim.sensors import TactileParams
@@ -114,13 +115,7 @@ def observation_box(extra_low, extra_high) -> gymnasium.spaces.Box:
     """Box of [dynamic state (4), curvatures (4), *extra], float32."""
     low = np.concatenate([DYNAMIC_LOW, np.full(4, -CURVATURE_LIMIT), extra_low])
     high = np.concatenate([DYNAMIC_HIGH, np.full(4, CURVATURE_LIMIT), extra_high])
-    return gymnasium.spaces.Box(low.astype(np.float32), high.astype(np.float32),
-                                dtype=np.float32)
-
-
-def wrap_angle(a: float) -> float:
-    """Angle wrapped to [-pi, pi) [rad]."""
-    return float((a + np.pi) % (2 * np.pi) - np.pi)
+    return gymnasium.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
 class SnakeEnv(gymnasium.Env):
@@ -140,8 +135,13 @@ class SnakeEnv(gymnasium.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012 (gymnasium API)
 
-    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None,
-                 gui: bool = False, **overrides):
+    def __init__(
+        self,
+        config: EnvConfig | None = None,
+        render_mode: str | None = None,
+        gui: bool = False,
+        **overrides,
+    ):
         config = config or self.default_config()
         if overrides:
             config = dataclasses.replace(config, **overrides)
@@ -157,8 +157,9 @@ class SnakeEnv(gymnasium.Env):
         coupling = np.asarray(snake.default_coupling(snake.NUM_LINKS, params))
         if config.coupling == "head_leading":
             coupling = np.ascontiguousarray(coupling.T)
-        self.cpg = snake.MatsuokaNetwork(n_links=snake.NUM_LINKS, params=params,
-                                         feedback=config.feedback, coupling=coupling)
+        self.cpg = snake.MatsuokaNetwork(
+            n_links=snake.NUM_LINKS, params=params, feedback=config.feedback, coupling=coupling
+        )
         self.action_space = self._action_space()
         self.observation_space = self._observation_space()
         self.goal = np.zeros(2)
@@ -193,13 +194,13 @@ class SnakeEnv(gymnasium.Env):
 
     def _compute_reward(self) -> float:
         cfg = self.config.reward
-        r, self._r_goal, self._r_att = total_reward(self.theta_g, self.rho_g, self.com_vel,
-                                                    self.head, self.goal, cfg)
+        r, self._r_goal, self._r_att = total_reward(
+            self.theta_g, self.rho_g, self.com_vel, self.head, self.goal, cfg
+        )
         return r
 
     def _compute_terminated(self) -> bool:
-        return self._diverged or (self.config.failure == "terminate"
-                                  and self._failure is not None)
+        return self._diverged or (self.config.failure == "terminate" and self._failure is not None)
 
     def _compute_truncated(self) -> bool:
         return False
@@ -228,8 +229,7 @@ class SnakeEnv(gymnasium.Env):
         super().reset(seed=seed)
         rng = self.np_random
         cfg = self.config
-        physics = (cfg.randomization.sample(rng, cfg.physics) if cfg.randomization
-                   else cfg.physics)
+        physics = cfg.randomization.sample(rng, cfg.physics) if cfg.randomization else cfg.physics
         obstacles, head_xy, heading, joints, goal = self._build_task(rng)
         self.sim.reset(physics, obstacles, head_xy, heading, joints)
         self.cpg.reset()
@@ -288,20 +288,21 @@ class SnakeEnv(gymnasium.Env):
         st = self.sim.robot.state
         self.head = st.pos[0].copy()
         self.com_pos, self.com_vel = self.sim.robot.com()
-        to_goal = self.goal - self.head
-        self.rho_g = float(np.hypot(*to_goal))
-        heading_vec = self.head - self.com_pos
-        self.heading = float(np.arctan2(heading_vec[1], heading_vec[0]))
-        theta = wrap_angle(np.arctan2(to_goal[1], to_goal[0]) - self.heading)
+        self.heading = robot_heading(self.head, self.com_pos)
+        # theta_g's rate is the difference over one control step (the camera's tracker
+        # uses the filtered velocities instead, see snake.hw.tracking.chain_state)
+        dyn = goal_relative_state(
+            self.head, st.vel[0], self.heading, 0.0, self.goal, approach_velocity=self.com_vel
+        )
+        self.rho_g, self.v_g, theta = float(dyn[0]), float(dyn[1]), float(dyn[2])
         dt = self.config.sim.control_dt
         self.theta_rate = 0.0 if first else wrap_angle(theta - self.theta_g) / dt
         self.theta_g = theta
-        self.v_g = float(np.dot(self.com_vel, to_goal) / max(self.rho_g, 1e-9))
         gain = self.config.force_gain
         self.sigma_left = np.asarray(snake.normalize_force(self.sim.tactile.left, gain))
         self.sigma_right = np.asarray(snake.normalize_force(self.sim.tactile.right, gain))
         self.contact = np.asarray(snake.contact_vector(self.sigma_left, self.sigma_right))
-        if not (np.all(np.isfinite(st.pos)) and np.all(np.abs(st.vel) < 5.0)):
+        if not (np.isfinite(st.pos).all() and (np.abs(st.vel) < 5.0).all()):
             log.warning("simulation diverged at t=%.2f s", self.sim.time)
             self._diverged = True
 
@@ -330,6 +331,12 @@ class SnakeEnv(gymnasium.Env):
             self._update_kinematics(first=True)
             self._start_goal()
 
+    def c1_observation(self) -> np.ndarray:
+        """C1's 8 states (:func:`snake.control.observation.c1_vector`), float64 (8,)."""
+        return c1_vector(
+            [self.rho_g, self.v_g, self.theta_g, self.theta_rate], self.sim.robot.curvatures()
+        )
+
     def _tonic_from_alpha(self, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         u_max = self.config.u_max
         u_e = u_max / (1.0 + np.exp(-alpha))
@@ -339,8 +346,12 @@ class SnakeEnv(gymnasium.Env):
         pb = self.sim.client
         pos = [float(self.goal[0]), float(self.goal[1]), 0.01]
         if self._goal_marker is None:
-            vis = pb.createVisualShape(pb.GEOM_CYLINDER, radius=self.config.reward.accept_radius,
-                                       length=0.002, rgbaColor=[0.1, 0.8, 0.2, 0.5])
+            vis = pb.createVisualShape(
+                pb.GEOM_CYLINDER,
+                radius=self.config.reward.accept_radius,
+                length=0.002,
+                rgbaColor=[0.1, 0.8, 0.2, 0.5],
+            )
             self._goal_marker = pb.createMultiBody(0.0, -1, vis, pos)
         else:
             pb.resetBasePositionAndOrientation(self._goal_marker, pos, [0, 0, 0, 1])

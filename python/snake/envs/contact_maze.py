@@ -34,12 +34,16 @@ import numpy as np
 from gymnasium import spaces
 
 import snake
+from snake.control.observation import r2_vector
 from snake.envs.base import EnvConfig, SnakeEnv, observation_box
 from snake.envs.reward import RewardConfig
 from snake.envs.tonic import HeadingTonicPolicy
-from snake.sim.world import MazeSpec, maze_layout
+from snake.sim.robot import N_LINKS
+from snake.sim.world import EscapeSpec, MazeSpec, escape_layout, maze_layout, waypoints
 
 FEEDBACK_OWNERS = ("regulator", "local", "none")
+WAYPOINT_TASKS = ("square", "triangle")
+TASKS = ("maze", "escape", *WAYPOINT_TASKS)
 
 
 class ContactMazeEnv(SnakeEnv):
@@ -56,16 +60,45 @@ class ContactMazeEnv(SnakeEnv):
         ``f(c1_obs (13,)) -> (action (4,), option index, termination prob)``; used
         with ``feedback_owner="regulator"``.
     maze : MazeSpec, optional
+    task : {"maze", "escape", "square", "triangle"}
+        ``"maze"``: the random 6 x 5 maze (training). ``"escape"``: the escape pocket of
+        :func:`snake.sim.world.escape_layout`, the robot starting bent inside it; the
+        episode ends when the goal is reached. ``"square"`` / ``"triangle"``: obstacle-free
+        waypoint sequences of :func:`snake.sim.world.waypoints` (side ``waypoint_size``);
+        the robot starts on the first corner and the goal advances to the next corner on
+        every success; the episode ends after the last one.
+    escape : EscapeSpec, optional
+    waypoint_size : float
+        Side of the waypoint figure [m].
     **overrides
         Fields of :class:`EnvConfig`.
     """
 
-    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None,
-                 gui: bool = False, feedback_owner: str = "regulator",
-                 tonic_policy: Callable | None = None, maze: MazeSpec | None = None,
-                 **overrides):
+    def __init__(
+        self,
+        config: EnvConfig | None = None,
+        render_mode: str | None = None,
+        gui: bool = False,
+        feedback_owner: str = "regulator",
+        tonic_policy: Callable | None = None,
+        maze: MazeSpec | None = None,
+        task: str = "maze",
+        escape: EscapeSpec | None = None,
+        waypoint_size: float = 1.0,
+        **overrides,
+    ):
         if feedback_owner not in FEEDBACK_OWNERS:
             raise ValueError(f"feedback_owner must be one of {FEEDBACK_OWNERS}")
+        if task not in TASKS:
+            raise ValueError(f"task must be one of {TASKS}, got {task!r}")
+        if not waypoint_size > 0:
+            raise ValueError(f"waypoint_size must be > 0 m, got {waypoint_size}")
+        self.task = task
+        self.escape = escape or EscapeSpec()
+        self.waypoint_size = float(waypoint_size)
+        self.waypoints = np.zeros((0, 2))
+        self.waypoint_index = 0
+        self.escape_exit = np.zeros(2)
         self.feedback_owner = feedback_owner
         self.tonic_policy = tonic_policy or HeadingTonicPolicy()
         self.maze = maze or MazeSpec()
@@ -80,17 +113,21 @@ class ContactMazeEnv(SnakeEnv):
     def _action_space(self) -> gymnasium.Space:
         if self.feedback_owner == "regulator":
             return spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
-        return spaces.Dict({
-            "tonic": spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32),
-            "option": spaces.Discrete(len(self.config.options)),
-            "termination": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
-        })
+        return spaces.Dict(
+            {
+                "tonic": spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32),
+                "option": spaces.Discrete(len(self.config.options)),
+                "termination": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
+            }
+        )
 
     def _observation_space(self) -> gymnasium.Space:
         # N_1 sums two pairs (|N_1| < 2), N_2..5 are differences of two sigmas (< 1)
         k_max = max(self.config.options)
-        return observation_box(np.r_[np.full(4, -1.0), 0.0, 0.0, -2.0, np.full(4, -1.0)],
-                               np.r_[np.full(4, 1.0), k_max, 1.0, 2.0, np.full(4, 1.0)])
+        return observation_box(
+            np.r_[np.full(4, -1.0), 0.0, 0.0, -2.0, np.full(4, -1.0)],
+            np.r_[np.full(4, 1.0), k_max, 1.0, 2.0, np.full(4, 1.0)],
+        )
 
     def _goal_from(self, rng, head, heading) -> np.ndarray:
         lo, hi = self.maze.heading_deviation
@@ -99,20 +136,60 @@ class ContactMazeEnv(SnakeEnv):
         return head + self.maze.goal_distance * np.array([np.cos(ang), np.sin(ang)])
 
     def _build_task(self, rng):
+        if self.task == "escape":
+            return self._build_escape(rng)
+        if self.task in WAYPOINT_TASKS:
+            heading = rng.uniform(-np.pi, np.pi)
+            self.waypoints = waypoints(
+                self.task, center=np.zeros(2), size=self.waypoint_size, heading=heading
+            )
+            self.waypoint_index = 1
+            # start on the first corner, facing the second one
+            start, nxt = self.waypoints[0], self.waypoints[1]
+            head_heading = float(np.arctan2(*(nxt - start)[::-1]))
+            return np.zeros((0, 2)), start, head_heading, None, nxt
         heading = rng.uniform(-np.pi, np.pi)
         head = np.zeros(2)
         goal = self._goal_from(rng, head, heading)
         obstacles = maze_layout(rng, head, goal, self.maze)
         return obstacles, head, heading, None, goal
 
+    def _build_escape(self, rng):
+        """The robot bent to its left inside the escape pocket (:func:`escape_layout`)."""
+        heading = rng.uniform(-np.pi, np.pi)
+        head = np.zeros(2)
+        robot = self.config.physics.robot
+        joints = np.full(
+            N_LINKS * (robot.n_segments + 1), self.escape.bend / (robot.n_segments + 1)
+        )
+        # the bent pose's body positions (forward kinematics of the same multibody)
+        self.sim.reset(self.config.physics, np.zeros((0, 2)), head, heading, joints)
+        st = self.sim.robot.state
+        obstacles, self.escape_exit, goal = escape_layout(
+            rng, st.pos.copy(), st.fwd.copy(), robot.body_width, self.escape
+        )
+        return obstacles, head, heading, joints, goal
+
     def _sample_goal(self, rng) -> np.ndarray:
+        if self.task == "escape":
+            return self.goal  # one goal: success ends the episode, a failure retries
+        if self.task in WAYPOINT_TASKS:
+            if self._success:
+                self.waypoint_index += 1
+            return self.waypoints[min(self.waypoint_index, len(self.waypoints) - 1)]
         return self._goal_from(rng, self.head, self.heading)
+
+    def _compute_terminated(self) -> bool:
+        done = super()._compute_terminated()
+        if self.task == "escape":
+            return done or self.n_success > 0
+        if self.task in WAYPOINT_TASKS:
+            return done or self.waypoint_index >= len(self.waypoints)
+        return done
 
     def c1_observation(self) -> np.ndarray:
         """What a frozen C1 sees (13,): its 8 states, previous action and K_f."""
-        return np.concatenate([[self.rho_g, self.v_g, self.theta_g, self.theta_rate],
-                               self.sim.robot.curvatures(), self.prev_alpha,
-                               [self.prev_option]])
+        return np.concatenate([super().c1_observation(), self.prev_alpha, [self.prev_option]])
 
     def _preprocess_action(self, action):
         cfg = self.config
@@ -141,14 +218,16 @@ class ContactMazeEnv(SnakeEnv):
         return u_e, u_f, self.prev_option, self.feedback_p[0], self.feedback_p[1]
 
     def _compute_obs(self) -> np.ndarray:
-        obs = np.concatenate([[self.rho_g, self.v_g, self.theta_g, self.theta_rate],
-                              self.sim.robot.curvatures(), self.prev_alpha,
-                              [self.prev_option, self.prev_termination], self.contact])
+        prev = np.concatenate([self.prev_alpha, [self.prev_option, self.prev_termination]])
+        obs = r2_vector(SnakeEnv.c1_observation(self), prev, self.contact)
         sp = self.observation_space
         return np.clip(obs, sp.low, sp.high).astype(np.float32)
 
     def _compute_info(self) -> dict:
         info = super()._compute_info()
+        info["task"] = self.task
+        if self.task in WAYPOINT_TASKS:
+            info["waypoint_index"] = self.waypoint_index
         info["feedback_p_e"] = self.feedback_p[0].copy()
         info["feedback_p_f"] = self.feedback_p[1].copy()
         return info

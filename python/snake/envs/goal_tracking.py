@@ -34,10 +34,12 @@ class GoalTrackingEnv(SnakeEnv):
         return EnvConfig(reward=RewardConfig(radii=radii, level=0))
 
     def _action_space(self) -> gymnasium.Space:
-        return spaces.Dict({
-            "tonic": spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32),
-            "option": spaces.Discrete(len(self.config.options)),
-        })
+        return spaces.Dict(
+            {
+                "tonic": spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32),
+                "option": spaces.Discrete(len(self.config.options)),
+            }
+        )
 
     def _observation_space(self) -> gymnasium.Space:
         k_max = max(self.config.options)
@@ -69,11 +71,6 @@ class GoalTrackingEnv(SnakeEnv):
         self.prev_option = float(self.config.options[option])
         u_e, u_f = self._tonic_from_alpha(self.config.alpha_scale * tonic)
         return u_e, u_f, self.prev_option, None, None
-
-    def c1_observation(self) -> np.ndarray:
-        """C1's 8 states, float64 (8,)."""
-        return np.concatenate([[self.rho_g, self.v_g, self.theta_g, self.theta_rate],
-                               self.sim.robot.curvatures()])
 
     def _compute_obs(self) -> np.ndarray:
         obs = np.concatenate([self.c1_observation(), self.prev_alpha, [self.prev_option]])

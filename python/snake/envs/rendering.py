@@ -14,8 +14,9 @@ from pathlib import Path
 import numpy as np
 
 
-def render_top_down(sim, goal: np.ndarray, width: int = 320, height: int = 240,
-                    view_size: float = 1.2) -> np.ndarray:
+def render_top_down(
+    sim, goal: np.ndarray, width: int = 320, height: int = 240, view_size: float = 1.2
+) -> np.ndarray:
     """A top-down RGB image centred between the robot's COM and the goal.
 
     Parameters
@@ -38,13 +39,22 @@ def render_top_down(sim, goal: np.ndarray, width: int = 320, height: int = 240,
     span = max(view_size, 1.3 * float(np.hypot(*(com - goal))) + 0.4)
     fov = 60.0
     dist = 0.5 * span / np.tan(np.deg2rad(fov / 2))
-    view = pb.computeViewMatrix(cameraEyePosition=[center[0], center[1], dist],
-                                cameraTargetPosition=[center[0], center[1], 0.0],
-                                cameraUpVector=[0, 1, 0])
-    proj = pb.computeProjectionMatrixFOV(fov=fov, aspect=width / height, nearVal=0.05,
-                                         farVal=dist + 1.0)
-    _, _, rgba, _, _ = pb.getCameraImage(width, height, viewMatrix=view, projectionMatrix=proj,
-                                         renderer=pb.ER_TINY_RENDERER, shadow=0)
+    view = pb.computeViewMatrix(
+        cameraEyePosition=[center[0], center[1], dist],
+        cameraTargetPosition=[center[0], center[1], 0.0],
+        cameraUpVector=[0, 1, 0],
+    )
+    proj = pb.computeProjectionMatrixFOV(
+        fov=fov, aspect=width / height, nearVal=0.05, farVal=dist + 1.0
+    )
+    _, _, rgba, _, _ = pb.getCameraImage(
+        width,
+        height,
+        viewMatrix=view,
+        projectionMatrix=proj,
+        renderer=pb.ER_TINY_RENDERER,
+        shadow=0,
+    )
     img = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
     return np.ascontiguousarray(img[:, :, :3])
 
@@ -72,8 +82,9 @@ def save_animation(frames: Sequence[np.ndarray], path: str | Path, fps: float = 
         from PIL import Image
 
         images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
-        images[0].save(path, save_all=True, append_images=images[1:],
-                       duration=round(1000.0 / fps), loop=0)
+        images[0].save(
+            path, save_all=True, append_images=images[1:], duration=round(1000.0 / fps), loop=0
+        )
     elif suffix == ".mp4":
         try:
             import imageio.v2 as imageio

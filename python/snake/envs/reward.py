@@ -76,8 +76,9 @@ def attracting_reward(v: np.ndarray, p: np.ndarray, goal: np.ndarray, k_att: flo
     return float(np.dot(v, attracting_force(p, goal, k_att)))
 
 
-def total_reward(theta_g: float, rho_g: float, v: np.ndarray, p: np.ndarray, goal: np.ndarray,
-                 cfg: RewardConfig) -> tuple[float, float, float]:
+def total_reward(
+    theta_g: float, rho_g: float, v: np.ndarray, p: np.ndarray, goal: np.ndarray, cfg: RewardConfig
+) -> tuple[float, float, float]:
     """``(R, R_goal, R_att)`` with ``R = w1 R_goal + w2 R_att``."""
     r_goal = goal_reward(theta_g, rho_g, cfg)
     r_att = attracting_reward(v, p, goal, cfg.k_att)

@@ -2,8 +2,8 @@
 
 PyBullet's ``anisotropicFriction`` scales friction symmetrically along the body
 axes, so it cannot block one direction only. The ground contact of the robot is
-therefore frictionless in PyBullet (the plane has ``lateralFriction = 0``) and
-this module applies the friction of every rigid body B_i as an explicit force
+therefore not modelled by PyBullet (the robot is a planar multibody without a
+ground contact) and the friction of every rigid body B_i is an explicit force
 at its COM, computed in the body's heading frame from the body velocity:
 
 * forward (v_t > 0): the wheels roll, coefficient ``wheel_mu`` (0.05..0.10);
@@ -51,8 +51,9 @@ class FrictionParams:
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
-        if self.backward_mu is not None and not (np.isfinite(self.backward_mu)
-                                                 and self.backward_mu >= 0):
+        if self.backward_mu is not None and not (
+            np.isfinite(self.backward_mu) and self.backward_mu >= 0
+        ):
             raise ValueError(f"backward_mu must be finite and >= 0, got {self.backward_mu}")
         if not 0 < self.stick_gain <= 1:
             raise ValueError(f"stick_gain must be in (0, 1], got {self.stick_gain}")
@@ -64,7 +65,11 @@ class FrictionParams:
 
 
 class WheelFriction:
-    """Per-body anisotropic friction forces.
+    """Per-body constants of the anisotropic friction forces.
+
+    The forces themselves are computed at every physics step by the compiled
+    :class:`snake._core.PlanarSnakeKernel` (``cpp/src/planar_snake.cpp``) from these
+    constants, with the rule of the module docstring.
 
     Parameters
     ----------
@@ -77,30 +82,12 @@ class WheelFriction:
         Physics step [s].
     """
 
-    def __init__(self, params: FrictionParams, support_masses: np.ndarray, gravity_z: float,
-                 dt: float):
+    def __init__(
+        self, params: FrictionParams, support_masses: np.ndarray, gravity_z: float, dt: float
+    ):
         self.params = params
         m = np.asarray(support_masses, dtype=float)
-        self._normal = m * gravity_z  # N, (5,)
-        self._stick = params.stick_gain * m / dt  # N s/m, (5,)
-
-    def forces(self, vel: np.ndarray, fwd: np.ndarray) -> np.ndarray:
-        """Friction forces [N], shape (5, 2), for body velocities and headings.
-
-        Parameters
-        ----------
-        vel : ndarray, shape (5, 2)
-            COM velocities [m/s].
-        fwd : ndarray, shape (5, 2)
-            Unit heading axes.
-        """
-        pr = self.params
-        vt = np.einsum("ij,ij->i", vel, fwd)
-        vn = fwd[:, 0] * vel[:, 1] - fwd[:, 1] * vel[:, 0]  # along left = (-fy, fx)
-        mu_t = np.where(vt > 0, pr.wheel_mu, pr.effective_backward_mu)
-        ft = -np.sign(vt) * np.minimum(mu_t * self._normal, self._stick * np.abs(vt))
-        fn = -np.sign(vn) * np.minimum(pr.ground_mu * self._normal, self._stick * np.abs(vn))
-        out = np.empty_like(vel)
-        out[:, 0] = ft * fwd[:, 0] - fn * fwd[:, 1]
-        out[:, 1] = ft * fwd[:, 1] + fn * fwd[:, 0]
-        return out
+        #: Normal load of each body's wheels [N], shape (5,).
+        self.normal = m * gravity_z
+        #: Stick cap gain [N s/m], shape (5,): no component exceeds ``stick |v|``.
+        self.stick = params.stick_gain * m / dt

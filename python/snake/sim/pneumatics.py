@@ -61,6 +61,7 @@ class PneumaticLinks:
         self.n_links = n_links
         #: Chamber pressures [psi], shape (n_links, 2): columns left, right.
         self.pressure = np.zeros((n_links, 2))
+        self._k: np.ndarray | None = None
 
     def reset(self) -> None:
         """Vent every chamber."""
@@ -69,13 +70,13 @@ class PneumaticLinks:
     def target_pressure(self, psi: np.ndarray) -> np.ndarray:
         """Target chamber pressures [psi], shape (n_links, 2), for actuation ``psi`` (n_links,)."""
         psi = np.asarray(psi, dtype=float)
-        if psi.shape != (self.n_links,) or not np.all(np.isfinite(psi)):
+        if psi.shape != (self.n_links,) or not np.isfinite(psi).all():
             raise ValueError(f"psi must be {self.n_links} finite values, got {psi!r}")
         pr = self.params
-        duty = np.minimum(1.0, np.abs(psi) / pr.psi_full)
-        target = np.zeros((self.n_links, 2))
-        target[:, 0] = np.where(psi > 0, duty * pr.max_pressure, 0.0)
-        target[:, 1] = np.where(psi < 0, duty * pr.max_pressure, 0.0)
+        duty = np.minimum(1.0, np.abs(psi) * (1.0 / pr.psi_full)) * pr.max_pressure
+        target = np.empty((self.n_links, 2))
+        target[:, 0] = duty * (psi > 0)
+        target[:, 1] = duty * (psi < 0)
         return target
 
     def advance(self, psi: np.ndarray, dt: float, n_steps: int) -> np.ndarray:
@@ -88,10 +89,14 @@ class PneumaticLinks:
         """
         pr = self.params
         target = self.target_pressure(psi)
-        tau = np.where(target > self.pressure, pr.tau_inflate, pr.tau_deflate)
-        decay = np.exp(-dt / tau)
-        k = np.arange(n_steps + 1)[:, None, None]
-        traj = target + (self.pressure - target) * decay**k  # (n_steps + 1, n, 2)
-        self.pressure = traj[-1].copy()
-        diff = traj[:-1, :, 0] - traj[:-1, :, 1]
-        return pr.moment_per_psi * diff
+        p0 = self.pressure
+        decay = np.exp(np.where(target > p0, -dt / pr.tau_inflate, -dt / pr.tau_deflate))
+        powers = decay ** self._steps(n_steps)  # (n_steps + 1, n, 2)
+        traj = target + (p0 - target) * powers
+        self.pressure = traj[-1]
+        return pr.moment_per_psi * (traj[:-1, :, 0] - traj[:-1, :, 1])
+
+    def _steps(self, n_steps: int) -> np.ndarray:
+        if self._k is None or len(self._k) != n_steps + 1:
+            self._k = np.arange(n_steps + 1, dtype=float)[:, None, None]
+        return self._k

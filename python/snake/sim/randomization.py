@@ -57,8 +57,9 @@ class DomainRandomization:
     max_pressure: tuple[float, float] | None = (5.0, 12.0)
     gravity_angle: tuple[float, float] | None = (-0.001, 0.001)
 
-    def sample(self, rng: np.random.Generator, nominal: PhysicsParams | None = None
-               ) -> PhysicsParams:
+    def sample(
+        self, rng: np.random.Generator, nominal: PhysicsParams | None = None
+    ) -> PhysicsParams:
         """Draw one parameter set; fields with ``None`` ranges keep ``nominal``'s value."""
         nominal = nominal or PhysicsParams()
 
@@ -86,5 +87,10 @@ class DomainRandomization:
             max_pressure=draw(self.max_pressure, nominal.pneumatics.max_pressure),
         )
         angle = draw(self.gravity_angle, nominal.gravity_angle)
-        return PhysicsParams(robot=robot, friction=friction, pneumatics=pneu,
-                             gravity_angle=angle, gravity=nominal.gravity)
+        return PhysicsParams(
+            robot=robot,
+            friction=friction,
+            pneumatics=pneu,
+            gravity_angle=angle,
+            gravity=nominal.gravity,
+        )

@@ -6,8 +6,9 @@ by the chain L1, B2, L2, B3, L3, B4, L4, B5 towards the tail. Each soft link
 L_i is a chain of ``n_segments`` box sub-segments joined by ``n_segments + 1``
 revolute joints about the vertical axis (first joint at the rear face of
 B_i, last at the front face of B_{i+1}). Passive stiffness, damping and the
-pneumatic bending moment act on these joints as joint torques (see
-:meth:`SnakeRobot.apply_link_moments`).
+pneumatic bending moment act on these joints as joint torques, assembled with
+all other forces into one generalized-force vector by
+:class:`snake._core.PlanarSnakeKernel` (see :mod:`snake.sim.simulator`).
 
 Sign convention (shared with the CPG core and the tactile sensors): left and
 right are taken along the heading of the robot. A positive joint angle rotates
@@ -82,8 +83,13 @@ class RobotParams:
     def body_lengths(self) -> np.ndarray:
         """Lengths of B1..B5 [m], shape (5,)."""
         return np.array(
-            [self.head_length, self.body_length, self.body_length, self.body_length,
-             self.tail_length]
+            [
+                self.head_length,
+                self.body_length,
+                self.body_length,
+                self.body_length,
+                self.tail_length,
+            ]
         )
 
     @property
@@ -167,15 +173,20 @@ class SnakeRobot:
         z0 = 0.5 * pr.body_height
         bl = pr.body_lengths
         seg_len = pr.link_length / pr.n_segments
-        colors = {"head": [0.85, 0.25, 0.2, 1], "body": [0.2, 0.4, 0.8, 1],
-                  "link": [0.95, 0.95, 0.95, 1]}
+        colors = {
+            "head": [0.85, 0.25, 0.2, 1],
+            "body": [0.2, 0.4, 0.8, 1],
+            "link": [0.95, 0.95, 0.95, 1],
+        }
 
         def box(length, width, height, offset_x, rgba):
             half = [length / 2, width / 2, height / 2]
-            col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half,
-                                          collisionFramePosition=[offset_x, 0, 0])
-            vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=rgba,
-                                       visualFramePosition=[offset_x, 0, 0])
+            col = pb.createCollisionShape(
+                pb.GEOM_BOX, halfExtents=half, collisionFramePosition=[offset_x, 0, 0]
+            )
+            vis = pb.createVisualShape(
+                pb.GEOM_BOX, halfExtents=half, rgbaColor=rgba, visualFramePosition=[offset_x, 0, 0]
+            )
             return col, vis
 
         # Planar mechanism: a static anchor, two massless-like sliders (x, y) and the head's
@@ -206,17 +217,39 @@ class SnakeRobot:
         for i in range(N_LINKS):
             for _ in range(pr.n_segments):
                 c, v = box(seg_len, pr.link_width, pr.link_height, -seg_len / 2, colors["link"])
-                j = add(pr.link_mass / pr.n_segments, c, v, [next_joint_x, 0, 0],
-                        [-seg_len / 2, 0, 0], pb.JOINT_REVOLUTE, [0, 0, 1])
+                j = add(
+                    pr.link_mass / pr.n_segments,
+                    c,
+                    v,
+                    [next_joint_x, 0, 0],
+                    [-seg_len / 2, 0, 0],
+                    pb.JOINT_REVOLUTE,
+                    [0, 0, 1],
+                )
                 self.joint_ids.append(j)
                 next_joint_x = -seg_len
             c, v = box(bl[i + 1], pr.body_width, pr.body_height, -bl[i + 1] / 2, colors["body"])
-            j = add(pr.body_masses[i + 1], c, v, [next_joint_x, 0, 0], [-bl[i + 1] / 2, 0, 0],
-                    pb.JOINT_REVOLUTE, [0, 0, 1])
+            j = add(
+                pr.body_masses[i + 1],
+                c,
+                v,
+                [next_joint_x, 0, 0],
+                [-bl[i + 1] / 2, 0, 0],
+                pb.JOINT_REVOLUTE,
+                [0, 0, 1],
+            )
             self.joint_ids.append(j)
             self.body_links.append(j)
             next_joint_x = -bl[i + 1]
         n = len(masses)
+        #: Revolute chain for :class:`snake._core.PlanarSnakeKernel`: offset of each joint
+        #: along the parent link's x axis and of each link's COM along its own x axis [m],
+        #: head yaw first (PyBullet joints 2..n-1), and the revolute index of B1..B5.
+        self.joint_offsets = np.array([p[0] for p in poss[2:]])
+        self.com_offsets = np.array([c[0] for c in inertial[2:]])
+        self.body_revolute = [link - 2 for link in self.body_links]
+        #: Every PyBullet joint (x slider, y slider, head yaw, sub-joints) in kernel order.
+        self.all_joints = list(range(n))
         self.body_id = pb.createMultiBody(
             baseMass=0.0,
             baseCollisionShapeIndex=-1,
@@ -236,17 +269,25 @@ class SnakeRobot:
             useMaximalCoordinates=False,
         )
         all_joints = list(range(n))
-        pb.setJointMotorControlArray(self.body_id, all_joints, pb.VELOCITY_CONTROL,
-                                     forces=[0.0] * n)
+        pb.setJointMotorControlArray(
+            self.body_id, all_joints, pb.VELOCITY_CONTROL, forces=[0.0] * n
+        )
         pb.resetJointState(self.body_id, 0, float(head_xy[0]))
         pb.resetJointState(self.body_id, 1, float(head_xy[1]))
         pb.resetJointState(self.body_id, head, float(heading))
         self.n_joints = len(self.joint_ids)
         self.joints_per_link = pr.n_segments + 1
         for link in range(2, n):
-            pb.changeDynamics(self.body_id, link, lateralFriction=pr.scale_friction,
-                              rollingFriction=0.0, spinningFriction=0.0,
-                              linearDamping=0.0, angularDamping=0.0, jointDamping=0.0)
+            pb.changeDynamics(
+                self.body_id,
+                link,
+                lateralFriction=pr.scale_friction,
+                rollingFriction=0.0,
+                spinningFriction=0.0,
+                linearDamping=0.0,
+                angularDamping=0.0,
+                jointDamping=0.0,
+            )
         # direct pybullet functions bound to this client: BulletClient's __getattr__
         # costs more than the calls themselves in the per-physics-step loop
         cid = pb._client
@@ -254,23 +295,38 @@ class SnakeRobot:
 
         self._get_link_states = functools.partial(pybullet.getLinkStates, physicsClientId=cid)
         self._get_joint_states = functools.partial(pybullet.getJointStates, physicsClientId=cid)
-        self._set_joint_motors = functools.partial(pybullet.setJointMotorControlArray,
-                                                   physicsClientId=cid)
-        self._apply_force = functools.partial(pybullet.applyExternalForce, physicsClientId=cid)
-        self._torque_mode = pybullet.TORQUE_CONTROL
-        self._world_frame = pybullet.WORLD_FRAME
+        #: ``get_all_joint_states()``: getJointStates of :attr:`all_joints`.
+        self.get_all_joint_states = functools.partial(
+            pybullet.getJointStates, self.body_id, self.all_joints, physicsClientId=cid
+        )
+        #: ``set_all_torques(forces=list)``: generalized forces of :attr:`all_joints`.
+        self.set_all_torques = functools.partial(
+            pybullet.setJointMotorControlArray,
+            self.body_id,
+            self.all_joints,
+            pybullet.TORQUE_CONTROL,
+            physicsClientId=cid,
+        )
         self.state = RobotState()
+        m = params.support_masses
+        self._com_weights = m / m.sum()
         self._q = np.zeros(self.n_joints)
         self._qd = np.zeros(self.n_joints)
         self.read_state()
 
     # ------------------------------------------------------------------ state
     def read_state(self) -> RobotState:
-        """Read positions, velocities and headings of B1..B5 into :attr:`state`."""
+        """Read positions, velocities and headings of B1..B5 from PyBullet into :attr:`state`.
+
+        The simulator's loop uses the kernel's forward kinematics instead
+        (:meth:`set_state`); this is PyBullet's own answer, for setup and tests.
+        """
         st = self.state
         quats = []
-        for k, ls in enumerate(self._get_link_states(self.body_id, self.body_links,
-                                                     computeLinkVelocity=1)):
+        states = self._get_link_states(
+            self.body_id, self.body_links, computeLinkVelocity=1, computeForwardKinematics=1
+        )
+        for k, ls in enumerate(states):
             st.pos[k] = ls[0][:2]
             st.vel[k] = ls[6][:2]
             quats.append(ls[1])
@@ -291,6 +347,15 @@ class SnakeRobot:
             self._qd[k] = s[1]
         return self._q, self._qd
 
+    def set_state(self, kernel) -> None:
+        """Copy the state of a :class:`snake._core.PlanarSnakeKernel` after its ``update``."""
+        st = self.state
+        st.pos[:] = kernel.body_pos
+        st.vel[:] = kernel.body_vel
+        st.fwd[:] = kernel.body_fwd
+        self._q[:] = kernel.q[3:]
+        self._qd[:] = kernel.qd[3:]
+
     def link_angles(self) -> np.ndarray:
         """Total bending angle of L1..L4 [rad], shape (4,), from the last :meth:`read_joints`."""
         return self._q.reshape(N_LINKS, self.joints_per_link).sum(axis=1)
@@ -301,43 +366,5 @@ class SnakeRobot:
 
     def com(self) -> tuple[np.ndarray, np.ndarray]:
         """Mass-weighted planar COM position [m] and velocity [m/s] of the rigid bodies."""
-        m = self.params.support_masses
-        w = m / m.sum()
+        w = self._com_weights
         return w @ self.state.pos, w @ self.state.vel
-
-    # --------------------------------------------------------------- actuation
-    def apply_link_moments(self, moments: np.ndarray) -> None:
-        """Apply pneumatic bending moments plus passive stiffness and damping.
-
-        Parameters
-        ----------
-        moments : ndarray, shape (4,)
-            Bending moment of each link [N m]; > 0 bends towards the right
-            (left chamber). A uniform moment acts on every sub-joint of the
-            link, as a pressure moment applied at the two ends of a chamber.
-        """
-        q, qd = self.read_joints()
-        pr = self.params
-        tau = np.repeat(moments, self.joints_per_link) - pr.joint_stiffness * q \
-            - pr.joint_damping * qd
-        self._set_joint_motors(self.body_id, self.joint_ids, self._torque_mode,
-                               forces=tau.tolist())
-
-    def apply_body_forces(self, forces: np.ndarray, points: np.ndarray | None = None) -> None:
-        """Apply horizontal world-frame forces on B1..B5 for the next physics step.
-
-        Parameters
-        ----------
-        forces : ndarray, shape (5, 2)
-            Forces [N].
-        points : ndarray, shape (5, 2), optional
-            World application points [m]; default the body COMs.
-        """
-        z = 0.5 * self.params.body_height
-        pts = self.state.pos if points is None else points
-        for k, link in enumerate(self.body_links):
-            f = forces[k]
-            if f[0] == 0.0 and f[1] == 0.0:
-                continue
-            self._apply_force(self.body_id, link, [f[0], f[1], 0.0],
-                              [pts[k, 0], pts[k, 1], z], self._world_frame)

@@ -12,6 +12,11 @@ The sensor reading is the sum of the two field magnitudes [N]; the same elastic
 forces act on the robot body (reaction of the scale), so the fields are the
 compliant contact of the scales and the rigid collision boxes are the backstop.
 
+The field math runs at every physics step in the compiled
+:class:`snake._core.PlanarSnakeKernel` (analytic circle-to-point distances to the
+nearby cylinders; obstacles are vertical cylinders on a plane); this module holds
+the sensor layout and the readings.
+
 Readings are returned in the order of the CPG core,
 ``[B1 s1, B1 s2, B2, B3, B4, B5]`` per side, ready for
 :func:`snake.normalize_force` and :func:`snake.contact_vector`.
@@ -23,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from snake.sim.robot import N_BODIES, RobotParams, RobotState
+from snake.sim.robot import RobotParams
 
 #: Sensors per side, order [B1 s1, B1 s2, B2, B3, B4, B5].
 SENSORS_PER_SIDE = 6
@@ -76,73 +81,22 @@ class TactileArray:
         for s_idx, sgn in enumerate((1.0, -1.0)):  # left, right
             for k in range(SENSORS_PER_SIDE):
                 for h in (-0.5, 0.5):
-                    bodies.append(_SENSOR_BODY[k])
+                    bodies.append(int(_SENSOR_BODY[k]))
                     lx.append(along[k] + h * params.spacing)
                     ly.append(sgn * robot.body_width / 2)
                     side.append(sgn)
                     sensor.append(s_idx * SENSORS_PER_SIDE + k)
-        self._body = np.array(bodies)
-        self._lx = np.array(lx)[:, None]
-        self._ly = np.array(ly)[:, None]
-        self._side = np.array(side)[:, None]
-        self._sensor = np.array(sensor)
+        #: Body (0..4 = B1..B5) carrying each of the 24 fields.
+        self.field_body = bodies
+        #: Field centres in their body's frame [m], shape (24, 2): along x, along left.
+        self.field_xy = np.column_stack([lx, ly])
+        #: +1 for fields on the left side (outward normal = left axis), -1 on the right.
+        self.field_side = np.array(side)
+        #: Sensor index of each field, row-major in :attr:`readings` (left 0..5, right 6..11).
+        self.field_sensor = sensor
         self.n_fields = len(bodies)
         #: Last sensor readings [N], shape (2, 6): rows left, right.
         self.readings = np.zeros((2, SENSORS_PER_SIDE))
-
-    def field_centers(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
-        """World centres (24, 2) [m] and outward unit normals (24, 2) of the fields."""
-        fwd = state.fwd[self._body]
-        left = state.left[self._body]
-        centers = state.pos[self._body] + fwd * self._lx + left * self._ly
-        return centers, left * self._side
-
-    def compute(self, state: RobotState, obstacles: np.ndarray, obstacle_radius: float):
-        """Field forces for the current pose.
-
-        Parameters
-        ----------
-        state : RobotState
-        obstacles : ndarray, shape (M, 2)
-            Centres of the candidate cylinders [m] (M may be 0).
-        obstacle_radius : float
-            Cylinder radius [m].
-
-        Returns
-        -------
-        body_force : ndarray, shape (5, 2)
-            Total field force on each rigid body [N].
-        body_point : ndarray, shape (5, 2)
-            A point on the line of action of that force [m] (the COM if no force).
-        """
-        body_force = np.zeros((N_BODIES, 2))
-        body_point = state.pos.copy()
-        self.readings[:] = 0.0
-        if len(obstacles) == 0:
-            return body_force, body_point
-        pr = self.params
-        centers, normals = self.field_centers(state)
-        d = obstacles[None, :, :] - centers[:, None, :]  # (24, M, 2)
-        dist = np.sqrt(np.einsum("fmk,fmk->fm", d, d))
-        pen = pr.radius - (dist - obstacle_radius)
-        outward = np.einsum("fmk,fk->fm", d, normals) > 0
-        active = (pen > 0) & outward
-        if not active.any():
-            return body_force, body_point
-        mag = np.where(active, pr.stiffness * pen, 0.0)  # (24, M)
-        f = -(mag / np.maximum(dist, 1e-9))[:, :, None] * d  # on the robot, away from obstacle
-        f_field = f.sum(axis=1)  # (24, 2)
-        mag_field = np.hypot(f_field[:, 0], f_field[:, 1])
-        np.add.at(self.readings.reshape(-1), self._sensor, mag_field)
-        np.add.at(body_force, self._body, f_field)
-        r = centers - state.pos[self._body]
-        torque = np.zeros(N_BODIES)
-        np.add.at(torque, self._body, r[:, 0] * f_field[:, 1] - r[:, 1] * f_field[:, 0])
-        f2 = np.einsum("bk,bk->b", body_force, body_force)
-        has = f2 > 0
-        body_point[has, 0] += torque[has] * body_force[has, 1] / f2[has]
-        body_point[has, 1] -= torque[has] * body_force[has, 0] / f2[has]
-        return body_force, body_point
 
     @property
     def left(self) -> np.ndarray:

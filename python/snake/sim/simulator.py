@@ -4,7 +4,9 @@
 CPG actuation ``psi`` (n_links,): the chamber pressures are integrated at the
 physics rate and, at every physics step, the joints get the pneumatic moment
 plus passive stiffness and damping, and the rigid bodies get the wheel friction
-and the tactile field forces. It knows nothing about CPGs or rewards.
+and the tactile field forces; the compiled :class:`snake._core.PlanarSnakeKernel`
+maps all of them onto the robot's generalized coordinates, so a physics step is
+three PyBullet calls. It knows nothing about CPGs or rewards.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import snake._core
 from snake.sim.friction import WheelFriction
 from snake.sim.pneumatics import PneumaticLinks
 from snake.sim.randomization import PhysicsParams
@@ -68,8 +71,12 @@ class SnakeSimulator:
         Open the PyBullet GUI viewer instead of a headless client.
     """
 
-    def __init__(self, config: SimConfig | None = None, tactile: TactileParams | None = None,
-                 gui: bool = False):
+    def __init__(
+        self,
+        config: SimConfig | None = None,
+        tactile: TactileParams | None = None,
+        gui: bool = False,
+    ):
         self.config = config or SimConfig()
         self.tactile_params = tactile or TactileParams()
         self.client = connect(gui)
@@ -86,8 +93,14 @@ class SnakeSimulator:
                 log.debug("client already disconnected")
             self.client = None
 
-    def reset(self, physics: PhysicsParams, obstacles: np.ndarray, head_xy, heading: float,
-              joint_angles: np.ndarray | None = None) -> None:
+    def reset(
+        self,
+        physics: PhysicsParams,
+        obstacles: np.ndarray,
+        head_xy,
+        heading: float,
+        joint_angles: np.ndarray | None = None,
+    ) -> None:
         """Rebuild the world from scratch (deterministic: no solver state survives).
 
         Parameters
@@ -106,18 +119,23 @@ class SnakeSimulator:
         pb = self.client
         cfg = self.config
         pb.resetSimulation()
-        pb.setPhysicsEngineParameter(fixedTimeStep=cfg.physics_dt,
-                                     numSolverIterations=cfg.solver_iterations,
-                                     deterministicOverlappingPairs=1)
+        pb.setPhysicsEngineParameter(
+            fixedTimeStep=cfg.physics_dt,
+            numSolverIterations=cfg.solver_iterations,
+            deterministicOverlappingPairs=1,
+        )
         # planar robot: gravity only enters through the wheels' normal load and the
         # in-plane component of the tilted gravity, both applied explicitly
         pb.setGravity(0.0, 0.0, 0.0)
         if self.gui:
             pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0)
         self.physics = physics
-        plane_vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[5, 5, 0.001],
-                                         visualFramePosition=[0, 0, -0.001],
-                                         rgbaColor=[0.93, 0.9, 0.82, 1])
+        plane_vis = pb.createVisualShape(
+            pb.GEOM_BOX,
+            halfExtents=[5, 5, 0.001],
+            visualFramePosition=[0, 0, -0.001],
+            rgbaColor=[0.93, 0.9, 0.82, 1],
+        )
         self.plane_id = pb.createMultiBody(0.0, -1, plane_vis)  # visual only
         self.obstacles = ObstacleField(pb, obstacles)
         self.robot = SnakeRobot(pb, physics.robot, head_xy=head_xy, heading=heading)
@@ -128,57 +146,99 @@ class SnakeSimulator:
             self.robot.read_joints()
         self.pneumatics = PneumaticLinks(physics.pneumatics, N_LINKS)
         gz = abs(physics.gravity_vector[2])
-        self.friction = WheelFriction(physics.friction, physics.robot.support_masses, gz,
-                                      cfg.physics_dt)
+        self.friction = WheelFriction(
+            physics.friction, physics.robot.support_masses, gz, cfg.physics_dt
+        )
         self.tactile = TactileArray(self.tactile_params, physics.robot)
         g = physics.gravity_vector
-        self._gravity_force = np.zeros((5, 2))
-        self._gravity_force[:, 0] = physics.robot.support_masses * g[0]
-        self._gravity_force[:, 1] = physics.robot.support_masses * g[1]
+        gravity_force = np.zeros((5, 2))
+        gravity_force[:, 0] = physics.robot.support_masses * g[0]
+        gravity_force[:, 1] = physics.robot.support_masses * g[1]
+        robot = self.robot
+        fr = physics.friction
+        tp = self.tactile_params
+        self.kernel = snake._core.PlanarSnakeKernel(
+            joint_offset=robot.joint_offsets,
+            com_offset=robot.com_offsets,
+            body_link=robot.body_revolute,
+            joints_per_link=robot.joints_per_link,
+            joint_stiffness=physics.robot.joint_stiffness,
+            joint_damping=physics.robot.joint_damping,
+            normal_force=self.friction.normal,
+            stick=self.friction.stick,
+            wheel_mu=fr.wheel_mu,
+            backward_mu=fr.effective_backward_mu,
+            ground_mu=fr.ground_mu,
+            body_force=gravity_force,
+            field_body=self.tactile.field_body,
+            field_xy=self.tactile.field_xy,
+            field_side=self.tactile.field_side,
+            field_sensor=self.tactile.field_sensor,
+            field_radius=tp.radius,
+            field_stiffness=tp.stiffness,
+            obstacle_radius=self.obstacles.radius,
+        )
         half = 0.5 * float(physics.robot.body_lengths.max())
         # a cylinder can touch a field only if its axis is this close to a body COM
         # (plus the distance the robot can travel in one control step at < 1 m/s)
-        self._reach = (np.hypot(half + self.tactile_params.spacing,
-                                physics.robot.body_width / 2) + self.tactile_params.radius
-                       + self.obstacles.radius + cfg.control_dt * 1.0)
+        self._reach = (
+            np.hypot(half + self.tactile_params.spacing, physics.robot.body_width / 2)
+            + self.tactile_params.radius
+            + self.obstacles.radius
+            + cfg.control_dt * 1.0
+        )
+        self._sync(find_obstacles=True)
         import pybullet
 
-        self._step_physics = functools.partial(pybullet.stepSimulation,
-                                               physicsClientId=pb._client)
+        self._step_physics = functools.partial(pybullet.stepSimulation, physicsClientId=pb._client)
         self.time = 0.0
         self.last_moments = np.zeros(N_LINKS)
+
+    def _sync(self, find_obstacles: bool = False) -> None:
+        """Kinematics and tactile readings of the current PyBullet state.
+
+        ``find_obstacles``: select the candidate cylinders from this pose first (else the
+        set chosen at the start of the control step is kept).
+        """
+        kernel = self.kernel
+        kernel.update(self.robot.get_all_joint_states())
+        self.robot.set_state(kernel)
+        if find_obstacles:
+            kernel.set_obstacles(self.obstacles.near(self.robot.state.pos, self._reach))
+        kernel.compute_readings()
+        self.tactile.readings.reshape(-1)[:] = kernel.readings
 
     def step(self, psi: np.ndarray, external: np.ndarray | None = None) -> None:
         """Advance one control step with CPG actuation ``psi`` (n_links,) held constant.
 
-        ``external`` (5, 2) [N] are extra forces on B1..B5 held over the step
-        (scripted pushes in tests and experiments).
+        Per physics step: one ``getJointStates`` of all joints, the compiled kernel
+        (forward kinematics, wheels, tactile fields against the cylinders near the
+        robot at the start of the control step, pneumatic moment, stiffness and
+        damping -> generalized forces), one ``setJointMotorControlArray`` and
+        ``stepSimulation``.
+
+        Parameters
+        ----------
+        psi : ndarray, shape (4,)
+            CPG actuation of L1..L4.
+        external : ndarray, shape (5, 2), optional
+            Extra forces on B1..B5 [N] held over the step (scripted pushes in tests
+            and experiments).
         """
         cfg = self.config
         robot = self.robot
-        step_physics = self._step_physics
+        kernel = self.kernel
         moments = self.pneumatics.advance(psi, cfg.physics_dt, cfg.physics_substeps)
-        st = robot.state
-        near = self.obstacles.near(st.pos, self._reach)
+        kernel.set_moment_schedule(moments)
+        kernel.set_external(external)
+        kernel.set_obstacles(self.obstacles.near(robot.state.pos, self._reach))
+        get_states = robot.get_all_joint_states
+        set_torques = robot.set_all_torques
+        torques = kernel.torques
+        step_physics = self._step_physics
         for k in range(cfg.physics_substeps):
-            robot.apply_link_moments(moments[k])
-            force = self.friction.forces(st.vel, st.fwd) + self._gravity_force
-            if external is not None:
-                force = force + external
-            if len(near):
-                f_field, point = self.tactile.compute(st, near, self.obstacles.radius)
-                robot.apply_body_forces(force)
-                if f_field.any():
-                    robot.apply_body_forces(f_field, point)
-            else:
-                robot.apply_body_forces(force)
+            set_torques(forces=torques(get_states(), k))
             step_physics()
-            robot.read_state()
         self.last_moments = moments[-1]
-        # readings of the final pose
-        if len(near):
-            self.tactile.compute(st, near, self.obstacles.radius)
-        else:
-            self.tactile.readings[:] = 0.0
-        robot.read_joints()
+        self._sync()  # state and readings of the final pose
         self.time += cfg.control_dt

@@ -52,8 +52,9 @@ def clipped_noise(rng: np.random.Generator, shape, clip: float) -> np.ndarray:
     return np.clip(rng.standard_normal(shape), -clip, clip)
 
 
-def maze_layout(rng: np.random.Generator, start: np.ndarray, goal: np.ndarray,
-                spec: MazeSpec | None = None) -> np.ndarray:
+def maze_layout(
+    rng: np.random.Generator, start: np.ndarray, goal: np.ndarray, spec: MazeSpec | None = None
+) -> np.ndarray:
     """Cylinder centres of a random maze between ``start`` and ``goal``.
 
     The grid is aligned with the start-goal axis and centred on its midpoint;
@@ -120,8 +121,13 @@ class EscapeSpec:
     goal_from_exit: float = 0.540
 
 
-def escape_layout(rng: np.random.Generator, body_xy: np.ndarray, body_fwd: np.ndarray,
-                  body_width: float, spec: EscapeSpec | None = None):
+def escape_layout(
+    rng: np.random.Generator,
+    body_xy: np.ndarray,
+    body_fwd: np.ndarray,
+    body_width: float,
+    spec: EscapeSpec | None = None,
+):
     """Cans around a bent robot pose, with the exit on the robot's left.
 
     Parameters
@@ -167,10 +173,11 @@ def escape_layout(rng: np.random.Generator, body_xy: np.ndarray, body_fwd: np.nd
         p = p + step * direction
         centers.append(p.copy())
     centers = np.asarray(centers)
-    centers += clipped_noise(rng, centers.shape, 0.005)
+    # placement noise smaller than the channel, so that no can starts inside a body
+    centers += clipped_noise(rng, centers.shape, 0.5 * spec.channel_clearance)
     exit_point = body_xy[0] + (off + r) * left[0]
-    # the goal is on the robot's right, opposite to the exit
-    goal = centers[-1] - (spec.goal_from_exit + r) * left[0]
+    # the goal is on the head's right, opposite to the exit, goal_from_exit from it
+    goal = exit_point - spec.goal_from_exit * left[0]
     return centers, exit_point, goal
 
 
@@ -209,6 +216,11 @@ def waypoints(shape: str, center=(0.0, 0.0), size: float = 1.0, heading: float =
 class ObstacleField:
     """Static cylinders in one PyBullet client plus fast neighbour queries.
 
+    Every can is a static maximal-coordinate (rigid) body: a fixed-base multibody
+    per can costs the solver about 0.25 us per can and physics step even far from
+    the robot (measured with 30 cans: +7 us per step, 60 % of the bare chain's
+    step); static rigid bodies cost nothing until their AABB meets the robot's.
+
     Parameters
     ----------
     client : BulletClient
@@ -224,13 +236,23 @@ class ObstacleField:
         self.ids: list[int] = []
         if len(self.centers) == 0:
             return
-        col = client.createCollisionShape(client.GEOM_CYLINDER, radius=self.radius,
-                                          height=OBSTACLE_HEIGHT)
-        vis = client.createVisualShape(client.GEOM_CYLINDER, radius=self.radius,
-                                       length=OBSTACLE_HEIGHT, rgbaColor=[0.6, 0.6, 0.55, 1])
+        col = client.createCollisionShape(
+            client.GEOM_CYLINDER, radius=self.radius, height=OBSTACLE_HEIGHT
+        )
+        vis = client.createVisualShape(
+            client.GEOM_CYLINDER,
+            radius=self.radius,
+            length=OBSTACLE_HEIGHT,
+            rgbaColor=[0.6, 0.6, 0.55, 1],
+        )
         for c in self.centers:
-            bid = client.createMultiBody(0.0, col, vis,
-                                         [float(c[0]), float(c[1]), OBSTACLE_HEIGHT / 2])
+            bid = client.createMultiBody(
+                0.0,
+                col,
+                vis,
+                [float(c[0]), float(c[1]), OBSTACLE_HEIGHT / 2],
+                useMaximalCoordinates=True,
+            )
             client.changeDynamics(bid, -1, lateralFriction=friction)
             self.ids.append(bid)
 

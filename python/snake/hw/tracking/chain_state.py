@@ -12,6 +12,9 @@ Conventions (shared with :mod:`snake.sim.robot`)
   link arc length, positive when the head-side body is turned to the right of the tail-side
   one (left chamber inflated).  For a constant-curvature link this is exactly its curvature;
   the sim sums the sub-joint angles of the link, which is the same angle.
+* The math (curvatures, goal-relative state, the C1 / R2 vectors) is
+  :mod:`snake.control.observation`, shared with ``snake.envs.base``; this module
+  re-exports ``link_curvatures`` and ``goal_relative_state`` under their old names.
 * Goal-relative state, defined as in ``snake.envs.base`` (``_update_kinematics``): with the
   head centre ``p`` (B1), the mass-weighted centre ``c`` of the bodies, the robot heading
   ``phi = atan2(p - c)`` and the goal ``g``: ``rho_g = |g - p|`` (m), ``v_g = dc/dt .
@@ -30,79 +33,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from snake.control.observation import (
+    C1_OBS_DIM,
+    R2_OBS_DIM,
+    c1_vector,
+    goal_relative_state,
+    link_curvatures,
+    r2_vector,
+)
 from snake.hw.tracking.filters import ConstantVelocityFilter, wrap_angle
 from snake.hw.tracking.layout import NUM_BODIES, NUM_LINKS
 
 log = logging.getLogger(__name__)
-
-#: Length of the C1 observation.
-C1_OBS_DIM = 8
-#: Length of the R2 observation.
-R2_OBS_DIM = 19
-
-
-def link_curvatures(headings: np.ndarray, link_length: float | np.ndarray = 0.0625) -> np.ndarray:
-    """Curvatures of L1..L4 from body headings.
-
-    Parameters
-    ----------
-    headings : numpy.ndarray, shape (..., 5)
-        Headings of B1..B5, rad.
-    link_length : float or numpy.ndarray, shape (4,)
-        Arc length of the links, m.
-
-    Returns
-    -------
-    numpy.ndarray, shape (..., 4)
-        ``wrap(phi_{i+1} - phi_i) / link_length``, rad/m.
-    """
-    h = np.asarray(headings, float)
-    return wrap_angle(h[..., 1:] - h[..., :-1]) / np.asarray(link_length, float)
-
-
-def goal_relative_state(
-    position: np.ndarray,
-    velocity: np.ndarray,
-    heading: float,
-    heading_rate: float,
-    goal: np.ndarray,
-    goal_velocity: np.ndarray | None = None,
-    approach_velocity: np.ndarray | None = None,
-) -> np.ndarray:
-    """Goal-relative dynamic state ``[rho_g, v_g, theta_g, dtheta_g/dt]``.
-
-    Parameters
-    ----------
-    position, velocity : numpy.ndarray, shape (2,)
-        Reference point (the head), m, and its velocity, m/s.
-    heading, heading_rate : float
-        Robot heading, rad, and its rate, rad/s.
-    goal : numpy.ndarray, shape (2,)
-        Goal position, m.
-    goal_velocity : numpy.ndarray, shape (2,), optional
-        Goal velocity, m/s (zero if omitted).
-    approach_velocity : numpy.ndarray, shape (2,), optional
-        Velocity projected on the goal direction for ``v_g`` (the env uses the COM
-        velocity), m/s; ``velocity`` if omitted.
-
-    Returns
-    -------
-    numpy.ndarray, shape (4,)
-        Distance (m), speed towards the goal (m/s), heading error (rad), its rate (rad/s).
-    """
-    d = np.asarray(goal, float) - np.asarray(position, float)
-    v = np.asarray(velocity, float)
-    gv = np.zeros(2) if goal_velocity is None else np.asarray(goal_velocity, float)
-    rho = float(np.hypot(d[0], d[1]))
-    if rho < 1e-9:
-        return np.array([0.0, 0.0, 0.0, -float(heading_rate)])
-    theta = float(wrap_angle(np.arctan2(d[1], d[0]) - heading))
-    va = v if approach_velocity is None else np.asarray(approach_velocity, float)
-    v_g = float(va @ d) / rho
-    dd = gv - v
-    bearing_rate = float(d[0] * dd[1] - d[1] * dd[0]) / rho**2
-    return np.array([rho, v_g, theta, bearing_rate - float(heading_rate)])
-
 
 @dataclass
 class ChainState:
@@ -391,7 +333,7 @@ def c1_observation(state: ChainState, estimator: ChainEstimator) -> np.ndarray:
     """
     p, v, phi, phi_dot, va = estimator.reference_state(state)
     dyn = goal_relative_state(p, v, phi, phi_dot, state.goal_xy, state.goal_velocity, va)
-    return np.r_[dyn, state.curvatures]
+    return c1_vector(dyn, state.curvatures)
 
 
 def r2_observation(
@@ -418,11 +360,7 @@ def r2_observation(
     numpy.ndarray, shape (19,)
         ``[goal-relative state (4), curvatures (4), previous action (6), contact (5)]``.
     """
-    prev = np.asarray(previous_action, float).ravel()
-    n = np.asarray(contact, float).ravel()
-    if prev.size != 6 or n.size != NUM_BODIES:
-        raise ValueError(f"need 6 previous-action and 5 contact values, got {prev.size}, {n.size}")
-    return np.r_[c1_observation(state, estimator), prev, n]
+    return r2_vector(c1_observation(state, estimator), previous_action, contact)
 
 
 __all__ = [
