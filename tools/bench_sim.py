@@ -1,7 +1,10 @@
 """Simulation speed: bare PyBullet chain versus the full closed loop, in one run.
 
-Baseline: the robot's planar PyBullet multibody (same bodies and joints, no
-obstacles, no forces), stepping physics only at the simulator's physics rate.
+Baselines: the robot's planar PyBullet multibody (same bodies and joints, no
+obstacles), stepping physics only at the simulator's physics rate, once at rest
+and once driven by a travelling torque wave (the fair baseline: a resting chain
+costs the solver about half as much as a moving one). The ratio is taken against
+the moving chain; the at-rest ratio is printed too.
 Closed loops: ``snake/GoalTracking-v0`` and ``snake/ContactMaze-v0`` with
 AF-local feedback (physics, chambers, wheel friction, 12 tactile sensors among
 the maze's cans, CPG, reward, task), each one continuing episode.
@@ -46,6 +49,38 @@ class BarePhysics:
 
     def close(self):
         self.sim.close()
+
+
+class BareMovingPhysics(BarePhysics):
+    """The bare chain in motion: a travelling torque wave on the link joints, physics only.
+
+    A chain at rest is nearly free for the solver (nothing moves, bodies sleep), which
+    flatters the baseline by about 2x; this one does the same physics work as a gait.
+    The torques are set once per control step (one call per ``physics_substeps``).
+    """
+
+    name = "bare physics, moving"
+
+    def __init__(self):
+        super().__init__()
+        robot = self.sim.robot
+        self.set_torques = robot.set_all_torques
+        self.n_all = len(robot.all_joints)
+        self.link_joints = len(robot.joint_ids)
+        self.t = 0.0
+
+    def run(self, sim_seconds: float) -> int:
+        n = round(sim_seconds / self.cfg.physics_dt)
+        substeps = self.cfg.physics_substeps
+        tau = np.zeros(self.n_all)
+        phase = 0.5 * np.arange(self.link_joints)
+        for k in range(n):
+            if k % substeps == 0:
+                tau[-self.link_joints :] = 0.02 * np.sin(2 * np.pi * self.t / 3.6 - phase)
+                self.set_torques(forces=tau)
+            self.step()
+            self.t += self.cfg.physics_dt
+        return n
 
 
 class ClosedLoop:
@@ -95,8 +130,10 @@ def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
     parser.add_argument("--seconds", type=float, default=4.0, help="simulated time per round")
     parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds")
     args = parser.parse_args(argv)
-    bare = BarePhysics()
+    rest = BarePhysics()
+    bare = BareMovingPhysics()
     parts = [
+        rest,
         bare,
         ClosedLoop("snake/GoalTracking-v0"),
         ClosedLoop("snake/ContactMaze-v0", feedback_owner="local"),
@@ -114,10 +151,10 @@ def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
             f"{name:24s}: {rate:8.0f} physics steps/s = {rate * dt:6.1f}x real time per CPU s"
             f" (wall {rt_wall:6.1f}x)"
         )
-        if name != bare.name:
-            line += f"  ratio {rate / bare_rate:.3f}"
+        if name not in (bare.name, rest.name):
+            line += f"  ratio {rate / bare_rate:.3f} (vs at rest {rate / best[rest.name][0]:.3f})"
         print(line)
-    print("target: ratio >= 0.4 and >= 25x real time")
+    print("target: ratio >= 0.4 (vs the moving bare chain) and >= 25x real time")
     return best
 
 
