@@ -28,8 +28,18 @@ def _calibrate_parser(subparsers: argparse._SubParsersAction) -> None:
     calibration.add_parser(subparsers)
 
 
+def _run_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake.hw import run_command
+
+    run_command.add_parser(subparsers)
+
+
 # Sub-command registrations, in the order they appear in --help.
-_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [_demo_parser, _calibrate_parser]
+_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
+    _demo_parser,
+    _calibrate_parser,
+    _run_parser,
+]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -411,3 +411,124 @@ def sensor_index(side: int, pos: int) -> int:
     if side not in (0, 1) or not 0 <= pos < SENSORS_PER_SIDE:
         raise ValueError("side in {0,1}, pos in 0..5")
     return side * SENSORS_PER_SIDE + pos
+
+
+# ---- batched SENSOR_DATA codec (numpy) -------------------------------------------------
+# The per-frame functions above are the reference (checked against the golden vectors);
+# these encode / decode many sensor frames at once with the same bytes and the same
+# rejection rules, for logs, replays and high-rate hosts. The CRC runs column-wise over
+# the frames with one table lookup per byte; the (id_lo, id_hi, len) prefix of each sensor
+# id is folded into a precomputed start value.
+_CRC_NP = None
+_SENSOR_PREFIX = None
+
+
+def _np_tables():
+    global _CRC_NP, _SENSOR_PREFIX
+    if _CRC_NP is None:
+        import numpy as np
+
+        _CRC_NP = np.asarray(_CRC_TABLE, dtype=np.uint8)
+        prefix = []
+        for i in range(NUM_SENSORS):
+            cid = ID_SENSOR_BASE + i
+            crc = CRC8_INIT
+            for b in (cid & 0xFF, cid >> 8, LEN_SENSOR_DATA):
+                crc = _CRC_TABLE[crc ^ b]
+            prefix.append(crc)
+        _SENSOR_PREFIX = np.asarray(prefix, dtype=np.uint8)
+    return _CRC_NP, _SENSOR_PREFIX
+
+
+def _sensor_crc(sensor, body):
+    table, prefix = _np_tables()
+    crc = prefix[sensor]
+    for k in range(LEN_SENSOR_DATA - 1):
+        crc = table[crc ^ body[:, k]]
+    return crc ^ CRC8_XOROUT
+
+
+def encode_sensor_batch(sensor, xyz, seq, flags=0):
+    """Encode ``n`` SENSOR_DATA frames at once.
+
+    Parameters
+    ----------
+    sensor : array_like, shape (n,)
+        Sensor indices 0..11.
+    xyz : array_like, shape (n, 3)
+        Signed raw counts (int16 range).
+    seq : array_like, shape (n,) or int
+        6-bit sequence counters.
+    flags : array_like, shape (n,) or int
+        ``SENSOR_FLAG_*`` bits.
+
+    Returns
+    -------
+    can_id : ndarray, shape (n,), uint16
+    data : ndarray, shape (n, 8), uint8
+        Payloads with the CRC, byte-identical to :func:`encode` of each
+        :class:`SensorData`.
+
+    Raises
+    ------
+    FrameError
+        ``ERR_ARG`` if any field is out of range (nothing is encoded then).
+    """
+    import numpy as np
+
+    sensor = np.asarray(sensor, dtype=np.int64).reshape(-1)
+    n = sensor.size
+    xyz = np.asarray(xyz, dtype=np.int64).reshape(n, 3)
+    seq = np.broadcast_to(np.asarray(seq, dtype=np.int64), (n,))
+    flags = np.broadcast_to(np.asarray(flags, dtype=np.int64), (n,))
+    if n and (sensor.min() < 0 or sensor.max() >= NUM_SENSORS):
+        raise FrameError(ERR_ARG, "sensor index")
+    if n and (seq.min() < 0 or seq.max() >= SENSOR_SEQ_MOD):
+        raise FrameError(ERR_ARG, "seq")
+    if np.any(flags & ~(SENSOR_FLAG_STALE | SENSOR_FLAG_FAULT)):
+        raise FrameError(ERR_ARG, "bad flags")
+    if n and (xyz.min() < -32768 or xyz.max() > 32767):
+        raise FrameError(ERR_ARG, "count not int16")
+    data = np.empty((n, LEN_SENSOR_DATA), dtype=np.uint8)
+    data[:, :6] = xyz.astype("<i2").view(np.uint8).reshape(n, 6)
+    data[:, 6] = seq | flags
+    data[:, 7] = _sensor_crc(sensor, data)
+    return (ID_SENSOR_BASE + sensor).astype(np.uint16), data
+
+
+def decode_sensor_batch(can_id, data, length=None):
+    """Decode ``n`` SENSOR_DATA frames at once, flagging bad ones instead of raising.
+
+    Parameters
+    ----------
+    can_id : array_like, shape (n,)
+        Identifiers.
+    data : array_like, shape (n, 8), uint8
+        Payloads (shorter frames zero-padded, with their true ``length``).
+    length : array_like, shape (n,), optional
+        Payload lengths (default 8).
+
+    Returns
+    -------
+    dict
+        ``sensor`` (n,), ``xyz`` (n, 3) int16, ``seq`` (n,), ``flags`` (n,) and ``error``
+        (n,) int8: ``OK``, ``ERR_ID`` (not a SENSOR_DATA id), ``ERR_LEN`` or ``ERR_CRC``
+        -- the codes :func:`decode` raises for the same frame. Fields of rejected frames
+        are meaningless.
+    """
+    import numpy as np
+
+    cid = np.asarray(can_id, dtype=np.int64).reshape(-1)
+    n = cid.size
+    data = np.ascontiguousarray(np.asarray(data, dtype=np.uint8).reshape(n, LEN_SENSOR_DATA))
+    ln = (np.full(n, LEN_SENSOR_DATA) if length is None
+          else np.asarray(length, dtype=np.int64).reshape(n))
+    sensor = cid - ID_SENSOR_BASE
+    id_ok = (sensor >= 0) & (sensor < NUM_SENSORS)
+    safe_sensor = np.where(id_ok, sensor, 0)
+    crc_ok = _sensor_crc(safe_sensor, data) == data[:, 7]
+    error = np.where(~id_ok, ERR_ID, np.where(ln != LEN_SENSOR_DATA, ERR_LEN,
+                                              np.where(crc_ok, OK, ERR_CRC))).astype(np.int8)
+    b6 = data[:, 6]
+    return {"sensor": sensor, "xyz": data[:, :6].copy().view("<i2").reshape(n, 3),
+            "seq": b6 & (SENSOR_SEQ_MOD - 1), "flags": b6 & 0xC0, "error": error}

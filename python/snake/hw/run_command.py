@@ -1,0 +1,99 @@
+"""``snake run``: drive the robot (real, firmware simulator or PyBullet sim) from the PC.
+
+Examples::
+
+    snake run --robot sim --duration 10
+    snake run --robot udp://192.168.4.1:5005 --duration 60 --camera 0 \\
+        --calib camera.json --floor-pose floor_pose.json --layout layout.json
+    snake run --robot can://socketcan/can0 --method open_loop --feedback none
+
+See ``docs/robot.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+from snake.hw import host
+
+log = logging.getLogger(__name__)
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``snake run``."""
+    ap = subparsers.add_parser(
+        "run", help="run a controller on the robot or the sim (30 Hz host loop)",
+        description=__doc__.splitlines()[0])
+    ap.add_argument("--robot", default="sim",
+                    help="sim | sim:realtime | udp://HOST:PORT | can://INTERFACE/CHANNEL")
+    ap.add_argument("--duration", type=float, default=10.0, help="run time [s]")
+    ap.add_argument("--rate", type=float, default=30.0, help="control rate [Hz]")
+    ap.add_argument("--method", default="heading",
+                    choices=(*host.METHODS, *host.LEARNED_METHODS),
+                    help="tonic policy: built-in heading / open_loop, or a trained "
+                         "snake.control method")
+    ap.add_argument("--kf", type=float, default=1.0,
+                    help="CPG frequency ratio K_f (built-in policies)")
+    ap.add_argument("--feedback", choices=("af", "mpf", "none"), default=None,
+                    help="feedback form of the Matsuoka CPG (default: the method's, else af)")
+    ap.add_argument("--reflex", choices=("local", "none"), default=None,
+                    help="sensory feedback p: local reflex of the contact vector, or zero "
+                         "(default: the method's, else local)")
+    ap.add_argument("--tactile-model", action="append", default=None, metavar="JSON",
+                    help="TactileModel file; once for all sensors or 12 times (protocol order)")
+    ap.add_argument("--camera", default=None, metavar="DEV|VIDEO_FILE",
+                    help="camera index / device or a video file played back in real time")
+    ap.add_argument("--calib", default=None, metavar="camera.json")
+    ap.add_argument("--floor-pose", default=None, metavar="floor_pose.json")
+    ap.add_argument("--layout", default=None, metavar="layout.json")
+    ap.add_argument("--goal", type=float, nargs=2, default=(1.5, 0.5), metavar=("X", "Y"),
+                    help="goal [m] of the sim's ground-truth observation (no camera)")
+    ap.add_argument("--seed", type=int, default=0, help="sim chip-noise seed")
+    ap.add_argument("--json", default=None, metavar="PATH", help="write the statistics as JSON")
+    ap.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``snake run``; returns the exit code."""
+    from snake.hw.robot import open_robot
+    from snake.tactile import TactileModel
+
+    if args.duration <= 0 or args.rate <= 0:
+        raise ValueError("--duration and --rate must be positive")
+    models = None
+    if args.tactile_model:
+        models = [TactileModel.load(path) for path in args.tactile_model]
+    policy = host.make_policy(args.method, kf=args.kf)
+    form, reflex = host.LEARNED_METHODS.get(args.method, ("af", "local"))
+    cpg = host.CpgDriver(host.CpgConfig(feedback=args.feedback or form,
+                                        reflex=args.reflex or reflex))
+    camera = None
+    if args.camera is not None:
+        if not (args.calib and args.floor_pose):
+            raise ValueError("--camera needs --calib and --floor-pose")
+        camera = host.load_camera(args.camera, args.calib, args.floor_pose, args.layout,
+                                  max_seconds=args.duration + 30.0)
+    sim_kwargs = {"seed": args.seed} if args.robot.startswith("sim") else {}
+    try:
+        robot = open_robot(args.robot, args.rate, **sim_kwargs)
+    except BaseException:
+        if camera is not None:
+            camera.close()
+        raise
+    try:
+        loop = host.HostLoop(robot, policy, cpg, host.TactileFrontEnd(models), camera,
+                             sim_goal=args.goal)
+        stats = loop.run(args.duration)
+    finally:
+        if camera is not None:
+            camera.close()
+        robot.close()
+    for line in stats.lines():
+        sys.stdout.write(line + "\n")
+    if args.json:
+        Path(args.json).write_text(json.dumps(stats.as_dict(), indent=2, default=float) + "\n")
+    return 0

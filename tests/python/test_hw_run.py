@@ -1,0 +1,167 @@
+"""``snake run`` end to end: PyBullet sim, firmware simulator over UDP, camera playback.
+
+Loops are bounded by ``--duration``; the only network traffic is loopback UDP to the
+``snk_fw_sim`` process (which exits by itself after ``max_seconds``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from snake import cli
+from snake.hw import fwsim
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def fw_build(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    for d in (os.environ.get("SNAKE_FW_BUILD_DIR"), ROOT / "build" / "ctest" / "firmware",
+              ROOT / "build" / "hw-ctest" / "firmware"):
+        if d and (Path(d) / "snk_fw_sim").is_file() and (Path(d) / "libsnake_fwsim.so").is_file():
+            return Path(d)
+    return fwsim.build_firmware(tmp_path_factory.mktemp("fw"), source_dir=ROOT / "firmware")
+
+
+def run_cli(tmp_path: Path, *args: str) -> dict:
+    out = tmp_path / "stats.json"
+    assert cli.main(["run", *args, "--json", str(out)]) == 0
+    return json.loads(out.read_text())
+
+
+def check_link_stats(st: dict, steps: int) -> None:
+    assert st["steps"] == steps
+    # the loop keeps absolute 30 Hz deadlines, so it cannot finish early (not a speed test)
+    assert st["elapsed_s"] >= (steps - 1) / 30.0
+    # as test_hw_link: allow 2 echoes to miss their window on 2 busy shared cores
+    assert st["replies"] >= steps - 2 and st["drops"] <= 2
+    assert st["bad_frames"] == 0
+    assert 0 < st["latency_p50_ms"] <= st["latency_p99_ms"] < 1e3 / 30
+
+
+def test_run_sim_moves_the_robot_and_vents_at_shutdown(tmp_path: Path, capsys):
+    st = run_cli(tmp_path, "--robot", "sim", "--duration", "3", "--method", "open_loop")
+    check_link_stats(st, 90)
+    assert "latency p50" in capsys.readouterr().out
+    sim = st["sim"]
+    # Without actuation the COM does not move at all (wheels hold it; no external force).
+    # The straight gait (K_f = 1) needs ~1 s to build up and then crawls at ~0.08 m/s
+    # (docs/sim.md): measured 0.19 m in 4 s through this path. 5 cm in 3 s is well below
+    # that and far above anything a wiggle in place produces.
+    forward = sim["com_end"][0] - sim["com_start"][0]
+    assert forward > 0.05
+    assert abs(sim["com_end"][1] - sim["com_start"][1]) < 0.5 * forward  # straight gait
+    assert sim["sim_time_s"] == pytest.approx(sim["accepted"] / 30.0)  # lockstep physics
+    # shutdown: all-vent command accepted, then the head's watchdog latched the safe state
+    assert sim["last_command"] == [0, 0, 0, 0]
+    assert st["shutdown"] == {"safe": True, "watchdog": True, "vented": True}
+    assert st["duty_rms"] > 300  # the CPG really drove the valves (saturating gait ~ 900)
+
+
+def test_run_sim_heading_controller_steers_towards_the_goal(tmp_path: Path):
+    left = run_cli(tmp_path, "--robot", "sim", "--duration", "1", "--goal", "1.0", "0.8")
+    right = run_cli(tmp_path, "--robot", "sim", "--duration", "1", "--goal", "1.0", "-0.8")
+    assert left["obs_steps"] == {"sim": 30} == right["obs_steps"]
+    # goal on the left (theta_g ~ +0.7 rad) -> negative bias, and the mirror image
+    assert left["mean_alpha"] < -0.5 and right["mean_alpha"] > 0.5
+
+
+def test_run_udp_against_the_firmware_simulator(tmp_path: Path, fw_build: Path):
+    with fwsim.UdpFirmwareSim(fw_build, max_seconds=20) as sim:
+        st = run_cli(tmp_path, "--robot", sim.url, "--duration", "2", "--method", "open_loop")
+        log = sim.stop()
+    check_link_stats(st, 60)
+    assert st["shutdown"] == {"safe": True, "watchdog": True, "vented": True}
+    assert st["sim"] is None and st["camera"] is None
+    # the firmware accepted every command but the sync one and tripped its watchdog once,
+    # after the host's final all-vent commands
+    assert "wdt_trips 1" in log
+    assert "bad_frames 0" in log
+
+
+def test_run_with_camera_playback_uses_the_tracker_observation(tmp_path: Path):
+    cv2 = pytest.importorskip("cv2")
+    from snake.hw.tracking import (
+        CameraCalibration,
+        MarkerDetector,
+        MarkerLayout,
+        default_floor_markers,
+        estimate_floor_pose,
+    )
+    from snake.hw.tracking.synthetic import (
+        Degradation,
+        PinholeCamera,
+        SceneRenderer,
+        SnakeScene,
+        snake_chain_pose,
+    )
+
+    layout = MarkerLayout(floor_markers=default_floor_markers(0.6, 0.42, 0.08))
+    renderer = SceneRenderer(PinholeCamera.overhead(), layout, seed=5)
+    cam = renderer.camera
+    calib = CameraCalibration(cam.camera_matrix, cam.dist_coeffs, cam.image_size)
+    goal = np.array([0.45, -0.35])  # ahead and to the RIGHT of the robot: theta_g < 0
+    fps, n_frames = 120.0, 120
+    video = tmp_path / "camera.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"FFV1"), fps, cam.image_size,
+                             isColor=False)
+    assert writer.isOpened()
+    for k in range(n_frames):
+        t = k / fps
+        xy, yaw = snake_chain_pose((0.2 + 0.08 * t, 0.0), 0.0,
+                                   0.3 * np.sin(2 * np.pi * t / 1.8 + np.arange(4)))
+        img = renderer.render_scene(SnakeScene(xy, yaw, goal), Degradation(noise_sigma=2.0))
+        if k == 0:
+            det = MarkerDetector(layout.dictionary).detect(img)
+            estimate_floor_pose(det.corners, det.ids, layout, calib).to_json(
+                tmp_path / "floor_pose.json")
+        writer.write(img)
+    writer.release()
+    calib.to_json(tmp_path / "camera.json")
+    layout.to_json(tmp_path / "layout.json")
+
+    # the sim's own ground-truth goal would be on the LEFT (default 1.5, 0.5): only the
+    # camera observation can make the controller steer right
+    st = run_cli(tmp_path, "--robot", "sim", "--duration", "1.5", "--camera", str(video),
+                 "--calib", str(tmp_path / "camera.json"),
+                 "--floor-pose", str(tmp_path / "floor_pose.json"),
+                 "--layout", str(tmp_path / "layout.json"))
+    camera = st["camera"]
+    # all frames are processed unless the tracker fell behind real time (busy shared cores)
+    assert 1 <= camera["frames"] <= n_frames and camera["errors"] == 0
+    assert camera["ended"] or camera["frames"] < n_frames
+    # every marker is in view in every frame: every frame gives a valid state
+    assert camera["valid_frames"] >= camera["frames"] - 2
+    # 1 s of video in a 1.5 s run: ~30 steps see a valid observation (the others: before
+    # the first frame, or once it is > 0.5 s old); 10 leaves room for a slow tracker
+    n_cam = st["obs_steps"].get("camera", 0)
+    assert n_cam >= 10
+    assert n_cam + st["obs_steps"].get("none", 0) == st["steps"]
+    # theta_g = atan2(-0.35, 0.17..0.25) ~ -1 rad -> alpha = clip(2 * 1, -1, 1) = +1 on every
+    # camera step; without an observation the heading controller sends alpha = 0
+    assert st["mean_alpha"] == pytest.approx(n_cam / st["steps"], abs=1e-9)
+    assert st["shutdown"]["safe"]
+
+
+def test_run_with_a_trained_snake_control_policy(tmp_path: Path):
+    control = pytest.importorskip("snake.control.controllers")
+    try:
+        control.load_controller("af-local")
+    except FileNotFoundError as err:
+        pytest.skip(f"shipped policy missing: {err}")
+    st = run_cli(tmp_path, "--robot", "sim", "--duration", "1", "--method", "af-local")
+    assert st["steps"] == 30 and st["obs_steps"] == {"sim": 30}
+    assert st["duty_rms"] > 100  # the learned tonic inputs drove the CPG and the valves
+    assert st["shutdown"]["safe"] and st["sim"]["last_command"] == [0, 0, 0, 0]
+
+
+def test_bad_robot_url_and_camera_options_fail_cleanly(caplog):
+    assert cli.main(["run", "--robot", "tcp://127.0.0.1:1", "--duration", "0.1"]) == 1
+    assert "unknown robot URL" in caplog.text
+    assert cli.main(["run", "--robot", "sim", "--camera", "x.avi", "--duration", "0.1"]) == 1
+    assert "--camera needs --calib" in caplog.text
