@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -82,6 +83,28 @@ def test_run_udp_against_the_firmware_simulator(tmp_path: Path, fw_build: Path):
     # after the host's final all-vent commands
     assert "wdt_trips 1" in log
     assert "bad_frames 0" in log
+
+
+def test_run_can_virtual_against_the_firmware_simulator(tmp_path: Path, fw_build: Path):
+    can = pytest.importorskip("can")
+    channel = f"snake-run-{uuid.uuid4().hex[:8]}"
+    robot_bus = can.Bus(interface="virtual", channel=channel)  # the head node's side
+    try:
+        with fwsim.CanFirmwareSim(robot_bus, fw_build, max_seconds=20) as sim:
+            st = run_cli(
+                tmp_path, "--robot", f"can://virtual/{channel}", "--duration", "2",
+                "--method", "open_loop",
+            )
+            counters, pwm = sim.counters(), sim.pwm()
+    finally:
+        robot_bus.shutdown()
+    check_link_stats(st, 60)
+    assert st["shutdown"]["safe"] is True
+    # every command but the sequence-sync one was accepted by the firmware logic, and the
+    # host's final all-vent command left every PWM channel at zero
+    assert counters["accepted"] >= 60 - 3
+    assert pwm == [0] * 8
+    assert st["duty_rms"] > 300  # the CPG drove the valves over CAN as over UDP
 
 
 def test_run_with_camera_playback_uses_the_tracker_observation(tmp_path: Path):
