@@ -18,7 +18,7 @@ static snk_link_t uplink;
 static snk_pwm_t pwm;
 static snk_head_node_t head;
 static const int valve_gpio[SNK_PWM_CHANNELS] = {25, 26, 27, 14, 12, 13, 32, 33};
-extern void snk_wifi_connect_blocking(void); /* project WiFi STA setup (menuconfig SSID) */
+extern void snk_wifi_connect_blocking(void); /* wifi_esp32.c: join the AP set in menuconfig */
 #else
 static snk_sensor_node_t node;
 #endif

@@ -1,0 +1,66 @@
+/* WiFi station bring-up for the head node (ESP-IDF; not built on the host).
+ *
+ * Joins the access point set in menuconfig (Kconfig.projbuild: SNAKE_WIFI_SSID /
+ * SNAKE_WIFI_PASSWORD) and blocks until DHCP gives an address, retrying forever:
+ * the valves stay vented until then because the PWM channels start at duty 0 and
+ * the head node's watchdog is only fed by valid commands from the PC.
+ */
+#include <string.h>
+
+#include "esp_event.h"
+#include "esp_log.h"
+#include "esp_netif.h"
+#include "esp_wifi.h"
+#include "freertos/FreeRTOS.h"
+#include "freertos/event_groups.h"
+#include "nvs_flash.h"
+
+#define SNK_WIFI_CONNECTED_BIT BIT0
+
+static const char *TAG = "snk_wifi";
+static EventGroupHandle_t s_wifi_events;
+
+static void on_wifi_event(void *arg, esp_event_base_t base, int32_t id, void *data) {
+  (void)arg;
+  (void)data;
+  if (base == WIFI_EVENT && id == WIFI_EVENT_STA_START) {
+    esp_wifi_connect();
+  } else if (base == WIFI_EVENT && id == WIFI_EVENT_STA_DISCONNECTED) {
+    xEventGroupClearBits(s_wifi_events, SNK_WIFI_CONNECTED_BIT);
+    ESP_LOGW(TAG, "disconnected, retrying");
+    esp_wifi_connect(); /* keep retrying: the robot is useless without the PC link */
+  } else if (base == IP_EVENT && id == IP_EVENT_STA_GOT_IP) {
+    const ip_event_got_ip_t *ev = (const ip_event_got_ip_t *)data;
+    ESP_LOGI(TAG, "got ip " IPSTR, IP2STR(&ev->ip_info.ip));
+    xEventGroupSetBits(s_wifi_events, SNK_WIFI_CONNECTED_BIT);
+  }
+}
+
+void snk_wifi_connect_blocking(void) {
+  esp_err_t err = nvs_flash_init(); /* the WiFi driver keeps calibration data in NVS */
+  if (err == ESP_ERR_NVS_NO_FREE_PAGES || err == ESP_ERR_NVS_NEW_VERSION_FOUND) {
+    ESP_ERROR_CHECK(nvs_flash_erase());
+    err = nvs_flash_init();
+  }
+  ESP_ERROR_CHECK(err);
+  s_wifi_events = xEventGroupCreate();
+  ESP_ERROR_CHECK(esp_netif_init());
+  ESP_ERROR_CHECK(esp_event_loop_create_default());
+  esp_netif_create_default_wifi_sta();
+  wifi_init_config_t init = WIFI_INIT_CONFIG_DEFAULT();
+  ESP_ERROR_CHECK(esp_wifi_init(&init));
+  ESP_ERROR_CHECK(esp_event_handler_instance_register(WIFI_EVENT, ESP_EVENT_ANY_ID, on_wifi_event,
+                                                      NULL, NULL));
+  ESP_ERROR_CHECK(esp_event_handler_instance_register(IP_EVENT, IP_EVENT_STA_GOT_IP,
+                                                      on_wifi_event, NULL, NULL));
+  wifi_config_t sta;
+  memset(&sta, 0, sizeof(sta));
+  strncpy((char *)sta.sta.ssid, CONFIG_SNAKE_WIFI_SSID, sizeof(sta.sta.ssid) - 1);
+  strncpy((char *)sta.sta.password, CONFIG_SNAKE_WIFI_PASSWORD, sizeof(sta.sta.password) - 1);
+  ESP_ERROR_CHECK(esp_wifi_set_mode(WIFI_MODE_STA));
+  ESP_ERROR_CHECK(esp_wifi_set_config(WIFI_IF_STA, &sta));
+  /* no modem sleep: power save adds 100+ ms of latency, more than the watchdog allows */
+  ESP_ERROR_CHECK(esp_wifi_set_ps(WIFI_PS_NONE));
+  ESP_ERROR_CHECK(esp_wifi_start());
+  xEventGroupWaitBits(s_wifi_events, SNK_WIFI_CONNECTED_BIT, pdFALSE, pdTRUE, portMAX_DELAY);
+}
