@@ -1,9 +1,9 @@
-"""Off-screen images of a snake world and GIF export.
+"""Off-screen images of a snake world and GIF / MP4 export.
 
 Images come from PyBullet's software renderer (``ER_TINY_RENDERER``), which
 works in DIRECT mode without a display. GIFs are written with Pillow (a
-dependency of matplotlib); MP4 needs ``imageio[ffmpeg]`` and is written only if
-that package is installed.
+dependency of matplotlib), MP4 with ``imageio[ffmpeg]`` (a dependency of snake;
+its wheel ships the ffmpeg binary).
 """
 
 from __future__ import annotations
