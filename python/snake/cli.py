@@ -28,18 +28,34 @@ def _calibrate_parser(subparsers: argparse._SubParsersAction) -> None:
     calibration.add_parser(subparsers)
 
 
+def _train_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake.commands import train
+
+    train.add_parser(subparsers)
+
+
+def _eval_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake.commands import evaluate
+
+    evaluate.add_parser(subparsers)
+
+
 def _run_parser(subparsers: argparse._SubParsersAction) -> None:
     from snake.hw import run_command
 
     run_command.add_parser(subparsers)
 
 
+def _experiment_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake import experiments
+
+    experiments.add_parser(subparsers)
+
+
 # Sub-command registrations, in the order they appear in --help.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
-    _demo_parser,
-    _calibrate_parser,
-    _run_parser,
-]
+    _demo_parser, _calibrate_parser, _train_parser, _eval_parser, _run_parser,
+    _experiment_parser]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,5 +1,8 @@
 """``snake demo``: AF versus MPF feedback in the 4-link CPG network under contact.
 
+(``snake demo`` without ``--cpg`` runs the maze demo of the shipped AF-local controller,
+:mod:`snake.control.maze_demo`; this module's CPG demo is ``snake demo --cpg``.)
+
 A seeded sequence of contact events (random bodies, sides and forces, smooth
 0.1 s edges) is turned into tactile sensor readings, normalized, combined into
 the contact vector ``N`` and mapped to per-link feedback ``p_e``, ``p_f`` by
@@ -238,8 +241,24 @@ def format_summary(summary: dict) -> str:
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the demo from parsed command-line arguments and print the summary."""
+    if not args.cpg:
+        return run_maze_from_args(args)
     summary = run_demo(args.out, duration=args.duration, dt=args.dt, c=args.c, seed=args.seed)
     print(format_summary(summary))
+    return 0
+
+
+def run_maze_from_args(args: argparse.Namespace) -> int:
+    """The default ``snake demo``: one maze trial of a shipped controller."""
+    from snake.control.maze_demo import run_maze_demo
+
+    res = run_maze_demo(args.out, method=args.method, seed=args.seed, gif=not args.no_gif)
+    verdict = "reached the goal" if res["success"] else f"did not reach the goal ({res['outcome']})"
+    print(f"{res['method']} in the maze (seed {res['seed']}): {verdict} at t = {res['time']:.1f} s;"
+          f" contact feedback on L1 during {res['contact_steps']} steps")
+    print(f"trajectory: {res['png']}")
+    if res["gif"] is not None:
+        print(f"animation:  {res['gif']}")
     return 0
 
 
@@ -247,12 +266,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register the ``demo`` sub-command."""
     parser = subparsers.add_parser(
         "demo",
-        help="AF vs MPF CPG network under a random contact sequence (writes a PNG)",
-        description=__doc__.splitlines()[0],
+        help="AF-local controller in a maze (GIF + trajectory PNG); --cpg: AF vs MPF CPG demo",
+        description="Default: one maze trial of the shipped AF-local controller (GIF and "
+        "trajectory PNG coloured by the L1 reactive signal). --cpg: AF versus MPF feedback "
+        "in the 4-link CPG network under a random contact sequence (writes a PNG).",
     )
+    parser.add_argument("--cpg", action="store_true",
+                        help="run the CPG-only AF vs MPF demo instead of the maze demo")
+    parser.add_argument("--method", default="af-local",
+                        choices=["c1", "af-local", "mpf-local", "af-learning", "mpf-learning",
+                                 "c1+"], help="maze demo: controller")
+    parser.add_argument("--no-gif", action="store_true", help="maze demo: skip the GIF")
     parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory")
-    parser.add_argument("--duration", type=float, default=60.0, help="simulated time [s]")
-    parser.add_argument("--dt", type=float, default=0.01, help="integration step [s]")
-    parser.add_argument("--c", type=float, default=0.5, help="free-response tonic input c")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the contact sequence")
+    parser.add_argument("--duration", type=float, default=60.0, help="--cpg: simulated time [s]")
+    parser.add_argument("--dt", type=float, default=0.01, help="--cpg: integration step [s]")
+    parser.add_argument("--c", type=float, default=0.5, help="--cpg: free-response tonic input c")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of the contact sequence (--cpg) or of the maze")
     parser.set_defaults(func=run_from_args)

@@ -12,7 +12,7 @@ from snake.demo import run_demo
 
 
 def test_demo_command_writes_png_and_prints_table(tmp_path, capsys):
-    code = snake.cli.main(["demo", "--out", str(tmp_path), "--duration", "20"])
+    code = snake.cli.main(["demo", "--cpg", "--out", str(tmp_path), "--duration", "20"])
     assert code == 0
     png = tmp_path / "demo_cpg.png"
     data = png.read_bytes()
@@ -54,4 +54,4 @@ def test_demo_is_reproducible(tmp_path, summary):
 
 
 def test_demo_rejects_too_short_duration(tmp_path):
-    assert snake.cli.main(["demo", "--out", str(tmp_path), "--duration", "3"]) == 1
+    assert snake.cli.main(["demo", "--cpg", "--out", str(tmp_path), "--duration", "3"]) == 1

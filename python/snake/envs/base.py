@@ -69,6 +69,9 @@ class EnvConfig:
         R2 action a = regulator_scale * action before :func:`snake.decode_regulator_action`.
     jam_time, jam_distance : float
         Jammed = COM moved less than ``jam_distance`` [m] during ``jam_time`` [s].
+    jam_grace : float
+        No jam failure before this simulated time after ``reset`` [s] (the robot starting
+        from rest moves < 1 cm per 0.9 s for ~2-3 s); 0 = checked from the start.
     backward_steps : int
         Failure after this many consecutive steps with negative velocity towards the goal.
     failure : {"resample", "terminate"}
@@ -85,6 +88,7 @@ class EnvConfig:
     regulator_scale: float = 6.0
     jam_time: float = 0.9
     jam_distance: float = 0.01
+    jam_grace: float = 0.0  # hook for snake.learning (controllers issue)
     backward_steps: int = 360
     failure: str = "resample"
     reward: RewardConfig = field(default_factory=RewardConfig)
@@ -317,7 +321,8 @@ class SnakeEnv(gymnasium.Env):
         self._failure = None
         hist = self._com_history
         hist.append(self.com_pos.copy())
-        if len(hist) == hist.maxlen and np.hypot(*(hist[-1] - hist[0])) < cfg.jam_distance:
+        if (len(hist) == hist.maxlen and np.hypot(*(hist[-1] - hist[0])) < cfg.jam_distance
+                and self.sim.time >= cfg.jam_grace):
             self._failure = "jammed"
         self._backward = self._backward + 1 if self.v_g < 0 else 0
         if self._backward >= cfg.backward_steps:

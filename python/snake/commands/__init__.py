@@ -1,0 +1,1 @@
+"""Sub-commands of the ``snake`` CLI that drive the learning stack (``train``, ``eval``)."""

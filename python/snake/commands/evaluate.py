@@ -1,0 +1,114 @@
+"""``snake eval``: success rate, mean time to goal and failures of the controllers.
+
+Examples
+--------
+``snake eval --method af-local --episodes 50 --seed 0``
+``snake eval --all --episodes 50 --seed 0 --json results.json``
+``snake eval --method c1 --task free --level 6`` (obstacle-free goal tracking)
+``snake eval --all --dr`` (domain randomization on)
+``snake eval --all --score --episodes 10`` (return of whole episodes, the paper's score)
+``snake eval --method c1 --model /tmp/train_runs/c1/checkpoints/ckpt_000001024000.zip --task free``
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+#: Methods of ``--all`` (the paper's five maze controllers).
+ALL_METHODS = ("af-local", "mpf-local", "af-learning", "mpf-learning", "c1+")
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Evaluate and print the table."""
+    from snake.learning.evaluate import evaluate, format_table
+
+    if args.all == bool(args.method):
+        raise ValueError("give exactly one of --method and --all")
+    methods = ALL_METHODS if args.all else (args.method,)
+    env_kwargs: dict = {}
+    if args.task == "free" and args.level is not None:
+        from snake.envs.goal_tracking import make_config
+        from snake.learning.train_tasks import C1_ENV_OVERRIDES
+
+        cfg = make_config(**C1_ENV_OVERRIDES)
+        env_kwargs["config"] = dataclasses.replace(
+            cfg, reward=dataclasses.replace(cfg.reward, level=args.level))
+    if args.dr:
+        from snake.sim.randomization import DomainRandomization
+
+        env_kwargs["randomization"] = DomainRandomization()
+    if args.score:
+        return _scores(methods, args)
+    results = []
+    for m in methods:
+        kwargs = {}
+        if args.model:
+            kwargs["model_path"] = args.model
+        if args.c1:
+            kwargs["c1_path"] = args.c1
+        try:
+            results.append(evaluate(m, args.episodes, args.seed, args.task, args.max_steps,
+                                    env_kwargs, **kwargs))
+        except FileNotFoundError as err:
+            if not args.all:
+                raise
+            log.warning("skipping %s: %s", m, err)
+    print(format_table(results))
+    if args.json:
+        Path(args.json).write_text(json.dumps([r.summary() for r in results], indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def _scores(methods, args) -> int:
+    """``--score``: mean return of whole episodes (the paper's training-score comparison)."""
+    from snake.control.controllers import load_controller
+    from snake.learning.evaluate import episode_scores
+
+    rows = []
+    for m in methods:
+        kwargs = {k: v for k, v in (("model_path", args.model), ("c1_path", args.c1)) if v}
+        try:
+            rows.append(episode_scores(load_controller(m, **kwargs), args.episodes, args.seed))
+        except FileNotFoundError as err:
+            if not args.all:
+                raise
+            log.warning("skipping %s: %s", m, err)
+    print(f"{'method':<14}{'episodes':>9}{'return':>10}{'std':>9}{'goals/ep':>10}{'fails/ep':>10}")
+    for r in rows:
+        print(f"{r['method']:<14}{r['episodes']:>9d}{r['mean_return']:>10.1f}"
+              f"{r['std_return']:>9.1f}{sum(r['goals_reached']) / r['episodes']:>10.2f}"
+              f"{sum(r['failures']) / r['episodes']:>10.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=2))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``snake eval``."""
+    p = subparsers.add_parser("eval", help="evaluate controllers (success, time, jams)",
+                              description=__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--method", choices=["c1", *ALL_METHODS], default=None)
+    p.add_argument("--all", action="store_true", help="the five maze methods")
+    p.add_argument("--episodes", type=int, default=50)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--task", choices=["maze", "free"], default="maze")
+    p.add_argument("--level", type=int, default=None, help="curriculum level of --task free")
+    p.add_argument("--max-steps", type=int, default=None, help="step limit of one trial")
+    p.add_argument("--model", default=None, help="policy zip instead of the shipped one")
+    p.add_argument("--c1", default=None, help="C1 zip for the learning methods")
+    p.add_argument("--score", action="store_true",
+                   help="mean return of whole 60 s episodes (goals resampled), like the "
+                        "paper's training-score comparison, instead of per-goal trials")
+    p.add_argument("--dr", action="store_true",
+                   help="domain randomization on (Table II ranges); default nominal physics")
+    p.add_argument("--json", default=None, help="also write the results as JSON")
+    p.set_defaults(func=run_from_args)

@@ -1,0 +1,49 @@
+"""``snake train``: train or resume C1, R2 (AF-/MPF-learning) or C1+.
+
+Examples
+--------
+``snake train c1 --run-dir /tmp/train_runs/c1 --steps 2000000 --seed 0``
+``snake train r2 --feedback af --run-dir /tmp/train_runs/r2_af --steps 1000000``
+
+Re-running the same command resumes from the newest checkpoint in ``--run-dir``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+
+log = logging.getLogger(__name__)
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run the recipe selected on the command line."""
+    from snake.learning.train_tasks import run_recipe
+
+    model = run_recipe(args.task, args.run_dir, total_timesteps=args.steps, seed=args.seed,
+                       n_envs=args.n_envs, c1_path=args.c1, feedback=args.feedback,
+                       checkpoint_every=args.checkpoint_every, vec_env=args.vec_env,
+                       progress=not args.no_progress, level=args.level,
+                       max_level=args.max_level)
+    print(f"trained {args.task} to {model.num_timesteps} env steps; run dir {args.run_dir}")
+    return 0
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``snake train``."""
+    p = subparsers.add_parser("train", help="train or resume a controller (c1, r2, c1+)",
+                              description=__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("task", choices=["c1", "r2", "c1+"])
+    p.add_argument("--run-dir", required=True, help="checkpoints and logs (resumed if present)")
+    p.add_argument("--steps", type=int, default=None, help="final env-step count")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--n-envs", type=int, default=4, help="parallel simulated robots")
+    p.add_argument("--c1", default=None, help="frozen C1 zip for r2/c1+ (default: shipped)")
+    p.add_argument("--feedback", choices=["af", "mpf"], default="af", help="CPG form for r2")
+    p.add_argument("--checkpoint-every", type=int, default=None)
+    p.add_argument("--vec-env", choices=["subproc", "dummy"], default="subproc")
+    p.add_argument("--level", type=int, default=None, help="C1: start curriculum level")
+    p.add_argument("--max-level", type=int, default=None, help="C1: last curriculum level")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run_from_args)

@@ -1,0 +1,55 @@
+"""A trained, frozen C1 as the maze env's tonic policy (AF-/MPF-learning).
+
+``snake/ContactMaze-v0`` with ``feedback_owner="regulator"`` calls
+``tonic_policy(c1_obs)`` every step with C1's raw 13 observations and expects
+``(action (4,), option index, termination probability)``.
+:class:`FrozenC1Tonic` does exactly that with a shipped or trained C1 zip; wrap the env
+in :class:`snake.learning.train_tasks.TonicPolicyReset` (or call :meth:`reset`) so the
+option state starts fresh every episode.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from snake.control.adapters import C1_OBS_SCALE, scale_observation
+
+__all__ = ["FrozenC1Tonic"]
+
+
+class FrozenC1Tonic:
+    """Callable tonic policy from a C1 PPOC zip (loaded on first use, so it pickles cheaply).
+
+    Parameters
+    ----------
+    model_path : str or os.PathLike
+    deterministic : bool, default True
+    """
+
+    def __init__(self, model_path: str | os.PathLike, deterministic: bool = True) -> None:
+        self.model_path = str(model_path)
+        self.deterministic = deterministic
+        self._policy = None
+
+    @property
+    def policy(self):
+        """The loaded :class:`snake.control.option_policy.OptionPolicy`."""
+        if self._policy is None:
+            from snake.control.option_policy import OptionPolicy
+
+            self._policy = OptionPolicy(self.model_path, self.deterministic)
+        return self._policy
+
+    def reset(self, seed: int | None = None) -> None:
+        """New episode: forget the active option."""
+        self.policy.reset(seed)
+
+    def __call__(self, c1_obs: np.ndarray) -> tuple[np.ndarray, int, float]:
+        """``(action (4,), option index, beta)`` for C1's raw 13 observations."""
+        return self.policy(scale_observation(c1_obs, C1_OBS_SCALE))
+
+    def __getstate__(self) -> dict:
+        return {"model_path": self.model_path, "deterministic": self.deterministic,
+                "_policy": None}

@@ -1,0 +1,52 @@
+"""Shipped policy files (package data in :mod:`snake.policies`).
+
+Each trained policy is ``snake/policies/<name>.zip`` (a PPOC model) with
+``<name>.json`` (how it was produced: command, seed, config, steps, wall time,
+measured results) and ``<name>_curve.png`` (its training curve). Names:
+``c1`` (goal tracking), ``r2_af`` / ``r2_mpf`` (learned regulators) and ``c1plus``.
+"""
+
+from __future__ import annotations
+
+import json
+from importlib import resources
+from pathlib import Path
+
+__all__ = ["POLICY_NAMES", "available_policies", "policy_metadata", "policy_path"]
+
+#: Policy file stem of each learned component.
+POLICY_NAMES = {"c1": "c1", "r2_af": "r2_af", "r2_mpf": "r2_mpf", "c1+": "c1plus"}
+
+
+def _file(stem: str, suffix: str) -> Path:
+    ref = resources.files("snake.policies") / f"{stem}{suffix}"
+    return Path(str(ref))
+
+
+def policy_path(name: str) -> Path:
+    """Path of the shipped zip of ``name`` (a key of :data:`POLICY_NAMES`).
+
+    Raises
+    ------
+    FileNotFoundError
+        If that policy is not shipped (not trained yet).
+    """
+    if name not in POLICY_NAMES:
+        raise ValueError(f"unknown policy {name!r}; choose from {sorted(POLICY_NAMES)}")
+    path = _file(POLICY_NAMES[name], ".zip")
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"no shipped policy {name!r} ({path.name}); train it with `snake train` "
+            "(see docs/controllers.md)")
+    return path
+
+
+def policy_metadata(name: str) -> dict:
+    """The JSON metadata shipped next to the policy ``name``."""
+    path = policy_path(name).with_suffix(".json")
+    return json.loads(path.read_text())
+
+
+def available_policies() -> list[str]:
+    """Names of the policies that are shipped."""
+    return [n for n, stem in POLICY_NAMES.items() if _file(stem, ".zip").is_file()]

@@ -1,0 +1,47 @@
+"""The paper's evaluation as commands: ``snake experiment <name>``.
+
+==================  ====================================================  =====================
+name                reproduces                                            module
+==================  ====================================================  =====================
+``escape``          escaping task, finishing time per method and c        :mod:`.escape`
+``waypoints``       square / triangle targets in a dense can array        :mod:`.waypoints`
+``training``        training score curves of the five methods             :mod:`.training`
+``af-vs-mpf``       Remark 1: AF vs MPF response to contact pulses        :mod:`.af_vs_mpf`
+``bias``            Proposition 1: bias(z) vs bias(u), bias(p)            :mod:`.bias`
+``contact-traces``  per-link N, p, z of one escape run per method         :mod:`.contact_traces`
+==================  ====================================================  =====================
+
+Every experiment takes ``--quick`` (a run of a few seconds), ``--seed`` and ``--out``
+(default ``out/experiments/<name>``) and is deterministic for a seed. Shared code
+(controllers, task envs, episodes, CSV) is in :mod:`.runner`. Results and the
+comparison with the paper: ``docs/results.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["EXPERIMENTS", "add_parser"]
+
+#: Sub-command name -> module (under ``snake.experiments``).
+EXPERIMENTS = {
+    "escape": "escape",
+    "waypoints": "waypoints",
+    "training": "training",
+    "af-vs-mpf": "af_vs_mpf",
+    "bias": "bias",
+    "contact-traces": "contact_traces",
+}
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``snake experiment`` and its sub-commands on the top-level parser."""
+    import importlib
+
+    parser = subparsers.add_parser(
+        "experiment", help="reproduce the paper's experiments (figures, tables)",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="experiment", metavar="NAME")
+    for module in EXPERIMENTS.values():
+        importlib.import_module(f"snake.experiments.{module}").add_parser(sub)
+    parser.set_defaults(func=lambda _args: parser.print_help() or 2)

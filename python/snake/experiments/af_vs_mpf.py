@@ -1,0 +1,107 @@
+"""``snake experiment af-vs-mpf``: Remark 1, AF versus MPF response to the same contact pulses.
+
+A primitive AF and a primitive MPF oscillator (constant tonic input) receive the same
+seeded train of ~1 s contact pulses (:func:`snake.analysis.run_remark1`) on the
+extensor side, the flexor side and both sides. Remark 1 predicts that MPF's extra
+input ``tau_a b dp/dt`` gives larger overshoot and a longer recovery delay.
+
+Outputs in ``--out``: ``remark1_<side>.png`` (paper Fig. af_mpf_cp, via
+:func:`snake.analysis.write_remark1_figure`), ``remark1_pulses.csv`` (every pulse:
+overshoot, peak ratio, recovery delay per form) and ``remark1_summary.csv`` (means).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+import numpy as np
+
+import snake
+from snake.analysis import run_remark1, write_remark1_figure
+from snake.experiments.runner import add_common_args, write_csv
+
+log = logging.getLogger(__name__)
+
+__all__ = ["PULSE_COLUMNS", "SIDES", "SUMMARY_COLUMNS", "add_parser", "run_af_vs_mpf"]
+
+SIDES = ("e", "f", "both")
+PULSE_COLUMNS = ("side", "form", "pulse", "onset_s", "offset_s", "peak", "settled",
+                 "overshoot", "peak_ratio", "recovery_delay_s")
+SUMMARY_COLUMNS = ("side", "form", "n_pulses", "n_recovered", "mean_overshoot",
+                   "mean_peak_ratio", "mean_recovery_delay_s", "free_amplitude",
+                   "free_period_s")
+
+
+def run_af_vs_mpf(out: str | Path, seed: int = 0, quick: bool = False,
+                  sides: tuple[str, ...] = SIDES, c: float | None = None,
+                  duration: float | None = None) -> dict:
+    """Run Remark 1's comparison for each contact side and write figures and CSVs.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+    seed : int
+        Seed of the pulse train.
+    quick : bool
+        25 s of simulated time (two pulses) instead of 60 s.
+    sides : tuple of {"e", "f", "both"}
+    c : float, optional
+        Free-response input of the oscillators (default Table I).
+    duration : float, optional
+        Simulated time [s].
+
+    Returns
+    -------
+    dict
+        ``{"pulses": [...], "summary": [...], "files": [...]}``.
+    """
+    out = Path(out)
+    duration = duration or (25.0 if quick else 60.0)
+    params = snake.MatsuokaParams() if c is None else snake.MatsuokaParams(c=float(c))
+    pulses, summary, files = [], [], []
+    for side in sides:
+        res = run_remark1(duration, params=params, side=side, seed=seed)
+        files.append(write_remark1_figure(res, out / f"remark1_{side}.png"))
+        for form, m in res.metrics.items():
+            for k in range(m.n_pulses):
+                pulses.append({"side": side, "form": form, "pulse": k,
+                               "onset_s": m.onsets[k], "offset_s": m.offsets[k],
+                               "peak": m.peak[k], "settled": m.settled[k],
+                               "overshoot": m.overshoot[k], "peak_ratio": m.peak_ratio[k],
+                               "recovery_delay_s": m.recovery_delay[k]})
+            s = res.summary()[form]
+            summary.append({"side": side, "form": form, **s,
+                            "free_amplitude": res.free_amplitude,
+                            "free_period_s": res.free_period})
+            log.info("remark1 side %s %s: %d pulses, overshoot %.3f, peak ratio %.3f, "
+                     "recovery %.2f s (%d recovered)", side, form, s["n_pulses"],
+                     s["mean_overshoot"], s["mean_peak_ratio"], s["mean_recovery_delay_s"],
+                     s["n_recovered"])
+    files.append(write_csv(out / "remark1_pulses.csv", pulses, PULSE_COLUMNS))
+    files.append(write_csv(out / "remark1_summary.csv", summary, SUMMARY_COLUMNS))
+    return {"pulses": pulses, "summary": summary, "files": files}
+
+
+def _run(args: argparse.Namespace) -> int:
+    res = run_af_vs_mpf(args.out, args.seed, args.quick, tuple(args.sides), args.c,
+                        args.duration)
+    by = {(r["side"], r["form"]): r for r in res["summary"]}
+    for side in args.sides:
+        af, mpf = by[(side, "af")], by[(side, "mpf")]
+        log.info("side %s: overshoot AF %.3f vs MPF %.3f; recovery AF %.2f s vs MPF %.2f s",
+                 side, af["mean_overshoot"], mpf["mean_overshoot"],
+                 af["mean_recovery_delay_s"], mpf["mean_recovery_delay_s"])
+    return 0 if np.isfinite([r["mean_overshoot"] for r in res["summary"]]).all() else 1
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``snake experiment af-vs-mpf``."""
+    p = sub.add_parser("af-vs-mpf", help="Remark 1: AF vs MPF response to contact pulses",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_common_args(p, "af-vs-mpf")
+    p.add_argument("--sides", nargs="+", default=list(SIDES), choices=SIDES)
+    p.add_argument("--c", type=float, default=None, help="free-response input c (Table I)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time [s] (60)")
+    p.set_defaults(func=_run)

@@ -1,0 +1,94 @@
+"""``snake experiment bias``: Proposition 1, bias(z) linear in bias(u) and bias(p) (AF form).
+
+A duty-cycle grid of complementary square-wave tonic inputs ``u`` and feedback ``p``
+drives a primitive AF oscillator (:func:`snake.analysis.run_proposition1`); a least
+squares fit of ``bias(z) = k_u bias(u) + k_p bias(p) + k_0`` is compared with the
+proposition's ``(1 + 2m) / (b - a + 2)`` and ``b / (b - a + 2)``.
+
+The seed is accepted for a uniform interface; the grid is deterministic.
+
+Outputs in ``--out``: ``proposition1.png`` (via
+:func:`snake.analysis.write_proposition1_figure`), ``proposition1_runs.csv`` (every
+simulation: duties, biases, period, amplitude) and ``proposition1_summary.csv``
+(fitted and theoretical coefficients).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+import numpy as np
+
+import snake
+from snake.analysis import run_proposition1, write_proposition1_figure
+from snake.experiments.runner import add_common_args, write_csv
+
+log = logging.getLogger(__name__)
+
+__all__ = ["RUN_COLUMNS", "SUMMARY_COLUMNS", "add_parser", "run_bias"]
+
+RUN_COLUMNS = ("duty_u", "duty_p", "bias_u", "bias_p", "bias_z", "bias_x", "period_s",
+               "amplitude", "alignment")
+SUMMARY_COLUMNS = ("c", "n_runs", "n_oscillating", "fit_u", "fit_p", "fit_0", "r_squared",
+                   "theory_u", "theory_p", "rel_error_u", "rel_error_p", "kn", "kn_measured",
+                   "theory_u_measured_kn", "m_theory", "x_slope", "m_fit",
+                   "identity_residual")
+
+
+def run_bias(out: str | Path, seed: int = 0, quick: bool = False, c: float | None = None,
+             duties: int | None = None) -> dict:
+    """Run the Proposition 1 check and write its figure and CSVs.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+    seed : int
+        Unused (the duty grid is deterministic); kept for the common interface.
+    quick : bool
+        3 x 3 duty grid of 40 s runs instead of 5 x 5 of 60 s.
+    c : float, optional
+        Free-response input (default Table I).
+    duties : int, optional
+        Grid points per axis over duty 0.3 .. 0.7.
+
+    Returns
+    -------
+    dict
+        ``{"runs": [...], "summary": {...}, "files": [...]}``.
+    """
+    del seed
+    out = Path(out)
+    n = duties or (3 if quick else 5)
+    params = snake.MatsuokaParams() if c is None else snake.MatsuokaParams(c=float(c))
+    kw = {"duration": 40.0, "transient": 15.0} if quick else {}
+    res = run_proposition1(np.linspace(0.3, 0.7, n), params=params, **kw)
+    runs = [{"duty_u": res.duty_u[k], "duty_p": res.duty_p[k], "bias_u": res.bias_u[k],
+             "bias_p": res.bias_p[k], "bias_z": res.bias_z[k], "bias_x": res.bias_x[k],
+             "period_s": res.period[k], "amplitude": res.amplitude[k],
+             "alignment": res.alignment[k]} for k in range(res.duty_u.size)]
+    summary = {"c": params.c, "n_runs": res.duty_u.size,
+               "n_oscillating": int(np.isfinite(res.bias_z).sum()), **res.summary()}
+    log.info("proposition 1: fit k_u %.4f (theory %.4f, %+.1f %%), k_p %.4f (theory %.4f, "
+             "%+.1f %%), R^2 %.4f", res.fit_u, res.theory_u, 100 * res.rel_error_u, res.fit_p,
+             res.theory_p, 100 * res.rel_error_p, res.r_squared)
+    files = [write_proposition1_figure(res, out / "proposition1.png"),
+             write_csv(out / "proposition1_runs.csv", runs, RUN_COLUMNS),
+             write_csv(out / "proposition1_summary.csv", [summary], SUMMARY_COLUMNS)]
+    return {"runs": runs, "summary": summary, "files": files}
+
+
+def _run(args: argparse.Namespace) -> int:
+    run_bias(args.out, args.seed, args.quick, args.c, args.duties)
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``snake experiment bias``."""
+    p = sub.add_parser("bias", help="Proposition 1: output bias vs tonic / feedback bias",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_common_args(p, "bias")
+    p.add_argument("--c", type=float, default=None, help="free-response input c (Table I)")
+    p.add_argument("--duties", type=int, default=None, help="grid points per axis (5)")
+    p.set_defaults(func=_run)

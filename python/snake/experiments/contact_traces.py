@@ -1,0 +1,187 @@
+"""``snake experiment contact-traces``: sensory input and CPG output per link in one escape run.
+
+The paper's joint-space figures (escapingAFlocal, escapingMPFlocal, plearning,
+flearning, c1+): for one escape trial per method (seed ``--seed``, c = ``--c``) the
+recorded contact vector N (positive = left contact), the feedback
+``p_i = p_i^e - p_i^f`` sent to each oscillator (local reflex or R2), the tonic action
+``a_i`` (``u_i^e - u_i^f = u_max tanh(alpha_scale a_i / 2)``) and the CPG output ``z_i``.
+Positive values are the extensor side (left chamber) of the link.
+
+Outputs in ``--out``: ``traces_<method>.png`` and ``traces_<method>.csv`` (every
+``--every``-th control step) for each trained method, ``traces_summary.csv`` (per method:
+status, contact statistics, overshoot of z while in contact).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from snake.experiments.runner import (
+    FIVE_METHODS,
+    NOT_TRAINED,
+    add_common_args,
+    load_method,
+    make_task_env,
+    method_label,
+    run_episode,
+    save_figure,
+    task_step_limit,
+    write_csv,
+)
+
+log = logging.getLogger(__name__)
+
+__all__ = ["SUMMARY_COLUMNS", "add_parser", "run_contact_traces", "trace_columns"]
+
+SUMMARY_COLUMNS = ("method", "status", "seed", "c", "success", "time_s", "contact_fraction",
+                   "mean_abs_p", "max_abs_z", "max_abs_z_in_contact", "max_abs_z_free")
+
+
+def trace_columns() -> tuple[str, ...]:
+    """Columns of ``traces_<method>.csv``."""
+    cols = ["t_s", "head_x_m", "head_y_m", "distance_m"]
+    cols += [f"N{i}" for i in range(1, 6)]
+    for name in ("p_e", "p_f", "z", "tonic"):
+        cols += [f"{name}{i}" for i in range(1, 5)]
+    return tuple(cols)
+
+
+def _trace_rows(trace: dict, every: int) -> list[dict]:
+    rows = []
+    for k in range(0, trace["t"].size, every):
+        row = {"t_s": trace["t"][k], "head_x_m": trace["head"][k, 0],
+               "head_y_m": trace["head"][k, 1], "distance_m": trace["distance"][k]}
+        row.update({f"N{i + 1}": trace["N"][k, i] for i in range(5)})
+        for name in ("p_e", "p_f", "z", "tonic"):
+            row.update({f"{name}{i + 1}": trace[name][k, i] for i in range(4)})
+        rows.append(row)
+    return rows
+
+
+def write_traces_figure(trace: dict, title: str, path: str | Path) -> Path:
+    """Per-link panels of N, p, tonic action and z against time.
+
+    Parameters
+    ----------
+    trace : dict of numpy.ndarray
+        :attr:`snake.experiments.runner.Episode.trace`.
+    title : str
+    path : str or pathlib.Path
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    t = trace["t"]
+    p = trace["p_e"] - trace["p_f"]
+    fig = Figure(figsize=(10, 8), layout="constrained")
+    axes = fig.subplots(5, 1, sharex=True)
+    for i in range(4):
+        ax = axes[i]
+        ax.fill_between(t, trace["N"][:, i], color="0.6", alpha=0.5, lw=0,
+                        label=f"N{i + 1} (sensor)")
+        ax.plot(t, p[:, i], color="tab:orange", lw=1.0, label=f"p{i + 1} = p^e - p^f")
+        ax.plot(t, trace["tonic"][:, i], color="tab:green", lw=0.8, ls="--",
+                label=f"tonic a{i + 1}")
+        ax.plot(t, trace["z"][:, i], color="tab:blue", lw=1.0, label=f"z{i + 1} (CPG)")
+        ax.set_ylabel(f"link {i + 1}")
+        ax.axhline(0, color="k", lw=0.4)
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper right", fontsize=6, ncol=4)
+    ax = axes[4]
+    ax.fill_between(t, trace["N"][:, 4], color="0.6", alpha=0.5, lw=0, label="N5 (tail)")
+    ax.plot(t, trace["distance"], color="k", lw=1.0, label="distance to goal [m]")
+    ax.set_ylabel("tail / goal")
+    ax.set_xlabel("time [s]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=6, ncol=2)
+    axes[0].set_title(title, fontsize=10)
+    return save_figure(fig, path)
+
+
+def run_contact_traces(out: str | Path, seed: int = 0, quick: bool = False,
+                       methods: tuple[str, ...] = (*FIVE_METHODS, "c1"), c: float = 0.5,
+                       max_steps: int | None = None, every: int | None = None) -> dict:
+    """Record one escape run per method and write its figure and CSV.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+    seed : int
+        Seed of the escape pocket and the controller.
+    quick : bool
+        150 control steps (3 s) per method, every step in the CSV.
+    methods : tuple of str
+    c : float
+        Free-response input of the CPG.
+    max_steps : int, optional
+        Default: 6000 (120 s) or until the goal is reached; quick 150.
+    every : int, optional
+        CSV decimation (default 5 = 10 Hz; quick 1).
+
+    Returns
+    -------
+    dict
+        ``{"summary": [row, ...], "files": [path, ...]}``.
+    """
+    out = Path(out)
+    max_steps = max_steps or (150 if quick else task_step_limit("escape"))
+    every = every or (1 if quick else 5)
+    summary, files = [], []
+    for method in methods:
+        ctrl = load_method(method)
+        if ctrl is None:
+            summary.append({"method": method, "status": NOT_TRAINED})
+            continue
+        env = make_task_env(ctrl, "escape", c=float(c))
+        try:
+            ep = run_episode(ctrl, env, seed, max_steps, record=True)
+        finally:
+            env.close()
+        tr = ep.trace
+        p = tr["p_e"] - tr["p_f"]
+        touching = np.any(tr["N"] != 0, axis=1)
+        absz = np.abs(tr["z"]).max(axis=1)
+        row = {"method": method, "status": "ok", "seed": seed, "c": c, "success": ep.success,
+               "time_s": ep.finish_time if ep.success else ep.time,
+               "contact_fraction": ep.contact_fraction,
+               "mean_abs_p": float(np.abs(p).mean()),
+               "max_abs_z": float(absz.max()),
+               "max_abs_z_in_contact": float(absz[touching].max()) if touching.any() else np.nan,
+               "max_abs_z_free": float(absz[~touching].max()) if (~touching).any() else np.nan}
+        summary.append(row)
+        log.info("contact-traces %s: %d steps, contact %.0f %% of the time, max |z| %.2f",
+                 method, ep.steps, 100 * ep.contact_fraction, row["max_abs_z"])
+        stem = method.replace("+", "plus")
+        files.append(write_csv(out / f"traces_{stem}.csv", _trace_rows(tr, every),
+                               trace_columns()))
+        result = f"reached the goal at {ep.finish_time:.1f} s" if ep.success else "no success"
+        title = f"{method_label(method)}, escape seed {seed}, c = {c}: {result}"
+        files.append(write_traces_figure(tr, title, out / f"traces_{stem}.png"))
+    files.append(write_csv(out / "traces_summary.csv", summary, SUMMARY_COLUMNS))
+    return {"summary": summary, "files": files}
+
+
+def _run(args: argparse.Namespace) -> int:
+    res = run_contact_traces(args.out, args.seed, args.quick, tuple(args.methods), args.c,
+                             args.max_steps, args.every)
+    for row in res["summary"]:
+        log.info("contact-traces summary %s", row)
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``snake experiment contact-traces``."""
+    p = sub.add_parser("contact-traces", help="per-link N, p and z of one escape run per method",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_common_args(p, "contact-traces")
+    p.add_argument("--methods", nargs="+", default=[*FIVE_METHODS, "c1"])
+    p.add_argument("--c", type=float, default=0.5, help="free-response input c (0.5)")
+    p.add_argument("--max-steps", type=int, default=None)
+    p.add_argument("--every", type=int, default=None, help="CSV decimation (5)")
+    p.set_defaults(func=_run)

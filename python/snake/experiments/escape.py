@@ -1,0 +1,188 @@
+"""``snake experiment escape``: goal-oriented escaping task (paper Fig. snakeperformancecompare).
+
+The robot starts bent to its left inside a pocket of cans (wall clearances
+85..150 mm, exit on the left, the goal 540 mm beyond the exit on the right:
+``ContactMazeEnv(task="escape")``). For each free-response input ``c`` in {0.2, 0.5}
+and each method, ``trials`` episodes (seeds ``seed .. seed + trials - 1``, the same
+pockets for every method) run until the head reaches the goal or the 120 s limit.
+A failure (jammed 0.9 s, moving away 7.2 s) does not end a trial: the env keeps the
+goal and the controller keeps trying, as the robot in the real experiment.
+
+Outputs in ``--out``: ``escape_trials.csv`` (one row per trial; ``status`` is
+``"not trained"`` for a method whose policy is missing), ``escape_summary.csv``
+(per method and c) and ``escape_times.png`` (box plot of the finishing times).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from snake.experiments.runner import (
+    FIVE_METHODS,
+    NOT_TRAINED,
+    add_common_args,
+    load_method,
+    make_task_env,
+    method_label,
+    run_episode,
+    save_figure,
+    task_step_limit,
+    write_csv,
+)
+
+log = logging.getLogger(__name__)
+
+__all__ = ["DEFAULT_METHODS", "SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_parser", "run_escape"]
+
+#: The five methods plus the sensor-free C1 they are all built on (reference).
+DEFAULT_METHODS = (*FIVE_METHODS, "c1")
+TRIAL_COLUMNS = ("method", "c", "trial", "seed", "status", "success", "finish_time_s",
+                 "sim_time_s", "n_failures", "min_distance_m", "final_distance_m",
+                 "contact_fraction", "steps")
+SUMMARY_COLUMNS = ("method", "c", "status", "trials", "successes", "success_rate",
+                   "mean_finish_time_s", "median_finish_time_s", "mean_min_distance_m")
+
+
+def run_escape(out: str | Path, seed: int = 0, quick: bool = False,
+               methods: tuple[str, ...] = DEFAULT_METHODS, c_values: tuple[float, ...] = (0.2, 0.5),
+               trials: int | None = None, max_steps: int | None = None) -> dict:
+    """Run the escaping experiment and write its CSVs and box plot.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Output directory.
+    seed : int
+        Trial ``k`` uses seed ``seed + k``.
+    quick : bool
+        1 trial of 150 control steps (3 s) per method and c.
+    methods : tuple of str
+    c_values : tuple of float
+        Free-response inputs of the CPG.
+    trials : int, optional
+        Trials per method and c (default 5, quick 1).
+    max_steps : int, optional
+        Step limit per trial (default the task's 6000 = 120 s, quick 150).
+
+    Returns
+    -------
+    dict
+        ``{"trials": [row, ...], "summary": [row, ...], "files": [path, ...]}``.
+    """
+    out = Path(out)
+    trials = trials or (1 if quick else 5)
+    max_steps = max_steps or (150 if quick else task_step_limit("escape"))
+    rows, summary = [], []
+    for method in methods:
+        ctrl = load_method(method)
+        for c in c_values:
+            if ctrl is None:
+                rows.append({"method": method, "c": c, "status": NOT_TRAINED})
+                summary.append({"method": method, "c": c, "status": NOT_TRAINED, "trials": 0})
+                continue
+            env = make_task_env(ctrl, "escape", c=float(c))
+            eps = []
+            try:
+                for k in range(trials):
+                    ep = run_episode(ctrl, env, seed + k, max_steps)
+                    eps.append(ep)
+                    log.info("escape %s c=%.1f trial %d/%d: %s at %.1f s (%d failures, "
+                             "closest %.2f m)", method, c, k + 1, trials,
+                             "success" if ep.success else "no success",
+                             ep.finish_time if ep.success else ep.time, ep.n_failure,
+                             ep.min_distance)
+                    rows.append({"method": method, "c": c, "trial": k, "seed": ep.seed,
+                                 "status": "diverged" if ep.diverged else "ok",
+                                 "success": ep.success, "finish_time_s": ep.finish_time,
+                                 "sim_time_s": ep.time, "n_failures": ep.n_failure,
+                                 "min_distance_m": ep.min_distance,
+                                 "final_distance_m": ep.final_distance,
+                                 "contact_fraction": ep.contact_fraction, "steps": ep.steps})
+            finally:
+                env.close()
+            times = [e.finish_time for e in eps if e.success]
+            summary.append({
+                "method": method, "c": c, "status": "ok", "trials": len(eps),
+                "successes": len(times), "success_rate": len(times) / len(eps),
+                "mean_finish_time_s": float(np.mean(times)) if times else math.nan,
+                "median_finish_time_s": float(np.median(times)) if times else math.nan,
+                "mean_min_distance_m": float(np.mean([e.min_distance for e in eps])),
+            })
+    files = [write_csv(out / "escape_trials.csv", rows, TRIAL_COLUMNS),
+             write_csv(out / "escape_summary.csv", summary, SUMMARY_COLUMNS),
+             write_escape_figure(rows, methods, c_values, max_steps * 0.02,
+                                 out / "escape_times.png")]
+    return {"trials": rows, "summary": summary, "files": files}
+
+
+def write_escape_figure(rows: list[dict], methods, c_values, time_limit: float,
+                        path: str | Path) -> Path:
+    """Box plot of the finishing times per method, one panel per c.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Trial rows of :func:`run_escape`.
+    methods, c_values : sequence
+    time_limit : float
+        Trial length [s]; trials without success are drawn as red crosses there.
+    path : str or pathlib.Path
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    fig = Figure(figsize=(4.0 * len(c_values), 3.8), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(1, len(c_values), sharey=True))
+    for ax, c in zip(axes, c_values, strict=True):
+        for i, method in enumerate(methods):
+            mine = [r for r in rows if r["method"] == method and r["c"] == c]
+            if mine and mine[0]["status"] == NOT_TRAINED:
+                ax.text(i, 0.5 * time_limit, NOT_TRAINED, rotation=90, ha="center",
+                        va="center", fontsize=8, color="0.4")
+                continue
+            ok = [r["finish_time_s"] for r in mine if r["success"]]
+            fail = [r for r in mine if not r["success"]]
+            if ok:
+                ax.boxplot([ok], positions=[i], widths=0.5, manage_ticks=False)
+                ax.plot(np.full(len(ok), i), ok, ".", color="tab:blue", ms=5)
+            if fail:
+                ax.plot(np.full(len(fail), i), np.full(len(fail), time_limit), "x",
+                        color="tab:red", ms=7)
+            ax.text(i, 1.04 * time_limit, f"{len(ok)}/{len(mine)}", ha="center", fontsize=8)
+        ax.set_xticks(range(len(methods)), [method_label(m) for m in methods], rotation=35,
+                      ha="right", fontsize=8)
+        ax.set_title(f"c = {c}", fontsize=10)
+        ax.set_ylim(0, 1.1 * time_limit)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("finishing time [s] (x = not finished)")
+    return save_figure(fig, path)
+
+
+def _run(args: argparse.Namespace) -> int:
+    res = run_escape(args.out, args.seed, args.quick, tuple(args.methods), tuple(args.c),
+                     args.trials, args.max_steps)
+    for row in res["summary"]:
+        log.info("escape summary %s", row)
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``snake experiment escape``."""
+    p = sub.add_parser("escape", help="escaping task: finishing time per method and c",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_common_args(p, "escape")
+    p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS),
+                   help="methods to run (default: the five and C1)")
+    p.add_argument("--c", nargs="+", type=float, default=[0.2, 0.5],
+                   help="free-response inputs c of the CPG (default 0.2 0.5)")
+    p.add_argument("--trials", type=int, default=None, help="trials per method and c (5)")
+    p.add_argument("--max-steps", type=int, default=None,
+                   help="control steps per trial (default 6000 = 120 s)")
+    p.set_defaults(func=_run)

@@ -1,0 +1,268 @@
+"""Shared machinery of the experiments: controllers, task envs, episodes, CSV, figures.
+
+An experiment loads each method's controller with :func:`load_method` (``None`` and a
+logged message if its policy is not trained), builds the task env with
+:func:`make_task_env` (the method's maze setup of
+:func:`snake.control.controllers.maze_env_kwargs`, the paper's free-response input ``c``
+as :class:`snake.envs.base.EnvConfig` field ``c``) and runs seeded episodes with
+:func:`run_episode`, which returns the outcome and, on request, every control step's
+signals (contact vector N, feedback p, CPG output z, tonic action, head position).
+
+Episode ``k`` of an experiment uses seed ``seed + k`` for the env (layout, start pose)
+and the controller, so all methods see the same layouts and a run is deterministic.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import logging
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+__all__ = [
+    "FIVE_METHODS",
+    "NOT_TRAINED",
+    "Episode",
+    "add_common_args",
+    "load_method",
+    "make_task_env",
+    "method_label",
+    "run_episode",
+    "save_figure",
+    "task_step_limit",
+    "write_csv",
+]
+
+#: The paper's five contact-aware methods, in its report order.
+FIVE_METHODS = ("af-local", "mpf-local", "af-learning", "mpf-learning", "c1+")
+#: Status written in CSV rows of a method whose policy file is missing.
+NOT_TRAINED = "not trained"
+
+_LABELS = {"c1": "C1 (no feedback)", "af-local": "AF-local", "mpf-local": "MPF-local",
+           "af-learning": "AF-learning", "mpf-learning": "MPF-learning", "c1+": "C1+"}
+
+
+def method_label(method: str) -> str:
+    """Display name of ``method`` as the paper writes it (e.g. ``"AF-local"``)."""
+    return _LABELS.get(method, method)
+
+
+def load_method(method: str):
+    """The controller of ``method`` or ``None`` (logged) if a policy it needs is not shipped.
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`snake.control.controllers.METHODS`.
+
+    Returns
+    -------
+    snake.control.controllers.Controller or None
+    """
+    from snake.control.controllers import load_controller
+
+    try:
+        return load_controller(method)
+    except FileNotFoundError as err:
+        log.warning("skipping %s: %s (%s)", method, NOT_TRAINED, err)
+        return None
+
+
+def task_step_limit(task: str) -> int:
+    """Control steps per episode of ``task`` (the registered env's time limit)."""
+    from snake.envs import ENV_SPECS, TASK_SPECS
+
+    for _, (name, steps) in TASK_SPECS.items():
+        if name == task:
+            return int(steps)
+    return int(ENV_SPECS["snake/ContactMaze-v0"][1])
+
+
+def make_task_env(controller, task: str, env_cls=None, **overrides):
+    """``ContactMazeEnv(task=task)`` set up for ``controller``'s method.
+
+    Parameters
+    ----------
+    controller : snake.control.controllers.Controller
+    task : {"maze", "escape", "square", "triangle"}
+    env_cls : type, optional
+        :class:`snake.envs.contact_maze.ContactMazeEnv` or a subclass (default the class).
+    **overrides
+        Further constructor arguments, e.g. ``c=0.2`` (free-response input of the CPG,
+        an :class:`snake.envs.base.EnvConfig` field).
+
+    Returns
+    -------
+    snake.envs.contact_maze.ContactMazeEnv
+        Unwrapped: :func:`run_episode` applies the step limit.
+    """
+    from snake.control.controllers import maze_env_kwargs
+    from snake.envs.contact_maze import ContactMazeEnv
+
+    env_cls = env_cls or ContactMazeEnv
+    kwargs = {**maze_env_kwargs(controller.method), "task": task, **overrides}
+    tonic = getattr(controller, "tonic", None)
+    if tonic is not None and kwargs.get("feedback_owner") == "regulator":
+        kwargs["tonic_policy"] = tonic
+    return env_cls(**kwargs)
+
+
+@dataclass
+class Episode:
+    """Outcome (and optionally the signals) of one episode.
+
+    Attributes
+    ----------
+    seed : int
+    steps : int
+        Control steps run.
+    time : float
+        Simulated time at the end [s].
+    finish_time : float
+        Time of the first success [s] (``nan`` if none).
+    n_success, n_failure : int
+        Goals reached; failures (jammed / backward, the env then retries the goal).
+    min_distance, final_distance : float
+        Head-to-goal distance: smallest and at the end [m].
+    contact_fraction : float
+        Fraction of steps with a nonzero contact vector N.
+    diverged : bool
+        The env terminated without a success (simulation diverged).
+    trace : dict of numpy.ndarray
+        Per-step signals if recorded: ``t`` (n,) [s], ``N`` (n, 5), ``p_e``, ``p_f``, ``z``,
+        ``tonic`` (n, 4), ``head`` (n, 2) [m], ``distance`` (n,) [m], ``goal`` (n, 2) [m].
+    """
+
+    seed: int
+    steps: int = 0
+    time: float = 0.0
+    finish_time: float = math.nan
+    n_success: int = 0
+    n_failure: int = 0
+    min_distance: float = math.inf
+    final_distance: float = math.nan
+    contact_fraction: float = 0.0
+    diverged: bool = False
+    trace: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def success(self) -> bool:
+        """At least one goal reached."""
+        return self.n_success > 0
+
+
+def run_episode(controller, env, seed: int, max_steps: int, record: bool = False,
+                stop_on_success: bool = True) -> Episode:
+    """Run one seeded episode of ``controller`` in ``env``.
+
+    Parameters
+    ----------
+    controller : snake.control.controllers.Controller
+    env : snake.envs.contact_maze.ContactMazeEnv
+    seed : int
+        Seed of ``env.reset`` and ``controller.reset``.
+    max_steps : int
+        Step limit (control steps of 20 ms).
+    record : bool
+        Keep every step's signals in :attr:`Episode.trace`.
+    stop_on_success : bool
+        End at the first success (else only when the env terminates or at ``max_steps``).
+
+    Returns
+    -------
+    Episode
+    """
+    obs, info = env.reset(seed=seed)
+    controller.reset(seed)
+    ep = Episode(seed=seed)
+    base = env.unwrapped
+    rows: dict[str, list] = {k: [] for k in ("t", "N", "p_e", "p_f", "z", "tonic", "head",
+                                             "distance", "goal")}
+    n_contact = 0
+    for _ in range(int(max_steps)):
+        obs, _, terminated, truncated, info = env.step(controller.act(obs, info))
+        ep.steps += 1
+        ep.min_distance = min(ep.min_distance, float(info["distance"]))
+        n_contact += bool(np.any(info["contact"] != 0))
+        if record:
+            rows["t"].append(info["time"])
+            rows["N"].append(np.asarray(info["contact"], float))
+            rows["p_e"].append(np.asarray(info["feedback_p_e"], float))
+            rows["p_f"].append(np.asarray(info["feedback_p_f"], float))
+            rows["z"].append(np.asarray(info["cpg_output"], float))
+            rows["tonic"].append(np.asarray(base.prev_alpha, float).copy())
+            rows["head"].append(np.asarray(base.head, float).copy())
+            rows["distance"].append(float(info["distance"]))
+            rows["goal"].append(np.asarray(info["goal"], float))
+        if info["success"] and math.isnan(ep.finish_time):
+            ep.finish_time = float(info["time"])
+        ep.n_success = int(info["n_success"])
+        ep.n_failure = int(info["n_failure"])
+        if terminated and not info["success"] and not ep.success and info["failure"] is None:
+            ep.diverged = True
+        if terminated or truncated or (stop_on_success and ep.success):
+            break
+    ep.time = float(info["time"])
+    ep.final_distance = float(info["distance"])
+    ep.contact_fraction = n_contact / max(ep.steps, 1)
+    if record:
+        ep.trace = {k: np.asarray(v) for k, v in rows.items()}
+    return ep
+
+
+def write_csv(path: str | Path, rows: Iterable[Mapping], columns: Sequence[str]) -> Path:
+    """Write ``rows`` (dicts) with the given column order; floats with 6 significant digits.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+    rows : iterable of mapping
+    columns : sequence of str
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+    def fmt(v):
+        if isinstance(v, bool | np.bool_):
+            return int(v)
+        if isinstance(v, float | np.floating):
+            return "" if not np.isfinite(v) else f"{float(v):.6g}"
+        return v
+
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(columns), extrasaction="raise")
+        w.writeheader()
+        for row in rows:
+            w.writerow({k: fmt(row.get(k, "")) for k in columns})
+    return path
+
+
+def save_figure(fig, path: str | Path, dpi: int = 90) -> Path:
+    """Save a :class:`matplotlib.figure.Figure` as PNG (Agg canvas, no pyplot)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    FigureCanvasAgg(fig)
+    fig.savefig(path, dpi=dpi)
+    return path
+
+
+def add_common_args(parser: argparse.ArgumentParser, name: str) -> None:
+    """``--quick``, ``--seed`` and ``--out`` (default ``out/experiments/<name>``)."""
+    parser.add_argument("--quick", action="store_true",
+                        help="small run (a few seconds) that checks the whole pipeline")
+    parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    parser.add_argument("--out", type=Path, default=Path("out/experiments") / name,
+                        help=f"output directory (default out/experiments/{name})")

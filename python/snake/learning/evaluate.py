@@ -1,0 +1,189 @@
+"""Evaluation of the controllers: success rate, time to goal, jams.
+
+One **trial** is one goal: the episode runs from ``reset(seed)`` until the first of
+
+* success -- the head enters the accepting circle (``info["success"]``),
+* failure -- jammed for 900 ms (``"jammed"``) or moving away from the goal for 360
+  steps (``"backward"``), as the env's task rules define,
+* ``"diverged"`` -- the env terminated (simulation diverged),
+* ``"timeout"`` -- ``max_steps`` control steps (default: the env's time limit).
+
+Start-up: the controllers' envs set ``jam_grace = 3 s``
+(:data:`snake.learning.train_tasks.JAM_GRACE_S`): starting from rest the robot cannot move
+the 1 cm per 0.9 s of the jam rule for 2-3 s, and without the grace the env reported
+``"jammed"`` at 0.9 s or 1.8 s in 9 of 12 trials of an early C1.
+
+Trial ``i`` uses seed ``seed + i`` for the env (maze layout, start pose, domain
+randomization) and the controller.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from snake.control.controllers import METHODS, load_controller
+
+log = logging.getLogger(__name__)
+
+__all__ = [
+    "EvalResult",
+    "Trial",
+    "episode_scores",
+    "evaluate",
+    "evaluate_controller",
+    "format_table",
+]
+
+
+@dataclass
+class Trial:
+    """Outcome of one goal: ``outcome`` in {"success", "jammed", "backward", "diverged",
+    "timeout"}, ``time`` [s] at the end of the trial."""
+
+    seed: int
+    outcome: str
+    time: float
+
+
+@dataclass
+class EvalResult:
+    """Trials of one method on one task, with summary properties."""
+
+    method: str
+    task: str
+    trials: list[Trial] = field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        """Number of trials."""
+        return len(self.trials)
+
+    def count(self, outcome: str) -> int:
+        """Trials that ended with ``outcome``."""
+        return sum(t.outcome == outcome for t in self.trials)
+
+    @property
+    def success_rate(self) -> float:
+        """Fraction of trials that reached the goal."""
+        return self.count("success") / max(self.n, 1)
+
+    @property
+    def mean_time_to_goal(self) -> float:
+        """Mean time of the successful trials [s] (nan if none)."""
+        times = [t.time for t in self.trials if t.outcome == "success"]
+        return float(np.mean(times)) if times else float("nan")
+
+    def summary(self) -> dict:
+        """Counts and rates as a JSON-friendly dict."""
+        return {"method": self.method, "task": self.task, "episodes": self.n,
+                "success_rate": self.success_rate, "mean_time_to_goal_s": self.mean_time_to_goal,
+                "jammed": self.count("jammed"), "backward": self.count("backward"),
+                "diverged": self.count("diverged"), "timeout": self.count("timeout"),
+                "trials": [asdict(t) for t in self.trials]}
+
+
+def evaluate_controller(controller, episodes: int = 50, seed: int = 0, task: str = "maze",
+                        max_steps: int | None = None, env_kwargs: dict | None = None,
+                        ) -> EvalResult:
+    """Run ``episodes`` trials of ``controller`` (see the module docstring).
+
+    Parameters
+    ----------
+    controller : snake.control.controllers.Controller
+    episodes : int
+    seed : int
+        Trial ``i`` is seeded ``seed + i``.
+    task : {"maze", "free"}
+    max_steps : int, optional
+        Step limit of a trial (default: the env's episode limit, 3000 maze / 1500 free).
+    env_kwargs : dict, optional
+        Extra arguments of :meth:`Controller.make_env`.
+
+    Returns
+    -------
+    EvalResult
+    """
+    env = controller.make_env(task, **(env_kwargs or {}))
+    limit = max_steps or env.spec.max_episode_steps
+    result = EvalResult(controller.method, task)
+    try:
+        for i in range(episodes):
+            s = seed + i
+            obs, info = env.reset(seed=s)
+            controller.reset(s)
+            outcome = "timeout"
+            for _ in range(limit):
+                obs, _, terminated, truncated, info = env.step(controller.act(obs, info))
+                if info["success"]:
+                    outcome = "success"
+                elif info["failure"] is not None:
+                    outcome = str(info["failure"])
+                elif terminated:
+                    outcome = "diverged"
+                if outcome != "timeout" or truncated:
+                    break
+            result.trials.append(Trial(s, outcome, float(info["time"])))
+            log.debug("%s trial %d: %s at %.2f s", controller.method, s, outcome, info["time"])
+    finally:
+        env.close()
+    return result
+
+
+def episode_scores(controller, episodes: int = 10, seed: int = 0, task: str = "maze",
+                   env_kwargs: dict | None = None) -> dict:
+    """Training-style score: full episodes (60 s maze) with the env resampling goals.
+
+    This is the quantity of the paper's training-score comparison (return of whole
+    episodes in the training env), unlike the per-goal trials of :func:`evaluate_controller`.
+
+    Returns
+    -------
+    dict
+        ``method``, ``episodes``, ``mean_return``, ``std_return``, ``returns``,
+        ``goals_reached`` and ``failures`` (per episode, the env's counters).
+    """
+    env = controller.make_env(task, **(env_kwargs or {}))
+    returns, reached, failed = [], [], []
+    try:
+        for i in range(episodes):
+            obs, info = env.reset(seed=seed + i)
+            controller.reset(seed + i)
+            total, done = 0.0, False
+            while not done:
+                obs, r, terminated, truncated, info = env.step(controller.act(obs, info))
+                total += float(r)
+                done = terminated or truncated
+            returns.append(total)
+            reached.append(int(info["n_success"]))
+            failed.append(int(info["n_failure"]))
+    finally:
+        env.close()
+    return {"method": controller.method, "episodes": episodes,
+            "mean_return": float(np.mean(returns)), "std_return": float(np.std(returns)),
+            "returns": returns, "goals_reached": reached, "failures": failed}
+
+
+def evaluate(method: str, episodes: int = 50, seed: int = 0, task: str = "maze",
+             max_steps: int | None = None, env_kwargs: dict | None = None,
+             **controller_kwargs) -> EvalResult:
+    """:func:`evaluate_controller` of :func:`snake.control.load_controller` ``(method)``."""
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+    ctrl = load_controller(method, **controller_kwargs)
+    return evaluate_controller(ctrl, episodes, seed, task, max_steps, env_kwargs)
+
+
+def format_table(results: list[EvalResult]) -> str:
+    """Plain-text table: method, task, episodes, success, mean time to goal, failures."""
+    head = (f"{'method':<14}{'task':<6}{'episodes':>9}{'success':>9}{'time [s]':>10}"
+            f"{'jammed':>8}{'backward':>9}{'timeout':>8}{'diverged':>9}")
+    rows = [head, "-" * len(head)]
+    for r in results:
+        rows.append(f"{r.method:<14}{r.task:<6}{r.n:>9d}{100 * r.success_rate:>8.0f}%"
+                    f"{r.mean_time_to_goal:>10.1f}{r.count('jammed'):>8d}"
+                    f"{r.count('backward'):>9d}{r.count('timeout'):>8d}"
+                    f"{r.count('diverged'):>9d}")
+    return "\n".join(rows)

@@ -1,0 +1,165 @@
+"""Copy a trained checkpoint into the package (:mod:`snake.policies`) with its provenance.
+
+``python -m snake.learning.ship c1 --run-dir /tmp/train_runs/c1 --checkpoint ckpt_X.zip
+--command "snake train c1 ..." [--eval results.json]`` writes
+
+* ``snake/policies/<stem>.zip`` -- the checkpoint, byte for byte,
+* ``snake/policies/<stem>.json`` -- command, seed, the run's ``recipe.json`` (env and PPOC
+  settings), checkpoint name and step count, training wall time, evaluation results,
+* ``snake/policies/<stem>_curve.png`` -- the training curve of the run up to that
+  checkpoint (episode return; C1 also the curriculum level and goal success rate).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import logging
+import shutil
+from importlib import resources
+from pathlib import Path
+
+from snake.control.registry import POLICY_NAMES
+
+log = logging.getLogger(__name__)
+
+__all__ = ["read_progress", "ship_policy", "write_training_curve"]
+
+
+def read_progress(run_dir: str | Path) -> list[dict[str, float]]:
+    """All ``logs/run_*/progress.csv`` rows of a run, in step order (numeric columns only)."""
+    rows: list[dict[str, float]] = []
+    runs = sorted(Path(run_dir).glob("logs/run_*/progress.csv"),
+                  key=lambda p: int(p.parent.name.split("_")[1]))
+    for path in runs:
+        with path.open() as f:
+            for row in csv.DictReader(f):
+                rows.append({k: float(v) for k, v in row.items() if v not in ("", None)})
+    rows.sort(key=lambda r: r.get("time/total_timesteps", 0.0))
+    return rows
+
+
+def write_training_curve(run_dir: str | Path, png: str | Path, title: str,
+                         until_steps: int | None = None) -> Path:
+    """Plot episode return (and C1's curriculum columns) against env steps."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in read_progress(run_dir)
+            if until_steps is None or r.get("time/total_timesteps", 0) <= until_steps]
+    steps = [r["time/total_timesteps"] for r in rows if "rollout/ep_rew_mean" in r]
+    ret = [r["rollout/ep_rew_mean"] for r in rows if "rollout/ep_rew_mean" in r]
+    has_cur = any("curriculum/success_rate" in r for r in rows)
+    fig, axes = plt.subplots(2 if has_cur else 1, 1, figsize=(6.5, 5.5 if has_cur else 3.2),
+                             dpi=100, sharex=True, squeeze=False)
+    ax = axes[0, 0]
+    ax.plot(steps, ret, color="tab:blue")
+    ax.set_ylabel("episode return")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    if has_cur:
+        ax2 = axes[1, 0]
+        cs = [(r["time/total_timesteps"], r["curriculum/success_rate"], r["curriculum/level"])
+              for r in rows if "curriculum/success_rate" in r]
+        ax2.plot([c[0] for c in cs], [c[1] for c in cs], color="tab:green",
+                 label="goal success (last 200 goals)")
+        ax2.set_ylabel("success rate")
+        ax2.set_ylim(0, 1)
+        ax3 = ax2.twinx()
+        ax3.step([c[0] for c in cs], [c[2] for c in cs], color="tab:red", where="post",
+                 label="curriculum level")
+        ax3.set_ylabel("level", color="tab:red")
+        ax2.legend(loc="upper left", fontsize=8)
+        ax2.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("env steps (4 robots)")
+    fig.tight_layout()
+    fig.savefig(png)
+    plt.close(fig)
+    return Path(png)
+
+
+def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
+                eval_results: list | None = None, notes: str = "",
+                dest: str | Path | None = None) -> Path:
+    """Copy ``run_dir/checkpoints/checkpoint`` into the package with its metadata and curve.
+
+    Parameters
+    ----------
+    name : str
+        Key of :data:`snake.control.registry.POLICY_NAMES`.
+    run_dir : str or Path
+    checkpoint : str
+        File name in ``run_dir/checkpoints``.
+    command : str
+        The exact training command of the run.
+    eval_results : list, optional
+        ``snake eval --json`` output measured on this checkpoint.
+    notes : str
+    dest : str or Path, optional
+        Target folder (default: the installed :mod:`snake.policies` folder).
+
+    Returns
+    -------
+    Path
+        The shipped zip.
+    """
+    run_dir = Path(run_dir)
+    src = run_dir / "checkpoints" / checkpoint
+    if not src.is_file():
+        raise FileNotFoundError(src)
+    steps = int(src.stem.split("_")[1])
+    stem = POLICY_NAMES[name]
+    dest = Path(dest) if dest else Path(str(resources.files("snake.policies")))
+    zip_path = dest / f"{stem}.zip"
+    shutil.copyfile(src, zip_path)
+    rows = [r for r in read_progress(run_dir) if r.get("time/total_timesteps", 0) <= steps]
+    wall = 0.0
+    last_elapsed = None
+    for r in rows:  # time_elapsed restarts at every resume
+        t = r.get("time/time_elapsed", 0.0)
+        if last_elapsed is not None and t >= last_elapsed:
+            wall += t - last_elapsed
+        last_elapsed = t
+    recipe = json.loads((run_dir / "recipe.json").read_text())
+    meta = {
+        "name": name,
+        "command": command,
+        "seed": recipe.get("seed"),
+        "recipe": recipe,
+        "checkpoint": checkpoint,
+        "num_timesteps": steps,
+        "training_wall_time_s": round(wall, 1),
+        "final_rollout": rows[-1] if rows else {},
+        "evaluation": eval_results or [],
+        "notes": notes,
+        "files": {"policy": zip_path.name, "curve": f"{stem}_curve.png"},
+    }
+    zip_path.with_suffix(".json").write_text(json.dumps(meta, indent=2, default=str))
+    write_training_curve(run_dir, dest / f"{stem}_curve.png",
+                         f"{name}: {command.split(' --run-dir')[0]}", until_steps=steps)
+    log.info("shipped %s (%d steps) to %s", name, steps, zip_path)
+    return zip_path
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line of the module (see the module docstring)."""
+    p = argparse.ArgumentParser(prog="python -m snake.learning.ship", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("name", choices=sorted(POLICY_NAMES))
+    p.add_argument("--run-dir", required=True)
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--command", required=True)
+    p.add_argument("--eval", default=None, help="snake eval --json output")
+    p.add_argument("--notes", default="")
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO)
+    results = json.loads(Path(args.eval).read_text()) if args.eval else None
+    ship_policy(args.name, args.run_dir, args.checkpoint, args.command, results, args.notes)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,382 @@
+"""Training recipes of the controllers: C1, R2 (AF-/MPF-learning) and C1+.
+
+Each recipe is an env factory (module-level, so :class:`SubprocVecEnv` can pickle it),
+a :class:`~snake.learning.train.TrainConfig` and a call of
+:func:`snake.learning.train.train` (4 parallel envs, seeds, checkpoints, resume,
+tensorboard, progress bar).
+
+* **C1** -- ``snake/GoalTracking-v0`` with the goal curriculum of
+  :mod:`snake.envs.curriculum`, advanced by :class:`CurriculumCallback` when the recent
+  goal success rate is high. Actions: 4 tonic values and the K_f option.
+* **R2** -- ``snake/ContactMaze-v0`` with ``feedback_owner="regulator"``; the tonic
+  inputs come from the frozen C1 (:class:`snake.control.frozen_c1.FrozenC1Tonic`), R2's
+  4 actions act only while the contact event fires. One option (PPOC = PPO here: R2
+  has no frequency to choose).
+* **C1+** -- ``snake/ContactMaze-v0`` with ``feedback_owner="none"`` and
+  ``feedback="none"``: C1 sees the 19 maze observations (its first layer is widened with
+  zero weights for the 6 new inputs, so training starts from C1's behaviour) and is
+  trained further.
+
+FOC constraint used by C1 (see docs/controllers.md): the env maps
+``alpha = alpha_scale * a`` with ``a in [-1, 1]`` to ``u_e = u_max sigmoid(alpha)``,
+``u_f = u_max - u_e``; ``alpha_scale = C1_ALPHA_SCALE = 0.5`` bounds the per-link bias
+``|u_e - u_f| <= u_max tanh(alpha_scale / 2) = 0.49`` (u_max = 2), inside the range
+where the CPG keeps oscillating (measured: alpha_scale 2 stops links 2-4, the env
+default 4 stops them too).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import functools
+import json
+import logging
+import os
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from snake.control.adapters import C1_OBS_SCALE, MAZE_OBS_SCALE, FlatOptionAction, ScaledObservation
+from snake.learning.interface import option_action_space
+
+log = logging.getLogger(__name__)
+
+__all__ = [
+    "C1_ALPHA_SCALE",
+    "C1_ENV_OVERRIDES",
+    "C1_OPTIONS",
+    "JAM_GRACE_S",
+    "RECIPES",
+    "CurriculumCallback",
+    "SingleOptionAction",
+    "TaskLevel",
+    "TonicPolicyReset",
+    "make_c1_env",
+    "make_maze_agent_env",
+    "make_r2_env",
+    "run_recipe",
+]
+
+#: alpha = C1_ALPHA_SCALE * a: the FOC bound |u_e - u_f| <= u_max tanh(0.25) = 0.49.
+C1_ALPHA_SCALE = 0.5
+#: K_f values of C1's options. The env default (0.5 ... 1.5) is a guess; in this sim
+#: K_f >= 1 gives stick-slip motion (< 1 cm per 0.9 s in some windows, which the env's
+#: jam rule reports as "jammed"), K_f 0.25-0.5 the fastest steady serpentine motion
+#: (1.3-1.7 m in 10 s at nominal friction).
+C1_OPTIONS = (0.25, 0.35, 0.5, 0.6, 0.75)
+#: No jam failure in the first 3 s after reset: starting from rest, the robot moves less
+#: than the jam rule's 1 cm per 0.9 s for 2-3 s (measured with constant tonic input,
+#: K_f = 0.5: 1.6, 1.0, 4.7, 8.7 cm in the first four 0.9 s windows); without it most
+#: episodes "jam" at 0.9 or 1.8 s and the maze's goal is resampled away from the maze.
+JAM_GRACE_S = 3.0
+#: EnvConfig fields every env of the learned controllers uses (C1 acts in all of them).
+#: ``randomization=None`` (nominal physics): with the Table II ranges of
+#: :class:`snake.sim.randomization.DomainRandomization` a steering P-controller reaches
+#: only 30-40 % of the easiest goals (100 % at nominal physics) because max pressure
+#: < 7.3 psi or ground friction < 0.56 leaves the robot unable to move (measured, see
+#: docs/controllers.md); ``snake eval --dr`` evaluates with the ranges on.
+C1_ENV_OVERRIDES: dict[str, Any] = {"alpha_scale": C1_ALPHA_SCALE, "options": C1_OPTIONS,
+                                    "jam_grace": JAM_GRACE_S, "randomization": None}
+
+
+def _single_thread_torch() -> None:
+    try:
+        import torch
+    except ImportError:  # pragma: no cover - torch is a dependency of the learning stack
+        return
+    torch.set_num_threads(1)
+
+
+class TaskLevel(gym.Wrapper):
+    """Lets a training callback change the curriculum level of the inner env.
+
+    ``set_level(k)`` replaces ``config.reward.level`` of the unwrapped env (the accepting
+    radius and the goal sampling range both read it); it takes effect at the next goal.
+    """
+
+    def set_level(self, level: int) -> None:
+        """Use curriculum level ``level`` from the next goal on."""
+        base = self.env.unwrapped
+        cfg = base.config
+        base.config = dataclasses.replace(cfg, reward=dataclasses.replace(cfg.reward,
+                                                                          level=int(level)))
+
+    def get_level(self) -> int:
+        """Current curriculum level."""
+        return int(self.env.unwrapped.config.reward.level)
+
+
+class SingleOptionAction(gym.ActionWrapper):
+    """Give a Box-action env the PPOC interface with one option: ``[a..., 0]``."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        inner = env.action_space
+        self.action_space = option_action_space(inner.low, inner.high, 1)
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        """Drop the option index."""
+        inner = self.env.action_space
+        return np.clip(np.asarray(action)[:-1], inner.low, inner.high).astype(inner.dtype)
+
+
+class TonicPolicyReset(gym.Wrapper):
+    """Reset the maze's (stateful) tonic policy, e.g. a frozen C1's option, on ``reset``."""
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        policy = self.env.unwrapped.tonic_policy
+        if hasattr(policy, "reset"):
+            policy.reset(seed)
+        return self.env.reset(seed=seed, options=options)
+
+
+def make_c1_env(level: int = 0, **overrides: Any) -> gym.Env:
+    """C1's training env: GoalTracking, flat option action, scaled obs, settable level.
+
+    Parameters
+    ----------
+    level : int
+        Initial curriculum level.
+    **overrides
+        :class:`snake.envs.base.EnvConfig` fields (defaults: :data:`C1_ENV_OVERRIDES`).
+    """
+    import snake.envs  # noqa: F401  (registers the ids)
+    from snake.envs.goal_tracking import make_config
+
+    _single_thread_torch()
+    overrides = {**C1_ENV_OVERRIDES, **overrides}
+    cfg = make_config(**overrides)
+    cfg = dataclasses.replace(cfg, reward=dataclasses.replace(cfg.reward, level=int(level)))
+    env = gym.make("snake/GoalTracking-v0", config=cfg)
+    return TaskLevel(ScaledObservation(FlatOptionAction(env), C1_OBS_SCALE))
+
+
+def make_r2_env(c1_path: str, feedback: str = "af", **overrides: Any) -> gym.Env:
+    """R2's training env: the maze with a frozen C1 on the tonic inputs.
+
+    Parameters
+    ----------
+    c1_path : str
+        C1 policy zip.
+    feedback : {"af", "mpf"}
+        CPG form.
+    **overrides
+        :class:`snake.envs.base.EnvConfig` fields.
+    """
+    import snake.envs  # noqa: F401
+    from snake.control.frozen_c1 import FrozenC1Tonic
+
+    _single_thread_torch()
+    overrides = {**C1_ENV_OVERRIDES, **overrides}
+    env = gym.make("snake/ContactMaze-v0", feedback=feedback, feedback_owner="regulator",
+                   tonic_policy=FrozenC1Tonic(c1_path), **overrides)
+    return SingleOptionAction(ScaledObservation(TonicPolicyReset(env), MAZE_OBS_SCALE))
+
+
+def make_maze_agent_env(feedback: str = "none", feedback_owner: str = "none",
+                        **overrides: Any) -> gym.Env:
+    """Maze env where the agent owns the tonic inputs (C1+ training; local-reflex eval)."""
+    import snake.envs  # noqa: F401
+
+    _single_thread_torch()
+    overrides = {**C1_ENV_OVERRIDES, **overrides}
+    env = gym.make("snake/ContactMaze-v0", feedback=feedback, feedback_owner=feedback_owner,
+                   **overrides)
+    return ScaledObservation(FlatOptionAction(env), MAZE_OBS_SCALE)
+
+
+class CurriculumCallback(BaseCallback):
+    """Advance the goal curriculum when the recent goal success rate is high enough.
+
+    Every goal ends in a success (head in the accepting circle) or a failure (jammed,
+    moving away for 360 steps); the last ``window`` outcomes over all envs are kept.
+    When the success fraction reaches ``threshold`` the level goes up by one (up to
+    ``max_level``) in every env and the window is cleared. The level is stored in
+    ``state_file`` so a resumed run continues at its level. Logged:
+    ``curriculum/level`` and ``curriculum/success_rate``.
+
+    Parameters
+    ----------
+    state_file : str or os.PathLike
+    max_level : int
+    threshold : float
+    window : int
+    """
+
+    def __init__(self, state_file: str | os.PathLike, max_level: int, threshold: float = 0.75,
+                 window: int = 200) -> None:
+        super().__init__()
+        self.state_file = Path(state_file)
+        self.max_level = int(max_level)
+        self.threshold = float(threshold)
+        self.outcomes: collections.deque = collections.deque(maxlen=int(window))
+        self.level = 0
+
+    def _on_training_start(self) -> None:
+        if self.state_file.exists():
+            self.level = int(json.loads(self.state_file.read_text())["level"])
+        self.training_env.env_method("set_level", self.level)
+        log.info("curriculum level %d", self.level)
+
+    def _on_step(self) -> bool:
+        for info in self.locals["infos"]:
+            if info.get("success"):
+                self.outcomes.append(1.0)
+            elif info.get("failure") is not None:
+                self.outcomes.append(0.0)
+        if len(self.outcomes) == self.outcomes.maxlen:
+            rate = float(np.mean(self.outcomes))
+            if rate >= self.threshold and self.level < self.max_level:
+                self.level += 1
+                self.training_env.env_method("set_level", self.level)
+                self.outcomes.clear()
+                log.info("curriculum -> level %d at %d steps (success %.2f)", self.level,
+                         self.num_timesteps, rate)
+                self._save()
+        return True
+
+    def _on_rollout_end(self) -> None:
+        self.logger.record("curriculum/level", self.level)
+        if self.outcomes:
+            self.logger.record("curriculum/success_rate", float(np.mean(self.outcomes)))
+        self._save()
+
+    def _save(self) -> None:
+        tmp = self.state_file.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"level": self.level, "num_timesteps": self.num_timesteps}))
+        os.replace(tmp, self.state_file)
+
+
+def _ppoc_kwargs(**extra: Any) -> dict[str, Any]:
+    kwargs = dict(n_steps=512, batch_size=256, n_epochs=5, learning_rate=3e-4, gamma=0.99,
+                  gae_lambda=0.95, ent_coef=0.0, deliberation_cost=0.01,
+                  policy_kwargs={"log_std_init": -0.5, "net_arch": [64, 64]}, device="cpu")
+    kwargs.update(extra)
+    return kwargs
+
+
+#: Recipe defaults: total env steps, checkpoint interval, curriculum levels, PPOC settings.
+RECIPES: dict[str, dict[str, Any]] = {
+    "c1": {"total_timesteps": 2_000_000, "checkpoint_every": 40_960, "max_level": 6,
+           "ppoc": _ppoc_kwargs()},
+    "r2": {"total_timesteps": 1_000_000, "checkpoint_every": 20_480,
+           "ppoc": _ppoc_kwargs(deliberation_cost=0.0)},
+    "c1+": {"total_timesteps": 1_000_000, "checkpoint_every": 20_480,
+            "ppoc": _ppoc_kwargs(learning_rate=1e-4)},
+}
+
+
+class _WarmStartFromC1:
+    """Model factory for C1+: a fresh PPOC on the maze whose weights start from C1.
+
+    The first layer of each trunk gets C1's weights for the 13 shared inputs and zeros
+    for the 6 new ones (termination probability, contact vector N), so C1+ starts out
+    acting as C1.
+    """
+
+    def __init__(self, c1_path: str, kwargs: dict[str, Any]) -> None:
+        self.c1_path = c1_path
+        self.kwargs = kwargs
+
+    def __call__(self, venv, seed: int | None = None):
+        import torch as th
+
+        from snake.learning.ppoc import PPOC
+
+        model = PPOC("MlpPolicy", venv, seed=seed, **self.kwargs)
+        c1 = PPOC.load(self.c1_path, device="cpu")
+        src = c1.policy.state_dict()
+        dst = model.policy.state_dict()
+        for name, value in src.items():
+            target = dst[name]
+            if target.shape == value.shape:
+                dst[name] = value.clone()
+            elif target.ndim == 2 and target.shape[0] == value.shape[0]:
+                widened = th.zeros_like(target)
+                widened[:, : value.shape[1]] = value
+                dst[name] = widened
+            else:
+                raise ValueError(f"cannot warm-start {name}: {tuple(value.shape)} -> "
+                                 f"{tuple(target.shape)}")
+        model.policy.load_state_dict(dst)
+        return model
+
+
+def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | None = None,
+               seed: int = 0, n_envs: int = 4, c1_path: str | None = None,
+               feedback: str = "af", checkpoint_every: int | None = None,
+               vec_env: str = "subproc", progress: bool = True, level: int | None = None,
+               max_level: int | None = None):
+    """Train (or resume) one controller.
+
+    Parameters
+    ----------
+    task : {"c1", "r2", "c1+"}
+    run_dir : str or os.PathLike
+        Checkpoints, logs and ``recipe.json`` (the settings of the run) go here.
+    total_timesteps : int, optional
+        Final env-step count (recipe default if None).
+    seed : int
+    n_envs : int
+        Parallel robots (the paper trains 4).
+    c1_path : str, optional
+        Frozen C1 zip for "r2" and the warm start of "c1+" (default: the shipped C1).
+    feedback : {"af", "mpf"}
+        CPG form for "r2".
+    checkpoint_every : int, optional
+    vec_env : {"subproc", "dummy"}
+    progress : bool
+    level, max_level : int, optional
+        C1 curriculum: start level of a fresh run and the last level.
+
+    Returns
+    -------
+    PPOC
+        The trained model.
+    """
+    from snake.learning.ppoc import PPOC
+    from snake.learning.train import TrainConfig, train
+
+    _single_thread_torch()
+    if task not in RECIPES:
+        raise ValueError(f"task must be one of {sorted(RECIPES)}, got {task!r}")
+    recipe = RECIPES[task]
+    root = Path(run_dir)
+    root.mkdir(parents=True, exist_ok=True)
+    total = int(total_timesteps or recipe["total_timesteps"])
+    every = int(checkpoint_every or recipe["checkpoint_every"])
+    callbacks: list[BaseCallback] = []
+    if task != "c1" and c1_path is None:
+        from snake.control.registry import policy_path
+
+        c1_path = str(policy_path("c1"))
+    if task == "c1":
+        state = root / "curriculum.json"
+        if level is not None and not state.exists():
+            state.write_text(json.dumps({"level": int(level), "num_timesteps": 0}))
+        env_fn = functools.partial(make_c1_env, 0)
+        config = TrainConfig(PPOC, "MlpPolicy", recipe["ppoc"])
+        callbacks.append(CurriculumCallback(state, max_level if max_level is not None
+                                            else recipe["max_level"]))
+    elif task == "r2":
+        if feedback not in ("af", "mpf"):
+            raise ValueError(f"feedback must be 'af' or 'mpf', got {feedback!r}")
+        env_fn = functools.partial(make_r2_env, str(c1_path), feedback)
+        config = TrainConfig(PPOC, "MlpPolicy", recipe["ppoc"])
+    else:
+        env_fn = functools.partial(make_maze_agent_env, "none", "none")
+        config = _WarmStartFromC1(str(c1_path), recipe["ppoc"])
+    settings = {"task": task, "total_timesteps": total, "seed": seed, "n_envs": n_envs,
+                "c1_path": c1_path, "feedback": feedback if task == "r2" else None,
+                "checkpoint_every": every, "env_overrides": C1_ENV_OVERRIDES,
+                "ppoc": recipe["ppoc"],
+                "max_level": max_level if max_level is not None else recipe.get("max_level")}
+    (root / "recipe.json").write_text(json.dumps(settings, indent=2, default=str))
+    log.info("training %s for %d env steps in %s", task, total, root)
+    return train(config, env_fn, total, n_envs=n_envs, seed=seed, log_dir=root,
+                 checkpoint_every=every, resume=True, vec_env=vec_env, progress=progress,
+                 callbacks=callbacks, keep_checkpoints=None)

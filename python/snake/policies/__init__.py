@@ -1,0 +1,1 @@
+"""Trained policies shipped with the package (see :mod:`snake.control.registry`)."""

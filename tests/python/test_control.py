@@ -1,0 +1,220 @@
+"""Controllers (snake.control): adapters, frozen C1, the five methods, training recipes."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import snake
+import snake.envs
+from snake.control.adapters import (
+    C1_OBS_SCALE,
+    MAZE_OBS_SCALE,
+    OBS_CLIP,
+    FlatOptionAction,
+    ScaledObservation,
+)
+from snake.control.controllers import METHODS, load_controller
+from snake.control.registry import available_policies, policy_metadata, policy_path
+from snake.learning.train_tasks import C1_OPTIONS, make_c1_env, run_recipe
+
+SHIPPED = available_policies()
+
+
+def test_flat_option_action_maps_to_the_env_dict():
+    env = gym.make("snake/ContactMaze-v0", feedback_owner="local")
+    try:
+        w = FlatOptionAction(env)
+        assert w.action_space.shape == (5,)
+        assert w.action_space.high[-1] == len(env.unwrapped.config.options) - 1
+        w.termination = 0.3
+        a = w.action(np.array([2.0, -0.5, 0.1, 0.0, 3.4], np.float32))
+        # primitive clipped to the env's [-1, 1]; option rounded to the nearest index
+        np.testing.assert_allclose(a["tonic"], [1.0, -0.5, 0.1, 0.0])
+        assert a["option"] == 3
+        np.testing.assert_allclose(a["termination"], [0.3])
+    finally:
+        env.close()
+
+
+def test_scaled_observation_divides_and_clips():
+    env = make_c1_env(level=0)
+    try:
+        raw_env = env.unwrapped
+        obs, _ = env.reset(seed=1)
+        raw = raw_env._compute_obs()
+        np.testing.assert_allclose(obs, np.clip(raw / C1_OBS_SCALE, -OBS_CLIP, OBS_CLIP),
+                                   rtol=1e-6)
+        assert env.observation_space.contains(obs)
+        assert MAZE_OBS_SCALE.shape == (19,)
+        with pytest.raises(ValueError, match="does not fit"):
+            ScaledObservation(env, MAZE_OBS_SCALE)
+    finally:
+        env.close()
+
+
+def test_task_level_changes_accepting_radius():
+    env = make_c1_env(level=0)
+    try:
+        env.reset(seed=0)
+        assert env.unwrapped.config.reward.accept_radius == pytest.approx(0.5)
+        env.get_wrapper_attr("set_level")(6)
+        assert env.get_wrapper_attr("get_level")() == 6
+        assert env.unwrapped.config.reward.accept_radius == pytest.approx(0.15)
+        # the K_f options of the learned controllers replace the env default
+        assert tuple(env.unwrapped.config.options) == C1_OPTIONS
+    finally:
+        env.close()
+
+
+def test_shipped_c1_has_provenance():
+    assert "c1" in SHIPPED, "the C1 policy must be shipped"
+    meta = policy_metadata("c1")
+    assert meta["command"].startswith("snake train c1")
+    assert meta["seed"] == meta["recipe"]["seed"]
+    assert meta["num_timesteps"] > 0
+    assert policy_path("c1").stat().st_size < 1_000_000
+    assert policy_path("c1").with_name(meta["files"]["curve"]).is_file()
+
+
+def test_c1_policy_is_deterministic_and_keeps_its_option():
+    ctrl = load_controller("c1")
+    env = ctrl.make_env("free")
+    try:
+        obs, info = env.reset(seed=2)
+        ctrl.reset(2)
+        a1 = ctrl.act(obs, info)
+        ctrl.reset(2)
+        a2 = ctrl.act(obs, info)
+        np.testing.assert_array_equal(a1["tonic"], a2["tonic"])
+        assert a1["option"] == a2["option"]
+        options, betas = [], []
+        for _ in range(200):
+            a = ctrl.act(obs, info)
+            assert env.action_space.contains(a)
+            obs, *_, info = env.step(a)
+            options.append(a["option"])
+            betas.append(ctrl.policy.beta)
+        # call-and-return with deterministic termination: the option can change at step k
+        # only if the option active at step k - 1 had beta > 0.5 there
+        for k in range(1, len(options)):
+            if options[k] != options[k - 1]:
+                assert betas[k - 1] > 0.5
+    finally:
+        env.close()
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_every_method_drives_its_maze_env(method):
+    try:
+        ctrl = load_controller(method)
+    except FileNotFoundError as err:
+        # only components that were not trained to target may be missing
+        assert method in ("af-learning", "mpf-learning", "c1+"), err
+        assert "snake train" in str(err)
+        return
+    env = ctrl.make_env("maze")
+    try:
+        base = env.unwrapped
+        feedback, owner = {"c1": ("af", "none"), "af-local": ("af", "local"),
+                           "mpf-local": ("mpf", "local"), "af-learning": ("af", "regulator"),
+                           "mpf-learning": ("mpf", "regulator"),
+                           "c1+": ("none", "none")}[method]
+        assert (base.config.feedback, base.feedback_owner) == (feedback, owner)
+        obs, info = env.reset(seed=5)
+        ctrl.reset(5)
+        for _ in range(100):
+            a = ctrl.act(obs, info)
+            assert env.action_space.contains(a)
+            obs, _, term, trunc, info = env.step(a)
+            if owner == "none":  # no sensory feedback into the CPG
+                assert not np.any(info["feedback_p_e"]) and not np.any(info["feedback_p_f"])
+            if term or trunc:
+                break
+    finally:
+        env.close()
+
+
+def test_local_reflex_feedback_follows_contacts():
+    """AF-local in a maze: p = local_reflex(N) of the previous step's contacts, and some
+    contact happens within 40 s for seed 0 (the maze lies between start and goal)."""
+    ctrl = load_controller("af-local")
+    env = ctrl.make_env("maze")
+    try:
+        obs, info = env.reset(seed=0)
+        ctrl.reset(0)
+        n_contact = 0
+        for _ in range(2000):
+            contact = info["contact"].copy()
+            obs, _, term, trunc, info = env.step(ctrl.act(obs, info))
+            p_e, p_f = snake.local_reflex(contact)
+            np.testing.assert_allclose(info["feedback_p_e"], p_e, atol=1e-12)
+            np.testing.assert_allclose(info["feedback_p_f"], p_f, atol=1e-12)
+            n_contact += bool(np.any(np.abs(contact) > 0))
+            if term or trunc:
+                break
+        assert n_contact > 0
+    finally:
+        env.close()
+
+
+def test_unknown_method_is_rejected():
+    with pytest.raises(ValueError, match="method must be one of"):
+        load_controller("af-global")
+
+
+def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path):
+    run = tmp_path / "c1"
+    m = run_recipe("c1", run, total_timesteps=1024, n_envs=2, vec_env="dummy",
+                   progress=False, checkpoint_every=1024)
+    assert m.num_timesteps == 1024
+    assert (run / "checkpoints" / "ckpt_000000001024.zip").is_file()
+    state = json.loads((run / "curriculum.json").read_text())
+    assert state["level"] == 0
+    recipe = json.loads((run / "recipe.json").read_text())
+    assert recipe["task"] == "c1" and recipe["n_envs"] == 2
+    m2 = run_recipe("c1", run, total_timesteps=2048, n_envs=2, vec_env="dummy",
+                    progress=False, checkpoint_every=1024)
+    # resumed from 1024 rather than restarted: one more rollout of 512 x 2 steps
+    assert m2.num_timesteps == 2048
+    assert len(list((run / "logs").glob("run_*"))) == 2
+
+
+def test_r2_smoke_training_uses_the_frozen_c1(tmp_path):
+    run = tmp_path / "r2"
+    m = run_recipe("r2", run, total_timesteps=1024, n_envs=2, vec_env="dummy",
+                   progress=False, feedback="mpf")
+    assert m.num_timesteps == 1024
+    # R2 acts on the 19 maze observations with 4 actions and a single option
+    assert m.observation_space.shape == (19,)
+    assert m.action_space.shape == (5,) and m.n_options == 1
+    recipe = json.loads((run / "recipe.json").read_text())
+    assert recipe["feedback"] == "mpf"
+    assert recipe["c1_path"] == str(policy_path("c1"))
+
+
+def test_c1plus_warm_start_acts_like_c1():
+    """C1+ starts from C1: zero weights on the 6 new inputs, C1's weights elsewhere, so the
+    two give the same action means, option logits and betas on any observation."""
+    import torch as th
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from snake.learning.ppoc import PPOC
+    from snake.learning.train_tasks import RECIPES, _WarmStartFromC1, make_maze_agent_env
+
+    venv = DummyVecEnv([make_maze_agent_env])
+    try:
+        plus = _WarmStartFromC1(str(policy_path("c1")), RECIPES["c1+"]["ppoc"])(venv, seed=0)
+    finally:
+        venv.close()
+    c1 = PPOC.load(policy_path("c1"), device="cpu")
+    rng = np.random.default_rng(0)
+    x19 = th.as_tensor(rng.uniform(-2, 2, size=(8, 19)).astype(np.float32))
+    with th.no_grad():
+        h_plus = plus.policy.heads(x19)
+        h_c1 = c1.policy.heads(x19[:, :13])
+    for a, b in zip(h_plus, h_c1, strict=True):
+        th.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)

@@ -1,0 +1,131 @@
+"""Evaluation (snake.learning.evaluate), `snake eval` and the maze demo, on shipped policies."""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import numpy as np
+import pytest
+
+import snake.cli
+from snake.control.controllers import Controller
+from snake.control.maze_demo import run_maze_demo
+from snake.learning.evaluate import (
+    EvalResult,
+    Trial,
+    evaluate,
+    evaluate_controller,
+    format_table,
+)
+from snake.learning.train_tasks import JAM_GRACE_S
+
+
+class _ConstantTonic(Controller):
+    """Scripted controller: constant tonic input and option (a reference, not learned)."""
+
+    def __init__(self, method: str, tonic: float, option: int) -> None:
+        super().__init__(method)
+        self.tonic, self.option = tonic, option
+
+    def reset(self, seed=None) -> None:
+        pass
+
+    def act(self, obs, info=None) -> dict:
+        a = {"tonic": np.full(4, self.tonic, np.float32), "option": self.option}
+        if np.asarray(obs).size == 19:
+            a["termination"] = np.zeros(1, np.float32)
+        return a
+
+
+def test_trial_rules_on_a_scripted_controller():
+    # Constant tonic input, fastest K_f option, obstacle-free level 0 (radius 0.5 m,
+    # goals +-10 deg ahead): no steering, so some goals are missed; every trial must end
+    # in exactly one of the rule outcomes and never with a jam inside the grace time.
+    res = evaluate_controller(_ConstantTonic("c1", 0.0, 2), episodes=4, seed=0, task="free",
+                              max_steps=600)
+    assert res.n == 4
+    for t in res.trials:
+        assert t.outcome in ("success", "jammed", "backward", "diverged", "timeout")
+        if t.outcome == "jammed":  # the env's jam_grace: no jam in the first 3 s
+            assert t.time > JAM_GRACE_S
+        if t.outcome == "timeout":
+            assert t.time == pytest.approx(600 * 0.02)
+    assert res.count("success") + res.count("jammed") + res.count("backward") + res.count(
+        "timeout") + res.count("diverged") == 4
+
+
+def test_summary_and_table():
+    r = EvalResult("af-local", "maze", [Trial(0, "success", 10.0), Trial(1, "jammed", 5.0),
+                                        Trial(2, "success", 20.0), Trial(3, "timeout", 60.0)])
+    assert r.success_rate == 0.5
+    assert r.mean_time_to_goal == 15.0
+    s = r.summary()
+    assert s["jammed"] == 1 and s["timeout"] == 1 and s["episodes"] == 4
+    table = format_table([r])
+    assert "af-local" in table and "50%" in table and "15.0" in table
+
+
+def test_shipped_c1_reaches_obstacle_free_goals():
+    # Level 6 (1.0-1.5 m, +-45 deg, radius 0.15 m), nominal physics, seeds 0-5. Measured
+    # for the shipped C1: 49 of 50 trials (seeds 0-49) in 10.0 s mean, all of seeds 0-5.
+    # >= 5 of 6 leaves room for platform-level physics differences; a 90 % policy passes
+    # with P = 0.89, a broken one (a steering P-controller at K_f = 0.5 reaches 20 %) fails.
+    res = evaluate("c1", episodes=6, seed=0, task="free", env_kwargs={"config": _level6()})
+    assert res.count("success") >= 5, res.summary()
+    # measured times of seeds 0-5: 8.9-11.8 s; a 1.0-1.5 m goal cannot be reached in < 3 s at the
+    # robot's < 0.2 m/s
+    assert 3.0 < res.mean_time_to_goal < 20.0
+
+
+def _level6():
+    import dataclasses
+
+    from snake.envs.goal_tracking import make_config
+    from snake.learning.train_tasks import C1_ENV_OVERRIDES
+
+    cfg = make_config(**C1_ENV_OVERRIDES)
+    return dataclasses.replace(cfg, reward=dataclasses.replace(cfg.reward, level=6))
+
+
+def test_eval_command_prints_table_and_json(tmp_path, capsys):
+    out = tmp_path / "r.json"
+    code = snake.cli.main(["eval", "--method", "af-local", "--episodes", "2", "--seed", "3",
+                           "--max-steps", "150", "--json", str(out)])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "af-local" in text and "success" in text and "jammed" in text
+    data = json.loads(out.read_text())
+    assert data[0]["method"] == "af-local" and data[0]["episodes"] == 2
+    assert [t["seed"] for t in data[0]["trials"]] == [3, 4]
+
+
+def test_eval_command_needs_one_selection():
+    assert snake.cli.main(["eval", "--episodes", "1"]) == 1
+
+
+def test_maze_demo_writes_png_and_gif(tmp_path):
+    res = run_maze_demo(tmp_path, method="af-local", seed=0, max_steps=120, frame_every=40)
+    png = res["png"].read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    width, height = struct.unpack(">II", png[16:24])
+    assert width >= 600 and height >= 500
+    assert res["gif"].read_bytes()[:6] in (b"GIF87a", b"GIF89a")
+    # 120 steps = 2.4 s, inside the env's jam grace and before the 360-step backward rule
+    assert res["outcome"] in ("success", "timeout")
+    assert res["time"] == pytest.approx(120 * 0.02)
+
+
+def test_episode_scores_count_goals_of_whole_episodes():
+    from snake.control.controllers import load_controller
+    from snake.learning.evaluate import episode_scores
+
+    # 30 s obstacle-free episodes at level 0 (1.2-1.5 m goals): measured 4 goals and no
+    # failure in each of seeds 0 and 1 (about 7 s per goal); >= 2 per episode leaves
+    # room for platform-level physics differences but not for a broken policy.
+    res = episode_scores(load_controller("c1"), episodes=2, seed=0, task="free")
+    assert res["episodes"] == 2 and len(res["returns"]) == 2
+    assert min(res["goals_reached"]) >= 2
+    # measured 1000.5 +- 4.7: the attraction reward w_att v.(p_g - p) summed while
+    # approaching 4 goals, plus 4 goal rewards of 2 each (level 0)
+    assert res["mean_return"] > 300

@@ -1,0 +1,206 @@
+"""``snake experiment ...`` in --quick mode: files, CSV columns, real numbers, determinism."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from snake.cli import main
+from snake.control.registry import available_policies
+from snake.experiments import af_vs_mpf, bias, contact_traces, escape, training, waypoints
+from snake.experiments.runner import NOT_TRAINED
+
+#: Policy each method needs (C1 is needed by all but C1+).
+_NEEDS = {"c1": "c1", "af-local": "c1", "mpf-local": "c1", "af-learning": "r2_af",
+          "mpf-learning": "r2_mpf", "c1+": "c1+"}
+
+
+def _trained(method: str) -> bool:
+    have = set(available_policies())
+    return _NEEDS[method] in have and "c1" in have
+
+
+def _read(path):
+    with open(path, newline="") as f:
+        reader = csv.DictReader(f)
+        return reader.fieldnames, list(reader)
+
+
+def _run(*argv) -> None:
+    assert main(["experiment", *argv]) == 0
+
+
+@pytest.fixture(scope="module")
+def escape_out(tmp_path_factory):
+    out = tmp_path_factory.mktemp("escape")
+    _run("escape", "--quick", "--seed", "3", "--out", str(out))
+    return out
+
+
+def test_escape_outputs(escape_out):
+    assert (escape_out / "escape_times.png").stat().st_size > 5000
+    cols, rows = _read(escape_out / "escape_trials.csv")
+    assert tuple(cols) == escape.TRIAL_COLUMNS
+    assert {r["method"] for r in rows} == set(escape.DEFAULT_METHODS)
+    for r in rows:
+        if not _trained(r["method"]):
+            assert r["status"] == NOT_TRAINED and r["success"] == ""
+            continue
+        assert r["status"] == "ok" and r["seed"] == "3"
+        # quick: 150 control steps of 20 ms unless the goal was reached first
+        finished = r["success"] == "1"
+        assert float(r["sim_time_s"]) == pytest.approx(float(r["finish_time_s"]) if finished
+                                                       else 3.0, abs=1e-6)
+        # the robot starts in the pocket, 0.2-0.6 m from the goal, touching cans
+        assert 0.05 < float(r["min_distance_m"]) < 0.8
+        assert float(r["contact_fraction"]) > 0.5
+    cols, summary = _read(escape_out / "escape_summary.csv")
+    assert tuple(cols) == escape.SUMMARY_COLUMNS
+    assert len(summary) == 2 * len(escape.DEFAULT_METHODS)
+
+
+def test_escape_c_reaches_the_cpg(escape_out):
+    """c = 0.2 and 0.5 give different runs on the same pocket (the c hook is live)."""
+    _, rows = _read(escape_out / "escape_trials.csv")
+    by = {(r["method"], r["c"]): r for r in rows if r["status"] == "ok"}
+    assert by, "no trained method ran"
+    for (method, c), r in by.items():
+        if c == "0.2":
+            other = by[(method, "0.5")]
+            assert (r["min_distance_m"], r["final_distance_m"]) != (
+                other["min_distance_m"], other["final_distance_m"])
+
+
+def test_escape_deterministic(escape_out, tmp_path):
+    methods = [m for m in ("af-local", "mpf-local") if _trained(m)] or ["c1"]
+    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+    for out, seed in ((a, 3), (b, 3), (c, 4)):
+        escape.run_escape(out, seed=seed, quick=True, methods=tuple(methods), c_values=(0.5,),
+                          max_steps=60)
+    text_a = (a / "escape_trials.csv").read_text()
+    assert text_a == (b / "escape_trials.csv").read_text()
+    assert text_a != (c / "escape_trials.csv").read_text()
+
+
+def test_contact_traces(tmp_path):
+    _run("contact-traces", "--quick", "--methods", "c1", "af-local", "mpf-local", "c1+",
+         "--out", str(tmp_path))
+    cols, summary = _read(tmp_path / "traces_summary.csv")
+    assert tuple(cols) == contact_traces.SUMMARY_COLUMNS
+    by = {r["method"]: r for r in summary}
+    for method in ("c1", "af-local", "mpf-local", "c1+"):
+        if not _trained(method):
+            assert by[method]["status"] == NOT_TRAINED
+            assert not (tmp_path / f"traces_{method.replace('+', 'plus')}.csv").exists()
+            continue
+        stem = method.replace("+", "plus")
+        assert (tmp_path / f"traces_{stem}.png").is_file()
+        tcols, trace = _read(tmp_path / f"traces_{stem}.csv")
+        assert tuple(tcols) == contact_traces.trace_columns()
+        assert len(trace) == 150
+        z = np.array([[float(row[f"z{i}"]) for i in range(1, 5)] for row in trace])
+        assert np.abs(z).max() == pytest.approx(float(by[method]["max_abs_z"]), rel=1e-5)
+        assert np.abs(z).max() > 0.1  # the CPG oscillates
+    if _trained("c1"):
+        # C1 has no sensory feedback; the local reflex reacts to the pocket's contacts
+        assert float(by["c1"]["mean_abs_p"]) == 0.0
+        assert float(by["af-local"]["mean_abs_p"]) > 0.05
+        assert float(by["mpf-local"]["mean_abs_p"]) > 0.05
+
+
+def test_dense_obstacles_keep_targets_and_start_free():
+    from snake.sim.world import waypoints as figure
+
+    rng = np.random.default_rng(0)
+    pts = figure("square", size=1.0, heading=0.3)
+    heading = float(np.arctan2(*(pts[1] - pts[0])[::-1]))
+    cans = waypoints.dense_obstacles(rng, pts, heading)
+    assert len(cans) > 30
+    d = np.linalg.norm(cans[:, None] - pts[None], axis=2)
+    assert d.min() > 0.22
+    # nothing on the 0.6 m behind the start point (where the robot's body lies)
+    back = pts[0] - np.linspace(0, 0.6, 25)[:, None] * np.array([np.cos(heading),
+                                                                  np.sin(heading)])
+    assert np.linalg.norm(cans[:, None] - back[None], axis=2).min() > 0.12
+
+
+def test_waypoints(tmp_path):
+    _run("waypoints", "--quick", "--seed", "1", "--out", str(tmp_path))
+    assert (tmp_path / "waypoints_paths.png").is_file()
+    cols, rows = _read(tmp_path / "waypoints.csv")
+    assert tuple(cols) == waypoints.COLUMNS
+    assert {(r["task"], r["method"]) for r in rows} == {
+        (t, m) for t in waypoints.TASKS for m in waypoints.DEFAULT_METHODS}
+    for r in rows:
+        if not _trained(r["method"]):
+            assert r["status"] == NOT_TRAINED
+            continue
+        # the env's figures return to the start corner: square 4 targets, triangle 3
+        assert r["targets"] == {"square": "4", "triangle": "3"}[r["task"]]
+        assert int(r["n_obstacles"]) > 20
+        assert float(r["time_s"]) == pytest.approx(3.0)
+        assert 0.0 < float(r["path_length_m"]) < 1.0  # < 0.33 m/s for 3 s
+
+
+def test_training_quick(tmp_path):
+    _run("training", "--quick", "--out", str(tmp_path))
+    assert (tmp_path / "training_scores.png").is_file()
+    cols, curves = _read(tmp_path / "training_curves.csv")
+    assert tuple(cols) == training.CURVE_COLUMNS
+    runs = {(r["method"], r["run"]) for r in curves}
+    for method, stem in training.RUN_STEMS.items():
+        assert {(method, f"{stem}_seed0"), (method, f"{stem}_seed1")} <= runs
+        # the training driver logged both 64-step rollouts (64-step episodes)
+        steps = sorted(int(r["steps"]) for r in curves if r["run"] == f"{stem}_seed0")
+        assert steps == [64, 128]
+    assert all(np.isfinite(float(r["score"])) for r in curves)
+    cols, summary = _read(tmp_path / "training_summary.csv")
+    assert tuple(cols) == training.SUMMARY_COLUMNS
+    by = {r["method"]: r for r in summary}
+    for method in training.LOCAL:
+        assert by[method]["kind"] == "evaluation"
+        assert by[method]["status"] == ("ok" if _trained(method) else NOT_TRAINED)
+    assert by["af-learning"]["n_runs"] == "2"
+
+
+def test_training_reads_runs_and_reports_missing(tmp_path):
+    runs = training.find_runs(tmp_path / "nothing_here")
+    assert runs == {m: [] for m in training.LEARNED}
+    with pytest.raises(ValueError, match="METHOD=DIR"):
+        training.find_runs(tmp_path, ["r2=foo"])
+
+
+def test_af_vs_mpf(tmp_path):
+    _run("af-vs-mpf", "--quick", "--out", str(tmp_path / "a"))
+    af_vs_mpf.run_af_vs_mpf(tmp_path / "b", quick=True)
+    for side in af_vs_mpf.SIDES:
+        assert (tmp_path / "a" / f"remark1_{side}.png").is_file()
+    for name in ("remark1_pulses.csv", "remark1_summary.csv"):
+        assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text()
+    cols, summary = _read(tmp_path / "a" / "remark1_summary.csv")
+    assert tuple(cols) == af_vs_mpf.SUMMARY_COLUMNS
+    by = {(r["side"], r["form"]): r for r in summary}
+    for side in ("e", "f"):
+        # Remark 1: MPF overshoots more and recovers later than AF
+        assert float(by[(side, "mpf")]["mean_overshoot"]) > float(
+            by[(side, "af")]["mean_overshoot"]) + 0.5
+        assert float(by[(side, "mpf")]["mean_recovery_delay_s"]) > float(
+            by[(side, "af")]["mean_recovery_delay_s"])
+        assert int(by[(side, "af")]["n_pulses"]) == 2
+
+
+def test_bias(tmp_path):
+    _run("bias", "--quick", "--out", str(tmp_path / "a"))
+    bias.run_bias(tmp_path / "b", quick=True)
+    assert (tmp_path / "a" / "proposition1.png").is_file()
+    for name in ("proposition1_runs.csv", "proposition1_summary.csv"):
+        assert (tmp_path / "a" / name).read_text() == (tmp_path / "b" / name).read_text()
+    cols, runs = _read(tmp_path / "a" / "proposition1_runs.csv")
+    assert tuple(cols) == bias.RUN_COLUMNS and len(runs) == 9
+    cols, (summary,) = _read(tmp_path / "a" / "proposition1_summary.csv")
+    assert tuple(cols) == bias.SUMMARY_COLUMNS
+    # the relation is linear, and p moves the bias more than u (the paper's point)
+    assert float(summary["r_squared"]) > 0.99
+    assert float(summary["fit_p"]) > 3 * float(summary["fit_u"]) > 0
