@@ -21,8 +21,9 @@ FOC constraint used by C1 (see docs/controllers.md): the env maps
 ``alpha = alpha_scale * a`` with ``a in [-1, 1]`` to ``u_e = u_max sigmoid(alpha)``,
 ``u_f = u_max - u_e``; ``alpha_scale = C1_ALPHA_SCALE = 0.5`` bounds the per-link bias
 ``|u_e - u_f| <= u_max tanh(alpha_scale / 2) = 0.49`` (u_max = 2), inside the range
-where the CPG keeps oscillating (measured: alpha_scale 2 stops links 2-4, the env
-default 4 stops them too).
+where the CPG keeps oscillating (measured with a = +-1 on all links, K_f = 0.5, 8 s:
+alpha_scale 0.5 keeps all links oscillating and moves 0.68 m, alpha_scale 2 stops links
+2-4 and moves 0.01 m; the env default is 4).
 """
 
 from __future__ import annotations
