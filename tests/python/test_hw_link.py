@@ -10,7 +10,6 @@ every loop is bounded in count and time.
 
 from __future__ import annotations
 
-import os
 import socket
 import time
 import uuid
@@ -22,17 +21,6 @@ import pytest
 from snake.hw import fwsim
 from snake.hw import protocol as p
 from snake.hw.link import CanTransport, RobotLink, UdpTransport, open_link
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-@pytest.fixture(scope="module")
-def fw_build(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    for d in (os.environ.get("SNAKE_FW_BUILD_DIR"), ROOT / "build" / "ctest" / "firmware",
-              ROOT / "build" / "hw-ctest" / "firmware"):
-        if d and (Path(d) / "snk_fw_sim").is_file() and (Path(d) / "libsnake_fwsim.so").is_file():
-            return Path(d)
-    return fwsim.build_firmware(tmp_path_factory.mktemp("fw"), source_dir=ROOT / "firmware")
 
 
 def expected_counts(applied: np.ndarray) -> np.ndarray:

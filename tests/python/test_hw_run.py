@@ -7,7 +7,6 @@ Loops are bounded by ``--duration``; the only network traffic is loopback UDP to
 from __future__ import annotations
 
 import json
-import os
 import uuid
 from pathlib import Path
 
@@ -16,17 +15,6 @@ import pytest
 
 from snake import cli
 from snake.hw import fwsim
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-@pytest.fixture(scope="module")
-def fw_build(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    for d in (os.environ.get("SNAKE_FW_BUILD_DIR"), ROOT / "build" / "ctest" / "firmware",
-              ROOT / "build" / "hw-ctest" / "firmware"):
-        if d and (Path(d) / "snk_fw_sim").is_file() and (Path(d) / "libsnake_fwsim.so").is_file():
-            return Path(d)
-    return fwsim.build_firmware(tmp_path_factory.mktemp("fw"), source_dir=ROOT / "firmware")
 
 
 def run_cli(tmp_path: Path, *args: str) -> dict:
