@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import snake
 from snake import cli
 from snake.hw import fwsim
 
@@ -169,6 +170,60 @@ def test_run_with_a_trained_snake_control_policy(tmp_path: Path):
     assert st["steps"] == 30 and st["obs_steps"] == {"sim": 30}
     assert st["duty_rms"] > 100  # the learned tonic inputs drove the CPG and the valves
     assert st["shutdown"]["safe"] and st["sim"]["last_command"] == [0, 0, 0, 0]
+
+
+@pytest.mark.parametrize("method", ["af-learning", "mpf-learning"])
+def test_run_with_a_learned_regulator(tmp_path: Path, method: str):
+    control = pytest.importorskip("snake.control.controllers")
+    try:
+        control.load_controller(method)
+    except FileNotFoundError as err:
+        pytest.skip(f"shipped policy missing: {err}")
+    # The sim behind `snake run` has no cans, so this checks the wiring end to end: the
+    # frozen C1 drives the valves from the sim's ground-truth observation, and R2's p stays
+    # off because only sensor noise reaches the trigger (the trigger itself is tested below).
+    st = run_cli(tmp_path, "--robot", "sim", "--duration", "2", "--method", method)
+    assert st["steps"] == 60 and st["obs_steps"] == {"sim": 60}
+    assert st["duty_rms"] > 100
+    assert st["max_force_n"] < 0.05  # chip noise through the default model: ~0.004 N
+    assert st["regulator_steps"] == 0
+    assert st["sim"]["displacement_m"] > 0.05  # C1 crawls (0.19 m in 3 s measured)
+    assert st["shutdown"]["safe"] and st["sim"]["last_command"] == [0, 0, 0, 0]
+
+
+def test_regulator_feedback_follows_the_trigger():
+    from snake.hw.host import LearnedRegulatorPolicy, Observation
+
+    class FakeRegulator:  # stands in for the policy files: fixed R2 action and C1 output
+        def __init__(self):
+            self.seen = []
+
+        def reset(self, seed=None):
+            pass
+
+        def act(self, obs):
+            self.seen.append(np.asarray(obs))
+            return np.array([1.0, -1.0, 0.0, 0.5])
+
+        def tonic(self, c1_obs):
+            return np.full(4, 0.2), 3, 0.25
+
+    ctrl = FakeRegulator()
+    policy = LearnedRegulatorPolicy(ctrl, (0.25, 0.35, 0.5, 0.6, 0.75), 0.05, 6.0)
+    obs = Observation(np.arange(8.0), np.array([0.3, 0, 0, 0, 0]), "sim")
+    alpha, kf = policy(obs)
+    np.testing.assert_array_equal(alpha, 0.2)
+    assert kf == 0.6  # option 3 of the training options
+    assert ctrl.seen[0].shape == (19,)  # the maze's R2 observation
+    np.testing.assert_array_equal(ctrl.seen[0][8:13], [0, 0, 0, 0, 0.5])  # first step: defaults
+    policy(obs)
+    np.testing.assert_array_equal(ctrl.seen[1][8:14], [0.2, 0.2, 0.2, 0.2, 0.6, 0.25])
+    quiet = policy.feedback(np.zeros(12))
+    assert not np.any(quiet[0]) and not np.any(quiet[1])
+    p_e, p_f = policy.feedback(np.r_[0.3, np.zeros(11)])  # ||sigma|| = 0.3 > eps
+    expected_e, expected_f = snake.decode_regulator_action(6.0 * np.array([1.0, -1.0, 0.0, 0.5]))
+    np.testing.assert_allclose(p_e, expected_e)
+    np.testing.assert_allclose(p_f, expected_f)
 
 
 def test_bad_robot_url_and_camera_options_fail_cleanly(caplog):

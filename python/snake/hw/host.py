@@ -205,10 +205,13 @@ class LearnedTonicPolicy:
     ----------
     controller : snake.control.TonicController
         From ``snake.control.load_controller(method)``.
+    kf_options : sequence of float
+        The K_f value of each option, as in the policy's training env.
     """
 
-    def __init__(self, controller) -> None:
+    def __init__(self, controller, kf_options: Sequence[float] = KF_OPTIONS) -> None:
         self.controller = controller
+        self.kf_options = tuple(kf_options)
         self.obs_dim = int(controller.policy.obs_dim)
         self.prev_alpha = np.zeros(p.NUM_LINKS)
         self.prev_kf = 1.0
@@ -228,17 +231,80 @@ class LearnedTonicPolicy:
             x = np.r_[x, self.prev_term, obs.contact]
         action = self.controller.act(x)
         alpha = np.clip(np.asarray(action["tonic"], float), -1.0, 1.0)
-        kf = KF_OPTIONS[int(action["option"])]
+        kf = self.kf_options[int(action["option"])]
         self.prev_alpha, self.prev_kf = alpha, kf
         self.prev_term = float(np.asarray(action.get("termination", [0.0])).ravel()[0])
         return alpha, kf
+
+
+class LearnedRegulatorPolicy:
+    """AF-/MPF-learning on the host: frozen C1 on the tonic inputs, R2 on ``p`` while contact fires.
+
+    Mirrors ``snake/ContactMaze-v0`` with ``feedback_owner="regulator"``: C1 sees its 13
+    values ``[c1 (8), previous tonic action (4), previous K_f]``, R2 the maze's 19
+    ``[..., C1's termination probability, contact N (5)]``; R2's action is used only while
+    :func:`snake.contact_triggered` fires on the 12 normalized readings, as
+    ``decode_regulator_action(regulator_scale * action)``.
+
+    Parameters
+    ----------
+    controller : snake.control.controllers.LearnedRegulatorController
+        From ``snake.control.load_controller("af-learning" | "mpf-learning")``.
+    kf_options : sequence of float
+        K_f of C1's options, as in its training env.
+    contact_eps : float
+        Event-trigger threshold on the norm of the normalized readings.
+    regulator_scale : float
+        R2 action scale before the decoder.
+    """
+
+    def __init__(self, controller, kf_options: Sequence[float], contact_eps: float,
+                 regulator_scale: float) -> None:
+        self.controller = controller
+        self.kf_options = tuple(kf_options)
+        self.contact_eps = float(contact_eps)
+        self.regulator_scale = float(regulator_scale)
+        self.prev_alpha = np.zeros(p.NUM_LINKS)
+        self.prev_kf = self.kf_options[len(self.kf_options) // 2]
+        self.prev_term = 0.0
+        self.r2_action: np.ndarray | None = None
+        self._active = False
+
+    def __call__(self, obs: Observation) -> tuple[np.ndarray, float]:
+        """``(alpha (4,) in [-1, 1], K_f)`` from C1; R2's action is kept for :meth:`feedback`."""
+        if obs.c1 is None:
+            self._active = False
+            self.r2_action = None
+            return np.zeros(p.NUM_LINKS), 1.0
+        if not self._active:
+            self.controller.reset()
+            self._active = True
+        c1_obs = np.r_[obs.c1, self.prev_alpha, self.prev_kf]
+        # R2 sees the previous step's action and C1's termination, as in the env
+        self.r2_action = np.asarray(
+            self.controller.act(np.r_[c1_obs, self.prev_term, obs.contact]), float
+        )
+        action, option, beta = self.controller.tonic(c1_obs)
+        alpha = np.clip(np.asarray(action, float), -1.0, 1.0)
+        kf = self.kf_options[int(option)]
+        self.prev_alpha, self.prev_kf, self.prev_term = alpha, kf, float(beta)
+        return alpha, kf
+
+    def feedback(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(p_e, p_f)`` (4,) each: R2's decoded action while contact fires, else zero."""
+        if self.r2_action is None or not snake.contact_triggered(sigma, self.contact_eps):
+            return np.zeros(p.NUM_LINKS), np.zeros(p.NUM_LINKS)
+        a = self.regulator_scale * np.clip(self.r2_action, -1.0, 1.0)
+        p_e, p_f = snake.decode_regulator_action(a)
+        return np.asarray(p_e, float), np.asarray(p_f, float)
 
 
 METHODS = ("heading", "open_loop")
 #: snake.control methods usable here (the agent owns the tonic inputs); feedback form and
 #: reflex of each (``snake.control.controllers`` table).
 LEARNED_METHODS = {"c1": ("af", "none"), "af-local": ("af", "local"),
-                   "mpf-local": ("mpf", "local"), "c1+": ("none", "none")}
+                   "mpf-local": ("mpf", "local"), "c1+": ("none", "none"),
+                   "af-learning": ("af", "regulator"), "mpf-learning": ("mpf", "regulator")}
 
 
 def make_policy(method: str, kf: float = 1.0) -> Callable[[Observation], tuple[np.ndarray, float]]:
@@ -246,8 +312,10 @@ def make_policy(method: str, kf: float = 1.0) -> Callable[[Observation], tuple[n
 
     ``heading`` (:class:`HeadingController`) and ``open_loop`` (:class:`OpenLoopGait`) are
     built in; the keys of :data:`LEARNED_METHODS` load the shipped policies through
-    ``snake.control.load_controller`` (:class:`LearnedTonicPolicy`). The learned-regulator
-    methods (``af-learning``, ``mpf-learning``: R2 sets ``p``) are not supported here yet.
+    ``snake.control.load_controller``: :class:`LearnedTonicPolicy`, or for the
+    learned-regulator methods (``af-learning``, ``mpf-learning``: R2 sets ``p``)
+    :class:`LearnedRegulatorPolicy`. Learned policies use the K_f options of their
+    training (``snake.learning.train_tasks.C1_OPTIONS``).
     """
     if method == "heading":
         return HeadingController(kf=kf)
@@ -258,9 +326,16 @@ def make_policy(method: str, kf: float = 1.0) -> Callable[[Observation], tuple[n
                          f"{', '.join((*METHODS, *LEARNED_METHODS))}")
     try:
         from snake.control import load_controller
+        from snake.envs.base import EnvConfig
+        from snake.learning.train_tasks import C1_OPTIONS
     except ImportError as err:
         raise ValueError(f"method {method!r} needs snake.control: {err}") from err
-    return LearnedTonicPolicy(load_controller(method))
+    controller = load_controller(method)
+    if LEARNED_METHODS[method][1] == "regulator":
+        env = EnvConfig()
+        return LearnedRegulatorPolicy(controller, C1_OPTIONS, env.contact_eps,
+                                      env.regulator_scale)
+    return LearnedTonicPolicy(controller, C1_OPTIONS)
 
 
 # ---------------------------------------------------------------------------- CPG
@@ -272,8 +347,8 @@ class CpgConfig:
     ----------
     feedback : {"af", "mpf", "none"}
         Feedback form of the Matsuoka network.
-    reflex : {"local", "none"}
-        Source of ``p_e, p_f``: ``snake.local_reflex(N)`` or zero.
+    reflex : {"local", "none", "regulator"}
+        Source of ``p_e, p_f``: ``snake.local_reflex(N)``, zero, or given per step (R2).
     c : float
         Free-response tonic input.
     u_max : float
@@ -297,8 +372,8 @@ class CpgConfig:
     def __post_init__(self) -> None:
         if self.feedback not in ("af", "mpf", "none"):
             raise ValueError(f"feedback must be af, mpf or none, got {self.feedback!r}")
-        if self.reflex not in ("local", "none"):
-            raise ValueError(f"reflex must be local or none, got {self.reflex!r}")
+        if self.reflex not in ("local", "none", "regulator"):
+            raise ValueError(f"reflex must be local, none or regulator, got {self.reflex!r}")
         if self.coupling not in ("head_leading", "core"):
             raise ValueError(f"coupling must be head_leading or core, got {self.coupling!r}")
 
@@ -317,14 +392,22 @@ class CpgDriver:
                                          feedback=cfg.feedback, coupling=coupling)
         self.z = np.zeros(snake.NUM_LINKS)
 
-    def step(self, dt: float, alpha: np.ndarray, kf: float, contact: np.ndarray) -> np.ndarray:
-        """One CPG step of ``dt`` [s]; returns the duty (4,) int per-mille."""
+    def step(self, dt: float, alpha: np.ndarray, kf: float, contact: np.ndarray,
+             feedback: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+        """One CPG step of ``dt`` [s]; returns the duty (4,) int per-mille.
+
+        ``feedback``: ``(p_e, p_f)`` of this step, required with ``reflex="regulator"``.
+        """
         cfg = self.config
         a = cfg.alpha_scale * np.clip(np.asarray(alpha, float), -1.0, 1.0)
         u_e = cfg.u_max / (1.0 + np.exp(-a))
         u_f = cfg.u_max - u_e
         if cfg.reflex == "local":
             p_e, p_f = (np.asarray(v, float) for v in snake.local_reflex(contact))
+        elif cfg.reflex == "regulator":
+            if feedback is None:
+                raise ValueError("reflex='regulator' needs the step's (p_e, p_f)")
+            p_e, p_f = feedback
         else:
             p_e = p_f = np.zeros(snake.NUM_LINKS)
         self.z = np.asarray(self.cpg.step(dt, u_e, u_f, p_e, p_f, float(kf)), float)
@@ -519,6 +602,7 @@ class RunStats:
     obs_steps: dict = field(default_factory=dict)
     mean_alpha: float = 0.0
     contact_steps: int = 0
+    regulator_steps: int = 0  # steps on which R2's feedback was applied (learned regulators)
     max_force_n: float = 0.0
     duty_rms: float = 0.0
     shutdown: dict = field(default_factory=dict)
@@ -611,11 +695,15 @@ class HostLoop:
             for k in range(n_steps):
                 now = time.monotonic()
                 forces = self.tactile.forces(robot.state, now)
-                _, _, contact = self.tactile.contact(forces)
+                left, right, contact = self.tactile.contact(forces)
                 obs = self._observation(contact)
                 sources[obs.source] = sources.get(obs.source, 0) + 1
                 alpha, kf = self.policy(obs)
-                duty = self.cpg.step(period, alpha, kf, contact)
+                feedback = None
+                if self.cpg.config.reflex == "regulator":
+                    feedback = self.policy.feedback(np.r_[left, right])
+                    stats.regulator_steps += int(np.any(feedback[0] + feedback[1] > 0))
+                duty = self.cpg.step(period, alpha, kf, contact, feedback)
                 seq = robot.send(duty)
                 robot.wait_reply(seq, 0.9 * period)
                 alphas.append(float(np.mean(alpha)))

@@ -69,8 +69,14 @@ def run(args: argparse.Namespace) -> int:
         models = [TactileModel.load(path) for path in args.tactile_model]
     policy = host.make_policy(args.method, kf=args.kf)
     form, reflex = host.LEARNED_METHODS.get(args.method, ("af", "local"))
-    cpg = host.CpgDriver(host.CpgConfig(feedback=args.feedback or form,
-                                        reflex=args.reflex or reflex))
+    cpg_config = host.CpgConfig(feedback=args.feedback or form, reflex=args.reflex or reflex)
+    if args.method in host.LEARNED_METHODS:
+        from snake.learning.train_tasks import C1_ALPHA_SCALE
+
+        cpg_config.alpha_scale = C1_ALPHA_SCALE  # the tonic map the policies were trained with
+    if cpg_config.reflex == "regulator" and not hasattr(policy, "feedback"):
+        raise ValueError(f"--method {args.method} does not set the feedback p (no regulator)")
+    cpg = host.CpgDriver(cpg_config)
     camera = None
     if args.camera is not None:
         if not (args.calib and args.floor_pose):
