@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from snake.learning.evaluate import step_outcome
+
 log = logging.getLogger(__name__)
 
 __all__ = ["run_maze_demo", "write_trajectory_figure"]
@@ -122,12 +124,7 @@ def run_maze_demo(out: str | Path, method: str = "af-local", seed: int = 0,
             signal.append(float(info["feedback_p_e"][0] - info["feedback_p_f"][0]))
             if gif and k % frame_every == 0:
                 frames.append(env.render())
-            if info["success"]:
-                outcome = "success"
-            elif info["failure"] is not None:
-                outcome = str(info["failure"])
-            elif terminated:
-                outcome = "diverged"
+            outcome = step_outcome(info, terminated)
             if outcome != "timeout" or truncated:
                 break
         if gif:

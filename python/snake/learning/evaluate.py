@@ -35,7 +35,20 @@ __all__ = [
     "evaluate",
     "evaluate_controller",
     "format_table",
+    "step_outcome",
 ]
+
+
+def step_outcome(info: dict, terminated: bool) -> str:
+    """Outcome after one env step: ``"success"``, the failure name, ``"diverged"`` or ``"timeout"``.
+
+    ``"timeout"`` means the goal is still open (keep stepping unless truncated).
+    """
+    if info["success"]:
+        return "success"
+    if info["failure"] is not None:
+        return str(info["failure"])
+    return "diverged" if terminated else "timeout"
 
 
 @dataclass
@@ -117,12 +130,7 @@ def evaluate_controller(controller, episodes: int = 50, seed: int = 0, task: str
             outcome = "timeout"
             for _ in range(limit):
                 obs, _, terminated, truncated, info = env.step(controller.act(obs, info))
-                if info["success"]:
-                    outcome = "success"
-                elif info["failure"] is not None:
-                    outcome = str(info["failure"])
-                elif terminated:
-                    outcome = "diverged"
+                outcome = step_outcome(info, terminated)
                 if outcome != "timeout" or truncated:
                     break
             result.trials.append(Trial(s, outcome, float(info["time"])))
