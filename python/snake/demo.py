@@ -239,11 +239,17 @@ def format_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
+#: Maze of the default ``snake demo``: one the shipped AF-local controller gets through
+#: (seeds 3, 9, 10 of 0-11 succeed, the others jam; rates: ``snake eval``).
+MAZE_DEMO_SEED = 3
+
+
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the demo from parsed command-line arguments and print the summary."""
     if not args.cpg:
         return run_maze_from_args(args)
-    summary = run_demo(args.out, duration=args.duration, dt=args.dt, c=args.c, seed=args.seed)
+    seed = 0 if args.seed is None else args.seed
+    summary = run_demo(args.out, duration=args.duration, dt=args.dt, c=args.c, seed=seed)
     print(format_summary(summary))
     return 0
 
@@ -252,7 +258,8 @@ def run_maze_from_args(args: argparse.Namespace) -> int:
     """The default ``snake demo``: one maze trial of a shipped controller."""
     from snake.control.maze_demo import run_maze_demo
 
-    res = run_maze_demo(args.out, method=args.method, seed=args.seed, gif=not args.no_gif)
+    seed = MAZE_DEMO_SEED if args.seed is None else args.seed
+    res = run_maze_demo(args.out, method=args.method, seed=seed, gif=not args.no_gif)
     verdict = "reached the goal" if res["success"] else f"did not reach the goal ({res['outcome']})"
     print(f"{res['method']} in the maze (seed {res['seed']}): {verdict} at t = {res['time']:.1f} s;"
           f" contact feedback on L1 during {res['contact_steps']} steps")
@@ -281,6 +288,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--duration", type=float, default=60.0, help="--cpg: simulated time [s]")
     parser.add_argument("--dt", type=float, default=0.01, help="--cpg: integration step [s]")
     parser.add_argument("--c", type=float, default=0.5, help="--cpg: free-response tonic input c")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="seed of the contact sequence (--cpg) or of the maze")
+    parser.add_argument("--seed", type=int, default=None,
+                        help=f"seed of the maze (default {MAZE_DEMO_SEED}, a maze the shipped "
+                        "AF-local completes; `snake eval` gives success rates over many "
+                        "seeds) or of the --cpg contact sequence (default 0)")
     parser.set_defaults(func=run_from_args)

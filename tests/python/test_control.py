@@ -183,6 +183,25 @@ def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path):
     assert len(list((run / "logs").glob("run_*"))) == 2
 
 
+def test_ship_cli_copies_the_checkpoint_with_provenance(tmp_path):
+    from snake.learning import ship
+
+    run = tmp_path / "c1"
+    run_recipe("c1", run, total_timesteps=1024, n_envs=2, vec_env="dummy", progress=False,
+               checkpoint_every=1024)
+    dest = tmp_path / "policies"
+    dest.mkdir()
+    command = f"snake train c1 --run-dir {run} --steps 1024"
+    assert ship.main(["c1", "--run-dir", str(run), "--checkpoint", "ckpt_000000001024.zip",
+                      "--command", command, "--dest", str(dest), "--notes", "smoke"]) == 0
+    src = run / "checkpoints" / "ckpt_000000001024.zip"
+    assert (dest / "c1.zip").read_bytes() == src.read_bytes()  # byte for byte
+    meta = json.loads((dest / "c1.json").read_text())
+    assert meta["command"] == command and meta["num_timesteps"] == 1024
+    assert meta["recipe"]["task"] == "c1" and meta["notes"] == "smoke"
+    assert (dest / "c1_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
 def test_r2_smoke_training_uses_the_frozen_c1(tmp_path):
     run = tmp_path / "r2"
     m = run_recipe("r2", run, total_timesteps=1024, n_envs=2, vec_env="dummy",

@@ -10,7 +10,7 @@ gymnasium = pytest.importorskip("gymnasium")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-import snake.envs  # noqa: E402,F401  (registers the ids)
+import snake.envs  # noqa: E402  (registers the ids; snake.* is used)
 from snake.envs.reward import RewardConfig, goal_reward, total_reward  # noqa: E402
 from snake.sim import DomainRandomization, maze_layout, waypoints  # noqa: E402
 from snake.sim.world import OBSTACLE_DIAMETER, MazeSpec  # noqa: E402
@@ -73,16 +73,22 @@ def test_several_envs_coexist():
 
 
 def test_maze_observation_sees_contacts():
-    env = gymnasium.make("snake/ContactMaze-v0", feedback_owner="local")
+    env = gymnasium.make(
+        "snake/ContactMaze-v0", feedback_owner="local", randomization=None, options=(0.35,)
+    )
     env.reset(seed=0)
-    act = {"tonic": np.zeros(4, np.float32), "option": 2, "termination": np.zeros(1, np.float32)}
+    base = env.unwrapped
     seen = 0.0
     for _ in range(600):
+        # steer at the goal (the maze lies across the way), constant K_f
+        a = float(np.clip(-2.0 * base.theta_g, -1.0, 1.0))
+        act = {"tonic": np.full(4, a, np.float32), "option": 0,
+               "termination": np.zeros(1, np.float32)}
         obs, *_ = env.step(act)
         seen = max(seen, float(np.abs(obs[14:19]).max()))
     env.close()
     assert obs.shape == (19,)
-    assert seen > 0.1  # 12 s straight into a 6 x 5 maze: the sensors must fire
+    assert seen > 0.1  # 12 s towards a goal behind the maze: the sensors must fire
 
 
 def test_jam_failure_resamples_goal():
@@ -124,10 +130,14 @@ def test_maze_geometry():
     assert 28 <= len(c) <= 30
     xs = np.unique(np.round(c[:, 0], 1))
     assert len(xs) >= 5
+    # 5 columns along the axis, centred: the first is >= 0.2 m ahead of the start
+    # (U(120,180) mm gaps + 100 mm cans: span 0.88-1.12 m, first column 0.19-0.31 m)
+    assert (spec.cols, spec.rows) == (5, 6)
+    assert c[:, 0].min() > 0.19 - 0.01 - OBSTACLE_DIAMETER / 2
     # neighbour clearances: U(120, 180) mm plus noise of at most 2 x 10 mm
     grid = maze_layout(
         np.random.default_rng(0), start, goal, MazeSpec(goal_clearance=-1.0)
-    ).reshape(6, 5, 2)
+    ).reshape(spec.cols, spec.rows, 2)
     gaps_x = np.linalg.norm(np.diff(grid, axis=0), axis=2) - OBSTACLE_DIAMETER
     gaps_y = np.linalg.norm(np.diff(grid, axis=1), axis=2) - OBSTACLE_DIAMETER
     for g in (gaps_x, gaps_y):
@@ -181,3 +191,32 @@ def test_rgb_render_and_gif(tmp_path):
     n_frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(mp4))
     assert n_frames == len(frames)
     assert seconds == pytest.approx(len(frames) / 10.0, abs=0.11)  # container rounding
+
+
+def test_feedback_gain_scales_what_the_cpg_receives():
+    """The CPG gets feedback_gain * p: replay the env's own p through a fresh network."""
+    gain = 0.3
+    env = gymnasium.make("snake/ContactMaze-v0", feedback_owner="local", randomization=None,
+                         options=(0.35,), feedback_gain=gain, alpha_scale=0.5)
+    env.reset(seed=2)
+    base = env.unwrapped
+    net = snake.MatsuokaNetwork(n_links=4, params=snake.MatsuokaParams(c=base.config.c),
+                                feedback="af", coupling=np.asarray(base.cpg.coupling))
+    fired = 0
+    for _ in range(600):
+        a = float(np.float32(np.clip(-2.0 * base.theta_g, -1.0, 1.0)))
+        act = {"tonic": np.full(4, a, np.float32), "option": 0,
+               "termination": np.zeros(1, np.float32)}
+        *_, info = env.step(act)
+        p_e, p_f = info["feedback_p_e"], info["feedback_p_f"]  # reflex output, before the gain
+        fired += bool(np.any(p_e + p_f > 0))
+        u_e = 2.0 / (1.0 + np.exp(-0.5 * a))
+        z = net.step(0.02, np.full(4, u_e), np.full(4, 2.0 - u_e), gain * p_e, gain * p_f, 0.35)
+        np.testing.assert_allclose(info["cpg_output"], z, atol=1e-12)
+    env.close()
+    assert fired > 10  # the reflex acted, so the gain was exercised
+
+
+def test_feedback_gain_is_validated():
+    with pytest.raises(ValueError, match="feedback_gain"):
+        gymnasium.make("snake/ContactMaze-v0", feedback_gain=-1.0)

@@ -129,3 +129,22 @@ def test_episode_scores_count_goals_of_whole_episodes():
     # measured 1000.5 +- 4.7: the attraction reward w_att v.(p_g - p) summed while
     # approaching 4 goals, plus 4 goal rewards of 2 each (level 0)
     assert res["mean_return"] > 300
+
+
+def test_demo_default_maze_seed_is_the_documented_one(tmp_path, monkeypatch, capsys):
+    """``snake demo`` runs MAZE_DEMO_SEED unless --seed is given; --cpg keeps seed 0."""
+    import snake.control.maze_demo as maze_demo
+    from snake import demo
+
+    seen = []
+
+    def fake(out, method, seed, gif):
+        seen.append(seed)
+        return {"method": method, "seed": seed, "success": True, "outcome": "success",
+                "time": 1.0, "contact_steps": 0, "png": out / "x.png", "gif": None}
+
+    monkeypatch.setattr(maze_demo, "run_maze_demo", fake)
+    assert snake.cli.main(["demo", "--out", str(tmp_path), "--no-gif"]) == 0
+    assert snake.cli.main(["demo", "--out", str(tmp_path), "--no-gif", "--seed", "7"]) == 0
+    assert seen == [demo.MAZE_DEMO_SEED, 7]
+    assert f"(seed {demo.MAZE_DEMO_SEED})" in capsys.readouterr().out

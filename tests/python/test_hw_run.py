@@ -226,6 +226,23 @@ def test_regulator_feedback_follows_the_trigger():
     np.testing.assert_allclose(p_f, expected_f)
 
 
+def test_cpg_driver_applies_the_feedback_gain():
+    """The host's CPG gets feedback_gain * local_reflex(N), as EnvConfig.feedback_gain."""
+    from snake.hw.host import CpgConfig, CpgDriver
+
+    contact = np.array([0.8, -0.6, 0.0, 0.4, 0.0])
+    gain = 0.1
+    driver = CpgDriver(CpgConfig(reflex="local", alpha_scale=0.5, feedback_gain=gain))
+    ref = snake.MatsuokaNetwork(n_links=4, params=snake.MatsuokaParams(c=0.5), feedback="af",
+                                coupling=np.asarray(driver.cpg.coupling))
+    p_e, p_f = (np.asarray(v) for v in snake.local_reflex(contact))
+    for _ in range(60):
+        driver.step(1 / 30, np.full(4, 0.4), 0.35, contact)
+        u_e = 2.0 / (1.0 + np.exp(-0.5 * 0.4))
+        z = ref.step(1 / 30, np.full(4, u_e), np.full(4, 2.0 - u_e), gain * p_e, gain * p_f, 0.35)
+        np.testing.assert_allclose(driver.z, z, atol=1e-12)
+
+
 def test_bad_robot_url_and_camera_options_fail_cleanly(caplog):
     assert cli.main(["run", "--robot", "tcp://127.0.0.1:1", "--duration", "0.1"]) == 1
     assert "unknown robot URL" in caplog.text

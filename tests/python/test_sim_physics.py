@@ -137,3 +137,36 @@ def test_case_i_head_bends_away_from_contact():
     # 0.3 rad margins: half the measured separation from the no-contact run
     assert ang_l > ang_0 + 0.3
     assert ang_r < ang_0 - 0.3
+
+
+@pytest.mark.parametrize("round_nose", [True, False])
+def test_round_nose_slides_past_an_offset_can(round_nose):
+    """A can 3 cm off the robot's axis: the rounded head slides past, a flat face pins.
+
+    Straight gait (zero tonic bias, K_f 0.35) for 10 s at a can 0.2 m ahead whose centre
+    is 0.03 m to the side (inside the 0.025 m half-width + 0.05 m can radius). The head's
+    front touches the can at x ~ 0.155 m; "pinned" means it is still there after 10 s,
+    "passed" means it got > 0.1 m beyond (measured: 0.35 m vs 0.12 m).
+    """
+    import dataclasses
+
+    from snake.envs.contact_maze import ContactMazeEnv, make_config
+
+    class OneCan(ContactMazeEnv):
+        def _build_task(self, rng):
+            return np.array([[0.20, 0.03]]), np.zeros(2), 0.0, None, np.array([1.5, 0.0])
+
+    phys = PhysicsParams()
+    phys = dataclasses.replace(phys, robot=dataclasses.replace(phys.robot, round_nose=round_nose))
+    env = OneCan(make_config(physics=phys, randomization=None, options=(0.35,), jam_grace=1e3),
+                 feedback_owner="none")
+    env.reset(seed=0)
+    act = {"tonic": np.zeros(4, np.float32), "option": 0, "termination": np.zeros(1, np.float32)}
+    for _ in range(500):
+        env.step(act)
+    head_x = float(env.head[0])
+    env.close()
+    if round_nose:
+        assert head_x > 0.25
+    else:
+        assert head_x < 0.16

@@ -67,6 +67,9 @@ class EnvConfig:
         Event-trigger threshold on the norm of the 12 normalized readings.
     regulator_scale : float
         R2 action a = regulator_scale * action before :func:`snake.decode_regulator_action`.
+    feedback_gain : float
+        The CPG receives ``feedback_gain * p`` (p from the reflex or R2's decoder, in
+        [0, 1]); 1 is the paper's equations.
     jam_time, jam_distance : float
         Jammed = COM moved less than ``jam_distance`` [m] during ``jam_time`` [s].
     jam_grace : float
@@ -86,6 +89,7 @@ class EnvConfig:
     force_gain: float = 4.0
     contact_eps: float = 0.05
     regulator_scale: float = 6.0
+    feedback_gain: float = 1.0
     jam_time: float = 0.9
     jam_distance: float = 0.01
     jam_grace: float = 0.0  # hook for snake.learning (controllers issue)
@@ -105,6 +109,8 @@ class EnvConfig:
             raise ValueError(f"failure must be 'resample' or 'terminate', got {self.failure!r}")
         if not self.options:
             raise ValueError("at least one K_f option is needed")
+        if not (np.isfinite(self.feedback_gain) and self.feedback_gain >= 0):
+            raise ValueError(f"feedback_gain must be finite and >= 0, got {self.feedback_gain}")
 
 
 #: Bounds of the observation entries (obs are clipped to them): rho_g [m], v_g [m/s],
@@ -259,8 +265,9 @@ class SnakeEnv(gymnasium.Env):
     def step(self, action):
         u_e, u_f, kf, p_e, p_f = self._preprocess_action(action)
         # explicit zeros rather than None: one code path into the core
-        p_e = self._zero_p if p_e is None else p_e
-        p_f = self._zero_p if p_f is None else p_f
+        gain = self.config.feedback_gain
+        p_e = self._zero_p if p_e is None else gain * np.asarray(p_e, float)
+        p_f = self._zero_p if p_f is None else gain * np.asarray(p_f, float)
         self.z = np.asarray(self.cpg.step(self.config.sim.control_dt, u_e, u_f, p_e, p_f, kf))
         self.sim.step(self._a_psi * self.z)
         self._update_kinematics()

@@ -359,6 +359,8 @@ class CpgConfig:
         Head-leading (transpose of ``snake.default_coupling``) as the envs, or the core's.
     psi_full : float
         ``|psi|`` giving 100 % valve duty (``snake.sim.PneumaticParams.psi_full``).
+    feedback_gain : float
+        The network receives ``feedback_gain * (p_e, p_f)`` (``EnvConfig.feedback_gain``).
     """
 
     feedback: str = "af"
@@ -368,6 +370,7 @@ class CpgConfig:
     alpha_scale: float = 4.0
     coupling: str = "head_leading"
     psi_full: float = 0.5
+    feedback_gain: float = 1.0
 
     def __post_init__(self) -> None:
         if self.feedback not in ("af", "mpf", "none"):
@@ -410,7 +413,9 @@ class CpgDriver:
             p_e, p_f = feedback
         else:
             p_e = p_f = np.zeros(snake.NUM_LINKS)
-        self.z = np.asarray(self.cpg.step(dt, u_e, u_f, p_e, p_f, float(kf)), float)
+        g = cfg.feedback_gain
+        self.z = np.asarray(self.cpg.step(dt, u_e, u_f, g * np.asarray(p_e, float),
+                                          g * np.asarray(p_f, float), float(kf)), float)
         psi = self.a_psi * self.z
         return np.rint(p.DUTY_MAX * np.clip(psi / cfg.psi_full, -1.0, 1.0)).astype(int)
 

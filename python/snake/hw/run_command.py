@@ -71,9 +71,11 @@ def run(args: argparse.Namespace) -> int:
     form, reflex = host.LEARNED_METHODS.get(args.method, ("af", "local"))
     cpg_config = host.CpgConfig(feedback=args.feedback or form, reflex=args.reflex or reflex)
     if args.method in host.LEARNED_METHODS:
-        from snake.learning.train_tasks import C1_ALPHA_SCALE
+        from snake.learning.train_tasks import C1_ALPHA_SCALE, FEEDBACK_GAIN
 
-        cpg_config.alpha_scale = C1_ALPHA_SCALE  # the tonic map the policies were trained with
+        # the tonic map and feedback gain the policies were trained and evaluated with
+        cpg_config.alpha_scale = C1_ALPHA_SCALE
+        cpg_config.feedback_gain = FEEDBACK_GAIN
     if cpg_config.reflex == "regulator" and not hasattr(policy, "feedback"):
         raise ValueError(f"--method {args.method} does not set the feedback p (no regulator)")
     cpg = host.CpgDriver(cpg_config)

@@ -154,10 +154,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--command", required=True)
     p.add_argument("--eval", default=None, help="snake eval --json output")
     p.add_argument("--notes", default="")
+    p.add_argument("--dest", default=None,
+                   help="target folder, e.g. python/snake/policies of a checkout "
+                   "(default: the installed snake.policies)")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO)
     results = json.loads(Path(args.eval).read_text()) if args.eval else None
-    ship_policy(args.name, args.run_dir, args.checkpoint, args.command, results, args.notes)
+    ship_policy(args.name, args.run_dir, args.checkpoint, args.command, results, args.notes,
+                dest=args.dest)
     return 0
 
 

@@ -50,6 +50,7 @@ __all__ = [
     "C1_ALPHA_SCALE",
     "C1_ENV_OVERRIDES",
     "C1_OPTIONS",
+    "FEEDBACK_GAIN",
     "JAM_GRACE_S",
     "RECIPES",
     "CurriculumCallback",
@@ -67,13 +68,22 @@ C1_ALPHA_SCALE = 0.5
 #: K_f values of C1's options. The env default (0.5 ... 1.5) is a guess; in this sim
 #: K_f >= 1 gives stick-slip motion (< 1 cm per 0.9 s in some windows, which the env's
 #: jam rule reports as "jammed"), K_f 0.25-0.5 the fastest steady serpentine motion
-#: (1.3-1.7 m in 10 s at nominal friction).
+#: (1.3-1.7 m in 10 s at nominal friction). (Tried and dropped: options 0.25-0.45, which a
+#: steering P-controller prefers in the maze, stalled C1's curriculum at level 4 with 43 %
+#: training success at 0.96 M steps; this set passed level 4 at 0.45 M.)
 C1_OPTIONS = (0.25, 0.35, 0.5, 0.6, 0.75)
 #: No jam failure in the first 3 s after reset: starting from rest, the robot moves less
 #: than the jam rule's 1 cm per 0.9 s for 2-3 s (measured with constant tonic input,
 #: K_f = 0.5: 1.6, 1.0, 4.7, 8.7 cm in the first four 0.9 s windows); without it most
 #: episodes "jam" at 0.9 or 1.8 s and the maze's goal is resampled away from the maze.
 JAM_GRACE_S = 3.0
+#: p = FEEDBACK_GAIN * (reflex or decoded R2 action) into the CPG. The paper's maps give
+#: p in [0, 1], which enters the AF oscillator's drive with weight b = 10 at steady state:
+#: p_e = p_f = 0.5 (R2's zero action) makes the CPG's peak-to-peak output 7x its free
+#: amplitude (4.7 vs 0.64) and a one-sided p = 1 freezes the link at full bend. Measured
+#: in the maze with a steering P-controller (30 goals): local reflex at gain 1 / 0.3 / 0.1
+#: reached 17 / 30 / 63 % (no feedback: 67 %); see docs/controllers.md.
+FEEDBACK_GAIN = 0.1
 #: EnvConfig fields every env of the learned controllers uses (C1 acts in all of them).
 #: ``randomization=None`` (nominal physics): with the Table II ranges of
 #: :class:`snake.sim.randomization.DomainRandomization` a steering P-controller reaches
@@ -81,7 +91,8 @@ JAM_GRACE_S = 3.0
 #: < 7.3 psi or ground friction < 0.56 leaves the robot unable to move (measured, see
 #: docs/controllers.md); ``snake eval --dr`` evaluates with the ranges on.
 C1_ENV_OVERRIDES: dict[str, Any] = {"alpha_scale": C1_ALPHA_SCALE, "options": C1_OPTIONS,
-                                    "jam_grace": JAM_GRACE_S, "randomization": None}
+                                    "jam_grace": JAM_GRACE_S, "randomization": None,
+                                    "feedback_gain": FEEDBACK_GAIN}
 
 
 def _single_thread_torch() -> None:

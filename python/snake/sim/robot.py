@@ -68,13 +68,20 @@ class RobotParams:
     joint_damping: float = 3.0e-4
     #: Friction coefficient of the acrylic scales against obstacles (paper: ~0.3).
     scale_friction: float = 0.3
+    #: Collision shape of the head's front: a half-cylinder of the body's width (the
+    #: real head is rounded, paper Fig. 2b) instead of a flat box face. A flat face meets
+    #: a can with a normal along the robot's axis and pins the head there; the rounded
+    #: nose turns the same push into a sideways slide (see docs/sim.md).
+    round_nose: bool = True
 
     def __post_init__(self) -> None:
         if self.n_segments < 3:
             raise ValueError(f"n_segments must be >= 3, got {self.n_segments}")
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            if f.name != "n_segments" and not (np.isfinite(v) and v > 0):
+            if f.name in ("n_segments", "round_nose"):
+                continue
+            if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{f.name} must be finite and > 0, got {v}")
         if self.link_height >= self.body_height:
             raise ValueError("soft links must be lower than the rigid bodies (no ground contact)")
@@ -208,6 +215,8 @@ class SnakeRobot:
         add(SLIDER_MASS, -1, -1, [0, 0, 0], [0, 0, 0], pb.JOINT_PRISMATIC, [1, 0, 0])
         add(SLIDER_MASS, -1, -1, [0, 0, 0], [0, 0, 0], pb.JOINT_PRISMATIC, [0, 1, 0])
         c, v = box(bl[0], pr.body_width, pr.body_height, 0.0, colors["head"])
+        if pr.round_nose:
+            c = self._round_nose_shape(pb, bl[0], pr.body_width, pr.body_height)
         head = add(pr.head_mass, c, v, [0, 0, 0], [0, 0, 0], pb.JOINT_REVOLUTE, [0, 0, 1])
         self.planar_joints = [0, 1, head]
         self.body_links: list[int] = [head]  # PyBullet link index of B1..B5
@@ -315,6 +324,23 @@ class SnakeRobot:
         self.read_state()
 
     # ------------------------------------------------------------------ state
+    @staticmethod
+    def _round_nose_shape(pb, length: float, width: float, height: float) -> int:
+        """Head collision shape: box behind a vertical cylinder of radius ``width / 2``.
+
+        The front of the cylinder is at ``+length / 2`` (the box head's front face), so
+        the head keeps its length; the rear box covers the rest.
+        """
+        r = width / 2
+        box_len = length - r
+        return pb.createCollisionShapeArray(
+            shapeTypes=[pb.GEOM_BOX, pb.GEOM_CYLINDER],
+            halfExtents=[[box_len / 2, r, height / 2], [0, 0, 0]],
+            radii=[0.0, r],
+            lengths=[0.0, height],
+            collisionFramePositions=[[-length / 2 + box_len / 2, 0, 0], [length / 2 - r, 0, 0]],
+        )
+
     def read_state(self) -> RobotState:
         """Read positions, velocities and headings of B1..B5 from PyBullet into :attr:`state`.
 
