@@ -19,35 +19,61 @@ import gymnasium as gym
 import numpy as np
 
 import snake.envs  # noqa: F401  (registers the ids)
-from snake.learning.evaluate import step_outcome
+from snake.envs.tonic import HeadingTonicPolicy
+from snake.learning.evaluate import EvalResult, evaluate_controller
 from snake.learning.train_tasks import C1_ENV_OVERRIDES
 
 log = logging.getLogger("maze_reference")
 
 
-def success_rate(feedback: str, owner: str, gain: float, kf: float, steer_gain: float,
-                 episodes: int, seed: int) -> tuple[float, dict[str, int]]:
-    """Fraction of ``episodes`` first goals reached, and the count of every outcome."""
-    overrides = {**C1_ENV_OVERRIDES, "options": (kf,), "feedback_gain": gain}
-    env = gym.make("snake/ContactMaze-v0", feedback=feedback, feedback_owner=owner, **overrides)
-    base = env.unwrapped
-    outcomes: dict[str, int] = {}
-    term = np.zeros(1, np.float32)
-    try:
-        for i in range(episodes):
-            env.reset(seed=seed + i)
-            outcome = "timeout"
-            for _ in range(env.spec.max_episode_steps):
-                a = float(np.clip(-steer_gain * base.theta_g, -1.0, 1.0))
-                act = {"tonic": np.full(4, a, np.float32), "option": 0, "termination": term}
-                _, _, terminated, truncated, info = env.step(act)
-                outcome = step_outcome(info, terminated)
-                if outcome != "timeout" or truncated:
-                    break
-            outcomes[outcome] = outcomes.get(outcome, 0) + 1
-    finally:
-        env.close()
-    return outcomes.get("success", 0) / episodes, outcomes
+class SteeringController:
+    """:class:`HeadingTonicPolicy` behind the controller interface of ``evaluate_controller``.
+
+    Parameters
+    ----------
+    feedback : {"af", "mpf"}
+        CPG form.
+    owner : {"none", "local"}
+        ``feedback_owner`` of the maze env: no feedback or the local reflex.
+    gain : float
+        ``feedback_gain`` of the env.
+    kf : float
+        The one K_f option.
+    steer_gain : float
+        Steering gain [1/rad].
+    """
+
+    def __init__(self, feedback: str, owner: str, gain: float, kf: float,
+                 steer_gain: float) -> None:
+        self.method = f"steering ({feedback}, {owner})"
+        self.env_kwargs = {**C1_ENV_OVERRIDES, "options": (kf,), "feedback_gain": gain,
+                           "feedback": feedback, "feedback_owner": owner}
+        self.policy = HeadingTonicPolicy(gain=steer_gain, option=0)
+        self._base = None
+        self._term = np.zeros(1, np.float32)
+
+    def make_env(self, task: str = "maze") -> gym.Env:
+        """The maze env of this setting (only ``task="maze"``)."""
+        if task != "maze":
+            raise ValueError(f"only the maze task is supported, got {task!r}")
+        env = gym.make("snake/ContactMaze-v0", **self.env_kwargs)
+        self._base = env.unwrapped
+        return env
+
+    def reset(self, seed: int | None = None) -> None:
+        """Stateless: nothing to reset."""
+
+    def act(self, obs, info) -> dict:
+        """The env's action: the same steering bias on every link, option 0."""
+        tonic, option, _ = self.policy(self._base.c1_observation())
+        return {"tonic": tonic.astype(np.float32), "option": option, "termination": self._term}
+
+
+def steering_trials(feedback: str, owner: str, gain: float, kf: float, steer_gain: float,
+                 episodes: int, seed: int) -> EvalResult:
+    """First-goal trials of the steering controller (:func:`evaluate_controller`)."""
+    return evaluate_controller(SteeringController(feedback, owner, gain, kf, steer_gain),
+                               episodes, seed)
 
 
 def main() -> None:
@@ -67,9 +93,11 @@ def main() -> None:
              args.episodes, args.seed, args.seed + args.episodes - 1)
     log.info("%-24s %8s  %s", "feedback", "success", "outcomes")
     for name, form, owner, gain in rows:
-        rate, outcomes = success_rate(form, owner, gain, args.kf, args.steer_gain,
-                                      args.episodes, args.seed)
-        log.info("%-24s %7.0f%%  %s", name, 100 * rate, outcomes)
+        res = steering_trials(form, owner, gain, args.kf, args.steer_gain, args.episodes,
+                           args.seed)
+        outcomes = {k: res.count(k) for k in ("success", "jammed", "backward", "timeout",
+                                                 "diverged") if res.count(k)}
+        log.info("%-24s %7.0f%%  %s", name, 100 * res.success_rate, outcomes)
 
 
 if __name__ == "__main__":

@@ -81,8 +81,9 @@ JAM_GRACE_S = 3.0
 #: p in [0, 1], which enters the AF oscillator's drive with weight b = 10 at steady state:
 #: p_e = p_f = 0.5 (R2's zero action) makes the CPG's peak-to-peak output 7x its free
 #: amplitude (4.7 vs 0.64) and a one-sided p = 1 freezes the link at full bend. Measured
-#: in the maze with a steering P-controller (30 goals): local reflex at gain 1 / 0.3 / 0.1
-#: reached 17 / 30 / 63 % (no feedback: 67 %); see docs/controllers.md.
+#: in the maze with a steering P-controller (``tools/maze_reference.py``, 50 goals): the AF
+#: reflex at gain 1 / 0.2 / 0.1 / 0.05 reached 18 / 56 / 62 / 68 % (no feedback: 66 %);
+#: see docs/controllers.md.
 FEEDBACK_GAIN = 0.1
 #: EnvConfig fields every env of the learned controllers uses (C1 acts in all of them).
 #: ``randomization=None`` (nominal physics): with the Table II ranges of
