@@ -241,6 +241,8 @@ def test_cpg_driver_applies_the_feedback_gain():
         u_e = 2.0 / (1.0 + np.exp(-0.5 * 0.4))
         z = ref.step(1 / 30, np.full(4, u_e), np.full(4, 2.0 - u_e), gain * p_e, gain * p_f, 0.35)
         np.testing.assert_allclose(driver.z, z, atol=1e-12)
+    with pytest.raises(ValueError, match="feedback_gain"):
+        CpgConfig(feedback_gain=float("nan"))
 
 
 def test_bad_robot_url_and_camera_options_fail_cleanly(caplog):

@@ -379,6 +379,8 @@ class CpgConfig:
             raise ValueError(f"reflex must be local, none or regulator, got {self.reflex!r}")
         if self.coupling not in ("head_leading", "core"):
             raise ValueError(f"coupling must be head_leading or core, got {self.coupling!r}")
+        if not (np.isfinite(self.feedback_gain) and self.feedback_gain >= 0):
+            raise ValueError(f"feedback_gain must be finite and >= 0, got {self.feedback_gain}")
 
 
 class CpgDriver:
