@@ -240,8 +240,8 @@ def format_summary(summary: dict) -> str:
 
 
 #: Maze of the default ``snake demo``: one the shipped AF-local controller gets through
-#: (seeds 3, 9, 10 of 0-11 succeed, the others jam; rates: ``snake eval``).
-MAZE_DEMO_SEED = 3
+#: (8 of seeds 0-11 succeed: 0, 2, 3, 4, 6, 9, 10, 11; the others jam; rates: ``snake eval``).
+MAZE_DEMO_SEED = 0
 
 
 def run_from_args(args: argparse.Namespace) -> int:

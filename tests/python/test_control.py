@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import logging
 
 import gymnasium as gym
 import numpy as np
@@ -75,7 +76,9 @@ def test_shipped_c1_has_provenance():
     meta = policy_metadata("c1")
     assert meta["command"].startswith("snake train c1")
     assert meta["seed"] == meta["recipe"]["seed"]
-    assert meta["num_timesteps"] > 0
+    # the shipped C1 is the behaviour clone (0 PPOC steps): its cloning log is recorded
+    assert meta["num_timesteps"] > 0 or meta["warm_start"]["samples"] > 0
+    assert meta["training_wall_time_s"] > 0
     assert policy_path("c1").stat().st_size < 1_000_000
     assert policy_path("c1").with_name(meta["files"]["curve"]).is_file()
 
@@ -166,18 +169,40 @@ def test_unknown_method_is_rejected():
         load_controller("af-global")
 
 
-def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path):
+def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog):
     run = tmp_path / "c1"
-    m = run_recipe("c1", run, total_timesteps=1024, n_envs=2, vec_env="dummy",
-                   progress=False, checkpoint_every=1024)
+    with caplog.at_level(logging.INFO, logger="snake.learning.warm_start"):
+        m = run_recipe("c1", run, total_timesteps=1024, n_envs=2, vec_env="dummy",
+                       progress=False, checkpoint_every=1024)
     assert m.num_timesteps == 1024
     assert (run / "checkpoints" / "ckpt_000000001024.zip").is_file()
+    assert (run / "checkpoints" / "ckpt_000000000000.zip").is_file()  # the warm start
     state = json.loads((run / "curriculum.json").read_text())
     assert state["level"] == 0
     recipe = json.loads((run / "recipe.json").read_text())
     assert recipe["task"] == "c1" and recipe["n_envs"] == 2
-    m2 = run_recipe("c1", run, total_timesteps=2048, n_envs=2, vec_env="dummy",
-                    progress=False, checkpoint_every=1024)
+    assert recipe["warm_start"] == "steering"  # the recipe's default
+    with caplog.at_level(logging.INFO, logger="snake.learning.warm_start"):
+        m2 = run_recipe("c1", run, total_timesteps=2048, n_envs=2, vec_env="dummy",
+                        progress=False, checkpoint_every=1024)
+    clones = [r for r in caplog.records if r.getMessage().startswith("warm start:")]
+    assert len(clones) == 1, "a resumed run loads its checkpoint instead of cloning again"
+    # the clone itself is checkpoint 0 and ships with its cloning log as the curve
+    from snake.learning import ship
+
+    warm = json.loads((run / "warm_start.json").read_text())
+    assert warm["samples"] == 7 * 3000 and len(warm["losses"]) == warm["epochs"]
+    assert warm["losses"][-1]["mean_mse"] < 0.1 * warm["losses"][0]["mean_mse"]
+    dest = tmp_path / "policies"
+    dest.mkdir()
+    ship.ship_policy("c1", run, "ckpt_000000000000.zip", "snake train c1", dest=dest)
+    meta = json.loads((dest / "c1.json").read_text())
+    assert meta["num_timesteps"] == 0 and meta["warm_start"]["samples"] == warm["samples"]
+    assert meta["training_wall_time_s"] == pytest.approx(warm["wall_time_s"])
+    assert (dest / "c1_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="warm_start"):
+        run_recipe("c1", tmp_path / "x", total_timesteps=1024, n_envs=2, vec_env="dummy",
+                   progress=False, warm_start="bc")
     # resumed from 1024 rather than restarted: one more rollout of 512 x 2 steps
     assert m2.num_timesteps == 2048
     assert len(list((run / "logs").glob("run_*"))) == 2
@@ -188,7 +213,7 @@ def test_ship_cli_copies_the_checkpoint_with_provenance(tmp_path):
 
     run = tmp_path / "c1"
     run_recipe("c1", run, total_timesteps=1024, n_envs=2, vec_env="dummy", progress=False,
-               checkpoint_every=1024)
+               checkpoint_every=1024, warm_start="none")
     dest = tmp_path / "policies"
     dest.mkdir()
     command = f"snake train c1 --run-dir {run} --steps 1024"

@@ -182,12 +182,14 @@ def test_run_with_a_learned_regulator(tmp_path: Path, method: str):
     # The sim behind `snake run` has no cans, so this checks the wiring end to end: the
     # frozen C1 drives the valves from the sim's ground-truth observation, and R2's p stays
     # off because only sensor noise reaches the trigger (the trigger itself is tested below).
-    st = run_cli(tmp_path, "--robot", "sim", "--duration", "2", "--method", method)
-    assert st["steps"] == 60 and st["obs_steps"] == {"sim": 60}
+    # 3 s: from rest the shipped C1 (K_f 0.35) needs ~2 s to get its wave going
+    # (measured displacement 0.03 m after 2 s, 0.16 m after 3 s, 0.33 m after 4 s)
+    st = run_cli(tmp_path, "--robot", "sim", "--duration", "3", "--method", method)
+    assert st["steps"] == 90 and st["obs_steps"] == {"sim": 90}
     assert st["duty_rms"] > 100
     assert st["max_force_n"] < 0.05  # chip noise through the default model: ~0.004 N
     assert st["regulator_steps"] == 0
-    assert st["sim"]["displacement_m"] > 0.05  # C1 crawls (0.19 m in 3 s measured)
+    assert st["sim"]["displacement_m"] > 0.05  # C1 crawls
     assert st["shutdown"]["safe"] and st["sim"]["last_command"] == [0, 0, 0, 0]
 
 

@@ -24,7 +24,7 @@ def run_from_args(args: argparse.Namespace) -> int:
                        n_envs=args.n_envs, c1_path=args.c1, feedback=args.feedback,
                        checkpoint_every=args.checkpoint_every, vec_env=args.vec_env,
                        progress=not args.no_progress, level=args.level,
-                       max_level=args.max_level)
+                       max_level=args.max_level, warm_start=args.warm_start)
     print(f"trained {args.task} to {model.num_timesteps} env steps; run dir {args.run_dir}")
     return 0
 
@@ -45,5 +45,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--vec-env", choices=["subproc", "dummy"], default="subproc")
     p.add_argument("--level", type=int, default=None, help="C1: start curriculum level")
     p.add_argument("--max-level", type=int, default=None, help="C1: last curriculum level")
+    p.add_argument("--warm-start", choices=["steering", "none"], default=None,
+                   help="C1: behaviour-clone the steering teacher before PPOC (default) "
+                        "or start from random weights")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_from_args)

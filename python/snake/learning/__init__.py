@@ -13,6 +13,8 @@ policies, buffers, ppoc
     stable-baselines3).
 train
     :func:`~snake.learning.train.train` with checkpoints, resume and progress reporting.
+warm_start
+    Behaviour-cloning warm start of C1 from a steering teacher (needs torch).
 
 Names are exported lazily: ``import snake.learning`` imports neither torch nor SB3;
 ``from snake.learning import PPOC`` does.
@@ -39,6 +41,10 @@ _EXPORTS = {
     "run_episodes": "ppoc",
     "TrainConfig": "train",
     "train": "train",
+    "Demonstrations": "warm_start",
+    "SteeringWarmStart": "warm_start",
+    "behaviour_clone": "warm_start",
+    "collect_demonstrations": "warm_start",
 }
 
 __all__ = sorted(_EXPORTS)

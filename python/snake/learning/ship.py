@@ -7,7 +7,8 @@
 * ``snake/policies/<stem>.json`` -- command, seed, the run's ``recipe.json`` (env and PPOC
   settings), checkpoint name and step count, training wall time, evaluation results,
 * ``snake/policies/<stem>_curve.png`` -- the training curve of the run up to that
-  checkpoint (episode return; C1 also the curriculum level and goal success rate).
+  checkpoint (episode return; C1 also the curriculum level and goal success rate; for a
+  behaviour clone shipped before any PPOC step, its loss per cloning epoch).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from snake.control.registry import POLICY_NAMES
 
 log = logging.getLogger(__name__)
 
-__all__ = ["read_progress", "ship_policy", "write_training_curve"]
+__all__ = ["read_progress", "read_warm_start", "ship_policy", "write_training_curve"]
 
 
 def read_progress(run_dir: str | Path) -> list[dict[str, float]]:
@@ -53,6 +54,9 @@ def write_training_curve(run_dir: str | Path, png: str | Path, title: str,
     steps = [r["time/total_timesteps"] for r in rows if "rollout/ep_rew_mean" in r]
     ret = [r["rollout/ep_rew_mean"] for r in rows if "rollout/ep_rew_mean" in r]
     has_cur = any("curriculum/success_rate" in r for r in rows)
+    warm = read_warm_start(run_dir)
+    if warm is not None and not steps:  # the behaviour clone itself: its loss curve
+        return _write_clone_curve(warm, png, title)
     fig, axes = plt.subplots(2 if has_cur else 1, 1, figsize=(6.5, 5.5 if has_cur else 3.2),
                              dpi=100, sharex=True, squeeze=False)
     ax = axes[0, 0]
@@ -75,6 +79,31 @@ def write_training_curve(run_dir: str | Path, png: str | Path, title: str,
         ax2.legend(loc="upper left", fontsize=8)
         ax2.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("env steps (4 robots)")
+    fig.tight_layout()
+    fig.savefig(png)
+    plt.close(fig)
+    return Path(png)
+
+
+def read_warm_start(run_dir: str | Path) -> dict | None:
+    """The run's ``warm_start.json`` (:class:`snake.learning.warm_start.SteeringWarmStart`)."""
+    path = Path(run_dir) / "warm_start.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _write_clone_curve(warm: dict, png: str | Path, title: str) -> Path:
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 3.2), dpi=100)
+    epochs = range(1, len(warm["losses"]) + 1)
+    for key, label in (("mean_mse", "tonic action MSE"), ("option_ce", "option cross-entropy"),
+                       ("beta_bce", "termination BCE")):
+        ax.semilogy(epochs, [e[key] for e in warm["losses"]], label=label)
+    ax.set_xlabel(f"behaviour-cloning epoch ({warm['samples']} teacher steps)")
+    ax.set_ylabel("loss")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(png)
     plt.close(fig)
@@ -124,6 +153,9 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
             wall += t - last_elapsed
         last_elapsed = t
     recipe = json.loads((run_dir / "recipe.json").read_text())
+    warm = read_warm_start(run_dir)
+    if warm is not None:  # collecting the teacher data and cloning precede the PPOC steps
+        wall += warm["wall_time_s"]
     meta = {
         "name": name,
         "command": command,
@@ -133,6 +165,8 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
         "num_timesteps": steps,
         "training_wall_time_s": round(wall, 1),
         "final_rollout": rows[-1] if rows else {},
+        "warm_start": ({k: v for k, v in warm.items() if k != "losses"}
+                       | {"final_losses": warm["losses"][-1]}) if warm else None,
         "evaluation": eval_results or [],
         "notes": notes,
         "files": {"policy": zip_path.name, "curve": f"{stem}_curve.png"},

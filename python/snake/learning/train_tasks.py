@@ -50,6 +50,8 @@ __all__ = [
     "C1_ALPHA_SCALE",
     "C1_ENV_OVERRIDES",
     "C1_OPTIONS",
+    "C1_TEACHER_GAIN",
+    "C1_TEACHER_KF",
     "FEEDBACK_GAIN",
     "JAM_GRACE_S",
     "RECIPES",
@@ -77,6 +79,14 @@ C1_OPTIONS = (0.25, 0.35, 0.5, 0.6, 0.75)
 #: K_f = 0.5: 1.6, 1.0, 4.7, 8.7 cm in the first four 0.9 s windows); without it most
 #: episodes "jam" at 0.9 or 1.8 s and the maze's goal is resampled away from the maze.
 JAM_GRACE_S = 3.0
+#: Teacher of C1's behaviour-cloning warm start (:mod:`snake.learning.warm_start`): the
+#: steering law ``clip(-C1_TEACHER_GAIN * theta_g, -1, 1)`` on every link at this K_f.
+#: Measured (30 goals each): K_f 0.35 reaches 100 % of the level-6 free goals and 67 % of
+#: the maze goals, K_f 0.6 only 27 % of the maze goals; gain 1 / 2 / 4 at K_f 0.35: 57 /
+#: 67 / 70 % of the maze goals.
+C1_TEACHER_KF = 0.35
+#: Steering gain of the teacher [1/rad].
+C1_TEACHER_GAIN = 2.0
 #: p = FEEDBACK_GAIN * (reflex or decoded R2 action) into the CPG. The paper's maps give
 #: p in [0, 1], which enters the AF oscillator's drive with weight b = 10 at steady state:
 #: p_e = p_f = 0.5 (R2's zero action) makes the CPG's peak-to-peak output 7x its free
@@ -274,8 +284,8 @@ def _ppoc_kwargs(**extra: Any) -> dict[str, Any]:
 
 #: Recipe defaults: total env steps, checkpoint interval, curriculum levels, PPOC settings.
 RECIPES: dict[str, dict[str, Any]] = {
-    "c1": {"total_timesteps": 2_000_000, "checkpoint_every": 40_960, "max_level": 6,
-           "ppoc": _ppoc_kwargs()},
+    "c1": {"total_timesteps": 0, "checkpoint_every": 40_960, "max_level": 6,
+           "ppoc": _ppoc_kwargs(), "warm_start": "steering"},
     "r2": {"total_timesteps": 1_000_000, "checkpoint_every": 20_480,
            "ppoc": _ppoc_kwargs(deliberation_cost=0.0)},
     "c1+": {"total_timesteps": 1_000_000, "checkpoint_every": 20_480,
@@ -323,7 +333,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
                seed: int = 0, n_envs: int = 4, c1_path: str | None = None,
                feedback: str = "af", checkpoint_every: int | None = None,
                vec_env: str = "subproc", progress: bool = True, level: int | None = None,
-               max_level: int | None = None):
+               max_level: int | None = None, warm_start: str | None = None):
     """Train (or resume) one controller.
 
     Parameters
@@ -345,6 +355,10 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     progress : bool
     level, max_level : int, optional
         C1 curriculum: start level of a fresh run and the last level.
+    warm_start : {"steering", "none"}, optional
+        C1: start a fresh run from a behaviour clone of the steering teacher at K_f =
+        :data:`C1_TEACHER_KF` (:class:`snake.learning.warm_start.SteeringWarmStart`) or
+        from random weights (default: the recipe's ``"steering"``).
 
     Returns
     -------
@@ -360,7 +374,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     recipe = RECIPES[task]
     root = Path(run_dir)
     root.mkdir(parents=True, exist_ok=True)
-    total = int(total_timesteps or recipe["total_timesteps"])
+    total = int(recipe["total_timesteps"] if total_timesteps is None else total_timesteps)
     every = int(checkpoint_every or recipe["checkpoint_every"])
     callbacks: list[BaseCallback] = []
     if task != "c1" and c1_path is None:
@@ -372,7 +386,20 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         if level is not None and not state.exists():
             state.write_text(json.dumps({"level": int(level), "num_timesteps": 0}))
         env_fn = functools.partial(make_c1_env, 0)
-        config = TrainConfig(PPOC, "MlpPolicy", recipe["ppoc"])
+        warm_start = warm_start or recipe["warm_start"]
+        if warm_start == "steering":
+            from snake.learning.warm_start import SteeringWarmStart
+
+            config = SteeringWarmStart(env_fn, C1_OBS_SCALE, recipe["ppoc"],
+                                       option=C1_OPTIONS.index(C1_TEACHER_KF),
+                                       gain=C1_TEACHER_GAIN,
+                                       max_level=max_level if max_level is not None
+                                       else recipe["max_level"],
+                                       checkpoint_dir=root / "checkpoints")
+        elif warm_start == "none":
+            config = TrainConfig(PPOC, "MlpPolicy", recipe["ppoc"])
+        else:
+            raise ValueError(f"warm_start must be 'steering' or 'none', got {warm_start!r}")
         callbacks.append(CurriculumCallback(state, max_level if max_level is not None
                                             else recipe["max_level"]))
     elif task == "r2":
@@ -387,6 +414,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
                 "c1_path": c1_path, "feedback": feedback if task == "r2" else None,
                 "checkpoint_every": every, "env_overrides": C1_ENV_OVERRIDES,
                 "ppoc": recipe["ppoc"],
+                "warm_start": warm_start if task == "c1" else None,
                 "max_level": max_level if max_level is not None else recipe.get("max_level")}
     (root / "recipe.json").write_text(json.dumps(settings, indent=2, default=str))
     log.info("training %s for %d env steps in %s", task, total, root)

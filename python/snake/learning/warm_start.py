@@ -1,0 +1,272 @@
+"""Behaviour-cloning warm start of C1 from a steering teacher, before PPOC fine-tuning.
+
+Why: trained from scratch, PPOC finds a C1 that tracks obstacle-free goals well (98 % at
+curriculum level 6) by pumping saturated, per-link different tonic inputs in time with
+the body wave at K_f = 0.6, and that C1 jams on 3 of 4 maze goals. A steering
+P-controller (:class:`snake.envs.tonic.HeadingTonicPolicy`, the same bias
+``clip(-2 theta_g, -1, 1)`` on every link) at K_f = 0.35 reaches 100 % of the level-6 free
+goals and 66 % of the maze goals; at K_f = 0.6 it too reaches only 27 % of the maze goals
+(30 goals), so the frequency C1 settles on matters most. Starting PPOC from a policy that
+imitates this teacher keeps C1 in the teacher's basin (steering bias at the teacher's K_f)
+while fine-tuning on the curriculum's reward.
+
+What is fitted (:func:`behaviour_clone`), on states the teacher visits in C1's own training
+env over curriculum levels ``0..max_level``:
+
+* the teacher option's Gaussian mean -> the teacher's tonic action (MSE),
+* the policy over options -> the teacher's option (cross-entropy),
+* that option's termination probability -> ``beta_target`` (binary cross-entropy; low, so
+  the option is kept),
+* every option value ``Q(s, o)`` -> the teacher's discounted return from ``s`` (MSE), so
+  PPOC's first advantages come from a critic of the behaviour it starts from.
+
+The other options' means stay at their initialisation (about zero: straight serpentine).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from snake.envs.tonic import HeadingTonicPolicy
+
+log = logging.getLogger(__name__)
+
+__all__ = ["Demonstrations", "SteeringWarmStart", "behaviour_clone", "collect_demonstrations"]
+
+
+@dataclass
+class Demonstrations:
+    """Teacher data in the learner's (scaled) observation space.
+
+    Attributes
+    ----------
+    obs : numpy.ndarray, shape (N, obs_dim), float32
+        Scaled observations the learner sees.
+    actions : numpy.ndarray, shape (N, 4), float32
+        Teacher's tonic actions in [-1, 1].
+    option : int
+        Teacher's (constant) option index.
+    returns : numpy.ndarray, shape (N,), float32
+        Discounted return of the teacher from each state (truncated at the episode end).
+    """
+
+    obs: np.ndarray
+    actions: np.ndarray
+    option: int
+    returns: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.obs.shape[0])
+
+
+def collect_demonstrations(env_fn: Callable[[], gym.Env], teacher: HeadingTonicPolicy,
+                           obs_scale: np.ndarray, steps_per_level: int, levels: range,
+                           seed: int = 0, gamma: float = 0.99) -> Demonstrations:
+    """Roll the teacher out in C1's training env (with settable curriculum level).
+
+    Parameters
+    ----------
+    env_fn : callable
+        Makes the learner's env: scaled observations, flat ``[a_1..a_4, option]`` actions
+        and ``set_level`` (:func:`snake.learning.train_tasks.make_c1_env`).
+    teacher : HeadingTonicPolicy
+        Acts on the raw C1 observation (``obs * obs_scale``).
+    obs_scale : numpy.ndarray, shape (obs_dim,)
+        Divisors the env applied to its raw observation.
+    steps_per_level : int
+        Env steps recorded at each level.
+    levels : range
+        Curriculum levels visited.
+    seed : int
+    gamma : float
+        Discount of the returns.
+
+    Returns
+    -------
+    Demonstrations
+    """
+    if steps_per_level <= 0:
+        raise ValueError(f"steps_per_level must be > 0, got {steps_per_level}")
+    env = env_fn()
+    obs_rows, act_rows, returns = [], [], []
+    try:
+        for k, level in enumerate(levels):
+            env.set_level(level)
+            obs, _ = env.reset(seed=seed + k)
+            rewards: list[float] = []
+            for t in range(steps_per_level):
+                action, option, _ = teacher(obs * obs_scale)
+                obs_rows.append(obs)
+                act_rows.append(action)
+                obs, r, terminated, truncated, _ = env.step(
+                    np.append(action, option).astype(np.float32))
+                rewards.append(float(r))
+                if terminated or truncated or t == steps_per_level - 1:
+                    returns.extend(_discounted(rewards, gamma))
+                    rewards = []
+                    obs, _ = env.reset()
+    finally:
+        env.close()
+    return Demonstrations(np.asarray(obs_rows, np.float32), np.asarray(act_rows, np.float32),
+                          int(teacher.option), np.asarray(returns, np.float32))
+
+
+def _discounted(rewards: list[float], gamma: float) -> list[float]:
+    out, g = [0.0] * len(rewards), 0.0
+    for i in range(len(rewards) - 1, -1, -1):
+        g = rewards[i] + gamma * g
+        out[i] = g
+    return out
+
+
+def behaviour_clone(model, demos: Demonstrations, epochs: int = 30, batch_size: int = 256,
+                    learning_rate: float = 1e-3, beta_target: float = 0.05,
+                    seed: int = 0, history: list | None = None) -> dict[str, float]:
+    """Fit the heads of a PPOC policy to the teacher (see the module docstring).
+
+    Parameters
+    ----------
+    model : snake.learning.ppoc.PPOC
+        Its policy is updated in place (its own optimizer is left untouched).
+    demos : Demonstrations
+    epochs, batch_size, learning_rate
+        Adam on the sum of the four losses.
+    beta_target : float
+        Termination probability the teacher's option is fitted to, in (0, 1).
+    seed : int
+    history : list, optional
+        Gets one dict of mean losses per epoch appended.
+
+    Returns
+    -------
+    dict
+        Final-epoch mean losses: ``mean_mse``, ``option_ce``, ``beta_bce``, ``q_mse``.
+    """
+    import torch as th
+    import torch.nn.functional as nnf
+
+    if not 0.0 < beta_target < 1.0:
+        raise ValueError(f"beta_target must be in (0, 1), got {beta_target}")
+    policy = model.policy
+    if not 0 <= demos.option < policy.n_options:
+        raise ValueError(f"teacher option {demos.option} is not one of the "
+                         f"{policy.n_options} options")
+    policy.set_training_mode(True)
+    obs = th.as_tensor(demos.obs)
+    act = th.as_tensor(demos.actions)
+    ret = th.as_tensor(demos.returns)
+    o = demos.option
+    target_option = th.full((len(demos),), o, dtype=th.long)
+    with th.no_grad():  # start the critic at the mean return: Adam's small steps would
+        policy.q_head.bias.fill_(float(ret.mean()))  # take thousands of updates to get there
+    optimizer = th.optim.Adam(policy.parameters(), lr=learning_rate)
+    gen = th.Generator().manual_seed(int(seed))
+    sums: dict[str, float] = {}
+    for epoch in range(int(epochs)):
+        sums = dict.fromkeys(("mean_mse", "option_ce", "beta_bce", "q_mse"), 0.0)
+        batches = 0
+        for idx in th.randperm(len(demos), generator=gen).split(batch_size):
+            h = policy.heads(obs[idx])
+            losses = {
+                "mean_mse": nnf.mse_loss(h.mean[:, o], act[idx]),
+                "option_ce": nnf.cross_entropy(h.option_logits, target_option[idx]),
+                "beta_bce": nnf.binary_cross_entropy(h.beta[:, o],
+                                                   th.full_like(h.beta[:, o], beta_target)),
+                "q_mse": nnf.mse_loss(h.q, ret[idx, None].expand_as(h.q)),
+            }
+            optimizer.zero_grad()
+            sum(losses.values()).backward()
+            optimizer.step()
+            for key, value in losses.items():
+                sums[key] += float(value.detach())
+            batches += 1
+        sums = {k: v / batches for k, v in sums.items()}
+        if history is not None:
+            history.append(dict(sums))
+        if epoch == 0 or epoch == epochs - 1:
+            log.info("behaviour cloning epoch %d/%d: %s", epoch + 1, epochs,
+                     ", ".join(f"{k} {v:.4f}" for k, v in sums.items()))
+    policy.set_training_mode(False)
+    return sums
+
+
+class SteeringWarmStart:
+    """Model factory of :func:`snake.learning.train.train`: PPOC cloned from a steering teacher.
+
+    Parameters
+    ----------
+    env_fn : callable
+        The learner's env factory (:func:`snake.learning.train_tasks.make_c1_env`).
+    obs_scale : numpy.ndarray
+        Observation divisors of that env.
+    kwargs : dict
+        PPOC keyword arguments.
+    option : int
+        Teacher's option index (its K_f).
+    gain : float
+        Teacher's steering gain [1/rad].
+    max_level : int
+        Demonstrations at curriculum levels ``0..max_level``.
+    steps_per_level : int
+    epochs : int
+    checkpoint_dir : str or os.PathLike, optional
+        The run's checkpoint folder. If it holds checkpoints (a run being resumed), the
+        cloning is skipped: :func:`train` loads the newest checkpoint into the fresh model
+        anyway. Otherwise the clone is saved there as ``ckpt_000000000000.zip`` (the
+        policy before any PPOC update) and its log as ``../warm_start.json`` (data size,
+        losses per epoch, wall time).
+    """
+
+    def __init__(self, env_fn: Callable[[], gym.Env], obs_scale: np.ndarray,
+                 kwargs: dict[str, Any], option: int, gain: float = 2.0, max_level: int = 6,
+                 steps_per_level: int = 3000, epochs: int = 30,
+                 checkpoint_dir: str | Path | None = None) -> None:
+        self.env_fn = env_fn
+        self.obs_scale = np.asarray(obs_scale, np.float32)
+        self.kwargs = kwargs
+        self.teacher = HeadingTonicPolicy(gain=gain, option=option)
+        self.max_level = int(max_level)
+        self.steps_per_level = int(steps_per_level)
+        self.epochs = int(epochs)
+        self.checkpoint_dir = Path(checkpoint_dir) if checkpoint_dir else None
+
+    def __call__(self, venv, seed: int | None = None):
+        from snake.learning.ppoc import PPOC
+
+        model = PPOC("MlpPolicy", venv, seed=seed, **self.kwargs)
+        ckpt = self.checkpoint_dir
+        if ckpt is not None and any(ckpt.glob("*.zip")):
+            return model
+        log.info("warm start: %d teacher steps per level, levels 0-%d (gain %g, option %d)",
+                 self.steps_per_level, self.max_level, self.teacher.gain, self.teacher.option)
+        start = time.perf_counter()
+        demos = collect_demonstrations(self.env_fn, self.teacher, self.obs_scale,
+                                       self.steps_per_level, range(self.max_level + 1),
+                                       seed=int(seed or 0), gamma=float(model.gamma))
+        history: list[dict[str, float]] = []
+        behaviour_clone(model, demos, epochs=self.epochs, seed=int(seed or 0),
+                        history=history)
+        wall = time.perf_counter() - start
+        if ckpt is not None:
+            ckpt.mkdir(parents=True, exist_ok=True)
+            tmp = ckpt / "ckpt_000000000000.tmp.zip"
+            model.save(tmp)
+            os.replace(tmp, ckpt / "ckpt_000000000000.zip")
+            log_file = ckpt.parent / "warm_start.json"
+            log_file.write_text(json.dumps({
+                "teacher": {"gain": self.teacher.gain, "option": self.teacher.option},
+                "levels": [0, self.max_level], "samples": len(demos),
+                "epochs": self.epochs, "wall_time_s": round(wall, 1), "losses": history},
+                indent=1))
+        log.info("warm start done in %.0f s", wall)
+        return model
