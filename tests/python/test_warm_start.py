@@ -25,6 +25,21 @@ def test_demonstrations_hold_the_teacher_actions():
     assert len(demos) == 300
     assert demos.obs.shape == (300, 13) and demos.actions.shape == (300, 4)
     assert demos.returns.shape == (300,) and demos.option == TEACHER.option
+    # the returns restart at each level's segment: replaying the teacher on level 0 gives
+    # rewards r_t with returns[t] = r_t + 0.99 returns[t + 1] and returns[149] = r_149
+    env = ENV_FN()
+    try:
+        env.get_wrapper_attr("set_level")(0)
+        obs, _ = env.reset(seed=0)
+        rewards = []
+        for _ in range(150):
+            action, option, _ = TEACHER(obs * C1_OBS_SCALE)
+            obs, r, *_ = env.step(np.append(action, option).astype(np.float32))
+            rewards.append(r)
+    finally:
+        env.close()
+    np.testing.assert_allclose(demos.returns[:150], _discounted(rewards, 0.99), rtol=1e-5)
+    assert demos.returns[149] == pytest.approx(rewards[-1], rel=1e-5)
     # the teacher's rule on the raw heading error (C1_OBS_SCALE[2] = 1 rad)
     expected = np.clip(-2.0 * demos.obs[:, 2], -1, 1)
     np.testing.assert_allclose(demos.actions, np.repeat(expected[:, None], 4, 1), atol=1e-6)

@@ -2,7 +2,8 @@
 
 Examples
 --------
-``snake train c1 --run-dir /tmp/train_runs/c1 --steps 2000000 --seed 0``
+``snake train c1 --run-dir /tmp/train_runs/c1bc --seed 0`` (the behaviour clone C1; add
+``--steps N`` to fine-tune it with PPOC, ``--warm-start none`` for PPOC from scratch)
 ``snake train r2 --feedback af --run-dir /tmp/train_runs/r2_af --steps 1000000``
 
 Re-running the same command resumes from the newest checkpoint in ``--run-dir``.

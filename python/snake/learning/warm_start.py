@@ -5,8 +5,8 @@ curriculum level 6) by pumping saturated, per-link different tonic inputs in tim
 the body wave at K_f = 0.6, and that C1 jams on 3 of 4 maze goals. A steering
 P-controller (:class:`snake.envs.tonic.HeadingTonicPolicy`, the same bias
 ``clip(-2 theta_g, -1, 1)`` on every link) at K_f = 0.35 reaches 100 % of the level-6 free
-goals and 66 % of the maze goals; at K_f = 0.6 it too reaches only 27 % of the maze goals
-(30 goals), so the frequency C1 settles on matters most. Starting PPOC from a policy that
+goals and 66 % of 50 maze goals; at K_f = 0.6 it too reaches only 27 % of 30 maze goals
+(67 % at K_f 0.35), so the frequency C1 settles on matters most. Starting PPOC from a policy that
 imitates this teacher keeps C1 in the teacher's basin (steering bias at the teacher's K_f)
 while fine-tuning on the curriculum's reward.
 
@@ -20,14 +20,14 @@ env over curriculum levels ``0..max_level``:
 * every option value ``Q(s, o)`` -> the teacher's discounted return from ``s`` (MSE), so
   PPOC's first advantages come from a critic of the behaviour it starts from.
 
-The other options' means stay at their initialisation (about zero: straight serpentine).
+The other options' mean heads are not fitted (their outputs move only through the shared
+policy trunk).
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -57,7 +57,11 @@ class Demonstrations:
     option : int
         Teacher's (constant) option index.
     returns : numpy.ndarray, shape (N,), float32
-        Discounted return of the teacher from each state (truncated at the episode end).
+        Discounted return of the teacher from each state, summed to the end of its segment
+        (episode end, time limit or the end of a level's steps). Cuts by the time limit or
+        the level end are treated as episode ends, so the targets are biased low within
+        ~``1/(1 - gamma)`` steps of a cut (PPOC bootstraps there); the critic is only a
+        starting point for fine-tuning.
     """
 
     obs: np.ndarray
@@ -157,6 +161,8 @@ def behaviour_clone(model, demos: Demonstrations, epochs: int = 30, batch_size: 
 
     if not 0.0 < beta_target < 1.0:
         raise ValueError(f"beta_target must be in (0, 1), got {beta_target}")
+    if epochs < 1:
+        raise ValueError(f"epochs must be >= 1, got {epochs}")
     policy = model.policy
     if not 0 <= demos.option < policy.n_options:
         raise ValueError(f"teacher option {demos.option} is not one of the "
@@ -221,10 +227,10 @@ class SteeringWarmStart:
     epochs : int
     checkpoint_dir : str or os.PathLike, optional
         The run's checkpoint folder. If it holds checkpoints (a run being resumed), the
-        cloning is skipped: :func:`train` loads the newest checkpoint into the fresh model
-        anyway. Otherwise the clone is saved there as ``ckpt_000000000000.zip`` (the
-        policy before any PPOC update) and its log as ``../warm_start.json`` (data size,
-        losses per epoch, wall time).
+        cloning is skipped: :func:`train` with ``resume=True`` (as ``run_recipe`` calls it)
+        loads the newest checkpoint into the fresh model anyway. Otherwise the clone is
+        saved there as ``ckpt_000000000000.zip`` (the policy before any PPOC update) and
+        its log as ``../warm_start.json`` (data size, losses per epoch, wall time).
     """
 
     def __init__(self, env_fn: Callable[[], gym.Env], obs_scale: np.ndarray,
@@ -242,11 +248,12 @@ class SteeringWarmStart:
 
     def __call__(self, venv, seed: int | None = None):
         from snake.learning.ppoc import PPOC
+        from snake.learning.train import _atomic_save, find_latest_checkpoint
 
         model = PPOC("MlpPolicy", venv, seed=seed, **self.kwargs)
         ckpt = self.checkpoint_dir
-        if ckpt is not None and any(ckpt.glob("*.zip")):
-            return model
+        if ckpt is not None and find_latest_checkpoint(ckpt) is not None:
+            return model  # train() resumes from it (the same file-name rule as train())
         log.info("warm start: %d teacher steps per level, levels 0-%d (gain %g, option %d)",
                  self.steps_per_level, self.max_level, self.teacher.gain, self.teacher.option)
         start = time.perf_counter()
@@ -258,10 +265,7 @@ class SteeringWarmStart:
                         history=history)
         wall = time.perf_counter() - start
         if ckpt is not None:
-            ckpt.mkdir(parents=True, exist_ok=True)
-            tmp = ckpt / "ckpt_000000000000.tmp.zip"
-            model.save(tmp)
-            os.replace(tmp, ckpt / "ckpt_000000000000.zip")
+            _atomic_save(model, ckpt / "ckpt_000000000000.zip")
             log_file = ckpt.parent / "warm_start.json"
             log_file.write_text(json.dumps({
                 "teacher": {"gain": self.teacher.gain, "option": self.teacher.option},
