@@ -200,9 +200,11 @@ def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog):
     assert meta["num_timesteps"] == 0 and meta["warm_start"]["samples"] == warm["samples"]
     assert meta["training_wall_time_s"] == pytest.approx(warm["wall_time_s"])
     assert (dest / "c1_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    with pytest.raises(ValueError, match="warm_start"):
-        run_recipe("c1", tmp_path / "x", total_timesteps=1024, n_envs=2, vec_env="dummy",
-                   progress=False, warm_start="bc")
+    for task, bad in (("c1", "bc"), ("r2", "none")):
+        with pytest.raises(ValueError, match="warm_start"):
+            run_recipe(task, tmp_path / "x", total_timesteps=1024, n_envs=2, vec_env="dummy",
+                       progress=False, warm_start=bad)
+    assert not (tmp_path / "x").exists()  # rejected before anything is written
     # resumed from 1024 rather than restarted: one more rollout of 512 x 2 steps
     assert m2.num_timesteps == 2048
     assert len(list((run / "logs").glob("run_*"))) == 2

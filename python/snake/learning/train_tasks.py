@@ -371,7 +371,13 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     _single_thread_torch()
     if task not in RECIPES:
         raise ValueError(f"task must be one of {sorted(RECIPES)}, got {task!r}")
+    if warm_start is not None and task != "c1":
+        raise ValueError(f"warm_start is an option of task 'c1', not of {task!r}")
     recipe = RECIPES[task]
+    warm_start = warm_start or recipe.get("warm_start")
+    if task == "c1" and warm_start not in ("steering", "none"):
+        raise ValueError(f"warm_start must be 'steering' or 'none', got {warm_start!r}")
+    last_level = recipe.get("max_level") if max_level is None else max_level
     root = Path(run_dir)
     root.mkdir(parents=True, exist_ok=True)
     total = int(recipe["total_timesteps"] if total_timesteps is None else total_timesteps)
@@ -386,22 +392,16 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         if level is not None and not state.exists():
             state.write_text(json.dumps({"level": int(level), "num_timesteps": 0}))
         env_fn = functools.partial(make_c1_env, 0)
-        warm_start = warm_start or recipe["warm_start"]
         if warm_start == "steering":
             from snake.learning.warm_start import SteeringWarmStart
 
             config = SteeringWarmStart(env_fn, C1_OBS_SCALE, recipe["ppoc"],
                                        option=C1_OPTIONS.index(C1_TEACHER_KF),
-                                       gain=C1_TEACHER_GAIN,
-                                       max_level=max_level if max_level is not None
-                                       else recipe["max_level"],
+                                       gain=C1_TEACHER_GAIN, max_level=last_level,
                                        checkpoint_dir=root / "checkpoints")
-        elif warm_start == "none":
-            config = TrainConfig(PPOC, "MlpPolicy", recipe["ppoc"])
         else:
-            raise ValueError(f"warm_start must be 'steering' or 'none', got {warm_start!r}")
-        callbacks.append(CurriculumCallback(state, max_level if max_level is not None
-                                            else recipe["max_level"]))
+            config = TrainConfig(PPOC, "MlpPolicy", recipe["ppoc"])
+        callbacks.append(CurriculumCallback(state, last_level))
     elif task == "r2":
         if feedback not in ("af", "mpf"):
             raise ValueError(f"feedback must be 'af' or 'mpf', got {feedback!r}")
@@ -414,8 +414,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
                 "c1_path": c1_path, "feedback": feedback if task == "r2" else None,
                 "checkpoint_every": every, "env_overrides": C1_ENV_OVERRIDES,
                 "ppoc": recipe["ppoc"],
-                "warm_start": warm_start if task == "c1" else None,
-                "max_level": max_level if max_level is not None else recipe.get("max_level")}
+                "warm_start": warm_start, "max_level": last_level}
     (root / "recipe.json").write_text(json.dumps(settings, indent=2, default=str))
     log.info("training %s for %d env steps in %s", task, total, root)
     return train(config, env_fn, total, n_envs=n_envs, seed=seed, log_dir=root,

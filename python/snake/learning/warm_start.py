@@ -115,10 +115,12 @@ def collect_demonstrations(env_fn: Callable[[], gym.Env], teacher: HeadingTonicP
                 obs, r, terminated, truncated, _ = env.step(
                     np.append(action, option).astype(np.float32))
                 rewards.append(float(r))
-                if terminated or truncated or t == steps_per_level - 1:
+                last = t == steps_per_level - 1
+                if terminated or truncated or last:
                     returns.extend(_discounted(rewards, gamma))
                     rewards = []
-                    obs, _ = env.reset()
+                    if not last:  # the next level starts with its own seeded reset
+                        obs, _ = env.reset()
     finally:
         env.close()
     return Demonstrations(np.asarray(obs_rows, np.float32), np.asarray(act_rows, np.float32),
