@@ -3,6 +3,9 @@
 // or a batch (one sample per row) and answers in the same form.
 #include <pybind11/stl.h>
 
+#include <string>
+#include <tuple>
+
 #include "numpy_args.hpp"
 #include "snake/reflex.hpp"
 
@@ -12,6 +15,22 @@ namespace {
 
 py::tuple pair_result(const FeedbackPair& p, bool single) {
   return py::make_tuple(samples_result(p.p_e, single), samples_result(p.p_f, single));
+}
+
+// Both sides (6,) or (B, 6), with the same shape.
+std::tuple<Array, Array, bool> sides_arg(const py::object& left, const py::object& right) {
+  auto [l, single_l] = samples_arg(left, kSensorsPerSide, "left");
+  auto [r, single_r] = samples_arg(right, kSensorsPerSide, "right");
+  if (single_l != single_r || (!single_l && l.shape(0) != r.shape(0)))
+    throw py::value_error("left " + shape_str(l) + " and right " + shape_str(r) +
+                          " must have the same shape");
+  return {l, r, single_l};
+}
+
+RegulatorTrigger trigger_arg(const std::string& name) {
+  if (name == "global") return RegulatorTrigger::kGlobal;
+  if (name == "link") return RegulatorTrigger::kPerLink;
+  throw py::value_error("trigger must be 'global' or 'link', got '" + name + "'");
 }
 
 }  // namespace
@@ -41,12 +60,8 @@ void bind_reflex(py::module_& m) {
   m.def(
       "contact_vector",
       [](const py::object& left, const py::object& right) {
-        auto [l, single_l] = samples_arg(left, kSensorsPerSide, "left");
-        auto [r, single_r] = samples_arg(right, kSensorsPerSide, "right");
-        if (single_l != single_r || (!single_l && l.shape(0) != r.shape(0)))
-          throw py::value_error("left " + shape_str(l) + " and right " + shape_str(r) +
-                                " must have the same shape");
-        return samples_result(contact_vector(samples_view(l), samples_view(r)), single_l);
+        auto [l, r, single] = sides_arg(left, right);
+        return samples_result(contact_vector(samples_view(l), samples_view(r)), single);
       },
       py::arg("left"), py::arg("right"),
       "Contact vector N from normalized sensors. left, right: (6,) or (B, 6), ordered "
@@ -88,6 +103,42 @@ void bind_reflex(py::module_& m) {
       py::arg("f"), py::arg("eps"),
       "Contact event trigger ||f||_2 > eps. f: (k,) -> bool, or (B, k) -> (B,) bool array; "
       "eps >= 0.");
+
+  m.def(
+      "link_contact_triggered",
+      [](const py::object& left, const py::object& right, double eps) -> py::object {
+        auto [l, r, single] = sides_arg(left, right);
+        const RowMatrixXd fired = link_contact_triggered(samples_view(l), samples_view(r), eps);
+        py::array_t<bool> out(single ? std::vector<py::ssize_t>{kNumLinks}
+                                     : std::vector<py::ssize_t>{fired.rows(), kNumLinks});
+        for (Eigen::Index k = 0; k < fired.size(); ++k)
+          out.mutable_data()[k] = fired.data()[k] > 0.5;
+        return std::move(out);
+      },
+      py::arg("left"), py::arg("right"), py::arg("eps"),
+      "Per-link event trigger: link i fires when the norm of the normalized readings of the "
+      "bodies in its reflex set D_i exceeds eps. left, right: (6,) or (B, 6). Returns (4,) or "
+      "(B, 4) bool.");
+
+  m.def(
+      "regulator_feedback",
+      [](const py::object& action, const py::object& left, const py::object& right, double eps,
+         const std::string& trigger) {
+        auto [a, single_a] = samples_arg(action, kNumLinks, "a");
+        auto [l, r, single] = sides_arg(left, right);
+        if (single_a != single)
+          throw py::value_error("a " + shape_str(a) + " and the readings " + shape_str(l) +
+                                " must both be single samples or both batches");
+        return pair_result(regulator_feedback(samples_view(a), samples_view(l), samples_view(r),
+                                              eps, trigger_arg(trigger)),
+                           single);
+      },
+      py::arg("a"), py::arg("left"), py::arg("right"), py::arg("eps"),
+      py::arg("trigger") = "global",
+      "R2's sensory feedback: decode_regulator_action(a) where the event trigger fires, 0 "
+      "elsewhere. trigger 'global' (the paper): all links while ||[left, right]|| > eps; "
+      "'link': link i while link_contact_triggered fires for it. a: (4,) or (B, 4), already "
+      "scaled; left, right: (6,) or (B, 6). Returns (p_e, p_f), each (4,) or (B, 4).");
 }
 
 }  // namespace snake::bindings

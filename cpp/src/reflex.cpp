@@ -10,6 +10,21 @@ using detail::fail;
 
 namespace {
 void check_gain(double a) { detail::require_positive(a, "a"); }
+
+void check_sides(const Eigen::Ref<const RowMatrixXd>& left,
+                 const Eigen::Ref<const RowMatrixXd>& right) {
+  if (left.cols() != kSensorsPerSide)
+    fail("left must have ", kSensorsPerSide, " sensor values per sample, got ", left.cols());
+  detail::require_shape(right, left.rows(), left.cols(), "right");
+  detail::require_all_finite(left, "left");
+  detail::require_all_finite(right, "right");
+}
+
+// Sensor columns of body k in a (B, 6) side: B1 has two (0, 1), Bk one (k + 1).
+double body_square_sum(const Eigen::Ref<const RowMatrixXd>& side, Eigen::Index r, int k) {
+  if (k == 0) return side(r, 0) * side(r, 0) + side(r, 1) * side(r, 1);
+  return side(r, k + 1) * side(r, k + 1);
+}
 }  // namespace
 
 double normalize_force(double force, double a) {
@@ -26,11 +41,7 @@ Eigen::ArrayXd normalize_force(const Eigen::Ref<const Eigen::ArrayXd>& force, do
 
 RowMatrixXd contact_vector(const Eigen::Ref<const RowMatrixXd>& left,
                            const Eigen::Ref<const RowMatrixXd>& right) {
-  if (left.cols() != kSensorsPerSide)
-    fail("left must have ", kSensorsPerSide, " sensor values per sample, got ", left.cols());
-  detail::require_shape(right, left.rows(), left.cols(), "right");
-  detail::require_all_finite(left, "left");
-  detail::require_all_finite(right, "right");
+  check_sides(left, right);
   RowMatrixXd n(left.rows(), kNumBodies);
   n.col(0) = left.col(0) + left.col(1) - right.col(0) - right.col(1);
   n.rightCols(kNumBodies - 1) = left.rightCols(kNumBodies - 1) - right.rightCols(kNumBodies - 1);
@@ -91,6 +102,48 @@ std::vector<bool> contact_triggered(const Eigen::Ref<const RowMatrixXd>& force, 
   std::vector<bool> out(static_cast<size_t>(force.rows()));
   for (Eigen::Index r = 0; r < force.rows(); ++r) out[r] = force.row(r).norm() > eps;
   return out;
+}
+
+
+RowMatrixXd link_contact_triggered(const Eigen::Ref<const RowMatrixXd>& left,
+                                   const Eigen::Ref<const RowMatrixXd>& right, double eps) {
+  check_sides(left, right);
+  detail::require_finite(eps, "eps");
+  if (eps < 0.0) fail("eps must be >= 0, got ", eps);
+  const auto& sets = reflex_sets();
+  RowMatrixXd fired = RowMatrixXd::Zero(left.rows(), kNumLinks);
+  for (Eigen::Index r = 0; r < left.rows(); ++r) {
+    for (int i = 0; i < kNumLinks; ++i) {
+      double sq = 0.0;
+      for (int k : sets[i]) sq += body_square_sum(left, r, k) + body_square_sum(right, r, k);
+      fired(r, i) = std::sqrt(sq) > eps ? 1.0 : 0.0;
+    }
+  }
+  return fired;
+}
+
+FeedbackPair regulator_feedback(const Eigen::Ref<const RowMatrixXd>& actions,
+                                const Eigen::Ref<const RowMatrixXd>& left,
+                                const Eigen::Ref<const RowMatrixXd>& right, double eps,
+                                RegulatorTrigger trigger) {
+  check_sides(left, right);
+  if (actions.rows() != left.rows())
+    fail("actions have ", actions.rows(), " samples but the readings ", left.rows());
+  FeedbackPair p = decode_regulator_action(actions);
+  RowMatrixXd gate;
+  if (trigger == RegulatorTrigger::kPerLink) {
+    gate = link_contact_triggered(left, right, eps);
+  } else {
+    RowMatrixXd both(left.rows(), 2 * kSensorsPerSide);
+    both << left, right;
+    const std::vector<bool> fired = contact_triggered(both, eps);
+    gate = RowMatrixXd::Zero(left.rows(), kNumLinks);
+    for (Eigen::Index r = 0; r < left.rows(); ++r)
+      if (fired[static_cast<size_t>(r)]) gate.row(r).setOnes();
+  }
+  p.p_e = p.p_e.cwiseProduct(gate);
+  p.p_f = p.p_f.cwiseProduct(gate);
+  return p;
 }
 
 }  // namespace snake

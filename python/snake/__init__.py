@@ -17,8 +17,10 @@ from snake._core import (
     contact_vector,
     decode_regulator_action,
     default_coupling,
+    link_contact_triggered,
     local_reflex,
     normalize_force,
+    regulator_feedback,
 )
 from snake.tactile import (
     TACTILE_MAX_ORDER,
@@ -50,8 +52,10 @@ __all__ = [
     "contact_vector",
     "decode_regulator_action",
     "default_coupling",
+    "link_contact_triggered",
     "local_reflex",
     "normalize_force",
+    "regulator_feedback",
     "tactile_basis",
     "tactile_basis_size",
 ]

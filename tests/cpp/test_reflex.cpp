@@ -85,4 +85,38 @@ TEST(Trigger, ComparesTheNorm) {
   EXPECT_THROW(snake::contact_triggered(f, -1.0), std::invalid_argument);
 }
 
+TEST(Trigger, PerLinkUsesTheReflexSets) {
+  // Only B3's left sensor (column 3) touches: it belongs to D2 = {B2, B3} and D3 = {B3, B4, B5}.
+  RowMatrixXd left = RowMatrixXd::Zero(2, 6), right = RowMatrixXd::Zero(2, 6);
+  left(0, 3) = 0.3;
+  right(1, 1) = 0.04;  // B1's second right sensor, below eps = 0.05 on its own
+  right(1, 0) = 0.04;  // with the first: norm 0.057 > eps -> L1 fires
+  const RowMatrixXd fired = snake::link_contact_triggered(left, right, 0.05);
+  EXPECT_EQ(fired.row(0), row({0, 1, 1, 0}));
+  EXPECT_EQ(fired.row(1), row({1, 0, 0, 0}));
+  EXPECT_THROW(snake::link_contact_triggered(left, right, -0.1), std::invalid_argument);
+}
+
+TEST(RegulatorFeedback, GatesTheDecoderByTheTrigger) {
+  RowMatrixXd left = RowMatrixXd::Zero(1, 6), right = RowMatrixXd::Zero(1, 6);
+  left(0, 3) = 0.3;
+  const RowMatrixXd a = row({2.0, -2.0, 0.0, 1.0});
+  const auto decoded = snake::decode_regulator_action(a);
+  const auto global =
+      snake::regulator_feedback(a, left, right, 0.05, snake::RegulatorTrigger::kGlobal);
+  EXPECT_EQ(global.p_e, decoded.p_e);  // any contact: the paper's rule, all links
+  EXPECT_EQ(global.p_f, decoded.p_f);
+  const auto local =
+      snake::regulator_feedback(a, left, right, 0.05, snake::RegulatorTrigger::kPerLink);
+  EXPECT_EQ(local.p_e, row({0.0, decoded.p_e(0, 1), decoded.p_e(0, 2), 0.0}));
+  EXPECT_EQ(local.p_f, row({0.0, decoded.p_f(0, 1), decoded.p_f(0, 2), 0.0}));
+  const auto quiet = snake::regulator_feedback(a, RowMatrixXd::Zero(1, 6), RowMatrixXd::Zero(1, 6),
+                                               0.05, snake::RegulatorTrigger::kGlobal);
+  EXPECT_EQ(quiet.p_e.cwiseAbs().maxCoeff() + quiet.p_f.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_THROW(snake::regulator_feedback(row({0, 0, 0, 0}), RowMatrixXd::Zero(2, 6),
+                                         RowMatrixXd::Zero(2, 6), 0.05,
+                                         snake::RegulatorTrigger::kGlobal),
+               std::invalid_argument);
+}
+
 }  // namespace

@@ -200,7 +200,7 @@ def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog):
     assert meta["num_timesteps"] == 0 and meta["warm_start"]["samples"] == warm["samples"]
     assert meta["training_wall_time_s"] == pytest.approx(warm["wall_time_s"])
     assert (dest / "c1_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    for task, bad in (("c1", "bc"), ("r2", "none")):
+    for task, bad in (("c1", "bc"), ("r2", "steering"), ("c1+", "none")):
         with pytest.raises(ValueError, match="warm_start"):
             run_recipe(task, tmp_path / "x", total_timesteps=1024, n_envs=2, vec_env="dummy",
                        progress=False, warm_start=bad)
@@ -229,7 +229,14 @@ def test_ship_cli_copies_the_checkpoint_with_provenance(tmp_path):
     assert (dest / "c1_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_r2_smoke_training_uses_the_frozen_c1(tmp_path):
+def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
+    import torch as th
+
+    from snake.learning import train_tasks
+    from snake.learning.ppoc import PPOC
+    from snake.learning.warm_start import ReflexTeacher
+
+    monkeypatch.setattr(train_tasks, "R2_CLONE_STEPS", 1500)  # the recipe: 24 000
     run = tmp_path / "r2"
     m = run_recipe("r2", run, total_timesteps=1024, n_envs=2, vec_env="dummy",
                    progress=False, feedback="mpf")
@@ -238,8 +245,45 @@ def test_r2_smoke_training_uses_the_frozen_c1(tmp_path):
     assert m.observation_space.shape == (19,)
     assert m.action_space.shape == (5,) and m.n_options == 1
     recipe = json.loads((run / "recipe.json").read_text())
-    assert recipe["feedback"] == "mpf"
+    assert recipe["feedback"] == "mpf" and recipe["warm_start"] == "reflex"
     assert recipe["c1_path"] == str(policy_path("c1"))
+    assert recipe["env_overrides"]["regulator_trigger"] == "link"
+    warm = json.loads((run / "warm_start.json").read_text())
+    assert warm["teacher"]["teacher"] == "local_reflex" and warm["samples"] == 1500
+    assert warm["action_noise"] == train_tasks.R2_CLONE_NOISE
+    # checkpoint 0 is the clone: on maze states it acts as the reflex teacher does
+    clone = PPOC.load(run / "checkpoints" / "ckpt_000000000000.zip", device="cpu")
+    env = train_tasks.make_r2_env(str(policy_path("c1")), "mpf")
+    teacher, rows = ReflexTeacher(), []
+    try:
+        obs, _ = env.reset(seed=50)
+        for _ in range(600):
+            a, _, _ = teacher(obs * MAZE_OBS_SCALE)
+            rows.append((obs, a))
+            obs, *_ = env.step(np.append(a, 0).astype(np.float32))
+    finally:
+        env.close()
+    x = th.as_tensor(np.array([o for o, _ in rows]))
+    target = np.array([a for _, a in rows])
+    with th.no_grad():
+        mean = clone.policy.heads(x).mean[:, 0].numpy()
+    err = float(((mean - target) ** 2).mean())
+    # measured ~0.01 on these unseen states after 1 500 samples; a zero action scores
+    # mean(target^2) (~0.05-0.1 with contacts on a quarter of the steps), so < 0.5x of it
+    # shows the reflex was learnt, with room for the small training set
+    assert err < 0.5 * float((target ** 2).mean()), (err, float((target ** 2).mean()))
+
+
+def test_r2_trains_from_random_weights_without_warm_start(tmp_path):
+    run = tmp_path / "r2"
+    m = run_recipe("r2", run, total_timesteps=1024, n_envs=2, vec_env="dummy",
+                   progress=False, warm_start="none", learning_rate=1e-4)
+    assert m.num_timesteps == 1024 and m.learning_rate == 1e-4
+    assert json.loads((run / "recipe.json").read_text())["ppoc"]["learning_rate"] == 1e-4
+    assert not (run / "warm_start.json").exists()
+    assert not (run / "checkpoints" / "ckpt_000000000000.zip").exists()
+    with pytest.raises(ValueError, match="learning_rate"):
+        run_recipe("r2", tmp_path / "y", total_timesteps=1024, learning_rate=0.0)
 
 
 def test_c1plus_warm_start_acts_like_c1():

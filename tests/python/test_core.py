@@ -216,3 +216,27 @@ def test_decoder_and_trigger() -> None:
         snake.contact_triggered([1.0], -0.1)
     with pytest.raises(ValueError, match=r"regulator action must have|a must have shape"):
         snake.decode_regulator_action(np.zeros(3))
+
+
+def test_regulator_feedback_per_link_trigger() -> None:
+    """R2's p: decoded everywhere at any contact (global) or only on the touched links."""
+    left, right = np.zeros(6), np.zeros(6)
+    left[5] = 0.4  # B5 (tail): reflex sets D3 = {B3, B4, B5} and D4 = {B5}
+    np.testing.assert_array_equal(snake.link_contact_triggered(left, right, 0.05),
+                                  [False, False, True, True])
+    a = np.array([3.0, -1.0, 0.5, -6.0])
+    d_e, d_f = snake.decode_regulator_action(a)
+    g_e, g_f = snake.regulator_feedback(a, left, right, 0.05)  # default: the paper's trigger
+    np.testing.assert_array_equal(g_e, d_e)
+    np.testing.assert_array_equal(g_f, d_f)
+    l_e, l_f = snake.regulator_feedback(a, left, right, 0.05, "link")
+    np.testing.assert_array_equal(l_e, [0, 0, d_e[2], d_e[3]])
+    np.testing.assert_array_equal(l_f, [0, 0, d_f[2], d_f[3]])
+    batch = snake.regulator_feedback(np.stack([a, a]), np.stack([left, 0 * left]),
+                                     np.zeros((2, 6)), 0.05, "link")
+    np.testing.assert_array_equal(batch[0], [l_e, np.zeros(4)])
+    assert snake.link_contact_triggered(np.zeros((3, 6)), np.zeros((3, 6)), 0.0).shape == (3, 4)
+    with pytest.raises(ValueError, match="trigger must be"):
+        snake.regulator_feedback(a, left, right, 0.05, "links")
+    with pytest.raises(ValueError, match="both be single samples"):
+        snake.regulator_feedback(np.stack([a]), left, right, 0.05)

@@ -220,3 +220,38 @@ def test_feedback_gain_scales_what_the_cpg_receives():
 def test_feedback_gain_is_validated():
     with pytest.raises(ValueError, match="feedback_gain"):
         gymnasium.make("snake/ContactMaze-v0", feedback_gain=-1.0)
+
+
+@pytest.mark.parametrize("trigger", ["global", "link"])
+def test_regulator_trigger_decides_which_links_get_r2(trigger):
+    """R2's p is its decoded action on all links at any contact (global) or on the links
+    whose own sensors touch (link); checked against the readings of every step."""
+    from snake.envs.tonic import HeadingTonicPolicy
+    from snake.learning.train_tasks import C1_ENV_OVERRIDES
+
+    # the learned controllers' settings and a steering law at K_f 0.35, which walks into
+    # the cans (contacts on 160-410 of 900 steps for seeds 0-3)
+    env = gymnasium.make("snake/ContactMaze-v0", feedback_owner="regulator",
+                         tonic_policy=HeadingTonicPolicy(option=C1_ENV_OVERRIDES["options"].index(
+                             0.35)), **{**C1_ENV_OVERRIDES, "regulator_trigger": trigger})
+    env.reset(seed=2)
+    base = env.unwrapped
+    action = np.array([0.5, -0.5, 0.25, -1.0], np.float32)
+    d_e, _ = snake.decode_regulator_action(base.config.regulator_scale * action)
+    partial = 0
+    for _ in range(900):
+        sigma_left, sigma_right = base.sigma_left.copy(), base.sigma_right.copy()
+        *_, info = env.step(action)
+        fired = snake.link_contact_triggered(sigma_left, sigma_right, base.config.contact_eps)
+        if trigger == "global":
+            fired = np.full(4, bool(fired.any()))
+        np.testing.assert_allclose(info["feedback_p_e"], np.where(fired, d_e, 0.0))
+        partial += bool(fired.any() and not fired.all())
+    env.close()
+    if trigger == "link":
+        assert partial > 10  # contacts on some links only: the per-link rule was exercised
+
+
+def test_regulator_trigger_is_validated():
+    with pytest.raises(ValueError, match="regulator_trigger"):
+        gymnasium.make("snake/ContactMaze-v0", regulator_trigger="body")

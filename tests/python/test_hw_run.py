@@ -226,6 +226,11 @@ def test_regulator_feedback_follows_the_trigger():
     expected_e, expected_f = snake.decode_regulator_action(6.0 * np.array([1.0, -1.0, 0.0, 0.5]))
     np.testing.assert_allclose(p_e, expected_e)
     np.testing.assert_allclose(p_f, expected_f)
+    # per-link trigger (as the env's regulator_trigger="link"): B1's sensor reaches L1 only
+    policy.trigger = "link"
+    p_e, p_f = policy.feedback(np.r_[0.3, np.zeros(11)])
+    np.testing.assert_allclose(p_e, [expected_e[0], 0, 0, 0])
+    np.testing.assert_allclose(p_f, [expected_f[0], 0, 0, 0])
 
 
 def test_cpg_driver_applies_the_feedback_gain():
@@ -252,3 +257,16 @@ def test_bad_robot_url_and_camera_options_fail_cleanly(caplog):
     assert "unknown robot URL" in caplog.text
     assert cli.main(["run", "--robot", "sim", "--camera", "x.avi", "--duration", "0.1"]) == 1
     assert "--camera needs --calib" in caplog.text
+
+
+def test_learned_regulator_uses_the_training_trigger():
+    """The host's R2 gates p with the trigger the shipped R2 was trained with."""
+    pytest.importorskip("snake.control.controllers")
+    from snake.hw.host import make_policy
+    from snake.learning.train_tasks import C1_ENV_OVERRIDES
+
+    try:
+        policy = make_policy("af-learning")
+    except (FileNotFoundError, ValueError) as err:
+        pytest.skip(f"shipped policy missing: {err}")
+    assert policy.trigger == C1_ENV_OVERRIDES["regulator_trigger"] == "link"

@@ -1,4 +1,4 @@
-"""Behaviour-cloning warm start of C1 (snake.learning.warm_start)."""
+"""Behaviour-cloning warm starts of C1 and R2 (snake.learning.warm_start)."""
 
 from __future__ import annotations
 
@@ -7,10 +7,23 @@ import functools
 import numpy as np
 import pytest
 
-from snake.control.adapters import C1_OBS_SCALE
+import snake
+from snake.control.adapters import C1_OBS_SCALE, MAZE_OBS_SCALE
+from snake.control.registry import policy_path
 from snake.envs.tonic import HeadingTonicPolicy
-from snake.learning.train_tasks import C1_OPTIONS, C1_TEACHER_KF, RECIPES, make_c1_env
-from snake.learning.warm_start import _discounted, behaviour_clone, collect_demonstrations
+from snake.learning.train_tasks import (
+    C1_OPTIONS,
+    C1_TEACHER_KF,
+    RECIPES,
+    make_c1_env,
+    make_r2_env,
+)
+from snake.learning.warm_start import (
+    ReflexTeacher,
+    _discounted,
+    behaviour_clone,
+    collect_demonstrations,
+)
 
 ENV_FN = functools.partial(make_c1_env, 0)
 TEACHER = HeadingTonicPolicy(gain=2.0, option=C1_OPTIONS.index(C1_TEACHER_KF))
@@ -93,3 +106,48 @@ def test_behaviour_clone_imitates_the_teacher_on_new_states():
     with pytest.raises(ValueError, match="beta_target"):
         behaviour_clone(model, train, epochs=1, beta_target=1.0)
 
+
+def test_reflex_teacher_writes_the_reflex_as_an_r2_action():
+    """Decoded, the teacher's action puts p on the reflex's side of every touched link."""
+    teacher = ReflexTeacher(regulator_scale=6.0, q_min=0.02)
+    rng = np.random.default_rng(4)
+    n = rng.uniform(-1, 1, (200, 5)) * (rng.uniform(size=(200, 5)) < 0.4)
+    checked = 0
+    for row in n:
+        obs = np.zeros(19)
+        obs[14:19] = row
+        a, option, _ = teacher(obs)
+        assert option == 0 and a.shape == (4,) and np.abs(a).max() <= 1.0
+        r_e, r_f = snake.local_reflex(row)
+        p_e, _ = snake.decode_regulator_action(6.0 * a)
+        for i in range(4):
+            total = r_e[i] + r_f[i]
+            if total < 0.5:  # no sensor of D_i touches: neutral (the link trigger gates it)
+                assert a[i] == 0.0
+                continue
+            # the reflex's share, clipped to [0.02, 0.98] (a one-sided reflex -> 0.98)
+            share = np.clip(r_e[i] / total, 0.02, 0.98)
+            assert p_e[i] == pytest.approx(share, abs=1e-9)
+            checked += 1
+    assert checked > 100
+    with pytest.raises(ValueError, match="q_min"):
+        ReflexTeacher(q_min=0.5)
+
+
+def test_noisy_demonstrations_keep_clean_labels():
+    """With action noise the robot visits other states; labels stay the teacher's action."""
+    env_fn = functools.partial(make_r2_env, str(policy_path("c1")), "af")
+    teacher = ReflexTeacher()
+    clean = collect_demonstrations(env_fn, teacher, MAZE_OBS_SCALE, 600, None, seed=1)
+    noisy = collect_demonstrations(env_fn, teacher, MAZE_OBS_SCALE, 600, None, seed=1,
+                                   action_noise=0.5)
+    assert len(clean) == len(noisy) == 600 and clean.obs.shape == (600, 19)
+    for demos in (clean, noisy):
+        labels = np.array([teacher(o * MAZE_OBS_SCALE)[0] for o in demos.obs])
+        np.testing.assert_allclose(demos.actions, labels, atol=1e-6)
+    touched = np.abs(clean.actions).max(1) > 0
+    assert touched.mean() > 0.05  # the maze's cans were touched, the reflex acted
+    # the same seeded maze and C1, different executed p: the trajectories part
+    assert np.abs(clean.obs - noisy.obs).max() > 0.1
+    with pytest.raises(ValueError, match="action_noise"):
+        collect_demonstrations(env_fn, teacher, MAZE_OBS_SCALE, 10, None, action_noise=-1.0)

@@ -54,4 +54,23 @@ FeedbackPair decode_regulator_action(const Eigen::Ref<const RowMatrixXd>& action
 /// Event trigger of R2 per row: ||f||_2 > eps. f: (B, k); eps >= 0.
 std::vector<bool> contact_triggered(const Eigen::Ref<const RowMatrixXd>& force, double eps);
 
+/// Per-link event trigger (B, 4), 1.0 or 0.0: link i fires when the norm of the
+/// normalized readings (left and right) of the bodies in its reflex set D_i exceeds
+/// eps -- the sensors the local reflex would feed to node i. left, right: (B, 6).
+RowMatrixXd link_contact_triggered(const Eigen::Ref<const RowMatrixXd>& left,
+                                   const Eigen::Ref<const RowMatrixXd>& right, double eps);
+
+/// Which trigger gates R2's feedback.
+enum class RegulatorTrigger {
+  kGlobal,   ///< the paper: every link while ||[left, right]|| > eps
+  kPerLink,  ///< link i only while its own sensors fire (link_contact_triggered)
+};
+
+/// R2's sensory feedback: decode_regulator_action(actions), zeroed where the trigger
+/// does not fire. actions: (B, 4) (already scaled); left, right: (B, 6) normalized readings.
+FeedbackPair regulator_feedback(const Eigen::Ref<const RowMatrixXd>& actions,
+                                const Eigen::Ref<const RowMatrixXd>& left,
+                                const Eigen::Ref<const RowMatrixXd>& right, double eps,
+                                RegulatorTrigger trigger);
+
 }  // namespace snake

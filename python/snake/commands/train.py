@@ -4,7 +4,8 @@ Examples
 --------
 ``snake train c1 --run-dir /tmp/train_runs/c1bc --seed 0`` (the behaviour clone C1; add
 ``--steps N`` to fine-tune it with PPOC, ``--warm-start none`` for PPOC from scratch)
-``snake train r2 --feedback af --run-dir /tmp/train_runs/r2_af --steps 1000000``
+``snake train r2 --feedback af --run-dir /tmp/train_runs/r2_af`` (R2 cloned from the local
+reflex, then PPOC; ``--warm-start none`` starts R2 from random weights)
 
 Re-running the same command resumes from the newest checkpoint in ``--run-dir``.
 """
@@ -25,7 +26,8 @@ def run_from_args(args: argparse.Namespace) -> int:
                        n_envs=args.n_envs, c1_path=args.c1, feedback=args.feedback,
                        checkpoint_every=args.checkpoint_every, vec_env=args.vec_env,
                        progress=not args.no_progress, level=args.level,
-                       max_level=args.max_level, warm_start=args.warm_start)
+                       max_level=args.max_level, warm_start=args.warm_start,
+                       learning_rate=args.learning_rate)
     print(f"trained {args.task} to {model.num_timesteps} env steps; run dir {args.run_dir}")
     return 0
 
@@ -46,8 +48,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--vec-env", choices=["subproc", "dummy"], default="subproc")
     p.add_argument("--level", type=int, default=None, help="C1: start curriculum level")
     p.add_argument("--max-level", type=int, default=None, help="C1: last curriculum level")
-    p.add_argument("--warm-start", choices=["steering", "none"], default=None,
-                   help="C1: behaviour-clone the steering teacher before PPOC (default) "
-                        "or start from random weights")
+    p.add_argument("--warm-start", choices=["steering", "reflex", "none"], default=None,
+                   help="behaviour-clone a teacher before PPOC (the default of c1: "
+                        "'steering', of r2: 'reflex') or start from random weights ('none')")
+    p.add_argument("--learning-rate", type=float, default=None,
+                   help="PPOC learning rate (default: the recipe's)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_from_args)

@@ -37,6 +37,9 @@ from snake.sim.simulator import SimConfig, SnakeSimulator
 
 log = logging.getLogger(__name__)
 
+#: Values of ``EnvConfig.regulator_trigger`` (see :func:`snake.regulator_feedback`).
+REGULATOR_TRIGGERS = ("global", "link")
+
 
 @dataclass
 class EnvConfig:
@@ -67,6 +70,11 @@ class EnvConfig:
         Event-trigger threshold on the norm of the 12 normalized readings.
     regulator_scale : float
         R2 action a = regulator_scale * action before :func:`snake.decode_regulator_action`.
+    regulator_trigger : {"global", "link"}
+        Where R2's decoded action reaches the CPG (:func:`snake.regulator_feedback`):
+        ``"global"`` (the paper) on every link while the 12 readings' norm exceeds
+        ``contact_eps``; ``"link"`` on link i only while the readings of the bodies in its
+        reflex set D_i do, else p_i = 0 (the local reflex's locality).
     feedback_gain : float
         The CPG receives ``feedback_gain * p`` (p from the reflex or R2's decoder, in
         [0, 1]); 1 is the paper's equations.
@@ -89,6 +97,7 @@ class EnvConfig:
     force_gain: float = 4.0
     contact_eps: float = 0.05
     regulator_scale: float = 6.0
+    regulator_trigger: str = "global"
     feedback_gain: float = 1.0
     jam_time: float = 0.9
     jam_distance: float = 0.01
@@ -109,6 +118,9 @@ class EnvConfig:
             raise ValueError(f"failure must be 'resample' or 'terminate', got {self.failure!r}")
         if not self.options:
             raise ValueError("at least one K_f option is needed")
+        if self.regulator_trigger not in REGULATOR_TRIGGERS:
+            raise ValueError(f"regulator_trigger must be one of {REGULATOR_TRIGGERS}, "
+                             f"got {self.regulator_trigger!r}")
         if not (np.isfinite(self.feedback_gain) and self.feedback_gain >= 0):
             raise ValueError(f"feedback_gain must be finite and >= 0, got {self.feedback_gain}")
 

@@ -14,9 +14,10 @@ left contact).
 ``feedback_owner`` selects who sets the CPG's sensory feedback p:
 
 * ``"regulator"`` (AF-/MPF-learning): the agent is R2, action ``Box(-1, 1, (4,))``,
-  ``a = regulator_scale * action`` is decoded by :func:`snake.decode_regulator_action`
-  and applied only while :func:`snake.contact_triggered` fires (else p = 0); the tonic
-  inputs come from ``tonic_policy`` (a frozen C1; default :class:`HeadingTonicPolicy`).
+  ``a = regulator_scale * action`` is decoded by :func:`snake.regulator_feedback` and
+  applied only where the event trigger fires (``regulator_trigger``: every link while any
+  sensor touches, the paper's rule, or per link; else p = 0); the tonic inputs come from
+  ``tonic_policy`` (a frozen C1; default :class:`HeadingTonicPolicy`).
 * ``"local"`` (AF-/MPF-local): p from :func:`snake.local_reflex` of N; the agent owns
   the tonic inputs (action as GoalTracking plus ``"termination"``).
 * ``"none"`` (C1+): p = 0; the agent owns the tonic inputs.
@@ -196,12 +197,9 @@ class ContactMazeEnv(SnakeEnv):
         if self.feedback_owner == "regulator":
             tonic, option, term = self.tonic_policy(self.c1_observation())
             tonic = np.clip(np.asarray(tonic, dtype=float), -1.0, 1.0)
-            sigma = np.concatenate([self.sigma_left, self.sigma_right])
-            if snake.contact_triggered(sigma, cfg.contact_eps):
-                a = cfg.regulator_scale * np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
-                p_e, p_f = snake.decode_regulator_action(a)
-            else:
-                p_e, p_f = np.zeros(4), np.zeros(4)
+            a = cfg.regulator_scale * np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+            p_e, p_f = snake.regulator_feedback(a, self.sigma_left, self.sigma_right,
+                                                cfg.contact_eps, cfg.regulator_trigger)
         else:
             tonic = np.clip(np.asarray(action["tonic"], dtype=float), -1.0, 1.0)
             option = int(action["option"])

@@ -242,9 +242,9 @@ class LearnedRegulatorPolicy:
 
     Mirrors ``snake/ContactMaze-v0`` with ``feedback_owner="regulator"``: C1 sees its 13
     values ``[c1 (8), previous tonic action (4), previous K_f]``, R2 the maze's 19
-    ``[..., C1's termination probability, contact N (5)]``; R2's action is used only while
-    :func:`snake.contact_triggered` fires on the 12 normalized readings, as
-    ``decode_regulator_action(regulator_scale * action)``.
+    ``[..., C1's termination probability, contact N (5)]``; R2's action reaches the CPG
+    as ``snake.regulator_feedback(regulator_scale * action, ...)``: decoded, where the
+    event trigger fires on the normalized readings.
 
     Parameters
     ----------
@@ -256,14 +256,17 @@ class LearnedRegulatorPolicy:
         Event-trigger threshold on the norm of the normalized readings.
     regulator_scale : float
         R2 action scale before the decoder.
+    trigger : {"global", "link"}
+        The event trigger R2 was trained with (``EnvConfig.regulator_trigger``).
     """
 
     def __init__(self, controller, kf_options: Sequence[float], contact_eps: float,
-                 regulator_scale: float) -> None:
+                 regulator_scale: float, trigger: str = "global") -> None:
         self.controller = controller
         self.kf_options = tuple(kf_options)
         self.contact_eps = float(contact_eps)
         self.regulator_scale = float(regulator_scale)
+        self.trigger = str(trigger)
         self.prev_alpha = np.zeros(p.NUM_LINKS)
         self.prev_kf = self.kf_options[len(self.kf_options) // 2]
         self.prev_term = 0.0
@@ -291,11 +294,17 @@ class LearnedRegulatorPolicy:
         return alpha, kf
 
     def feedback(self, sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(p_e, p_f)`` (4,) each: R2's decoded action while contact fires, else zero."""
-        if self.r2_action is None or not snake.contact_triggered(sigma, self.contact_eps):
+        """``(p_e, p_f)`` (4,) each: R2's decoded action where contact fires, else zero.
+
+        ``sigma``: the 12 normalized readings ``[left (6), right (6)]``.
+        """
+        if self.r2_action is None:
             return np.zeros(p.NUM_LINKS), np.zeros(p.NUM_LINKS)
+        sigma = np.asarray(sigma, float)
         a = self.regulator_scale * np.clip(self.r2_action, -1.0, 1.0)
-        p_e, p_f = snake.decode_regulator_action(a)
+        p_e, p_f = snake.regulator_feedback(a, sigma[: p.SENSORS_PER_SIDE],
+                                            sigma[p.SENSORS_PER_SIDE:], self.contact_eps,
+                                            self.trigger)
         return np.asarray(p_e, float), np.asarray(p_f, float)
 
 
@@ -327,14 +336,15 @@ def make_policy(method: str, kf: float = 1.0) -> Callable[[Observation], tuple[n
     try:
         from snake.control import load_controller
         from snake.envs.base import EnvConfig
-        from snake.learning.train_tasks import C1_OPTIONS
+        from snake.learning.train_tasks import C1_ENV_OVERRIDES, C1_OPTIONS
     except ImportError as err:
         raise ValueError(f"method {method!r} needs snake.control: {err}") from err
     controller = load_controller(method)
     if LEARNED_METHODS[method][1] == "regulator":
-        env = EnvConfig()
+        env = EnvConfig(**{k: v for k, v in C1_ENV_OVERRIDES.items()
+                           if k in ("contact_eps", "regulator_scale", "regulator_trigger")})
         return LearnedRegulatorPolicy(controller, C1_OPTIONS, env.contact_eps,
-                                      env.regulator_scale)
+                                      env.regulator_scale, env.regulator_trigger)
     return LearnedTonicPolicy(controller, C1_OPTIONS)
 
 

@@ -14,7 +14,8 @@ policies, buffers, ppoc
 train
     :func:`~snake.learning.train.train` with checkpoints, resume and progress reporting.
 warm_start
-    Behaviour-cloning warm start of C1 from a steering teacher (needs torch).
+    Behaviour-cloning warm starts: C1 from a steering teacher, R2 from the local reflex
+    (needs torch).
 
 Names are exported lazily: ``import snake.learning`` imports neither torch nor SB3;
 ``from snake.learning import PPOC`` does.
@@ -41,7 +42,10 @@ _EXPORTS = {
     "run_episodes": "ppoc",
     "TrainConfig": "train",
     "train": "train",
+    "CloneWarmStart": "warm_start",
     "Demonstrations": "warm_start",
+    "ReflexTeacher": "warm_start",
+    "ReflexWarmStart": "warm_start",
     "SteeringWarmStart": "warm_start",
     "behaviour_clone": "warm_start",
     "collect_demonstrations": "warm_start",

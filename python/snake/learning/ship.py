@@ -86,7 +86,7 @@ def write_training_curve(run_dir: str | Path, png: str | Path, title: str,
 
 
 def read_warm_start(run_dir: str | Path) -> dict | None:
-    """The run's ``warm_start.json`` (:class:`snake.learning.warm_start.SteeringWarmStart`)."""
+    """The run's ``warm_start.json`` (:class:`snake.learning.warm_start.CloneWarmStart`)."""
     path = Path(run_dir) / "warm_start.json"
     return json.loads(path.read_text()) if path.is_file() else None
 
@@ -96,9 +96,11 @@ def _write_clone_curve(warm: dict, png: str | Path, title: str) -> Path:
 
     fig, ax = plt.subplots(figsize=(6.5, 3.2), dpi=100)
     epochs = range(1, len(warm["losses"]) + 1)
-    for key, label in (("mean_mse", "tonic action MSE"), ("option_ce", "option cross-entropy"),
+    for key, label in (("mean_mse", "action MSE"), ("option_ce", "option cross-entropy"),
                        ("beta_bce", "termination BCE")):
-        ax.semilogy(epochs, [e[key] for e in warm["losses"]], label=label)
+        values = [e[key] for e in warm["losses"]]
+        if max(values) > 0:  # one option (R2): the cross-entropy is 0, nothing to plot
+            ax.semilogy(epochs, values, label=label)
     ax.set_xlabel(f"behaviour-cloning epoch ({warm['samples']} teacher steps)")
     ax.set_ylabel("loss")
     ax.set_title(title)

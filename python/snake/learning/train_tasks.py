@@ -10,8 +10,9 @@ tensorboard, progress bar).
   goal success rate is high. Actions: 4 tonic values and the K_f option.
 * **R2** -- ``snake/ContactMaze-v0`` with ``feedback_owner="regulator"``; the tonic
   inputs come from the frozen C1 (:class:`snake.control.frozen_c1.FrozenC1Tonic`), R2's
-  4 actions act only while the contact event fires. One option (PPOC = PPO here: R2
-  has no frequency to choose).
+  4 actions act only where the contact event fires (per link, ``regulator_trigger``).
+  One option (PPOC = PPO here: R2 has no frequency to choose). A fresh run starts from a
+  behaviour clone of the local reflex (:class:`snake.learning.warm_start.ReflexWarmStart`).
 * **C1+** -- ``snake/ContactMaze-v0`` with ``feedback_owner="none"`` and
   ``feedback="none"``: C1 sees the 19 maze observations (its first layer is widened with
   zero weights for the 6 new inputs, so training starts from C1's behaviour) and is
@@ -54,7 +55,10 @@ __all__ = [
     "C1_TEACHER_KF",
     "FEEDBACK_GAIN",
     "JAM_GRACE_S",
+    "R2_CLONE_NOISE",
+    "R2_CLONE_STEPS",
     "RECIPES",
+    "WARM_STARTS",
     "CurriculumCallback",
     "SingleOptionAction",
     "TaskLevel",
@@ -101,9 +105,20 @@ FEEDBACK_GAIN = 0.1
 #: only 30-40 % of the easiest goals (100 % at nominal physics) because max pressure
 #: < 7.3 psi or ground friction < 0.56 leaves the robot unable to move (measured, see
 #: docs/controllers.md); ``snake eval --dr`` evaluates with the ranges on.
+#: ``regulator_trigger="link"``: R2's p reaches link i only while the sensors of its reflex
+#: set D_i touch (the paper fires R2 on all links at any contact). Measured with the
+#: reflex written as an R2 action (:class:`snake.learning.warm_start.ReflexTeacher`), 50
+#: maze goals, AF: per-link 74 %, global 60 % of goals 0-29 (AF-local 72 % / 77 %): the
+#: decoder's ``p_e + p_f = 1`` on links without contact costs the AF network its gain.
 C1_ENV_OVERRIDES: dict[str, Any] = {"alpha_scale": C1_ALPHA_SCALE, "options": C1_OPTIONS,
                                     "jam_grace": JAM_GRACE_S, "randomization": None,
-                                    "feedback_gain": FEEDBACK_GAIN}
+                                    "feedback_gain": FEEDBACK_GAIN,
+                                    "regulator_trigger": "link"}
+#: Executed-action noise of R2's reflex demonstrations (DART-style), the std of R2's
+#: PPOC exploration at the recipe's log std -1.5, so the clone has seen those states.
+R2_CLONE_NOISE = 0.22
+#: R2 demonstration steps (one maze env; contacts fire on about half of them).
+R2_CLONE_STEPS = 24_000
 
 
 def _single_thread_torch() -> None:
@@ -287,10 +302,17 @@ RECIPES: dict[str, dict[str, Any]] = {
     "c1": {"total_timesteps": 0, "checkpoint_every": 40_960, "max_level": 6,
            "ppoc": _ppoc_kwargs(), "warm_start": "steering"},
     "r2": {"total_timesteps": 1_000_000, "checkpoint_every": 20_480,
-           "ppoc": _ppoc_kwargs(deliberation_cost=0.0)},
+           "ppoc": _ppoc_kwargs(deliberation_cost=0.0, learning_rate=3e-5,
+                                policy_kwargs={"log_std_init": -1.5, "net_arch": [64, 64]}),
+           "warm_start": "reflex"},
     "c1+": {"total_timesteps": 1_000_000, "checkpoint_every": 20_480,
             "ppoc": _ppoc_kwargs(learning_rate=1e-4)},
 }
+
+
+#: Warm starts each task accepts (C1+ always starts from C1's weights).
+WARM_STARTS: dict[str, tuple[str, ...]] = {"c1": ("steering", "none"), "r2": ("reflex", "none"),
+                                           "c1+": ()}
 
 
 class _WarmStartFromC1:
@@ -333,7 +355,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
                seed: int = 0, n_envs: int = 4, c1_path: str | None = None,
                feedback: str = "af", checkpoint_every: int | None = None,
                vec_env: str = "subproc", progress: bool = True, level: int | None = None,
-               max_level: int | None = None, warm_start: str | None = None):
+               max_level: int | None = None, warm_start: str | None = None,
+               learning_rate: float | None = None):
     """Train (or resume) one controller.
 
     Parameters
@@ -355,10 +378,14 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     progress : bool
     level, max_level : int, optional
         C1 curriculum: start level of a fresh run and the last level.
-    warm_start : {"steering", "none"}, optional
-        C1: start a fresh run from a behaviour clone of the steering teacher at K_f =
-        :data:`C1_TEACHER_KF` (:class:`snake.learning.warm_start.SteeringWarmStart`) or
-        from random weights (default: the recipe's ``"steering"``).
+    warm_start : {"steering", "reflex", "none"}, optional
+        Start of a fresh run (default: the recipe's). C1: ``"steering"``, a behaviour clone
+        of the steering teacher at K_f = :data:`C1_TEACHER_KF`
+        (:class:`snake.learning.warm_start.SteeringWarmStart`); R2: ``"reflex"``, a clone
+        of the local reflex (:class:`~snake.learning.warm_start.ReflexWarmStart`);
+        ``"none"``: random weights. Not an option of C1+ (it starts from C1).
+    learning_rate : float, optional
+        PPOC's learning rate (default: the recipe's), > 0.
 
     Returns
     -------
@@ -371,12 +398,18 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     _single_thread_torch()
     if task not in RECIPES:
         raise ValueError(f"task must be one of {sorted(RECIPES)}, got {task!r}")
-    if warm_start is not None and task != "c1":
-        raise ValueError(f"warm_start is an option of task 'c1', not of {task!r}")
+    allowed = WARM_STARTS[task]
+    if warm_start is not None and not allowed:
+        raise ValueError(f"warm_start is not an option of task {task!r}")
     recipe = RECIPES[task]
+    ppoc_kwargs = dict(recipe["ppoc"])
+    if learning_rate is not None:
+        if not (np.isfinite(learning_rate) and learning_rate > 0):
+            raise ValueError(f"learning_rate must be > 0, got {learning_rate}")
+        ppoc_kwargs["learning_rate"] = float(learning_rate)
     warm_start = warm_start or recipe.get("warm_start")
-    if task == "c1" and warm_start not in ("steering", "none"):
-        raise ValueError(f"warm_start must be 'steering' or 'none', got {warm_start!r}")
+    if allowed and warm_start not in allowed:
+        raise ValueError(f"warm_start of {task!r} must be one of {allowed}, got {warm_start!r}")
     last_level = recipe.get("max_level") if max_level is None else max_level
     root = Path(run_dir)
     root.mkdir(parents=True, exist_ok=True)
@@ -395,25 +428,35 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         if warm_start == "steering":
             from snake.learning.warm_start import SteeringWarmStart
 
-            config = SteeringWarmStart(env_fn, C1_OBS_SCALE, recipe["ppoc"],
+            config = SteeringWarmStart(env_fn, C1_OBS_SCALE, ppoc_kwargs,
                                        option=C1_OPTIONS.index(C1_TEACHER_KF),
                                        gain=C1_TEACHER_GAIN, max_level=last_level,
                                        checkpoint_dir=root / "checkpoints")
         else:
-            config = TrainConfig(PPOC, "MlpPolicy", recipe["ppoc"])
+            config = TrainConfig(PPOC, "MlpPolicy", ppoc_kwargs)
         callbacks.append(CurriculumCallback(state, last_level))
     elif task == "r2":
         if feedback not in ("af", "mpf"):
             raise ValueError(f"feedback must be 'af' or 'mpf', got {feedback!r}")
         env_fn = functools.partial(make_r2_env, str(c1_path), feedback)
-        config = TrainConfig(PPOC, "MlpPolicy", recipe["ppoc"])
+        if warm_start == "reflex":
+            from snake.envs.base import EnvConfig
+            from snake.learning.warm_start import ReflexWarmStart
+
+            scale = C1_ENV_OVERRIDES.get("regulator_scale", EnvConfig.regulator_scale)
+            config = ReflexWarmStart(env_fn, MAZE_OBS_SCALE, ppoc_kwargs,
+                                     regulator_scale=scale, steps=R2_CLONE_STEPS,
+                                     action_noise=R2_CLONE_NOISE,
+                                     checkpoint_dir=root / "checkpoints")
+        else:
+            config = TrainConfig(PPOC, "MlpPolicy", ppoc_kwargs)
     else:
         env_fn = functools.partial(make_maze_agent_env, "none", "none")
-        config = _WarmStartFromC1(str(c1_path), recipe["ppoc"])
+        config = _WarmStartFromC1(str(c1_path), ppoc_kwargs)
     settings = {"task": task, "total_timesteps": total, "seed": seed, "n_envs": n_envs,
                 "c1_path": c1_path, "feedback": feedback if task == "r2" else None,
                 "checkpoint_every": every, "env_overrides": C1_ENV_OVERRIDES,
-                "ppoc": recipe["ppoc"],
+                "ppoc": ppoc_kwargs,
                 "warm_start": warm_start, "max_level": last_level}
     (root / "recipe.json").write_text(json.dumps(settings, indent=2, default=str))
     log.info("training %s for %d env steps in %s", task, total, root)

@@ -1,6 +1,6 @@
-"""Behaviour-cloning warm start of C1 from a steering teacher, before PPOC fine-tuning.
+"""Behaviour-cloning warm starts (C1 from a steering law, R2 from the local reflex).
 
-Why: trained from scratch, PPOC finds a C1 that tracks obstacle-free goals well (98 % at
+Why (C1): trained from scratch, PPOC finds a C1 that tracks obstacle-free goals well (98 % at
 curriculum level 6) by pumping saturated, per-link different tonic inputs in time with
 the body wave at K_f = 0.6, and that C1 jams on 3 of 4 maze goals. A steering
 P-controller (:class:`snake.envs.tonic.HeadingTonicPolicy`, the same bias
@@ -10,10 +10,19 @@ goals and 66 % of 50 maze goals; at K_f = 0.6 it too reaches only 27 % of 30 maz
 imitates this teacher keeps C1 in the teacher's basin (steering bias at the teacher's K_f)
 while fine-tuning on the curriculum's reward.
 
-What is fitted (:func:`behaviour_clone`), on states the teacher visits in C1's own training
-env over curriculum levels ``0..max_level``:
+Why (R2): PPO from random weights starts R2 at the decoder's neutral output
+(``p_e = p_f = 0.5`` on the triggered links), which costs the AF network maze goals, and
+has not found a better map in 0.66 M steps. :class:`ReflexTeacher` is the paper's local
+reflex written as an R2 action (the reflex's side through the decoder); cloned, it gives
+PPO a start at the reflex's success rate (with the per-link trigger, see
+:func:`snake.regulator_feedback`).
 
-* the teacher option's Gaussian mean -> the teacher's tonic action (MSE),
+What is fitted (:func:`behaviour_clone`), on states the teacher visits in the learner's own
+training env (:func:`collect_demonstrations`, optionally with noise on the executed action,
+DART-style, so the data covers the states near the teacher's path that the learner's
+exploration visits):
+
+* the teacher option's Gaussian mean -> the teacher's action (MSE),
 * the policy over options -> the teacher's option (cross-entropy),
 * that option's termination probability -> ``beta_target`` (binary cross-entropy; low, so
   the option is kept),
@@ -41,7 +50,15 @@ from snake.envs.tonic import HeadingTonicPolicy
 
 log = logging.getLogger(__name__)
 
-__all__ = ["Demonstrations", "SteeringWarmStart", "behaviour_clone", "collect_demonstrations"]
+__all__ = [
+    "CloneWarmStart",
+    "Demonstrations",
+    "ReflexTeacher",
+    "ReflexWarmStart",
+    "SteeringWarmStart",
+    "behaviour_clone",
+    "collect_demonstrations",
+]
 
 
 @dataclass
@@ -73,27 +90,34 @@ class Demonstrations:
         return int(self.obs.shape[0])
 
 
-def collect_demonstrations(env_fn: Callable[[], gym.Env], teacher: HeadingTonicPolicy,
-                           obs_scale: np.ndarray, steps_per_level: int, levels: range,
-                           seed: int = 0, gamma: float = 0.99) -> Demonstrations:
-    """Roll the teacher out in C1's training env (with settable curriculum level).
+def collect_demonstrations(env_fn: Callable[[], gym.Env], teacher: Callable,
+                           obs_scale: np.ndarray, steps_per_level: int,
+                           levels: range | None, seed: int = 0, gamma: float = 0.99,
+                           action_noise: float = 0.0) -> Demonstrations:
+    """Roll the teacher out in the learner's training env.
 
     Parameters
     ----------
     env_fn : callable
         Makes the learner's env: scaled observations, flat ``[a_1..a_4, option]`` actions
-        and ``set_level`` (:func:`snake.learning.train_tasks.make_c1_env`).
-    teacher : HeadingTonicPolicy
-        Acts on the raw C1 observation (``obs * obs_scale``).
+        and, if ``levels`` is given, ``set_level`` (:func:`snake.learning.train_tasks.make_c1_env`,
+        :func:`~snake.learning.train_tasks.make_r2_env`).
+    teacher : callable
+        ``teacher(raw_obs) -> (action (4,) in [-1, 1], option index, termination)``, on the
+        raw observation (``obs * obs_scale``), with an ``option`` attribute.
     obs_scale : numpy.ndarray, shape (obs_dim,)
         Divisors the env applied to its raw observation.
     steps_per_level : int
-        Env steps recorded at each level.
-    levels : range
-        Curriculum levels visited.
+        Env steps recorded at each level (or in all, when ``levels`` is None).
+    levels : range or None
+        Curriculum levels visited; None: the env as it is, one block of steps.
     seed : int
+        Seeds the env resets and the action noise.
     gamma : float
         Discount of the returns.
+    action_noise : float
+        Std of the Gaussian noise added to the executed action (clipped to [-1, 1]); the
+        recorded label is the teacher's clean action.
 
     Returns
     -------
@@ -101,19 +125,27 @@ def collect_demonstrations(env_fn: Callable[[], gym.Env], teacher: HeadingTonicP
     """
     if steps_per_level <= 0:
         raise ValueError(f"steps_per_level must be > 0, got {steps_per_level}")
+    if not action_noise >= 0.0:
+        raise ValueError(f"action_noise must be >= 0, got {action_noise}")
+    rng = np.random.default_rng(seed)
     env = env_fn()
     obs_rows, act_rows, returns = [], [], []
     try:
-        for k, level in enumerate(levels):
-            env.set_level(level)
+        for k, level in enumerate([None] if levels is None else levels):
+            if level is not None:
+                env.set_level(level)
             obs, _ = env.reset(seed=seed + k)
             rewards: list[float] = []
             for t in range(steps_per_level):
                 action, option, _ = teacher(obs * obs_scale)
                 obs_rows.append(obs)
                 act_rows.append(action)
+                executed = np.asarray(action, float)
+                if action_noise > 0.0:
+                    executed = np.clip(executed + action_noise * rng.standard_normal(
+                        executed.shape), -1.0, 1.0)
                 obs, r, terminated, truncated, _ = env.step(
-                    np.append(action, option).astype(np.float32))
+                    np.append(executed, option).astype(np.float32))
                 rewards.append(float(r))
                 last = t == steps_per_level - 1
                 if terminated or truncated or last:
@@ -208,25 +240,74 @@ def behaviour_clone(model, demos: Demonstrations, epochs: int = 30, batch_size: 
     return sums
 
 
-class SteeringWarmStart:
-    """Model factory of :func:`snake.learning.train.train`: PPOC cloned from a steering teacher.
+class ReflexTeacher:
+    """The local reflex as an R2 action: the reflex's side of each link through the decoder.
+
+    For link i the reflex gives ``(p_e, p_f)`` with ``p_e + p_f`` about 1 where a sensor of
+    its set D_i touches (:func:`snake.local_reflex`, the paper's rule) and 0 elsewhere.
+    The decoder (:func:`snake.decode_regulator_action`) forces ``p_e + p_f = 1``, so the
+    action keeps the reflex's share ``q = p_e / (p_e + p_f)``, clipped to
+    ``[q_min, 1 - q_min]``: ``a_i = logit(q) / regulator_scale`` (a one-sided reflex, q = 1,
+    becomes ``p_e`` = 0.98 at the default ``q_min``); links without contact get 0 (the
+    per-link trigger leaves their p at 0 anyway).
+
+    Parameters
+    ----------
+    regulator_scale : float
+        The env's ``EnvConfig.regulator_scale``.
+    q_min : float
+        Share clip, in (0, 0.5).
+    contact_slice : slice
+        Where N (5,) sits in the raw maze observation (``zeta_15:19``).
+    """
+
+    option = 0  #: R2 has one option
+
+    def __init__(self, regulator_scale: float = 6.0, q_min: float = 0.02,
+                 contact_slice: slice = slice(14, 19)) -> None:
+        if not regulator_scale > 0:
+            raise ValueError(f"regulator_scale must be > 0, got {regulator_scale}")
+        if not 0.0 < q_min < 0.5:
+            raise ValueError(f"q_min must be in (0, 0.5), got {q_min}")
+        self.regulator_scale = float(regulator_scale)
+        self.q_min = float(q_min)
+        self.contact_slice = contact_slice
+
+    def __call__(self, maze_obs: np.ndarray) -> tuple[np.ndarray, int, float]:
+        """``(action (4,) in [-1, 1], 0, 0.0)`` for the raw maze observation (19,)."""
+        import snake
+
+        p_e, p_f = snake.local_reflex(np.asarray(maze_obs, float)[self.contact_slice])
+        total = p_e + p_f
+        q = np.clip(p_e / np.maximum(total, 1e-12), self.q_min, 1.0 - self.q_min)
+        a = np.where(total > 0.5, np.log(q / (1.0 - q)) / self.regulator_scale, 0.0)
+        return np.clip(a, -1.0, 1.0), self.option, 0.0
+
+    def describe(self) -> dict[str, Any]:
+        """Settings for the warm-start log."""
+        return {"teacher": "local_reflex", "regulator_scale": self.regulator_scale,
+                "q_min": self.q_min}
+
+
+class CloneWarmStart:
+    """Model factory of :func:`snake.learning.train.train`: PPOC cloned from a teacher.
 
     Parameters
     ----------
     env_fn : callable
-        The learner's env factory (:func:`snake.learning.train_tasks.make_c1_env`).
+        The learner's env factory.
     obs_scale : numpy.ndarray
         Observation divisors of that env.
     kwargs : dict
         PPOC keyword arguments.
-    option : int
-        Teacher's option index (its K_f).
-    gain : float
-        Teacher's steering gain [1/rad].
-    max_level : int
-        Demonstrations at curriculum levels ``0..max_level``.
+    teacher : callable
+        See :func:`collect_demonstrations`; ``teacher.describe()`` (if present) goes to the log.
+    levels : range or None
+        Curriculum levels of the demonstrations (None: the env as it is).
     steps_per_level : int
     epochs : int
+    action_noise : float
+        Executed-action noise of the demonstrations (:func:`collect_demonstrations`).
     checkpoint_dir : str or os.PathLike, optional
         The run's checkpoint folder. If it holds checkpoints (a run being resumed), the
         cloning is skipped: :func:`train` with ``resume=True`` (as ``run_recipe`` calls it)
@@ -236,17 +317,23 @@ class SteeringWarmStart:
     """
 
     def __init__(self, env_fn: Callable[[], gym.Env], obs_scale: np.ndarray,
-                 kwargs: dict[str, Any], option: int, gain: float = 2.0, max_level: int = 6,
-                 steps_per_level: int = 3000, epochs: int = 30,
+                 kwargs: dict[str, Any], teacher: Callable, levels: range | None,
+                 steps_per_level: int = 3000, epochs: int = 30, action_noise: float = 0.0,
                  checkpoint_dir: str | Path | None = None) -> None:
         self.env_fn = env_fn
         self.obs_scale = np.asarray(obs_scale, np.float32)
         self.kwargs = kwargs
-        self.teacher = HeadingTonicPolicy(gain=gain, option=option)
-        self.max_level = int(max_level)
+        self.teacher = teacher
+        self.levels = levels
         self.steps_per_level = int(steps_per_level)
         self.epochs = int(epochs)
+        self.action_noise = float(action_noise)
         self.checkpoint_dir = Path(checkpoint_dir) if checkpoint_dir else None
+
+    def describe_teacher(self) -> dict[str, Any]:
+        """The teacher's settings for the log."""
+        describe = getattr(self.teacher, "describe", None)
+        return describe() if callable(describe) else {"teacher": type(self.teacher).__name__}
 
     def __call__(self, venv, seed: int | None = None):
         from snake.learning.ppoc import PPOC
@@ -256,12 +343,14 @@ class SteeringWarmStart:
         ckpt = self.checkpoint_dir
         if ckpt is not None and find_latest_checkpoint(ckpt) is not None:
             return model  # train() resumes from it (the same file-name rule as train())
-        log.info("warm start: %d teacher steps per level, levels 0-%d (gain %g, option %d)",
-                 self.steps_per_level, self.max_level, self.teacher.gain, self.teacher.option)
+        levels = "-" if self.levels is None else f"{self.levels[0]}-{self.levels[-1]}"
+        log.info("warm start: %d teacher steps per level, levels %s, action noise %g (%s)",
+                 self.steps_per_level, levels, self.action_noise, self.describe_teacher())
         start = time.perf_counter()
         demos = collect_demonstrations(self.env_fn, self.teacher, self.obs_scale,
-                                       self.steps_per_level, range(self.max_level + 1),
-                                       seed=int(seed or 0), gamma=float(model.gamma))
+                                       self.steps_per_level, self.levels,
+                                       seed=int(seed or 0), gamma=float(model.gamma),
+                                       action_noise=self.action_noise)
         history: list[dict[str, float]] = []
         behaviour_clone(model, demos, epochs=self.epochs, seed=int(seed or 0),
                         history=history)
@@ -270,9 +359,59 @@ class SteeringWarmStart:
             _atomic_save(model, ckpt / "ckpt_000000000000.zip")
             log_file = ckpt.parent / "warm_start.json"
             log_file.write_text(json.dumps({
-                "teacher": {"gain": self.teacher.gain, "option": self.teacher.option},
-                "levels": [0, self.max_level], "samples": len(demos),
+                "teacher": self.describe_teacher(),
+                "levels": None if self.levels is None else [self.levels[0], self.levels[-1]],
+                "action_noise": self.action_noise, "samples": len(demos),
                 "epochs": self.epochs, "wall_time_s": round(wall, 1), "losses": history},
                 indent=1))
         log.info("warm start done in %.0f s", wall)
         return model
+
+
+class SteeringWarmStart(CloneWarmStart):
+    """C1 cloned from the steering teacher (:class:`snake.envs.tonic.HeadingTonicPolicy`).
+
+    Parameters
+    ----------
+    env_fn, obs_scale, kwargs, steps_per_level, epochs, checkpoint_dir
+        See :class:`CloneWarmStart`.
+    option : int
+        Teacher's option index (its K_f).
+    gain : float
+        Teacher's steering gain [1/rad].
+    max_level : int
+        Demonstrations at curriculum levels ``0..max_level``.
+    """
+
+    def __init__(self, env_fn: Callable[[], gym.Env], obs_scale: np.ndarray,
+                 kwargs: dict[str, Any], option: int, gain: float = 2.0, max_level: int = 6,
+                 steps_per_level: int = 3000, epochs: int = 30,
+                 checkpoint_dir: str | Path | None = None) -> None:
+        super().__init__(env_fn, obs_scale, kwargs, HeadingTonicPolicy(gain=gain, option=option),
+                         range(int(max_level) + 1), steps_per_level, epochs,
+                         checkpoint_dir=checkpoint_dir)
+        self.max_level = int(max_level)
+
+    def describe_teacher(self) -> dict[str, Any]:
+        return {"gain": self.teacher.gain, "option": self.teacher.option}
+
+
+class ReflexWarmStart(CloneWarmStart):
+    """R2 cloned from the local reflex (:class:`ReflexTeacher`) in the maze.
+
+    Parameters
+    ----------
+    env_fn, obs_scale, kwargs, epochs, action_noise, checkpoint_dir
+        See :class:`CloneWarmStart`.
+    regulator_scale : float
+        The env's ``EnvConfig.regulator_scale``.
+    steps : int
+        Demonstration steps (one env, goals resampled as in training).
+    """
+
+    def __init__(self, env_fn: Callable[[], gym.Env], obs_scale: np.ndarray,
+                 kwargs: dict[str, Any], regulator_scale: float = 6.0, steps: int = 24_000,
+                 epochs: int = 30, action_noise: float = 0.0,
+                 checkpoint_dir: str | Path | None = None) -> None:
+        super().__init__(env_fn, obs_scale, kwargs, ReflexTeacher(regulator_scale), None,
+                         steps, epochs, action_noise, checkpoint_dir)
