@@ -268,9 +268,9 @@ def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
     with th.no_grad():
         mean = clone.policy.heads(x).mean[:, 0].numpy()
     err = float(((mean - target) ** 2).mean())
-    # measured ~0.01 on these unseen states after 1 500 samples; a zero action scores
-    # mean(target^2) (~0.05-0.1 with contacts on a quarter of the steps), so < 0.5x of it
-    # shows the reflex was learnt, with room for the small training set
+    # a zero action scores mean(target^2) (the reflex's +-0.65 on the touched links);
+    # < 0.5x of it on these unseen states shows the reflex was learnt, with room for the
+    # small training set (1 500 samples)
     assert err < 0.5 * float((target ** 2).mean()), (err, float((target ** 2).mean()))
 
 
@@ -284,6 +284,34 @@ def test_r2_trains_from_random_weights_without_warm_start(tmp_path):
     assert not (run / "checkpoints" / "ckpt_000000000000.zip").exists()
     with pytest.raises(ValueError, match="learning_rate"):
         run_recipe("r2", tmp_path / "y", total_timesteps=1024, learning_rate=0.0)
+
+
+def test_regulator_runs_with_the_trigger_it_was_trained_with(tmp_path):
+    """snake eval / load_controller give an R2 the env trigger of its training record."""
+    import shutil
+
+    from snake.control.controllers import LearnedRegulatorController, regulator_trigger_of
+    from snake.learning.train_tasks import C1_ENV_OVERRIDES
+
+    shipped = policy_path("r2_af")
+    assert regulator_trigger_of(shipped) == "link"  # shipped r2_af.json
+    # a checkpoint in a run dir: the run's recipe.json; without the field, the paper's rule
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    ckpt = run / "checkpoints" / "ckpt_000000020480.zip"
+    shutil.copy(shipped, ckpt)
+    (run / "recipe.json").write_text(json.dumps({"env_overrides": {"feedback_gain": 0.1}}))
+    assert regulator_trigger_of(ckpt) == "global"
+    ctrl = LearnedRegulatorController("af-learning", model_path=ckpt)
+    env = ctrl.make_env()
+    try:
+        assert env.unwrapped.config.regulator_trigger == "global"
+    finally:
+        env.close()
+    # no record anywhere: the current training setting
+    bare = tmp_path / "r2.zip"
+    shutil.copy(shipped, bare)
+    assert regulator_trigger_of(bare) == C1_ENV_OVERRIDES["regulator_trigger"]
 
 
 def test_c1plus_warm_start_acts_like_c1():

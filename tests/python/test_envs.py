@@ -237,17 +237,24 @@ def test_regulator_trigger_decides_which_links_get_r2(trigger):
     env.reset(seed=2)
     base = env.unwrapped
     action = np.array([0.5, -0.5, 0.25, -1.0], np.float32)
-    d_e, _ = snake.decode_regulator_action(base.config.regulator_scale * action)
-    partial = 0
+    d_e, d_f = snake.decode_regulator_action(base.config.regulator_scale * action)
+    eps = base.config.contact_eps
+    touched = partial = 0
     for _ in range(900):
+        # R2 acts on the readings it observed (the previous step's)
         sigma_left, sigma_right = base.sigma_left.copy(), base.sigma_right.copy()
         *_, info = env.step(action)
-        fired = snake.link_contact_triggered(sigma_left, sigma_right, base.config.contact_eps)
-        if trigger == "global":
-            fired = np.full(4, bool(fired.any()))
+        if trigger == "global":  # the paper: the norm of all 12 readings
+            fired = np.full(4, snake.contact_triggered(np.r_[sigma_left, sigma_right], eps))
+        else:
+            fired = snake.link_contact_triggered(sigma_left, sigma_right, eps)
         np.testing.assert_allclose(info["feedback_p_e"], np.where(fired, d_e, 0.0))
+        np.testing.assert_allclose(info["feedback_p_f"], np.where(fired, d_f, 0.0))
+        touched += bool(fired.any())
         partial += bool(fired.any() and not fired.all())
     env.close()
+    assert touched > 50  # R2's p was on for a part of the run, off for the rest
+    assert touched < 900
     if trigger == "link":
         assert partial > 10  # contacts on some links only: the per-link rule was exercised
 

@@ -262,11 +262,14 @@ def test_bad_robot_url_and_camera_options_fail_cleanly(caplog):
 def test_learned_regulator_uses_the_training_trigger():
     """The host's R2 gates p with the trigger the shipped R2 was trained with."""
     pytest.importorskip("snake.control.controllers")
-    from snake.hw.host import make_policy
-    from snake.learning.train_tasks import C1_ENV_OVERRIDES
+    from snake.control.registry import policy_metadata
+    from snake.hw.host import LearnedRegulatorPolicy, make_policy
 
     try:
         policy = make_policy("af-learning")
     except (FileNotFoundError, ValueError) as err:
         pytest.skip(f"shipped policy missing: {err}")
-    assert policy.trigger == C1_ENV_OVERRIDES["regulator_trigger"] == "link"
+    recorded = policy_metadata("r2_af")["recipe"]["env_overrides"]["regulator_trigger"]
+    assert policy.trigger == recorded == "link"
+    with pytest.raises(ValueError, match="trigger"):
+        LearnedRegulatorPolicy(policy.controller, (0.35,), 0.05, 6.0, trigger="any")

@@ -6,8 +6,8 @@ method          tonic inputs + K_f option    sensory feedback p       CPG form
 ``c1``          C1                           none                     AF (p = 0)
 ``af-local``    C1                           :func:`snake.local_reflex` AF
 ``mpf-local``   C1                           :func:`snake.local_reflex` MPF
-``af-learning`` C1 (frozen, inside the env)  R2 while contact fires   AF
-``mpf-learning`` C1 (frozen, inside the env) R2 while contact fires   MPF
+``af-learning`` C1 (frozen, inside the env)  R2 where contact fires   AF
+``mpf-learning`` C1 (frozen, inside the env) R2 where contact fires   MPF
 ``c1+``         C1+ (C1 retrained, 19 obs)   none                     none
 ==============  ===========================  =======================  =====================
 
@@ -23,7 +23,9 @@ Usage::
 
 Controllers take the env's raw observations and return the env's own action (a ``Dict``
 or, for the learned regulators, the R2 ``Box``); the fixed observation scaling of
-training (:mod:`snake.control.adapters`) is applied inside.
+training (:mod:`snake.control.adapters`) is applied inside. The learned regulators use
+the event trigger their R2 was trained with (``EnvConfig.regulator_trigger``, read from the
+policy's metadata, :func:`snake.control.registry.training_env_overrides`).
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ import gymnasium as gym
 import numpy as np
 
 from snake.control.adapters import C1_OBS_SCALE, MAZE_OBS_SCALE, scale_observation
-from snake.control.registry import policy_path
+from snake.control.registry import policy_path, training_env_overrides
 
 log = logging.getLogger(__name__)
 
@@ -47,6 +49,7 @@ __all__ = [
     "TonicController",
     "load_controller",
     "maze_env_kwargs",
+    "regulator_trigger_of",
 ]
 
 #: Methods accepted by :func:`load_controller`, in report order.
@@ -186,11 +189,13 @@ class LearnedRegulatorController(Controller):
         self.c1_path = Path(c1_path) if c1_path else policy_path("c1")
         self.policy = OptionPolicy(self.model_path, deterministic)
         self.tonic = FrozenC1Tonic(self.c1_path, deterministic)
+        self.trigger = regulator_trigger_of(self.model_path)
 
     def make_env(self, task: str = "maze", **overrides) -> gym.Env:
-        """The maze with this controller's frozen C1 as ``tonic_policy``."""
+        """The maze with this controller's frozen C1 as ``tonic_policy`` and R2's trigger."""
         if task != "maze":
             raise ValueError("learned regulators run in the maze only")
+        overrides = {"regulator_trigger": self.trigger, **overrides}
         return super().make_env("maze", tonic_policy=self.tonic, **overrides)
 
     def reset(self, seed: int | None = None) -> None:
@@ -202,6 +207,21 @@ class LearnedRegulatorController(Controller):
         """R2's 4 actions in [-1, 1] (used by the env only while contact fires)."""
         action, _, _ = self.policy(scale_observation(obs, MAZE_OBS_SCALE))
         return action.astype(np.float32)
+
+
+def regulator_trigger_of(model_path: str | os.PathLike) -> str:
+    """The event trigger an R2 zip was trained with.
+
+    From its recorded env overrides (:func:`snake.control.registry.training_env_overrides`);
+    a record without the field predates it, i.e. the paper's ``"global"`` trigger; with no
+    record at all, the current training setting (``C1_ENV_OVERRIDES``).
+    """
+    from snake.learning.train_tasks import C1_ENV_OVERRIDES
+
+    recorded = training_env_overrides(model_path)
+    if recorded is None:
+        return str(C1_ENV_OVERRIDES["regulator_trigger"])
+    return str(recorded.get("regulator_trigger", "global"))
 
 
 def load_controller(method: str, model_path: str | os.PathLike | None = None,

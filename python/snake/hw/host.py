@@ -266,6 +266,10 @@ class LearnedRegulatorPolicy:
         self.kf_options = tuple(kf_options)
         self.contact_eps = float(contact_eps)
         self.regulator_scale = float(regulator_scale)
+        from snake.envs.base import REGULATOR_TRIGGERS
+
+        if trigger not in REGULATOR_TRIGGERS:
+            raise ValueError(f"trigger must be one of {REGULATOR_TRIGGERS}, got {trigger!r}")
         self.trigger = str(trigger)
         self.prev_alpha = np.zeros(p.NUM_LINKS)
         self.prev_kf = self.kf_options[len(self.kf_options) // 2]
@@ -336,15 +340,15 @@ def make_policy(method: str, kf: float = 1.0) -> Callable[[Observation], tuple[n
     try:
         from snake.control import load_controller
         from snake.envs.base import EnvConfig
-        from snake.learning.train_tasks import C1_ENV_OVERRIDES, C1_OPTIONS
+        from snake.learning.train_tasks import C1_OPTIONS
     except ImportError as err:
         raise ValueError(f"method {method!r} needs snake.control: {err}") from err
     controller = load_controller(method)
     if LEARNED_METHODS[method][1] == "regulator":
-        env = EnvConfig(**{k: v for k, v in C1_ENV_OVERRIDES.items()
-                           if k in ("contact_eps", "regulator_scale", "regulator_trigger")})
+        env = EnvConfig()
+        # the trigger R2 was trained with (its policy metadata), as snake eval uses it
         return LearnedRegulatorPolicy(controller, C1_OPTIONS, env.contact_eps,
-                                      env.regulator_scale, env.regulator_trigger)
+                                      env.regulator_scale, controller.trigger)
     return LearnedTonicPolicy(controller, C1_OPTIONS)
 
 

@@ -107,9 +107,9 @@ FEEDBACK_GAIN = 0.1
 #: docs/controllers.md); ``snake eval --dr`` evaluates with the ranges on.
 #: ``regulator_trigger="link"``: R2's p reaches link i only while the sensors of its reflex
 #: set D_i touch (the paper fires R2 on all links at any contact). Measured with the
-#: reflex written as an R2 action (:class:`snake.learning.warm_start.ReflexTeacher`), 50
-#: maze goals, AF: per-link 74 %, global 60 % of goals 0-29 (AF-local 72 % / 77 %): the
-#: decoder's ``p_e + p_f = 1`` on links without contact costs the AF network its gain.
+#: reflex written as an R2 action (:class:`snake.learning.warm_start.ReflexTeacher`), AF,
+#: maze goals 0-49: per-link 74 %, global 58 % (AF-local 72 %): the decoder's
+#: ``p_e + p_f = 1`` on links without contact raises the AF CPG's amplitude there.
 C1_ENV_OVERRIDES: dict[str, Any] = {"alpha_scale": C1_ALPHA_SCALE, "options": C1_OPTIONS,
                                     "jam_grace": JAM_GRACE_S, "randomization": None,
                                     "feedback_gain": FEEDBACK_GAIN,
@@ -117,7 +117,7 @@ C1_ENV_OVERRIDES: dict[str, Any] = {"alpha_scale": C1_ALPHA_SCALE, "options": C1
 #: Executed-action noise of R2's reflex demonstrations (DART-style), the std of R2's
 #: PPOC exploration at the recipe's log std -1.5, so the clone has seen those states.
 R2_CLONE_NOISE = 0.22
-#: R2 demonstration steps (one maze env; contacts fire on about half of them).
+#: R2 demonstration steps (one maze env; contact fires on a part of them).
 R2_CLONE_STEPS = 24_000
 
 

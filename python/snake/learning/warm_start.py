@@ -70,7 +70,7 @@ class Demonstrations:
     obs : numpy.ndarray, shape (N, obs_dim), float32
         Scaled observations the learner sees.
     actions : numpy.ndarray, shape (N, 4), float32
-        Teacher's tonic actions in [-1, 1].
+        Teacher's actions in [-1, 1] (C1: tonic inputs; R2: regulator actions).
     option : int
         Teacher's (constant) option index.
     returns : numpy.ndarray, shape (N,), float32
@@ -249,7 +249,10 @@ class ReflexTeacher:
     action keeps the reflex's share ``q = p_e / (p_e + p_f)``, clipped to
     ``[q_min, 1 - q_min]``: ``a_i = logit(q) / regulator_scale`` (a one-sided reflex, q = 1,
     becomes ``p_e`` = 0.98 at the default ``q_min``); links without contact get 0 (the
-    per-link trigger leaves their p at 0 anyway).
+    per-link trigger leaves their p at 0 anyway). The reflex sees contact through N (left
+    minus right), the trigger through the readings' norm: a body pressed equally on both
+    sides (N = 0) fires the trigger while the reflex gives p = 0, and the teacher's 0 then
+    becomes ``p_e = p_f = 0.5``.
 
     Parameters
     ----------
