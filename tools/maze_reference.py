@@ -70,7 +70,7 @@ class SteeringController:
 
 
 def steering_trials(feedback: str, owner: str, gain: float, kf: float, steer_gain: float,
-                 episodes: int, seed: int) -> EvalResult:
+                    episodes: int, seed: int) -> EvalResult:
     """First-goal trials of the steering controller (:func:`evaluate_controller`)."""
     return evaluate_controller(SteeringController(feedback, owner, gain, kf, steer_gain),
                                episodes, seed)
@@ -94,9 +94,9 @@ def main() -> None:
     log.info("%-24s %8s  %s", "feedback", "success", "outcomes")
     for name, form, owner, gain in rows:
         res = steering_trials(form, owner, gain, args.kf, args.steer_gain, args.episodes,
-                           args.seed)
+                              args.seed)
         outcomes = {k: res.count(k) for k in ("success", "jammed", "backward", "timeout",
-                                                 "diverged") if res.count(k)}
+                                              "diverged") if res.count(k)}
         log.info("%-24s %7.0f%%  %s", name, 100 * res.success_rate, outcomes)
 
 

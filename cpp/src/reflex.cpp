@@ -20,10 +20,30 @@ void check_sides(const Eigen::Ref<const RowMatrixXd>& left,
   detail::require_all_finite(right, "right");
 }
 
+void check_eps(double eps) {
+  detail::require_finite(eps, "eps");
+  if (eps < 0.0) fail("eps must be >= 0, got ", eps);
+}
+
 // Sensor columns of body k in a (B, 6) side: B1 has two (0, 1), Bk one (k + 1).
 double body_square_sum(const Eigen::Ref<const RowMatrixXd>& side, Eigen::Index r, int k) {
   if (k == 0) return side(r, 0) * side(r, 0) + side(r, 1) * side(r, 1);
   return side(r, k + 1) * side(r, k + 1);
+}
+
+// link_contact_triggered on inputs already checked.
+RowMatrixXd link_gate(const Eigen::Ref<const RowMatrixXd>& left,
+                      const Eigen::Ref<const RowMatrixXd>& right, double eps) {
+  const auto& sets = reflex_sets();
+  RowMatrixXd fired = RowMatrixXd::Zero(left.rows(), kNumLinks);
+  for (Eigen::Index r = 0; r < left.rows(); ++r) {
+    for (int i = 0; i < kNumLinks; ++i) {
+      double sq = 0.0;
+      for (int k : sets[i]) sq += body_square_sum(left, r, k) + body_square_sum(right, r, k);
+      fired(r, i) = std::sqrt(sq) > eps ? 1.0 : 0.0;
+    }
+  }
+  return fired;
 }
 }  // namespace
 
@@ -96,30 +116,18 @@ FeedbackPair decode_regulator_action(const Eigen::Ref<const RowMatrixXd>& action
 }
 
 std::vector<bool> contact_triggered(const Eigen::Ref<const RowMatrixXd>& force, double eps) {
-  detail::require_finite(eps, "eps");
-  if (eps < 0.0) fail("eps must be >= 0, got ", eps);
+  check_eps(eps);
   detail::require_all_finite(force, "f");
   std::vector<bool> out(static_cast<size_t>(force.rows()));
   for (Eigen::Index r = 0; r < force.rows(); ++r) out[r] = force.row(r).norm() > eps;
   return out;
 }
 
-
 RowMatrixXd link_contact_triggered(const Eigen::Ref<const RowMatrixXd>& left,
                                    const Eigen::Ref<const RowMatrixXd>& right, double eps) {
   check_sides(left, right);
-  detail::require_finite(eps, "eps");
-  if (eps < 0.0) fail("eps must be >= 0, got ", eps);
-  const auto& sets = reflex_sets();
-  RowMatrixXd fired = RowMatrixXd::Zero(left.rows(), kNumLinks);
-  for (Eigen::Index r = 0; r < left.rows(); ++r) {
-    for (int i = 0; i < kNumLinks; ++i) {
-      double sq = 0.0;
-      for (int k : sets[i]) sq += body_square_sum(left, r, k) + body_square_sum(right, r, k);
-      fired(r, i) = std::sqrt(sq) > eps ? 1.0 : 0.0;
-    }
-  }
-  return fired;
+  check_eps(eps);
+  return link_gate(left, right, eps);
 }
 
 FeedbackPair regulator_feedback(const Eigen::Ref<const RowMatrixXd>& actions,
@@ -127,12 +135,13 @@ FeedbackPair regulator_feedback(const Eigen::Ref<const RowMatrixXd>& actions,
                                 const Eigen::Ref<const RowMatrixXd>& right, double eps,
                                 RegulatorTrigger trigger) {
   check_sides(left, right);
+  check_eps(eps);
   if (actions.rows() != left.rows())
     fail("actions have ", actions.rows(), " samples but the readings ", left.rows());
   FeedbackPair p = decode_regulator_action(actions);
   RowMatrixXd gate;
   if (trigger == RegulatorTrigger::kPerLink) {
-    gate = link_contact_triggered(left, right, eps);
+    gate = link_gate(left, right, eps);
   } else {
     RowMatrixXd both(left.rows(), 2 * kSensorsPerSide);
     both << left, right;

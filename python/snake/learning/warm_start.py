@@ -393,7 +393,6 @@ class SteeringWarmStart(CloneWarmStart):
         super().__init__(env_fn, obs_scale, kwargs, HeadingTonicPolicy(gain=gain, option=option),
                          range(int(max_level) + 1), steps_per_level, epochs,
                          checkpoint_dir=checkpoint_dir)
-        self.max_level = int(max_level)
 
     def describe_teacher(self) -> dict[str, Any]:
         return {"gain": self.teacher.gain, "option": self.teacher.option}
