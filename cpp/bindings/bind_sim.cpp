@@ -4,6 +4,7 @@
 // wants, so a physics step costs two PyBullet calls and one call here.
 #include <pybind11/stl.h>
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -103,7 +104,9 @@ void bind_sim(py::module_& m) {
                        double ground_mu, const py::object& body_force,
                        std::vector<int> field_body, const py::object& field_xy,
                        const py::object& field_side, std::vector<int> field_sensor,
-                       double field_radius, double field_stiffness, double obstacle_radius) {
+                       double field_radius, double field_stiffness, double obstacle_radius,
+                       double bend_limit, double limit_stiffness, double field_mu,
+                       double field_slip) {
              PlanarSnakeSpec s;
              s.joint_offset = vector_arg(joint_offset, -1, "joint_offset");
              const auto n = static_cast<py::ssize_t>(s.joint_offset.size());
@@ -131,6 +134,10 @@ void bind_sim(py::module_& m) {
              s.field_radius = field_radius;
              s.field_stiffness = field_stiffness;
              s.obstacle_radius = obstacle_radius;
+             s.bend_limit = bend_limit;
+             s.limit_stiffness = limit_stiffness;
+             s.field_mu = field_mu;
+             s.field_slip = field_slip;
              return PySnakeKernel(std::move(s));
            }),
            py::arg("joint_offset"), py::arg("com_offset"), py::arg("body_link"),
@@ -139,7 +146,10 @@ void bind_sim(py::module_& m) {
            py::arg("backward_mu"), py::arg("ground_mu"), py::arg("body_force"),
            py::arg("field_body"), py::arg("field_xy"), py::arg("field_side"),
            py::arg("field_sensor"), py::arg("field_radius"), py::arg("field_stiffness"),
-           py::arg("obstacle_radius"))
+           py::arg("obstacle_radius"),
+           py::arg("bend_limit") = std::numeric_limits<double>::infinity(),
+           py::arg("limit_stiffness") = 0.0, py::arg("field_mu") = 0.0,
+           py::arg("field_slip") = 0.05)
       .def_property_readonly("num_dofs", [](const PySnakeKernel& k) { return k.kernel.num_dofs(); })
       .def(
           "set_obstacles",

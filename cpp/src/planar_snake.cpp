@@ -38,8 +38,10 @@ PlanarSnakeKernel::PlanarSnakeKernel(PlanarSnakeSpec spec) : spec_(std::move(spe
   }
   detail::require_positive(s.field_radius, "field_radius");
   detail::require_positive(s.obstacle_radius, "obstacle_radius");
+  detail::require_positive(s.field_slip, "field_slip");
+  if (!(s.bend_limit > 0.0)) detail::fail("bend_limit must be > 0 (infinity = none)");
   for (double v : {s.joint_stiffness, s.joint_damping, s.wheel_mu, s.backward_mu, s.ground_mu,
-                   s.field_stiffness}) {
+                   s.field_stiffness, s.limit_stiffness, s.field_mu}) {
     detail::require_finite(v, "coefficient");
     if (v < 0.0) detail::fail("stiffness, damping and friction coefficients must be >= 0");
   }
@@ -48,11 +50,13 @@ PlanarSnakeKernel::PlanarSnakeKernel(PlanarSnakeSpec spec) : spec_(std::move(spe
   qd_.assign(n + 2, 0.0);
   jx_.assign(n, 0.0);
   jy_.assign(n, 0.0);
+  limit_moment_.assign((n - 1) / s.joints_per_link, 0.0);
   external_.setZero();
   pos_.setZero();
   vel_.setZero();
   fwd_.setZero();
   fwd_.col(0).setOnes();
+  std::fill(std::begin(omega_), std::end(omega_), 0.0);
   force_.setZero();
 }
 
@@ -97,6 +101,7 @@ void PlanarSnakeKernel::update(const double* q, const double* qd) {
       vel_(next_body, 1) = vy + a * omega * c;
       fwd_(next_body, 0) = c;
       fwd_(next_body, 1) = sn;
+      omega_[next_body] = omega;
       ++next_body;
     }
   }
@@ -114,7 +119,7 @@ void PlanarSnakeKernel::tactile(bool apply) {
     const double cx = pos_(b, 0) + fx * s.field_x[k] - fy * s.field_y[k];
     const double cy = pos_(b, 1) + fy * s.field_x[k] + fx * s.field_y[k];
     const double nx = -fy * s.field_side[k], ny = fx * s.field_side[k];
-    double gx = 0.0, gy = 0.0;
+    double gx = 0.0, gy = 0.0, fric_x = 0.0, fric_y = 0.0;
     for (size_t j = 0; j < m; ++j) {
       const double dx = obstacles_[2 * j] - cx, dy = obstacles_[2 * j + 1] - cy;
       if (std::abs(dx) >= reach || std::abs(dy) >= reach) continue;  // broad phase
@@ -124,10 +129,22 @@ void PlanarSnakeKernel::tactile(bool apply) {
       const double g = s.field_stiffness * pen / std::max(dist, 1e-9);
       gx -= g * dx;  // on the robot, away from the cylinder axis
       gy -= g * dy;
+      if (apply && s.field_mu > 0.0) {
+        // friction of the scale against the can, opposing the field point's sliding
+        const double tx = -dy / std::max(dist, 1e-9), ty = dx / std::max(dist, 1e-9);
+        const double px = vel_(b, 0) - omega_[b] * (cy - pos_(b, 1));
+        const double py = vel_(b, 1) + omega_[b] * (cx - pos_(b, 0));
+        const double slide = px * tx + py * ty;
+        const double ft = -s.field_mu * s.field_stiffness * pen * std::tanh(slide / s.field_slip);
+        fric_x += ft * tx;
+        fric_y += ft * ty;
+      }
     }
     if (gx == 0.0 && gy == 0.0) continue;
     readings_[s.field_sensor[k]] += std::sqrt(gx * gx + gy * gy);
     if (apply) {
+      gx += fric_x;
+      gy += fric_y;
       force_(b, 0) += gx;
       force_(b, 1) += gy;
       moment_[b] += cx * gy - cy * gx;
@@ -156,6 +173,13 @@ void PlanarSnakeKernel::generalized_forces(const double* link_moment, double* ta
     moment_[b] = pos_(b, 0) * gy - pos_(b, 1) * gx;
   }
   tactile(true);
+  const int jpl = s.joints_per_link;
+  for (size_t l = 0; l < limit_moment_.size(); ++l) {
+    double bend = 0.0;
+    for (int j = 0; j < jpl; ++j) bend += q_[3 + static_cast<int>(l) * jpl + j];
+    const double over = std::abs(bend) - s.bend_limit;
+    limit_moment_[l] = over > 0.0 ? -s.limit_stiffness * over * sgn(bend) : 0.0;
+  }
   // sliders: total force; revolute r: moment about joint r of the bodies beyond it
   double sfx = 0.0, sfy = 0.0, sm = 0.0;
   int b = 4;
@@ -169,7 +193,8 @@ void PlanarSnakeKernel::generalized_forces(const double* link_moment, double* ta
     double t = sm - (jx_[r] * sfy - jy_[r] * sfx);
     if (r > 0) {
       const int link = (r - 1) / s.joints_per_link;
-      t += link_moment[link] - s.joint_stiffness * q_[2 + r] - s.joint_damping * qd_[2 + r];
+      t += link_moment[link] + limit_moment_[link] - s.joint_stiffness * q_[2 + r] -
+           s.joint_damping * qd_[2 + r];
     }
     tau[2 + r] = t;
   }

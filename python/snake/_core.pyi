@@ -153,6 +153,10 @@ class PlanarSnakeKernel:
         field_radius: float,
         field_stiffness: float,
         obstacle_radius: float,
+        bend_limit: float = ...,
+        limit_stiffness: float = 0.0,
+        field_mu: float = 0.0,
+        field_slip: float = 0.05,
     ) -> None: ...
     @property
     def num_dofs(self) -> int: ...

@@ -52,10 +52,16 @@ def _experiment_parser(subparsers: argparse._SubParsersAction) -> None:
     experiments.add_parser(subparsers)
 
 
+def _envelope_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake.experiments import envelope
+
+    envelope.add_parser(subparsers)
+
+
 # Sub-command registrations, in the order they appear in --help.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _demo_parser, _calibrate_parser, _train_parser, _eval_parser, _run_parser,
-    _experiment_parser]
+    _experiment_parser, _envelope_parser]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -73,8 +73,11 @@ def test_several_envs_coexist():
 
 
 def test_maze_observation_sees_contacts():
+    # C1's FOC bound (alpha_scale 0.5): the registered default 4 saturates the bias at
+    # |theta_g| > 0.125 rad, the CPG stops and the robot never reaches the maze
     env = gymnasium.make(
-        "snake/ContactMaze-v0", feedback_owner="local", randomization=None, options=(0.35,)
+        "snake/ContactMaze-v0", feedback_owner="local", randomization=None, options=(0.5,),
+        alpha_scale=0.5,
     )
     env.reset(seed=0)
     base = env.unwrapped
@@ -91,23 +94,42 @@ def test_maze_observation_sees_contacts():
     assert seen > 0.1  # 12 s towards a goal behind the maze: the sensors must fire
 
 
-def test_jam_failure_resamples_goal():
-    """A saturated bias stops the oscillation: no motion -> 'jammed' after 900 ms."""
-    env = gymnasium.make("snake/GoalTracking-v0", randomization=None)
-    env.reset(seed=1)
-    goal0 = env.unwrapped.goal.copy()
-    act = {"tonic": np.ones(4, np.float32), "option": 2}
+def _stalled_failures(env, action, steps: int):
     failures = []
-    for k in range(80):
-        *_, info = env.step(act)
+    for k in range(steps):
+        *_, info = env.step(action)
         if info["failure"]:
             failures.append((k, info["failure"]))
+    return failures, info
+
+
+def test_stalled_robot_in_free_space_is_not_jammed():
+    """A saturated bias stops the oscillation; with no can around, that is no jam."""
+    env = gymnasium.make("snake/GoalTracking-v0", randomization=None, alpha_scale=4.0)
+    env.reset(seed=1)
+    failures, _ = _stalled_failures(env, {"tonic": np.ones(4, np.float32), "option": 2}, 120)
+    env.close()
+    assert all(reason != "jammed" for _, reason in failures)
+
+
+def test_stalled_robot_touching_a_can_is_jammed():
+    """A robot that barely moves with a can pressed on B3's left side: 'jammed' after 900 ms."""
+    from snake.envs.open_loop import OpenLoopEnv
+    from snake.sim.world import OBSTACLE_DIAMETER
+
+    # B3's COM is 0.235 m behind the head; the can's surface 3 mm inside the 6 mm field
+    can = np.array([[-0.235, 0.025 + 0.003 + OBSTACLE_DIAMETER / 2]])
+    env = OpenLoopEnv(obstacles=can, jam_time=0.9)
+    env.reset(seed=0)
+    goal0 = env.goal.copy()
+    # K_f 10: a 36 s period, so the robot moves ~3 mm in 0.9 s while it leans on the can
+    failures, info = _stalled_failures(env, np.r_[np.zeros(4), 10.0, np.zeros(8)], 80)
     env.close()
     assert failures, "the robot never counted as jammed"
     k, reason = failures[0]
     assert reason == "jammed"
     assert 44 <= k <= 79  # the 45-step (900 ms) window must be full first
-    assert not np.array_equal(info["goal"], goal0)
+    assert np.array_equal(info["goal"], goal0)  # OpenLoopEnv keeps its goal
 
 
 def test_reward_terms():
@@ -262,3 +284,28 @@ def test_regulator_trigger_decides_which_links_get_r2(trigger):
 def test_regulator_trigger_is_validated():
     with pytest.raises(ValueError, match="regulator_trigger"):
         gymnasium.make("snake/ContactMaze-v0", regulator_trigger="body")
+
+
+def test_free_goal_tracking_never_jams():
+    """False-jam rate of obstacle-free goal tracking (issue: <= 1 % of trials): 0 of 10.
+
+    A steering P-controller (C1's teacher law) from rest, 8 s per trial, no jam grace:
+    without obstacles nothing can jam the robot, however slowly it starts.
+    """
+    from snake.envs.tonic import HeadingTonicPolicy
+
+    steer = HeadingTonicPolicy(gain=2.0, option=1)
+    env = gymnasium.make("snake/GoalTracking-v0", randomization=None, jam_grace=0.0,
+                         options=(0.35, 0.5), alpha_scale=0.5)
+    jams = 0
+    for seed in range(10):
+        obs, _ = env.reset(seed=seed)
+        for _ in range(400):
+            tonic, option, _ = steer(obs)
+            obs, _, term, trunc, info = env.step({"tonic": tonic.astype(np.float32),
+                                                  "option": option})
+            jams += info["failure"] == "jammed"
+            if term or trunc:
+                break
+    env.close()
+    assert jams == 0

@@ -95,10 +95,10 @@ def test_sim_robot_follows_the_head_node_rules_over_bytes():
 
 
 def test_sim_contact_goes_out_as_counts_and_comes_back_as_force():
-    # a cylinder (r = 5 cm) whose surface is 6 mm from B3's left side: inside the 12 mm
-    # hemisphere fields of sensor 3 (left B3), so the sim reads a force there
+    # a cylinder (r = 5 cm) whose surface is 4.5 mm from B3's left side: 1.5 mm inside the
+    # 6 mm hemisphere fields of sensor 3 (left B3), so the sim reads about 2 N there
     body_x = -(0.07 / 2 + 0.0625 + 0.05 + 0.0625 + 0.05 / 2)  # B3 centre, head at 0, heading 0
-    obstacle = np.array([[body_x, 0.025 + 0.006 + 0.05]])
+    obstacle = np.array([[body_x, 0.025 + 0.0045 + 0.05]])
     robot = SimRobot(obstacles=obstacle)
     try:
         seq = robot.send([0, 0, 0, 0])

@@ -60,56 +60,77 @@ def test_wheels_push(direction, label):
         assert np.dot(d, direction) > -1e-9  # it never moves against the push
 
 
-def _open_loop(coupling: str, alpha: float, seconds: float):
+def _open_loop(coupling: str, alpha, seconds: float, kf: float = 1.0):
     sim = _sim()
     net = _network(coupling)
-    u_e = np.full(4, 2.0 / (1.0 + np.exp(-alpha)))
+    u_e = np.broadcast_to(2.0 / (1.0 + np.exp(-np.asarray(alpha, float))), (4,))
     u_f = 2.0 - u_e
     zero = np.zeros(4)
     x0 = sim.robot.com()[0].copy()
     headings = []
     for _ in range(round(seconds / DT)):
-        z = net.step(DT, u_e, u_f, zero, zero, 1.0)
+        z = net.step(DT, u_e, u_f, zero, zero, kf)
         sim.step(A_PSI * z)
         headings.append(_heading(sim))
     return sim, sim.robot.com()[0] - x0, np.unwrap(headings)
 
 
 def test_open_loop_cpg_moves_forward():
-    """Constant tonic input u_e = u_f = 1 (u_max = 2, alpha = 0), c = 0.5, K_f = 1.
+    """Constant tonic input u_e = u_f = 1 (u_max = 2, alpha = 0), c = 0.5, K_f = 0.5.
 
-    Measured: 0.98 m in 20 s from rest, i.e. 0.049 m/s = 0.092 body lengths/s
-    averaged over the start-up (0.080 m/s in steady state, see docs/sim.md).
+    Measured: 2.78 m in 20 s from rest (0.139 m/s = 0.26 body lengths/s averaged over the
+    start-up; 0.155 m/s settled, docs/sim.md), heading 5 deg off the start.
     """
-    sim, d, _ = _open_loop("head_leading", 0.0, 20.0)
+    sim, d, _ = _open_loop("head_leading", 0.0, 20.0, kf=0.5)
     speed = d[0] / 20.0
     body_lengths = speed / sim.physics.robot.total_length
-    # 0.03 m/s is well below the measured 0.049 m/s and far above the core
-    # coupling's 0.001 m/s (test below); the robot keeps its heading within 15 deg
-    assert speed > 0.03, f"{speed:.4f} m/s = {body_lengths:.3f} BL/s"
+    # 0.1 m/s: 30 % under the measured speed, 7x the core coupling's (test below)
+    assert speed > 0.1, f"{speed:.4f} m/s = {body_lengths:.3f} BL/s"
     assert abs(np.arctan2(d[1], d[0])) < np.deg2rad(15)
 
 
 def test_core_coupling_wave_runs_backwards():
-    """With ``default_coupling`` the wave travels tail->head: the one-way wheels block it."""
-    _, d, _ = _open_loop("core", 0.0, 12.0)
-    assert np.hypot(*d) / 12.0 < 0.015  # measured 0.001 m/s steady, about 0.008 m/s start-up
+    """With ``default_coupling`` the wave travels tail->head: the one-way wheels block it.
+
+    Measured over 12 s from rest at K_f 1: 0.015 m/s, against 0.06 m/s head-leading.
+    """
+    _, d_core, _ = _open_loop("core", 0.0, 12.0)
+    _, d_head, _ = _open_loop("head_leading", 0.0, 12.0)
+    assert np.hypot(*d_core) < 0.4 * np.hypot(*d_head)
 
 
 @pytest.mark.parametrize("alpha", [0.4, -0.4])
 def test_biased_tonic_turns(alpha):
     """alpha > 0 (u_e > u_f): links bent by the left chamber, curving to the right -> the
-    robot turns right (heading decreases); alpha < 0 turns left. Measured +-0.6 rad in 20 s
-    versus 0.11 rad drift without bias."""
-    _, _, h = _open_loop("head_leading", alpha, 20.0)
+    robot turns right (heading decreases); alpha < 0 turns left. Measured at K_f 0.5:
+    -2.5 / +2.3 rad in 20 s versus 0.23 rad drift without bias."""
+    _, _, h = _open_loop("head_leading", alpha, 20.0, kf=0.5)
     turn = h[-1] - h[0]
     assert np.sign(turn) == -np.sign(alpha)
-    assert abs(turn) > 0.3
+    assert abs(turn) > 1.0
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_steering_pattern_turns_tighter_than_a_uniform_bias(sign):
+    """The same peak bias (1) along the steering pattern and on every link, K_f 0.5, 20 s.
+
+    Measured: -6.9 / +6.7 rad along the pattern, -1.0 / +1.1 rad uniform (its alternating
+    link offsets give a zig-zag mean shape, snake.analysis.steering).
+    """
+    from snake.analysis.steering import steering_pattern
+
+    g = steering_pattern(np.asarray(snake.default_coupling(4)).T, kf=0.5)
+    _, _, h_pattern = _open_loop("head_leading", sign * g, 20.0, kf=0.5)
+    _, _, h_uniform = _open_loop("head_leading", sign, 20.0, kf=0.5)
+    turn_p, turn_u = h_pattern[-1] - h_pattern[0], h_uniform[-1] - h_uniform[0]
+    assert np.sign(turn_p) == np.sign(turn_u) == -sign
+    assert abs(turn_p) > 3.0 * abs(turn_u)
 
 
 def _case_i(side: int):
     robot = RobotParams()
-    cylinder = np.array([[0.0, side * (robot.body_width / 2 + 0.006 + 0.05)]])
+    # the can's surface 3 mm inside the head's 6 mm tactile fields
+    cylinder = np.array([[0.0, side * (robot.body_width / 2 + 0.003 + 0.05)]])
     sim = _sim(cylinder if side else None)
     net = _network()
     z1, n_max = [], np.zeros(5)
@@ -140,13 +161,15 @@ def test_case_i_head_bends_away_from_contact():
 
 
 @pytest.mark.parametrize("round_nose", [True, False])
-def test_round_nose_slides_past_an_offset_can(round_nose):
-    """A can 3 cm off the robot's axis: the rounded head slides past, a flat face pins.
+def test_head_slides_past_an_offset_can(round_nose):
+    """A can 3 cm off the robot's axis: the head slides past it and goes on.
 
     Straight gait (zero tonic bias, K_f 0.35) for 10 s at a can 0.2 m ahead whose centre
     is 0.03 m to the side (inside the 0.025 m half-width + 0.05 m can radius). The head's
-    front touches the can at x ~ 0.155 m; "pinned" means it is still there after 10 s,
-    "passed" means it got > 0.1 m beyond (measured: 0.35 m vs 0.12 m).
+    front touches the can at x ~ 0.155 m; "passed" means it got > 0.1 m beyond. Measured
+    with the identified model (docs/sim.md): the rounded head 1.7 m, a flat face 1.7 m
+    too (with the model before identification the flat face stayed pinned at 0.12 m:
+    its head sway was +-3 cm, now +-6 cm, and the scales slide with friction).
     """
     import dataclasses
 
@@ -166,7 +189,4 @@ def test_round_nose_slides_past_an_offset_can(round_nose):
         env.step(act)
     head_x = float(env.head[0])
     env.close()
-    if round_nose:
-        assert head_x > 0.25
-    else:
-        assert head_x < 0.16
+    assert head_x > 0.25

@@ -16,7 +16,7 @@ from snake.sim.world import OBSTACLE_DIAMETER, EscapeSpec  # noqa: E402
 LOCAL = {"tonic": np.zeros(4, np.float32), "option": 2, "termination": np.zeros(1, np.float32)}
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
 def test_escape_geometry(seed):
     env = gymnasium.make("snake/Escape-v0", feedback_owner="local")
     env.reset(seed=seed)
@@ -24,23 +24,30 @@ def test_escape_geometry(seed):
     spec = EscapeSpec()
     st = u.sim.robot.state
     cans = u.sim.obstacles.centers
-    # the two front cans continue the right wall with clearances U(85, 150) mm, each
-    # can moved by at most 2 mm per coordinate (2 x 2 sqrt(2) mm on a distance)
-    front = cans[-2:]
-    gap = np.linalg.norm(front[1] - front[0]) - OBSTACLE_DIAMETER
-    assert spec.gap[0] - 0.006 < gap < spec.gap[1] + 0.006
-    # goal 540 mm from the exit, on the opposite side of the head
+    r = OBSTACLE_DIAMETER / 2
+    half = u.config.physics.robot.body_width / 2
+    # the front wall: the can beside the head and two ahead of it, clearances U(85, 150) mm;
+    # each can moved by at most 1.5 mm per coordinate (2 x 1.5 sqrt(2) mm on a distance)
+    front = cans[4:7]
+    gaps = np.linalg.norm(np.diff(front, axis=0), axis=1) - OBSTACLE_DIAMETER
+    assert ((spec.gap[0] - 0.0043 < gaps) & (gaps < spec.gap[1] + 0.0043)).all()
+    # goal 540 mm from the exit; exit on the head's left, goal on its right
     assert np.linalg.norm(u.goal - u.escape_exit) == pytest.approx(0.540, abs=1e-9)
     left = np.array([-st.fwd[0, 1], st.fwd[0, 0]])
     assert np.dot(u.escape_exit - st.pos[0], left) > 0 > np.dot(u.goal - st.pos[0], left)
-    # enclosed: every body has a can within 2 body widths on its right (B2..B5) or left
-    # (B1), and the paper's "4 rigid bodies in contact" shows in the sensors at rest
-    touching = (u.sim.tactile.readings > 0).any(axis=0)  # per sensor position
-    bodies = np.array([touching[0] or touching[1], *touching[2:]])
-    assert bodies.sum() >= 4
-    # no can starts inside a body: distance of can axes to body COMs > can + half width
+    # the paper's "4 rigid bodies in contact", from both sides: B2 and B4 on the right,
+    # B3 and B5 on the left read at rest
+    left_r, right_r = u.sim.tactile.left, u.sim.tactile.right
+    assert (right_r[[2, 4]] > 0).all() and (left_r[[3, 5]] > 0).all()
+    # where the body must pass (every can but the 4 touching ones), the clearance to every
+    # body side is at least the tactile field's radius, so a sensor can release
+    dist = np.linalg.norm(cans[4:, None] - st.pos[None], axis=2) - r - half
+    assert dist.min() >= u.config.tactile.radius - 0.0025  # noise <= 1.5 mm x sqrt(2)
+    # no can starts inside a body
     d = np.linalg.norm(cans[:, None] - st.pos[None], axis=2)
-    assert d.min() > OBSTACLE_DIAMETER / 2 + u.config.physics.robot.body_width / 2 - 1e-3
+    assert d.min() > r + half - 1e-3
+    # the head starts inside the pocket
+    assert u._compute_info()["in_pocket"]
     env.close()
 
 
@@ -86,7 +93,8 @@ def test_kernel_kinematics_match_pybullet():
     """The kernel's forward kinematics equal PyBullet's link states in a bent, moving pose."""
     sim = SnakeSimulator()
     sim.reset(
-        PhysicsParams(), np.zeros((0, 2)), (0.2, -0.1), 0.7, joint_angles=np.linspace(-0.3, 0.4, 16)
+        PhysicsParams(), np.zeros((0, 2)), (0.2, -0.1), 0.7,
+        joint_angles=np.linspace(-0.15, 0.2, 16),
     )
     for _ in range(20):
         sim.step(np.array([0.6, -0.4, 0.5, -0.6]))

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <limits>
 #include <vector>
 
 namespace snake {
@@ -27,6 +28,12 @@ struct PlanarSnakeSpec {
   int joints_per_link = 4;           ///< sub-joints of each soft link (revolute 1.. in order)
   double joint_stiffness = 0.0;      ///< [N m/rad] per sub-joint
   double joint_damping = 0.0;        ///< [N m s/rad] per sub-joint
+  /// Bend limit of a soft link [rad] (sum of its sub-joint angles; the chamber walls' strain
+  /// limit). Past it, -limit_stiffness * (|bend| - bend_limit) acts on every sub-joint of
+  /// the link: a link-level spring, so the sub-joints' fast zig-zag mode stays untouched
+  /// (stable with the explicit step). infinity = no limit.
+  double bend_limit = std::numeric_limits<double>::infinity();
+  double limit_stiffness = 0.0;      ///< [N m/rad] of the link bend past bend_limit
   // ---- wheels (per rigid body) ----
   std::vector<double> normal_force;  ///< (5,) normal load N_b [N]
   std::vector<double> stick;         ///< (5,) stick cap gain [N s/m]: |f| <= stick |v|
@@ -44,6 +51,11 @@ struct PlanarSnakeSpec {
   double field_radius = 0.012;       ///< hemisphere radius [m]
   double field_stiffness = 150.0;    ///< [N/m]
   double obstacle_radius = 0.05;     ///< cylinder radius [m]
+  /// Coulomb friction of the scales on a cylinder [-]: a tangential force up to field_mu
+  /// times the field's normal force, against the sliding of the field point,
+  /// regularised as tanh(v / field_slip) [field_slip in m/s].
+  double field_mu = 0.0;
+  double field_slip = 0.05;
 };
 
 /// Kinematic state and force assembly; no dynamics of its own (PyBullet integrates).
@@ -90,7 +102,9 @@ class PlanarSnakeKernel {
   Eigen::Matrix<double, 5, 2, Eigen::RowMajor> external_;
   std::vector<double> q_, qd_;
   std::vector<double> jx_, jy_;  // revolute joint origins [m]
+  std::vector<double> limit_moment_;  // (n_links,) bend-limit moment of each link [N m]
   Eigen::Matrix<double, 5, 2, Eigen::RowMajor> pos_, vel_, fwd_;
+  double omega_[5];  // yaw rates of B1..B5 [rad/s]
   Eigen::Matrix<double, 5, 2, Eigen::RowMajor> force_;
   double moment_[5];  // z moment about the world origin [N m]
   std::vector<double> readings_;

@@ -14,8 +14,8 @@ Subclasses fill the hooks, in the style of gym-pybullet-drones:
 Task rules (paper Sec. "Simulated Training and Evaluation"): the goal is
 resampled when the head enters the accepting circle; the task fails and the
 goal is resampled (or, with ``failure="terminate"``, the episode ends) when the
-robot is jammed for 900 ms or when its velocity towards the goal stays negative
-for 360 control steps.
+robot is jammed among the cans for 900 ms (moved < 1 cm while touching one) or when
+its velocity towards the goal stays negative for 360 control steps.
 """
 
 from __future__ import annotations
@@ -79,7 +79,11 @@ class EnvConfig:
         The CPG receives ``feedback_gain * p`` (p from the reflex or R2's decoder, in
         [0, 1]); 1 is the paper's equations.
     jam_time, jam_distance : float
-        Jammed = COM moved less than ``jam_distance`` [m] during ``jam_time`` [s].
+        Jammed = COM moved less than ``jam_distance`` [m] during ``jam_time`` [s] while
+        the robot touched a can at some time in that window
+        (:meth:`snake.sim.SnakeSimulator.touching`). Without the contact condition a
+        robot starting from rest or oscillating in place in free space counted as jammed;
+        the paper's rule is about being stuck among obstacles.
     jam_grace : float
         No jam failure before this simulated time after ``reset`` [s] (the robot starting
         from rest moves < 1 cm per 0.9 s for ~2-3 s); 0 = checked from the start.
@@ -332,6 +336,7 @@ class SnakeEnv(gymnasium.Env):
     def _start_goal(self) -> None:
         n_jam = max(1, round(self.config.jam_time / self.config.sim.control_dt))
         self._com_history = collections.deque([self.com_pos.copy()], maxlen=n_jam + 1)
+        self._touch_history = collections.deque([self.sim.touching()], maxlen=n_jam + 1)
         self._backward = 0
 
     def _update_task(self) -> None:
@@ -340,8 +345,9 @@ class SnakeEnv(gymnasium.Env):
         self._failure = None
         hist = self._com_history
         hist.append(self.com_pos.copy())
+        self._touch_history.append(self.sim.touching())
         if (len(hist) == hist.maxlen and np.hypot(*(hist[-1] - hist[0])) < cfg.jam_distance
-                and self.sim.time >= cfg.jam_grace):
+                and self.sim.time >= cfg.jam_grace and any(self._touch_history)):
             self._failure = "jammed"
         self._backward = self._backward + 1 if self.v_g < 0 else 0
         if self._backward >= cfg.backward_steps:

@@ -100,6 +100,8 @@ class ContactMazeEnv(SnakeEnv):
         self.waypoints = np.zeros((0, 2))
         self.waypoint_index = 0
         self.escape_exit = np.zeros(2)
+        self.pocket_center = np.zeros(2)
+        self.pocket_radius = 0.0
         self.feedback_owner = feedback_owner
         self.tonic_policy = tonic_policy or HeadingTonicPolicy()
         self.maze = maze or MazeSpec()
@@ -169,6 +171,8 @@ class ContactMazeEnv(SnakeEnv):
         obstacles, self.escape_exit, goal = escape_layout(
             rng, st.pos.copy(), st.fwd.copy(), robot.body_width, self.escape
         )
+        self.pocket_center = obstacles.mean(axis=0)
+        self.pocket_radius = float(np.linalg.norm(obstacles - self.pocket_center, axis=1).max())
         return obstacles, head, heading, joints, goal
 
     def _sample_goal(self, rng) -> np.ndarray:
@@ -224,6 +228,10 @@ class ContactMazeEnv(SnakeEnv):
     def _compute_info(self) -> dict:
         info = super()._compute_info()
         info["task"] = self.task
+        if self.task == "escape":
+            # out of the pocket: the head beyond the farthest can centre from its middle
+            info["in_pocket"] = bool(
+                np.linalg.norm(self.head - self.pocket_center) < self.pocket_radius)
         if self.task in WAYPOINT_TASKS:
             info["waypoint_index"] = self.waypoint_index
         info["feedback_p_e"] = self.feedback_p[0].copy()

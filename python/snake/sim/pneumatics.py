@@ -37,8 +37,8 @@ class PneumaticParams:
     max_pressure: float = 8.5
     tau_inflate: float = 0.12
     tau_deflate: float = 0.20
-    moment_per_psi: float = 0.016
-    psi_full: float = 0.5
+    moment_per_psi: float = 0.024
+    psi_full: float = 0.6
 
     def __post_init__(self) -> None:
         for name in ("max_pressure", "tau_inflate", "tau_deflate", "moment_per_psi", "psi_full"):

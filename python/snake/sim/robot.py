@@ -66,6 +66,10 @@ class RobotParams:
     n_segments: int = 3
     joint_stiffness: float = 0.5
     joint_damping: float = 3.0e-4
+    #: Largest bend of a soft link [rad] (the strain limit of its chamber walls); past it
+    #: a link-level spring of ``limit_stiffness`` [N m/rad] acts (docs/sim.md).
+    bend_limit: float = float(np.deg2rad(80.0))
+    limit_stiffness: float = 2.0
     #: Friction coefficient of the acrylic scales against obstacles (paper: ~0.3).
     scale_friction: float = 0.3
     #: Collision shape of the head's front: a half-cylinder of the body's width (the

@@ -6,11 +6,15 @@ the paper, each sensor (tactile node + scale) is modelled by two hemisphere
 elastic force fields of radius ``radius`` centred on the body's side surface and
 spaced ``spacing`` apart along the body. A field is zero on (and outside) its
 hemisphere surface and pushes an obstacle that comes closer than ``radius`` to
-its centre radially outwards with ``stiffness * (radius - distance)``; the field
-has no friction. Only the outward half space of a side counts (hemisphere).
-The sensor reading is the sum of the two field magnitudes [N]; the same elastic
-forces act on the robot body (reaction of the scale), so the fields are the
-compliant contact of the scales and the rigid collision boxes are the backstop.
+its centre radially outwards with ``stiffness * (radius - distance)``. Only the
+outward half space of a side counts (hemisphere). The field radius and stiffness
+are the sensor's: its Ecoflex hemisphere (radius 5 mm) under a 1 mm scale, and the
+hemisphere's normal stiffness (:attr:`snake.tactile.DipoleTactileSensor.stiffness`),
+shared by the two fields of a sensor. The scale slides on a can with Coulomb friction
+(the robot's ``scale_friction``, applied by the kernel). The sensor reading is the sum
+of the two fields' normal forces [N]; the same forces act on the robot body (reaction
+of the scale), so the fields are the compliant contact of the scales and the rigid
+collision shapes are the backstop.
 
 The field math runs at every physics step in the compiled
 :class:`snake._core.PlanarSnakeKernel` (analytic circle-to-point distances to the
@@ -24,11 +28,13 @@ Readings are returned in the order of the CPG core,
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
 from snake.sim.robot import RobotParams
+from snake.tactile import DipoleTactileSensor
 
 #: Sensors per side, order [B1 s1, B1 s2, B2, B3, B4, B5].
 SENSORS_PER_SIDE = 6
@@ -42,19 +48,22 @@ class TactileParams:
     Attributes
     ----------
     radius : float
-        Hemisphere radius [m] (how far the scale stands off the body side).
+        How far the scale stands off the body side [m]: the sensor's 5 mm hemisphere plus
+        a 1 mm scale.
     spacing : float
         Distance between the two hemispheres of one sensor along the body [m].
     head_offset : float
         Distance of the head's sensors s1 / s2 ahead of / behind the head COM [m].
     stiffness : float
-        Field stiffness [N/m].
+        Stiffness of one field [N/m]: half the hemisphere's normal stiffness (a scale
+        pressed at its middle loads both fields).
     """
 
-    radius: float = 0.012
+    radius: float = 0.006
     spacing: float = 0.02
     head_offset: float = 0.017
-    stiffness: float = 150.0
+    stiffness: float = dataclasses.field(
+        default_factory=lambda: 0.5 * 1e3 * DipoleTactileSensor().stiffness[1])
 
     def __post_init__(self) -> None:
         for name in ("radius", "spacing", "head_offset", "stiffness"):

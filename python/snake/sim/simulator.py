@@ -177,6 +177,9 @@ class SnakeSimulator:
             field_radius=tp.radius,
             field_stiffness=tp.stiffness,
             obstacle_radius=self.obstacles.radius,
+            bend_limit=physics.robot.bend_limit,
+            limit_stiffness=physics.robot.limit_stiffness,
+            field_mu=physics.robot.scale_friction,
         )
         half = 0.5 * float(physics.robot.body_lengths.max())
         # a cylinder can touch a field only if its axis is this close to a body COM
@@ -207,6 +210,14 @@ class SnakeSimulator:
             kernel.set_obstacles(self.obstacles.near(self.robot.state.pos, self._reach))
         kernel.compute_readings()
         self.tactile.readings.reshape(-1)[:] = kernel.readings
+
+    def touching(self) -> bool:
+        """Whether the robot touches a can now: a tactile field or any collision shape."""
+        if self.tactile.readings.any():
+            return True
+        if not self.obstacles.ids:
+            return False
+        return len(self.client.getContactPoints(bodyA=self.robot.body_id)) > 0
 
     def step(self, psi: np.ndarray, external: np.ndarray | None = None) -> None:
         """Advance one control step with CPG actuation ``psi`` (n_links,) held constant.

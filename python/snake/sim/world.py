@@ -104,17 +104,23 @@ def maze_layout(
 class EscapeSpec:
     """The goal-oriented escaping task (paper Sec. "Escaping experiment").
 
-    A pocket of cans around the robot, which starts bent to its left with its
-    bodies touching cans on both sides. The pocket is closed behind and on the
-    right; its exit is on the left, opposite to the goal, which lies
-    ``goal_from_exit`` beyond the exit on the right side of the pocket.
+    A pocket of cans around the robot, which starts bent to its left. Four rigid bodies
+    touch cans from alternating sides (B2 right, B3 left, B4 right, B5 left), their
+    sensors pressed. A wall runs along the right side and on ahead of the head, another
+    behind the tail; the pocket's exit is ahead on the left, the goal lies
+    ``goal_from_exit`` from the exit on the right of the pocket, so the robot leaves to
+    the left and turns back around the front wall.
 
     Attributes
     ----------
     gap : tuple of float
         Edge-to-edge clearance between neighbouring cans of a wall [m] (85..150 mm).
-    channel_clearance : float
-        Free width of the channel on each side of the robot's body [m].
+    touch_clearance : float
+        Gap between a touching can and the body side [m]: inside the 6 mm tactile field,
+        so the sensor reads at rest.
+    pass_clearance : float
+        Clearance between the body and every can it must pass [m]: at least the tactile
+        field's radius (6 mm), so a sensor can release when the body moves on.
     bend : float
         Initial bending angle of every link (to the left, i.e. < 0) [rad].
     goal_from_exit : float
@@ -122,7 +128,8 @@ class EscapeSpec:
     """
 
     gap: tuple[float, float] = (0.085, 0.150)
-    channel_clearance: float = 0.004
+    touch_clearance: float = 0.003
+    pass_clearance: float = 0.010
     bend: float = -0.35
     goal_from_exit: float = 0.540
 
@@ -134,7 +141,7 @@ def escape_layout(
     body_width: float,
     spec: EscapeSpec | None = None,
 ):
-    """Cans around a bent robot pose, with the exit on the robot's left.
+    """Cans around a bent robot pose, with the exit ahead on the robot's left.
 
     Parameters
     ----------
@@ -158,30 +165,25 @@ def escape_layout(
     """
     spec = spec or EscapeSpec()
     r = OBSTACLE_DIAMETER / 2
-    off = body_width / 2 + spec.channel_clearance + r
+    touch = body_width / 2 + spec.touch_clearance + r
+    passing = body_width / 2 + spec.pass_clearance + r
     left = np.stack([-body_fwd[:, 1], body_fwd[:, 0]], axis=1)
-    centers = []
-    # right wall: along the whole body and curving across the front of the head
-    for k in range(1, 5):
-        centers.append(body_xy[k] - off * left[k])
-    # left wall: only beside the rear bodies B4, B5 (the front left is the exit)
-    for k in (3, 4):
-        centers.append(body_xy[k] + off * left[k])
-    # one can beside the head on the left, so that four bodies touch cans
-    centers.append(body_xy[0] + off * left[0] + 0.5 * r * body_fwd[0])
-    # back wall behind the tail
-    centers.append(body_xy[4] - (0.03 + r + 0.005) * body_fwd[4])
-    # front wall: cans ahead of the head, continuing the right wall, spaced by the gap
-    p = body_xy[0] - off * left[0]
-    direction = body_fwd[0]
+    # the four touching cans, alternating sides
+    centers = [body_xy[1] - touch * left[1], body_xy[2] + touch * left[2],
+               body_xy[3] - touch * left[3], body_xy[4] + touch * left[4]]
+    # right wall ahead: beside the head, then on along its heading, spaced by the gap
+    p = body_xy[0] - passing * left[0]
+    centers.append(p.copy())
     for _ in range(2):
-        step = 2 * r + rng.uniform(*spec.gap)
-        p = p + step * direction
+        p = p + (2 * r + rng.uniform(*spec.gap)) * body_fwd[0]
         centers.append(p.copy())
+    # back wall behind the tail
+    centers.append(body_xy[4] - (0.03 + spec.pass_clearance + r) * body_fwd[4])
     centers = np.asarray(centers)
-    # placement noise smaller than the channel, so that no can starts inside a body
-    centers += clipped_noise(rng, centers.shape, 0.5 * spec.channel_clearance)
-    exit_point = body_xy[0] + (off + r) * left[0]
+    # placement noise well inside the touching gap, so that no can starts inside a body
+    centers += clipped_noise(rng, centers.shape, 0.5 * spec.touch_clearance)
+    # the exit: the free side ahead of the head on its left
+    exit_point = body_xy[0] + passing * left[0] + r * body_fwd[0]
     # the goal is on the head's right, opposite to the exit, goal_from_exit from it
     goal = exit_point - spec.goal_from_exit * left[0]
     return centers, exit_point, goal
