@@ -18,8 +18,13 @@ if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
   fi
 fi
 
-# CPU build of PyTorch from the local wheel first, so nothing pulls a CUDA build.
-"$PYTHON" -m pip install -q torch==2.13.0
+# CPU build of PyTorch first, so nothing pulls a CUDA build: the local 2.13.0 wheel on the
+# project's machines, or PyTorch's CPU index when TORCH_INDEX_URL is set (README).
+if [ -n "${TORCH_INDEX_URL:-}" ]; then
+  "$PYTHON" -m pip install -q torch --index-url "$TORCH_INDEX_URL"
+else
+  "$PYTHON" -m pip install -q torch==2.13.0
+fi
 "$PYTHON" -m pip install -q ".[test]"
 
 echo "== ctest =="

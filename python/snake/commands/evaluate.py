@@ -7,7 +7,7 @@ Examples
 ``snake eval --method c1 --task free --level 6`` (obstacle-free goal tracking)
 ``snake eval --all --dr`` (domain randomization on)
 ``snake eval --all --score --episodes 10`` (return of whole episodes, the paper's score)
-``snake eval --method c1 --model /tmp/train_runs/c1/checkpoints/ckpt_000001024000.zip --task free``
+``snake eval --method c1 --model runs/c1/checkpoints/ckpt_000001024000.zip --task free``
 """
 
 from __future__ import annotations
@@ -102,8 +102,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--task", choices=["maze", "free"], default="maze")
     p.add_argument("--level", type=int, default=None, help="curriculum level of --task free")
-    p.add_argument("--max-steps", type=int, default=None, help="step limit of one trial")
-    p.add_argument("--model", default=None, help="policy zip instead of the shipped one")
+    p.add_argument("--max-steps", type=int, default=None,
+                   help="step limit of one trial (default: the env's time limit)")
+    p.add_argument("--model", default=None, help="policy zip (default: the shipped one)")
     p.add_argument("--c1", default=None, help="C1 zip for the learning methods")
     p.add_argument("--score", action="store_true",
                    help="mean return of whole 60 s episodes (goals resampled), like the "

@@ -2,33 +2,62 @@
 
 Examples
 --------
-``snake train c1 --run-dir /tmp/train_runs/c1bc --seed 0`` (the behaviour clone C1; add
-``--steps N`` to fine-tune it with PPOC, ``--warm-start none`` for PPOC from scratch)
-``snake train r2 --feedback af --run-dir /tmp/train_runs/r2_af`` (R2 cloned from the local
-reflex, then PPOC; ``--warm-start none`` starts R2 from random weights)
+``snake train c1 --seed 0`` (the behaviour clone C1, into ``runs/c1``; add ``--steps N``
+to fine-tune it with PPOC, ``--warm-start none`` for PPOC from scratch)
+``snake train r2 --feedback af`` (R2 cloned from the local reflex, then PPOC, into
+``runs/r2_af``; ``--warm-start none`` starts R2 from random weights)
+``snake train c1+ --run-dir runs/c1plus_lr1e-4 --learning-rate 1e-4`` (a variant elsewhere)
 
-Re-running the same command resumes from the newest checkpoint in ``--run-dir``.
+Without ``--run-dir`` a run goes to ``runs/<stem>`` under the working directory, with the
+shipped policy's stem (``c1``, ``r2_af``, ``r2_mpf``, ``c1plus``), where
+``snake experiment training`` looks for it. Re-running the same command resumes from the
+newest checkpoint in the run directory.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+from pathlib import Path
+
+from snake.control.registry import POLICY_NAMES
 
 log = logging.getLogger(__name__)
+
+#: Parent of the default run directories, relative to the working directory.
+RUNS_ROOT = Path("runs")
+
+
+def default_run_dir(task: str, feedback: str = "af") -> Path:
+    """``runs/<stem>``: the run directory of ``snake train TASK`` without ``--run-dir``.
+
+    Parameters
+    ----------
+    task : {"c1", "r2", "c1+"}
+    feedback : {"af", "mpf"}
+        CPG form of ``r2`` (ignored for the others).
+
+    Returns
+    -------
+    pathlib.Path
+        ``RUNS_ROOT / stem`` with the shipped policy's stem (``c1``, ``r2_af``, ``r2_mpf``,
+        ``c1plus``), relative to the working directory.
+    """
+    return RUNS_ROOT / POLICY_NAMES[f"r2_{feedback}" if task == "r2" else task]
 
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the recipe selected on the command line."""
     from snake.learning.train_tasks import run_recipe
 
-    model = run_recipe(args.task, args.run_dir, total_timesteps=args.steps, seed=args.seed,
+    run_dir = args.run_dir or default_run_dir(args.task, args.feedback)
+    model = run_recipe(args.task, run_dir, total_timesteps=args.steps, seed=args.seed,
                        n_envs=args.n_envs, c1_path=args.c1, feedback=args.feedback,
                        checkpoint_every=args.checkpoint_every, vec_env=args.vec_env,
                        progress=not args.no_progress, level=args.level,
                        max_level=args.max_level, warm_start=args.warm_start,
                        learning_rate=args.learning_rate)
-    print(f"trained {args.task} to {model.num_timesteps} env steps; run dir {args.run_dir}")
+    print(f"trained {args.task} to {model.num_timesteps} env steps; run dir {run_dir}")
     return 0
 
 
@@ -38,8 +67,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                               description=__doc__,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("task", choices=["c1", "r2", "c1+"])
-    p.add_argument("--run-dir", required=True, help="checkpoints and logs (resumed if present)")
-    p.add_argument("--steps", type=int, default=None, help="final env-step count")
+    p.add_argument("--run-dir", type=Path, default=None,
+                   help="checkpoints and logs, resumed if present (default: runs/<stem>: "
+                        "runs/c1, runs/r2_af, runs/r2_mpf or runs/c1plus)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="final env-step count (default: the recipe's)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--n-envs", type=int, default=4, help="parallel simulated robots")
     p.add_argument("--c1", default=None, help="frozen C1 zip for r2/c1+ (default: shipped)")

@@ -1,10 +1,11 @@
 """Base class of the snake Gymnasium environments.
 
-One environment = one PyBullet client (DIRECT, or GUI for ``render_mode="human"``),
-one :class:`snake.sim.SnakeSimulator` and one CPG network of the compiled core.
-A control step (20 ms) is: decode the action into tonic inputs ``u_e, u_f``,
-frequency ratio ``K_f`` and sensory feedback ``p_e, p_f`` -> one CPG step ->
-actuation ``psi = a_psi z`` -> chambers and physics -> task bookkeeping.
+One environment = one PyBullet client (DIRECT; GUI, PyBullet's interactive viewer, with
+``gui=True`` -- there is no ``render_mode="human"``, the only render mode is
+``"rgb_array"``), one :class:`snake.sim.SnakeSimulator` and one CPG network of the
+compiled core. A control step (``config.sim.control_dt``) is: decode the action into
+tonic inputs ``u_e, u_f``, frequency ratio ``K_f`` and sensory feedback ``p_e, p_f`` ->
+one CPG step -> actuation ``psi = a_psi z`` -> chambers and physics -> task bookkeeping.
 
 Subclasses fill the hooks, in the style of gym-pybullet-drones:
 ``_action_space``, ``_observation_space``, ``_build_task``, ``_sample_goal``,

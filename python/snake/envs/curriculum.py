@@ -1,4 +1,5 @@
-"""The goal-tracking curriculum of C1 (commented-out table ``tab:curriculum`` in the paper).
+"""The goal-tracking curriculum of C1: a 12-level table of the paper's LaTeX source,
+commented out of its published text; the numbers are all here (docs/references.md).
 
 Each level gives the range of the goal distance [m], of the goal direction
 relative to the robot's heading [deg] and the accepting radius [m].

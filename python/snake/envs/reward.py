@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Accepting radii [m] of the 12 curriculum levels (commented-out Table in the paper).
+#: Accepting radii [m] of the 12 curriculum levels (the paper's source, commented out of its
+#: published text; docs/references.md).
 CURRICULUM_RADII = (0.5, 0.4, 0.3, 0.25, 0.2, 0.18, 0.15, 0.12, 0.09, 0.06, 0.05, 0.05)
 
 

@@ -9,7 +9,8 @@ maze episodes) are drawn as horizontal bands.
 
 Run directories: ``--run METHOD=DIR`` (repeat for several seeds) or, by default, every
 directory ``<runs-root>/<stem>`` or ``<runs-root>/<stem>_seed<k>`` with the policy stems
-``r2_af``, ``r2_mpf``, ``c1plus`` (``snake train ... --run-dir``). A method without a
+``r2_af``, ``r2_mpf``, ``c1plus``; ``--runs-root`` defaults to ``runs``, where ``snake train``
+puts its runs without ``--run-dir``. A method without a
 run is reported as "not trained" (row in the summary, label in the figure).
 
 ``--quick`` does not read existing runs: it trains each learned method for real with
@@ -198,7 +199,7 @@ def _aggregate(curves: list[tuple[np.ndarray, np.ndarray]]):
 
 
 def run_training(out: str | Path, seed: int = 0, quick: bool = False,
-                 runs_root: str | Path = "/tmp/train_runs", run_args: list[str] | None = None,
+                 runs_root: str | Path = "runs", run_args: list[str] | None = None,
                  eval_episodes: int | None = None) -> dict:
     """Collect the training curves and local evaluation scores; write CSVs and the figure.
 
@@ -341,8 +342,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("training", help="training score curves of the five methods",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "training")
-    p.add_argument("--runs-root", type=Path, default=Path("/tmp/train_runs"),
-                   help="where to look for <stem>[_seed<k>] run dirs (default /tmp/train_runs)")
+    p.add_argument("--runs-root", type=Path, default=Path("runs"),
+                   help="where to look for <stem>[_seed<k>] run dirs (default: runs, where "
+                        "snake train puts them)")
     p.add_argument("--run", action="append", default=[], metavar="METHOD=DIR",
                    help="run dir of a learned method (repeat for more seeds)")
     p.add_argument("--eval-episodes", type=int, default=None,

@@ -50,7 +50,9 @@ __all__ = [
 ]
 
 #: Default option set for the C1 controller: CPG frequency ratios ``K_f`` (dimensionless).
-#: The original values are not published; this is the guess recorded in prior_work.md.
+#: A guess: Liu, Onal, Fu, "Reinforcement Learning of CPG-regulated Locomotion Controller for
+#: a Soft Snake Robot" (IEEE T-RO 2023) uses a discrete K_f set without listing its values
+#: (docs/references.md).
 DEFAULT_KF_OPTIONS: tuple[float, ...] = (0.5, 0.75, 1.0, 1.25, 1.5)
 
 

@@ -1,6 +1,6 @@
 """Copy a trained checkpoint into the package (:mod:`snake.policies`) with its provenance.
 
-``python -m snake.learning.ship c1 --run-dir /tmp/train_runs/c1 --checkpoint ckpt_X.zip
+``python -m snake.learning.ship c1 --run-dir runs/c1 --checkpoint ckpt_X.zip
 --command "snake train c1 ..." [--eval results.json]`` writes
 
 * ``snake/policies/<stem>.zip`` -- the checkpoint, byte for byte,
