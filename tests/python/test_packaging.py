@@ -40,9 +40,13 @@ def test_snake_script_and_package_come_from_this_distribution_only():
     assert [ep.value for ep in scripts] == ["snake.cli:main"]
     assert [ep.dist.name for ep in scripts] == [DIST]
     # no other installed distribution declares a top-level `snake` (e.g. PyPI's Snake 0.2)
+    def provides_snake(d: metadata.Distribution) -> bool:
+        files = {str(f) for f in d.files or ()}
+        return ("snake/__init__.py" in files
+                or "snake" in (d.read_text("top_level.txt") or "").split())
+
     others = [d.metadata["Name"] for d in metadata.distributions()
-              if d.metadata["Name"] != DIST
-              and "snake" in (d.read_text("top_level.txt") or "").split()]
+              if d.metadata["Name"] != DIST and provides_snake(d)]
     assert not others, others
 
 
