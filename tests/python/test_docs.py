@@ -294,3 +294,17 @@ def test_no_reference_to_files_outside_the_repository():
     hits = [f"{_rel(f)}: {n}" for f in files if "build" not in f.parts
             for n in needles if n in f.read_text(errors="replace")]
     assert not hits, hits
+
+
+def test_readme_public_api_table_is_the_package_namespace():
+    """Every name in README "Public API" exists in ``snake``, and every export is listed."""
+    import snake
+
+    readme = (REPO / "README.md").read_text()
+    section = readme.split("\n## Public API\n", 1)[1].split("\n## ", 1)[0]
+    names = {re.match(r"[A-Za-z_]\w*", code).group(0)
+             for row in re.findall(r"^\| (.+?) \| ", section, re.M)
+             for code in re.findall(r"`([^`]+)`", row)}
+    names.discard("name")  # the header row
+    assert names <= set(dir(snake)), names - set(dir(snake))
+    assert set(snake.__all__) - {"__version__"} <= names
