@@ -25,6 +25,14 @@ if [ -n "${TORCH_INDEX_URL:-}" ]; then
 else
   "$PYTHON" -m pip install -q torch==2.13.0
 fi
+# This project was distributed as "snake" before it became soft-snake-cpg: remove an install
+# of it under the old name, which would sit next to the new one and own the same files (only
+# when its summary is this project's; PyPI's unrelated "snake" is left alone, and
+# tests/python/test_packaging.py reports it). grep reads all of pip's output (pipefail).
+if "$PYTHON" -m pip show snake 2>/dev/null \
+    | grep "^Summary: Contact-aware soft snake robot stack" >/dev/null; then
+  "$PYTHON" -m pip uninstall -y -q snake
+fi
 "$PYTHON" -m pip install -q ".[test]"
 
 echo "== ctest =="
