@@ -18,8 +18,21 @@ if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
   fi
 fi
 
-# CPU build of PyTorch from the local wheel first, so nothing pulls a CUDA build.
-"$PYTHON" -m pip install -q torch==2.13.0
+# CPU build of PyTorch first, so nothing pulls a CUDA build: the local 2.13.0 wheel on the
+# project's machines, or PyTorch's CPU index when TORCH_INDEX_URL is set (README).
+if [ -n "${TORCH_INDEX_URL:-}" ]; then
+  "$PYTHON" -m pip install -q torch --index-url "$TORCH_INDEX_URL"
+else
+  "$PYTHON" -m pip install -q torch==2.13.0
+fi
+# This project was distributed as "snake" before it became soft-snake-cpg: remove an install
+# of it under the old name, which would sit next to the new one and own the same files (only
+# when its summary is this project's; PyPI's unrelated "snake" is left alone, and
+# tests/python/test_packaging.py reports it). grep reads all of pip's output (pipefail).
+if "$PYTHON" -m pip show snake 2>/dev/null \
+    | grep "^Summary: Contact-aware soft snake robot stack" >/dev/null; then
+  "$PYTHON" -m pip uninstall -y -q snake
+fi
 "$PYTHON" -m pip install -q ".[test]"
 
 echo "== ctest =="
