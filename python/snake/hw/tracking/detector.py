@@ -9,6 +9,7 @@ determined by its corners and the known plane.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import cv2
@@ -51,20 +52,32 @@ class Detections:
 
 
 def default_parameters() -> cv2.aruco.DetectorParameters:
-    """Detector parameters tuned for small markers (15-30 px) seen from the ceiling.
+    """OpenCV's default detector parameters with OpenCV's corner refinement off.
 
-    Two adaptive-threshold passes (windows 7 and 17 px) instead of OpenCV's three (3, 13,
-    23): the 3 px window mostly turns sensor noise into candidate contours, and dropping it
-    halves the detection time on noisy frames without losing markers of 15-40 px.  OpenCV's
-    own corner refinement is off; :func:`refine_corners_by_edges` replaces it.
+    The candidate search is OpenCV's own (adaptive-threshold windows 3, 13, 23 px), so no
+    marker that a default :class:`cv2.aruco.ArucoDetector` finds is lost.  An earlier tuning
+    (windows 7 and 17 px, for speed) lost 10 % of 16 px markers at noise 3 + blur 0.7 px
+    (``tools/bench_tracking.py``).  Corner refinement is off because
+    :func:`refine_corners_by_edges` replaces it: it is ~10x more accurate than
+    ``CORNER_REFINE_SUBPIX`` and ``CORNER_REFINE_CONTOUR`` on 15-30 px markers (same benchmark).
     """
     p = cv2.aruco.DetectorParameters()
-    p.adaptiveThreshWinSizeMin = 7
-    p.adaptiveThreshWinSizeMax = 17
-    p.adaptiveThreshWinSizeStep = 10
     p.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_NONE
-    # markers of 12 px perimeter-side upward are valid (defaults reject < 3 % of the image)
-    p.minMarkerPerimeterRate = 0.03
+    return p
+
+
+def rescue_parameters() -> cv2.aruco.DetectorParameters:
+    """Parameters of the second pass for expected markers the first pass missed.
+
+    Reading the bits at 8 px per cell instead of 4 (``perspectiveRemovePixelPerCell``) and a
+    looser polygon fit (``polygonalApproxAccuracyRate`` 0.05 instead of 0.03) decode small,
+    blurred, noisy markers OpenCV's defaults reject (16 px markers at noise 5 + blur 1 px:
+    151 of 200 found instead of 95), but each also loses a few markers the defaults find, so
+    it is a second pass, not a replacement.
+    """
+    p = default_parameters()
+    p.perspectiveRemovePixelPerCell = 8
+    p.polygonalApproxAccuracyRate = 0.05
     return p
 
 
@@ -165,34 +178,59 @@ def refine_corners_by_edges(
 class MarkerDetector:
     """Wrapper over :class:`cv2.aruco.ArucoDetector` with edge-based corner refinement.
 
+    Detection is OpenCV's default pass; if ``expected_ids`` are given and some are missing, a
+    second pass with :func:`rescue_parameters` adds the missing ones it finds (ids outside
+    ``expected_ids`` are never taken from it).  Every marker of the default pass is kept, so
+    detection is a superset of plain ``cv2.aruco`` by construction.
+
     Parameters
     ----------
     dictionary : str
         ``cv2.aruco`` predefined dictionary name.
     parameters : cv2.aruco.DetectorParameters, optional
-        Detector parameters; :func:`default_parameters` if omitted.
+        First-pass parameters; :func:`default_parameters` if omitted.
     edge_refine : bool
         Refine corners with :func:`refine_corners_by_edges`.
+    expected_ids : iterable of int, optional
+        Ids the caller is looking for (the tracker passes its bodies and goal); enables the
+        second pass.
     """
 
     def __init__(self, dictionary: str = "DICT_4X4_50",
                  parameters: cv2.aruco.DetectorParameters | None = None,
-                 edge_refine: bool = True) -> None:
+                 edge_refine: bool = True,
+                 expected_ids: Iterable[int] | None = None) -> None:
         self.dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary))
         self.parameters = parameters if parameters is not None else default_parameters()
         self.edge_refine = edge_refine
+        self.expected_ids = (frozenset() if expected_ids is None
+                             else frozenset(int(i) for i in expected_ids))
         self._detector = cv2.aruco.ArucoDetector(self.dictionary, self.parameters)
+        self._rescue = cv2.aruco.ArucoDetector(self.dictionary, rescue_parameters())
+        self.rescued = 0  # markers added by the second pass since construction
 
     def detect(self, image: np.ndarray) -> Detections:
         """Detect markers in a grey (H, W) or BGR (H, W, 3) uint8 image."""
         gray = image if image.ndim == 2 else cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
         corners, ids, _ = self._detector.detectMarkers(gray)
-        if ids is None or len(ids) == 0:
-            return Detections(np.zeros(0, int), np.zeros((0, 4, 2)))
         c = np.asarray(corners, np.float64).reshape(-1, 4, 2)
+        i = np.zeros(0, int) if ids is None else ids.ravel().astype(int)
+        missing = self.expected_ids.difference(i.tolist())
+        if missing:
+            corners2, ids2, _ = self._rescue.detectMarkers(gray)
+            if ids2 is not None:
+                i2 = ids2.ravel().astype(int)
+                take = np.isin(i2, sorted(missing))
+                if take.any():
+                    c2 = np.asarray(corners2, np.float64).reshape(-1, 4, 2)[take]
+                    c = np.concatenate([c, c2])
+                    i = np.concatenate([i, i2[take]])
+                    self.rescued += int(take.sum())
+        if len(i) == 0:
+            return Detections(np.zeros(0, int), np.zeros((0, 4, 2)))
         if self.edge_refine:
             c = refine_corners_by_edges(gray, c)
-        return Detections(ids.ravel().astype(int), c)
+        return Detections(i, c)
 
 
 def marker_plane_pose(

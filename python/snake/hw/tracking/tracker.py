@@ -74,7 +74,8 @@ class Tracker:
     ) -> None:
         self.projector = projector
         self.layout = layout or MarkerLayout()
-        self.detector = detector or MarkerDetector(self.layout.dictionary)
+        self.detector = detector or MarkerDetector(
+            self.layout.dictionary, expected_ids=(*self.layout.body_ids, self.layout.goal_id))
         self.estimator = ChainEstimator(estimator_config)
         self.size_tolerance = size_tolerance
         self._offsets = np.asarray(self.layout.body_offsets, float)
