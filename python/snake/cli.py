@@ -52,10 +52,29 @@ def _experiment_parser(subparsers: argparse._SubParsersAction) -> None:
     experiments.add_parser(subparsers)
 
 
+def _markers_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake.commands import markers
+
+    markers.add_parser(subparsers)
+
+
+def _camera_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake.commands import camera
+
+    camera.add_parser(subparsers)
+
+
+def _track_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake.commands import track
+
+    track.add_parser(subparsers)
+
+
 # Sub-command registrations, in the order they appear in --help.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _demo_parser, _calibrate_parser, _train_parser, _eval_parser, _run_parser,
-    _experiment_parser]
+    _experiment_parser,
+    _markers_parser, _camera_parser, _track_parser]
 
 
 def build_parser() -> argparse.ArgumentParser:

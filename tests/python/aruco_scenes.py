@@ -162,6 +162,24 @@ FLOOR_XY = ((0.6, 0.42), (-0.6, 0.42), (-0.6, -0.42), (0.6, -0.42))
 BODY_PITCH = 0.1025
 
 
+def robot_scene(head: np.ndarray, yaw: float, bends: np.ndarray, goal: np.ndarray,
+                goal_yaw: float = 0.3) -> Scene:
+    """A 5-body robot with B1 at ``head`` heading ``yaw`` and relative bends (4,), the goal and
+    the four floor markers."""
+    xy, yaws = [np.asarray(head, float)], [float(yaw)]
+    for k in range(4):
+        xy.append(xy[-1] - BODY_PITCH * np.array([np.cos(yaws[-1]), np.sin(yaws[-1])]))
+        yaws.append(yaws[-1] + bends[k])
+    markers = [Marker(i, p[0], p[1], a, BODY_SIDE, BODY_HEIGHT)
+               for i, p, a in zip(BODY_IDS, xy, yaws, strict=True)]
+    markers.append(Marker(GOAL_ID, goal[0], goal[1], goal_yaw, GOAL_SIDE, 0.0))
+    markers += [Marker(i, x, y, 0.0, FLOOR_SIDE, 0.0)
+                for i, (x, y) in zip(FLOOR_IDS, FLOOR_XY, strict=True)]
+    plates = [(p[0], p[1], a, 0.085, 0.075, BODY_HEIGHT - 0.001)
+              for p, a in zip(xy, yaws, strict=True)]
+    return Scene(markers, plates)
+
+
 def overhead_scenes(n: int = 6, seed: int = 20) -> list[Scene]:
     """``n`` scenes: a 5-body robot (random pose and bend), goal and four floor markers."""
     rng = np.random.default_rng(seed)
@@ -171,25 +189,47 @@ def overhead_scenes(n: int = 6, seed: int = 20) -> list[Scene]:
             head = rng.uniform([-0.4, -0.25], [0.4, 0.25])
             yaw = rng.uniform(-np.pi, np.pi)
             bends = rng.uniform(-0.45, 0.45, 4)
-            xy, yaws = [head], [yaw]
-            for k in range(4):
-                back = xy[-1] - BODY_PITCH * np.array([np.cos(yaws[-1]), np.sin(yaws[-1])])
-                xy.append(back)
-                yaws.append(yaws[-1] + bends[k])
-            xy = np.array(xy)
+            scene = robot_scene(head, yaw, bends, np.zeros(2))
+            xy = np.array([[m.x, m.y] for m in scene.markers[:5]])
             if np.all(np.abs(xy) < [0.5, 0.33]):
                 break
         while True:
             goal = rng.uniform([-0.45, -0.3], [0.45, 0.3])
             if np.min(np.linalg.norm(xy - goal, axis=1)) > 0.15:
                 break
-        markers = [Marker(i, p[0], p[1], a, BODY_SIDE, BODY_HEIGHT)
-                   for i, p, a in zip(BODY_IDS, xy, yaws, strict=True)]
-        markers.append(Marker(GOAL_ID, goal[0], goal[1], rng.uniform(-np.pi, np.pi), GOAL_SIDE,
-                              0.0))
-        markers += [Marker(i, x, y, 0.0, FLOOR_SIDE, 0.0)
-                    for i, (x, y) in zip(FLOOR_IDS, FLOOR_XY, strict=True)]
-        plates = [(p[0], p[1], a, 0.085, 0.075, BODY_HEIGHT - 0.001)
-                  for p, a in zip(xy, yaws, strict=True)]
-        scenes.append(Scene(markers, plates))
+        scenes.append(robot_scene(head, yaw, bends, goal, rng.uniform(-np.pi, np.pi)))
     return scenes
+
+
+def board_views(texture: np.ndarray, width_m: float, n: int = 14, seed: int = 1,
+                noise: float = 2.0) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Views of a flat printed sheet (``texture`` covering ``width_m`` metres) at varied tilts
+    and positions filling the image, as a person waving a calibration board would take.
+
+    Returns the camera matrix and the grey 640x480 frames.
+    """
+    rng = np.random.default_rng(seed)
+    cam = OverheadCamera.default()
+    k = cam.camera_matrix
+    w, h = cam.image_size
+    th, tw = texture.shape[:2]
+    height_m = width_m * th / tw
+    frames = []
+    for v in range(n):
+        rot, _ = cv2.Rodrigues(np.array([*rng.uniform(-0.5, 0.5, 2), rng.uniform(-0.3, 0.3)]))
+        ang = 2 * np.pi * v / n
+        centre = np.array([0.12 * np.cos(ang), 0.09 * np.sin(ang), rng.uniform(0.45, 0.6)])
+        local = np.array([[-width_m, -height_m], [width_m, -height_m], [width_m, height_m],
+                          [-width_m, height_m]]) * 0.5
+        pts = np.column_stack([local, np.zeros(4)]) @ rot.T + centre
+        px = pts @ k.T
+        dst = _to_super(px[:, :2] / px[:, 2:3])
+        src = np.array([[0, 0], [tw, 0], [tw, th], [0, th]], np.float64) - 0.5
+        hmg = cv2.getPerspectiveTransform(src.astype(np.float32), dst.astype(np.float32))
+        s = SUPERSAMPLE
+        canvas = cv2.warpPerspective(texture.astype(np.float32), hmg, (w * s, h * s),
+                                     flags=cv2.INTER_LINEAR, borderValue=90.0)
+        img = cv2.resize(canvas, (w, h), interpolation=cv2.INTER_AREA)
+        img = cv2.GaussianBlur(img, (0, 0), 0.6) + rng.normal(0, noise, img.shape)
+        frames.append(np.clip(np.round(img), 0, 255).astype(np.uint8))
+    return k, frames

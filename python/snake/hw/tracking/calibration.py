@@ -136,9 +136,9 @@ def calibrate_checkerboard(
 
 def charuco_board(
     squares: tuple[int, int] = (7, 5),
-    square: float = 0.04,
-    marker: float = 0.03,
-    dictionary: str = "DICT_4X4_50",
+    square: float = 0.035,
+    marker: float = 0.026,
+    dictionary: str = "DICT_5X5_50",
 ) -> cv2.aruco.CharucoBoard:
     """A ChArUco board description.
 
@@ -149,8 +149,9 @@ def charuco_board(
     square, marker : float
         Chessboard square side and marker side, m.
     dictionary : str
-        ``cv2.aruco`` predefined dictionary name.  Use a different dictionary (or ids) from
-        the robot markers when both may be in view.
+        ``cv2.aruco`` predefined dictionary name.  The default differs from the robot's
+        (``DICT_4X4_50``) so board and robot markers are never confused; the defaults fit an
+        A4 page (``snake markers``).
     """
     d = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, dictionary))
     return cv2.aruco.CharucoBoard(squares, square, marker, d)
@@ -197,3 +198,47 @@ def calibrate_charuco(
     if size is None:
         raise ValueError("no images")
     return _calibrate(obj, img, size, min_views, fix_k3)
+
+
+#: RMS reprojection error of a good / still usable intrinsic calibration, px.
+RMS_GOOD = 0.5
+RMS_USABLE = 1.0
+
+
+def calibration_problems(calib: CameraCalibration, views: int) -> tuple[list[str], list[str]]:
+    """Checks of an intrinsic calibration a person should act on.
+
+    Parameters
+    ----------
+    calib : CameraCalibration
+        The result.
+    views : int
+        Number of views it was fitted to.
+
+    Returns
+    -------
+    errors : list of str
+        Reasons not to use it (RMS above :data:`RMS_USABLE` px, focal lengths that differ by
+        more than 5 %, a principal point more than 15 % of the image from its centre).
+    warnings : list of str
+        Reasons to redo it when convenient (RMS above :data:`RMS_GOOD` px, fewer than 10 views).
+    """
+    errors, warnings = [], []
+    w, h = calib.image_size
+    fx, fy = calib.camera_matrix[0, 0], calib.camera_matrix[1, 1]
+    cx, cy = calib.camera_matrix[0, 2], calib.camera_matrix[1, 2]
+    if not np.isfinite(calib.rms) or calib.rms > RMS_USABLE:
+        errors.append(f"RMS {calib.rms:.2f} px > {RMS_USABLE} px: blurred or mis-detected views, "
+                      "or a board that is not flat; retake sharp views")
+    elif calib.rms > RMS_GOOD:
+        warnings.append(f"RMS {calib.rms:.2f} px > {RMS_GOOD} px: usable, but sharper views "
+                        "(more light, shorter exposure) would help")
+    if abs(fx / fy - 1.0) > 0.05:
+        errors.append(f"fx / fy = {fx / fy:.3f}: webcams have square pixels; the views do not "
+                      "constrain the focal length (tilt the board more)")
+    if abs(cx - w / 2) > 0.15 * w or abs(cy - h / 2) > 0.15 * h:
+        errors.append(f"principal point ({cx:.0f}, {cy:.0f}) px is far from the image centre "
+                      f"({w / 2:.0f}, {h / 2:.0f}): cover the whole image, corners included")
+    if views < 10:
+        warnings.append(f"only {views} views; 15-30 spread over the image are recommended")
+    return errors, warnings

@@ -188,3 +188,57 @@ def estimate_floor_pose(
     log.info("floor pose from %d markers: rms %.3f px, camera at %s m", len(obj), rms,
              np.round(-rot.T @ tvec.ravel(), 3))
     return FloorProjector(calibration, rot, tvec.ravel(), rms)
+
+
+#: Reprojection RMS of a good / still usable floor pose, px.
+FLOOR_RMS_GOOD = 0.5
+FLOOR_RMS_USABLE = 1.5
+
+
+def floor_pose_problems(projector: FloorProjector, layout: MarkerLayout,
+                        expected_height: float | None = None) -> tuple[list[str], list[str]]:
+    """Checks of a floor pose a person should act on.
+
+    Parameters
+    ----------
+    projector : FloorProjector
+        Result of :func:`estimate_floor_pose`.
+    layout : MarkerLayout
+        Supplies the body-marker size for the resolution check.
+    expected_height : float, optional
+        Measured camera height above the floor, m; a fitted height more than 10 % off means
+        wrong printed marker sizes or a wrong survey.
+
+    Returns
+    -------
+    errors, warnings : list of str
+    """
+    errors, warnings = [], []
+    height = float(projector.camera_position[2])
+    rms = projector.reprojection_rms
+    if not np.isfinite(rms) or rms > FLOOR_RMS_USABLE:
+        errors.append(f"reprojection RMS {rms:.2f} px > {FLOOR_RMS_USABLE} px: a floor marker "
+                      "is misplaced in layout.json (position, yaw or size) or not flat")
+    elif rms > FLOOR_RMS_GOOD:
+        warnings.append(f"reprojection RMS {rms:.2f} px > {FLOOR_RMS_GOOD} px: check the survey")
+    if not 0.3 < height < 6.0:
+        errors.append(f"camera height {height:.2f} m is implausible (camera below the floor or "
+                      "marker sizes in layout.json wrong)")
+    elif expected_height is not None and abs(height / expected_height - 1.0) > 0.10:
+        errors.append(f"camera height {height:.2f} m, expected {expected_height:.2f} m: the "
+                      "printed floor-marker size differs from layout.json (print at 100 %)")
+    tilt = camera_tilt_deg(projector)
+    if tilt > 25.0:
+        warnings.append(f"optical axis {tilt:.0f} deg from vertical: markers far from the "
+                        "camera get small and oblique")
+    fx = projector.calibration.camera_matrix[0, 0]
+    body_px = fx * layout.body_marker_size / max(height - layout.body_marker_height, 1e-3)
+    if body_px < 14.0:
+        warnings.append(f"body markers are ~{body_px:.0f} px wide: below ~14 px detection "
+                        "becomes unreliable; lower the camera or print larger markers")
+    return errors, warnings
+
+
+def camera_tilt_deg(projector: FloorProjector) -> float:
+    """Angle between the optical axis and straight down, deg."""
+    return float(np.degrees(np.arccos(np.clip(-projector.rotation[2, 2], -1.0, 1.0))))

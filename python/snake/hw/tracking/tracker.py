@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import logging
 import time as _time
+from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -197,3 +199,56 @@ class CameraSource:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+#: File suffixes read as still images (everything else is opened as a camera or video).
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff")
+
+
+def iter_frames(sources: list[str], fps: float = 30.0,
+                max_frames: int | None = None) -> Iterator[tuple[np.ndarray, float]]:
+    """Frames and timestamps from image files, a video file or a camera.
+
+    Parameters
+    ----------
+    sources : list of str
+        Image paths (read in the given order, timestamps ``k / fps``), or one camera index
+        (``"0"``), device path or video file.
+    fps : float
+        Frame rate assumed for image lists, Hz.
+    max_frames : int, optional
+        Stop after this many frames (a camera never ends by itself).
+
+    Yields
+    ------
+    frame : numpy.ndarray
+        BGR or grey uint8 image.
+    t : float
+        Timestamp, s.
+    """
+    if not sources:
+        raise ValueError("no image, video or camera given")
+    n = 0
+    if all(Path(s).suffix.lower() in IMAGE_SUFFIXES for s in sources):
+        for s in sources:
+            if max_frames is not None and n >= max_frames:
+                return
+            img = cv2.imread(s, cv2.IMREAD_UNCHANGED)
+            if img is None:
+                raise FileNotFoundError(f"cannot read image {s!r}")
+            if img.dtype != np.uint8:
+                raise ValueError(f"{s}: need an 8-bit image, got {img.dtype}")
+            if img.ndim == 3 and img.shape[2] == 4:
+                img = cv2.cvtColor(img, cv2.COLOR_BGRA2BGR)
+            yield img, n / fps
+            n += 1
+        return
+    if len(sources) != 1:
+        raise ValueError("give image files, or exactly one camera index / device / video file")
+    with CameraSource(sources[0]) as cam:
+        while max_frames is None or n < max_frames:
+            frame, t = cam.read()
+            if frame is None:
+                return
+            yield frame, t
+            n += 1
