@@ -1,7 +1,8 @@
 """What the tracker sees, drawn on the camera frame (``snake track``).
 
-Detected markers (outline, id, corner 0), the filtered body chain B1..B5 with headings, the
-goal, the floor markers, and C1's observation with the state flags.
+Detected markers (outline, id, a dot on corner 0), the filtered body chain B1..B5 (magenta)
+with heading arrows (orange, red while a body is held unseen), the goal (yellow, red while
+held) joined to the head, and C1's observation with the state flags.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ _RED = (40, 40, 230)
 _ORANGE = (0, 160, 255)
 _CYAN = (230, 200, 0)
 _YELLOW = (0, 230, 230)
+_MAGENTA = (230, 60, 230)
 
 
 def _pt(p: np.ndarray) -> tuple[int, int]:
@@ -66,15 +68,15 @@ def draw_overlay(frame: np.ndarray, result: TrackingResult, tracker: Tracker,
         px[seen] = proj.plane_to_image(st.body_xy[seen], h)
         good = [k for k in range(len(seen)) if seen[k]]
         for a, b in itertools.pairwise(good):
-            cv2.line(img, _pt(px[a]), _pt(px[b]), _ORANGE, 2, cv2.LINE_AA)
+            cv2.line(img, _pt(px[a]), _pt(px[b]), _MAGENTA, 1, cv2.LINE_AA)
         for k in good:
-            # heading: a 4 cm arrow along the body's forward axis, projected
-            tip = st.body_xy[k] + 0.04 * np.array([np.cos(st.body_heading[k]),
+            # heading: a 7 cm arrow along the body's forward axis, projected
+            tip = st.body_xy[k] + 0.07 * np.array([np.cos(st.body_heading[k]),
                                                    np.sin(st.body_heading[k])])
             tip_px = proj.plane_to_image(tip[None], h)[0]
             colour = _ORANGE if st.body_visible[k] else _RED
-            cv2.arrowedLine(img, _pt(px[k]), _pt(tip_px), colour, 1, cv2.LINE_AA,
-                            tipLength=0.35)
+            cv2.arrowedLine(img, _pt(px[k]), _pt(tip_px), colour, 2, cv2.LINE_AA,
+                            tipLength=0.3)
             cv2.putText(img, f"B{k + 1}", _pt(px[k] + np.array([-16.0, 14.0])),
                         cv2.FONT_HERSHEY_SIMPLEX, 0.35, colour, 1, cv2.LINE_AA)
     if np.isfinite(st.goal_xy).all():
@@ -86,16 +88,18 @@ def draw_overlay(frame: np.ndarray, result: TrackingResult, tracker: Tracker,
         if seen[0]:
             cv2.line(img, _pt(px[0]), _pt(g), colour, 1, cv2.LINE_AA)
     obs = tracker.c1_observation(st) if observation is None else observation
-    lines = [f"t {st.time:7.3f} s  {'VALID' if st.valid else 'INVALID'}  "
-             f"markers {len(det)}"]
-    lines += [f"{name:15s} {v:+8.3f}" for name, v in zip(C1_LABELS, obs, strict=True)]
+    lines = [f"t {st.time:.3f} s  {'VALID' if st.valid else 'INVALID'}  markers {len(det)}",
+             "C1 observation:"]
+    lines += [f"  {name} {v:+.3f}" for name, v in zip(C1_LABELS, obs, strict=True)]
     if st.flags:
         lines.append(", ".join(st.flags)[:60])
-    y = 16
+    # text panel on a darkened box (bottom left), so it stays readable on any floor
+    font, scale, step = cv2.FONT_HERSHEY_SIMPLEX, 0.38, 14
+    width = max(cv2.getTextSize(line, font, scale, 1)[0][0] for line in lines) + 12
+    top = img.shape[0] - step * len(lines) - 10
+    box = img[top:, :width]
+    box[:] = (0.35 * box).astype(np.uint8)
     for k, line in enumerate(lines):
-        colour = (_GREEN if st.valid else _RED) if k == 0 else (255, 255, 255)
-        cv2.putText(img, line, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (0, 0, 0), 3,
-                    cv2.LINE_AA)
-        cv2.putText(img, line, (8, y), cv2.FONT_HERSHEY_SIMPLEX, 0.38, colour, 1, cv2.LINE_AA)
-        y += 14
+        colour = (_GREEN if st.valid else _RED) if k == 0 else (235, 235, 235)
+        cv2.putText(img, line, (6, top + 14 + k * step), font, scale, colour, 1, cv2.LINE_AA)
     return img
