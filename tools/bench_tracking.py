@@ -8,10 +8,12 @@ OpenCV's own marker generator (``cv2.aruco.generateImageMarker``), independent o
    found (of ``5 * scenes``), corner error against the true projection (RMS / max, px) and time
    per frame (ms) for plain ``cv2.aruco.ArucoDetector`` with OpenCV's defaults and
    ``CORNER_REFINE_NONE`` (the baseline), ``CORNER_REFINE_SUBPIX``, ``CORNER_REFINE_CONTOUR``,
-   and ``MarkerDetector`` (OpenCV defaults + rescue pass + ``refine_corners_by_edges``).  The
+   ``MarkerDetector`` (OpenCV defaults + rescue pass + ``refine_corners_by_edges``) and, for
+   reference, the detector tuning before issue 20 (threshold windows 7 and 17 px).  The
    first set is the issue's: 6 scenes, camera 1.6 m, 50 mm markers at 40 mm height, blur
    0.7 px, noise 3.
-2. Body pose errors (mm, deg) of ``Tracker.measure`` with each refinement on set 1.
+2. Body pose errors (mm, deg) of ``Tracker.measure`` with each refinement on set 1, and the
+   time of the whole pipeline per frame.
 3. Constant-velocity Kalman filtering of 15 channels (positions, unwrapped headings) of a
    bending robot at 120 Hz with jittered timestamps and 10 % dropped measurements: the
    hand-written vectorised ``ConstantVelocityFilter`` against a bank of ``cv2.KalmanFilter``
@@ -78,6 +80,15 @@ def methods() -> dict:
             return np.zeros(0, int), np.zeros((0, 4, 2))
         return i.ravel(), refine_corners_by_edges(g, np.asarray(c, float).reshape(-1, 4, 2))
     out["opencv_none+edge_fit"] = edge_only
+    old = cv2.aruco.DetectorParameters()  # the tuning before issue 20 (windows 7 and 17 px)
+    old.adaptiveThreshWinSizeMin, old.adaptiveThreshWinSizeMax = 7, 17
+    old.adaptiveThreshWinSizeStep = 10
+    old_md = MarkerDetector(parameters=old)
+
+    def previous(g):
+        d = old_md.detect(g)
+        return d.ids, d.corners
+    out["previous_tuning+edge"] = previous
     md = MarkerDetector(expected_ids=(*sc.BODY_IDS, sc.GOAL_ID))
 
     def snake_md(g):
@@ -152,6 +163,17 @@ def bench_detection(n: int, repeat: int) -> dict:
         print(f"  {name:22s} {len(pe):2d} bodies  rms {pose[name]['rms_mm']:.3f} mm, "
               f"max {pose[name]['max_mm']:.3f} mm, max {pose[name]['max_deg']:.3f} deg")
     results["pose_issue_set"] = pose
+    # whole pipeline per frame: detection, refinement, back-projection, filter, observation
+    best = np.inf
+    for _ in range(repeat):
+        tr = Tracker(proj, MarkerLayout())
+        t0 = time.perf_counter()
+        for k, f in enumerate(frames):
+            tr.c1_observation(tr.process(f, k / 120).state)
+        best = min(best, (time.perf_counter() - t0) / len(frames))
+    results["pipeline_ms_per_frame"] = 1e3 * best
+    print(f"\nfull pipeline (Tracker.process + c1_observation): {1e3 * best:.2f} ms/frame = "
+          f"{1 / best:.0f} frames/s on one core (camera: 120 Hz)")
     return results
 
 
