@@ -172,3 +172,34 @@ def test_run_camera_loads_the_same_files(floor) -> None:
     goal = np.array([scenes[-1].markers[5].x, scenes[-1].markers[5].y])
     # rho_g within 2 mm (pose errors ~0.2 mm, MJPG compression and filter lag on 4 mm/frame)
     assert abs(c1[0] - np.linalg.norm(goal - head)) < 2e-3
+
+
+def test_calibrate_and_floor_from_a_video_source(setup, floor, tmp_path, capsys) -> None:
+    """``--source`` reads a camera or a video: views are taken only when the board has moved,
+    and ``camera floor`` keeps the best of the frames."""
+    d, _, k_true = setup
+    page = rasterize(marker_sheets(MarkerLayout(), charuco_board())[-1], 100.0)
+    _, views = sc.board_views(page, page.shape[1] / 100.0 * 0.0254, n=14, seed=4)
+    video = tmp_path / "board.avi"
+    w = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30, (640, 480))
+    for v in views:
+        for _ in range(3):  # each pose held for 3 frames: only one of them becomes a view
+            w.write(cv2.cvtColor(v, cv2.COLOR_GRAY2BGR))
+    w.release()
+    out = tmp_path / "camera.json"
+    assert main(["camera", "calibrate", "--source", str(video), "--views", "12", "-o",
+                 str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "views: 12 with the board" in text
+    calib = CameraCalibration.from_json(out)
+    assert abs(calib.camera_matrix[0, 0] / k_true[0, 0] - 1) < 0.015
+    _, _, paths, _ = floor
+    run = tmp_path / "run.avi"
+    w = cv2.VideoWriter(str(run), cv2.VideoWriter_fourcc(*"MJPG"), 30, (640, 480))
+    for p in paths[:4]:
+        w.write(cv2.imread(p))
+    w.release()
+    assert main(["camera", "floor", "--camera", str(d / "camera.json"), "--layout",
+                 str(d / "layout.json"), "-o", str(tmp_path / "pose.json"), "--source",
+                 str(run), "--expect-height", "1.6"]) == 0
+    assert "best of 4 frame(s)" in capsys.readouterr().out

@@ -5,6 +5,9 @@ Pipeline: :class:`CameraSource` frames -> :class:`MarkerDetector` (``cv2.aruco``
 from surveyed floor markers, one plane homography per marker height) -> per-marker floor pose
 -> :class:`ChainEstimator` (Kalman-filtered positions, headings, velocities; occluded markers
 held and flagged) -> :func:`c1_observation` / :func:`r2_observation`.
+:mod:`~snake.hw.tracking.sheet` prints the markers and the calibration board,
+:mod:`~snake.hw.tracking.overlay` draws what the tracker sees; the ``snake markers``,
+``snake camera`` and ``snake track`` commands drive them.
 
 Attributes are loaded lazily, so ``import snake.hw.tracking`` does not import OpenCV;
 :mod:`snake.hw.tracking.chain_state`, :mod:`~snake.hw.tracking.filters` and
@@ -20,6 +23,7 @@ _EXPORTS = {
     "CameraCalibration": "calibration",
     "calibrate_charuco": "calibration",
     "calibrate_checkerboard": "calibration",
+    "calibration_problems": "calibration",
     "charuco_board": "calibration",
     "ChainEstimator": "chain_state",
     "ChainEstimatorConfig": "chain_state",
@@ -30,15 +34,22 @@ _EXPORTS = {
     "r2_observation": "chain_state",
     "Detections": "detector",
     "MarkerDetector": "detector",
+    "default_parameters": "detector",
+    "rescue_parameters": "detector",
     "marker_plane_pose": "detector",
     "ConstantVelocityFilter": "filters",
     "wrap_angle": "filters",
     "FloorProjector": "homography",
     "estimate_floor_pose": "homography",
+    "floor_pose_problems": "homography",
     "FloorMarker": "layout",
     "MarkerLayout": "layout",
     "default_floor_markers": "layout",
+    "draw_overlay": "overlay",
+    "marker_sheets": "sheet",
+    "write_sheets": "sheet",
     "CameraSource": "tracker",
+    "iter_frames": "tracker",
     "Tracker": "tracker",
     "TrackingResult": "tracker",
 }
