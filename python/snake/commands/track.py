@@ -72,8 +72,8 @@ class _Sink:
             try:
                 cv2.namedWindow("snake track", cv2.WINDOW_AUTOSIZE)
             except cv2.error:
-                raise ValueError("--show needs OpenCV with GUI support (pip install "
-                                 "opencv-python); this one is headless, use --out") from None
+                raise ValueError("--show needs OpenCV with GUI support (opencv-python instead "
+                                 "of opencv-python-headless); use --out") from None
 
     def put(self, img: np.ndarray) -> bool:
         """Write/show one frame; False if the user closed the window."""
