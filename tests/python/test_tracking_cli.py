@@ -203,3 +203,30 @@ def test_calibrate_and_floor_from_a_video_source(setup, floor, tmp_path, capsys)
                  str(d / "layout.json"), "-o", str(tmp_path / "pose.json"), "--source",
                  str(run), "--expect-height", "1.6"]) == 0
     assert "best of 4 frame(s)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name, edit, message", [
+    ("layout.json", lambda d: d.update(body_marker_heigth=0.04), "unknown keys"),
+    ("layout.json", lambda d: d.update(body_ids=[1, 2, 3]), "need 5 body ids"),
+    ("layout.json", lambda d: d["floor_markers"][0].update(x="0.6"), "expected a number"),
+    ("layout.json", lambda d: d.update(body_marker_size=-0.05), "must be positive"),
+    ("camera.json", lambda d: d.update(camera_matrix=[[1, 0], [0, 1]]), "shape (3, 3)"),
+    ("camera.json", lambda d: d.update(image_size=[640, 480.5]), "image_size"),
+    ("floor_pose.json", lambda d: d.update(rotation=[[2, 0, 0], [0, 1, 0], [0, 0, 1]]),
+     "not a rotation"),
+    ("floor_pose.json", lambda d: d.update(translation=[0, 0, float("inf")]), "finite"),
+])
+def test_tracking_files_are_read_strictly(floor, tmp_path, caplog, name, edit, message) -> None:
+    """Hand-edited files with typos, wrong shapes or types fail with a clear message (exit 1),
+    never with a traceback or a silent default."""
+    d, _, paths, _ = floor
+    files = {n: json.loads((d / n).read_text())
+             for n in ("layout.json", "camera.json", "floor_pose.json")}
+    edit(files[name])
+    for n, data in files.items():
+        (tmp_path / n).write_text(json.dumps(data))
+    code = main(["track", "--camera", paths[0], "--calib", str(tmp_path / "camera.json"),
+                 "--floor-pose", str(tmp_path / "floor_pose.json"), "--layout",
+                 str(tmp_path / "layout.json")])
+    assert code == 1
+    assert message in caplog.text

@@ -17,6 +17,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from snake.hw.tracking import _jsonio
+
 log = logging.getLogger(__name__)
 
 
@@ -57,10 +59,22 @@ class CameraCalibration:
 
     @classmethod
     def from_json(cls, path: str | Path) -> CameraCalibration:
-        """Read a calibration written by :meth:`to_json`."""
-        d = json.loads(Path(path).read_text())
-        return cls(np.array(d["camera_matrix"]), np.array(d["dist_coeffs"]),
-                   tuple(d["image_size"]), float(d.get("rms", float("nan"))))
+        """Read a calibration written by :meth:`to_json` (strictly checked; ValueError)."""
+        d = _jsonio.read_object(path, {"camera_matrix", "dist_coeffs", "image_size"}, {"rms"})
+        k = _jsonio.array(d["camera_matrix"], (3, 3), f"{path}: camera_matrix")
+        if not (k[0, 0] > 0 and k[1, 1] > 0 and np.allclose(k[2], [0, 0, 1])):
+            raise ValueError(f"{path}: camera_matrix must be [[fx, s, cx], [0, fy, cy], [0, 0, 1]]"
+                             " with fx, fy > 0")
+        dist = np.asarray(d["dist_coeffs"], dtype=object)
+        if dist.ndim != 1 or len(dist) not in (4, 5, 8, 12, 14):
+            raise ValueError(f"{path}: dist_coeffs must hold 4, 5, 8, 12 or 14 numbers")
+        dist = _jsonio.array(d["dist_coeffs"], (len(dist),), f"{path}: dist_coeffs")
+        size = d["image_size"]
+        if not isinstance(size, list) or len(size) != 2:
+            raise ValueError(f"{path}: image_size must be [width, height]")
+        w, h = (_jsonio.integer(v, f"{path}: image_size", 1, 1 << 16) for v in size)
+        rms = _jsonio.number(d.get("rms", float("nan")), f"{path}: rms", allow_nan=True)
+        return cls(k, dist, (w, h), rms)
 
 
 def _gray(image: np.ndarray) -> np.ndarray:

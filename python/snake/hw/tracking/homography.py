@@ -22,6 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from snake.hw.tracking import _jsonio
 from snake.hw.tracking._cvcompat import undistort_normalized
 from snake.hw.tracking.calibration import CameraCalibration
 from snake.hw.tracking.layout import MarkerLayout
@@ -129,10 +130,15 @@ class FloorProjector:
 
     @classmethod
     def from_json(cls, path: str | Path, calibration: CameraCalibration) -> FloorProjector:
-        """Read a pose written by :meth:`to_json`."""
-        data = json.loads(Path(path).read_text())
-        return cls(calibration, np.array(data["rotation"]), np.array(data["translation"]),
-                   float(data.get("reprojection_rms", float("nan"))))
+        """Read a pose written by :meth:`to_json` (strictly checked; ValueError)."""
+        data = _jsonio.read_object(path, {"rotation", "translation"}, {"reprojection_rms"})
+        rot = _jsonio.array(data["rotation"], (3, 3), f"{path}: rotation")
+        if not np.allclose(rot @ rot.T, np.eye(3), atol=1e-6) or np.linalg.det(rot) < 0:
+            raise ValueError(f"{path}: rotation is not a rotation matrix")
+        t = _jsonio.array(data["translation"], (3,), f"{path}: translation")
+        rms = _jsonio.number(data.get("reprojection_rms", float("nan")),
+                             f"{path}: reprojection_rms", allow_nan=True)
+        return cls(calibration, rot, t, rms)
 
 
 def estimate_floor_pose(

@@ -17,10 +17,12 @@ Conventions
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
+
+from snake.hw.tracking import _jsonio
 
 #: Number of rigid bodies of the robot (B1 head .. B5 tail).
 NUM_BODIES = 5
@@ -111,12 +113,48 @@ class MarkerLayout:
 
     @classmethod
     def from_json(cls, path: str | Path) -> MarkerLayout:
-        """Read a layout written by :meth:`to_json`."""
-        data = json.loads(Path(path).read_text())
-        data["body_ids"] = tuple(data["body_ids"])
-        data["body_offsets"] = tuple(tuple(o) for o in data["body_offsets"])
-        data["floor_markers"] = tuple(FloorMarker(**m) for m in data.get("floor_markers", ()))
-        return cls(**data)
+        """Read a layout written by :meth:`to_json` (strictly checked; ValueError).
+
+        Keys left out take their defaults; unknown keys are refused.
+        """
+        names = {f.name for f in fields(cls)}
+        data = _jsonio.read_object(path, set(), names)
+        out: dict = {}
+        where = str(path)
+        for key, value in data.items():
+            w = f"{where}: {key}"
+            if key == "dictionary":
+                if not isinstance(value, str) or not value.startswith("DICT_"):
+                    raise ValueError(f"{w}: expected an OpenCV dictionary name like DICT_4X4_50")
+                out[key] = value
+            elif key == "body_ids":
+                if not isinstance(value, list):
+                    raise ValueError(f"{w}: expected a list of {NUM_BODIES} ids")
+                out[key] = tuple(_jsonio.integer(v, w, 0, 1023) for v in value)
+            elif key == "goal_id":
+                out[key] = _jsonio.integer(value, w, 0, 1023)
+            elif key == "body_offsets":
+                out[key] = tuple(map(tuple, _jsonio.array(value, (NUM_BODIES, 2), w).tolist()))
+            elif key == "floor_markers":
+                if not isinstance(value, list):
+                    raise ValueError(f"{w}: expected a list of floor markers")
+                out[key] = tuple(_floor_marker(m, f"{w}[{k}]") for k, m in enumerate(value))
+            else:
+                out[key] = _jsonio.number(value, w)
+                if key.endswith("_size") and not out[key] > 0:
+                    raise ValueError(f"{w}: must be positive")
+        return cls(**out)
+
+
+def _floor_marker(data: object, where: str) -> FloorMarker:
+    """A :class:`FloorMarker` from its JSON object, checked."""
+    d = _jsonio.check_keys(data, {"marker_id", "x", "y"}, {"yaw", "size"}, where)
+    size = _jsonio.number(d.get("size", 0.10), f"{where}.size")
+    if not size > 0:
+        raise ValueError(f"{where}.size: must be positive")
+    return FloorMarker(_jsonio.integer(d["marker_id"], f"{where}.marker_id", 0, 1023),
+                       _jsonio.number(d["x"], f"{where}.x"), _jsonio.number(d["y"], f"{where}.y"),
+                       _jsonio.number(d.get("yaw", 0.0), f"{where}.yaw"), size)
 
 
 def default_floor_markers(
