@@ -17,17 +17,17 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+from collections.abc import Callable
 
 import cv2
 import numpy as np
 
-from snake.commands.markers import add_board_arguments, parse_grid
+from snake.commands.markers import add_board_arguments, board_from_args, parse_grid
 from snake.hw.tracking.calibration import (
     CameraCalibration,
     calibrate_charuco,
     calibrate_checkerboard,
     calibration_problems,
-    charuco_board,
     find_checkerboard,
 )
 from snake.hw.tracking.detector import MarkerDetector
@@ -94,8 +94,10 @@ def _say(line: str) -> None:
     sys.stdout.write(line + "\n")
 
 
-def _report(title: str, lines: list[str], errors: list[str], warnings: list[str]) -> None:
-    """The verdict, as the user reads it on the terminal."""
+def _report(title: str, lines: list[str], errors: list[str], warnings: list[str],
+            args: argparse.Namespace, save: Callable[[str], None]) -> int:
+    """Print the result and its verdict, write ``args.out`` unless it is bad (or ``--force``);
+    returns the exit code."""
     _say(title)
     for line in lines:
         _say(f"  {line}")
@@ -105,6 +107,12 @@ def _report(title: str, lines: list[str], errors: list[str], warnings: list[str]
         _say(f"  PROBLEM: {e}")
     _say("  verdict: " + ("BAD, not usable" if errors else
                            "usable, see warnings" if warnings else "good"))
+    if errors and not args.force:
+        _say(f"  {args.out} not written (use --force to write it anyway)")
+        return 1
+    save(args.out)
+    _say(f"  wrote {args.out}")
+    return 0
 
 
 def _board_found(gray: np.ndarray, args: argparse.Namespace,
@@ -120,14 +128,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     """``snake camera calibrate``; returns the exit code."""
     if args.views < 5:
         raise ValueError("--views must be at least 5")
-    board = None
-    detector = None
-    if not args.checkerboard:
-        if not 0 < args.marker < args.square:
-            raise ValueError("--marker must be smaller than --square")
-        board = charuco_board(args.charuco, args.square * 1e-3, args.marker * 1e-3,
-                              args.dictionary)
-        detector = cv2.aruco.CharucoDetector(board)
+    board = None if args.checkerboard else board_from_args(args)
+    detector = None if board is None else cv2.aruco.CharucoDetector(board)
     views: list[np.ndarray] = []
     last_centre = None
     live = args.source is not None
@@ -170,13 +172,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
              f"distortion k1 {calib.dist_coeffs[0]:+.4f}, k2 {calib.dist_coeffs[1]:+.4f}",
              "camera height: set by 'snake camera floor'; at 1.6 m a 50 mm marker is "
              f"{k[0, 0] * 0.05 / 1.56:.0f} px wide"]
-    _report("camera calibration", lines, errors, warnings)
-    if errors and not args.force:
-        _say(f"  {args.out} not written (use --force to write it anyway)")
-        return 1
-    calib.to_json(args.out)
-    _say(f"  wrote {args.out}")
-    return 0
+    return _report("camera calibration", lines, errors, warnings, args, calib.to_json)
 
 
 def run_floor(args: argparse.Namespace) -> int:
@@ -217,10 +213,4 @@ def run_floor(args: argparse.Namespace) -> int:
              f"camera height: {pos[2]:.3f} m above the floor, over floor point "
              f"({pos[0]:+.3f}, {pos[1]:+.3f}) m; optical axis {camera_tilt_deg(proj):.1f} deg "
              "from vertical"]
-    _report("floor pose", lines, errors, warnings)
-    if errors and not args.force:
-        _say(f"  {args.out} not written (use --force to write it anyway)")
-        return 1
-    proj.to_json(args.out)
-    _say(f"  wrote {args.out}")
-    return 0
+    return _report("floor pose", lines, errors, warnings, args, proj.to_json)

@@ -16,6 +16,8 @@ import logging
 from dataclasses import replace
 from pathlib import Path
 
+import cv2
+
 from snake.hw.tracking.calibration import charuco_board
 from snake.hw.tracking.layout import MarkerLayout, default_floor_markers
 from snake.hw.tracking.sheet import marker_sheets, write_sheets
@@ -46,6 +48,13 @@ def add_board_arguments(ap: argparse.ArgumentParser) -> None:
                     help="ChArUco dictionary (default DICT_5X5_50, unlike the robot's markers)")
 
 
+def board_from_args(args: argparse.Namespace) -> cv2.aruco.CharucoBoard:
+    """The ChArUco board of :func:`add_board_arguments`' options."""
+    if not 0 < args.marker < args.square:
+        raise ValueError("--marker must be smaller than --square")
+    return charuco_board(args.charuco, args.square * 1e-3, args.marker * 1e-3, args.dictionary)
+
+
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``snake markers``."""
     ap = subparsers.add_parser(
@@ -71,12 +80,7 @@ def run(args: argparse.Namespace) -> int:
     layout = MarkerLayout.from_json(args.layout) if args.layout else MarkerLayout()
     if not layout.floor_markers:
         layout = replace(layout, floor_markers=default_floor_markers())
-    board = None
-    if not args.no_board:
-        if not 0 < args.marker < args.square:
-            raise ValueError("--marker must be smaller than --square")
-        board = charuco_board(args.charuco, args.square * 1e-3, args.marker * 1e-3,
-                              args.dictionary)
+    board = None if args.no_board else board_from_args(args)
     pages = marker_sheets(layout, board, args.dictionary, args.paper)
     paths = write_sheets(pages, args.out, args.dpi)
     if args.write_layout:
