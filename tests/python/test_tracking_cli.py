@@ -230,3 +230,17 @@ def test_tracking_files_are_read_strictly(floor, tmp_path, caplog, name, edit, m
                  str(tmp_path / "layout.json")])
     assert code == 1
     assert message in caplog.text
+
+
+def test_show_without_gui_is_a_clear_error(floor, caplog) -> None:
+    """The project installs headless OpenCV: ``--show`` must say so and exit 1."""
+    try:
+        cv2.namedWindow("probe")
+        cv2.destroyAllWindows()
+        pytest.skip("this OpenCV has a GUI")
+    except cv2.error:
+        pass
+    d, _, paths, _ = floor
+    assert main(["track", "--camera", paths[0], "--calib", str(d / "camera.json"),
+                 "--floor-pose", str(d / "floor_pose.json"), "--show"]) == 1
+    assert "GUI support" in caplog.text
