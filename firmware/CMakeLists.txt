@@ -22,14 +22,21 @@ if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   set(_fw_warn -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 endif()
 
-# Firmware logic: protocol, MLX90393 driver, sensor node, head node (all C11).
+# Firmware logic: protocol, MLX90393 driver, sensor node, head node, body node and
+# the runtime policies the ESP32 glue only maps (bus recovery, fail-safe timer,
+# link drains, delays, valve PWM) (all C11).
+set(SNAKE_FW_RUNTIME_SOURCES
+  runtime/can_monitor.c runtime/failsafe.c runtime/link_drain.c runtime/udp_link.c
+  runtime/delay_plan.c runtime/valve_pwm.c)
 add_library(snake_fw STATIC
   common/protocol.c
   sensor_node/mlx90393_driver.c
   sensor_node/sensor_node.c
   head_node/head_node.c
+  body_node/body_node.c
+  ${SNAKE_FW_RUNTIME_SOURCES}
 )
-target_include_directories(snake_fw PUBLIC common hal sensor_node head_node)
+target_include_directories(snake_fw PUBLIC common hal sensor_node head_node body_node runtime)
 set_target_properties(snake_fw PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(snake_fw PRIVATE ${_fw_warn})
 
@@ -42,8 +49,9 @@ target_compile_options(snake_fwsim_core PRIVATE ${_fw_warn})
 
 # Shared library for snake.hw.fwsim (ctypes) and the UDP simulator executable.
 add_library(snake_fwsim SHARED sim/mlx90393_model.c sim/sim_robot.c
-  common/protocol.c sensor_node/mlx90393_driver.c sensor_node/sensor_node.c head_node/head_node.c)
-target_include_directories(snake_fwsim PRIVATE common hal sensor_node head_node sim)
+  common/protocol.c sensor_node/mlx90393_driver.c sensor_node/sensor_node.c head_node/head_node.c
+  ${SNAKE_FW_RUNTIME_SOURCES})
+target_include_directories(snake_fwsim PRIVATE common hal sensor_node head_node runtime sim)
 set_target_properties(snake_fwsim PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
 
 add_executable(snk_fw_sim sim/fw_sim_udp.c)

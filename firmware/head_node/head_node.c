@@ -2,6 +2,8 @@
 
 #include <string.h>
 
+#include "link_drain.h"
+
 void snk_head_default_config(snk_head_config_t *cfg) {
   for (int i = 0; i < SNK_NUM_LINKS; ++i) cfg->duty_clamp[i] = SNK_DUTY_MAX;
   cfg->watchdog_ms = SNK_WATCHDOG_MS;
@@ -12,28 +14,38 @@ void snk_head_default_config(snk_head_config_t *cfg) {
 
 static uint32_t now(const snk_head_node_t *h) { return h->clock->now_ms(h->clock->ctx); }
 
-static void write_pwm(snk_head_node_t *h) {
+/* Returns the number of failed channel writes. */
+static unsigned write_pwm(snk_head_node_t *h) {
+  unsigned failed = 0;
   for (int i = 0; i < SNK_NUM_LINKS; ++i) {
     int d = h->applied[i];
-    h->pwm->set_duty(h->pwm->ctx, (unsigned)(2 * i), (uint16_t)(d > 0 ? d : 0));
-    h->pwm->set_duty(h->pwm->ctx, (unsigned)(2 * i + 1), (uint16_t)(d < 0 ? -d : 0));
+    if (h->pwm->set_duty(h->pwm->ctx, (unsigned)(2 * i), (uint16_t)(d > 0 ? d : 0)) != 0) ++failed;
+    if (h->pwm->set_duty(h->pwm->ctx, (unsigned)(2 * i + 1), (uint16_t)(d < 0 ? -d : 0)) != 0)
+      ++failed;
   }
+  h->pwm_errors += failed;
+  return failed;
 }
 
 static void enter_safe(snk_head_node_t *h) {
   memset(h->applied, 0, sizeof(h->applied));
   h->safe = 1;
-  write_pwm(h);
+  write_pwm(h); /* every channel is tried even when one fails */
 }
 
 static void apply_command(snk_head_node_t *h, const snk_valve_t *v) {
+  /* no actuation without a running backstop */
+  if (h->failsafe && snk_failsafe_feed(h->failsafe) != 0) {
+    enter_safe(h);
+    return;
+  }
   for (int i = 0; i < SNK_NUM_LINKS; ++i) {
     int d = v->duty[i];
     int c = h->cfg.duty_clamp[i];
     h->applied[i] = (int16_t)(d > c ? c : (d < -c ? -c : d));
   }
   h->safe = 0;
-  write_pwm(h);
+  if (write_pwm(h) != 0) enter_safe(h); /* a valve we cannot drive: vent them all */
 }
 
 /* Frames of the local (B1) sensor node are captured here. */
@@ -71,10 +83,13 @@ void snk_head_init(snk_head_node_t *h, const snk_head_config_t *cfg, const snk_i
   h->local_link.ctx = h;
   h->local_link.send = local_send;
   h->local_link.recv = null_recv;
+  snk_can_monitor_init(&h->can, bus, clock);
   enter_safe(h);
   snk_sensor_node_init(&h->local, 1, i2c, clock, &h->local_link, cfg->sample_period_ms);
   h->last_report_ms = now(h);
 }
+
+void snk_head_attach_failsafe(snk_head_node_t *h, snk_failsafe_t *fs) { h->failsafe = fs; }
 
 static void handle_valve(snk_head_node_t *h, const snk_valve_t *v) {
   if (!h->synced) {
@@ -91,7 +106,7 @@ static void handle_valve(snk_head_node_t *h, const snk_valve_t *v) {
   h->last_cmd_ms = now(h);
   ++h->cmds_accepted;
   h->reply_due = 1;
-  if (h->estop) return;
+  if (h->estop || !h->can.up) return;
   h->wdt_tripped = 0;
   apply_command(h, v);
 }
@@ -149,7 +164,7 @@ static void report(snk_head_node_t *h) {
   vs.seq = h->last_seq;
   snk_encode_valve_state(&vs, &frames[n++]);
   uint32_t trips = h->wdt_trips > UINT16_MAX ? UINT16_MAX : h->wdt_trips;
-  uint32_t bad = h->bad_frames + h->seq_rejects;
+  uint32_t bad = h->bad_frames + h->seq_rejects + h->can.rx_lost;
   snk_status_t st = {1,
                      status_flags(h),
                      h->last_seq,
@@ -184,34 +199,36 @@ static void report(snk_head_node_t *h) {
   ++h->reports_sent;
 }
 
-static void drain(snk_head_node_t *h, const snk_link_t *link) {
-  snk_frame_t f;
-  /* bounded: at most 64 frames per pass so a flooded link cannot starve the loop */
-  for (int i = 0; i < 64; ++i) {
-    int rc = link->recv(link->ctx, &f);
-    if (rc <= 0) break;
-    snk_head_handle(h, &f);
-  }
+static void handle_cb(void *ctx, const snk_frame_t *f) { snk_head_handle((snk_head_node_t *)ctx, f); }
+
+static void trip(snk_head_node_t *h) {
+  enter_safe(h);
+  h->wdt_tripped = 1;
+  h->synced = 0;
+  ++h->wdt_trips;
+  h->reply_due = 1;
 }
 
-void snk_head_poll(snk_head_node_t *h) {
-  if (h->bus->state && h->bus->state(h->bus->ctx) == SNK_BUS_OFF) {
-    if (!h->safe) enter_safe(h);
+unsigned snk_head_poll(snk_head_node_t *h) {
+  unsigned ev = snk_can_monitor_poll(&h->can);
+  if (ev & SNK_CAN_EV_WENT_OFF) {
+    enter_safe(h);
     h->synced = 0;
     h->bus_off_seen = 1;
     ++h->bus_off_events;
-    if (h->bus->recover) h->bus->recover(h->bus->ctx);
-  }
-  drain(h, h->bus);
-  if (h->uplink != h->bus) drain(h, h->uplink);
-  snk_sensor_node_poll(&h->local);
-  uint32_t t = now(h);
-  if (!h->safe && (uint32_t)(t - h->last_cmd_ms) > h->cfg.watchdog_ms) {
-    enter_safe(h);
-    h->wdt_tripped = 1;
-    h->synced = 0;
-    ++h->wdt_trips;
     h->reply_due = 1;
   }
+  if (h->failsafe && snk_failsafe_take_fired(h->failsafe)) {
+    ++h->failsafe_trips;
+    /* the timer already vented the valves; make the state say so */
+    if (!h->safe) trip(h);
+    else enter_safe(h);
+  }
+  snk_link_drain(h->bus, SNK_DRAIN_MAX_FRAMES, handle_cb, h, NULL);
+  if (h->uplink != h->bus) snk_link_drain(h->uplink, SNK_DRAIN_MAX_FRAMES, handle_cb, h, NULL);
+  snk_sensor_node_poll(&h->local);
+  uint32_t t = now(h);
+  if (!h->safe && (uint32_t)(t - h->last_cmd_ms) > h->cfg.watchdog_ms) trip(h);
   if (h->reply_due || (uint32_t)(t - h->last_report_ms) >= h->cfg.idle_report_ms) report(h);
+  return ev;
 }

@@ -4,8 +4,15 @@
  * and the safety rules:
  *   - watchdog: no valid VALVE_CMD (CRC ok and sequence advancing) for
  *     `watchdog_ms` (100 ms) -> every chamber vented, WDT flag, re-sync needed;
- *   - CAN bus-off -> safe state at once, recovery requested;
- *   - ESTOP engage -> safe state latched until ESTOP release.
+ *   - CAN bus lost (bus-off, recovering or stopped; firmware/runtime/can_monitor.h
+ *     drives the recovery) -> safe state at once, re-sync needed; commands
+ *     received while the bus is down are counted but actuate nothing;
+ *   - ESTOP engage -> safe state latched until ESTOP release;
+ *   - a PWM write that fails -> every chamber vented, safe state;
+ *   - with a fail-safe attached (snk_head_attach_failsafe, the ESP32 build
+ *     always does), each accepted command first re-arms the independent
+ *     one-shot that vents the valves if the loop itself stalls; an expiry is
+ *     reported as a watchdog trip. A command that cannot arm it actuates nothing.
  * Sequence rule: the first valid command after boot / a trip / a release only
  * synchronises the counter; each later one must advance it (protocol.h).
  *
@@ -19,6 +26,8 @@
 #ifndef SNAKE_FIRMWARE_HEAD_NODE_H
 #define SNAKE_FIRMWARE_HEAD_NODE_H
 
+#include "can_monitor.h"
+#include "failsafe.h"
 #include "hal.h"
 #include "protocol.h"
 #include "sensor_node.h"
@@ -42,6 +51,8 @@ void snk_head_default_config(snk_head_config_t *cfg);
 
 typedef struct {
   snk_head_config_t cfg;
+  snk_can_monitor_t can;
+  snk_failsafe_t *failsafe; /* NULL: no independent vent timer (host simulator) */
   const snk_clock_t *clock;
   const snk_link_t *bus;
   const snk_link_t *uplink;
@@ -71,6 +82,8 @@ typedef struct {
   uint32_t wdt_trips;
   uint32_t bus_off_events;
   uint32_t reports_sent;
+  uint32_t pwm_errors;     /* failed set_duty calls */
+  uint32_t failsafe_trips; /* expiries of the independent vent timer */
 } snk_head_node_t;
 
 /* `uplink` may equal `bus` (CAN-only robot). Starts in the safe state. */
@@ -78,8 +91,14 @@ void snk_head_init(snk_head_node_t *h, const snk_head_config_t *cfg, const snk_i
                    const snk_clock_t *clock, const snk_link_t *bus, const snk_link_t *uplink,
                    const snk_pwm_t *pwm);
 
-/* One scheduler pass: bus state, drain links, local sampling, watchdog, reports. */
-void snk_head_poll(snk_head_node_t *h);
+/* Attach the independent vent timer (initialised by the caller on the same PWM). */
+void snk_head_attach_failsafe(snk_head_node_t *h, snk_failsafe_t *fs);
+
+/* One scheduler pass: bus state, fail-safe expiry, drain links, local
+ * sampling, watchdog, reports. Returns the SNK_CAN_EV_* events of the pass.
+ * STATUS bad_frames counts rejected frames, stale/replayed commands and
+ * frames the CAN driver dropped (receive queue overflow). */
+unsigned snk_head_poll(snk_head_node_t *h);
 
 /* Handle one frame from the bus or the uplink (exposed for tests). */
 void snk_head_handle(snk_head_node_t *h, const snk_frame_t *f);

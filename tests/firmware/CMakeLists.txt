@@ -6,6 +6,8 @@ add_executable(snake_fw_tests
   test_mlx_driver.cpp
   test_sensor_node.cpp
   test_head_node.cpp
+  test_body_node.cpp
+  test_runtime.cpp
 )
 target_link_libraries(snake_fw_tests PRIVATE snake_fwsim_core snake_fw GTest::gtest GTest::gtest_main)
 target_compile_definitions(snake_fw_tests PRIVATE

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <cstring>
 #include <deque>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -51,7 +52,7 @@ struct ScriptedI2c {
 struct FakeClock {
   uint32_t now = 0;
   uint32_t delayed = 0;
-  snk_clock_t hal{this, &FakeClock::now_ms, &FakeClock::delay_ms};
+  snk_clock_t hal{this, &FakeClock::now_ms, &FakeClock::delay_ms, nullptr};
   static uint32_t now_ms(void *ctx) { return static_cast<FakeClock *>(ctx)->now; }
   static void delay_ms(void *ctx, uint32_t ms) {
     auto *c = static_cast<FakeClock *>(ctx);
@@ -84,7 +85,8 @@ struct FakeLink {
   std::deque<snk_frame_t> inbox;
   snk_bus_state_t bus = SNK_BUS_ACTIVE;
   int recover_calls = 0;
-  snk_link_t hal{this, &FakeLink::send, &FakeLink::recv, &FakeLink::state, &FakeLink::recover};
+  snk_link_t hal{this, &FakeLink::send, &FakeLink::recv, &FakeLink::state, &FakeLink::recover,
+                 nullptr, nullptr};
   static int send(void *ctx, const snk_frame_t *f) {
     static_cast<FakeLink *>(ctx)->sent.push_back(*f);
     return 0;
@@ -100,6 +102,156 @@ struct FakeLink {
   static int recover(void *ctx) {
     ++static_cast<FakeLink *>(ctx)->recover_calls;
     return 0;
+  }
+};
+
+// CAN controller following the ESP-IDF TWAI driver's state rules (driver/twai.h,
+// v5.3-v5.5): recover() is accepted only in BUS_OFF and leads to RECOVERING, which
+// ends `recovery_ms` later in STOPPED; start() is accepted only in STOPPED; send
+// fails unless running; the receive queue holds `rx_queue_len` frames and
+// counts the ones it drops (twai_status_info_t::rx_missed_count).
+struct FakeTwai {
+  FakeClock *clock;
+  snk_bus_state_t st = SNK_BUS_ACTIVE;
+  uint32_t recovering_since = 0;
+  uint32_t recovery_ms = 3;
+  size_t rx_queue_len = 32;
+  uint32_t rx_missed = 0;
+  int recover_calls = 0, start_calls = 0, rejected_calls = 0, send_fail = 0;
+  int fail_start = 0;  // > 0: the next start() calls fail (e.g. a transient driver error)
+  std::deque<snk_frame_t> rxq;
+  std::vector<snk_frame_t> sent;
+  snk_link_t hal{this, &FakeTwai::send, &FakeTwai::recv, &FakeTwai::state, &FakeTwai::recover,
+                 &FakeTwai::start, &FakeTwai::lost};
+  explicit FakeTwai(FakeClock *c) : clock(c) {}
+  bool running() const { return st == SNK_BUS_ACTIVE || st == SNK_BUS_PASSIVE; }
+  void deliver(const snk_frame_t &f) {  // a frame arrives from the bus
+    if (!running()) return;
+    if (rxq.size() >= rx_queue_len) {
+      ++rx_missed;
+      return;
+    }
+    rxq.push_back(f);
+  }
+  void bus_off() {
+    st = SNK_BUS_OFF;
+    rxq.clear();
+  }
+  static FakeTwai *self(void *ctx) { return static_cast<FakeTwai *>(ctx); }
+  static int send(void *ctx, const snk_frame_t *f) {
+    auto *t = self(ctx);
+    if (!t->running()) {
+      ++t->send_fail;
+      return -1;
+    }
+    t->sent.push_back(*f);
+    return 0;
+  }
+  static int recv(void *ctx, snk_frame_t *f) {
+    auto *t = self(ctx);
+    if (t->rxq.empty()) return 0;
+    *f = t->rxq.front();
+    t->rxq.pop_front();
+    return 1;
+  }
+  static snk_bus_state_t state(void *ctx) {
+    auto *t = self(ctx);
+    if (t->st == SNK_BUS_RECOVERING && t->clock->now - t->recovering_since >= t->recovery_ms)
+      t->st = SNK_BUS_STOPPED;
+    return t->st;
+  }
+  static int recover(void *ctx) {
+    auto *t = self(ctx);
+    ++t->recover_calls;
+    if (t->st != SNK_BUS_OFF) {
+      ++t->rejected_calls;  // ESP_ERR_INVALID_STATE
+      return -1;
+    }
+    t->st = SNK_BUS_RECOVERING;
+    t->recovering_since = t->clock->now;
+    return 0;
+  }
+  static int start(void *ctx) {
+    auto *t = self(ctx);
+    ++t->start_calls;
+    if (t->fail_start > 0) {
+      --t->fail_start;
+      return -1;
+    }
+    if (t->st != SNK_BUS_STOPPED) {
+      ++t->rejected_calls;
+      return -1;
+    }
+    t->st = SNK_BUS_ACTIVE;
+    return 0;
+  }
+  static uint32_t lost(void *ctx) { return self(ctx)->rx_missed; }
+};
+
+// One-shot timer on the fake clock: fire_due() runs the bound callback once when
+// the armed deadline has passed (what the esp_timer task does on the chip).
+struct FakeOneshot {
+  FakeClock *clock;
+  bool armed = false;
+  uint32_t deadline = 0;
+  int arms = 0, fires = 0;
+  int fail_arm = 0;  // > 0: the next arm() calls fail
+  std::function<void()> on_expire;
+  snk_oneshot_t hal{this, &FakeOneshot::arm};
+  explicit FakeOneshot(FakeClock *c) : clock(c) {}
+  static int arm(void *ctx, uint32_t ms) {
+    auto *t = static_cast<FakeOneshot *>(ctx);
+    if (t->fail_arm > 0) {
+      --t->fail_arm;
+      return -1;
+    }
+    ++t->arms;
+    t->armed = true;
+    t->deadline = t->clock->now + ms;
+    return 0;
+  }
+  void fire_due() {
+    if (armed && (int32_t)(clock->now - deadline) >= 0) {
+      armed = false;
+      ++fires;
+      if (on_expire) on_expire();
+    }
+  }
+};
+
+// Datagram socket: `queued` datagrams are received in order; sent ones collected.
+struct FakeDgram {
+  std::deque<std::vector<uint8_t>> queued;
+  std::vector<std::vector<uint8_t>> sent;
+  int kept = 0, recv_calls = 0;
+  bool have_sender = false;
+  snk_dgram_t hal{this, &FakeDgram::recv, &FakeDgram::keep, &FakeDgram::send};
+  static int recv(void *ctx, uint8_t *buf, size_t cap) {
+    auto *d = static_cast<FakeDgram *>(ctx);
+    ++d->recv_calls;
+    if (d->queued.empty()) return SNK_DGRAM_NONE;
+    std::vector<uint8_t> g = d->queued.front();
+    d->queued.pop_front();
+    size_t n = g.size() < cap ? g.size() : cap;
+    if (n) std::memcpy(buf, g.data(), n);
+    return static_cast<int>(n);
+  }
+  static void keep(void *ctx) {
+    auto *d = static_cast<FakeDgram *>(ctx);
+    ++d->kept;
+    d->have_sender = true;
+  }
+  static int send(void *ctx, const uint8_t *buf, size_t n) {
+    auto *d = static_cast<FakeDgram *>(ctx);
+    if (!d->have_sender) return -1;
+    d->sent.emplace_back(buf, buf + n);
+    return 0;
+  }
+  void push_frames(const std::vector<snk_frame_t> &frames) {
+    std::vector<uint8_t> buf(SNK_UDP_MAX_LEN);
+    int n = snk_udp_pack(frames.data(), frames.size(), buf.data(), buf.size());
+    buf.resize(n < 0 ? 0 : static_cast<size_t>(n));
+    queued.push_back(buf);
   }
 };
 

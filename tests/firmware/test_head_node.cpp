@@ -5,6 +5,7 @@
 
 extern "C" {
 #include "head_node.h"
+#include "udp_link.h"
 }
 
 namespace {
@@ -204,4 +205,213 @@ TEST_F(Head, ReportsPeriodicallyWithoutCommands) {
   EXPECT_GE(st.size(), 9u);
   EXPECT_LE(st.size(), 10u);
   for (auto &m : st) EXPECT_TRUE(m.u.status.flags & SNK_STATUS_SAFE);
+}
+
+// ---- the head on a TWAI-like bus, with the fail-safe timer and the UDP link ----
+
+namespace {
+
+struct FailingPwm {
+  FakePwm inner;
+  unsigned bad_channel = 3;
+  bool failing = false;
+  snk_pwm_t hal{this, &FailingPwm::set};
+  static int set(void *ctx, unsigned ch, uint16_t permille) {
+    auto *p = static_cast<FailingPwm *>(ctx);
+    if (p->failing && ch == p->bad_channel) return -1;
+    return FakePwm::set(&p->inner, ch, permille);
+  }
+};
+
+struct HeadRig : ::testing::Test {
+  ModelI2c i2c;
+  FakeClock clock;
+  FakeTwai twai{&clock};
+  FakeDgram sock;
+  snk_udp_link_t udp{};
+  FakeOneshot timer{&clock};
+  FailingPwm pwm;
+  snk_failsafe_t fs{};
+  snk_head_node_t h{};
+  uint8_t seq = 0;
+
+  void SetUp() override {
+    snk_head_config_t cfg;
+    snk_head_default_config(&cfg);
+    snk_udp_link_init(&udp, &sock.hal);
+    for (auto &d : pwm.inner.duty) d = 999;  // garbage before boot
+    ASSERT_EQ(snk_failsafe_init(&fs, &pwm.hal, &timer.hal, cfg.watchdog_ms), 0u);
+    EXPECT_TRUE(pwm.inner.all_vented());  // vented on boot, before anything else
+    timer.on_expire = [this] { snk_failsafe_expire(&fs); };
+    snk_head_init(&h, &cfg, &i2c.hal, &clock.hal, &twai.hal, &udp.link, &pwm.hal);
+    snk_head_attach_failsafe(&h, &fs);
+  }
+  snk_frame_t valve(int16_t d0, uint8_t s) {
+    snk_valve_t v = {{d0, d0, d0, d0}, s};
+    snk_frame_t f;
+    snk_encode_valve_cmd(&v, &f);
+    return f;
+  }
+  void cmd(int16_t d0) { sock.push_frames({valve(d0, seq++)}); }
+  // one millisecond: the control pass, then the timer task gets to run
+  void run_ms(uint32_t ms) {
+    for (uint32_t t = 0; t < ms; ++t) {
+      snk_head_poll(&h);
+      ++clock.now;
+      timer.fire_due();
+    }
+  }
+  void stall_ms(uint32_t ms) {  // the control task is stuck: only the timer runs
+    for (uint32_t t = 0; t < ms; ++t) {
+      ++clock.now;
+      timer.fire_due();
+    }
+  }
+  std::vector<snk_msg_t> status_sent() const {
+    std::vector<snk_msg_t> v;
+    for (auto &g : sock.sent) {
+      snk_frame_t fr[SNK_UDP_MAX_FRAMES];
+      int n = snk_udp_unpack(g.data(), g.size(), fr, SNK_UDP_MAX_FRAMES);
+      for (int i = 0; i < n; ++i) {
+        snk_msg_t m;
+        if (snk_decode(&fr[i], &m) == SNK_OK && m.type == SNK_MSG_STATUS) v.push_back(m);
+      }
+    }
+    return v;
+  }
+};
+
+}  // namespace
+
+TEST_F(HeadRig, AStalledLoopIsVentedByTheIndependentTimer) {
+  cmd(0);
+  run_ms(1);
+  for (int i = 0; i < 10; ++i) {
+    cmd(800);
+    run_ms(33);
+  }
+  ASSERT_EQ(pwm.inner.duty[0], 800);
+  uint32_t t_last = h.last_cmd_ms;
+  // the loop blocks (an I2C or Wi-Fi call that does not return); commands pile up unread
+  uint32_t stalled_at = clock.now;
+  cmd(800);
+  while (!pwm.inner.all_vented() && clock.now < stalled_at + 500) stall_ms(1);
+  EXPECT_TRUE(pwm.inner.all_vented());
+  EXPECT_EQ(clock.now - t_last, SNK_WATCHDOG_MS);  // the timer was armed by the last command
+  EXPECT_EQ(timer.fires, 1);
+  EXPECT_EQ(h.safe, 0);  // the loop has not run: only the timer acted
+  // when the loop comes back it reports the trip and needs a re-sync
+  run_ms(1);
+  EXPECT_EQ(h.safe, 1);
+  EXPECT_EQ(h.wdt_tripped, 1);
+  EXPECT_EQ(h.failsafe_trips, 1u);
+  EXPECT_EQ(h.wdt_trips, 1u);
+  EXPECT_TRUE(pwm.inner.all_vented());  // the queued command only re-synchronised
+  auto st = status_sent();
+  ASSERT_FALSE(st.empty());
+  EXPECT_TRUE(st.back().u.status.flags & SNK_STATUS_WDT_TRIPPED);
+  cmd(300);
+  run_ms(1);
+  EXPECT_EQ(pwm.inner.duty[0], 300);
+}
+
+TEST_F(HeadRig, ACommandThatCannotArmTheTimerActuatesNothing) {
+  cmd(0);
+  run_ms(1);
+  timer.fail_arm = 1;
+  cmd(500);
+  run_ms(1);
+  EXPECT_TRUE(pwm.inner.all_vented());
+  EXPECT_EQ(h.safe, 1);
+  EXPECT_EQ(fs.arm_errors, 1u);
+  cmd(500);
+  run_ms(1);
+  EXPECT_EQ(pwm.inner.duty[0], 500);
+}
+
+TEST_F(HeadRig, AFailedValveWriteVentsEveryChamber) {
+  cmd(0);
+  cmd(600);
+  run_ms(1);
+  ASSERT_EQ(pwm.inner.duty[2], 600);
+  pwm.failing = true;  // L2's right valve driver stops answering
+  cmd(-600);
+  run_ms(1);
+  EXPECT_EQ(h.safe, 1);
+  for (unsigned ch = 0; ch < SNK_PWM_CHANNELS; ++ch)
+    if (ch != pwm.bad_channel) EXPECT_EQ(pwm.inner.duty[ch], 0) << ch;
+  EXPECT_GT(h.pwm_errors, 0u);
+}
+
+TEST_F(HeadRig, BusOffVentsRecoversTheControllerAndResumes) {
+  cmd(0);
+  cmd(700);
+  run_ms(1);
+  ASSERT_EQ(pwm.inner.duty[0], 700);
+  twai.bus_off();
+  run_ms(1);
+  EXPECT_TRUE(pwm.inner.all_vented());
+  EXPECT_EQ(h.bus_off_events, 1u);
+  // commands during the outage actuate nothing
+  cmd(700);
+  cmd(700);
+  run_ms(2);
+  EXPECT_TRUE(pwm.inner.all_vented());
+  run_ms(10);  // recovery (3 ms) then start()
+  EXPECT_EQ(twai.st, SNK_BUS_ACTIVE);
+  EXPECT_EQ(twai.recover_calls, 1);
+  EXPECT_EQ(twai.start_calls, 1);
+  cmd(650);
+  run_ms(1);
+  EXPECT_EQ(pwm.inner.duty[0], 650);
+  EXPECT_EQ(h.bus_off_events, 1u);  // one event per outage, not one per pass
+  auto st = status_sent();
+  EXPECT_TRUE(st.back().u.status.flags & SNK_STATUS_BUS_OFF);
+}
+
+TEST_F(HeadRig, AFullBusAtTheLoopPeriodLosesNothingAndAnOverflowIsReported) {
+  // 500 kbit/s carries at most ~4 classic 8-byte frames per ms; at the 1 ms loop
+  // period the 32-frame queue never fills
+  cmd(0);  // the PC says hello: the head now knows where to report
+  snk_sensor_data_t s = {5, 1, 2, 3, 0, 0};
+  for (int ms = 0; ms < 200; ++ms) {
+    for (int k = 0; k < 4; ++k) {
+      snk_frame_t f;
+      s.seq = uint8_t((s.seq + 1) % SNK_SENSOR_SEQ_MOD);
+      snk_encode_sensor_data(&s, &f);
+      twai.deliver(f);
+    }
+    run_ms(1);
+  }
+  EXPECT_EQ(twai.rx_missed, 0u);
+  EXPECT_EQ(h.can.rx_lost, 0u);
+  // a 40-frame burst while the loop is away overflows the queue: counted and reported
+  for (int k = 0; k < 40; ++k) {
+    snk_frame_t f;
+    snk_encode_sensor_data(&s, &f);
+    twai.deliver(f);
+  }
+  EXPECT_EQ(twai.rx_missed, 8u);
+  run_ms(1);
+  EXPECT_EQ(h.can.rx_lost, 8u);
+  sock.sent.clear();
+  run_ms(SNK_IDLE_REPORT_MS);
+  auto st = status_sent();
+  ASSERT_FALSE(st.empty());
+  EXPECT_EQ(st.back().u.status.bad_frames, 8u);
+}
+
+TEST_F(HeadRig, JunkDatagramsDoNotStarveCommandsInTheSamePass) {
+  cmd(0);
+  run_ms(1);
+  sock.queued.push_back({});                    // empty
+  sock.queued.push_back({0x53, 0x4B, 1, 200});  // count beyond the limit
+  sock.queued.push_back({0x01, 0x02});          // too short for a header
+  cmd(450);
+  sock.queued.push_back({});
+  run_ms(1);  // one pass
+  EXPECT_EQ(pwm.inner.duty[0], 450);
+  EXPECT_EQ(udp.empty, 2u);
+  EXPECT_EQ(udp.malformed, 2u);
+  EXPECT_TRUE(sock.queued.empty());
 }

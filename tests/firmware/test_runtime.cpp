@@ -1,0 +1,331 @@
+// Runtime policies behind the HAL: bus recovery, fail-safe timer, link drains,
+// tick-independent delays and valve PWM arithmetic.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "fakes.hpp"
+
+extern "C" {
+#include "can_monitor.h"
+#include "delay_plan.h"
+#include "failsafe.h"
+#include "link_drain.h"
+#include "udp_link.h"
+#include "valve_pwm.h"
+}
+
+namespace {
+
+snk_frame_t valve_frame(int16_t d0, uint8_t seq) {
+  snk_valve_t v = {{d0, 0, 0, 0}, seq};
+  snk_frame_t f;
+  snk_encode_valve_cmd(&v, &f);
+  return f;
+}
+
+void collect(void *ctx, const snk_frame_t *f) {
+  static_cast<std::vector<snk_frame_t> *>(ctx)->push_back(*f);
+}
+
+}  // namespace
+
+// ---- delays and timeouts ----
+
+// The wait a plan guarantees at least / at most: busy part exact, vTaskDelay(n)
+// blocks between n-1 and n tick periods.
+static double min_wait_ms(snk_delay_plan_t p, uint32_t hz) {
+  return p.busy_us / 1000.0 + (p.ticks ? (p.ticks - 1) * 1000.0 / hz : 0.0);
+}
+static double max_wait_ms(snk_delay_plan_t p, uint32_t hz) {
+  return p.busy_us / 1000.0 + p.ticks * 1000.0 / hz;
+}
+
+TEST(DelayPlan, NeverShorterThanAskedAtAnyTickRate) {
+  for (uint32_t hz : {100u, 250u, 1000u}) {
+    double tick_ms = 1000.0 / hz;
+    for (uint32_t ms = 0; ms <= 200; ++ms) {
+      snk_delay_plan_t p = snk_delay_plan_ms(ms, hz);
+      EXPECT_GE(min_wait_ms(p, hz), ms) << "hz=" << hz << " ms=" << ms;
+      // at most two ticks of slack (ceil + the partial first tick)
+      EXPECT_LE(max_wait_ms(p, hz), ms + 2 * tick_ms + 1e-9) << "hz=" << hz << " ms=" << ms;
+    }
+  }
+}
+
+TEST(DelayPlan, SubTickWaitsBusyWaitExactly) {
+  // The MLX90393 reset wait (1 ms) at the 1 kHz tick of sdkconfig.defaults, and the
+  // 5 ms the old glue turned into vTaskDelay(0) at the default 100 Hz tick.
+  snk_delay_plan_t p = snk_delay_plan_ms(1, 1000);
+  EXPECT_EQ(p.busy_us, 1000u);
+  EXPECT_EQ(p.ticks, 0u);
+  p = snk_delay_plan_ms(5, 100);
+  EXPECT_EQ(p.busy_us, 5000u);
+  EXPECT_EQ(p.ticks, 0u);
+  p = snk_delay_plan_ms(10, 1000);
+  EXPECT_EQ(p.busy_us, 0u);
+  EXPECT_EQ(p.ticks, 11u);
+}
+
+TEST(DelayPlan, TimeoutsAreAtLeastTwoTicks) {
+  EXPECT_EQ(snk_timeout_ticks(0, 1000), 2u);
+  EXPECT_EQ(snk_timeout_ticks(5, 100), 2u);  // pdMS_TO_TICKS(5) would be 0 here
+  EXPECT_EQ(snk_timeout_ticks(5, 1000), 6u);
+  EXPECT_EQ(snk_timeout_ticks(100, 100), 11u);
+}
+
+// ---- valve PWM ----
+
+TEST(ValvePwm, ResolutionFitsTheLedcDivider) {
+  const uint32_t apb = 80000000;
+  for (uint32_t f : {10u, 30u, 50u, 100u, 200u}) {
+    int res = snk_pwm_resolution(apb, f);
+    ASSERT_GE(res, SNK_PWM_RES_MIN) << f;
+    double div = apb / (double(f) * (1u << res));
+    EXPECT_GE(div, 1.0) << f;
+    EXPECT_LT(div, 1024.0) << f;
+  }
+  EXPECT_EQ(snk_pwm_resolution(apb, 50), 14);  // divider 97.7
+  EXPECT_EQ(snk_pwm_resolution(apb, 5000), 13);  // 14 bits would need a divider < 1
+  EXPECT_EQ(snk_pwm_resolution(apb, 1), -1);  // even 8 bits needs a divider > 1023
+  EXPECT_EQ(snk_pwm_resolution(apb, 0), -1);
+}
+
+TEST(ValvePwm, FullDutyIsFullOn) {
+  EXPECT_EQ(snk_pwm_duty_counts(1000, 14), 1u << 14);  // LEDC full-on, not 2^14 - 1
+  EXPECT_EQ(snk_pwm_duty_counts(1000, 10), 1024u);
+  EXPECT_EQ(snk_pwm_duty_counts(1200, 10), 1024u);  // clamped
+  EXPECT_EQ(snk_pwm_duty_counts(500, 14), 8192u);
+  EXPECT_EQ(snk_pwm_duty_counts(0, 14), 0u);
+  EXPECT_EQ(snk_pwm_duty_counts(1, 14), 16u);  // 16.384 rounded
+}
+
+TEST(ValvePwm, PhasesAreStaggeredAndPulsesStayInsideThePeriod) {
+  const unsigned res = 14, n = SNK_PWM_CHANNELS;
+  const uint32_t full = 1u << res;
+  for (uint32_t duty = 0; duty <= full; duty += 37) {
+    for (unsigned ch = 0; ch < n; ++ch) {
+      uint32_t h = snk_pwm_hpoint(ch, n, duty, res);
+      EXPECT_LE(h, full - 1);  // ledc.h: hpoint range [0, 2^res - 1]
+      EXPECT_LE(h + duty, full) << "duty " << duty << " ch " << ch;
+    }
+  }
+  // eight valves at 1/8 duty each: no two are on at the same time
+  uint32_t d = full / n;
+  std::vector<std::pair<uint32_t, uint32_t>> pulses;
+  for (unsigned ch = 0; ch < n; ++ch) {
+    uint32_t h = snk_pwm_hpoint(ch, n, d, res);
+    pulses.emplace_back(h, h + d);
+  }
+  std::sort(pulses.begin(), pulses.end());
+  for (size_t i = 1; i < pulses.size(); ++i) EXPECT_LE(pulses[i - 1].second, pulses[i].first);
+  // a long pulse on the last channel starts early rather than wrapping
+  EXPECT_EQ(snk_pwm_hpoint(7, n, full / 2, res), full / 2);
+  EXPECT_EQ(snk_pwm_hpoint(3, n, full / 4, res), 3 * full / 8);
+}
+
+// ---- CAN recovery ----
+
+struct Can : ::testing::Test {
+  FakeClock clock;
+  FakeTwai twai{&clock};
+  snk_can_monitor_t m{};
+  void SetUp() override { snk_can_monitor_init(&m, &twai.hal, &clock.hal); }
+  unsigned step(uint32_t ms = 1) {
+    unsigned ev = 0;
+    for (uint32_t i = 0; i < ms; ++i) {
+      ev |= snk_can_monitor_poll(&m);
+      ++clock.now;
+    }
+    return ev;
+  }
+};
+
+TEST_F(Can, BusOffIsRecoveredAndTheStoppedControllerRestarted) {
+  EXPECT_EQ(step(5), 0u);
+  twai.bus_off();
+  EXPECT_EQ(step(1), unsigned(SNK_CAN_EV_WENT_OFF));
+  EXPECT_EQ(m.up, 0);
+  EXPECT_EQ(twai.recover_calls, 1);
+  // recovering (3 ms), then STOPPED: one start, and the bus is back
+  unsigned ev = step(10);
+  EXPECT_TRUE(ev & SNK_CAN_EV_RECOVERED);
+  EXPECT_EQ(twai.st, SNK_BUS_ACTIVE);
+  EXPECT_EQ(m.up, 1);
+  EXPECT_EQ(twai.start_calls, 1);
+  EXPECT_EQ(twai.recover_calls, 1);
+  EXPECT_EQ(twai.rejected_calls, 0);  // never called in the wrong state
+  EXPECT_EQ(m.off_events, 1u);
+  EXPECT_EQ(m.recoveries, 1u);
+  EXPECT_EQ(m.off_seen, 1);
+  // and it survives a second bus-off
+  twai.bus_off();
+  step(20);
+  EXPECT_EQ(twai.st, SNK_BUS_ACTIVE);
+  EXPECT_EQ(m.off_events, 2u);
+  EXPECT_EQ(twai.start_calls, 2);
+}
+
+TEST_F(Can, AFailedStartIsRetriedAfterTheRetryPeriod) {
+  twai.bus_off();
+  twai.fail_start = 2;
+  step(4);  // off -> recovering -> stopped at 3 ms, first start (fails)
+  ASSERT_EQ(twai.st, SNK_BUS_STOPPED);
+  EXPECT_EQ(twai.start_calls, 1);
+  step(SNK_CAN_RETRY_MS - 1);
+  EXPECT_EQ(twai.start_calls, 1);  // no hammering within the retry period
+  step(SNK_CAN_RETRY_MS + 1);
+  EXPECT_EQ(twai.start_calls, 3);  // second failed, third worked
+  EXPECT_EQ(twai.st, SNK_BUS_ACTIVE);
+  EXPECT_EQ(m.action_errors, 2u);
+}
+
+TEST_F(Can, AControllerStoppedAtBootIsStarted) {
+  // e.g. twai_start failed in the glue at boot: the old glue read STOPPED as
+  // "passive" and never started it.
+  twai.st = SNK_BUS_STOPPED;
+  EXPECT_TRUE(step(1) & SNK_CAN_EV_WENT_OFF);
+  EXPECT_EQ(twai.start_calls, 1);
+  EXPECT_TRUE(step(1) & SNK_CAN_EV_RECOVERED);
+}
+
+TEST_F(Can, ErrorPassiveIsReportedOnceAndStaysUp) {
+  twai.st = SNK_BUS_PASSIVE;
+  EXPECT_EQ(step(1), unsigned(SNK_CAN_EV_PASSIVE));
+  EXPECT_EQ(step(5), 0u);
+  EXPECT_EQ(m.passive, 1);
+  EXPECT_EQ(m.up, 1);
+  EXPECT_EQ(twai.recover_calls + twai.start_calls, 0);
+  twai.st = SNK_BUS_ACTIVE;
+  step(1);
+  EXPECT_EQ(m.passive, 0);
+  twai.st = SNK_BUS_PASSIVE;
+  step(1);
+  EXPECT_EQ(m.passive_events, 2u);
+}
+
+TEST_F(Can, DroppedFramesAreTotalled) {
+  twai.rx_queue_len = 32;
+  for (int i = 0; i < 40; ++i) twai.deliver(valve_frame(0, uint8_t(i)));
+  step(1);
+  EXPECT_EQ(m.rx_lost, 8u);
+  twai.rxq.clear();
+  for (int i = 0; i < 33; ++i) twai.deliver(valve_frame(0, uint8_t(i)));
+  step(1);
+  EXPECT_EQ(m.rx_lost, 9u);
+}
+
+TEST(CanLinkless, ALinkWithoutBusStateIsAlwaysUp) {
+  FakeClock clock;
+  FakeLink l;
+  l.hal.state = nullptr;
+  snk_can_monitor_t m;
+  snk_can_monitor_init(&m, &l.hal, &clock.hal);
+  EXPECT_EQ(snk_can_monitor_poll(&m), 0u);
+  EXPECT_EQ(m.up, 1);
+}
+
+// ---- fail-safe timer ----
+
+TEST(Failsafe, VentsOnInitAndOnExpiry) {
+  FakeClock clock;
+  FakePwm pwm;
+  FakeOneshot timer{&clock};
+  for (auto &d : pwm.duty) d = 700;  // whatever the pins did before
+  snk_failsafe_t fs;
+  EXPECT_EQ(snk_failsafe_init(&fs, &pwm.hal, &timer.hal, 100), 0u);
+  EXPECT_TRUE(pwm.all_vented());
+  EXPECT_FALSE(timer.armed);  // nothing to back up before the first command
+  timer.on_expire = [&] { snk_failsafe_expire(&fs); };
+  ASSERT_EQ(snk_failsafe_feed(&fs), 0);
+  for (auto &d : pwm.duty) d = 500;
+  clock.now = 99;
+  timer.fire_due();
+  EXPECT_EQ(pwm.duty[0], 500);
+  EXPECT_EQ(snk_failsafe_take_fired(&fs), 0);
+  clock.now = 100;
+  timer.fire_due();
+  EXPECT_TRUE(pwm.all_vented());
+  EXPECT_EQ(snk_failsafe_take_fired(&fs), 1);
+  EXPECT_EQ(snk_failsafe_take_fired(&fs), 0);  // reported once
+  timer.fail_arm = 1;
+  EXPECT_NE(snk_failsafe_feed(&fs), 0);
+  EXPECT_EQ(fs.arm_errors, 1u);
+}
+
+// ---- UDP link and drains ----
+
+struct Udp : ::testing::Test {
+  FakeDgram sock;
+  snk_udp_link_t u{};
+  void SetUp() override { snk_udp_link_init(&u, &sock.hal); }
+  std::vector<snk_frame_t> pass(unsigned max = SNK_DRAIN_MAX_FRAMES) {
+    std::vector<snk_frame_t> got;
+    snk_link_drain(&u.link, max, collect, &got, nullptr);
+    return got;
+  }
+};
+
+TEST_F(Udp, MalformedAndEmptyDatagramsNeitherEndThePassNorHideValidOnes) {
+  sock.queued.push_back({0x53, 0x4B, 9, 1});  // wrong version
+  sock.queued.push_back({});                    // zero-length datagram
+  sock.push_frames({valve_frame(100, 1), valve_frame(200, 2)});
+  sock.queued.push_back({0x53, 0x4B, SNK_UDP_VERSION, 0});  // header only: no records
+  std::vector<uint8_t> cut(SNK_UDP_MAX_LEN);
+  snk_frame_t one = valve_frame(300, 3);
+  int n = snk_udp_pack(&one, 1, cut.data(), cut.size());
+  cut.resize(size_t(n - 2));  // truncated record
+  sock.queued.push_back(cut);
+  sock.push_frames({valve_frame(400, 4)});
+  auto got = pass();
+  ASSERT_EQ(got.size(), 3u);  // every valid frame, in one pass
+  snk_msg_t m;
+  ASSERT_EQ(snk_decode(&got[2], &m), SNK_OK);
+  EXPECT_EQ(m.u.valve.duty[0], 400);
+  EXPECT_EQ(u.malformed, 2u);
+  EXPECT_EQ(u.empty, 2u);
+  EXPECT_EQ(u.datagrams, 2u);
+  EXPECT_EQ(sock.kept, 2);  // only well-formed datagrams set the reply address
+  EXPECT_TRUE(sock.queued.empty());
+}
+
+TEST_F(Udp, AFloodOfJunkDelaysButDoesNotStarveAValidDatagram) {
+  for (int i = 0; i < 100; ++i) sock.queued.push_back({0x00});
+  sock.push_frames({valve_frame(100, 1)});
+  int passes = 0;
+  std::vector<snk_frame_t> got;
+  while (got.empty() && passes < 50) {
+    got = pass();
+    ++passes;
+  }
+  ASSERT_EQ(got.size(), 1u);
+  // each pass reads at most SNK_UDP_SKIP_MAX junk datagrams: ceil(101 / 16) passes
+  EXPECT_EQ(passes, (100 + SNK_UDP_SKIP_MAX) / SNK_UDP_SKIP_MAX);
+}
+
+TEST_F(Udp, SendNeedsAKnownSenderAndPacksOneFramePerDatagram) {
+  snk_frame_t f = valve_frame(5, 9);
+  EXPECT_NE(u.link.send(u.link.ctx, &f), 0);
+  EXPECT_EQ(u.sock_errors, 1u);
+  sock.push_frames({valve_frame(1, 1)});
+  pass();
+  EXPECT_EQ(u.link.send(u.link.ctx, &f), 0);
+  ASSERT_EQ(sock.sent.size(), 1u);
+  snk_frame_t back[2];
+  ASSERT_EQ(snk_udp_unpack(sock.sent[0].data(), sock.sent[0].size(), back, 2), 1);
+  EXPECT_EQ(back[0].id, f.id);
+  EXPECT_EQ(std::memcmp(back[0].data, f.data, f.len), 0);
+}
+
+TEST(LinkDrain, BoundedPerPassAndResumedOnTheNext) {
+  FakeLink l;
+  for (int i = 0; i < 300; ++i) l.inbox.push_back(valve_frame(0, uint8_t(i)));
+  std::vector<snk_frame_t> got;
+  int rc = 0;
+  EXPECT_EQ(snk_link_drain(&l.hal, SNK_DRAIN_MAX_FRAMES, collect, &got, &rc), 256u);
+  EXPECT_EQ(rc, 1);
+  EXPECT_EQ(snk_link_drain(&l.hal, SNK_DRAIN_MAX_FRAMES, collect, &got, &rc), 44u);
+  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(got.size(), 300u);
+  EXPECT_EQ(got.back().data[6], uint8_t(299));  // in order
+}
