@@ -27,7 +27,7 @@ endif()
 # link drains, delays, valve PWM) (all C11).
 set(SNAKE_FW_RUNTIME_SOURCES
   runtime/can_monitor.c runtime/failsafe.c runtime/link_drain.c runtime/udp_link.c
-  runtime/delay_plan.c runtime/valve_pwm.c)
+  runtime/delay_plan.c runtime/valve_pwm.c runtime/pin_map.c)
 add_library(snake_fw STATIC
   common/protocol.c
   sensor_node/mlx90393_driver.c

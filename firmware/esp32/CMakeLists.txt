@@ -1,4 +1,10 @@
-# ESP-IDF project (not part of the host build; see README.md)
+# ESP-IDF project (not part of the host build; see README.md). Supported: ESP-IDF
+# v5.3 to v5.5 (component names esp_driver_i2c / esp_driver_ledc / esp_driver_gpio
+# and the legacy TWAI driver in `driver`, as in those releases).
 cmake_minimum_required(VERSION 3.16)
 include($ENV{IDF_PATH}/tools/cmake/project.cmake)
+if(NOT IDF_VERSION_MAJOR EQUAL 5 OR IDF_VERSION_MINOR LESS 3 OR IDF_VERSION_MINOR GREATER 5)
+  message(FATAL_ERROR "snake firmware supports ESP-IDF v5.3 to v5.5, found "
+                      "v${IDF_VERSION_MAJOR}.${IDF_VERSION_MINOR} (see firmware/esp32/README.md)")
+endif()
 project(snake_firmware_esp32)

@@ -6,7 +6,9 @@ static int udp_recv(void *ctx, snk_frame_t *f) {
   snk_udp_link_t *u = (snk_udp_link_t *)ctx;
   for (int skipped = 0; u->rx_i >= u->rx_n; ) {
     if (skipped >= SNK_UDP_SKIP_MAX) return 0; /* the rest waits for the next pass */
-    uint8_t buf[SNK_UDP_MAX_LEN];
+    /* one spare byte: a datagram longer than the protocol allows arrives
+     * truncated to SNK_UDP_MAX_LEN + 1 and fails the unpacker's length check */
+    uint8_t buf[SNK_UDP_MAX_LEN + 1];
     int n = u->sock->recv(u->sock->ctx, buf, sizeof(buf));
     if (n == SNK_DGRAM_NONE) return 0;
     if (n < 0) {

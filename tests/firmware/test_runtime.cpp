@@ -11,6 +11,7 @@ extern "C" {
 #include "delay_plan.h"
 #include "failsafe.h"
 #include "link_drain.h"
+#include "pin_map.h"
 #include "udp_link.h"
 #include "valve_pwm.h"
 }
@@ -289,6 +290,16 @@ TEST_F(Udp, MalformedAndEmptyDatagramsNeitherEndThePassNorHideValidOnes) {
   EXPECT_TRUE(sock.queued.empty());
 }
 
+TEST_F(Udp, AnOverlongDatagramIsRejectedNotTruncatedIntoAValidOne) {
+  std::vector<snk_frame_t> full(SNK_UDP_MAX_FRAMES, valve_frame(1, 1));
+  sock.push_frames(full);
+  sock.queued.back().resize(SNK_UDP_MAX_LEN + 10, 0xAA);  // 32 good records, then junk
+  sock.push_frames(full);                                // the same without the junk
+  auto got = pass();
+  EXPECT_EQ(got.size(), size_t(SNK_UDP_MAX_FRAMES));
+  EXPECT_EQ(u.malformed, 1u);
+}
+
 TEST_F(Udp, AFloodOfJunkDelaysButDoesNotStarveAValidDatagram) {
   for (int i = 0; i < 100; ++i) sock.queued.push_back({0x00});
   sock.push_frames({valve_frame(100, 1)});
@@ -328,4 +339,96 @@ TEST(LinkDrain, BoundedPerPassAndResumedOnTheNext) {
   EXPECT_EQ(rc, 0);
   EXPECT_EQ(got.size(), 300u);
   EXPECT_EQ(got.back().data[6], uint8_t(299));  // in order
+}
+
+// ---- pin map and the committed ESP-IDF configuration ----
+
+#include <fstream>
+#include <map>
+#include <regex>
+#include <sstream>
+
+namespace {
+
+std::string slurp(const char *path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// `config NAME` ... `default VALUE` pairs of a Kconfig file
+std::map<std::string, std::string> kconfig_defaults(const std::string &text) {
+  std::map<std::string, std::string> out;
+  std::regex re(R"(config\s+(\w+)[^]*?default\s+(\S+))");
+  for (std::sregex_iterator it(text.begin(), text.end(), re), end; it != end; ++it)
+    out[(*it)[1]] = (*it)[2];
+  return out;
+}
+
+}  // namespace
+
+TEST(PinMap, TheDefaultKconfigPinsAreClean) {
+  auto d = kconfig_defaults(slurp(SNK_KCONFIG_FILE));
+  const char *valves[SNK_PWM_CHANNELS] = {"L1_LEFT", "L1_RIGHT", "L2_LEFT", "L2_RIGHT",
+                                          "L3_LEFT", "L3_RIGHT", "L4_LEFT", "L4_RIGHT"};
+  snk_pin_map_t m;
+  for (int i = 0; i < SNK_PWM_CHANNELS; ++i) {
+    std::string key = std::string("SNAKE_PIN_VALVE_") + valves[i];
+    ASSERT_TRUE(d.count(key)) << key;
+    m.valve[i] = std::stoi(d[key]);
+  }
+  m.can_tx = std::stoi(d.at("SNAKE_PIN_CAN_TX"));
+  m.can_rx = std::stoi(d.at("SNAKE_PIN_CAN_RX"));
+  m.i2c_sda = std::stoi(d.at("SNAKE_PIN_I2C_SDA"));
+  m.i2c_scl = std::stoi(d.at("SNAKE_PIN_I2C_SCL"));
+  char why[96];
+  EXPECT_EQ(snk_pin_map_check(&m, why, sizeof(why)), 0) << why;
+  // and the old map is rejected for the reasons of issue 23
+  snk_pin_map_t old = m;
+  int old_valves[SNK_PWM_CHANNELS] = {25, 26, 27, 14, 12, 13, 32, 33};
+  for (int i = 0; i < SNK_PWM_CHANNELS; ++i) old.valve[i] = old_valves[i];
+  EXPECT_NE(snk_pin_map_check(&old, why, sizeof(why)), 0);
+  EXPECT_STREQ(why, "valve 3: GPIO14 is driven during boot");
+  old.valve[3] = 4;
+  EXPECT_NE(snk_pin_map_check(&old, why, sizeof(why)), 0);
+  EXPECT_STREQ(why, "valve 4: GPIO12 is a strapping pin");
+  m.can_tx = 5;
+  EXPECT_NE(snk_pin_map_check(&m, why, sizeof(why)), 0);
+  EXPECT_STREQ(why, "CAN TX: GPIO5 is a strapping pin");
+}
+
+TEST(PinMap, RulesPerPin) {
+  for (int g : {0, 2, 5, 12, 15, 1, 3, 14, 13, 6, 11, 16, 17, 20, 24, 28, 34, 39, 40, -1})
+    EXPECT_FALSE(snk_pin_quiet_output(g)) << g;
+  for (int g : {4, 18, 19, 21, 22, 23, 25, 26, 27, 32, 33}) EXPECT_TRUE(snk_pin_quiet_output(g)) << g;
+  EXPECT_TRUE(snk_pin_input(34));
+  EXPECT_FALSE(snk_pin_input(12));
+  snk_pin_map_t m = {{4, 18, 19, 25, 26, 27, 32, 33}, 23, 34, 21, 22};
+  char why[96];
+  EXPECT_EQ(snk_pin_map_check(&m, why, sizeof(why)), 0);
+  m.i2c_scl = 33;
+  EXPECT_NE(snk_pin_map_check(&m, why, sizeof(why)), 0);
+  EXPECT_STREQ(why, "I2C SCL: GPIO33 is also valve 7");
+  m.i2c_scl = 22;
+  m.can_tx = 35;
+  EXPECT_NE(snk_pin_map_check(&m, why, sizeof(why)), 0);
+  EXPECT_STREQ(why, "CAN TX: GPIO35 is input-only");
+}
+
+TEST(Sdkconfig, DefaultsPinTheTickTheWatchdogAndTheCores) {
+  std::string s = slurp(SNK_SDKCONFIG_DEFAULTS);
+  for (const char *line :
+       {"CONFIG_FREERTOS_HZ=1000", "CONFIG_ESP_TASK_WDT_EN=y", "CONFIG_ESP_TASK_WDT_INIT=y",
+        "CONFIG_ESP_TASK_WDT_PANIC=y", "CONFIG_ESP_TASK_WDT_CHECK_IDLE_TASK_CPU1=y",
+        "CONFIG_LWIP_TCPIP_TASK_AFFINITY_CPU0=y", "CONFIG_ESP_TIMER_TASK_AFFINITY_CPU0=y",
+        "CONFIG_ESP_WIFI_TASK_PINNED_TO_CORE_0=y", "CONFIG_ESP_MAIN_TASK_AFFINITY_CPU0=y"})
+    EXPECT_NE(s.find(std::string("\n") + line + "\n"), std::string::npos) << line;
+  auto d = kconfig_defaults(slurp(SNK_KCONFIG_FILE));
+  int hz = std::stoi(d.at("SNAKE_VALVE_PWM_HZ"));
+  EXPECT_GE(hz, 10);  // tens of Hz: solenoid valves with ms responses
+  EXPECT_LE(hz, 100);
+  EXPECT_GE(snk_pwm_resolution(80000000, uint32_t(hz)), 12);  // >= 4096 duty steps
+  EXPECT_EQ(std::stoi(d.at("SNAKE_VALVE_TIMEOUT_MS")), 100);  // = SNK_WATCHDOG_MS
+  EXPECT_EQ(std::stoi(d.at("SNAKE_CONTROL_PERIOD_MS")), 1);
 }

@@ -1,6 +1,25 @@
+# Node role: -DSNK_BODY=1 builds the head (B1), 2..5 a body node; use one build
+# directory per role (README.md).
+if(NOT DEFINED SNK_BODY)
+  set(SNK_BODY 1)
+endif()
+if(NOT SNK_BODY MATCHES "^[1-5]$")
+  message(FATAL_ERROR "SNK_BODY must be 1 (head) .. 5, got '${SNK_BODY}'")
+endif()
+
+set(fw ../..)
 idf_component_register(
   SRCS "app_main.c" "hal_esp32.c" "wifi_esp32.c"
-       "../../common/protocol.c" "../../sensor_node/mlx90393_driver.c"
-       "../../sensor_node/sensor_node.c" "../../head_node/head_node.c"
-  INCLUDE_DIRS "." "../../common" "../../hal" "../../sensor_node" "../../head_node"
-  REQUIRES driver esp_timer esp_wifi nvs_flash lwip)
+       "${fw}/common/protocol.c"
+       "${fw}/sensor_node/mlx90393_driver.c" "${fw}/sensor_node/sensor_node.c"
+       "${fw}/head_node/head_node.c" "${fw}/body_node/body_node.c"
+       "${fw}/runtime/can_monitor.c" "${fw}/runtime/failsafe.c" "${fw}/runtime/link_drain.c"
+       "${fw}/runtime/udp_link.c" "${fw}/runtime/delay_plan.c" "${fw}/runtime/valve_pwm.c"
+       "${fw}/runtime/pin_map.c"
+  INCLUDE_DIRS "." "${fw}/common" "${fw}/hal" "${fw}/sensor_node" "${fw}/head_node"
+               "${fw}/body_node" "${fw}/runtime"
+  # driver: legacy TWAI (driver/twai.h) in v5.3-v5.5; esp_driver_*: I2C master,
+  # LEDC and GPIO; esp_system: esp_task_wdt.h; esp_rom: esp_rom_delay_us.
+  REQUIRES driver esp_driver_i2c esp_driver_ledc esp_driver_gpio esp_timer esp_system esp_rom
+           esp_wifi esp_netif esp_event nvs_flash lwip freertos log)
+target_compile_definitions(${COMPONENT_LIB} PRIVATE SNK_BODY=${SNK_BODY})
