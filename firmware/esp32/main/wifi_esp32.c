@@ -1,10 +1,16 @@
 /* WiFi station bring-up for the head node (ESP-IDF; not built on the host).
  *
  * Joins the access point set in menuconfig (Kconfig.projbuild: SNAKE_WIFI_SSID /
- * SNAKE_WIFI_PASSWORD) and blocks until DHCP gives an address, retrying forever:
- * the valves stay vented until then because the PWM channels start at duty 0 and
- * the head node's watchdog is only fed by valid commands from the PC.
+ * SNAKE_WIFI_PASSWORD) and blocks until DHCP gives an address, retrying forever.
+ * It runs in app_main on CPU0 while the control task already runs on CPU1 with
+ * the valves vented: nothing can actuate before valid commands from the PC.
+ * A failing Wi-Fi/NVS/netif call aborts (ESP_ERROR_CHECK) and the chip reboots,
+ * which is safe: the valves come up vented.
+ * API: components/esp_wifi/include/esp_wifi.h, esp_wifi_types_generic.h (v5.5;
+ * esp_wifi_types.h in v5.3): wifi_sta_config_t.ssid[32], .password[64], not
+ * necessarily NUL-terminated when full.
  */
+#include <stdlib.h>
 #include <string.h>
 
 #include "esp_event.h"
@@ -24,11 +30,14 @@ static void on_wifi_event(void *arg, esp_event_base_t base, int32_t id, void *da
   (void)arg;
   (void)data;
   if (base == WIFI_EVENT && id == WIFI_EVENT_STA_START) {
-    esp_wifi_connect();
+    esp_err_t err = esp_wifi_connect();
+    if (err != ESP_OK) ESP_LOGW(TAG, "esp_wifi_connect: %s", esp_err_to_name(err));
   } else if (base == WIFI_EVENT && id == WIFI_EVENT_STA_DISCONNECTED) {
     xEventGroupClearBits(s_wifi_events, SNK_WIFI_CONNECTED_BIT);
     ESP_LOGW(TAG, "disconnected, retrying");
-    esp_wifi_connect(); /* keep retrying: the robot is useless without the PC link */
+    /* keep retrying: the robot is useless without the PC link */
+    esp_err_t err = esp_wifi_connect();
+    if (err != ESP_OK) ESP_LOGW(TAG, "esp_wifi_connect: %s", esp_err_to_name(err));
   } else if (base == IP_EVENT && id == IP_EVENT_STA_GOT_IP) {
     const ip_event_got_ip_t *ev = (const ip_event_got_ip_t *)data;
     ESP_LOGI(TAG, "got ip " IPSTR, IP2STR(&ev->ip_info.ip));
@@ -44,9 +53,10 @@ void snk_wifi_connect_blocking(void) {
   }
   ESP_ERROR_CHECK(err);
   s_wifi_events = xEventGroupCreate();
+  if (!s_wifi_events) abort();
   ESP_ERROR_CHECK(esp_netif_init());
   ESP_ERROR_CHECK(esp_event_loop_create_default());
-  esp_netif_create_default_wifi_sta();
+  if (!esp_netif_create_default_wifi_sta()) abort(); /* returns NULL on failure */
   wifi_init_config_t init = WIFI_INIT_CONFIG_DEFAULT();
   ESP_ERROR_CHECK(esp_wifi_init(&init));
   ESP_ERROR_CHECK(esp_event_handler_instance_register(WIFI_EVENT, ESP_EVENT_ANY_ID, on_wifi_event,
@@ -55,8 +65,13 @@ void snk_wifi_connect_blocking(void) {
                                                       on_wifi_event, NULL, NULL));
   wifi_config_t sta;
   memset(&sta, 0, sizeof(sta));
-  strncpy((char *)sta.sta.ssid, CONFIG_SNAKE_WIFI_SSID, sizeof(sta.sta.ssid) - 1);
-  strncpy((char *)sta.sta.password, CONFIG_SNAKE_WIFI_PASSWORD, sizeof(sta.sta.password) - 1);
+  /* a 32-byte SSID fills the field exactly (802.11 allows it): copy the bytes,
+   * no terminator; longer credentials stop the build here, not at run time */
+  _Static_assert(sizeof(CONFIG_SNAKE_WIFI_SSID) - 1 <= sizeof(sta.sta.ssid), "SSID longer than 32 bytes");
+  _Static_assert(sizeof(CONFIG_SNAKE_WIFI_PASSWORD) - 1 < sizeof(sta.sta.password),
+                 "Wi-Fi password longer than 63 characters");
+  memcpy(sta.sta.ssid, CONFIG_SNAKE_WIFI_SSID, sizeof(CONFIG_SNAKE_WIFI_SSID) - 1);
+  memcpy(sta.sta.password, CONFIG_SNAKE_WIFI_PASSWORD, sizeof(CONFIG_SNAKE_WIFI_PASSWORD) - 1);
   ESP_ERROR_CHECK(esp_wifi_set_mode(WIFI_MODE_STA));
   ESP_ERROR_CHECK(esp_wifi_set_config(WIFI_IF_STA, &sta));
   /* no modem sleep: power save adds 100+ ms of latency, more than the watchdog allows */
