@@ -50,8 +50,8 @@ target_compile_options(snake_fwsim_core PRIVATE ${_fw_warn})
 # Shared library for snake.hw.fwsim (ctypes) and the UDP simulator executable.
 add_library(snake_fwsim SHARED sim/mlx90393_model.c sim/sim_robot.c
   common/protocol.c sensor_node/mlx90393_driver.c sensor_node/sensor_node.c head_node/head_node.c
-  ${SNAKE_FW_RUNTIME_SOURCES})
-target_include_directories(snake_fwsim PRIVATE common hal sensor_node head_node runtime sim)
+  body_node/body_node.c ${SNAKE_FW_RUNTIME_SOURCES})
+target_include_directories(snake_fwsim PRIVATE common hal sensor_node head_node body_node runtime sim)
 set_target_properties(snake_fwsim PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
 
 add_executable(snk_fw_sim sim/fw_sim_udp.c)

@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "body_node.h"
 #include "hal.h"
 #include "head_node.h"
 #include "mlx90393_model.h"
@@ -55,7 +56,7 @@ struct snk_sim {
   snk_pwm_t pwm;
   uint16_t pwm_duty[SNK_PWM_CHANNELS];
   snk_head_node_t head;
-  snk_sensor_node_t body[N_NODES - 1];
+  snk_body_node_t body[N_NODES - 1]; /* B2..B5: the robot's body-node logic */
 };
 
 static uint32_t clk_now(void *ctx) { return ((snk_sim_t *)ctx)->now; }
@@ -155,8 +156,8 @@ snk_sim_t *snk_sim_create(int forward_sensors, uint32_t now_ms) {
   snk_head_init(&s->head, &cfg, &s->i2c[0], &s->clock, &s->bus_link[0],
                 forward_sensors ? &s->uplink : &s->bus_link[0], &s->pwm);
   for (int n = 1; n < N_NODES; ++n)
-    snk_sensor_node_init(&s->body[n - 1], (uint8_t)(n + 1), &s->i2c[n], &s->clock, &s->bus_link[n],
-                         SNK_NODE_DEFAULT_PERIOD_MS);
+    snk_body_init(&s->body[n - 1], (uint8_t)(n + 1), &s->i2c[n], &s->clock, &s->bus_link[n],
+                  SNK_NODE_DEFAULT_PERIOD_MS);
   return s;
 }
 
@@ -165,11 +166,7 @@ void snk_sim_destroy(snk_sim_t *s) { free(s); }
 void snk_sim_step(snk_sim_t *s, uint32_t now_ms) {
   s->now = now_ms;
   update_fields(s);
-  for (int n = 1; n < N_NODES; ++n) {
-    snk_frame_t f;
-    for (int i = 0; i < 64 && q_pop(&s->rx[n], &f) > 0; ++i) snk_sensor_node_handle(&s->body[n - 1], &f);
-    snk_sensor_node_poll(&s->body[n - 1]);
-  }
+  for (int n = 1; n < N_NODES; ++n) snk_body_poll(&s->body[n - 1]);
   snk_head_poll(&s->head);
 }
 
