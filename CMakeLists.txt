@@ -62,6 +62,9 @@ add_library(snake::core ALIAS snake_core)
 target_include_directories(snake_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/cpp/include>
   $<INSTALL_INTERFACE:include>)
+# firmware/common/sensor_config.h: the one sensor configuration, shared with the firmware
+target_include_directories(snake_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/firmware/common>)
 target_link_libraries(snake_core PUBLIC Eigen3::Eigen)
 target_compile_definitions(snake_core PUBLIC SNAKE_VERSION="${SNAKE_VERSION}")
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")

@@ -106,14 +106,20 @@ void bind_tactile(py::module_& m) {
                              "MLX90393 measurement settings (GAIN_SEL, RES_XYZ, HALLCONF, OSR, "
                              "DIG_FILT) and the chip's TREF.")
       .def(py::init([](int gain_sel, int res_x, int res_y, int res_z, int hallconf, int osr,
-                       int dig_filt, double tref) {
-             Mlx90393Config c{gain_sel, res_x, res_y, res_z, hallconf, osr, dig_filt, tref};
+                       int dig_filt, double tref, int osr2, int burst_data_rate) {
+             Mlx90393Config c{gain_sel, res_x, res_y, res_z,  hallconf,
+                              osr,      dig_filt, tref, osr2, burst_data_rate};
              c.validate();
              return c;
            }),
-           py::arg("gain_sel") = 7, py::arg("res_x") = 0, py::arg("res_y") = 0,
-           py::arg("res_z") = 0, py::arg("hallconf") = 0xC, py::arg("osr") = 0,
-           py::arg("dig_filt") = 0, py::arg("tref") = 46244.0)
+           // defaults: the robot's configuration (firmware/common/sensor_config.h)
+           py::arg("gain_sel") = Mlx90393Config{}.gain_sel,
+           py::arg("res_x") = Mlx90393Config{}.res_x, py::arg("res_y") = Mlx90393Config{}.res_y,
+           py::arg("res_z") = Mlx90393Config{}.res_z,
+           py::arg("hallconf") = Mlx90393Config{}.hallconf, py::arg("osr") = Mlx90393Config{}.osr,
+           py::arg("dig_filt") = Mlx90393Config{}.dig_filt,
+           py::arg("tref") = Mlx90393Config{}.tref, py::arg("osr2") = Mlx90393Config{}.osr2,
+           py::arg("burst_data_rate") = Mlx90393Config{}.burst_data_rate)
       .def_readwrite("gain_sel", &Mlx90393Config::gain_sel)
       .def_readwrite("res_x", &Mlx90393Config::res_x)
       .def_readwrite("res_y", &Mlx90393Config::res_y)
@@ -122,13 +128,16 @@ void bind_tactile(py::module_& m) {
       .def_readwrite("osr", &Mlx90393Config::osr)
       .def_readwrite("dig_filt", &Mlx90393Config::dig_filt)
       .def_readwrite("tref", &Mlx90393Config::tref)
+      .def_readwrite("osr2", &Mlx90393Config::osr2)
+      .def_readwrite("burst_data_rate", &Mlx90393Config::burst_data_rate)
       .def("validate", &Mlx90393Config::validate, "Raise ValueError if a field is out of range.")
       .def(
           "sensitivity", [](const Mlx90393Config& c) { return to_numpy(c.sensitivity()); },
           "Sensitivity of the x, y, z channels, (3,) uT/LSB (datasheet sensitivity tables).")
       .def(
           "word_range", [](const Mlx90393Config& c) { return to_numpy(c.word_range()); },
-          "Largest |B| each channel's 16-bit word represents, (3,) uT.")
+          "Usable range of each channel, (3,) uT: +-2^15 LSB (RES 0/1), +-22000 (RES 2), "
+          "+-11000 (RES 3).")
       .def("conversion_time_us", &Mlx90393Config::conversion_time_us,
            "Conversion time of one magnetic axis, us (datasheet T_CONVM).")
       .def(
@@ -145,18 +154,35 @@ void bind_tactile(py::module_& m) {
             auto [a, single] = samples_arg(field, 3, "B");
             return samples_result(mlx90393_to_words(c, samples_view(a)), single);
           },
-          py::arg("B"), "Quantize fields in uT ((3,) or (m, 3)) to output words, saturating.")
+          py::arg("B"),
+          "Chip output words for fields in uT ((3,) or (m, 3)): RES 0/1 wrap on overflow, "
+          "RES 2/3 clip at the word ends.")
+      .def(
+          "saturated",
+          [](const Mlx90393Config& c, const py::object& raw) {
+            auto [a, single] = samples_arg(raw, 3, "raw");
+            const auto sat = mlx90393_saturated(c, samples_view(a));
+            if (single) return py::object(py::bool_(sat[0]));
+            py::array_t<bool> out(sat.size());
+            for (Eigen::Index i = 0; i < sat.size(); ++i) out.mutable_at(i) = sat[i];
+            return py::object(out);
+          },
+          py::arg("raw"),
+          "Per sample: any axis of the raw words outside the usable range (RES 2/3) or at a "
+          "word end (RES 0/1). (3,) -> bool, (m, 3) -> (m,) bool.")
       .def(
           "temperature",
           [](const Mlx90393Config& c, const py::object& word) {
             return to_numpy(mlx90393_temperature(c, vector_arg(word, "word")));
           },
-          py::arg("word"), "Temperature words (m,) to degC: 25 + (word - tref) / 45.2.")
+          py::arg("word"), "Temperature words (m,) to degC: 35 + (word - tref) / 45.2.")
       .def("__repr__", [](const Mlx90393Config& c) {
         return "Mlx90393Config(gain_sel=" + std::to_string(c.gain_sel) +
                ", res_x=" + std::to_string(c.res_x) + ", res_y=" + std::to_string(c.res_y) +
                ", res_z=" + std::to_string(c.res_z) + ", hallconf=" + std::to_string(c.hallconf) +
-               ", osr=" + std::to_string(c.osr) + ", dig_filt=" + std::to_string(c.dig_filt) + ")";
+               ", osr=" + std::to_string(c.osr) + ", dig_filt=" + std::to_string(c.dig_filt) +
+               ", osr2=" + std::to_string(c.osr2) +
+               ", burst_data_rate=" + std::to_string(c.burst_data_rate) + ")";
       });
 
   py::class_<TactileConditioning>(

@@ -99,7 +99,7 @@ int snk_encode_sensor_config(const snk_sensor_config_t *m, snk_frame_t *out) {
 
 int snk_encode_sensor_data(const snk_sensor_data_t *m, snk_frame_t *out) {
   if (m->sensor >= SNK_NUM_SENSORS || m->seq >= SNK_SENSOR_SEQ_MOD ||
-      (m->flags & ~(SNK_SENSOR_FLAG_STALE | SNK_SENSOR_FLAG_FAULT)) != 0)
+      (m->flags & ~(SNK_SENSOR_FLAG_SATURATED | SNK_SENSOR_FLAG_STALE | SNK_SENSOR_FLAG_FAULT)) != 0)
     return SNK_ERR_ARG;
   put_u16(out->data + 0, (uint16_t)m->x);
   put_u16(out->data + 2, (uint16_t)m->y);
@@ -203,7 +203,7 @@ int snk_decode(const snk_frame_t *f, snk_msg_t *out) {
       s->y = (int16_t)get_u16(d + 2);
       s->z = (int16_t)get_u16(d + 4);
       s->seq = d[6] & (SNK_SENSOR_SEQ_MOD - 1);
-      s->flags = d[6] & (SNK_SENSOR_FLAG_STALE | SNK_SENSOR_FLAG_FAULT);
+      s->flags = d[6] & (SNK_SENSOR_FLAG_SATURATED | SNK_SENSOR_FLAG_STALE | SNK_SENSOR_FLAG_FAULT);
       return SNK_OK;
     }
     case SNK_MSG_STATUS: {

@@ -69,10 +69,12 @@ extern "C" {
 
 /* ---- field ranges ---- */
 #define SNK_DUTY_MAX 1000 /* per-mille; +duty = left chamber, -duty = right, 0 = vent */
-#define SNK_SENSOR_SEQ_MOD 64 /* SENSOR_DATA carries a 6-bit sequence counter */
+#define SNK_SENSOR_SEQ_MOD 32 /* SENSOR_DATA carries a 5-bit sequence counter */
 #define SNK_CONFIG_TARGET_ALL 0xFF
 
-/* SENSOR_DATA byte 6: bits 0..5 sequence, then these flags */
+/* SENSOR_DATA byte 6: bits 0..4 sequence, then these flags */
+#define SNK_SENSOR_FLAG_SATURATED 0x20 /* an axis was beyond the chip's usable range: that
+                                          axis reads the range limit, not the field */
 #define SNK_SENSOR_FLAG_STALE 0x40 /* no fresh sample since the last frame (value repeated) */
 #define SNK_SENSOR_FLAG_FAULT 0x80 /* sensor failed (I2C/status error); x,y,z are 0 */
 
@@ -87,7 +89,7 @@ extern "C" {
 /* ---- UDP framing ---- */
 #define SNK_UDP_MAGIC0 0x53 /* 'S' */
 #define SNK_UDP_MAGIC1 0x4B /* 'K' */
-#define SNK_UDP_VERSION 1
+#define SNK_UDP_VERSION 2 /* 2: SENSOR_DATA 5-bit seq + SATURATED flag */
 #define SNK_UDP_HEADER_LEN 4
 #define SNK_UDP_MAX_FRAMES 32
 #define SNK_UDP_MAX_LEN (SNK_UDP_HEADER_LEN + SNK_UDP_MAX_FRAMES * (3 + SNK_MAX_LEN))
@@ -150,11 +152,12 @@ typedef struct {
 } snk_sensor_config_t;
 
 /* SENSOR_DATA: signed raw counts relative to zero field (the node removes the
- * RES=2/3 unsigned offsets), b0..5 x,y,z int16 LE, b6 seq(6 bit)|flags, b7 crc. */
+ * RES=2/3 unsigned offsets and clips to the usable range, flagging SATURATED),
+ * b0..5 x,y,z int16 LE, b6 seq(5 bit)|flags, b7 crc. */
 typedef struct {
   uint8_t sensor; /* 0..11, from the identifier */
   int16_t x, y, z;
-  uint8_t seq;    /* 0..63 */
+  uint8_t seq;    /* 0..31 */
   uint8_t flags;  /* SNK_SENSOR_FLAG_* */
 } snk_sensor_data_t;
 

@@ -9,11 +9,13 @@ static void sat_inc(uint16_t *c) {
 
 void mlx_default_config(mlx_config_t *cfg) {
   memset(cfg, 0, sizeof(*cfg));
-  cfg->gain_sel = 7;
-  cfg->hallconf = 0x0C;
-  cfg->osr = 1;
-  cfg->dig_filt = 2;
-  cfg->burst_data_rate = 0;
+  cfg->gain_sel = SNK_MLX_GAIN_SEL;
+  cfg->hallconf = SNK_MLX_HALLCONF;
+  cfg->res_x = cfg->res_y = cfg->res_z = SNK_MLX_RES_XYZ;
+  cfg->osr = SNK_MLX_OSR;
+  cfg->osr2 = SNK_MLX_OSR2;
+  cfg->dig_filt = SNK_MLX_DIG_FILT;
+  cfg->burst_data_rate = SNK_MLX_BURST_DATA_RATE;
 }
 
 uint32_t mlx_conversion_time_us(const mlx_config_t *cfg, int n_axes, int with_t) {
@@ -24,6 +26,18 @@ uint32_t mlx_conversion_time_us(const mlx_config_t *cfg, int n_axes, int with_t)
   return (uint32_t)n_axes * per_axis + t;
 }
 
+static uint32_t slow(uint32_t us) { return (uint32_t)((uint64_t)us * (1000u + MLX_OSC_TOL_PERMILLE) / 1000u + 1u); }
+
+uint32_t mlx_burst_period_us(const mlx_config_t *cfg, int slowest) {
+  uint32_t us = (uint32_t)cfg->burst_data_rate * 20000u + MLX_T_ACTIVE_US +
+                mlx_conversion_time_us(cfg, 3, 0) + MLX_T_CONV_END_US;
+  return slowest ? slow(us) : us;
+}
+
+uint32_t mlx_first_sample_us(const mlx_config_t *cfg) {
+  return slow(MLX_T_ACTIVE_US + mlx_conversion_time_us(cfg, 3, 0) + MLX_T_CONV_END_US);
+}
+
 int mlx_config_valid(const mlx_config_t *cfg, uint32_t sample_period_ms) {
   if (cfg->gain_sel > 7 || cfg->hallconf > 15 || cfg->res_x > 3 || cfg->res_y > 3 ||
       cfg->res_z > 3 || cfg->osr > 3 || cfg->osr2 > 3 || cfg->dig_filt > 7 ||
@@ -31,10 +45,9 @@ int mlx_config_valid(const mlx_config_t *cfg, uint32_t sample_period_ms) {
     return 0;
   /* §16.2.4: (OSR, DIG_FILT) = (0,0), (0,1), (1,0) are not permitted. */
   if ((cfg->osr == 0 && cfg->dig_filt <= 1) || (cfg->osr == 1 && cfg->dig_filt == 0)) return 0;
-  /* One XYZ conversion must fit in the node's sample period, and a burst
-   * interval (rate * 20 ms) longer than the period would make samples stale. */
-  if (mlx_conversion_time_us(cfg, 3, 0) > sample_period_ms * 1000u) return 0;
-  if ((uint32_t)cfg->burst_data_rate * 20u > sample_period_ms) return 0;
+  /* Every read must find a new sample: the whole burst cycle, on the slowest
+   * oscillator, has to fit in the node's sample period. */
+  if (mlx_burst_period_us(cfg, 1) > sample_period_ms * 1000u) return 0;
   return 1;
 }
 
@@ -51,6 +64,12 @@ static int transact_once(mlx_dev_t *dev, const uint8_t *w, size_t wn, uint8_t *r
   }
   uint8_t st = buf[0];
   dev->last_status = st;
+  if ((st & MLX_ST_RS) && dev->ready) {
+    /* reset since we configured it (brown-out): the chip is idle with default
+     * registers, so its ERROR answer is not worth retrying - reconfigure */
+    sat_inc(&dev->err_mode);
+    return MLX_E_MODE;
+  }
   if (st & MLX_ST_ERROR) {
     sat_inc(&dev->err_status);
     return MLX_E_STATUS;
@@ -72,6 +91,7 @@ static int transact(mlx_dev_t *dev, const uint8_t *w, size_t wn, uint8_t *r, siz
       if (attempt > 0) sat_inc(&dev->retries_ok);
       return MLX_OK;
     }
+    if (rc == MLX_E_MODE) break;
   }
   return rc;
 }
@@ -100,6 +120,10 @@ static int update_reg(mlx_dev_t *dev, uint8_t reg, uint16_t mask, uint16_t bits)
   return back == v ? MLX_OK : MLX_E_VERIFY;
 }
 
+static void wait_ms(mlx_dev_t *dev, uint32_t ms) {
+  if (dev->clock && dev->clock->delay_ms) dev->clock->delay_ms(dev->clock->ctx, ms);
+}
+
 static int configure(mlx_dev_t *dev) {
   const mlx_config_t *c = &dev->cfg;
   uint8_t cmd = MLX_CMD_EX; /* leave any running mode first (§15.1 EX) */
@@ -107,9 +131,10 @@ static int configure(mlx_dev_t *dev) {
   int rc;
   dev->ready = 0;
   if ((rc = transact(dev, &cmd, 1, st, 0)) != MLX_OK) return rc;
+  wait_ms(dev, MLX_EX_RT_WAIT_MS);
   cmd = MLX_CMD_RT; /* reset to the NVRAM defaults so unknown bits are known */
   if ((rc = transact(dev, &cmd, 1, st, 0)) != MLX_OK) return rc;
-  if (dev->clock && dev->clock->delay_ms) dev->clock->delay_ms(dev->clock->ctx, MLX_RESET_WAIT_MS);
+  wait_ms(dev, MLX_RESET_WAIT_MS);
   rc = update_reg(dev, MLX_REG0, (uint16_t)(0x7u << MLX_REG0_GAIN_SHIFT | 0xFu),
                   (uint16_t)(c->gain_sel << MLX_REG0_GAIN_SHIFT | c->hallconf));
   if (rc != MLX_OK) return rc;
@@ -132,6 +157,9 @@ static int configure(mlx_dev_t *dev) {
     sat_inc(&dev->err_mode);
     return MLX_E_MODE;
   }
+  /* the first sample exists only after one whole conversion: reading earlier
+   * returns ERROR (data-ready low) */
+  wait_ms(dev, (mlx_first_sample_us(c) + 999u) / 1000u);
   dev->ready = 1;
   dev->consecutive_failures = 0;
   return MLX_OK;
@@ -148,11 +176,25 @@ int mlx_init(mlx_dev_t *dev, const snk_i2c_t *i2c, const snk_clock_t *clock, uin
   return configure(dev);
 }
 
-static int16_t to_signed(uint16_t raw, uint8_t res) {
-  /* §16.2.5: RES 2 and 3 are unsigned with the zero field at 0x8000 / 0x4000. */
-  if (res == 2) return (int16_t)((int32_t)raw - 0x8000);
-  if (res == 3) return (int16_t)((int32_t)raw - 0x4000);
-  return (int16_t)raw;
+/* Signed counts of an output word, clipped to the usable range; *sat set when
+ * the word is beyond it. §16.2.5: RES 2 and 3 are unsigned with the zero field
+ * at 0x8000 / 0x4000 and usable +-22000 / +-11000; RES 0/1 are two's complement
+ * and wrap on overflow, so only a word at either rail can be flagged. */
+static int16_t to_counts(uint16_t raw, uint8_t res, int *sat) {
+  int32_t c, lim;
+  if (res == 2) {
+    c = (int32_t)raw - 0x8000;
+    lim = MLX_USABLE_RES2;
+  } else if (res == 3) {
+    c = (int32_t)raw - 0x4000;
+    lim = MLX_USABLE_RES3;
+  } else {
+    c = (int16_t)raw;
+    *sat = c == INT16_MAX || c == INT16_MIN;
+    return (int16_t)c;
+  }
+  *sat = c > lim || c < -lim;
+  return (int16_t)(c > lim ? lim : (c < -lim ? -lim : c));
 }
 
 static int read_once(mlx_dev_t *dev, int16_t xyz[3]) {
@@ -166,9 +208,13 @@ static int read_once(mlx_dev_t *dev, int16_t xyz[3]) {
     return MLX_E_MODE;
   }
   /* RM answers T (if selected), X, Y, Z, each MSB first (§15.1 RM) */
-  xyz[0] = to_signed((uint16_t)(r[1] << 8 | r[2]), dev->cfg.res_x);
-  xyz[1] = to_signed((uint16_t)(r[3] << 8 | r[4]), dev->cfg.res_y);
-  xyz[2] = to_signed((uint16_t)(r[5] << 8 | r[6]), dev->cfg.res_z);
+  const uint8_t res[3] = {dev->cfg.res_x, dev->cfg.res_y, dev->cfg.res_z};
+  dev->saturated = 0;
+  for (int a = 0; a < 3; ++a) {
+    int sat = 0;
+    xyz[a] = to_counts((uint16_t)(r[1 + 2 * a] << 8 | r[2 + 2 * a]), res[a], &sat);
+    if (sat) dev->saturated |= (uint8_t)(1u << a);
+  }
   return MLX_OK;
 }
 

@@ -11,8 +11,11 @@
  *                           (OSR, DIG_FILT) = (0,0), (0,1), (1,0) are not permitted
  *   §16.2.5 "RES_XYZ"     - RES 0/1: signed 16-bit; RES 2: unsigned, 0x8000 = 0 field;
  *                           RES 3: unsigned, 0x4000 = 0 field
+ *   timing table          - T_ACTIVE, T_CONV_END; oscillator trim +-4 %, drift +-5 %
  * Counts -> microtesla lives in the host tactile model (cpp/include/snake/mlx90393.hpp);
- * this driver only moves raw counts.
+ * this driver only moves raw counts, clipped to the usable range and flagged when
+ * an axis saturates (never wrapped). The configuration the nodes boot with is
+ * firmware/common/sensor_config.h.
  */
 #ifndef SNAKE_FIRMWARE_MLX90393_DRIVER_H
 #define SNAKE_FIRMWARE_MLX90393_DRIVER_H
@@ -20,6 +23,7 @@
 #include <stdint.h>
 
 #include "hal.h"
+#include "sensor_config.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -69,6 +73,18 @@ extern "C" {
 #define MLX_MAX_RETRIES 2          /* extra attempts per transaction */
 #define MLX_REINIT_AFTER_FAILURES 3 /* consecutive failed reads before a re-init */
 #define MLX_RESET_WAIT_MS 2         /* power-on/reset time before the first command */
+#define MLX_EX_RT_WAIT_MS 1         /* datasheet: 1 ms between EX and RT */
+
+/* Burst timing (datasheet timing table): each burst cycle is the programmed
+ * interval (BURST_DATA_RATE x 20 ms), T_ACTIVE to wake the analog chain, the
+ * conversions and T_CONV_END. The values are the largest quoted in the
+ * datasheet revisions seen (see docs/tactile.md). All of it runs on the chip's
+ * oscillator: +-4 % trim plus +-5 % over temperature and supply. */
+#define MLX_T_ACTIVE_US 360u
+#define MLX_T_CONV_END_US 120u
+#define MLX_OSC_TOL_PERMILLE 90u
+#define MLX_USABLE_RES2 22000 /* datasheet RES_XYZ: usable output range at RES 2 */
+#define MLX_USABLE_RES3 11000 /* ... and at RES 3; RES 0/1 use the whole int16 */
 
 typedef struct {
   uint8_t gain_sel; /* 0..7 */
@@ -80,16 +96,23 @@ typedef struct {
   uint8_t burst_data_rate; /* 0..63, interval = rate * 20 ms, 0 = back-to-back */
 } mlx_config_t;
 
-/* Default used by the nodes: gain 7 (the most sensitive setting for the small
- * fields of the tactile magnet), RES 0, OSR 1, DIG_FILT 2, continuous burst. */
+/* The robot's configuration (sensor_config.h): every node boots with it. */
 void mlx_default_config(mlx_config_t *cfg);
 
 /* Magnetic conversion time of `n_axes` axes (+ temperature if `with_t`), in µs:
  * per axis 67 + 64 * 2^OSR * (2 + 2^DIG_FILT), temperature 67 + 192 * 2^OSR2. */
 uint32_t mlx_conversion_time_us(const mlx_config_t *cfg, int n_axes, int with_t);
 
-/* 1 when every field is in range, the (OSR, DIG_FILT) pair is permitted and one
- * XYZ conversion fits in `sample_period_ms`; 0 otherwise. */
+/* One XYZ burst cycle in µs: interval + T_ACTIVE + 3 T_CONVM + T_CONV_END,
+ * nominal (`slowest` = 0) or on the slowest permitted oscillator (+9 %). */
+uint32_t mlx_burst_period_us(const mlx_config_t *cfg, int slowest);
+
+/* Worst-case time from SB to the first XYZ sample, µs (slowest oscillator). */
+uint32_t mlx_first_sample_us(const mlx_config_t *cfg);
+
+/* 1 when every field is in range, the (OSR, DIG_FILT) pair is permitted and the
+ * chip's burst period on its slowest oscillator is no longer than
+ * `sample_period_ms` (else some reads find no new data: ERROR status); 0 otherwise. */
 int mlx_config_valid(const mlx_config_t *cfg, uint32_t sample_period_ms);
 
 typedef enum {
@@ -109,6 +132,7 @@ typedef struct {
   mlx_config_t cfg;
   uint8_t last_status;
   uint8_t ready; /* configured and in burst mode */
+  uint8_t saturated; /* axes (bit 0 x, 1 y, 2 z) out of the usable range in the last read */
   uint8_t consecutive_failures;
   /* error counters (saturating) */
   uint16_t err_i2c;
@@ -120,13 +144,15 @@ typedef struct {
   uint16_t sed_warnings;
 } mlx_dev_t;
 
-/* Configure the chip (EX, RT, read-modify-write-verify regs 0..2, SB xyz). */
+/* Configure the chip (EX, 1 ms, RT, reset wait, read-modify-write-verify regs
+ * 0..2, SB xyz, then wait for the first conversion so the next read has data). */
 int mlx_init(mlx_dev_t *dev, const snk_i2c_t *i2c, const snk_clock_t *clock, uint8_t addr,
              const mlx_config_t *cfg);
 
-/* Read the latest burst sample (RM xyz) as signed counts relative to zero field.
- * Retries failed transactions, re-initialises after repeated failures or when
- * the status shows a reset / burst mode lost. */
+/* Read the latest burst sample (RM xyz) as signed counts relative to zero field,
+ * each clipped to the usable range; dev->saturated says which axes were beyond it.
+ * Retries failed transactions, re-initialises after repeated failures, and on
+ * the first read that shows a reset (RS, even with ERROR) or lost burst mode. */
 int mlx_read(mlx_dev_t *dev, int16_t xyz[3]);
 
 /* Total of all error counters (for the STATUS frame). */

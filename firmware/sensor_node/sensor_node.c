@@ -83,6 +83,7 @@ int snk_sensor_node_poll(snk_sensor_node_t *node) {
       s.x = xyz[0];
       s.y = xyz[1];
       s.z = xyz[2];
+      if (node->dev[k].saturated) s.flags = SNK_SENSOR_FLAG_SATURATED;
     } else {
       s.flags = SNK_SENSOR_FLAG_FAULT;
       node->sensor_fault |= (uint8_t)(1u << k);

@@ -18,7 +18,41 @@ static void power_on(mlx_model_t *m) {
 void mlx_model_init(mlx_model_t *m) {
   memset(m, 0, sizeof(*m));
   power_on(m);
-  m->temperature = (int16_t)46244; /* ~25 °C in the datasheet's raw scale */
+  m->temperature = 46244; /* ~25 °C in the datasheet's raw scale */
+}
+
+void mlx_model_brown_out(mlx_model_t *m) { power_on(m); }
+
+static uint64_t now_us(const mlx_model_t *m) {
+  return m->clock ? (uint64_t)m->clock->now_ms(m->clock->ctx) * 1000u : 0u;
+}
+
+/* One measurement of `n_axes` magnetic axes from wake-up to data: T_ACTIVE +
+ * n T_CONVM + T_CONV_END, T_CONVM = 67 + 64 2^OSR (2 + 2^DIG_FILT) (datasheet),
+ * on the model's oscillator. */
+static uint64_t scaled(const mlx_model_t *m, uint64_t us) {
+  return us * (uint64_t)(1000 + m->osc_permille) / 1000u;
+}
+static uint64_t measurement_us(const mlx_model_t *m, int n_axes) {
+  uint16_t reg2 = m->reg[MLX_REG2];
+  unsigned osr = (reg2 >> MLX_REG2_OSR_SHIFT) & 3u, df = (reg2 >> MLX_REG2_DIG_FILT_SHIFT) & 7u;
+  uint64_t tconvm = 67u + 64u * (1u << osr) * (2u + (1u << df));
+  return scaled(m, MLX_T_ACTIVE_US + (uint64_t)n_axes * tconvm + MLX_T_CONV_END_US);
+}
+
+static int n_axes_of(uint8_t axes) {
+  return !!(axes & MLX_AXIS_X) + !!(axes & MLX_AXIS_Y) + !!(axes & MLX_AXIS_Z);
+}
+
+/* Burst samples completed by now. */
+static uint32_t samples_done(const mlx_model_t *m) {
+  if (!m->clock) return m->samples_read + 1u;
+  uint64_t first = m->t_start_us + measurement_us(m, n_axes_of(m->burst_axes));
+  uint64_t t = now_us(m);
+  if (t < first) return 0;
+  unsigned rate = (m->reg[MLX_REG1] >> MLX_REG1_BURST_RATE_SHIFT) & 0x3Fu;
+  uint64_t period = scaled(m, (uint64_t)rate * 20000u) + measurement_us(m, n_axes_of(m->burst_axes));
+  return (uint32_t)(1u + (t - first) / period);
 }
 
 static uint8_t mode_bits(const mlx_model_t *m) {
@@ -26,10 +60,12 @@ static uint8_t mode_bits(const mlx_model_t *m) {
                    (m->reset_flag ? MLX_ST_RS : 0));
 }
 
-static uint16_t encode_axis(int16_t counts, unsigned res) {
-  if (res == 2) return (uint16_t)((int32_t)counts + 0x8000);
-  if (res == 3) return (uint16_t)((int32_t)counts + 0x4000);
-  return (uint16_t)counts;
+/* §16.2.5 output formats: RES 0/1 two's complement (an overflow wraps), RES 2/3
+ * unsigned with an offset (clipped at the word ends). */
+static uint16_t encode_axis(int32_t counts, unsigned res) {
+  if (res <= 1) return (uint16_t)((uint32_t)counts & 0xFFFFu);
+  int32_t w = counts + (res == 2 ? 0x8000 : 0x4000);
+  return (uint16_t)(w < 0 ? 0 : (w > 0xFFFF ? 0xFFFF : w));
 }
 
 int mlx_model_transfer(mlx_model_t *m, const uint8_t *w, size_t wn, uint8_t *r, size_t rn) {
@@ -48,9 +84,14 @@ int mlx_model_transfer(mlx_model_t *m, const uint8_t *w, size_t wn, uint8_t *r, 
     case MLX_CMD_EX:
       m->burst = 0;
       m->sm_pending = 0;
+      m->t_ex_us = now_us(m);
       status = mode_bits(m);
       break;
     case MLX_CMD_RT:
+      if (m->clock && m->t_ex_us && now_us(m) < m->t_ex_us + 1000u) {
+        status = mode_bits(m) | MLX_ST_ERROR; /* datasheet: wait 1 ms after EX */
+        break;
+      }
       power_on(m);
       status = 0; /* RS is reported from the next command on */
       break;
@@ -60,6 +101,8 @@ int mlx_model_transfer(mlx_model_t *m, const uint8_t *w, size_t wn, uint8_t *r, 
       } else {
         m->burst = 1;
         m->burst_axes = axes;
+        m->t_start_us = now_us(m);
+        m->samples_read = 0;
         status = mode_bits(m);
       }
       break;
@@ -68,6 +111,7 @@ int mlx_model_transfer(mlx_model_t *m, const uint8_t *w, size_t wn, uint8_t *r, 
         status = mode_bits(m) | MLX_ST_ERROR;
       } else {
         m->sm_pending = axes;
+        m->t_start_us = now_us(m);
         status = mode_bits(m);
       }
       break;
@@ -77,12 +121,24 @@ int mlx_model_transfer(mlx_model_t *m, const uint8_t *w, size_t wn, uint8_t *r, 
         status = mode_bits(m) | MLX_ST_ERROR;
         break;
       }
+      /* data-ready: a new sample must exist */
+      uint32_t done = m->burst ? samples_done(m)
+                               : (!m->clock || now_us(m) >= m->t_start_us +
+                                                                measurement_us(m, n_axes_of(avail)))
+                                     ? m->samples_read + 1u
+                                     : 0u;
+      if (done <= m->samples_read) {
+        ++m->drdy_errors;
+        status = mode_bits(m) | MLX_ST_ERROR;
+        break;
+      }
+      m->samples_read = m->burst ? done : 0u;
       uint16_t reg2 = m->reg[MLX_REG2];
       unsigned res[3] = {(reg2 >> MLX_REG2_RES_X_SHIFT) & 3u, (reg2 >> MLX_REG2_RES_Y_SHIFT) & 3u,
                          (reg2 >> MLX_REG2_RES_Z_SHIFT) & 3u};
       if (axes & MLX_AXIS_T) {
-        data[n_data++] = (uint8_t)((uint16_t)m->temperature >> 8);
-        data[n_data++] = (uint8_t)((uint16_t)m->temperature & 0xFFu);
+        data[n_data++] = (uint8_t)(m->temperature >> 8);
+        data[n_data++] = (uint8_t)(m->temperature & 0xFFu);
       }
       for (int a = 0; a < 3; ++a) {
         if (!(axes & (MLX_AXIS_X << a))) continue;

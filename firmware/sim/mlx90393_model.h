@@ -1,14 +1,29 @@
 /*
- * Byte-level model of an MLX90393 on I2C, for the host firmware simulator:
- * implements EX, RT, RR, WR, SB, SM, RM, NOP with the status byte of datasheet
- * §15.2 and the RES_XYZ output encodings of §16.2.5. The field it reports is
- * set by the simulator (signed counts relative to zero field).
+ * Byte-level model of an MLX90393 on I2C, for the host firmware tests and
+ * simulator. It follows the datasheet (rev. 011) where the driver's
+ * correctness depends on it:
+ *   - commands EX, RT, RR, WR, SB, SM, RM, NOP and the status byte (§15.2);
+ *     registers are locked (ERROR) while a mode is running;
+ *   - burst timing: the first XYZ sample exists T_ACTIVE + 3 T_CONVM +
+ *     T_CONV_END after SB, then one every BURST_DATA_RATE x 20 ms + that again,
+ *     all scaled by the oscillator deviation `osc_permille`;
+ *   - data-ready: RM before a new sample exists answers ERROR (§15.2 "reading
+ *     back data while DRDY is low");
+ *   - output formats and saturation (§16.2.5): RES 0/1 two's complement that
+ *     wraps on overflow, RES 2/3 unsigned that clips at the word ends;
+ *   - RS after power-on / RT until the next command; a brown-out (`brown_out`)
+ *     drops to idle with default registers;
+ *   - EX -> RT needs 1 ms: an RT sooner is rejected (ERROR, no reset).
+ * The field is set by the owner in counts at the chip's current settings
+ * (int32: may exceed what the 16-bit word can carry).
  */
 #ifndef SNAKE_FIRMWARE_MLX90393_MODEL_H
 #define SNAKE_FIRMWARE_MLX90393_MODEL_H
 
 #include <stddef.h>
 #include <stdint.h>
+
+#include "hal.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -19,14 +34,22 @@ typedef struct {
   uint8_t burst;       /* in burst mode */
   uint8_t burst_axes;  /* zyxt mask of the SB command */
   uint8_t reset_flag;  /* RS bit pending */
-  uint8_t sm_pending;  /* single measurement taken, waiting for RM */
-  int16_t field[3];    /* x, y, z counts */
-  int16_t temperature; /* raw temperature word */
+  uint8_t sm_pending;  /* single measurement axes, waiting for RM */
+  int32_t field[3];    /* x, y, z counts (before the output format) */
+  uint16_t temperature; /* raw temperature word */
+  const snk_clock_t *clock; /* time base; NULL: every conversion is instantly done */
+  int32_t osc_permille; /* oscillator deviation, +90 = 9 % slow (periods 9 % longer) */
+  uint64_t t_start_us;  /* SB / SM time */
+  uint64_t t_ex_us;     /* last EX time */
+  uint32_t samples_read; /* burst samples already returned by RM */
   uint32_t transactions;
   uint32_t fail_next;  /* NACK this many upcoming transfers (fault injection) */
+  uint32_t drdy_errors; /* RM answered ERROR because no new sample existed */
 } mlx_model_t;
 
 void mlx_model_init(mlx_model_t *m);
+/* Power loss and recovery: idle, default registers, RS set. */
+void mlx_model_brown_out(mlx_model_t *m);
 /* Same contract as snk_i2c_t.transfer for one device. */
 int mlx_model_transfer(mlx_model_t *m, const uint8_t *w, size_t wn, uint8_t *r, size_t rn);
 

@@ -116,9 +116,9 @@ static void update_fields(snk_sim_t *s) {
     for (int k = 0; k < n; ++k) {
       int i = snk_sensor_index_of((uint8_t)body, (uint8_t)k);
       mlx_model_t *m = &s->i2c_bus[node].chip[k];
-      m->field[0] = (int16_t)(100 - 10 * i);
-      m->field[1] = (int16_t)(-7 * i);
-      m->field[2] = (int16_t)(1500 + 40 * i + duty / 4);
+      m->field[0] = 100 - 10 * i;
+      m->field[1] = -7 * i;
+      m->field[2] = 1500 + 40 * i + duty / 4;
     }
   }
 }
@@ -134,7 +134,10 @@ snk_sim_t *snk_sim_create(int forward_sensors, uint32_t now_ms) {
   s->pwm.ctx = s;
   s->pwm.set_duty = pwm_set;
   for (int n = 0; n < N_NODES; ++n) {
-    for (int k = 0; k < SNK_NODE_MAX_SENSORS; ++k) mlx_model_init(&s->i2c_bus[n].chip[k]);
+    for (int k = 0; k < SNK_NODE_MAX_SENSORS; ++k) {
+      mlx_model_init(&s->i2c_bus[n].chip[k]);
+      s->i2c_bus[n].chip[k].clock = &s->clock; /* datasheet burst timing */
+    }
     s->i2c[n].ctx = &s->i2c_bus[n];
     s->i2c[n].transfer = i2c_transfer;
     s->bus_port[n].sim = s;

@@ -190,16 +190,20 @@ class Mlx90393Config:
     osr: int
     dig_filt: int
     tref: float
+    osr2: int
+    burst_data_rate: int
     def __init__(
         self,
-        gain_sel: int = 7,
-        res_x: int = 0,
-        res_y: int = 0,
-        res_z: int = 0,
+        gain_sel: int = 3,
+        res_x: int = 2,
+        res_y: int = 2,
+        res_z: int = 2,
         hallconf: int = 0xC,
-        osr: int = 0,
-        dig_filt: int = 0,
-        tref: float = 46244.0,
+        osr: int = 2,
+        dig_filt: int = 2,
+        tref: float = 46696.0,
+        osr2: int = 0,
+        burst_data_rate: int = 0,
     ) -> None: ...
     def validate(self) -> None: ...
     def sensitivity(self) -> _Array: ...
@@ -207,6 +211,7 @@ class Mlx90393Config:
     def conversion_time_us(self) -> float: ...
     def to_microtesla(self, raw: npt.ArrayLike) -> _Array: ...
     def to_words(self, B: npt.ArrayLike) -> _Array: ...
+    def saturated(self, raw: npt.ArrayLike) -> bool | _Array: ...
     def temperature(self, word: npt.ArrayLike) -> _Array: ...
 
 class TactileConditioning:

@@ -55,16 +55,37 @@ TEST(TactileBasis, SizeAndPaperOrder) {
   for (int j = 0; j < 6; ++j) EXPECT_DOUBLE_EQ(phi[j], expected[j]);
 }
 
+// Values typed from the MLX90393 datasheet (rev. 011) sensitivity tables, in
+// uT/LSB, {XY, Z} per GAIN_SEL at RES 0 and (GAIN_SEL 0) per RES. The tables
+// print 3 decimals, so the model (RES 0 value x 2^RES, HALLCONF 0x0 = 0xC x
+// 98/75) is checked to half a printed digit.
 TEST(Mlx90393, SensitivityFollowsDatasheetTables) {
-  snake::Mlx90393Config c;  // GAIN_SEL 7, RES 0, HALLCONF 0xC
-  EXPECT_DOUBLE_EQ(c.sensitivity()[0], 0.150);
-  EXPECT_DOUBLE_EQ(c.sensitivity()[2], 0.242);
+  const double hall_c[8][2] = {{0.751, 1.210}, {0.601, 0.968}, {0.451, 0.726}, {0.376, 0.605},
+                               {0.300, 0.484}, {0.250, 0.403}, {0.200, 0.323}, {0.150, 0.242}};
+  const double hall_0[8][2] = {{0.981, 1.581}, {0.785, 1.265}, {0.589, 0.949}, {0.491, 0.791},
+                               {0.392, 0.632}, {0.327, 0.527}, {0.261, 0.422}, {0.196, 0.316}};
+  const double hall_c_gain0_res[4][2] = {{0.751, 1.210}, {1.502, 2.420}, {3.004, 4.840},
+                                         {6.009, 9.680}};
+  const double tol = 0.0005 + 1e-9;  // half of the table's last printed digit
+  snake::Mlx90393Config c;
+  c.res_x = c.res_y = c.res_z = 0;
+  for (int g = 0; g < 8; ++g) {
+    c.gain_sel = g;
+    c.hallconf = 0xC;
+    EXPECT_NEAR(c.sensitivity()[0], hall_c[g][0], tol) << "gain " << g;
+    EXPECT_NEAR(c.sensitivity()[2], hall_c[g][1], tol) << "gain " << g;
+    c.hallconf = 0x0;
+    EXPECT_NEAR(c.sensitivity()[1], hall_0[g][0], tol) << "gain " << g;
+    EXPECT_NEAR(c.sensitivity()[2], hall_0[g][1], tol) << "gain " << g;
+  }
   c.gain_sel = 0;
-  c.res_z = 3;
-  EXPECT_DOUBLE_EQ(c.sensitivity()[1], 0.751);
-  EXPECT_DOUBLE_EQ(c.sensitivity()[2], 1.210 * 8.0);
-  c.hallconf = 0x0;
-  EXPECT_DOUBLE_EQ(c.sensitivity()[0], 0.787);
+  c.hallconf = 0xC;
+  for (int r = 0; r < 4; ++r) {
+    c.res_x = c.res_z = r;
+    // RES 3 rounds the table's 6.009 from 8 x 0.751125: the model's 8 x 0.751 = 6.008
+    EXPECT_NEAR(c.sensitivity()[0], hall_c_gain0_res[r][0], 2 * tol) << "res " << r;
+    EXPECT_NEAR(c.sensitivity()[2], hall_c_gain0_res[r][1], tol) << "res " << r;
+  }
   c.gain_sel = 8;
   EXPECT_THROW(c.sensitivity(), std::invalid_argument);
   c.gain_sel = 0;
@@ -75,6 +96,22 @@ TEST(Mlx90393, SensitivityFollowsDatasheetTables) {
   t.osr = 1;
   t.dig_filt = 2;
   EXPECT_DOUBLE_EQ(t.conversion_time_us(), 67.0 + 768.0);
+}
+
+TEST(Mlx90393, DefaultIsTheRobotConfigurationAndLegal) {
+  const snake::Mlx90393Config d;
+  EXPECT_NO_THROW(d.validate());
+  EXPECT_EQ(d.gain_sel, SNK_MLX_GAIN_SEL);
+  EXPECT_EQ(d.res_z, SNK_MLX_RES_XYZ);
+  EXPECT_EQ(d.osr, SNK_MLX_OSR);
+  EXPECT_EQ(d.dig_filt, SNK_MLX_DIG_FILT);
+  // The forbidden (OSR, DIG_FILT) pairs of the datasheet are rejected.
+  for (auto [osr, df] : {std::pair{0, 0}, std::pair{0, 1}, std::pair{1, 0}}) {
+    snake::Mlx90393Config c;
+    c.osr = osr;
+    c.dig_filt = df;
+    EXPECT_THROW(c.validate(), std::invalid_argument) << osr << "," << df;
+  }
 }
 
 TEST(Mlx90393, WordFormatsPerResolution) {
@@ -92,24 +129,50 @@ TEST(Mlx90393, WordFormatsPerResolution) {
   EXPECT_DOUBLE_EQ(b(0, 2), -4.0 * s[2]);
   EXPECT_DOUBLE_EQ(b(1, 0), 100.0 * s[0]);
   EXPECT_DOUBLE_EQ(b(1, 1), 0.0);
-  // Round trip through the quantizer is exact on representable fields.
+  EXPECT_FALSE(snake::mlx90393_saturated(c, raw).any());
+  // Round trip through the chip output is exact on representable fields.
   EXPECT_EQ((snake::mlx90393_to_words(c, b) - raw).cwiseAbs().maxCoeff(), 0.0);
-  // Saturation at the end of the word range instead of wrap-around.
-  RowMatrixXd huge(1, 3);
-  huge << 1e9, -1e9, 1e9;
-  const RowMatrixXd w = snake::mlx90393_to_words(c, huge);
-  EXPECT_EQ(w(0, 0), 32767.0);
+  // Usable ranges (datasheet RES_XYZ): +-2^15 at RES 0/1, +-22000 at RES 2, +-11000 at RES 3.
+  const Eigen::Vector3d range = c.word_range();
+  EXPECT_DOUBLE_EQ(range[0], 32767 * s[0]);
+  EXPECT_DOUBLE_EQ(range[1], 22000 * s[1]);
+  EXPECT_DOUBLE_EQ(range[2], 11000 * s[2]);
+  // RES 2/3 beyond the usable range: flagged; at the edge: not.
+  RowMatrixXd edge(2, 3);
+  edge << 0, 32768 + 22000, 16384 - 11000,  //
+      0, 32768 + 22001, 16384;
+  const auto sat = snake::mlx90393_saturated(c, edge);
+  EXPECT_FALSE(sat[0]);
+  EXPECT_TRUE(sat[1]);
+  // An overflow at RES 0 wraps (two's complement); RES 2/3 words clip at the word ends.
+  RowMatrixXd over(1, 3);
+  over << (32767 + 5) * s[0], -1e9, 1e9;
+  const RowMatrixXd w = snake::mlx90393_to_words(c, over);
+  EXPECT_EQ(w(0, 0), 32768.0 + 4.0);  // reads as -32764 counts
   EXPECT_EQ(w(0, 1), 0.0);
+  EXPECT_EQ(w(0, 2), 65535.0);
+  EXPECT_TRUE(snake::mlx90393_saturated(c, w)[0]);
   RowMatrixXd bad = raw;
   bad(1, 2) = 70000;
   EXPECT_THROW(snake::mlx90393_to_microtesla(c, bad), std::invalid_argument);
   bad(1, 2) = 1.5;
   EXPECT_THROW(snake::mlx90393_to_microtesla(c, bad), std::invalid_argument);
-  Eigen::VectorXd tw(2);
-  tw << 46244, 46244 + 452;
+}
+
+TEST(Mlx90393, TemperatureAnchoredAt35C) {
+  // Datasheet: 45.2 LSB/degC; TREF (register 0x24) is the output at 35 degC.
+  snake::Mlx90393Config c;
+  c.tref = 46000;  // a chip's own TREF
+  Eigen::VectorXd tw(3);
+  tw << 46000, 46000 + 452, 46000 - 904;
   const Eigen::VectorXd t = snake::mlx90393_temperature(c, tw);
-  EXPECT_DOUBLE_EQ(t[0], 25.0);
-  EXPECT_NEAR(t[1], 35.0, 1e-12);
+  EXPECT_DOUBLE_EQ(t[0], 35.0);
+  EXPECT_NEAR(t[1], 45.0, 1e-12);
+  EXPECT_NEAR(t[2], 15.0, 1e-12);
+  // The default TREF keeps the datasheet's typical 46244 LSB at 25 degC.
+  EXPECT_NEAR(snake::mlx90393_temperature(snake::Mlx90393Config{},
+                                          Eigen::VectorXd::Constant(1, 46244))[0],
+              25.0, 1e-12);
 }
 
 TEST(TactileConditioning, RecoversBaselineAndDrift) {

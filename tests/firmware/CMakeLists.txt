@@ -4,6 +4,7 @@ include(GoogleTest)
 add_executable(snake_fw_tests
   test_protocol.cpp
   test_mlx_driver.cpp
+  test_mlx_model.cpp
   test_sensor_node.cpp
   test_head_node.cpp
 )

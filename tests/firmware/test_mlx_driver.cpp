@@ -12,19 +12,19 @@ namespace {
 constexpr uint8_t kAddr = 0x0C;
 
 // Exact bytes of a successful init with the default configuration
-// (gain 7, HALLCONF 0xC, RES 0, OSR 1, DIG_FILT 2, burst rate 0).
+// (gain 3, HALLCONF 0xC, RES 2, OSR 2, DIG_FILT 2, burst rate 0).
 void script_default_init(ScriptedI2c &i2c) {
   i2c.expect(kAddr, {0x80}, {0x00});                        // EX
   i2c.expect(kAddr, {0xF0}, {0x00});                        // RT
   i2c.expect(kAddr, {0x50, 0x00}, {0x04, 0x00, 0x7C});      // RR reg0 (RS set after reset)
-  i2c.expect(kAddr, {0x60, 0x00, 0x7C, 0x00}, {0x00});      // WR reg0 GAIN 7 | HALLCONF C
-  i2c.expect(kAddr, {0x50, 0x00}, {0x00, 0x00, 0x7C});      // verify
+  i2c.expect(kAddr, {0x60, 0x00, 0x3C, 0x00}, {0x00});      // WR reg0 GAIN 3 | HALLCONF C
+  i2c.expect(kAddr, {0x50, 0x00}, {0x00, 0x00, 0x3C});      // verify
   i2c.expect(kAddr, {0x50, 0x04}, {0x00, 0x80, 0x00});      // RR reg1 (bit 15 set: kept)
   i2c.expect(kAddr, {0x60, 0x83, 0x80, 0x04}, {0x00});      // WR reg1 BURST_SEL=zyx
   i2c.expect(kAddr, {0x50, 0x04}, {0x00, 0x83, 0x80});
   i2c.expect(kAddr, {0x50, 0x08}, {0x00, 0x00, 0x00});      // RR reg2
-  i2c.expect(kAddr, {0x60, 0x00, 0x09, 0x08}, {0x00});      // WR reg2 OSR 1 | DIG_FILT 2
-  i2c.expect(kAddr, {0x50, 0x08}, {0x00, 0x00, 0x09});
+  i2c.expect(kAddr, {0x60, 0x05, 0x4A, 0x08}, {0x00});      // WR reg2 OSR 2 | DIG_FILT 2 | RES 2
+  i2c.expect(kAddr, {0x50, 0x08}, {0x00, 0x05, 0x4A});
   i2c.expect(kAddr, {0x1E}, {0x80});                        // SB zyx -> BURST_MODE
 }
 
@@ -46,12 +46,14 @@ struct Driver : ::testing::Test {
 
 TEST_F(Driver, InitProgramsRegistersAndWaitsAfterReset) {
   EXPECT_EQ(dev.ready, 1);
-  EXPECT_EQ(clock.delayed, (uint32_t)MLX_RESET_WAIT_MS);
+  // EX -> RT 1 ms, reset 2 ms, first sample: (360 + 3 * 1603 + 120) us * 1.09 = 5.77 ms -> 6
+  EXPECT_EQ(clock.delayed, (uint32_t)(MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS + 6));
   EXPECT_EQ(i2c.calls, 12);
   EXPECT_EQ(mlx_error_total(&dev), 0u);
 }
 
 TEST_F(Driver, BurstReadDecodesSignedCountsBigEndian) {
+  dev.cfg.res_x = dev.cfg.res_y = dev.cfg.res_z = 0;  // two's complement words
   // status 0x82: BURST_MODE | D=2 (6 data bytes); x=-200, y=+300, z=-32768
   i2c.expect(kAddr, {0x4E}, {0x82, 0xFF, 0x38, 0x01, 0x2C, 0x80, 0x00});
   int16_t xyz[3];
@@ -59,21 +61,39 @@ TEST_F(Driver, BurstReadDecodesSignedCountsBigEndian) {
   EXPECT_EQ(xyz[0], -200);
   EXPECT_EQ(xyz[1], 300);
   EXPECT_EQ(xyz[2], -32768);
+  EXPECT_EQ(dev.saturated, 0x4);  // at RES 0 a word at the rail is all that shows an overflow
   EXPECT_TRUE(i2c.mismatches.empty());
 }
 
 TEST_F(Driver, Res2AndRes3RemoveTheUnsignedOffset) {
   dev.cfg.res_x = 2;  // 0x8000 = zero field
   dev.cfg.res_y = 3;  // 0x4000 = zero field
+  dev.cfg.res_z = 0;
   i2c.expect(kAddr, {0x4E}, {0x82, 0x80, 0x10, 0x3F, 0xF0, 0x00, 0x05});
   int16_t xyz[3];
   ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
   EXPECT_EQ(xyz[0], 16);
   EXPECT_EQ(xyz[1], -16);
   EXPECT_EQ(xyz[2], 5);
+  EXPECT_EQ(dev.saturated, 0);
+}
+
+TEST_F(Driver, BeyondTheUsableRangeIsClippedAndFlaggedNeverWrapped) {
+  dev.cfg.res_z = 3;
+  // x = +22000 (edge, fine), y = -22001 (RES 2: beyond +-22000), z = +11001 (RES 3: beyond +-11000)
+  const uint16_t wx = 0x8000 + 22000, wy = 0x8000 - 22001, wz = 0x4000 + 11001;
+  i2c.expect(kAddr, {0x4E}, {0x82, uint8_t(wx >> 8), uint8_t(wx), uint8_t(wy >> 8), uint8_t(wy),
+                             uint8_t(wz >> 8), uint8_t(wz)});
+  int16_t xyz[3];
+  ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_EQ(xyz[0], 22000);
+  EXPECT_EQ(xyz[1], -22000);
+  EXPECT_EQ(xyz[2], 11000);
+  EXPECT_EQ(dev.saturated, 0x6);
 }
 
 TEST_F(Driver, ErrorStatusIsRetriedAndCounted) {
+  dev.cfg.res_z = 0;
   i2c.expect(kAddr, {0x4E}, {0x92, 0, 0, 0, 0, 0, 0});  // ERROR bit
   i2c.expect(kAddr, {0x4E}, {0x82, 0x00, 0x01, 0x00, 0x02, 0x00, 0x03});
   int16_t xyz[3];
@@ -123,9 +143,19 @@ TEST_F(Driver, ResetBitDuringBurstForcesReconfiguration) {
   EXPECT_EQ(dev.ready, 0);
   EXPECT_EQ(dev.err_mode, 1);
   script_default_init(i2c);
-  i2c.expect(kAddr, {0x4E}, {0x82, 0, 4, 0, 5, 0, 6});
+  i2c.expect(kAddr, {0x4E}, {0x82, 0x80, 4, 0x80, 5, 0x80, 6});
   ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
   EXPECT_EQ(xyz[0], 4);
+}
+
+TEST_F(Driver, ResetBitWithErrorIsNotRetriedAndReinitsAtOnce) {
+  // After a brown-out the idle chip answers RM with ERROR | RS: one failed read, no retries.
+  i2c.expect(kAddr, {0x4E}, {0x16, 0, 0, 0, 0, 0, 0});
+  int16_t xyz[3];
+  EXPECT_EQ(mlx_read(&dev, xyz), MLX_E_MODE);
+  EXPECT_EQ(dev.ready, 0);
+  EXPECT_EQ(i2c.calls, 13);  // 12 of init + 1
+  EXPECT_TRUE(i2c.script.empty());
 }
 
 TEST(DriverConfig, ReadBackMismatchFailsInit) {
@@ -136,8 +166,8 @@ TEST(DriverConfig, ReadBackMismatchFailsInit) {
   i2c.expect(kAddr, {0x80}, {0x00});
   i2c.expect(kAddr, {0xF0}, {0x00});
   i2c.expect(kAddr, {0x50, 0x00}, {0x00, 0x00, 0x00});
-  i2c.expect(kAddr, {0x60, 0x00, 0x7C, 0x00}, {0x00});
-  i2c.expect(kAddr, {0x50, 0x00}, {0x00, 0x00, 0x70});  // HALLCONF did not stick
+  i2c.expect(kAddr, {0x60, 0x00, 0x3C, 0x00}, {0x00});
+  i2c.expect(kAddr, {0x50, 0x00}, {0x00, 0x00, 0x30});  // HALLCONF did not stick
   mlx_dev_t dev;
   EXPECT_EQ(mlx_init(&dev, &i2c.hal, &clock.hal, kAddr, &cfg), MLX_E_VERIFY);
   EXPECT_EQ(dev.ready, 0);
@@ -163,18 +193,26 @@ TEST(DriverConfig, ForbiddenOsrDigFiltPairsAreRejected) {
 
 TEST(DriverConfig, ConversionTimeFollowsTheDatasheetFormula) {
   mlx_config_t c;
-  mlx_default_config(&c);  // OSR 1, DIG_FILT 2
+  mlx_default_config(&c);
+  c.osr = 1;
+  c.dig_filt = 2;
   EXPECT_EQ(mlx_conversion_time_us(&c, 1, 0), 67u + 64u * 2u * 6u);
   EXPECT_EQ(mlx_conversion_time_us(&c, 3, 1), 3u * 835u + 67u + 192u);
+  // burst cycle = interval + T_ACTIVE + 3 T_CONVM + T_CONV_END; slowest oscillator +9 %
+  c.burst_data_rate = 1;
+  EXPECT_EQ(mlx_burst_period_us(&c, 0), 20000u + 360u + 3u * 835u + 120u);
+  EXPECT_GT(mlx_burst_period_us(&c, 1), 25000u);
+  // so BURST_DATA_RATE 1 cannot serve a 20 ms sample period (the interval alone fits)
+  EXPECT_FALSE(mlx_config_valid(&c, 20));
+  EXPECT_TRUE(mlx_config_valid(&c, 26));
   c.osr = 3;
   c.dig_filt = 7;
+  c.burst_data_rate = 0;
   EXPECT_EQ(mlx_conversion_time_us(&c, 3, 0), 3u * (67u + 64u * 8u * 130u));
   EXPECT_FALSE(mlx_config_valid(&c, 20));  // 200 ms > the 20 ms sample period
   mlx_default_config(&c);
-  c.burst_data_rate = 2;  // 40 ms burst interval: staler than a 20 ms period
-  EXPECT_FALSE(mlx_config_valid(&c, 20));
-  c.burst_data_rate = 1;
   EXPECT_TRUE(mlx_config_valid(&c, 20));
+  EXPECT_LE(mlx_burst_period_us(&c, 1), 6000u);  // the robot's configuration: < 6 ms
   c.gain_sel = 8;
   EXPECT_FALSE(mlx_config_valid(&c, 20));
 }

@@ -238,7 +238,7 @@ TEST(Protocol, UdpRoundTripAndMalformedDatagrams) {
   memcpy(extra, buf, (size_t)n);
   extra[n] = 0;
   EXPECT_EQ(snk_udp_unpack(extra, (size_t)n + 1, out, 4), SNK_ERR_FORMAT);  // trailing byte
-  buf[2] = 2;
+  buf[2] = SNK_UDP_VERSION + 1;
   EXPECT_EQ(snk_udp_unpack(buf, (size_t)n, out, 4), SNK_ERR_FORMAT);  // version
   EXPECT_EQ(snk_udp_unpack(buf, 3, out, 4), SNK_ERR_FORMAT);
   EXPECT_EQ(snk_udp_pack(f, SNK_UDP_MAX_FRAMES + 1, buf, sizeof(buf)), SNK_ERR_ARG);

@@ -58,6 +58,25 @@ TEST(SensorIndex, MatchesTheCoreOrder) {
   EXPECT_EQ(snk_sensor_index_of(6, 0), -1);
 }
 
+TEST_F(Node, SaturatedAxisIsClippedAndFlaggedInSensorData) {
+  ASSERT_EQ(snk_sensor_node_init(&node, 2, &i2c.hal, &clock.hal, &out.hal, 20), 2);
+  for (int k = 0; k < 2; ++k) i2c.chip[k].clock = &clock.hal;  // datasheet burst timing
+  i2c.chip[0].field[2] = 25000;  // beyond the usable +-22000 of the robot's RES 2
+  i2c.chip[1].field[2] = 21000;
+  run_ms(100);
+  auto frames = sensor_frames();
+  ASSERT_EQ(frames.size(), 10u);
+  for (const auto &s : frames) {
+    if (s.sensor == 2) {
+      EXPECT_EQ(s.flags, SNK_SENSOR_FLAG_SATURATED);
+      EXPECT_EQ(s.z, 22000);
+    } else {
+      EXPECT_EQ(s.flags, 0);  // no FAULT either: every 20 ms read found data-ready
+      EXPECT_EQ(s.z, 21000);
+    }
+  }
+}
+
 TEST_F(Node, SamplesAtFiftyHertzAndSendsOneFramePerSensor) {
   i2c.chip[0].field[0] = -123;
   i2c.chip[0].field[2] = 4567;
@@ -132,11 +151,11 @@ TEST_F(Node, ConfigFramesAreAppliedOrRejected) {
   snk_encode_sensor_config(&bad, &f);
   snk_sensor_node_handle(&node, &f);
   EXPECT_EQ(node.config_rejected, 1);
-  EXPECT_EQ(node.cfg.gain_sel, 7);  // unchanged
+  EXPECT_EQ(node.cfg.gain_sel, SNK_MLX_GAIN_SEL);  // unchanged
   snk_sensor_config_t other = {2, 5, 0xC, 1, 1, 1, 2, 0, 3, 0, 2};  // for body 2 only
   snk_encode_sensor_config(&other, &f);
   snk_sensor_node_handle(&node, &f);
-  EXPECT_EQ(node.cfg.gain_sel, 7);
+  EXPECT_EQ(node.cfg.gain_sel, SNK_MLX_GAIN_SEL);
   snk_sensor_config_t good = {SNK_CONFIG_TARGET_ALL, 5, 0xC, 2, 2, 3, 2, 0, 3, 0, 3};
   snk_encode_sensor_config(&good, &f);
   snk_sensor_node_handle(&node, &f);

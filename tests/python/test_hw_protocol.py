@@ -193,7 +193,8 @@ def test_dbc_matches_the_header_and_decodes_the_golden_frames():
         decoded = db.decode_message(can_id, data)
         assert decoded["crc"] == data[-1]
         if "stale" in decoded:  # the DBC splits SENSOR_DATA flags into two 1-bit signals
-            flags = decoded["stale"] * p.SENSOR_FLAG_STALE + decoded["fault"] * p.SENSOR_FLAG_FAULT
+            flags = (decoded["stale"] * p.SENSOR_FLAG_STALE + decoded["fault"] * p.SENSOR_FLAG_FAULT
+                     + decoded["saturated"] * p.SENSOR_FLAG_SATURATED)
             assert flags == fields["flags"]
         for name, value in fields.items():
             if name == "flags" and "stale" in decoded:

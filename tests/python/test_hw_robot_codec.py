@@ -56,7 +56,7 @@ def test_rejections_match_the_reference_decoder():
     frames = list(reject)
     for _ in range(20):
         good = p.encode(p.SensorData(int(rng.integers(12)), *map(int, rng.integers(-999, 999, 3)),
-                                     int(rng.integers(64))))
+                                     int(rng.integers(p.SENSOR_SEQ_MOD))))
         for bit in range(64):
             d = bytearray(good.data)
             d[bit // 8] ^= 1 << (bit % 8)
@@ -84,7 +84,8 @@ def test_random_frames_round_trip_byte_identical():
     rng = np.random.default_rng(5)
     n = 500
     s, xyz = rng.integers(0, 12, n), rng.integers(-32768, 32768, (n, 3))
-    seq, flags = rng.integers(0, 64, n), rng.choice([0, 0x40, 0x80, 0xC0], n)
+    seq = rng.integers(0, p.SENSOR_SEQ_MOD, n)
+    flags = rng.choice([0, 0x20, 0x40, 0x80, 0xC0, 0xE0], n)
     ids, data = p.encode_sensor_batch(s, xyz, seq, flags)
     for i in range(n):
         ref = p.encode(p.SensorData(int(s[i]), *map(int, xyz[i]), int(seq[i]), int(flags[i])))
@@ -96,7 +97,7 @@ def test_random_frames_round_trip_byte_identical():
     np.testing.assert_array_equal(out["flags"], flags)
 
 
-@pytest.mark.parametrize("kwargs", [{"sensor": [12]}, {"seq": 64}, {"flags": 0x20},
+@pytest.mark.parametrize("kwargs", [{"sensor": [12]}, {"seq": p.SENSOR_SEQ_MOD}, {"flags": 0x10},
                                     {"xyz": [[0, 0, 32768]]}])
 def test_encoder_rejects_out_of_range_fields(kwargs):
     args = {"sensor": [0], "xyz": [[0, 0, 0]], "seq": 0, "flags": 0, **kwargs}

@@ -28,7 +28,7 @@ def dipole_data():
 
 
 def test_mlx90393_units_from_python():
-    c = Mlx90393Config(gain_sel=5, res_z=1)
+    c = Mlx90393Config(gain_sel=5, res_x=0, res_y=0, res_z=1)
     np.testing.assert_allclose(c.sensitivity(), [0.250, 0.250, 0.403 * 2])
     words = c.to_words(np.array([[100.0, -100.0, 1000.0]]))
     # Quantization error is at most half an LSB per axis.
@@ -162,3 +162,50 @@ def test_temperature_compensation_helps():
     # plus the baseline drift fit's error).
     assert e_comp[2] < 0.85 * e_plain[2], (e_plain, e_comp)
     assert np.all(e_comp <= 3.0)
+
+
+def test_robot_sensor_configuration_keeps_the_design_load_in_range():
+    """The one configuration (sensor_config.h) holds rest + the largest contact force."""
+    from snake.tactile import design_field_envelope
+
+    c = Mlx90393Config()
+    assert (c.gain_sel, c.res_x, c.res_y, c.res_z, c.hallconf, c.osr, c.dig_filt) == (
+        3, 2, 2, 2, 0xC, 2, 2)
+    rest, peak = design_field_envelope()
+    assert 13000 < rest[2] < 15000  # the dipole model's resting Bz, ~14 mT
+    # margin: at least 30 % of headroom on every axis over the design load
+    assert np.all(peak * 1.3 <= c.word_range()), (peak, c.word_range())
+    # the old firmware (GAIN_SEL 7, RES 0) overflows Z at rest; the old host gain 1
+    # overflows Z under the design load
+    assert rest[2] > Mlx90393Config(gain_sel=7, res_x=0, res_y=0, res_z=0).word_range()[2]
+    assert peak[2] > Mlx90393Config(gain_sel=1, res_x=0, res_y=0, res_z=0).word_range()[2]
+
+
+def test_saturation_is_flagged_and_res0_overflow_wraps():
+    c = Mlx90393Config()  # RES 2: usable +-22000 LSB
+    s = c.sensitivity()
+    inside = c.to_words(np.array([21999.0, -21999.0, 0.0]) * s)
+    beyond = c.to_words(np.array([0.0, 0.0, 30000.0]) * s)
+    assert not c.saturated(inside)
+    assert c.saturated(beyond)
+    np.testing.assert_array_equal(c.saturated(np.vstack([inside, beyond])), [False, True])
+    # RES 0: 5 counts past +32767 wraps to -32764 (two's complement), as the chip does
+    r0 = Mlx90393Config(res_x=0, res_y=0, res_z=0)
+    w = r0.to_words(np.array([(32767 + 5) * r0.sensitivity()[0], 0.0, 0.0]))
+    assert w[0] == 32768 + 4
+    with pytest.raises(ValueError, match="not permitted"):
+        Mlx90393Config(osr=0, dig_filt=0)
+
+
+def test_front_end_rejects_a_model_fitted_under_other_settings():
+    from snake.hw.host import TactileFrontEnd
+
+    rng = np.random.default_rng(5)
+    other = Mlx90393Config(gain_sel=1, res_x=0, res_y=0, res_z=0)
+    sensor = DipoleTactileSensor(config=other)
+    t, force = press_sequence(8, rng)
+    _, field = sensor.measure(t, force, rng)
+    model = TactileModel.fit(field, force, order=2, method="poly", sensor=other)
+    with pytest.raises(ValueError, match="recalibrate"):
+        TactileFrontEnd(model)
+    TactileFrontEnd(model, chip=other)  # consistent: accepted

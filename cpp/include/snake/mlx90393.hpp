@@ -1,55 +1,72 @@
 // Melexis MLX90393 3-axis Hall sensor: register settings and the conversion of
 // raw output words to microtesla and degrees Celsius.
 //
-// Every number here comes from the MLX90393 datasheet (Melexis, rev. 006,
-// 2020): the two sensitivity tables "for given gain and resolution selection"
-// (one for HALLCONF = 0xC, one for HALLCONF = 0x0), the output-format notes of
-// the RES_XYZ field (RES 2 and 3 are unsigned with an offset), the temperature
-// sensor characteristics (45.2 LSB/degC, typical TREF = 46244 at 25 degC) and
-// the conversion-time formula T_CONVM of the OSR / DIG_FILT section.
+// Numbers are from the MLX90393 datasheet (Melexis 3901090393, rev. 011): the
+// sensitivity tables "for given gain and resolution selection" for HALLCONF 0xC
+// and HALLCONF 0x0 (the 0x0 values are 98/75 of the 0xC ones), the RES_XYZ
+// output formats (RES 0/1 two's complement over +-2^15; RES 2 unsigned with
+// 0x8000 = 0 field, usable +-22000 LSB; RES 3 unsigned with 0x4000 = 0 field,
+// usable +-11000 LSB), the temperature sensor (45.2 LSB/degC, TREF in register
+// 0x24 is the output at 35 degC) and T_CONVM of the OSR / DIG_FILT section.
+// The robot's one configuration is firmware/common/sensor_config.h: a
+// default-constructed Mlx90393Config is that configuration.
 #pragma once
 
 #include <Eigen/Core>
 #include <cstdint>
 
+#include "sensor_config.h"
 #include "snake/cpg.hpp"
 
 namespace snake {
 
-/// Measurement settings of one MLX90393 (registers 0x00 and 0x02).
+/// Measurement settings of one MLX90393 (registers 0x00..0x02).
 struct Mlx90393Config {
-  int gain_sel = 7;     ///< GAIN_SEL, 0 (largest LSB, widest range) .. 7 (smallest LSB)
-  int res_x = 0;        ///< RES_X, 0..3: each step doubles the LSB size (and the range)
-  int res_y = 0;        ///< RES_Y, 0..3
-  int res_z = 0;        ///< RES_Z, 0..3
-  int hallconf = 0xC;   ///< HALLCONF, 0xC (default spinning) or 0x0
-  int osr = 0;          ///< OSR, 0..3: magnetic oversampling 2^OSR
-  int dig_filt = 0;     ///< DIG_FILT, 0..7: digital filter 2^DIG_FILT
-  double tref = 46244;  ///< temperature word at 25 degC (typical; per chip in register 0x24)
+  int gain_sel = SNK_MLX_GAIN_SEL;   ///< GAIN_SEL, 0 (largest LSB, widest range) .. 7
+  int res_x = SNK_MLX_RES_XYZ;       ///< RES_X, 0..3: each step doubles the LSB size
+  int res_y = SNK_MLX_RES_XYZ;       ///< RES_Y, 0..3
+  int res_z = SNK_MLX_RES_XYZ;       ///< RES_Z, 0..3
+  int hallconf = SNK_MLX_HALLCONF;   ///< HALLCONF, 0xC (default spinning) or 0x0
+  int osr = SNK_MLX_OSR;             ///< OSR, 0..3: magnetic oversampling 2^OSR
+  int dig_filt = SNK_MLX_DIG_FILT;   ///< DIG_FILT, 0..7: digital filter 2^DIG_FILT
+  double tref = 46696;               ///< temperature word at 35 degC (register 0x24; typical)
+  int osr2 = SNK_MLX_OSR2;           ///< OSR2, 0..3: temperature oversampling
+  int burst_data_rate = SNK_MLX_BURST_DATA_RATE;  ///< BURST_DATA_RATE, 0..63 (x 20 ms)
 
-  /// Throws std::invalid_argument naming the first field out of range.
+  /// Throws std::invalid_argument naming the first field out of range, or the
+  /// forbidden (OSR, DIG_FILT) pairs (0, 0), (0, 1), (1, 0).
   void validate() const;
   /// Sensitivity (uT/LSB) of the x, y, z channels.
   Eigen::Vector3d sensitivity() const;
-  /// Largest |B| (uT) each channel can represent in its 16-bit output word.
+  /// Usable range (uT) of each channel: +-2^15 LSB at RES 0/1, +-22000 at RES 2,
+  /// +-11000 at RES 3, times the sensitivity.
   Eigen::Vector3d word_range() const;
   /// Conversion time of one magnetic axis, T_CONVM = 67 + 64 * 2^OSR * (2 + 2^DIG_FILT) us.
   double conversion_time_us() const;
 };
 
+/// Usable counts of an axis at resolution res: 32767 (RES 0/1), 22000, 11000.
+double mlx90393_usable_counts(int res);
+
 /// Raw 16-bit output words (unsigned, 0..65535, as read MSB << 8 | LSB) to uT.
 /// raw: (m, 3) columns x, y, z. RES 0/1 words are two's complement; RES 2 words
-/// carry an offset of 32768 and RES 3 words an offset of 16384 (datasheet,
-/// RES_XYZ note). Throws on non-integer or out-of-range words.
+/// carry an offset of 32768 and RES 3 words an offset of 16384. Throws on
+/// non-integer or out-of-range words.
 RowMatrixXd mlx90393_to_microtesla(const Mlx90393Config& config,
                                    const Eigen::Ref<const RowMatrixXd>& raw);
 
-/// Inverse of mlx90393_to_microtesla: quantize fields (m, 3) in uT to output
-/// words, saturating at the ends of the word range (as the chip clips).
+/// What the chip outputs for fields (m, 3) in uT: RES 0/1 words wrap around
+/// (two's complement overflow), RES 2/3 words clip at the ends of the 16-bit word.
 RowMatrixXd mlx90393_to_words(const Mlx90393Config& config,
                               const Eigen::Ref<const RowMatrixXd>& field_ut);
 
-/// Temperature word (unsigned 16-bit) to degC: 25 + (word - tref) / 45.2.
+/// Per sample (m,): true when any axis of the raw words (m, 3) is outside the
+/// usable range (RES 2/3) or at the end of the word (RES 0/1, where an
+/// overflow wraps and cannot be told from a valid reading).
+Eigen::Matrix<bool, Eigen::Dynamic, 1> mlx90393_saturated(
+    const Mlx90393Config& config, const Eigen::Ref<const RowMatrixXd>& raw);
+
+/// Temperature word (unsigned 16-bit) to degC: 35 + (word - tref) / 45.2.
 Eigen::VectorXd mlx90393_temperature(const Mlx90393Config& config,
                                      const Eigen::Ref<const Eigen::VectorXd>& word);
 

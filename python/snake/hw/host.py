@@ -66,6 +66,13 @@ def default_tactile_model(seed: int = 0):
     return TactileModel.fit(field_ut, force, order=3, method="poly", sensor=sensor.config)
 
 
+def same_sensor_config(a, b) -> bool:
+    """True when two ``Mlx90393Config`` convert counts identically (all fields but TREF)."""
+    fields = ("gain_sel", "res_x", "res_y", "res_z", "hallconf", "osr", "dig_filt", "osr2",
+              "burst_data_rate")
+    return all(getattr(a, f) == getattr(b, f) for f in fields)
+
+
 class TactileFrontEnd:
     """Raw counts of the 12 sensors -> forces [N] -> normalized signals -> contact vector.
 
@@ -75,8 +82,10 @@ class TactileFrontEnd:
         Force models (one for all sensors, or one per sensor in protocol order);
         :func:`default_tactile_model` when None.
     chip : snake.Mlx90393Config, optional
-        Chip settings the counts were taken with (the model's ``sensor`` or the
-        dipole default).
+        Chip settings the counts are taken with: the robot's one configuration
+        (``Mlx90393Config()``, firmware/common/sensor_config.h) unless given. A
+        model fitted under other settings raises ValueError. A SATURATED sample
+        gives the force of the clipped field: a lower bound of the true force.
     force_gain : float
         Gain ``a`` of ``snake.normalize_force`` [1/N] (envs: 4).
     max_age : float
@@ -92,11 +101,11 @@ class TactileFrontEnd:
         if len(self.models) not in (1, p.NUM_SENSORS):
             raise ValueError(f"need 1 or {p.NUM_SENSORS} tactile models, got {len(self.models)}")
         if chip is None:
-            chip = self.models[0].sensor
-        if chip is None:
-            from snake.tactile import default_sensor_config
-
-            chip = default_sensor_config()
+            chip = snake.Mlx90393Config()
+        for i, m in enumerate(self.models):
+            if m.sensor is not None and not same_sensor_config(m.sensor, chip):
+                raise ValueError(f"tactile model {i} was fitted under {m.sensor!r}, but the "
+                                 f"sensors run with {chip!r}: recalibrate")
         self.chip = chip
         self.sensitivity = np.asarray(chip.sensitivity(), float)
         self.force_gain = float(force_gain)

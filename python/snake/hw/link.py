@@ -282,6 +282,36 @@ class RobotLink:
         self._aux_seq = (self._aux_seq + 1) & 0xFF
         self.transport.send([p.encode(cfg)])
 
+    def apply_sensor_config(self, chip, timeout: float = 2.0) -> None:
+        """Send the sensor configuration to every node and check each node took it.
+
+        Sends SENSOR_CONFIG (target all) from ``chip`` (a ``snake.Mlx90393Config``,
+        normally the robot's one configuration ``Mlx90393Config()``), then waits
+        until every body 1..5 has sent a STATUS after it. A node that rejected the
+        configuration (``STATUS_CONFIG_REJECTED``) or stays silent raises
+        RuntimeError, so nothing is driven with unknown sensor settings.
+        """
+        if chip.res_x != chip.res_y or chip.res_y != chip.res_z:
+            raise ValueError("the nodes use one RES for x, y and z")
+        self.configure_sensors(p.SensorConfig(
+            p.CONFIG_TARGET_ALL, chip.gain_sel, chip.hallconf, chip.res_x, chip.res_y,
+            chip.res_z, chip.osr, chip.osr2, chip.dig_filt, chip.burst_data_rate, 0))
+        before = {b: s.seq for b, s in self.state.body_status.items()}
+        deadline = time.monotonic() + timeout
+        fresh: set[int] = set()
+        while len(fresh) < p.NUM_BODIES:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                missing = sorted(set(range(1, p.NUM_BODIES + 1)) - fresh)
+                raise RuntimeError(f"no STATUS from bodies {missing} within {timeout} s of "
+                                   "SENSOR_CONFIG: sensor configuration unconfirmed")
+            self.poll(min(left, 0.02))
+            for b, s in self.state.body_status.items():
+                if b not in fresh and before.get(b) != s.seq:
+                    if s.flags & p.STATUS_CONFIG_REJECTED:
+                        raise RuntimeError(f"body {b} rejected the sensor configuration {chip!r}")
+                    fresh.add(b)
+
     # ---- receiving ----
     def poll(self, timeout: float = 0.0) -> int:
         """Receive for up to ``timeout`` s and apply the frames; returns how many were valid."""

@@ -38,11 +38,13 @@ LEN_STATUS = 8
 MAX_LEN = 8
 
 DUTY_MAX = 1000
-SENSOR_SEQ_MOD = 64
+SENSOR_SEQ_MOD = 32
 CONFIG_TARGET_ALL = 0xFF
 
+SENSOR_FLAG_SATURATED = 0x20
 SENSOR_FLAG_STALE = 0x40
 SENSOR_FLAG_FAULT = 0x80
+_SENSOR_FLAGS = SENSOR_FLAG_SATURATED | SENSOR_FLAG_STALE | SENSOR_FLAG_FAULT
 
 STATUS_SAFE = 0x01
 STATUS_WDT_TRIPPED = 0x02
@@ -53,7 +55,7 @@ STATUS_CONFIG_REJECTED = 0x20
 
 UDP_MAGIC0 = 0x53
 UDP_MAGIC1 = 0x4B
-UDP_VERSION = 1
+UDP_VERSION = 2
 UDP_HEADER_LEN = 4
 UDP_MAX_FRAMES = 32
 UDP_MAX_LEN = UDP_HEADER_LEN + UDP_MAX_FRAMES * (3 + MAX_LEN)
@@ -167,7 +169,11 @@ class SensorConfig:
 
 @dataclass(frozen=True)
 class SensorData:
-    """One sensor sample: signed raw counts (zero field = 0) and 6-bit sequence."""
+    """One sensor sample: signed raw counts (zero field = 0) and 5-bit sequence.
+
+    ``SENSOR_FLAG_SATURATED``: an axis was beyond the chip's usable range and
+    reads the range limit; the sample is not a valid field measurement.
+    """
 
     sensor: int
     x: int
@@ -180,6 +186,11 @@ class SensorData:
     def fault(self) -> bool:
         """True when the node reported the sensor as failed."""
         return bool(self.flags & SENSOR_FLAG_FAULT)
+
+    @property
+    def saturated(self) -> bool:
+        """True when an axis was beyond the chip's usable range."""
+        return bool(self.flags & SENSOR_FLAG_SATURATED)
 
 
 @dataclass(frozen=True)
@@ -230,7 +241,7 @@ def encode(msg: Message) -> Frame:
     if isinstance(msg, SensorData):
         _check_u8("sensor", msg.sensor, NUM_SENSORS - 1)
         _check_u8("seq", msg.seq, SENSOR_SEQ_MOD - 1)
-        if msg.flags & ~(SENSOR_FLAG_STALE | SENSOR_FLAG_FAULT):
+        if msg.flags & ~_SENSOR_FLAGS:
             raise FrameError(ERR_ARG, "bad flags")
         for v in (msg.x, msg.y, msg.z):
             if not -32768 <= v <= 32767:
@@ -321,7 +332,8 @@ def decode(can_id: int, data: bytes | bytearray | memoryview) -> Message:
         raise FrameError(ERR_CRC, kind)
     if kind == "sensor_data":
         x, y, z, b6 = _U16X3.unpack_from(data)
-        return SensorData(can_id - ID_SENSOR_BASE, x, y, z, b6 & (SENSOR_SEQ_MOD - 1), b6 & 0xC0)
+        return SensorData(can_id - ID_SENSOR_BASE, x, y, z, b6 & (SENSOR_SEQ_MOD - 1),
+                          b6 & _SENSOR_FLAGS)
     if kind == "valve_cmd":
         return ValveCommand(_unpack_duty(data), data[6])
     if kind == "valve_state":
@@ -458,7 +470,7 @@ def encode_sensor_batch(sensor, xyz, seq, flags=0):
     xyz : array_like, shape (n, 3)
         Signed raw counts (int16 range).
     seq : array_like, shape (n,) or int
-        6-bit sequence counters.
+        5-bit sequence counters (``SENSOR_SEQ_MOD``).
     flags : array_like, shape (n,) or int
         ``SENSOR_FLAG_*`` bits.
 
@@ -485,7 +497,7 @@ def encode_sensor_batch(sensor, xyz, seq, flags=0):
         raise FrameError(ERR_ARG, "sensor index")
     if n and (seq.min() < 0 or seq.max() >= SENSOR_SEQ_MOD):
         raise FrameError(ERR_ARG, "seq")
-    if np.any(flags & ~(SENSOR_FLAG_STALE | SENSOR_FLAG_FAULT)):
+    if np.any(flags & ~_SENSOR_FLAGS):
         raise FrameError(ERR_ARG, "bad flags")
     if n and (xyz.min() < -32768 or xyz.max() > 32767):
         raise FrameError(ERR_ARG, "count not int16")
@@ -531,4 +543,4 @@ def decode_sensor_batch(can_id, data, length=None):
                                               np.where(crc_ok, OK, ERR_CRC))).astype(np.int8)
     b6 = data[:, 6]
     return {"sensor": sensor, "xyz": data[:, :6].copy().view("<i2").reshape(n, 3),
-            "seq": b6 & (SENSOR_SEQ_MOD - 1), "flags": b6 & 0xC0, "error": error}
+            "seq": b6 & (SENSOR_SEQ_MOD - 1), "flags": b6 & _SENSOR_FLAGS, "error": error}

@@ -343,13 +343,21 @@ class SimRobotNode:
             self._report(now)
 
     # ---- bytes out ----
-    def sensor_counts(self) -> np.ndarray:
-        """Raw counts (12, 3) of the 12 chips for the current tactile readings."""
+    def sensor_counts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Counts (12, 3) and SENSOR_DATA flags (12,) of the 12 chips, as the nodes send them.
+
+        As in ``mlx90393_driver.c``: an axis beyond the chip's usable range is
+        clipped to it and the sample flagged ``SENSOR_FLAG_SATURATED``.
+        """
         force = np.zeros((p.NUM_SENSORS, 3))
         # readings (2, 6): rows left/right, protocol index = side * 6 + pos
         force[:, 2] = np.clip(self.sim.tactile.readings.reshape(-1), 0.0, self.max_force)
+        cfg = self.sensor.config
         words, _ = self.sensor.measure(np.zeros(p.NUM_SENSORS), force, self.rng)
-        return counts_from_words(self.sensor.config, words)
+        limit = np.asarray(cfg.word_range()) / np.asarray(cfg.sensitivity())
+        counts = np.clip(counts_from_words(cfg, words), -np.rint(limit), np.rint(limit))
+        flags = np.where(cfg.saturated(words), p.SENSOR_FLAG_SATURATED, 0)
+        return counts.astype(int), flags.astype(int)
 
     def _report(self, now: float) -> None:
         frames = [p.encode(p.ValveState(tuple(int(d) for d in self.applied), self.last_seq))]
@@ -360,12 +368,12 @@ class SimRobotNode:
                                         min(self.counters["wdt_trips"], 0xFFFF),
                                         self.status_seq)))
         self.status_seq = (self.status_seq + 1) & 0xFF
-        counts = np.clip(self.sensor_counts(), -32768, 32767)
+        counts, sensor_flags = self.sensor_counts()
         seq = self.sensor_seq
         self.sensor_seq = (self.sensor_seq + 1) % p.SENSOR_SEQ_MOD
         for i in range(p.NUM_SENSORS):
             x, y, z = (int(v) for v in counts[i])
-            frames.append(p.encode(p.SensorData(i, x, y, z, seq)))
+            frames.append(p.encode(p.SensorData(i, x, y, z, seq, int(sensor_flags[i]))))
         self._out.append(p.udp_pack(frames))
         self.last_report_t = now
         self.counters["reports_sent"] += 1

@@ -59,7 +59,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``snake run``; returns the exit code."""
-    from snake.hw.robot import open_robot
+    from snake._core import Mlx90393Config
+    from snake.hw.robot import LinkRobot, open_robot
     from snake.tactile import TactileModel
 
     if args.duration <= 0 or args.rate <= 0:
@@ -93,6 +94,8 @@ def run(args: argparse.Namespace) -> int:
             camera.close()
         raise
     try:
+        if isinstance(robot, LinkRobot):  # real nodes: one sensor configuration, confirmed
+            robot.link.apply_sensor_config(Mlx90393Config())
         loop = host.HostLoop(robot, policy, cpg, host.TactileFrontEnd(models), camera,
                              sim_goal=args.goal)
         stats = loop.run(args.duration)

@@ -14,7 +14,12 @@ from snake._core import (
     tactile_basis,
     tactile_basis_size,
 )
-from snake.tactile.dipole import DipoleTactileSensor, default_sensor_config, press_sequence
+from snake.tactile.dipole import (
+    DipoleTactileSensor,
+    default_sensor_config,
+    design_field_envelope,
+    press_sequence,
+)
 from snake.tactile.model import TactileModel, atomic_write_text
 from snake.tactile.selection import block_split, full_scale, relative_rmse, select_hyperparameters
 
@@ -28,6 +33,7 @@ __all__ = [
     "atomic_write_text",
     "block_split",
     "default_sensor_config",
+    "design_field_envelope",
     "full_scale",
     "press_sequence",
     "relative_rmse",

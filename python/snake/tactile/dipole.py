@@ -44,13 +44,45 @@ MU0 = 4e-7 * np.pi  # vacuum permeability, T m / A
 
 
 def default_sensor_config() -> Mlx90393Config:
-    """Chip settings of the synthetic sensor.
+    """Chip settings of the synthetic sensor: the robot's one configuration.
 
-    GAIN_SEL 1 (0.601 / 0.968 uT/LSB, about +-19.7 / 31.7 mT) keeps the resting
-    field of ~14 mT plus contact in range; OSR 1 and DIG_FILT 2 give 835 us per
-    axis, fast enough for 200 Hz sampling of three axes.
+    ``Mlx90393Config()`` is firmware/common/sensor_config.h (GAIN_SEL 3, RES 2,
+    HALLCONF 0xC, OSR 2, DIG_FILT 2, continuous burst): usable +-33.0 mT (x, y)
+    and +-53.2 mT (z), chosen so the resting field (~14 mT) plus the design load
+    stays in range; see :func:`design_field_envelope` and docs/tactile.md.
     """
-    return Mlx90393Config(gain_sel=1, res_x=0, res_y=0, res_z=0, hallconf=0xC, osr=1, dig_filt=2)
+    return Mlx90393Config()
+
+
+DESIGN_NORMAL_FORCE = 3.0  # N, the largest contact force the sensor is sized for
+DESIGN_FRICTION = 0.5  # shear up to this times the normal force (press_sequence default)
+
+
+def design_field_envelope(
+    sensor: DipoleTactileSensor | None = None,
+    normal_force: float = DESIGN_NORMAL_FORCE,
+    friction: float = DESIGN_FRICTION,
+    n_directions: int = 72,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Resting field and the largest |B| per axis over the design loads, uT.
+
+    Loads: every normal force in (0, ``normal_force``] (11 steps) with a shear of
+    magnitude 0, 0.5 and 1 times ``friction * F_z`` in ``n_directions`` directions.
+
+    Returns
+    -------
+    rest : (3,) uT, the field at no contact (including the chip offset).
+    peak : (3,) uT, max |B_x|, |B_y|, |B_z| over rest and all design loads.
+    """
+    sensor = DipoleTactileSensor() if sensor is None else sensor
+    rest = sensor.field_at_chip(np.zeros((1, 3)))[0]
+    angles = np.linspace(0.0, 2.0 * np.pi, n_directions, endpoint=False)
+    loads = [np.zeros(3)]
+    for fz in np.linspace(normal_force / 10.0, normal_force, 10):
+        for mu in (0.0, 0.5 * friction, friction):
+            loads += [np.array([mu * fz * np.cos(a), mu * fz * np.sin(a), fz]) for a in angles]
+    field = sensor.field_at_chip(sensor.static_displacement(np.array(loads)))
+    return rest, np.abs(field).max(axis=0)
 
 
 @dataclass

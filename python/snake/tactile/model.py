@@ -32,7 +32,9 @@ log = logging.getLogger(__name__)
 
 FORMAT = "snake.tactile_model"
 FORMAT_VERSION = 1
-_SENSOR_FIELDS = ("gain_sel", "res_x", "res_y", "res_z", "hallconf", "osr", "dig_filt", "tref")
+# the chip settings a model was fitted under; a run with other settings is an error
+_SENSOR_FIELDS = ("gain_sel", "res_x", "res_y", "res_z", "hallconf", "osr", "dig_filt", "tref",
+                  "osr2", "burst_data_rate")
 
 
 def sensor_to_dict(config: Mlx90393Config) -> dict[str, float]:

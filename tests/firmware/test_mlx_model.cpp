@@ -1,0 +1,117 @@
+// The MLX90393 driver against the datasheet-faithful chip model
+// (firmware/sim/mlx90393_model.c): burst timing, data-ready, the EX -> RT
+// wait, brown-out recovery and saturation. Each test fails on one of the
+// driver bugs of issue 22.
+#include <gtest/gtest.h>
+
+#include "fakes.hpp"
+
+extern "C" {
+#include "mlx90393_driver.h"
+#include "mlx90393_model.h"
+}
+
+namespace {
+
+struct ModelBus {
+  mlx_model_t chip{};
+  snk_i2c_t hal{this, &ModelBus::transfer};
+  static int transfer(void *ctx, uint8_t, const uint8_t *w, size_t wn, uint8_t *r, size_t rn) {
+    return mlx_model_transfer(&static_cast<ModelBus *>(ctx)->chip, w, wn, r, rn);
+  }
+};
+
+struct WithModel : ::testing::Test {
+  ModelBus bus;
+  FakeClock clock;
+  mlx_dev_t dev{};
+  mlx_config_t cfg{};
+  void SetUp() override {
+    clock.now = 1000;
+    mlx_model_init(&bus.chip);
+    bus.chip.clock = &clock.hal;
+    mlx_default_config(&cfg);
+  }
+  // Reads every `period_ms` for `n` samples; returns the failed reads.
+  int run(int n, uint32_t period_ms) {
+    int failed = 0;
+    int16_t xyz[3];
+    for (int i = 0; i < n; ++i) {
+      clock.now += period_ms;
+      if (mlx_read(&dev, xyz) != MLX_OK) ++failed;
+    }
+    return failed;
+  }
+};
+
+}  // namespace
+
+TEST_F(WithModel, FirstReadAfterInitHasData) {
+  ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);
+  int16_t xyz[3];
+  bus.chip.field[2] = 1234;
+  EXPECT_EQ(mlx_read(&dev, xyz), MLX_OK);  // no time passes: init waited for the sample
+  EXPECT_EQ(xyz[2], 1234);
+  EXPECT_EQ(bus.chip.drdy_errors, 0u);
+}
+
+TEST_F(WithModel, RobotConfigurationNeverReadsEarlyEvenOnTheSlowestOscillator) {
+  bus.chip.osc_permille = 90;  // 4 % trim + 5 % drift, slow
+  ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);
+  EXPECT_EQ(run(500, 20), 0);
+  EXPECT_EQ(bus.chip.drdy_errors, 0u);
+}
+
+TEST_F(WithModel, BurstRateOneAt20msFaultsWhichIsWhyTheCheckRejectsIt) {
+  cfg.osr = 1;
+  cfg.dig_filt = 2;
+  cfg.burst_data_rate = 1;  // 20 ms interval + ~3 ms of measurement per cycle
+  EXPECT_FALSE(mlx_config_valid(&cfg, 20));
+  ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);  // valid at 1 s
+  const int failed = run(300, 20);
+  // one chip cycle is ~23 ms: about 13 % of 20 ms reads find data-ready low
+  EXPECT_GT(failed, 300 / 20);
+  EXPECT_GT(bus.chip.drdy_errors, 0u);
+}
+
+TEST_F(WithModel, ModelRejectsRtSoonerThan1msAfterEx) {
+  // the driver waits; the model's rule itself is checked by skipping the wait
+  ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);
+  uint8_t st[1];
+  uint8_t ex = MLX_CMD_EX, rt = MLX_CMD_RT;
+  ASSERT_EQ(mlx_model_transfer(&bus.chip, &ex, 1, st, 1), 0);
+  ASSERT_EQ(mlx_model_transfer(&bus.chip, &rt, 1, st, 1), 0);
+  EXPECT_TRUE(st[0] & MLX_ST_ERROR);
+  clock.now += 1;
+  ASSERT_EQ(mlx_model_transfer(&bus.chip, &rt, 1, st, 1), 0);
+  EXPECT_FALSE(st[0] & MLX_ST_ERROR);
+}
+
+TEST_F(WithModel, BrownOutCostsOneSample) {
+  ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);
+  ASSERT_EQ(run(5, 20), 0);
+  mlx_model_brown_out(&bus.chip);
+  EXPECT_EQ(run(10, 20), 1);
+  EXPECT_EQ(dev.reinits, 1);
+}
+
+TEST_F(WithModel, SaturationIsFlaggedAtRes2AndWrapsUnseenAtRes0) {
+  ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);
+  int16_t xyz[3];
+  bus.chip.field[0] = 100;
+  bus.chip.field[2] = 30000;  // beyond RES 2's usable +-22000
+  clock.now += 20;
+  ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_EQ(xyz[0], 100);
+  EXPECT_EQ(xyz[2], 22000);
+  EXPECT_EQ(dev.saturated, 0x4);
+  // the same overflow at RES 0 wraps into a plausible negative value
+  mlx_config_t res0 = cfg;
+  res0.res_x = res0.res_y = res0.res_z = 0;
+  ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &res0), MLX_OK);
+  bus.chip.field[2] = 40000;
+  clock.now += 20;
+  ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_EQ(xyz[2], 40000 - 65536);
+  EXPECT_EQ(dev.saturated, 0);
+}
