@@ -12,6 +12,7 @@ mkdir -p "$OUT/corpus_c" "$OUT/corpus_py"
 
 # seed corpus from the golden vectors: each frame raw, and all of them as one datagram
 "$PYTHON" - "$OUT" <<'PY'
+import re
 import sys
 from pathlib import Path
 out = Path(sys.argv[1])
@@ -24,7 +25,9 @@ for i, (cid, data) in enumerate(frames):
     raw = bytes((cid & 0xFF, cid >> 8, len(data))) + data
     for d in ("corpus_c", "corpus_py"):
         (out / d / f"frame{i:02d}").write_bytes(raw)
-dgram = bytes((0x53, 0x4B, 1, len(frames))) + b"".join(
+version = int(re.search(r"#define SNK_UDP_VERSION (\d+)",
+                        Path("firmware/common/protocol.h").read_text()).group(1))
+dgram = bytes((0x53, 0x4B, version, len(frames))) + b"".join(
     bytes((c & 0xFF, c >> 8, len(d))) + d for c, d in frames)
 for d in ("corpus_c", "corpus_py"):
     (out / d / "datagram").write_bytes(dgram)

@@ -41,7 +41,7 @@ double word_counts(double w, int res) {
 
 double mlx90393_usable_counts(int res) {
   check_range(res, 0, 3, "res");
-  return res == 2 ? 22000.0 : (res == 3 ? 11000.0 : 32767.0);
+  return res == 2 ? SNK_MLX_USABLE_RES2 : (res == 3 ? SNK_MLX_USABLE_RES3 : 32767.0);
 }
 
 void Mlx90393Config::validate() const {

@@ -85,13 +85,23 @@ static int config_in_range(const snk_sensor_config_t *m) {
          m->burst_data_rate <= 63;
 }
 
+static void pack_config_fields(const snk_sensor_config_t *m, uint8_t b[4]) {
+  b[0] = (uint8_t)(m->gain_sel | (m->hallconf << 4));
+  b[1] = (uint8_t)(m->res_x | (m->res_y << 2) | (m->res_z << 4));
+  b[2] = (uint8_t)(m->osr | (m->osr2 << 2) | (m->dig_filt << 4));
+  b[3] = m->burst_data_rate;
+}
+
+uint8_t snk_sensor_config_fingerprint(const snk_sensor_config_t *c) {
+  uint8_t b[4];
+  pack_config_fields(c, b);
+  return snk_crc8(b, sizeof(b));
+}
+
 int snk_encode_sensor_config(const snk_sensor_config_t *m, snk_frame_t *out) {
   if (!config_in_range(m)) return SNK_ERR_ARG;
   out->data[0] = m->target;
-  out->data[1] = (uint8_t)(m->gain_sel | (m->hallconf << 4));
-  out->data[2] = (uint8_t)(m->res_x | (m->res_y << 2) | (m->res_z << 4));
-  out->data[3] = (uint8_t)(m->osr | (m->osr2 << 2) | (m->dig_filt << 4));
-  out->data[4] = m->burst_data_rate;
+  pack_config_fields(m, &out->data[1]);
   out->data[5] = m->seq;
   finish(out, SNK_ID_SENSOR_CONFIG, SNK_LEN_SENSOR_CONFIG);
   return SNK_OK;

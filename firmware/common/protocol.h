@@ -161,7 +161,9 @@ typedef struct {
   uint8_t flags;  /* SNK_SENSOR_FLAG_* */
 } snk_sensor_data_t;
 
-/* STATUS: b0 flags, b1 last accepted VALVE_CMD seq, b2..3 bad frames (u16),
+/* STATUS: b0 flags, b1 last accepted VALVE_CMD seq (head, body 1) or, from a
+ * sensor node (bodies 2..5), the fingerprint of its active MLX90393
+ * configuration (snk_sensor_config_fingerprint), b2..3 bad frames (u16),
  * b4..5 error counter (u16: I2C errors on sensor nodes, watchdog trips on the
  * head), b6 seq, b7 crc. */
 typedef struct {
@@ -186,6 +188,11 @@ typedef struct {
 
 /* CRC-8/AUTOSAR over n bytes, starting from SNK_CRC8_INIT, with the final xor. */
 uint8_t snk_crc8(const uint8_t *buf, size_t n);
+
+/* Fingerprint of a sensor configuration: CRC-8 of SENSOR_CONFIG bytes b1..b4
+ * (the register fields; target and seq excluded). Sensor nodes report it in
+ * STATUS b1 so the host can check what every node runs. */
+uint8_t snk_sensor_config_fingerprint(const snk_sensor_config_t *c);
 
 /* Encoders: fill *out (id, len, data incl. CRC). Return SNK_OK or SNK_ERR_ARG. */
 int snk_encode_estop(const snk_estop_t *m, snk_frame_t *out);

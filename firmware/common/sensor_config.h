@@ -32,4 +32,10 @@
 #define SNK_MLX_DIG_FILT 2
 #define SNK_MLX_BURST_DATA_RATE 0
 
+/* Chip facts both the nodes (clip + flag) and the core (conversion, saturation)
+ * use: the usable output range at RES 2 and RES 3 (datasheet RES_XYZ); RES 0/1
+ * use the whole int16. */
+#define SNK_MLX_USABLE_RES2 22000
+#define SNK_MLX_USABLE_RES3 11000
+
 #endif /* SNAKE_FIRMWARE_SENSOR_CONFIG_H */

@@ -26,7 +26,10 @@ uint32_t mlx_conversion_time_us(const mlx_config_t *cfg, int n_axes, int with_t)
   return (uint32_t)n_axes * per_axis + t;
 }
 
-static uint32_t slow(uint32_t us) { return (uint32_t)((uint64_t)us * (1000u + MLX_OSC_TOL_PERMILLE) / 1000u + 1u); }
+/* `us` on the slowest permitted oscillator, rounded up */
+static uint32_t slow(uint32_t us) {
+  return (uint32_t)((uint64_t)us * (1000u + MLX_OSC_TOL_PERMILLE) / 1000u + 1u);
+}
 
 uint32_t mlx_burst_period_us(const mlx_config_t *cfg, int slowest) {
   uint32_t us = (uint32_t)cfg->burst_data_rate * 20000u + MLX_T_ACTIVE_US +
@@ -184,10 +187,10 @@ static int16_t to_counts(uint16_t raw, uint8_t res, int *sat) {
   int32_t c, lim;
   if (res == 2) {
     c = (int32_t)raw - 0x8000;
-    lim = MLX_USABLE_RES2;
+    lim = SNK_MLX_USABLE_RES2;
   } else if (res == 3) {
     c = (int32_t)raw - 0x4000;
-    lim = MLX_USABLE_RES3;
+    lim = SNK_MLX_USABLE_RES3;
   } else {
     c = (int16_t)raw;
     *sat = c == INT16_MAX || c == INT16_MIN;

@@ -83,8 +83,6 @@ extern "C" {
 #define MLX_T_ACTIVE_US 360u
 #define MLX_T_CONV_END_US 120u
 #define MLX_OSC_TOL_PERMILLE 90u
-#define MLX_USABLE_RES2 22000 /* datasheet RES_XYZ: usable output range at RES 2 */
-#define MLX_USABLE_RES3 11000 /* ... and at RES 3; RES 0/1 use the whole int16 */
 
 typedef struct {
   uint8_t gain_sel; /* 0..7 */

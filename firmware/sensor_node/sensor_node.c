@@ -58,6 +58,13 @@ void snk_sensor_node_handle(snk_sensor_node_t *node, const snk_frame_t *f) {
     apply_config(node, &m.u.config);
 }
 
+uint8_t snk_sensor_node_config_fingerprint(const snk_sensor_node_t *node) {
+  const mlx_config_t *c = &node->cfg;
+  snk_sensor_config_t s = {node->body, c->gain_sel, c->hallconf, c->res_x, c->res_y, c->res_z,
+                           c->osr,     c->osr2,     c->dig_filt, c->burst_data_rate, 0};
+  return snk_sensor_config_fingerprint(&s);
+}
+
 uint32_t snk_sensor_node_errors(const snk_sensor_node_t *node) {
   uint32_t total = 0;
   for (uint8_t k = 0; k < node->n_sensors; ++k) total += mlx_error_total(&node->dev[k]);
@@ -98,7 +105,7 @@ int snk_sensor_node_poll(snk_sensor_node_t *node) {
     snk_status_t st = {node->body,
                        (uint8_t)((node->sensor_fault ? SNK_STATUS_SENSOR_FAULT : 0) |
                                  (node->config_rejected ? SNK_STATUS_CONFIG_REJECTED : 0)),
-                       0,
+                       snk_sensor_node_config_fingerprint(node),
                        node->bad_frames,
                        (uint16_t)(err > UINT16_MAX ? UINT16_MAX : err),
                        node->status_seq++};

@@ -2,8 +2,10 @@
  * Sensor node logic (one per rigid body B1..B5): samples its MLX90393 sensors
  * over I2C at a fixed period (>= 30 Hz, default 20 ms = 50 Hz) and sends one
  * SENSOR_DATA frame per sensor, plus a STATUS heartbeat every
- * SNK_NODE_STATUS_EVERY samples. Applies SENSOR_CONFIG frames addressed to it
- * (rejecting forbidden MLX90393 settings). B1 (head) carries 4 sensors
+ * SNK_NODE_STATUS_EVERY samples, carrying the fingerprint of the node's active
+ * MLX90393 configuration. Boots with sensor_config.h; applies SENSOR_CONFIG
+ * frames addressed to it (rejecting forbidden settings and ones too slow for
+ * the sample period). B1 (head) carries 4 sensors
  * (left1, left2, right1, right2), B2..B5 two (left, right).
  */
 #ifndef SNAKE_FIRMWARE_SENSOR_NODE_H
@@ -56,6 +58,9 @@ void snk_sensor_node_handle(snk_sensor_node_t *node, const snk_frame_t *f);
 
 /* Sample when the period has elapsed; returns 1 when a sample was taken. */
 int snk_sensor_node_poll(snk_sensor_node_t *node);
+
+/* Fingerprint of the node's active configuration (sent in STATUS b1). */
+uint8_t snk_sensor_node_config_fingerprint(const snk_sensor_node_t *node);
 
 /* Sum of the I2C/status error counters of all local sensors. */
 uint32_t snk_sensor_node_errors(const snk_sensor_node_t *node);

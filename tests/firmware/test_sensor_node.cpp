@@ -174,3 +174,28 @@ TEST_F(Node, ConfigFramesAreAppliedOrRejected) {
   snk_sensor_node_handle(&node, &f);
   EXPECT_EQ(node.bad_frames, 1);
 }
+
+TEST_F(Node, StatusReportsTheFingerprintOfTheActiveConfiguration) {
+  ASSERT_EQ(snk_sensor_node_init(&node, 3, &i2c.hal, &clock.hal, &out.hal, 20), 2);
+  snk_sensor_config_t boot = {3, SNK_MLX_GAIN_SEL, SNK_MLX_HALLCONF, SNK_MLX_RES_XYZ,
+                              SNK_MLX_RES_XYZ, SNK_MLX_RES_XYZ, SNK_MLX_OSR, SNK_MLX_OSR2,
+                              SNK_MLX_DIG_FILT, SNK_MLX_BURST_DATA_RATE, 0};
+  run_ms(1);
+  auto st = status_frames();
+  ASSERT_EQ(st.size(), 1u);
+  EXPECT_EQ(st[0].last_cmd_seq, snk_sensor_config_fingerprint(&boot));
+  // the fingerprint is the CRC-8 of SENSOR_CONFIG bytes b1..b4
+  snk_frame_t f;
+  ASSERT_EQ(snk_encode_sensor_config(&boot, &f), SNK_OK);
+  EXPECT_EQ(snk_sensor_config_fingerprint(&boot), snk_crc8(&f.data[1], 4));
+  snk_sensor_config_t other = boot;
+  other.gain_sel = 2;
+  snk_encode_sensor_config(&other, &f);
+  snk_sensor_node_handle(&node, &f);
+  out.sent.clear();
+  run_ms(SNK_NODE_STATUS_EVERY * 20);
+  st = status_frames();
+  ASSERT_EQ(st.size(), 1u);
+  EXPECT_EQ(st[0].last_cmd_seq, snk_sensor_config_fingerprint(&other));
+  EXPECT_NE(snk_sensor_config_fingerprint(&other), snk_sensor_config_fingerprint(&boot));
+}

@@ -158,3 +158,22 @@ def test_can_virtual_watchdog_and_bus_off(fw_build: Path, can_pair):
         assert wait_for(link, lambda: link.state.head_flags & p.STATUS_BUS_OFF, 1.0)
         assert sim.counters()["bus_off_events"] >= 1
         link.close()
+
+
+def test_sensor_configuration_is_sent_and_confirmed_by_every_node(fw_build: Path):
+    from snake._core import Mlx90393Config
+
+    with fwsim.UdpFirmwareSim(fw_build, max_seconds=20) as sim:
+        link = open_link(sim.url, rate_hz=30.0)
+        robot_cfg = Mlx90393Config()
+        link.apply_sensor_config(robot_cfg)  # the boot configuration: confirmed
+        for b in range(2, p.NUM_BODIES + 1):
+            assert link.state.body_status[b].last_cmd_seq == p.sensor_config_fingerprint(
+                p.SensorConfig(p.CONFIG_TARGET_ALL, 3, 0xC, 2, 2, 2, 2, 0, 2, 0, 0))
+        # another legal configuration is applied by the nodes and confirmed too
+        link.apply_sensor_config(Mlx90393Config(gain_sel=2))
+        # one too slow for the nodes' 20 ms period (3 x 66.6 ms) is rejected: error
+        with pytest.raises(RuntimeError, match="rejected"):
+            link.apply_sensor_config(Mlx90393Config(osr=3, dig_filt=7), timeout=1.5)
+        link.close()
+        sim.stop()

@@ -136,3 +136,22 @@ def test_realtime_sim_watchdog_vents_when_the_host_goes_silent():
 def test_unknown_sim_mode_is_rejected():
     with pytest.raises(ValueError, match="mode"):
         SimRobot(mode="warp")
+
+
+def test_sim_node_clips_and_flags_saturated_sensors_like_the_nodes():
+    from types import SimpleNamespace
+
+    from snake.hw.robot import SimRobotNode
+
+    node = SimRobotNode(max_force=8.0)
+    # left sensors pressed at 2 N (in range), right ones at 6 N (Bz beyond 53.2 mT)
+    readings = np.array([[2.0] * 6, [6.0] * 6])
+    node.sim = SimpleNamespace(tactile=SimpleNamespace(readings=readings))
+    counts, flags = node.sensor_counts()
+    cfg = node.sensor.config
+    limit = int(cfg.word_range()[2] / cfg.sensitivity()[2] + 0.5)
+    assert limit == 22000
+    np.testing.assert_array_equal(flags[:6], 0)
+    np.testing.assert_array_equal(flags[6:], p.SENSOR_FLAG_SATURATED)
+    np.testing.assert_array_equal(counts[6:, 2], limit)  # clipped, never wrapped
+    assert np.all(counts[:6, 2] < limit)

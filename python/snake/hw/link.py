@@ -287,30 +287,50 @@ class RobotLink:
 
         Sends SENSOR_CONFIG (target all) from ``chip`` (a ``snake.Mlx90393Config``,
         normally the robot's one configuration ``Mlx90393Config()``), then waits
-        until every body 1..5 has sent a STATUS after it. A node that rejected the
-        configuration (``STATUS_CONFIG_REJECTED``) or stays silent raises
-        RuntimeError, so nothing is driven with unknown sensor settings.
+        until every body 1..5 has sent a STATUS after it. The sensor nodes (bodies
+        2..5) report the fingerprint of the configuration they run in STATUS byte 1,
+        which must be this one's; the head (body 1) reports only whether its own
+        sensors rejected it (``STATUS_CONFIG_REJECTED``). A mismatch, a rejection or
+        a silent body raises RuntimeError, so nothing is driven with unknown
+        sensor settings.
         """
-        if chip.res_x != chip.res_y or chip.res_y != chip.res_z:
-            raise ValueError("the nodes use one RES for x, y and z")
-        self.configure_sensors(p.SensorConfig(
+        msg = p.SensorConfig(
             p.CONFIG_TARGET_ALL, chip.gain_sel, chip.hallconf, chip.res_x, chip.res_y,
-            chip.res_z, chip.osr, chip.osr2, chip.dig_filt, chip.burst_data_rate, 0))
-        before = {b: s.seq for b, s in self.state.body_status.items()}
+            chip.res_z, chip.osr, chip.osr2, chip.dig_filt, chip.burst_data_rate, 0)
+        expected = p.sensor_config_fingerprint(msg)
+        self.configure_sensors(msg)
+        # A STATUS already in flight when the configuration went out may still show
+        # the old state: a body is confirmed by any STATUS after the send that
+        # matches, and judged by its latest one at the timeout.
+        before = {b: st.seq for b, st in self.state.body_status.items()}
         deadline = time.monotonic() + timeout
-        fresh: set[int] = set()
-        while len(fresh) < p.NUM_BODIES:
+        confirmed: set[int] = set()
+        latest: dict[int, p.Status] = {}
+        bodies = set(range(1, p.NUM_BODIES + 1))
+        while confirmed != bodies:
             left = deadline - time.monotonic()
             if left <= 0:
-                missing = sorted(set(range(1, p.NUM_BODIES + 1)) - fresh)
-                raise RuntimeError(f"no STATUS from bodies {missing} within {timeout} s of "
-                                   "SENSOR_CONFIG: sensor configuration unconfirmed")
+                problems = []
+                for b in sorted(bodies - confirmed):
+                    st = latest.get(b)
+                    if st is None:
+                        problems.append(f"body {b}: no STATUS")
+                    elif st.flags & p.STATUS_CONFIG_REJECTED:
+                        problems.append(f"body {b}: rejected it")
+                    else:
+                        problems.append(f"body {b}: runs configuration 0x{st.last_cmd_seq:02x}")
+                raise RuntimeError(f"sensor configuration {chip!r} (0x{expected:02x}) not "
+                                   f"confirmed within {timeout} s: " + "; ".join(problems))
             self.poll(min(left, 0.02))
-            for b, s in self.state.body_status.items():
-                if b not in fresh and before.get(b) != s.seq:
-                    if s.flags & p.STATUS_CONFIG_REJECTED:
-                        raise RuntimeError(f"body {b} rejected the sensor configuration {chip!r}")
-                    fresh.add(b)
+            for b, st in self.state.body_status.items():
+                if b in confirmed or before.get(b) == st.seq:
+                    continue
+                before[b] = st.seq
+                latest[b] = st
+                if st.flags & p.STATUS_CONFIG_REJECTED:
+                    continue
+                if b == 1 or st.last_cmd_seq == expected:
+                    confirmed.add(b)
 
     # ---- receiving ----
     def poll(self, timeout: float = 0.0) -> int:

@@ -195,7 +195,12 @@ class SensorData:
 
 @dataclass(frozen=True)
 class Status:
-    """Heartbeat of body ``body`` (1 = head)."""
+    """Heartbeat of body ``body`` (1 = head).
+
+    ``last_cmd_seq`` (byte 1) is the last accepted VALVE_CMD seq on the head and
+    the active sensor configuration's fingerprint (:func:`sensor_config_fingerprint`)
+    on the sensor nodes (bodies 2..5).
+    """
 
     body: int
     flags: int
@@ -266,18 +271,29 @@ def encode(msg: Message) -> Frame:
             raise FrameError(ERR_ARG, "bad target")
         for name, hi in _CONFIG_LIMITS:
             _check_u8(name, getattr(msg, name), hi)
-        body = bytes(
-            (
-                msg.target,
-                msg.gain_sel | msg.hallconf << 4,
-                msg.res_x | msg.res_y << 2 | msg.res_z << 4,
-                msg.osr | msg.osr2 << 2 | msg.dig_filt << 4,
-                msg.burst_data_rate,
-                _check_u8("seq", msg.seq),
-            )
-        )
+        body = bytes((msg.target, *_config_fields(msg), _check_u8("seq", msg.seq)))
         return _finish(ID_SENSOR_CONFIG, body)
     raise FrameError(ERR_ARG, f"not a message: {type(msg).__name__}")
+
+
+def _config_fields(msg: SensorConfig) -> bytes:
+    """SENSOR_CONFIG bytes b1..b4: the register fields."""
+    return bytes((
+        msg.gain_sel | msg.hallconf << 4,
+        msg.res_x | msg.res_y << 2 | msg.res_z << 4,
+        msg.osr | msg.osr2 << 2 | msg.dig_filt << 4,
+        msg.burst_data_rate,
+    ))
+
+
+def sensor_config_fingerprint(msg: SensorConfig) -> int:
+    """CRC-8 of SENSOR_CONFIG bytes b1..b4, as a sensor node reports it in STATUS b1.
+
+    Mirrors ``snk_sensor_config_fingerprint`` (target and seq are not part of it).
+    """
+    for name, hi in _CONFIG_LIMITS:
+        _check_u8(name, getattr(msg, name), hi)
+    return crc8(_config_fields(msg))
 
 
 _CONFIG_LIMITS = (
