@@ -177,3 +177,41 @@ def test_sensor_configuration_is_sent_and_confirmed_by_every_node(fw_build: Path
             link.apply_sensor_config(Mlx90393Config(osr=3, dig_filt=7), timeout=1.5)
         link.close()
         sim.stop()
+
+
+class _StatusTransport:
+    """Answers every recv with one STATUS per body, byte 1 from ``fingerprints``."""
+
+    def __init__(self, fingerprints):
+        self.fingerprints = list(fingerprints)  # one list per poll round, bodies 2..5
+        self.sent = []
+        self.bad = {}
+        self.seq = 0
+
+    def send(self, frames):
+        self.sent += list(frames)
+
+    def recv(self, timeout):
+        fp = self.fingerprints[min(self.seq, len(self.fingerprints) - 1)]
+        self.seq += 1
+        out = [p.encode(p.Status(1, 0, 7, 0, 0, self.seq & 0xFF))]
+        out += [p.encode(p.Status(b, 0, fp, 0, 0, self.seq & 0xFF)) for b in range(2, 6)]
+        return out
+
+    def close(self):
+        pass
+
+
+def test_apply_sensor_config_checks_every_nodes_fingerprint():
+    from snake._core import Mlx90393Config
+
+    cfg = Mlx90393Config()
+    want = p.sensor_config_fingerprint(
+        p.SensorConfig(p.CONFIG_TARGET_ALL, 3, 0xC, 2, 2, 2, 2, 0, 2, 0, 0))
+    # an in-flight STATUS with the old configuration first, then the new one: confirmed
+    t = _StatusTransport([want ^ 1, want])
+    RobotLink(t).apply_sensor_config(cfg, timeout=1.0)
+    assert isinstance(p.decode_frame(t.sent[0]), p.SensorConfig)
+    # a node that keeps running another configuration: error naming it
+    with pytest.raises(RuntimeError, match=f"runs configuration 0x{want ^ 1:02x}"):
+        RobotLink(_StatusTransport([want ^ 1])).apply_sensor_config(cfg, timeout=0.2)
