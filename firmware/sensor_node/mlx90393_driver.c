@@ -127,6 +127,10 @@ static void wait_ms(mlx_dev_t *dev, uint32_t ms) {
   if (dev->clock && dev->clock->delay_ms) dev->clock->delay_ms(dev->clock->ctx, ms);
 }
 
+static uint32_t now_ms(const mlx_dev_t *dev) {
+  return dev->clock && dev->clock->now_ms ? dev->clock->now_ms(dev->clock->ctx) : 0u;
+}
+
 static int configure(mlx_dev_t *dev) {
   const mlx_config_t *c = &dev->cfg;
   uint8_t cmd = MLX_CMD_EX; /* leave any running mode first (§15.1 EX) */
@@ -161,8 +165,8 @@ static int configure(mlx_dev_t *dev) {
     return MLX_E_MODE;
   }
   /* the first sample exists only after one whole conversion: reading earlier
-   * returns ERROR (data-ready low) */
-  wait_ms(dev, (mlx_first_sample_us(c) + 999u) / 1000u);
+   * returns ERROR (data-ready low), so the first read waits until then */
+  dev->data_at_ms = now_ms(dev) + (mlx_first_sample_us(c) + 999u) / 1000u;
   dev->ready = 1;
   dev->consecutive_failures = 0;
   return MLX_OK;
@@ -221,14 +225,21 @@ static int read_once(mlx_dev_t *dev, int16_t xyz[3]) {
   return MLX_OK;
 }
 
+int mlx_prepare(mlx_dev_t *dev) {
+  if (dev->ready) return MLX_OK;
+  sat_inc(&dev->reinits);
+  return configure(dev);
+}
+
 int mlx_read(mlx_dev_t *dev, int16_t xyz[3]) {
   int rc;
-  if (!dev->ready) {
-    sat_inc(&dev->reinits);
-    if ((rc = configure(dev)) != MLX_OK) return rc;
-  }
+  if ((rc = mlx_prepare(dev)) != MLX_OK) return rc;
+  int32_t early = (int32_t)(dev->data_at_ms - now_ms(dev));
+  if (early > 0) wait_ms(dev, (uint32_t)early); /* no new sample can exist yet */
   rc = read_once(dev, xyz);
   if (rc == MLX_OK) {
+    /* the next sample is complete at the latest one (slowest) burst period from now */
+    dev->data_at_ms = now_ms(dev) + (mlx_burst_period_us(&dev->cfg, 1) + 999u) / 1000u;
     dev->consecutive_failures = 0;
     return MLX_OK;
   }

@@ -131,6 +131,8 @@ typedef struct {
   uint8_t last_status;
   uint8_t ready; /* configured and in burst mode */
   uint8_t saturated; /* axes (bit 0 x, 1 y, 2 z) out of the usable range in the last read */
+  uint32_t data_at_ms; /* when a new sample is sure to exist (clock ms): after SB the
+                          first conversion, after a read one slowest burst period */
   uint8_t consecutive_failures;
   /* error counters (saturating) */
   uint16_t err_i2c;
@@ -143,15 +145,21 @@ typedef struct {
 } mlx_dev_t;
 
 /* Configure the chip (EX, 1 ms, RT, reset wait, read-modify-write-verify regs
- * 0..2, SB xyz, then wait for the first conversion so the next read has data). */
+ * 0..2, SB xyz). The first read waits until the first conversion is done. */
 int mlx_init(mlx_dev_t *dev, const snk_i2c_t *i2c, const snk_clock_t *clock, uint8_t addr,
              const mlx_config_t *cfg);
 
 /* Read the latest burst sample (RM xyz) as signed counts relative to zero field,
  * each clipped to the usable range; dev->saturated says which axes were beyond it.
+ * Waits (at most one burst period) if no new sample can exist yet: right after
+ * a (re)configure, or when the previous read was delayed into this period.
  * Retries failed transactions, re-initialises after repeated failures, and on
  * the first read that shows a reset (RS, even with ERROR) or lost burst mode. */
 int mlx_read(mlx_dev_t *dev, int16_t xyz[3]);
+
+/* Re-initialise now if the device needs it (a no-op returning MLX_OK when it is
+ * ready), so that several sensors' first conversions overlap before their reads. */
+int mlx_prepare(mlx_dev_t *dev);
 
 /* Total of all error counters (for the STATUS frame). */
 uint32_t mlx_error_total(const mlx_dev_t *dev);

@@ -83,10 +83,14 @@ int snk_sensor_node_poll(snk_sensor_node_t *node) {
   /* after a long stall do not try to catch up with a burst of samples */
   if ((int32_t)(now - node->next_sample_ms) >= 0) node->next_sample_ms = now + node->period_ms;
   node->sensor_fault = 0;
+  /* re-initialise every sensor that needs it before reading any, so their
+   * first conversions run in parallel rather than one wait per sensor */
+  int prepared[SNK_NODE_MAX_SENSORS];
+  for (uint8_t k = 0; k < node->n_sensors; ++k) prepared[k] = mlx_prepare(&node->dev[k]);
   for (uint8_t k = 0; k < node->n_sensors; ++k) {
     snk_sensor_data_t s = {node->sensor_index[k], 0, 0, 0, node->sensor_seq[k], 0};
     int16_t xyz[3];
-    if (mlx_read(&node->dev[k], xyz) == MLX_OK) {
+    if (prepared[k] == MLX_OK && mlx_read(&node->dev[k], xyz) == MLX_OK) {
       s.x = xyz[0];
       s.y = xyz[1];
       s.z = xyz[2];

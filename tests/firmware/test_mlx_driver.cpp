@@ -46,10 +46,19 @@ struct Driver : ::testing::Test {
 
 TEST_F(Driver, InitProgramsRegistersAndWaitsAfterReset) {
   EXPECT_EQ(dev.ready, 1);
-  // EX -> RT 1 ms, reset 2 ms, first sample: (360 + 3 * 1603 + 120) us * 1.09 = 5.77 ms -> 6
-  EXPECT_EQ(clock.delayed, (uint32_t)(MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS + 6));
+  EXPECT_EQ(clock.delayed, (uint32_t)(MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS));
   EXPECT_EQ(i2c.calls, 12);
   EXPECT_EQ(mlx_error_total(&dev), 0u);
+  // the first read waits for the first sample: (360 + 3 * 1603 + 120) us * 1.09 = 5.77 ms -> 6
+  clock.now += 2;
+  i2c.expect(kAddr, {0x4E}, {0x82, 0x80, 0, 0x80, 0, 0x80, 0});
+  int16_t xyz[3];
+  ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_EQ(clock.delayed, (uint32_t)(MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS + 6 - 2));
+  clock.now += 20;  // later reads do not wait
+  i2c.expect(kAddr, {0x4E}, {0x82, 0x80, 0, 0x80, 0, 0x80, 0});
+  ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_EQ(clock.delayed, (uint32_t)(MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS + 4));
 }
 
 TEST_F(Driver, BurstReadDecodesSignedCountsBigEndian) {

@@ -62,16 +62,35 @@ TEST_F(WithModel, RobotConfigurationNeverReadsEarlyEvenOnTheSlowestOscillator) {
   EXPECT_EQ(bus.chip.drdy_errors, 0u);
 }
 
-TEST_F(WithModel, BurstRateOneAt20msFaultsWhichIsWhyTheCheckRejectsIt) {
+TEST_F(WithModel, BurstRateOneAt20msMissesSamplesWhichIsWhyTheCheckRejectsIt) {
   cfg.osr = 1;
   cfg.dig_filt = 2;
   cfg.burst_data_rate = 1;  // 20 ms interval + ~3 ms of measurement per cycle
   EXPECT_FALSE(mlx_config_valid(&cfg, 20));
   ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);  // valid at 1 s
-  const int failed = run(300, 20);
-  // one chip cycle is ~23 ms: about 13 % of 20 ms reads find data-ready low
-  EXPECT_GT(failed, 300 / 20);
-  EXPECT_GT(bus.chip.drdy_errors, 0u);
+  // RM every 20 ms straight to the chip: one cycle is ~23 ms, so about 13 % of
+  // the reads find data-ready low and get ERROR (the old check let this through)
+  clock.now += 10;
+  int errors = 0;
+  for (int i = 0; i < 300; ++i) {
+    clock.now += 20;
+    uint8_t rm = MLX_CMD_RM | MLX_AXES_XYZ, r[7];
+    ASSERT_EQ(mlx_model_transfer(&bus.chip, &rm, 1, r, sizeof(r)), 0);
+    if (r[0] & MLX_ST_ERROR) ++errors;
+  }
+  EXPECT_GT(errors, 300 / 10);
+  EXPECT_LT(errors, 300 / 5);
+}
+
+TEST_F(WithModel, DelayedReadWaitsForTheNextSampleInsteadOfFaulting) {
+  ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);
+  int16_t xyz[3];
+  ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  clock.now += 2;  // less than one burst period (5.3 ms) later
+  const uint32_t before = clock.delayed;
+  EXPECT_EQ(mlx_read(&dev, xyz), MLX_OK);
+  EXPECT_LE(clock.delayed - before, 4u);  // waited for the next conversion only
+  EXPECT_EQ(bus.chip.drdy_errors, 0u);
 }
 
 TEST_F(WithModel, ModelRejectsRtSoonerThan1msAfterEx) {

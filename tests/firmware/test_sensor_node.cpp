@@ -199,3 +199,23 @@ TEST_F(Node, StatusReportsTheFingerprintOfTheActiveConfiguration) {
   EXPECT_EQ(st[0].last_cmd_seq, snk_sensor_config_fingerprint(&other));
   EXPECT_NE(snk_sensor_config_fingerprint(&other), snk_sensor_config_fingerprint(&boot));
 }
+
+TEST_F(Node, SensorConfigCostsNoFaultFrameAndOneSharedFirstSampleWait) {
+  ASSERT_EQ(snk_sensor_node_init(&node, 1, &i2c.hal, &clock.hal, &out.hal, 20), 4);
+  for (int k = 0; k < 4; ++k) i2c.chip[k].clock = &clock.hal;  // datasheet burst timing
+  run_ms(100);
+  snk_sensor_config_t cfg = {SNK_CONFIG_TARGET_ALL, 2, 0xC, 2, 2, 2, 2, 0, 2, 0, 5};
+  snk_frame_t f;
+  snk_encode_sensor_config(&cfg, &f);
+  snk_sensor_node_handle(&node, &f);
+  out.sent.clear();
+  const uint32_t delayed = clock.delayed;
+  run_ms(200);
+  for (const auto &s : sensor_frames()) EXPECT_EQ(s.flags, 0) << int(s.sensor);
+  // 4 x (EX -> RT 1 ms + reset 2 ms); the first conversions overlap (one wait of at
+  // most 6 ms, not 4 x 6 ms), and the next sample, read less than a period after the
+  // delayed ones, is waited for once more (<= 6 ms): 24 ms against 36 sequentially
+  EXPECT_LE(clock.delayed - delayed, 4u * (MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS) + 2u * 6u);
+  EXPECT_EQ(node.dev[3].cfg.gain_sel, 2);
+  EXPECT_EQ(node.dev[0].reinits, 1);
+}
