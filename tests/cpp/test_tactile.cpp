@@ -55,10 +55,11 @@ TEST(TactileBasis, SizeAndPaperOrder) {
   for (int j = 0; j < 6; ++j) EXPECT_DOUBLE_EQ(phi[j], expected[j]);
 }
 
-// Values typed from the MLX90393 datasheet (rev. 011) sensitivity tables, in
-// uT/LSB, {XY, Z} per GAIN_SEL at RES 0 and (GAIN_SEL 0) per RES. The tables
-// print 3 decimals, so the model (RES 0 value x 2^RES, HALLCONF 0x0 = 0xC x
-// 98/75) is checked to half a printed digit.
+// Sensitivity tables typed as printed (uT/LSB, {XY, Z} per GAIN_SEL at RES 0 and,
+// at GAIN_SEL 0, per RES), not computed from the code: HALLCONF 0xC as in the
+// MLX90393 datasheet (rev. 011) and public drivers; HALLCONF 0x0 as read from rev.
+// 011 for issue 22 (0.196 / 0.316 at GAIN_SEL 7, i.e. 98/75 of 0xC). The tables
+// print 3 decimals, so the model is checked to half a printed digit.
 TEST(Mlx90393, SensitivityFollowsDatasheetTables) {
   const double hall_c[8][2] = {{0.751, 1.210}, {0.601, 0.968}, {0.451, 0.726}, {0.376, 0.605},
                                {0.300, 0.484}, {0.250, 0.403}, {0.200, 0.323}, {0.150, 0.242}};
