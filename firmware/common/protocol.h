@@ -69,10 +69,12 @@ extern "C" {
 
 /* ---- field ranges ---- */
 #define SNK_DUTY_MAX 1000 /* per-mille; +duty = left chamber, -duty = right, 0 = vent */
-#define SNK_SENSOR_SEQ_MOD 64 /* SENSOR_DATA carries a 6-bit sequence counter */
+#define SNK_SENSOR_SEQ_MOD 32 /* SENSOR_DATA carries a 5-bit sequence counter */
 #define SNK_CONFIG_TARGET_ALL 0xFF
 
-/* SENSOR_DATA byte 6: bits 0..5 sequence, then these flags */
+/* SENSOR_DATA byte 6: bits 0..4 sequence, then these flags */
+#define SNK_SENSOR_FLAG_SATURATED 0x20 /* an axis was beyond the chip's usable range: that
+                                          axis reads the range limit, not the field */
 #define SNK_SENSOR_FLAG_STALE 0x40 /* no fresh sample since the last frame (value repeated) */
 #define SNK_SENSOR_FLAG_FAULT 0x80 /* sensor failed (I2C/status error); x,y,z are 0 */
 
@@ -87,7 +89,7 @@ extern "C" {
 /* ---- UDP framing ---- */
 #define SNK_UDP_MAGIC0 0x53 /* 'S' */
 #define SNK_UDP_MAGIC1 0x4B /* 'K' */
-#define SNK_UDP_VERSION 1
+#define SNK_UDP_VERSION 2 /* 2: SENSOR_DATA 5-bit seq + SATURATED flag */
 #define SNK_UDP_HEADER_LEN 4
 #define SNK_UDP_MAX_FRAMES 32
 #define SNK_UDP_MAX_LEN (SNK_UDP_HEADER_LEN + SNK_UDP_MAX_FRAMES * (3 + SNK_MAX_LEN))
@@ -150,15 +152,18 @@ typedef struct {
 } snk_sensor_config_t;
 
 /* SENSOR_DATA: signed raw counts relative to zero field (the node removes the
- * RES=2/3 unsigned offsets), b0..5 x,y,z int16 LE, b6 seq(6 bit)|flags, b7 crc. */
+ * RES=2/3 unsigned offsets and clips to the usable range, flagging SATURATED),
+ * b0..5 x,y,z int16 LE, b6 seq(5 bit)|flags, b7 crc. */
 typedef struct {
   uint8_t sensor; /* 0..11, from the identifier */
   int16_t x, y, z;
-  uint8_t seq;    /* 0..63 */
+  uint8_t seq;    /* 0..31 */
   uint8_t flags;  /* SNK_SENSOR_FLAG_* */
 } snk_sensor_data_t;
 
-/* STATUS: b0 flags, b1 last accepted VALVE_CMD seq, b2..3 bad frames (u16),
+/* STATUS: b0 flags, b1 last accepted VALVE_CMD seq (head, body 1) or, from a
+ * sensor node (bodies 2..5), the fingerprint of its active MLX90393
+ * configuration (snk_sensor_config_fingerprint), b2..3 bad frames (u16),
  * b4..5 error counter (u16: I2C errors on sensor nodes, watchdog trips on the
  * head), b6 seq, b7 crc. */
 typedef struct {
@@ -183,6 +188,11 @@ typedef struct {
 
 /* CRC-8/AUTOSAR over n bytes, starting from SNK_CRC8_INIT, with the final xor. */
 uint8_t snk_crc8(const uint8_t *buf, size_t n);
+
+/* Fingerprint of a sensor configuration: CRC-8 of SENSOR_CONFIG bytes b1..b4
+ * (the register fields; target and seq excluded). Sensor nodes report it in
+ * STATUS b1 so the host can check what every node runs. */
+uint8_t snk_sensor_config_fingerprint(const snk_sensor_config_t *c);
 
 /* Encoders: fill *out (id, len, data incl. CRC). Return SNK_OK or SNK_ERR_ARG. */
 int snk_encode_estop(const snk_estop_t *m, snk_frame_t *out);

@@ -58,6 +58,25 @@ TEST(SensorIndex, MatchesTheCoreOrder) {
   EXPECT_EQ(snk_sensor_index_of(6, 0), -1);
 }
 
+TEST_F(Node, SaturatedAxisIsClippedAndFlaggedInSensorData) {
+  ASSERT_EQ(snk_sensor_node_init(&node, 2, &i2c.hal, &clock.hal, &out.hal, 20), 2);
+  for (int k = 0; k < 2; ++k) i2c.chip[k].clock = &clock.hal;  // datasheet burst timing
+  i2c.chip[0].field[2] = 25000;  // beyond the usable +-22000 of the robot's RES 2
+  i2c.chip[1].field[2] = 21000;
+  run_ms(100);
+  auto frames = sensor_frames();
+  ASSERT_EQ(frames.size(), 10u);
+  for (const auto &s : frames) {
+    if (s.sensor == 2) {
+      EXPECT_EQ(s.flags, SNK_SENSOR_FLAG_SATURATED);
+      EXPECT_EQ(s.z, 22000);
+    } else {
+      EXPECT_EQ(s.flags, 0);  // no FAULT either: every 20 ms read found data-ready
+      EXPECT_EQ(s.z, 21000);
+    }
+  }
+}
+
 TEST_F(Node, SamplesAtFiftyHertzAndSendsOneFramePerSensor) {
   i2c.chip[0].field[0] = -123;
   i2c.chip[0].field[2] = 4567;
@@ -132,11 +151,11 @@ TEST_F(Node, ConfigFramesAreAppliedOrRejected) {
   snk_encode_sensor_config(&bad, &f);
   snk_sensor_node_handle(&node, &f);
   EXPECT_EQ(node.config_rejected, 1);
-  EXPECT_EQ(node.cfg.gain_sel, 7);  // unchanged
+  EXPECT_EQ(node.cfg.gain_sel, SNK_MLX_GAIN_SEL);  // unchanged
   snk_sensor_config_t other = {2, 5, 0xC, 1, 1, 1, 2, 0, 3, 0, 2};  // for body 2 only
   snk_encode_sensor_config(&other, &f);
   snk_sensor_node_handle(&node, &f);
-  EXPECT_EQ(node.cfg.gain_sel, 7);
+  EXPECT_EQ(node.cfg.gain_sel, SNK_MLX_GAIN_SEL);
   snk_sensor_config_t good = {SNK_CONFIG_TARGET_ALL, 5, 0xC, 2, 2, 3, 2, 0, 3, 0, 3};
   snk_encode_sensor_config(&good, &f);
   snk_sensor_node_handle(&node, &f);
@@ -154,4 +173,49 @@ TEST_F(Node, ConfigFramesAreAppliedOrRejected) {
   f.data[2] ^= 0x01;              // corrupted frame: counted, ignored
   snk_sensor_node_handle(&node, &f);
   EXPECT_EQ(node.bad_frames, 1);
+}
+
+TEST_F(Node, StatusReportsTheFingerprintOfTheActiveConfiguration) {
+  ASSERT_EQ(snk_sensor_node_init(&node, 3, &i2c.hal, &clock.hal, &out.hal, 20), 2);
+  snk_sensor_config_t boot = {3, SNK_MLX_GAIN_SEL, SNK_MLX_HALLCONF, SNK_MLX_RES_XYZ,
+                              SNK_MLX_RES_XYZ, SNK_MLX_RES_XYZ, SNK_MLX_OSR, SNK_MLX_OSR2,
+                              SNK_MLX_DIG_FILT, SNK_MLX_BURST_DATA_RATE, 0};
+  run_ms(1);
+  auto st = status_frames();
+  ASSERT_EQ(st.size(), 1u);
+  EXPECT_EQ(st[0].last_cmd_seq, snk_sensor_config_fingerprint(&boot));
+  // the fingerprint is the CRC-8 of SENSOR_CONFIG bytes b1..b4
+  snk_frame_t f;
+  ASSERT_EQ(snk_encode_sensor_config(&boot, &f), SNK_OK);
+  EXPECT_EQ(snk_sensor_config_fingerprint(&boot), snk_crc8(&f.data[1], 4));
+  snk_sensor_config_t other = boot;
+  other.gain_sel = 2;
+  snk_encode_sensor_config(&other, &f);
+  snk_sensor_node_handle(&node, &f);
+  out.sent.clear();
+  run_ms(SNK_NODE_STATUS_EVERY * 20);
+  st = status_frames();
+  ASSERT_EQ(st.size(), 1u);
+  EXPECT_EQ(st[0].last_cmd_seq, snk_sensor_config_fingerprint(&other));
+  EXPECT_NE(snk_sensor_config_fingerprint(&other), snk_sensor_config_fingerprint(&boot));
+}
+
+TEST_F(Node, SensorConfigCostsNoFaultFrameAndOneSharedFirstSampleWait) {
+  ASSERT_EQ(snk_sensor_node_init(&node, 1, &i2c.hal, &clock.hal, &out.hal, 20), 4);
+  for (int k = 0; k < 4; ++k) i2c.chip[k].clock = &clock.hal;  // datasheet burst timing
+  run_ms(100);
+  snk_sensor_config_t cfg = {SNK_CONFIG_TARGET_ALL, 2, 0xC, 2, 2, 2, 2, 0, 2, 0, 5};
+  snk_frame_t f;
+  snk_encode_sensor_config(&cfg, &f);
+  snk_sensor_node_handle(&node, &f);
+  out.sent.clear();
+  const uint32_t delayed = clock.delayed;
+  run_ms(200);
+  for (const auto &s : sensor_frames()) EXPECT_EQ(s.flags, 0) << int(s.sensor);
+  // 4 x (EX -> RT 1 ms + reset 2 ms); the first conversions overlap (one wait of at
+  // most 6 ms, not 4 x 6 ms), and the next sample, read less than a period after the
+  // delayed ones, is waited for once more (<= 6 ms): 24 ms against 36 sequentially
+  EXPECT_LE(clock.delayed - delayed, 4u * (MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS) + 2u * 6u);
+  EXPECT_EQ(node.dev[3].cfg.gain_sel, 2);
+  EXPECT_EQ(node.dev[0].reinits, 1);
 }
