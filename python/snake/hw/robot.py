@@ -198,8 +198,8 @@ class SimRobotNode:
         Chip + magnet model of every sensor (default parameters).
     max_force : float
         Normal force on a sensor is clipped to this [N] before the dipole model (the
-        sim's field is 1.8 N at full compression; the dipole elastomer leaves its linear
-        range at ~8.7 N).
+        sim's two 1564 N/m fields give 19 N at full 6 mm compression, far past the chip's
+        3.9 N saturation and the dipole elastomer's ~8.7 N linear range).
     seed : int
         Seed of the chip noise.
     physics_substeps : int
