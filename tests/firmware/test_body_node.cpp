@@ -18,9 +18,12 @@ struct Body : ::testing::Test {
   void SetUp() override {
     ASSERT_EQ(snk_body_init(&b, 3, &i2c.hal, &clock.hal, &twai.hal, SNK_NODE_DEFAULT_PERIOD_MS), 2);
   }
+  // runs for ms of clock time: a poll may itself advance the clock (the sensor driver waits
+  // for a conversion after a (re)configure), so passes are not counted
   unsigned run_ms(uint32_t ms) {
     unsigned ev = 0;
-    for (uint32_t t = 0; t < ms; ++t) {
+    const auto end = clock.now + ms;
+    while (clock.now < end) {
       ev |= snk_body_poll(&b);
       ++clock.now;
     }
