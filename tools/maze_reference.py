@@ -3,7 +3,7 @@
 A reference for the learned controllers (``snake eval``): every link gets the same tonic
 action ``a = clip(-gain * theta_g, -1, 1)`` (the heading error), at one constant K_f, with
 no feedback, the local reflex on the AF network, or on the MPF network, each at several
-feedback gains. One trial = one maze goal, as :func:`snake.learning.evaluate_controller`.
+feedback gains. One trial = one maze goal, as :func:`snake.training.evaluate_controller`.
 
 Usage::
 
@@ -20,8 +20,8 @@ import numpy as np
 
 import snake.envs  # noqa: F401  (registers the ids)
 from snake.envs.tonic import HeadingTonicPolicy
-from snake.learning.evaluate import EvalResult, evaluate_controller
-from snake.learning.train_tasks import C1_ENV_OVERRIDES
+from snake.training.evaluate import EvalResult, evaluate_controller
+from snake.training.train_tasks import C1_ENV_OVERRIDES
 
 log = logging.getLogger("maze_reference")
 

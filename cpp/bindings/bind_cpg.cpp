@@ -61,6 +61,7 @@ std::string params_repr(const MatsuokaParams& p) {
 }  // namespace
 
 void bind_cpg(py::module_& m) {
+  const MatsuokaParams kTable1{};
   py::class_<MatsuokaParams>(m, "MatsuokaParams",
                              "Constant parameters of the Matsuoka CPG network (defaults: the "
                              "paper's Table I). Times in s; weights dimensionless.")
@@ -70,9 +71,11 @@ void bind_cpg(py::module_& m) {
              p.validate();
              return p;
            }),
-           py::kw_only(), py::arg("a") = 4.6062, py::arg("b") = 10.0355,
-           py::arg("tau_r") = 0.7696, py::arg("tau_a") = 1.7728, py::arg("c") = 0.5,
-           py::arg("a_psi") = 2.0935, py::arg("w_desc") = 8.8669, py::arg("w_asc") = 0.7844)
+           // defaults from the struct (Table I is written once, in cpg.hpp)
+           py::kw_only(), py::arg("a") = kTable1.a, py::arg("b") = kTable1.b,
+           py::arg("tau_r") = kTable1.tau_r, py::arg("tau_a") = kTable1.tau_a,
+           py::arg("c") = kTable1.c, py::arg("a_psi") = kTable1.a_psi,
+           py::arg("w_desc") = kTable1.w_desc, py::arg("w_asc") = kTable1.w_asc)
       .def_readwrite("a", &MatsuokaParams::a, "mutual inhibition weight a_i")
       .def_readwrite("b", &MatsuokaParams::b, "self-inhibition (adaptation) weight")
       .def_readwrite("tau_r", &MatsuokaParams::tau_r, "discharge time constant [s]")
@@ -115,6 +118,15 @@ void bind_cpg(py::module_& m) {
         py::arg("n_links") = 4, py::arg("params") = py::none(),
         "Default chain coupling W, shape (n_links, n_links): W[i, i-1] = w_desc, "
         "W[i, i+1] = w_asc, zero elsewhere.");
+
+  m.def("head_leading_coupling",
+        [](int n_links, const py::object& params) {
+          return head_leading_coupling(n_links, params_arg(params));
+        },
+        py::arg("n_links") = 4, py::arg("params") = py::none(),
+        "Head-leading chain coupling, the transpose of default_coupling: W[i, i-1] = w_asc, "
+        "W[i, i+1] = w_desc. Its wave travels from the head to the tail (forward serpentine "
+        "locomotion; the envs and the robot host use it).");
 
   py::class_<MatsuokaNetwork>(m, "MatsuokaNetwork",
                               "One Matsuoka CPG network (one oscillator per link) integrated with "

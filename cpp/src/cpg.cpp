@@ -49,6 +49,10 @@ Eigen::MatrixXd default_coupling(int n_links, const MatsuokaParams& params) {
   return w;
 }
 
+Eigen::MatrixXd head_leading_coupling(int n_links, const MatsuokaParams& params) {
+  return default_coupling(n_links, params).transpose();
+}
+
 namespace {
 
 // Constant per-step inputs of one network, folded so the derivative has no

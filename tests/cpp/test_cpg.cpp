@@ -57,6 +57,16 @@ TEST(Coupling, DefaultIsTheChainOfTableI) {
   EXPECT_DOUBLE_EQ(w(3, 0), 0.0);
 }
 
+TEST(Coupling, HeadLeadingIsTheTranspose) {
+  MatsuokaParams p;
+  p.w_desc = 3.0;
+  p.w_asc = 0.25;
+  const Eigen::MatrixXd w = snake::head_leading_coupling(5, p);
+  EXPECT_TRUE(w.isApprox(snake::default_coupling(5, p).transpose(), 0.0));
+  EXPECT_DOUBLE_EQ(w(0, 1), 3.0);  // strong weight from the tail-side neighbour
+  EXPECT_DOUBLE_EQ(w(1, 0), 0.25);
+}
+
 // A tiny step is an Euler step to O(dt^2): (s1 - s0) / dt must match the
 // reference right-hand side to ~dt * |f'| (1e-7 here, tolerance 1e-5).
 class Equations : public ::testing::TestWithParam<FeedbackForm> {};

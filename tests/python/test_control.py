@@ -20,7 +20,7 @@ from snake.control.adapters import (
 )
 from snake.control.controllers import METHODS, load_controller
 from snake.control.registry import available_policies, policy_metadata, policy_path
-from snake.learning.train_tasks import C1_OPTIONS, make_c1_env, run_recipe
+from snake.training.train_tasks import C1_OPTIONS, make_c1_env, run_recipe
 
 SHIPPED = available_policies()
 
@@ -171,7 +171,7 @@ def test_unknown_method_is_rejected():
 
 def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog):
     run = tmp_path / "c1"
-    with caplog.at_level(logging.INFO, logger="snake.learning.warm_start"):
+    with caplog.at_level(logging.INFO, logger="snake.training.warm_start"):
         m = run_recipe("c1", run, total_timesteps=1024, n_envs=2, vec_env="dummy",
                        progress=False, checkpoint_every=1024)
     assert m.num_timesteps == 1024
@@ -182,13 +182,13 @@ def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog):
     recipe = json.loads((run / "recipe.json").read_text())
     assert recipe["task"] == "c1" and recipe["n_envs"] == 2
     assert recipe["warm_start"] == "steering"  # the recipe's default
-    with caplog.at_level(logging.INFO, logger="snake.learning.warm_start"):
+    with caplog.at_level(logging.INFO, logger="snake.training.warm_start"):
         m2 = run_recipe("c1", run, total_timesteps=2048, n_envs=2, vec_env="dummy",
                         progress=False, checkpoint_every=1024)
     clones = [r for r in caplog.records if r.getMessage().startswith("warm start:")]
     assert len(clones) == 1, "a resumed run loads its checkpoint instead of cloning again"
     # the clone itself is checkpoint 0 and ships with its cloning log as the curve
-    from snake.learning import ship
+    from snake.training import ship
 
     warm = json.loads((run / "warm_start.json").read_text())
     assert warm["samples"] == 7 * 3000 and len(warm["losses"]) == warm["epochs"]
@@ -211,7 +211,7 @@ def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog):
 
 
 def test_ship_cli_copies_the_checkpoint_with_provenance(tmp_path):
-    from snake.learning import ship
+    from snake.training import ship
 
     run = tmp_path / "c1"
     run_recipe("c1", run, total_timesteps=1024, n_envs=2, vec_env="dummy", progress=False,
@@ -232,9 +232,9 @@ def test_ship_cli_copies_the_checkpoint_with_provenance(tmp_path):
 def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
     import torch as th
 
-    from snake.learning import train_tasks
     from snake.learning.ppoc import PPOC
-    from snake.learning.warm_start import ReflexTeacher
+    from snake.training import train_tasks
+    from snake.training.warm_start import ReflexTeacher
 
     monkeypatch.setattr(train_tasks, "R2_CLONE_STEPS", 1500)  # the recipe: 24 000
     run = tmp_path / "r2"
@@ -291,7 +291,7 @@ def test_regulator_runs_with_the_trigger_it_was_trained_with(tmp_path):
     import shutil
 
     from snake.control.controllers import LearnedRegulatorController, regulator_trigger_of
-    from snake.learning.train_tasks import C1_ENV_OVERRIDES
+    from snake.training.train_tasks import C1_ENV_OVERRIDES
 
     shipped = policy_path("r2_af")
     assert regulator_trigger_of(shipped) == "link"  # shipped r2_af.json
@@ -321,7 +321,7 @@ def test_c1plus_warm_start_acts_like_c1():
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from snake.learning.ppoc import PPOC
-    from snake.learning.train_tasks import RECIPES, _WarmStartFromC1, make_maze_agent_env
+    from snake.training.train_tasks import RECIPES, _WarmStartFromC1, make_maze_agent_env
 
     venv = DummyVecEnv([make_maze_agent_env])
     try:

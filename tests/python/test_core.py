@@ -21,6 +21,9 @@ def test_table_one_defaults() -> None:
     w = snake.default_coupling(4)
     np.testing.assert_array_equal(np.diag(w, -1), [8.8669] * 3)
     np.testing.assert_array_equal(np.diag(w, 1), [0.7844] * 3)
+    custom = snake.MatsuokaParams(w_desc=2.0, w_asc=0.5)
+    np.testing.assert_array_equal(snake.head_leading_coupling(5, custom),
+                                  np.asarray(snake.default_coupling(5, custom)).T)
 
 
 def test_network_shapes_and_defaults() -> None:

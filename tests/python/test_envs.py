@@ -227,7 +227,7 @@ def test_regulator_trigger_decides_which_links_get_r2(trigger):
     """R2's p is its decoded action on all links at any contact (global) or on the links
     whose own sensors touch (link); checked against the readings of every step."""
     from snake.envs.tonic import HeadingTonicPolicy
-    from snake.learning.train_tasks import C1_ENV_OVERRIDES
+    from snake.training.train_tasks import C1_ENV_OVERRIDES
 
     # the learned controllers' settings and a steering law at K_f 0.35, which walks into
     # the cans (contacts on 160-410 of 900 steps for seeds 0-3)

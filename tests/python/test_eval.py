@@ -1,4 +1,4 @@
-"""Evaluation (snake.learning.evaluate), `snake eval` and the maze demo, on shipped policies."""
+"""Evaluation (snake.training.evaluate), `snake eval` and the maze demo, on shipped policies."""
 
 from __future__ import annotations
 
@@ -11,14 +11,16 @@ import pytest
 import snake.cli
 from snake.control.controllers import Controller
 from snake.control.maze_demo import run_maze_demo
-from snake.learning.evaluate import (
+from snake.control.registry import policy_path
+from snake.control.settings import policy_settings
+from snake.training.evaluate import (
     EvalResult,
     Trial,
     evaluate,
     evaluate_controller,
     format_table,
 )
-from snake.learning.train_tasks import JAM_GRACE_S
+from snake.training.train_tasks import JAM_GRACE_S
 
 
 class _ConstantTonic(Controller):
@@ -27,6 +29,8 @@ class _ConstantTonic(Controller):
     def __init__(self, method: str, tonic: float, option: int) -> None:
         super().__init__(method)
         self.tonic, self.option = tonic, option
+        # the settings of the shipped C1 (50 Hz), so trial times below are in its steps
+        self.settings = policy_settings(policy_path("c1"))
 
     def reset(self, seed=None) -> None:
         pass
@@ -71,21 +75,11 @@ def test_shipped_c1_reaches_obstacle_free_goals():
     # for the shipped C1: 50 of 50 trials (seeds 0-49) in 9.9 s mean, all of seeds 0-5.
     # >= 5 of 6 leaves room for platform-level physics differences; a 90 % policy passes
     # with P = 0.89, a broken one (a steering P-controller at K_f = 0.5 reaches 20 %) fails.
-    res = evaluate("c1", episodes=6, seed=0, task="free", env_kwargs={"config": _level6()})
+    res = evaluate("c1", episodes=6, seed=0, task="free", env_kwargs={"level": 6})
     assert res.count("success") >= 5, res.summary()
     # measured times of seeds 0-5: 8.8-11.7 s; a 1.0-1.5 m goal cannot be reached in < 3 s at the
     # robot's < 0.2 m/s
     assert 3.0 < res.mean_time_to_goal < 20.0
-
-
-def _level6():
-    import dataclasses
-
-    from snake.envs.goal_tracking import make_config
-    from snake.learning.train_tasks import C1_ENV_OVERRIDES
-
-    cfg = make_config(**C1_ENV_OVERRIDES)
-    return dataclasses.replace(cfg, reward=dataclasses.replace(cfg.reward, level=6))
 
 
 def test_eval_command_prints_table_and_json(tmp_path, capsys):
@@ -118,7 +112,7 @@ def test_maze_demo_writes_png_and_gif(tmp_path):
 
 def test_episode_scores_count_goals_of_whole_episodes():
     from snake.control.controllers import load_controller
-    from snake.learning.evaluate import episode_scores
+    from snake.training.evaluate import episode_scores
 
     # 30 s obstacle-free episodes at level 0 (1.2-1.5 m goals): measured 4 goals and no
     # failure in each of seeds 0 and 1 (about 7 s per goal); >= 2 per episode leaves

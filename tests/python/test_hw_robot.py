@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from snake.hw import protocol as p
-from snake.hw.host import TactileFrontEnd, default_tactile_model
 from snake.hw.link import RobotState
 from snake.hw.robot import SimRobot, counts_from_words
+from snake.hw.tactile_frontend import TactileFrontEnd, default_tactile_model
 from snake.tactile import DipoleTactileSensor, Mlx90393Config
 
 

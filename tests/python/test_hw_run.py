@@ -6,6 +6,7 @@ Loops are bounded by ``--duration``; the only network traffic is loopback UDP to
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import uuid
 from pathlib import Path
@@ -166,10 +167,25 @@ def test_run_with_a_trained_snake_control_policy(tmp_path: Path):
         control.load_controller("af-local")
     except FileNotFoundError as err:
         pytest.skip(f"shipped policy missing: {err}")
+    # the shipped C1 was trained at 50 Hz: `snake run` defaults to the policy's rate
     st = run_cli(tmp_path, "--robot", "sim", "--duration", "1", "--method", "af-local")
-    assert st["steps"] == 30 and st["obs_steps"] == {"sim": 30}
+    assert st["steps"] == 50 and st["obs_steps"] == {"sim": 50}
     assert st["duty_rms"] > 100  # the learned tonic inputs drove the CPG and the valves
     assert st["shutdown"]["safe"] and st["sim"]["last_command"] == [0, 0, 0, 0]
+
+
+def test_run_refuses_a_policy_at_another_control_period(tmp_path: Path, caplog):
+    control = pytest.importorskip("snake.control.controllers")
+    try:
+        control.load_controller("c1")
+    except FileNotFoundError as err:
+        pytest.skip(f"shipped policy missing: {err}")
+    assert cli.main(["run", "--robot", "sim", "--duration", "0.2", "--rate", "30",
+                     "--method", "c1"]) == 1
+    assert "trained at a control period of 0.0200 s" in caplog.text
+    st = run_cli(tmp_path, "--robot", "sim", "--duration", "0.2", "--rate", "30",
+                 "--method", "c1", "--allow-rate-mismatch")
+    assert st["steps"] == 6
 
 
 @pytest.mark.parametrize("method", ["af-learning", "mpf-learning"])
@@ -185,7 +201,7 @@ def test_run_with_a_learned_regulator(tmp_path: Path, method: str):
     # 3 s: from rest the shipped C1 (K_f 0.35) needs ~2 s to get its wave going
     # (measured displacement 0.03 m after 2 s, 0.16 m after 3 s, 0.33 m after 4 s)
     st = run_cli(tmp_path, "--robot", "sim", "--duration", "3", "--method", method)
-    assert st["steps"] == 90 and st["obs_steps"] == {"sim": 90}
+    assert st["steps"] == 150 and st["obs_steps"] == {"sim": 150}  # 50 Hz, its training rate
     assert st["duty_rms"] > 100
     assert st["max_force_n"] < 0.05  # chip noise through the default model: ~0.004 N
     assert st["regulator_steps"] == 0
@@ -194,11 +210,13 @@ def test_run_with_a_learned_regulator(tmp_path: Path, method: str):
 
 
 def test_regulator_feedback_follows_the_trigger():
-    from snake.hw.host import LearnedRegulatorPolicy, Observation
+    from snake.control.settings import ControllerSettings
+    from snake.hw.policies import LearnedRegulatorPolicy, Observation
 
     class FakeRegulator:  # stands in for the policy files: fixed R2 action and C1 output
         def __init__(self):
             self.seen = []
+            self.settings = ControllerSettings(control_dt=0.02, trigger="global")
 
         def reset(self, seed=None):
             pass
@@ -211,7 +229,7 @@ def test_regulator_feedback_follows_the_trigger():
             return np.full(4, 0.2), 3, 0.25
 
     ctrl = FakeRegulator()
-    policy = LearnedRegulatorPolicy(ctrl, (0.25, 0.35, 0.5, 0.6, 0.75), 0.05, 6.0)
+    policy = LearnedRegulatorPolicy(ctrl)  # K_f options 0.25 ... 0.75, eps 0.05, scale 6
     obs = Observation(np.arange(8.0), np.array([0.3, 0, 0, 0, 0]), "sim")
     alpha, kf = policy(obs)
     np.testing.assert_array_equal(alpha, 0.2)
@@ -227,7 +245,7 @@ def test_regulator_feedback_follows_the_trigger():
     np.testing.assert_allclose(p_e, expected_e)
     np.testing.assert_allclose(p_f, expected_f)
     # per-link trigger (as the env's regulator_trigger="link"): B1's sensor reaches L1 only
-    policy.trigger = "link"
+    policy.settings = dataclasses.replace(policy.settings, trigger="link")
     p_e, p_f = policy.feedback(np.r_[0.3, np.zeros(11)])
     np.testing.assert_allclose(p_e, [expected_e[0], 0, 0, 0])
     np.testing.assert_allclose(p_f, [expected_f[0], 0, 0, 0])
@@ -235,13 +253,14 @@ def test_regulator_feedback_follows_the_trigger():
 
 def test_cpg_driver_applies_the_feedback_gain():
     """The host's CPG gets feedback_gain * local_reflex(N), as EnvConfig.feedback_gain."""
-    from snake.hw.host import CpgConfig, CpgDriver
+    from snake.actuation import ActuationConfig
+    from snake.hw.loop import CpgDriver
 
     contact = np.array([0.8, -0.6, 0.0, 0.4, 0.0])
     gain = 0.1
-    driver = CpgDriver(CpgConfig(reflex="local", alpha_scale=0.5, feedback_gain=gain))
+    driver = CpgDriver(ActuationConfig(alpha_scale=0.5, feedback_gain=gain), reflex="local")
     ref = snake.MatsuokaNetwork(n_links=4, params=snake.MatsuokaParams(c=0.5), feedback="af",
-                                coupling=np.asarray(driver.cpg.coupling))
+                                coupling=np.asarray(snake.default_coupling(4)).T)
     p_e, p_f = (np.asarray(v) for v in snake.local_reflex(contact))
     for _ in range(60):
         driver.step(1 / 30, np.full(4, 0.4), 0.35, contact)
@@ -249,7 +268,9 @@ def test_cpg_driver_applies_the_feedback_gain():
         z = ref.step(1 / 30, np.full(4, u_e), np.full(4, 2.0 - u_e), gain * p_e, gain * p_f, 0.35)
         np.testing.assert_allclose(driver.z, z, atol=1e-12)
     with pytest.raises(ValueError, match="feedback_gain"):
-        CpgConfig(feedback_gain=float("nan"))
+        ActuationConfig(feedback_gain=float("nan"))
+    with pytest.raises(ValueError, match="reflex"):
+        CpgDriver(reflex="both")
 
 
 def test_bad_robot_url_and_camera_options_fail_cleanly(caplog):
@@ -263,13 +284,13 @@ def test_learned_regulator_uses_the_training_trigger():
     """The host's R2 gates p with the trigger the shipped R2 was trained with."""
     pytest.importorskip("snake.control.controllers")
     from snake.control.registry import policy_metadata
-    from snake.hw.host import LearnedRegulatorPolicy, make_policy
+    from snake.hw.policies import make_policy
 
     try:
         policy = make_policy("af-learning")
     except (FileNotFoundError, ValueError) as err:
         pytest.skip(f"shipped policy missing: {err}")
-    recorded = policy_metadata("r2_af")["recipe"]["env_overrides"]["regulator_trigger"]
-    assert policy.trigger == recorded == "link"
-    with pytest.raises(ValueError, match="trigger"):
-        LearnedRegulatorPolicy(policy.controller, (0.35,), 0.05, 6.0, trigger="any")
+    recorded = policy_metadata("r2_af")["settings"]
+    assert policy.trigger == recorded["trigger"] == "link"
+    assert policy.settings.kf_options == tuple(recorded["kf_options"])
+    assert policy.prev_kf == 0.5  # the env's start: the middle option

@@ -11,15 +11,14 @@ pytest.importorskip("stable_baselines3")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv  # noqa: E402
+from support.toy_envs import RegimeGearEnv, make_regime_gear_env, run_episodes  # noqa: E402
 
 from snake.learning.interface import (  # noqa: E402
-    OptionValueWrapper,
     n_options_of,
     option_action_space,
     split_option_action,
 )
-from snake.learning.ppoc import PPOC, run_episodes  # noqa: E402
-from snake.learning.toy_envs import RegimeGearEnv, make_regime_gear_env  # noqa: E402
+from snake.learning.ppoc import PPOC  # noqa: E402
 
 torch.set_num_threads(1)
 
@@ -162,19 +161,8 @@ def test_subproc_vec_env() -> None:
         venv.close()
 
 
-def test_toy_env_and_option_wrapper_pass_check_env() -> None:
+def test_toy_env_passes_check_env() -> None:
     check_env(RegimeGearEnv(), skip_render_check=True)
-    # reversed option values: learner index 0 -> inner option 1
-    # (check_env itself refuses wrapped envs with a warning, so check the wrapper directly)
-    wrapped = OptionValueWrapper(RegimeGearEnv(), values=(1.0, 0.0))
-    assert wrapped.action_space == RegimeGearEnv().action_space
-    wrapped.reset(seed=0)
-    wrapped.action_space.seed(0)
-    for index, inner in ((0.0, 1), (1.0, 0), (0.4, 1), (0.6, 0)):
-        _, _, _, _, info = wrapped.step(np.array([0.0, index], dtype=np.float32))
-        assert info["option"] == inner
-    for _ in range(5):
-        assert 0 <= wrapped.action(wrapped.action_space.sample())[-1] <= 1
 
 
 def test_interface_helpers() -> None:

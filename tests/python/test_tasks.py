@@ -9,7 +9,7 @@ pytest.importorskip("pybullet")
 gymnasium = pytest.importorskip("gymnasium")
 
 import snake.envs  # noqa: E402,F401  (registers the ids)
-from snake.control.observation import link_curvatures  # noqa: E402
+from snake.observation import link_curvatures  # noqa: E402
 from snake.sim import PhysicsParams, SnakeSimulator  # noqa: E402
 from snake.sim.world import OBSTACLE_DIAMETER, EscapeSpec  # noqa: E402
 

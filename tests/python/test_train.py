@@ -11,10 +11,10 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("stable_baselines3")
 
 from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+from support.toy_envs import make_regime_gear_env  # noqa: E402
 
 from snake.learning import train as train_mod  # noqa: E402
 from snake.learning.ppoc import PPOC  # noqa: E402
-from snake.learning.toy_envs import make_regime_gear_env  # noqa: E402
 from snake.learning.train import TrainConfig, list_checkpoints, train  # noqa: E402
 
 torch.set_num_threads(1)
@@ -27,7 +27,7 @@ pytestmark = pytest.mark.filterwarnings("ignore:rich is experimental/alpha")
 
 # 2 envs x 32 steps = 64 env steps per rollout; checkpoints every 256 steps.
 CONFIG = TrainConfig(algo_kwargs={"n_steps": 32, "batch_size": 64, "n_epochs": 1, "device": "cpu"})
-ENV_ID = "snake.learning.toy_envs:RegimeGear-v0"
+ENV_ID = "support.toy_envs:RegimeGear-v0"
 
 
 class StopAfter(BaseCallback):

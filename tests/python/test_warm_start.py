@@ -1,4 +1,4 @@
-"""Behaviour-cloning warm starts of C1 and R2 (snake.learning.warm_start)."""
+"""Behaviour-cloning warm starts of C1 and R2 (snake.training.warm_start)."""
 
 from __future__ import annotations
 
@@ -11,14 +11,14 @@ import snake
 from snake.control.adapters import C1_OBS_SCALE, MAZE_OBS_SCALE
 from snake.control.registry import policy_path
 from snake.envs.tonic import HeadingTonicPolicy
-from snake.learning.train_tasks import (
+from snake.training.train_tasks import (
     C1_OPTIONS,
     C1_TEACHER_KF,
     RECIPES,
     make_c1_env,
     make_r2_env,
 )
-from snake.learning.warm_start import (
+from snake.training.warm_start import (
     ReflexTeacher,
     _discounted,
     behaviour_clone,

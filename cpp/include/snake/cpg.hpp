@@ -48,6 +48,12 @@ struct MatsuokaParams {
 /// Default chain coupling (n_links x n_links): W[i,i-1] = w_desc, W[i,i+1] = w_asc.
 Eigen::MatrixXd default_coupling(int n_links, const MatsuokaParams& params);
 
+/// Head-leading chain coupling, the transpose of default_coupling: W[i,i-1] = w_asc,
+/// W[i,i+1] = w_desc. The strong weight comes from the tail-side neighbour, so the phase
+/// wave travels from the head to the tail (forward serpentine locomotion); the envs and
+/// the robot host use it.
+Eigen::MatrixXd head_leading_coupling(int n_links, const MatsuokaParams& params);
+
 /// A batch of independent Matsuoka networks sharing parameters and coupling.
 ///
 /// State layout (row-major, batch * 4 rows, n_links columns): rows 4k..4k+3 are

@@ -13,7 +13,6 @@ Examples
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import logging
 from pathlib import Path
@@ -26,19 +25,17 @@ ALL_METHODS = ("af-local", "mpf-local", "af-learning", "mpf-learning", "c1+")
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Evaluate and print the table."""
-    from snake.learning.evaluate import evaluate, format_table
+    from snake.training.evaluate import evaluate, format_table
 
     if args.all == bool(args.method):
         raise ValueError("give exactly one of --method and --all")
     methods = ALL_METHODS if args.all else (args.method,)
     env_kwargs: dict = {}
-    if args.task == "free" and args.level is not None:
-        from snake.envs.goal_tracking import make_config
-        from snake.learning.train_tasks import C1_ENV_OVERRIDES
-
-        cfg = make_config(**C1_ENV_OVERRIDES)
-        env_kwargs["config"] = dataclasses.replace(
-            cfg, reward=dataclasses.replace(cfg.reward, level=args.level))
+    if args.level is not None:
+        if args.task != "free":
+            raise ValueError("--level is an option of --task free")
+        # the env itself comes from the policy's settings (Controller.make_env)
+        env_kwargs["level"] = args.level
     if args.dr:
         from snake.sim.randomization import DomainRandomization
 
@@ -69,7 +66,7 @@ def run_from_args(args: argparse.Namespace) -> int:
 def _scores(methods, args) -> int:
     """``--score``: mean return of whole episodes (the paper's training-score comparison)."""
     from snake.control.controllers import load_controller
-    from snake.learning.evaluate import episode_scores
+    from snake.training.evaluate import episode_scores
 
     rows = []
     for m in methods:

@@ -20,7 +20,7 @@ log = logging.getLogger(__name__)
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the recipe selected on the command line."""
-    from snake.learning.train_tasks import run_recipe
+    from snake.training.train_tasks import run_recipe
 
     model = run_recipe(args.task, args.run_dir, total_timesteps=args.steps, seed=args.seed,
                        n_envs=args.n_envs, c1_path=args.c1, feedback=args.feedback,

@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from snake.control.settings import DEFAULT_C1_OBS_SCALE
 from snake.learning.interface import option_action_space, split_option_action
 
 __all__ = [
@@ -27,12 +28,9 @@ __all__ = [
     "scale_observation",
 ]
 
-#: Divisors of C1's 13 observation entries: rho_g [m], v_g [m/s], theta_g [rad],
-#: d theta_g/dt [rad/s], 4 curvatures [rad/m] (measured std 9-23 rad/m in free
-#: serpentine motion, |max| <~ 100), previous tonic action (already in [-1, 1]),
-#: previous K_f (options 0.5-1.5).
-C1_OBS_SCALE = np.array([1.5, 0.1, 1.0, 10.0, 30.0, 30.0, 30.0, 30.0,
-                         1.0, 1.0, 1.0, 1.0, 1.5], dtype=np.float32)
+#: Divisors of C1's 13 observation entries of new policies (see
+#: :data:`snake.control.settings.DEFAULT_C1_OBS_SCALE`; a policy's own are in its settings).
+C1_OBS_SCALE = np.array(DEFAULT_C1_OBS_SCALE, dtype=np.float32)
 #: Divisors of the maze's 19 entries: C1's 13, termination probability, 5 contact
 #: entries N (normalized, |N_1| < 2, |N_2..5| < 1).
 MAZE_OBS_SCALE = np.concatenate([C1_OBS_SCALE, np.ones(6, dtype=np.float32)])

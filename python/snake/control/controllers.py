@@ -23,13 +23,16 @@ Usage::
 
 Controllers take the env's raw observations and return the env's own action (a ``Dict``
 or, for the learned regulators, the R2 ``Box``); the fixed observation scaling of
-training (:mod:`snake.control.adapters`) is applied inside. The learned regulators use
-the event trigger their R2 was trained with (``EnvConfig.regulator_trigger``, read from the
-policy's metadata, :func:`snake.control.registry.training_env_overrides`).
+training (:mod:`snake.control.adapters`) is applied inside. Every controller carries the
+:class:`~snake.control.settings.ControllerSettings` its policy was trained with (read from
+the policy's metadata, :func:`snake.control.settings.policy_settings`): its envs, and the
+robot host, are built from them (K_f options, tonic map, feedback gain, event trigger,
+control period), never from the current training recipe.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import os
 from pathlib import Path
@@ -37,26 +40,31 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from snake.control.adapters import C1_OBS_SCALE, MAZE_OBS_SCALE, scale_observation
-from snake.control.registry import policy_path, training_env_overrides
+import snake.envs  # noqa: F401  (registers the env ids)
+from snake.control.adapters import scale_observation
+from snake.control.frozen_c1 import FrozenC1Tonic
+from snake.control.option_policy import OptionPolicy
+from snake.control.registry import policy_path
+from snake.control.settings import ControllerSettings, policy_settings
 
 log = logging.getLogger(__name__)
 
 __all__ = [
+    "MAZE_SETUP",
     "METHODS",
     "Controller",
     "LearnedRegulatorController",
     "TonicController",
     "load_controller",
     "maze_env_kwargs",
-    "regulator_trigger_of",
 ]
 
 #: Methods accepted by :func:`load_controller`, in report order.
 METHODS = ("c1", "af-local", "mpf-local", "af-learning", "mpf-learning", "c1+")
 
-#: (feedback form, feedback owner) of the maze env for each method.
-_MAZE_SETUP = {
+#: (CPG feedback form, owner of the sensory feedback p) of each method: ``"none"`` (p = 0),
+#: ``"local"`` (:func:`snake.local_reflex`) or ``"regulator"`` (R2). The robot host uses it too.
+MAZE_SETUP = {
     "c1": ("af", "none"),
     "af-local": ("af", "local"),
     "mpf-local": ("mpf", "local"),
@@ -66,12 +74,24 @@ _MAZE_SETUP = {
 }
 
 
-def maze_env_kwargs(method: str) -> dict:
-    """``gym.make("snake/ContactMaze-v0", **kwargs)`` arguments of ``method`` (no tonic policy)."""
-    from snake.learning.train_tasks import C1_ENV_OVERRIDES
+#: EnvConfig fields of the controllers' evaluation envs that are not policy settings:
+#: nominal physics (``snake eval --dr`` turns the Table II ranges on).
+EVAL_ENV_EXTRAS = {"randomization": None}
 
-    feedback, owner = _MAZE_SETUP[method]
-    return {"feedback": feedback, "feedback_owner": owner, **C1_ENV_OVERRIDES}
+
+def maze_env_kwargs(method: str, settings: ControllerSettings) -> dict:
+    """``gym.make("snake/ContactMaze-v0", **kwargs)`` arguments of ``method`` (no tonic policy).
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`METHODS`.
+    settings : ControllerSettings
+        The settings of the method's policy (``Controller.settings``).
+    """
+    feedback, owner = MAZE_SETUP[method]
+    return {"feedback": feedback, "feedback_owner": owner, **settings.env_overrides(),
+            **EVAL_ENV_EXTRAS}
 
 
 class Controller:
@@ -83,36 +103,46 @@ class Controller:
         One of :data:`METHODS`.
     """
 
+    #: Settings of the controller's policy (set by the subclasses).
+    settings: ControllerSettings
+
     def __init__(self, method: str) -> None:
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         self.method = method
 
-    def make_env(self, task: str = "maze", **overrides) -> gym.Env:
-        """The env this controller drives.
+    def make_env(self, task: str = "maze", level: int | None = None, **overrides) -> gym.Env:
+        """The env this controller drives, built from its policy's settings.
 
         Parameters
         ----------
         task : {"maze", "free"}
             ``"maze"``: ``snake/ContactMaze-v0`` with this method's feedback setup;
             ``"free"``: ``snake/GoalTracking-v0`` (only for ``c1``).
+        level : int, optional
+            Curriculum level of the free task (default: the env's).
         **overrides
-            Extra env arguments (:class:`snake.envs.base.EnvConfig` fields, ``config``,
+            Extra env arguments (:class:`snake.envs.base.EnvConfig` fields,
             ``render_mode``, ``maze``).
         """
-        import snake.envs  # noqa: F401
-
         if task == "free":
             if self.method != "c1":
                 raise ValueError("the obstacle-free task is for method 'c1' only")
-            from snake.learning.train_tasks import C1_ENV_OVERRIDES
+            from snake.envs.goal_tracking import make_config
 
-            if "config" not in overrides:
-                overrides = {**C1_ENV_OVERRIDES, **overrides}
-            return gym.make("snake/GoalTracking-v0", **overrides)
+            fields = {**self.settings.env_overrides(), **EVAL_ENV_EXTRAS}
+            env_kwargs = {k: overrides.pop(k) for k in ("render_mode", "gui") if k in overrides}
+            cfg = make_config(**{**fields, **overrides})
+            if level is not None:
+                cfg = dataclasses.replace(cfg, reward=dataclasses.replace(cfg.reward,
+                                                                          level=int(level)))
+            return gym.make("snake/GoalTracking-v0", config=cfg, **env_kwargs)
         if task != "maze":
             raise ValueError(f"task must be 'maze' or 'free', got {task!r}")
-        return gym.make("snake/ContactMaze-v0", **{**maze_env_kwargs(self.method), **overrides})
+        if level is not None:
+            raise ValueError("level is an option of the free task only")
+        return gym.make("snake/ContactMaze-v0",
+                        **{**maze_env_kwargs(self.method, self.settings), **overrides})
 
     def reset(self, seed: int | None = None) -> None:
         """Start of an episode (clears option state; seeds stochastic policies)."""
@@ -137,14 +167,13 @@ class TonicController(Controller):
     def __init__(self, method: str, model_path: str | os.PathLike | None = None,
                  deterministic: bool = True) -> None:
         super().__init__(method)
-        from snake.control.option_policy import OptionPolicy
-
         if method in ("af-learning", "mpf-learning"):
             raise ValueError(f"{method} is a LearnedRegulatorController")
         default = "c1+" if method == "c1+" else "c1"
         self.model_path = Path(model_path) if model_path else policy_path(default)
+        self.settings = policy_settings(self.model_path)
         self.policy = OptionPolicy(self.model_path, deterministic)
-        self.scale = MAZE_OBS_SCALE if self.policy.obs_dim == MAZE_OBS_SCALE.size else C1_OBS_SCALE
+        self.scale = self.settings.obs_scale(self.policy.obs_dim)
         # C1+ was trained with zeta_14 = 0 (PPOC does not hand beta to the env), C1 never
         # sees it; the local-reflex methods report C1's beta there.
         self.report_beta = method != "c1+"
@@ -158,7 +187,7 @@ class TonicController(Controller):
         x = scale_observation(np.asarray(obs)[: self.scale.size], self.scale)
         tonic, option, beta = self.policy(x)
         action = {"tonic": tonic.astype(np.float32), "option": int(option)}
-        if np.asarray(obs).size == MAZE_OBS_SCALE.size:
+        if np.asarray(obs).size == 19:  # the maze's observation
             action["termination"] = np.array([beta if self.report_beta else 0.0], np.float32)
         return action
 
@@ -179,24 +208,33 @@ class LearnedRegulatorController(Controller):
     def __init__(self, method: str, model_path: str | os.PathLike | None = None,
                  c1_path: str | os.PathLike | None = None, deterministic: bool = True) -> None:
         super().__init__(method)
-        from snake.control.frozen_c1 import FrozenC1Tonic
-        from snake.control.option_policy import OptionPolicy
-
         if method not in ("af-learning", "mpf-learning"):
             raise ValueError(f"{method} is not a learned-regulator method")
         name = "r2_af" if method == "af-learning" else "r2_mpf"
         self.model_path = Path(model_path) if model_path else policy_path(name)
         self.c1_path = Path(c1_path) if c1_path else policy_path("c1")
+        # R2's settings rule the env (its frozen C1 was trained with the same options)
+        self.settings = policy_settings(self.model_path)
+        c1_settings = policy_settings(self.c1_path)
+        if c1_settings.kf_options != self.settings.kf_options:
+            raise ValueError(f"C1 {self.c1_path.name} has K_f options {c1_settings.kf_options}, "
+                             f"R2 {self.model_path.name} was trained with "
+                             f"{self.settings.kf_options}")
         self.policy = OptionPolicy(self.model_path, deterministic)
-        self.tonic = FrozenC1Tonic(self.c1_path, deterministic)
-        self.trigger = regulator_trigger_of(self.model_path)
+        self.tonic = FrozenC1Tonic(self.c1_path, deterministic,
+                                   scale=c1_settings.obs_scale(13))
+        self.scale = self.settings.obs_scale(19)
 
-    def make_env(self, task: str = "maze", **overrides) -> gym.Env:
-        """The maze with this controller's frozen C1 as ``tonic_policy`` and R2's trigger."""
+    @property
+    def trigger(self) -> str:
+        """The event trigger R2 was trained with (``settings.trigger``)."""
+        return self.settings.trigger
+
+    def make_env(self, task: str = "maze", level: int | None = None, **overrides) -> gym.Env:
+        """The maze with this controller's frozen C1 as ``tonic_policy``, from R2's settings."""
         if task != "maze":
             raise ValueError("learned regulators run in the maze only")
-        overrides = {"regulator_trigger": self.trigger, **overrides}
-        return super().make_env("maze", tonic_policy=self.tonic, **overrides)
+        return super().make_env("maze", level, tonic_policy=self.tonic, **overrides)
 
     def reset(self, seed: int | None = None) -> None:
         """New episode for R2 and the frozen C1."""
@@ -205,23 +243,8 @@ class LearnedRegulatorController(Controller):
 
     def act(self, obs: np.ndarray, info: dict | None = None) -> np.ndarray:
         """R2's 4 actions in [-1, 1] (used by the env only while contact fires)."""
-        action, _, _ = self.policy(scale_observation(obs, MAZE_OBS_SCALE))
+        action, _, _ = self.policy(scale_observation(obs, self.scale))
         return action.astype(np.float32)
-
-
-def regulator_trigger_of(model_path: str | os.PathLike) -> str:
-    """The event trigger an R2 zip was trained with.
-
-    From its recorded env overrides (:func:`snake.control.registry.training_env_overrides`);
-    a record without the field predates it, i.e. the paper's ``"global"`` trigger; with no
-    record at all, the current training setting (``C1_ENV_OVERRIDES``).
-    """
-    from snake.learning.train_tasks import C1_ENV_OVERRIDES
-
-    recorded = training_env_overrides(model_path)
-    if recorded is None:
-        return str(C1_ENV_OVERRIDES["regulator_trigger"])
-    return str(recorded.get("regulator_trigger", "global"))
 
 
 def load_controller(method: str, model_path: str | os.PathLike | None = None,

@@ -4,7 +4,7 @@
 ``tonic_policy(c1_obs)`` every step with C1's raw 13 observations and expects
 ``(action (4,), option index, termination probability)``.
 :class:`FrozenC1Tonic` does exactly that with a shipped or trained C1 zip; wrap the env
-in :class:`snake.learning.train_tasks.TonicPolicyReset` (or call :meth:`reset`) so the
+in :class:`snake.training.train_tasks.TonicPolicyReset` (or call :meth:`reset`) so the
 option state starts fresh every episode.
 """
 
@@ -15,6 +15,7 @@ import os
 import numpy as np
 
 from snake.control.adapters import C1_OBS_SCALE, scale_observation
+from snake.control.option_policy import OptionPolicy
 
 __all__ = ["FrozenC1Tonic"]
 
@@ -26,19 +27,22 @@ class FrozenC1Tonic:
     ----------
     model_path : str or os.PathLike
     deterministic : bool, default True
+    scale : numpy.ndarray, shape (13,), optional
+        Observation divisors of C1's training (its settings' ``obs_scale(13)``; default
+        :data:`snake.control.adapters.C1_OBS_SCALE`).
     """
 
-    def __init__(self, model_path: str | os.PathLike, deterministic: bool = True) -> None:
+    def __init__(self, model_path: str | os.PathLike, deterministic: bool = True,
+                 scale: np.ndarray | None = None) -> None:
         self.model_path = str(model_path)
         self.deterministic = deterministic
+        self.scale = np.asarray(C1_OBS_SCALE if scale is None else scale, np.float32)
         self._policy = None
 
     @property
     def policy(self):
         """The loaded :class:`snake.control.option_policy.OptionPolicy`."""
         if self._policy is None:
-            from snake.control.option_policy import OptionPolicy
-
             self._policy = OptionPolicy(self.model_path, self.deterministic)
         return self._policy
 
@@ -48,8 +52,8 @@ class FrozenC1Tonic:
 
     def __call__(self, c1_obs: np.ndarray) -> tuple[np.ndarray, int, float]:
         """``(action (4,), option index, beta)`` for C1's raw 13 observations."""
-        return self.policy(scale_observation(c1_obs, C1_OBS_SCALE))
+        return self.policy(scale_observation(c1_obs, self.scale))
 
     def __getstate__(self) -> dict:
         return {"model_path": self.model_path, "deterministic": self.deterministic,
-                "_policy": None}
+                "scale": self.scale, "_policy": None}

@@ -8,7 +8,7 @@ whether the goal was reached and when, and writes
   signal of link L1, ``p_1^e - p_1^f`` (the sensory feedback the reflex or R2 sends to
   the first oscillator; 0 without contact), like the paper's waypoint figures.
 
-The trial follows :mod:`snake.learning.evaluate` (the first goal).
+The trial follows :mod:`snake.training.evaluate` (the first goal).
 """
 
 from __future__ import annotations
@@ -18,7 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from snake.learning.evaluate import step_outcome
+from snake.control.controllers import load_controller
+from snake.control.episodes import run_episode
+from snake.envs.rendering import save_animation
 
 log = logging.getLogger(__name__)
 
@@ -102,31 +104,31 @@ def run_maze_demo(out: str | Path, method: str = "af-local", seed: int = 0,
         ``success`` (bool), ``outcome``, ``time`` [s], ``contact_steps`` (steps with
         feedback on L1), ``png`` and ``gif`` paths.
     """
-    from snake.control.controllers import load_controller
-    from snake.envs.rendering import save_animation
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ctrl = load_controller(method)
     env = ctrl.make_env("maze", render_mode="rgb_array" if gif else None)
     base = env.unwrapped
     try:
-        obs, info = env.reset(seed=seed)
-        ctrl.reset(seed)
-        goal = info["goal"].copy()
-        heads = [base.head.copy()]
-        signal = [0.0]
-        frames = [env.render()] if gif else []
-        outcome = "timeout"
-        for k in range(max_steps):
-            obs, _, terminated, truncated, info = env.step(ctrl.act(obs, info))
+        heads, signal, frames, goal = [], [], [], []
+
+        def start(info: dict) -> None:
+            goal.append(info["goal"].copy())
+            heads.append(base.head.copy())
+            signal.append(0.0)
+            if gif:
+                frames.append(env.render())
+
+        def record(info: dict, reward: float) -> None:
+            step = len(signal) - 1  # index of this step
             heads.append(base.head.copy())
             signal.append(float(info["feedback_p_e"][0] - info["feedback_p_f"][0]))
-            if gif and k % frame_every == 0:
+            if gif and step % frame_every == 0:
                 frames.append(env.render())
-            outcome = step_outcome(info, terminated)
-            if outcome != "timeout" or truncated:
-                break
+
+        ep = run_episode(env, ctrl, seed, max_steps, until="goal", on_reset=start,
+                         on_step=record)
+        outcome, info, goal = ep.outcome, ep.info, goal[0]
         if gif:
             frames.append(env.render())
         obstacles = np.asarray(base.sim.obstacles.centers)

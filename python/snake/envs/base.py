@@ -2,9 +2,10 @@
 
 One environment = one PyBullet client (DIRECT, or GUI for ``render_mode="human"``),
 one :class:`snake.sim.SnakeSimulator` and one CPG network of the compiled core.
-A control step (20 ms) is: decode the action into tonic inputs ``u_e, u_f``,
-frequency ratio ``K_f`` and sensory feedback ``p_e, p_f`` -> one CPG step ->
-actuation ``psi = a_psi z`` -> chambers and physics -> task bookkeeping.
+A control step (``SimConfig.control_dt``) is: decode the action into a tonic action,
+frequency ratio ``K_f`` and sensory feedback ``p_e, p_f`` -> :class:`snake.actuation.Actuator`
+(tonic map, feedback gain, one CPG step, ``psi = a_psi z``; the robot host runs the same
+code) -> chambers and physics -> task bookkeeping.
 
 Subclasses fill the hooks, in the style of gym-pybullet-drones:
 ``_action_space``, ``_observation_space``, ``_build_task``, ``_sample_goal``,
@@ -29,8 +30,9 @@ import gymnasium
 import numpy as np
 
 import snake
-from snake.control.observation import c1_vector, goal_relative_state, robot_heading, wrap_angle
+from snake.actuation import COUPLINGS, ActuationConfig, Actuator
 from snake.envs.reward import RewardConfig, total_reward
+from snake.observation import C1_HIGH, C1_LOW, HeadingErrorRate, c1_vector, chain_goal_state
 from snake.sim.randomization import DomainRandomization, PhysicsParams
 from snake.sim.sensors import TactileParams
 from snake.sim.simulator import SimConfig, SnakeSimulator
@@ -53,9 +55,10 @@ class EnvConfig:
         Inter-oscillator coupling. ``"core"`` is :func:`snake.default_coupling`
         (W[i, i-1] = w_desc = 8.8669): its wave travels from the tail to the head,
         and the one-way wheels then block the robot (measured in
-        ``tests/python/test_sim_physics.py``). ``"head_leading"`` uses its
-        transpose (the strong weight from the tail-side neighbour), which gives the
-        head-to-tail wave of forward serpentine locomotion.
+        ``tests/python/test_sim_physics.py``). ``"head_leading"`` is
+        :func:`snake.head_leading_coupling` (its transpose: the strong weight from the
+        tail-side neighbour), which gives the head-to-tail wave of forward serpentine
+        locomotion.
     c : float
         Free-response tonic input of the CPG (paper: 0.2 or 0.5).
     u_max : float
@@ -112,8 +115,8 @@ class EnvConfig:
     render_size: tuple[int, int] = (320, 240)
 
     def __post_init__(self) -> None:
-        if self.coupling not in ("head_leading", "core"):
-            raise ValueError(f"coupling must be 'head_leading' or 'core', got {self.coupling!r}")
+        if self.coupling not in COUPLINGS:
+            raise ValueError(f"coupling must be one of {COUPLINGS}, got {self.coupling!r}")
         if self.failure not in ("resample", "terminate"):
             raise ValueError(f"failure must be 'resample' or 'terminate', got {self.failure!r}")
         if not self.options:
@@ -125,18 +128,13 @@ class EnvConfig:
             raise ValueError(f"feedback_gain must be finite and >= 0, got {self.feedback_gain}")
 
 
-#: Bounds of the observation entries (obs are clipped to them): rho_g [m], v_g [m/s],
-#: theta_g [rad], its rate [rad/s] (a wrapped difference over 20 ms is < pi / 0.02),
-#: link curvature [rad/m] (4 rad over a 0.0625 m link is 64 rad/m).
-DYNAMIC_LOW = np.array([0.0, -5.0, -np.pi, -200.0])
-DYNAMIC_HIGH = np.array([20.0, 5.0, np.pi, 200.0])
-CURVATURE_LIMIT = 100.0
-
-
 def observation_box(extra_low, extra_high) -> gymnasium.spaces.Box:
-    """Box of [dynamic state (4), curvatures (4), *extra], float32."""
-    low = np.concatenate([DYNAMIC_LOW, np.full(4, -CURVATURE_LIMIT), extra_low])
-    high = np.concatenate([DYNAMIC_HIGH, np.full(4, CURVATURE_LIMIT), extra_high])
+    """Box of [dynamic state (4), curvatures (4), *extra], float32.
+
+    C1's 8 bounds are :data:`snake.observation.C1_LOW` and ``C1_HIGH``.
+    """
+    low = np.concatenate([C1_LOW, extra_low])
+    high = np.concatenate([C1_HIGH, extra_high])
     return gymnasium.spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
 
 
@@ -174,18 +172,15 @@ class SnakeEnv(gymnasium.Env):
         self.metadata = {**self.metadata, "render_fps": round(1.0 / config.sim.control_dt)}
         self.gui = gui
         self.sim = SnakeSimulator(config.sim, config.tactile, gui=gui)
-        params = snake.MatsuokaParams(c=config.c)
-        self._a_psi = params.a_psi
-        coupling = np.asarray(snake.default_coupling(snake.NUM_LINKS, params))
-        if config.coupling == "head_leading":
-            coupling = np.ascontiguousarray(coupling.T)
-        self.cpg = snake.MatsuokaNetwork(
-            n_links=snake.NUM_LINKS, params=params, feedback=config.feedback, coupling=coupling
-        )
+        self.actuator = Actuator(ActuationConfig(
+            feedback=config.feedback, coupling=config.coupling, c=config.c, u_max=config.u_max,
+            alpha_scale=config.alpha_scale, feedback_gain=config.feedback_gain,
+            psi_full=config.physics.pneumatics.psi_full))
+        self.cpg = self.actuator.cpg
+        self._theta_rate = HeadingErrorRate()
         self.action_space = self._action_space()
         self.observation_space = self._observation_space()
         self.goal = np.zeros(2)
-        self._zero_p = np.zeros(snake.NUM_LINKS)
 
     # ---------------------------------------------------------------- hooks
     @classmethod
@@ -208,7 +203,7 @@ class SnakeEnv(gymnasium.Env):
         raise NotImplementedError
 
     def _preprocess_action(self, action):
-        """Return ``(u_e (4,), u_f (4,), kf, p_e (4,) | None, p_f (4,) | None)``."""
+        """Return ``(tonic (4,) in [-1, 1], kf, p_e (4,) | None, p_f (4,) | None)``."""
         raise NotImplementedError
 
     def _compute_obs(self) -> np.ndarray:
@@ -254,7 +249,7 @@ class SnakeEnv(gymnasium.Env):
         physics = cfg.randomization.sample(rng, cfg.physics) if cfg.randomization else cfg.physics
         obstacles, head_xy, heading, joints, goal = self._build_task(rng)
         self.sim.reset(physics, obstacles, head_xy, heading, joints)
-        self.cpg.reset()
+        self.actuator.reset()
         self.goal = np.asarray(goal, float)
         self.z = np.zeros(snake.NUM_LINKS)
         self.prev_alpha = np.zeros(snake.NUM_LINKS)
@@ -275,13 +270,10 @@ class SnakeEnv(gymnasium.Env):
         return self._compute_obs(), self._compute_info()
 
     def step(self, action):
-        u_e, u_f, kf, p_e, p_f = self._preprocess_action(action)
-        # explicit zeros rather than None: one code path into the core
-        gain = self.config.feedback_gain
-        p_e = self._zero_p if p_e is None else gain * np.asarray(p_e, float)
-        p_f = self._zero_p if p_f is None else gain * np.asarray(p_f, float)
-        self.z = np.asarray(self.cpg.step(self.config.sim.control_dt, u_e, u_f, p_e, p_f, kf))
-        self.sim.step(self._a_psi * self.z)
+        tonic, kf, p_e, p_f = self._preprocess_action(action)
+        psi = self.actuator.step(self.config.sim.control_dt, tonic, kf, p_e, p_f)
+        self.z = self.actuator.z
+        self.sim.step(psi)
         self._update_kinematics()
         reward = self._compute_reward()
         self._update_task()
@@ -311,16 +303,12 @@ class SnakeEnv(gymnasium.Env):
         st = self.sim.robot.state
         self.head = st.pos[0].copy()
         self.com_pos, self.com_vel = self.sim.robot.com()
-        self.heading = robot_heading(self.head, self.com_pos)
-        # theta_g's rate is the difference over one control step (the camera's tracker
-        # uses the filtered velocities instead, see snake.hw.tracking.chain_state)
-        dyn = goal_relative_state(
-            self.head, st.vel[0], self.heading, 0.0, self.goal, approach_velocity=self.com_vel
-        )
-        self.rho_g, self.v_g, theta = float(dyn[0]), float(dyn[1]), float(dyn[2])
-        dt = self.config.sim.control_dt
-        self.theta_rate = 0.0 if first else wrap_angle(theta - self.theta_g) / dt
-        self.theta_g = theta
+        self.heading, dyn = chain_goal_state(self.head, st.vel[0], self.com_pos, self.com_vel,
+                                             self.goal)
+        self.rho_g, self.v_g, self.theta_g = float(dyn[0]), float(dyn[1]), float(dyn[2])
+        if first:
+            self._theta_rate.reset()
+        self.theta_rate = self._theta_rate.update(self.theta_g, self.config.sim.control_dt)
         gain = self.config.force_gain
         self.sigma_left = np.asarray(snake.normalize_force(self.sim.tactile.left, gain))
         self.sigma_right = np.asarray(snake.normalize_force(self.sim.tactile.right, gain))
@@ -356,15 +344,10 @@ class SnakeEnv(gymnasium.Env):
             self._start_goal()
 
     def c1_observation(self) -> np.ndarray:
-        """C1's 8 states (:func:`snake.control.observation.c1_vector`), float64 (8,)."""
+        """C1's 8 states (:func:`snake.observation.c1_vector`), float64 (8,)."""
         return c1_vector(
             [self.rho_g, self.v_g, self.theta_g, self.theta_rate], self.sim.robot.curvatures()
         )
-
-    def _tonic_from_alpha(self, alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        u_max = self.config.u_max
-        u_e = u_max / (1.0 + np.exp(-alpha))
-        return u_e, u_max - u_e
 
     def _draw_goal(self) -> None:
         pb = self.sim.client

@@ -35,10 +35,10 @@ import numpy as np
 from gymnasium import spaces
 
 import snake
-from snake.control.observation import r2_vector
 from snake.envs.base import EnvConfig, SnakeEnv, observation_box
 from snake.envs.reward import RewardConfig
 from snake.envs.tonic import HeadingTonicPolicy
+from snake.observation import r2_vector
 from snake.sim.robot import N_LINKS
 from snake.sim.world import EscapeSpec, MazeSpec, escape_layout, maze_layout, waypoints
 
@@ -212,8 +212,7 @@ class ContactMazeEnv(SnakeEnv):
         self.prev_option = float(cfg.options[int(option)])
         self.prev_termination = float(term)
         self.feedback_p = (np.asarray(p_e), np.asarray(p_f))
-        u_e, u_f = self._tonic_from_alpha(cfg.alpha_scale * tonic)
-        return u_e, u_f, self.prev_option, self.feedback_p[0], self.feedback_p[1]
+        return tonic, self.prev_option, self.feedback_p[0], self.feedback_p[1]
 
     def _compute_obs(self) -> np.ndarray:
         prev = np.concatenate([self.prev_alpha, [self.prev_option, self.prev_termination]])

@@ -69,8 +69,7 @@ class GoalTrackingEnv(SnakeEnv):
         option = int(action["option"])
         self.prev_alpha = tonic
         self.prev_option = float(self.config.options[option])
-        u_e, u_f = self._tonic_from_alpha(self.config.alpha_scale * tonic)
-        return u_e, u_f, self.prev_option, None, None
+        return tonic, self.prev_option, None, None
 
     def _compute_obs(self) -> np.ndarray:
         obs = np.concatenate([self.c1_observation(), self.prev_alpha, [self.prev_option]])

@@ -24,6 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
+from snake.control.controllers import load_controller, maze_env_kwargs
+from snake.control.episodes import run_episode as run_controller_episode
+from snake.envs import ENV_SPECS, TASK_SPECS
+from snake.envs.contact_maze import ContactMazeEnv
+
 log = logging.getLogger(__name__)
 
 __all__ = [
@@ -66,7 +71,6 @@ def load_method(method: str):
     -------
     snake.control.controllers.Controller or None
     """
-    from snake.control.controllers import load_controller
 
     try:
         return load_controller(method)
@@ -77,8 +81,6 @@ def load_method(method: str):
 
 def task_step_limit(task: str) -> int:
     """Control steps per episode of ``task`` (the registered env's time limit)."""
-    from snake.envs import ENV_SPECS, TASK_SPECS
-
     for _, (name, steps) in TASK_SPECS.items():
         if name == task:
             return int(steps)
@@ -103,11 +105,10 @@ def make_task_env(controller, task: str, env_cls=None, **overrides):
     snake.envs.contact_maze.ContactMazeEnv
         Unwrapped: :func:`run_episode` applies the step limit.
     """
-    from snake.control.controllers import maze_env_kwargs
-    from snake.envs.contact_maze import ContactMazeEnv
-
     env_cls = env_cls or ContactMazeEnv
-    kwargs = {**maze_env_kwargs(controller.method), "task": task, **overrides}
+    # the env of the controller's policy settings (K_f options, tonic map, period, ...)
+    kwargs = {**maze_env_kwargs(controller.method, controller.settings), "task": task,
+              **overrides}
     tonic = getattr(controller, "tonic", None)
     if tonic is not None and kwargs.get("feedback_owner") == "regulator":
         kwargs["tonic_policy"] = tonic
@@ -179,16 +180,14 @@ def run_episode(controller, env, seed: int, max_steps: int, record: bool = False
     -------
     Episode
     """
-    obs, info = env.reset(seed=seed)
-    controller.reset(seed)
     ep = Episode(seed=seed)
     base = env.unwrapped
     rows: dict[str, list] = {k: [] for k in ("t", "N", "p_e", "p_f", "z", "tonic", "head",
                                              "distance", "goal")}
     n_contact = 0
-    for _ in range(int(max_steps)):
-        obs, _, terminated, truncated, info = env.step(controller.act(obs, info))
-        ep.steps += 1
+
+    def on_step(info: dict, reward: float) -> None:
+        nonlocal n_contact
         ep.min_distance = min(ep.min_distance, float(info["distance"]))
         n_contact += bool(np.any(info["contact"] != 0))
         if record:
@@ -204,11 +203,14 @@ def run_episode(controller, env, seed: int, max_steps: int, record: bool = False
         if info["success"] and math.isnan(ep.finish_time):
             ep.finish_time = float(info["time"])
         ep.n_success = int(info["n_success"])
-        ep.n_failure = int(info["n_failure"])
-        if terminated and not info["success"] and not ep.success and info["failure"] is None:
-            ep.diverged = True
-        if terminated or truncated or (stop_on_success and ep.success):
-            break
+
+    res = run_controller_episode(env, controller, seed, max_steps,
+                      until="success" if stop_on_success else "end", on_step=on_step)
+    info = res.info
+    ep.steps = res.steps
+    ep.n_failure = res.n_failure
+    # terminated with neither a success nor a failure: the simulation diverged
+    ep.diverged = res.terminated and ep.n_success == 0 and info["failure"] is None
     ep.time = float(info["time"])
     ep.final_distance = float(info["distance"])
     ep.contact_fraction = n_contact / max(ep.steps, 1)

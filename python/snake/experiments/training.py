@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from snake.control.episodes import run_episode
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
@@ -97,7 +98,7 @@ def find_runs(runs_root: str | Path, explicit: list[str] | None = None) -> dict[
 def read_curve(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """``(env steps, episode return)`` of one run, in step order (rows without a return
     are skipped)."""
-    from snake.learning.ship import read_progress
+    from snake.training.ship import read_progress
 
     rows = [r for r in read_progress(run_dir) if "rollout/ep_rew_mean" in r]
     steps = np.array([r["time/total_timesteps"] for r in rows], float)
@@ -109,7 +110,7 @@ def _quick_env(method: str, c1_path: str, episode_steps: int):
     """Short-episode version of ``method``'s training env (module level: picklable)."""
     from gymnasium.wrappers import TimeLimit
 
-    from snake.learning.train_tasks import make_maze_agent_env, make_r2_env
+    from snake.training.train_tasks import make_maze_agent_env, make_r2_env
 
     if method == "c1+":
         env = make_maze_agent_env("none", "none")
@@ -137,7 +138,7 @@ def quick_train(method: str, run_dir: Path, seed: int, steps: int = 128) -> Path
     from snake.control.registry import policy_path
     from snake.learning.ppoc import PPOC
     from snake.learning.train import TrainConfig, train
-    from snake.learning.train_tasks import RECIPES
+    from snake.training.train_tasks import RECIPES
 
     recipe = "c1+" if method == "c1+" else "r2"
     kwargs = {**RECIPES[recipe]["ppoc"], "n_steps": 64, "batch_size": 64, "n_epochs": 1}
@@ -171,18 +172,11 @@ def evaluate_scores(method: str, seed: int, episodes: int, max_steps: int) -> li
     scores = []
     try:
         for k in range(episodes):
-            obs, info = env.reset(seed=seed + k)
-            ctrl.reset(seed + k)
-            total = 0.0
-            for _ in range(max_steps):
-                obs, r, term, trunc, info = env.step(ctrl.act(obs, info))
-                total += float(r)
-                if term or trunc:
-                    break
-            scores.append(total)
+            ep = run_episode(env, ctrl, seed + k, max_steps, until="end")
+            scores.append(ep.total_reward)
             log.info("training: %s evaluation episode %d/%d return %.2f (%d goals, %d "
-                     "failures)", method, k + 1, episodes, total, info["n_success"],
-                     info["n_failure"])
+                     "failures)", method, k + 1, episodes, ep.total_reward, ep.n_success,
+                     ep.n_failure)
     finally:
         env.close()
     return scores

@@ -243,6 +243,11 @@ class RobotLink:
         self._closed = False
 
     # ---- sending ----
+    @property
+    def unanswered(self) -> int:
+        """Commands sent whose ``VALVE_STATE`` echo has not arrived (yet)."""
+        return len(self._pending)
+
     def send_command(self, duty: Sequence[int] | np.ndarray) -> int:
         """Send one valve command.
 

@@ -1,6 +1,6 @@
 """The robot as the host loop sees it: the real robot over a link, or the PyBullet sim.
 
-:class:`Robot` is what :mod:`snake.hw.host` drives: send per-link valve duties, receive
+:class:`Robot` is what :mod:`snake.hw.loop` drives: send per-link valve duties, receive
 the latest sensor frame set (:class:`~snake.hw.link.RobotState`), close in the safe state.
 Every implementation goes through a :class:`~snake.hw.link.RobotLink`, i.e. through the
 wire protocol of ``firmware/common/protocol.h``:

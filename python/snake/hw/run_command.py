@@ -18,7 +18,13 @@ import logging
 import sys
 from pathlib import Path
 
-from snake.hw import host
+from snake.actuation import ActuationConfig
+from snake.hw.loop import CpgDriver, HostLoop
+from snake.hw.observers import load_camera
+from snake.hw.policies import LEARNED_METHODS, METHODS, make_policy
+from snake.hw.robot import open_robot
+from snake.hw.tactile_frontend import TactileFrontEnd
+from snake.tactile import TactileModel
 
 log = logging.getLogger(__name__)
 
@@ -26,14 +32,18 @@ log = logging.getLogger(__name__)
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``snake run``."""
     ap = subparsers.add_parser(
-        "run", help="run a controller on the robot or the sim (30 Hz host loop)",
+        "run", help="run a controller on the robot or the sim (host loop)",
         description=__doc__.splitlines()[0])
     ap.add_argument("--robot", default="sim",
                     help="sim | sim:realtime | udp://HOST:PORT | can://INTERFACE/CHANNEL")
     ap.add_argument("--duration", type=float, default=10.0, help="run time [s]")
-    ap.add_argument("--rate", type=float, default=30.0, help="control rate [Hz]")
+    ap.add_argument("--rate", type=float, default=None,
+                    help="control rate [Hz] (default: a learned policy's training rate, "
+                         "else 30 Hz, the robot's link)")
+    ap.add_argument("--allow-rate-mismatch", action="store_true",
+                    help="run a learned policy at a --rate other than its training one")
     ap.add_argument("--method", default="heading",
-                    choices=(*host.METHODS, *host.LEARNED_METHODS),
+                    choices=(*METHODS, *LEARNED_METHODS),
                     help="tonic policy: built-in heading / open_loop, or a trained "
                          "snake.control method")
     ap.add_argument("--kf", type=float, default=1.0,
@@ -59,42 +69,39 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``snake run``; returns the exit code."""
-    from snake.hw.robot import open_robot
-    from snake.tactile import TactileModel
-
-    if args.duration <= 0 or args.rate <= 0:
+    if args.duration <= 0 or (args.rate is not None and args.rate <= 0):
         raise ValueError("--duration and --rate must be positive")
     models = None
     if args.tactile_model:
         models = [TactileModel.load(path) for path in args.tactile_model]
-    policy = host.make_policy(args.method, kf=args.kf)
-    form, reflex = host.LEARNED_METHODS.get(args.method, ("af", "local"))
-    cpg_config = host.CpgConfig(feedback=args.feedback or form, reflex=args.reflex or reflex)
-    if args.method in host.LEARNED_METHODS:
-        from snake.learning.train_tasks import C1_ALPHA_SCALE, FEEDBACK_GAIN
-
-        # the tonic map and feedback gain the policies were trained and evaluated with
-        cpg_config.alpha_scale = C1_ALPHA_SCALE
-        cpg_config.feedback_gain = FEEDBACK_GAIN
-    if cpg_config.reflex == "regulator" and not hasattr(policy, "feedback"):
+    policy = make_policy(args.method, kf=args.kf)
+    settings = policy.settings  # None for the built-in policies
+    form, reflex = LEARNED_METHODS.get(args.method, ("af", "local"))
+    reflex = args.reflex or reflex
+    if reflex == "regulator" and not hasattr(policy, "feedback"):
         raise ValueError(f"--method {args.method} does not set the feedback p (no regulator)")
-    cpg = host.CpgDriver(cpg_config)
+    feedback = args.feedback or form
+    # a learned policy's tonic map, feedback gain and coupling (its training settings)
+    actuation = (settings.actuation(feedback) if settings is not None
+                 else ActuationConfig(feedback=feedback))
+    cpg = CpgDriver(actuation, reflex)
+    rate = args.rate or (settings.rate_hz if settings is not None else 30.0)
     camera = None
     if args.camera is not None:
         if not (args.calib and args.floor_pose):
             raise ValueError("--camera needs --calib and --floor-pose")
-        camera = host.load_camera(args.camera, args.calib, args.floor_pose, args.layout,
-                                  max_seconds=args.duration + 30.0)
+        camera = load_camera(args.camera, args.calib, args.floor_pose, args.layout,
+                             max_seconds=args.duration + 30.0)
     sim_kwargs = {"seed": args.seed} if args.robot.startswith("sim") else {}
     try:
-        robot = open_robot(args.robot, args.rate, **sim_kwargs)
+        robot = open_robot(args.robot, rate, **sim_kwargs)
     except BaseException:
         if camera is not None:
             camera.close()
         raise
     try:
-        loop = host.HostLoop(robot, policy, cpg, host.TactileFrontEnd(models), camera,
-                             sim_goal=args.goal)
+        loop = HostLoop(robot, policy, cpg, TactileFrontEnd(models), camera, sim_goal=args.goal,
+                        allow_period_mismatch=args.allow_rate_mismatch)
         stats = loop.run(args.duration)
     finally:
         if camera is not None:

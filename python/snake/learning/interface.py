@@ -7,8 +7,8 @@ The PPO option-critic learner (:class:`snake.learning.ppoc.PPOC`) emits **one fl
 
 * ``a_1 .. a_n`` -- the primitive action of the active option's intra-option policy,
   clipped by the learner to ``[low[:n], high[:n]]`` of the env's action space
-  (for the C1 controller: the 4 values ``alpha_i`` that
-  :func:`snake.learning.foc.foc_tonic_inputs` maps to tonic inputs).
+  (for the C1 controller: the 4 tonic actions that :func:`snake.actuation.tonic_inputs`
+  maps to tonic inputs).
 * ``o`` -- the index of the active option, an exact integer stored as float
   (``0.0, 1.0, ..., n_options - 1``).
 
@@ -24,35 +24,20 @@ drawn by ``gymnasium.utils.env_checker.check_env`` (non-integer floats) are vali
 A flat Box (instead of a ``Dict`` or ``Tuple``) is used because SB3's ``DummyVecEnv``
 and ``SubprocVecEnv`` index actions as one array per env and because it passes
 ``check_env`` unchanged.
-
-When the env wants the option *value* (e.g. the CPG frequency ratio ``K_f``) rather
-than the index, wrap an env whose last action component is that value with
-:class:`OptionValueWrapper`; the wrapper exposes the index-valued Box above to the learner
-and hands ``[a_1, ..., a_n, values[o]]`` to the inner env.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
-import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 
 __all__ = [
-    "DEFAULT_KF_OPTIONS",
-    "OptionValueWrapper",
     "n_options_of",
     "option_action_space",
     "primitive_space_of",
     "split_option_action",
 ]
-
-#: Default option set for the C1 controller: CPG frequency ratios ``K_f`` (dimensionless).
-#: The original values are not published; this is the guess recorded in prior_work.md.
-DEFAULT_KF_OPTIONS: tuple[float, ...] = (0.5, 0.75, 1.0, 1.25, 1.5)
-
 
 def option_action_space(
     primitive_low: npt.ArrayLike, primitive_high: npt.ArrayLike, n_options: int
@@ -160,49 +145,3 @@ def split_option_action(action: npt.ArrayLike, n_options: int) -> tuple[np.ndarr
         raise ValueError("action must hold at least one primitive component and the option")
     option = int(np.clip(np.rint(a[-1]), 0, n_options - 1))
     return a[:-1].copy(), option
-
-
-class OptionValueWrapper(gym.ActionWrapper):
-    """Map the option index emitted by the learner to an option value for the inner env.
-
-    The inner env's action space must be a 1-D Box whose last component is the option
-    *value* (e.g. ``K_f``) with bounds covering ``values``. The wrapper's action space is
-    ``option_action_space(inner.low[:-1], inner.high[:-1], len(values))``.
-
-    Parameters
-    ----------
-    env : gymnasium.Env
-        Inner env, action ``[a_1, ..., a_n, value]``.
-    values : sequence of float, length n_options
-        Option values in option-index order (default :data:`DEFAULT_KF_OPTIONS`).
-    """
-
-    def __init__(self, env: gym.Env, values: Sequence[float] = DEFAULT_KF_OPTIONS) -> None:
-        super().__init__(env)
-        inner = env.action_space
-        if not isinstance(inner, spaces.Box) or len(inner.shape) != 1 or inner.shape[0] < 2:
-            raise ValueError("inner env needs a 1-D Box action space [primitive..., value]")
-        self.values = np.asarray(values, dtype=np.float64)
-        if self.values.ndim != 1 or self.values.size < 1:
-            raise ValueError("values must be a non-empty 1-D sequence")
-        lo, hi = float(inner.low[-1]), float(inner.high[-1])
-        if self.values.min() < lo or self.values.max() > hi:
-            raise ValueError(f"option values {self.values} outside inner bounds [{lo}, {hi}]")
-        self.action_space = option_action_space(inner.low[:-1], inner.high[:-1], self.values.size)
-
-    def action(self, action: npt.ArrayLike) -> np.ndarray:
-        """Replace the option index by its value.
-
-        Parameters
-        ----------
-        action : array_like, shape (n + 1,)
-            ``[a_1, ..., a_n, o]``.
-
-        Returns
-        -------
-        numpy.ndarray, shape (n + 1,)
-            ``[a_1, ..., a_n, values[o]]`` in the inner env's dtype.
-        """
-        primitive, option = split_option_action(action, self.values.size)
-        out = np.append(primitive, self.values[option])
-        return out.astype(self.env.action_space.dtype)

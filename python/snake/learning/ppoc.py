@@ -38,13 +38,11 @@ Logged extras: ``rollout/termination_rate`` (previous option terminated, per ste
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
 from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
@@ -56,7 +54,7 @@ from snake.learning.buffers import OptionRolloutBuffer
 from snake.learning.interface import n_options_of, primitive_space_of
 from snake.learning.policies import OptionCriticPolicy
 
-__all__ = ["PPOC", "run_episodes"]
+__all__ = ["PPOC"]
 
 logger = logging.getLogger(__name__)
 
@@ -510,66 +508,3 @@ class PPOC(OnPolicyAlgorithm):
         with th.no_grad():
             heads = self.policy.heads(obs_tensor)
         return heads.beta.cpu().numpy()
-
-
-def run_episodes(
-    model: BaseAlgorithm,
-    env_fn: Callable[[], Any],
-    n_episodes: int,
-    deterministic: bool = True,
-    seed: int = 0,
-) -> dict[str, Any]:
-    """Roll out full episodes with ``model.predict`` carrying the option state.
-
-    Parameters
-    ----------
-    model : PPOC (or any SB3 model whose ``predict`` returns ``[primitive..., option]``)
-    env_fn : callable
-        Returns a fresh gymnasium env (not vectorized).
-    n_episodes : int
-    deterministic : bool, default True
-    seed : int, default 0
-        Episode ``i`` is reset with ``seed + i``.
-
-    Returns
-    -------
-    dict
-        ``"returns"``: (n_episodes,) undiscounted returns; ``"lengths"``: (n_episodes,);
-        ``"switches"``: (n_episodes,) number of steps whose option differs from the
-        previous step's; ``"options"``: list of int arrays (length = episode length);
-        ``"infos"``: list of lists of the step infos.
-    """
-    env = env_fn()
-    returns, lengths, switches, all_options, all_infos = [], [], [], [], []
-    try:
-        for i in range(n_episodes):
-            obs, _ = env.reset(seed=seed + i)
-            state = None
-            start = np.ones(1, dtype=bool)
-            ret, opts, infos = 0.0, [], []
-            done = False
-            while not done:
-                action, state = model.predict(
-                    obs, state=state, episode_start=start, deterministic=deterministic
-                )
-                opts.append(int(state[0][0]))  # type: ignore[index]
-                obs, reward, terminated, truncated, info = env.step(action)
-                ret += float(reward)
-                infos.append(info)
-                start = np.zeros(1, dtype=bool)
-                done = terminated or truncated
-            options = np.asarray(opts, dtype=np.int64)
-            returns.append(ret)
-            lengths.append(options.size)
-            switches.append(int(np.count_nonzero(np.diff(options))))
-            all_options.append(options)
-            all_infos.append(infos)
-    finally:
-        env.close()
-    return {
-        "returns": np.asarray(returns),
-        "lengths": np.asarray(lengths),
-        "switches": np.asarray(switches),
-        "options": all_options,
-        "infos": all_infos,
-    }

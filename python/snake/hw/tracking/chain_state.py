@@ -13,7 +13,7 @@ Conventions (shared with :mod:`snake.sim.robot`)
   one (left chamber inflated).  For a constant-curvature link this is exactly its curvature;
   the sim sums the sub-joint angles of the link, which is the same angle.
 * The math (curvatures, goal-relative state, the C1 / R2 vectors) is
-  :mod:`snake.control.observation`, shared with ``snake.envs.base``; this module
+  :mod:`snake.observation`, shared with ``snake.envs.base``; this module
   re-exports ``link_curvatures`` and ``goal_relative_state`` under their old names.
 * Goal-relative state, defined as in ``snake.envs.base`` (``_update_kinematics``): with the
   head centre ``p`` (B1), the mass-weighted centre ``c`` of the bodies, the robot heading
@@ -33,7 +33,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from snake.control.observation import (
+from snake.hw.tracking.filters import ConstantVelocityFilter, wrap_angle
+from snake.hw.tracking.layout import NUM_BODIES, NUM_LINKS
+from snake.observation import (
     C1_OBS_DIM,
     R2_OBS_DIM,
     c1_vector,
@@ -41,8 +43,6 @@ from snake.control.observation import (
     link_curvatures,
     r2_vector,
 )
-from snake.hw.tracking.filters import ConstantVelocityFilter, wrap_angle
-from snake.hw.tracking.layout import NUM_BODIES, NUM_LINKS
 
 log = logging.getLogger(__name__)
 

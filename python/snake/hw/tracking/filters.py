@@ -8,10 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
-    """Wrap angles to ``[-pi, pi)``, rad."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+from snake.observation import wrap_angle  # re-exported: the one angle wrap of the package
 
 
 class ConstantVelocityFilter:

@@ -1,4 +1,4 @@
-"""Small environments where the choice of option matters (torch-free; used by the tests).
+"""Test support: a small env where the choice of option matters, and an episode runner.
 
 :class:`RegimeGearEnv` mimics the structure of the snake task at toy scale: an option
 is a "gear" (a speed multiplier, like the CPG frequency ratio ``K_f``) and the primitive
@@ -7,12 +7,13 @@ on a regime that is observed and flips at random times, so the agent must (1) pi
 gear that matches the regime, (2) pick a primitive action that depends on both, and
 (3) terminate its option when the regime flips.
 
-Registered with gymnasium as ``"snake.learning.toy_envs:RegimeGear-v0"`` (importing the
+Registered with gymnasium as ``"support.toy_envs:RegimeGear-v0"`` (importing the
 module registers ``"RegimeGear-v0"``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -21,7 +22,7 @@ from gymnasium import spaces
 
 from snake.learning.interface import option_action_space, split_option_action
 
-__all__ = ["RegimeGearEnv", "make_regime_gear_env"]
+__all__ = ["RegimeGearEnv", "make_regime_gear_env", "run_episodes"]
 
 
 class RegimeGearEnv(gym.Env):
@@ -125,4 +126,67 @@ def make_regime_gear_env(**kwargs: Any) -> RegimeGearEnv:
     return RegimeGearEnv(**kwargs)
 
 
-gym.register(id="RegimeGear-v0", entry_point="snake.learning.toy_envs:RegimeGearEnv")
+gym.register(id="RegimeGear-v0", entry_point="support.toy_envs:RegimeGearEnv")
+
+
+def run_episodes(
+    model,
+    env_fn: Callable[[], Any],
+    n_episodes: int,
+    deterministic: bool = True,
+    seed: int = 0,
+) -> dict[str, Any]:
+    """Roll out full episodes with ``model.predict`` carrying the option state.
+
+    Parameters
+    ----------
+    model : PPOC (or any SB3 model whose ``predict`` returns ``[primitive..., option]``)
+    env_fn : callable
+        Returns a fresh gymnasium env (not vectorized).
+    n_episodes : int
+    deterministic : bool, default True
+    seed : int, default 0
+        Episode ``i`` is reset with ``seed + i``.
+
+    Returns
+    -------
+    dict
+        ``"returns"``: (n_episodes,) undiscounted returns; ``"lengths"``: (n_episodes,);
+        ``"switches"``: (n_episodes,) number of steps whose option differs from the
+        previous step's; ``"options"``: list of int arrays (length = episode length);
+        ``"infos"``: list of lists of the step infos.
+    """
+    env = env_fn()
+    returns, lengths, switches, all_options, all_infos = [], [], [], [], []
+    try:
+        for i in range(n_episodes):
+            obs, _ = env.reset(seed=seed + i)
+            state = None
+            start = np.ones(1, dtype=bool)
+            ret, opts, infos = 0.0, [], []
+            done = False
+            while not done:
+                action, state = model.predict(
+                    obs, state=state, episode_start=start, deterministic=deterministic
+                )
+                opts.append(int(state[0][0]))  # type: ignore[index]
+                obs, reward, terminated, truncated, info = env.step(action)
+                ret += float(reward)
+                infos.append(info)
+                start = np.zeros(1, dtype=bool)
+                done = terminated or truncated
+            options = np.asarray(opts, dtype=np.int64)
+            returns.append(ret)
+            lengths.append(options.size)
+            switches.append(int(np.count_nonzero(np.diff(options))))
+            all_options.append(options)
+            all_infos.append(infos)
+    finally:
+        env.close()
+    return {
+        "returns": np.asarray(returns),
+        "lengths": np.asarray(lengths),
+        "switches": np.asarray(switches),
+        "options": all_options,
+        "infos": all_infos,
+    }

@@ -100,8 +100,8 @@ def collect_demonstrations(env_fn: Callable[[], gym.Env], teacher: Callable,
     ----------
     env_fn : callable
         Makes the learner's env: scaled observations, flat ``[a_1..a_4, option]`` actions
-        and, if ``levels`` is given, ``set_level`` (:func:`snake.learning.train_tasks.make_c1_env`,
-        :func:`~snake.learning.train_tasks.make_r2_env`).
+        and, if ``levels`` is given, ``set_level`` (:func:`snake.training.train_tasks.make_c1_env`,
+        :func:`~snake.training.train_tasks.make_r2_env`).
     teacher : callable
         ``teacher(raw_obs) -> (action (4,) in [-1, 1], option index, termination)``, on the
         raw observation (``obs * obs_scale``), with an ``option`` attribute.

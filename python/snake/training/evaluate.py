@@ -8,8 +8,8 @@ One **trial** is one goal: the episode runs from ``reset(seed)`` until the first
 * ``"diverged"`` -- the env terminated (simulation diverged),
 * ``"timeout"`` -- ``max_steps`` control steps (default: the env's time limit).
 
-Start-up: the controllers' envs set ``jam_grace = 3 s``
-(:data:`snake.learning.train_tasks.JAM_GRACE_S`): starting from rest the robot cannot move
+Start-up: the controllers' envs set the ``jam_grace`` of their policy's settings (3 s,
+:class:`snake.control.settings.ControllerSettings`): starting from rest the robot cannot move
 the 1 cm per 0.9 s of the jam rule for 2-3 s, and without the grace the env reported
 ``"jammed"`` at 0.9 s or 1.8 s in 9 of 12 trials of an early C1.
 
@@ -25,6 +25,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from snake.control.controllers import METHODS, load_controller
+from snake.control.episodes import run_episode
 
 log = logging.getLogger(__name__)
 
@@ -35,20 +36,7 @@ __all__ = [
     "evaluate",
     "evaluate_controller",
     "format_table",
-    "step_outcome",
 ]
-
-
-def step_outcome(info: dict, terminated: bool) -> str:
-    """Outcome after one env step: ``"success"``, the failure name, ``"diverged"`` or ``"timeout"``.
-
-    ``"timeout"`` means the goal is still open (keep stepping unless truncated).
-    """
-    if info["success"]:
-        return "success"
-    if info["failure"] is not None:
-        return str(info["failure"])
-    return "diverged" if terminated else "timeout"
 
 
 @dataclass
@@ -120,21 +108,13 @@ def evaluate_controller(controller, episodes: int = 50, seed: int = 0, task: str
     EvalResult
     """
     env = controller.make_env(task, **(env_kwargs or {}))
-    limit = max_steps or env.spec.max_episode_steps
     result = EvalResult(controller.method, task)
     try:
         for i in range(episodes):
-            s = seed + i
-            obs, info = env.reset(seed=s)
-            controller.reset(s)
-            outcome = "timeout"
-            for _ in range(limit):
-                obs, _, terminated, truncated, info = env.step(controller.act(obs, info))
-                outcome = step_outcome(info, terminated)
-                if outcome != "timeout" or truncated:
-                    break
-            result.trials.append(Trial(s, outcome, float(info["time"])))
-            log.debug("%s trial %d: %s at %.2f s", controller.method, s, outcome, info["time"])
+            ep = run_episode(env, controller, seed + i, max_steps, until="goal")
+            result.trials.append(Trial(ep.seed, ep.outcome, ep.time))
+            log.debug("%s trial %d: %s at %.2f s", controller.method, ep.seed, ep.outcome,
+                      ep.time)
     finally:
         env.close()
     return result
@@ -157,16 +137,10 @@ def episode_scores(controller, episodes: int = 10, seed: int = 0, task: str = "m
     returns, reached, failed = [], [], []
     try:
         for i in range(episodes):
-            obs, info = env.reset(seed=seed + i)
-            controller.reset(seed + i)
-            total, done = 0.0, False
-            while not done:
-                obs, r, terminated, truncated, info = env.step(controller.act(obs, info))
-                total += float(r)
-                done = terminated or truncated
-            returns.append(total)
-            reached.append(int(info["n_success"]))
-            failed.append(int(info["n_failure"]))
+            ep = run_episode(env, controller, seed + i, until="end")
+            returns.append(ep.total_reward)
+            reached.append(ep.n_success)
+            failed.append(ep.n_failure)
     finally:
         env.close()
     return {"method": controller.method, "episodes": episodes,

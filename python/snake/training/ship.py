@@ -1,6 +1,6 @@
 """Copy a trained checkpoint into the package (:mod:`snake.policies`) with its provenance.
 
-``python -m snake.learning.ship c1 --run-dir /tmp/train_runs/c1 --checkpoint ckpt_X.zip
+``python -m snake.training.ship c1 --run-dir /tmp/train_runs/c1 --checkpoint ckpt_X.zip
 --command "snake train c1 ..." [--eval results.json]`` writes
 
 * ``snake/policies/<stem>.zip`` -- the checkpoint, byte for byte,
@@ -86,7 +86,7 @@ def write_training_curve(run_dir: str | Path, png: str | Path, title: str,
 
 
 def read_warm_start(run_dir: str | Path) -> dict | None:
-    """The run's ``warm_start.json`` (:class:`snake.learning.warm_start.CloneWarmStart`)."""
+    """The run's ``warm_start.json`` (:class:`snake.training.warm_start.CloneWarmStart`)."""
     path = Path(run_dir) / "warm_start.json"
     return json.loads(path.read_text()) if path.is_file() else None
 
@@ -182,7 +182,7 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
 
 def main(argv: list[str] | None = None) -> int:
     """Command line of the module (see the module docstring)."""
-    p = argparse.ArgumentParser(prog="python -m snake.learning.ship", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m snake.training.ship", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("name", choices=sorted(POLICY_NAMES))
     p.add_argument("--run-dir", required=True)

@@ -12,7 +12,7 @@ tensorboard, progress bar).
   inputs come from the frozen C1 (:class:`snake.control.frozen_c1.FrozenC1Tonic`), R2's
   4 actions act only where the contact event fires (per link, ``regulator_trigger``).
   One option (PPOC = PPO here: R2 has no frequency to choose). A fresh run starts from a
-  behaviour clone of the local reflex (:class:`snake.learning.warm_start.ReflexWarmStart`).
+  behaviour clone of the local reflex (:class:`snake.training.warm_start.ReflexWarmStart`).
 * **C1+** -- ``snake/ContactMaze-v0`` with ``feedback_owner="none"`` and
   ``feedback="none"``: C1 sees the 19 maze observations (its first layer is widened with
   zero weights for the 6 new inputs, so training starts from C1's behaviour) and is
@@ -42,7 +42,12 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+import snake.envs  # noqa: F401  (registers the env ids)
 from snake.control.adapters import C1_OBS_SCALE, MAZE_OBS_SCALE, FlatOptionAction, ScaledObservation
+from snake.control.frozen_c1 import FrozenC1Tonic
+from snake.control.registry import policy_path
+from snake.control.settings import ControllerSettings
+from snake.envs.goal_tracking import make_config
 from snake.learning.interface import option_action_space
 
 log = logging.getLogger(__name__)
@@ -58,6 +63,8 @@ __all__ = [
     "R2_CLONE_NOISE",
     "R2_CLONE_STEPS",
     "RECIPES",
+    "TRAINING_ENV_EXTRAS",
+    "TRAINING_SETTINGS",
     "WARM_STARTS",
     "CurriculumCallback",
     "SingleOptionAction",
@@ -69,51 +76,28 @@ __all__ = [
     "run_recipe",
 ]
 
+#: The settings new policies are trained with (:class:`snake.control.settings.ControllerSettings`
+#: defaults; recorded in each run's ``recipe.json`` and shipped with the policy). The
+#: measurements behind each value are in docs/controllers.md, "Training settings".
+TRAINING_SETTINGS = ControllerSettings()
 #: alpha = C1_ALPHA_SCALE * a: the FOC bound |u_e - u_f| <= u_max tanh(0.25) = 0.49.
-C1_ALPHA_SCALE = 0.5
-#: K_f values of C1's options. The env default (0.5 ... 1.5) is a guess; in this sim
-#: K_f >= 1 gives stick-slip motion (< 1 cm per 0.9 s in some windows, which the env's
-#: jam rule reports as "jammed"), K_f 0.25-0.5 the fastest steady serpentine motion
-#: (1.3-1.7 m in 10 s at nominal friction). (Tried and dropped: options 0.25-0.45, which a
-#: steering P-controller prefers in the maze, stalled C1's curriculum at level 4 with 43 %
-#: training success at 0.96 M steps; this set passed level 4 at 0.45 M.)
-C1_OPTIONS = (0.25, 0.35, 0.5, 0.6, 0.75)
-#: No jam failure in the first 3 s after reset: starting from rest, the robot moves less
-#: than the jam rule's 1 cm per 0.9 s for 2-3 s (measured with constant tonic input,
-#: K_f = 0.5: 1.6, 1.0, 4.7, 8.7 cm in the first four 0.9 s windows); without it most
-#: episodes "jam" at 0.9 or 1.8 s and the maze's goal is resampled away from the maze.
-JAM_GRACE_S = 3.0
-#: Teacher of C1's behaviour-cloning warm start (:mod:`snake.learning.warm_start`): the
+C1_ALPHA_SCALE = TRAINING_SETTINGS.alpha_scale
+#: K_f values of C1's options.
+C1_OPTIONS = TRAINING_SETTINGS.kf_options
+#: No jam failure in the first seconds after reset [s].
+JAM_GRACE_S = TRAINING_SETTINGS.jam_grace
+#: p = FEEDBACK_GAIN * (reflex or decoded R2 action) into the CPG.
+FEEDBACK_GAIN = TRAINING_SETTINGS.feedback_gain
+#: Teacher of C1's behaviour-cloning warm start (:mod:`snake.training.warm_start`): the
 #: steering law ``clip(-C1_TEACHER_GAIN * theta_g, -1, 1)`` on every link at this K_f.
-#: Measured (30 goals each): K_f 0.35 reaches 100 % of the level-6 free goals and 67 % of
-#: the maze goals, K_f 0.6 only 27 % of the maze goals; gain 1 / 2 / 4 at K_f 0.35: 57 /
-#: 67 / 70 % of the maze goals.
 C1_TEACHER_KF = 0.35
 #: Steering gain of the teacher [1/rad].
 C1_TEACHER_GAIN = 2.0
-#: p = FEEDBACK_GAIN * (reflex or decoded R2 action) into the CPG. The paper's maps give
-#: p in [0, 1], which enters the AF oscillator's drive with weight b = 10 at steady state:
-#: p_e = p_f = 0.5 (R2's zero action) makes the CPG's peak-to-peak output 7x its free
-#: amplitude (4.7 vs 0.64) and a one-sided p = 1 freezes the link at full bend. Measured
-#: in the maze with a steering P-controller (``tools/maze_reference.py``, 50 goals): the AF
-#: reflex at gain 1 / 0.2 / 0.1 / 0.05 reached 18 / 56 / 62 / 68 % (no feedback: 66 %);
-#: see docs/controllers.md.
-FEEDBACK_GAIN = 0.1
-#: EnvConfig fields every env of the learned controllers uses (C1 acts in all of them).
-#: ``randomization=None`` (nominal physics): with the Table II ranges of
-#: :class:`snake.sim.randomization.DomainRandomization` a steering P-controller reaches
-#: only 30-40 % of the easiest goals (100 % at nominal physics) because max pressure
-#: < 7.3 psi or ground friction < 0.56 leaves the robot unable to move (measured, see
-#: docs/controllers.md); ``snake eval --dr`` evaluates with the ranges on.
-#: ``regulator_trigger="link"``: R2's p reaches link i only while the sensors of its reflex
-#: set D_i touch (the paper fires R2 on all links at any contact). Measured with the
-#: reflex written as an R2 action (:class:`snake.learning.warm_start.ReflexTeacher`), AF,
-#: maze goals 0-49: per-link 74 %, global 58 % (AF-local 72 %): the decoder's
-#: ``p_e + p_f = 1`` on links without contact raises the AF CPG's amplitude there.
-C1_ENV_OVERRIDES: dict[str, Any] = {"alpha_scale": C1_ALPHA_SCALE, "options": C1_OPTIONS,
-                                    "jam_grace": JAM_GRACE_S, "randomization": None,
-                                    "feedback_gain": FEEDBACK_GAIN,
-                                    "regulator_trigger": "link"}
+#: EnvConfig fields of the training envs that are not controller settings: nominal
+#: physics (``randomization=None``; ``snake eval --dr`` evaluates with the ranges on).
+TRAINING_ENV_EXTRAS: dict[str, Any] = {"randomization": None}
+#: EnvConfig fields every env of the learned controllers is trained with.
+C1_ENV_OVERRIDES: dict[str, Any] = {**TRAINING_SETTINGS.env_overrides(), **TRAINING_ENV_EXTRAS}
 #: Executed-action noise of R2's reflex demonstrations (DART-style), the std of R2's
 #: PPOC exploration at the recipe's log std -1.5, so the clone has seen those states.
 R2_CLONE_NOISE = 0.22
@@ -182,9 +166,6 @@ def make_c1_env(level: int = 0, **overrides: Any) -> gym.Env:
     **overrides
         :class:`snake.envs.base.EnvConfig` fields (defaults: :data:`C1_ENV_OVERRIDES`).
     """
-    import snake.envs  # noqa: F401  (registers the ids)
-    from snake.envs.goal_tracking import make_config
-
     _single_thread_torch()
     overrides = {**C1_ENV_OVERRIDES, **overrides}
     cfg = make_config(**overrides)
@@ -205,9 +186,6 @@ def make_r2_env(c1_path: str, feedback: str = "af", **overrides: Any) -> gym.Env
     **overrides
         :class:`snake.envs.base.EnvConfig` fields.
     """
-    import snake.envs  # noqa: F401
-    from snake.control.frozen_c1 import FrozenC1Tonic
-
     _single_thread_torch()
     overrides = {**C1_ENV_OVERRIDES, **overrides}
     env = gym.make("snake/ContactMaze-v0", feedback=feedback, feedback_owner="regulator",
@@ -218,8 +196,6 @@ def make_r2_env(c1_path: str, feedback: str = "af", **overrides: Any) -> gym.Env
 def make_maze_agent_env(feedback: str = "none", feedback_owner: str = "none",
                         **overrides: Any) -> gym.Env:
     """Maze env where the agent owns the tonic inputs (C1+ training; local-reflex eval)."""
-    import snake.envs  # noqa: F401
-
     _single_thread_torch()
     overrides = {**C1_ENV_OVERRIDES, **overrides}
     env = gym.make("snake/ContactMaze-v0", feedback=feedback, feedback_owner=feedback_owner,
@@ -381,8 +357,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     warm_start : {"steering", "reflex", "none"}, optional
         Start of a fresh run (default: the recipe's). C1: ``"steering"``, a behaviour clone
         of the steering teacher at K_f = :data:`C1_TEACHER_KF`
-        (:class:`snake.learning.warm_start.SteeringWarmStart`); R2: ``"reflex"``, a clone
-        of the local reflex (:class:`~snake.learning.warm_start.ReflexWarmStart`);
+        (:class:`snake.training.warm_start.SteeringWarmStart`); R2: ``"reflex"``, a clone
+        of the local reflex (:class:`~snake.training.warm_start.ReflexWarmStart`);
         ``"none"``: random weights. Not an option of C1+ (it starts from C1).
     learning_rate : float, optional
         PPOC's learning rate (default: the recipe's), > 0.
@@ -417,8 +393,6 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     every = int(checkpoint_every or recipe["checkpoint_every"])
     callbacks: list[BaseCallback] = []
     if task != "c1" and c1_path is None:
-        from snake.control.registry import policy_path
-
         c1_path = str(policy_path("c1"))
     if task == "c1":
         state = root / "curriculum.json"
@@ -426,7 +400,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
             state.write_text(json.dumps({"level": int(level), "num_timesteps": 0}))
         env_fn = functools.partial(make_c1_env, 0)
         if warm_start == "steering":
-            from snake.learning.warm_start import SteeringWarmStart
+            from snake.training.warm_start import SteeringWarmStart
 
             config = SteeringWarmStart(env_fn, C1_OBS_SCALE, ppoc_kwargs,
                                        option=C1_OPTIONS.index(C1_TEACHER_KF),
@@ -441,7 +415,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         env_fn = functools.partial(make_r2_env, str(c1_path), feedback)
         if warm_start == "reflex":
             from snake.envs.base import EnvConfig
-            from snake.learning.warm_start import ReflexWarmStart
+            from snake.training.warm_start import ReflexWarmStart
 
             scale = C1_ENV_OVERRIDES.get("regulator_scale", EnvConfig.regulator_scale)
             config = ReflexWarmStart(env_fn, MAZE_OBS_SCALE, ppoc_kwargs,
@@ -453,12 +427,13 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     else:
         env_fn = functools.partial(make_maze_agent_env, "none", "none")
         config = _WarmStartFromC1(str(c1_path), ppoc_kwargs)
-    settings = {"task": task, "total_timesteps": total, "seed": seed, "n_envs": n_envs,
-                "c1_path": c1_path, "feedback": feedback if task == "r2" else None,
-                "checkpoint_every": every, "env_overrides": C1_ENV_OVERRIDES,
-                "ppoc": ppoc_kwargs,
-                "warm_start": warm_start, "max_level": last_level}
-    (root / "recipe.json").write_text(json.dumps(settings, indent=2, default=str))
+    # the controller settings travel with the run's checkpoints (snake.control.settings)
+    record = {"task": task, "total_timesteps": total, "seed": seed, "n_envs": n_envs,
+              "c1_path": c1_path, "feedback": feedback if task == "r2" else None,
+              "checkpoint_every": every, "settings": TRAINING_SETTINGS.to_dict(),
+              "env_overrides": TRAINING_ENV_EXTRAS, "ppoc": ppoc_kwargs,
+              "warm_start": warm_start, "max_level": last_level}
+    (root / "recipe.json").write_text(json.dumps(record, indent=2, default=str))
     log.info("training %s for %d env steps in %s", task, total, root)
     return train(config, env_fn, total, n_envs=n_envs, seed=seed, log_dir=root,
                  checkpoint_every=every, resume=True, vec_env=vec_env, progress=progress,

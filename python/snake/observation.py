@@ -1,9 +1,9 @@
-"""The controllers' observation math, shared by the Gymnasium envs and camera tracking.
+"""The controllers' observation math, shared by the Gymnasium envs and the robot host.
 
-Pure numpy (no PyBullet, Gymnasium or OpenCV). Used by
-:mod:`snake.envs.base` (simulated state) and :mod:`snake.hw.tracking.chain_state`
-(filtered marker state), so C1 and R2 see the same quantities in simulation and
-on the robot.
+Pure numpy (no PyBullet, Gymnasium or OpenCV), in the bottom layer of the package. Used by
+:mod:`snake.envs.base` (simulated state), the host's ground-truth observer
+(:mod:`snake.hw.observers`) and :mod:`snake.hw.tracking.chain_state` (filtered marker
+state), so C1 and R2 see the same quantities in simulation and on the robot.
 
 Conventions (shared with :mod:`snake.sim.robot`)
 ------------------------------------------------
@@ -35,6 +35,14 @@ R2_OBS_DIM = 19
 PREVIOUS_ACTION_DIM = 6
 #: Length of the contact vector N.
 CONTACT_DIM = 5
+#: Bounds of C1's entries (the envs' observation boxes clip to them): rho_g [m], v_g [m/s],
+#: theta_g [rad], its rate [rad/s] (a wrapped difference over 20 ms is < pi / 0.02),
+#: link curvature [rad/m] (4 rad over a 0.0625 m link is 64 rad/m).
+DYNAMIC_LOW = np.array([0.0, -5.0, -np.pi, -200.0])
+DYNAMIC_HIGH = np.array([20.0, 5.0, np.pi, 200.0])
+CURVATURE_LIMIT = 100.0
+C1_LOW = np.concatenate([DYNAMIC_LOW, np.full(4, -CURVATURE_LIMIT)])
+C1_HIGH = np.concatenate([DYNAMIC_HIGH, np.full(4, CURVATURE_LIMIT)])
 
 
 def wrap_angle(angle):
@@ -115,11 +123,65 @@ def goal_relative_state(
     return np.array([rho, v_g, theta, bearing_rate - float(heading_rate)])
 
 
+def chain_goal_state(head: np.ndarray, head_velocity: np.ndarray, com: np.ndarray,
+                     com_velocity: np.ndarray, goal: np.ndarray) -> tuple[float, np.ndarray]:
+    """Robot heading and ``[rho_g, v_g, theta_g]`` of a body chain, as the envs observe it.
+
+    Parameters
+    ----------
+    head, head_velocity : numpy.ndarray, shape (2,)
+        Head position [m] and velocity [m/s].
+    com, com_velocity : numpy.ndarray, shape (2,)
+        Mass-weighted centre of the bodies [m] and its velocity [m/s] (``v_g`` projects it).
+    goal : numpy.ndarray, shape (2,)
+        Goal position [m].
+
+    Returns
+    -------
+    heading : float
+        :func:`robot_heading` [rad].
+    state : numpy.ndarray, shape (3,)
+        ``rho_g`` [m], ``v_g`` [m/s], ``theta_g`` [rad]; the rate of ``theta_g`` is
+        differenced over control steps by :class:`HeadingErrorRate`.
+    """
+    heading = robot_heading(head, com)
+    dyn = goal_relative_state(head, head_velocity, heading, 0.0, goal,
+                              approach_velocity=com_velocity)
+    return heading, dyn[:3]
+
+
+class HeadingErrorRate:
+    """``dtheta_g/dt`` as the difference of wrapped heading errors over one control step.
+
+    The camera's tracker uses filtered velocities instead
+    (:mod:`snake.hw.tracking.chain_state`); the sim's envs and the host's ground-truth
+    observer use this.
+    """
+
+    def __init__(self) -> None:
+        self._theta: float | None = None
+
+    def reset(self) -> None:
+        """Forget the last heading error (the next rate is 0), e.g. at a new goal."""
+        self._theta = None
+
+    def update(self, theta: float, dt: float) -> float:
+        """Rate [rad/s] from the last heading error to ``theta`` [rad] over ``dt`` [s]."""
+        rate = 0.0 if self._theta is None or dt <= 0 else wrap_angle(theta - self._theta) / dt
+        self._theta = float(theta)
+        return float(rate)
+
+
 def c1_vector(dynamic: np.ndarray, curvatures: np.ndarray) -> np.ndarray:
     """C1's 8 observations from the goal-relative state (4,) and curvatures (4,), shape (8,)."""
     return np.concatenate(
         [np.asarray(dynamic, float).reshape(4), np.asarray(curvatures, float).reshape(4)]
     )
+
+
+def clip_c1(c1: np.ndarray) -> np.ndarray:
+    """C1's 8 values (8,) clipped to :data:`C1_LOW`, :data:`C1_HIGH` as the envs' boxes do."""
+    return np.clip(np.asarray(c1, float), C1_LOW, C1_HIGH)
 
 
 def r2_vector(c1: np.ndarray, previous_action: np.ndarray, contact: np.ndarray) -> np.ndarray:
@@ -150,11 +212,19 @@ def r2_vector(c1: np.ndarray, previous_action: np.ndarray, contact: np.ndarray) 
 
 
 __all__ = [
+    "C1_HIGH",
+    "C1_LOW",
     "C1_OBS_DIM",
     "CONTACT_DIM",
+    "CURVATURE_LIMIT",
+    "DYNAMIC_HIGH",
+    "DYNAMIC_LOW",
     "PREVIOUS_ACTION_DIM",
     "R2_OBS_DIM",
+    "HeadingErrorRate",
     "c1_vector",
+    "chain_goal_state",
+    "clip_c1",
     "goal_relative_state",
     "link_curvatures",
     "r2_vector",

@@ -1,0 +1,257 @@
+"""Controller settings: what a policy was trained with, recorded with the policy.
+
+A learned controller only behaves as trained if it runs with the same K_f options, tonic
+map, feedback gain, event trigger, control period and observation scaling. These are one
+:class:`ControllerSettings`, written as the ``settings`` object of every shipped policy's
+metadata JSON (``snake/policies/<name>.json``) and of every training run's
+``recipe.json`` (next to its ``checkpoints/``), and read back by :func:`policy_settings`.
+``snake eval``, ``snake run``, the experiments and the demo build their envs and the host
+loop from the policy's settings, never from the current training recipe.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from snake.actuation import COUPLINGS, ActuationConfig
+
+log = logging.getLogger(__name__)
+
+__all__ = [
+    "DEFAULT_C1_OBS_SCALE",
+    "LEGACY_CONTROL_DT",
+    "TRIGGERS",
+    "ControllerSettings",
+    "policy_settings",
+]
+
+#: Values of ``trigger`` (``EnvConfig.regulator_trigger``, :func:`snake.regulator_feedback`).
+TRIGGERS = ("global", "link")
+#: Control period of the policies trained before settings were recorded (50 Hz) [s].
+LEGACY_CONTROL_DT = 0.02
+#: Divisors of C1's 13 observation entries: rho_g [m], v_g [m/s], theta_g [rad],
+#: d theta_g/dt [rad/s], 4 curvatures [rad/m] (measured std 9-23 rad/m in free
+#: serpentine motion, |max| <~ 100), previous tonic action (already in [-1, 1]),
+#: previous K_f (options 0.5-1.5). The maze's 19 entries add the termination
+#: probability and the 5 contact entries N (normalized, |N_1| < 2, |N_2..5| < 1), divisor 1.
+DEFAULT_C1_OBS_SCALE = (1.5, 0.1, 1.0, 10.0, 30.0, 30.0, 30.0, 30.0, 1.0, 1.0, 1.0, 1.0, 1.5)
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """How a learned controller maps observations to actuation; travels with its policy.
+
+    Defaults are the settings new policies are trained with (``snake train``).
+
+    Attributes
+    ----------
+    control_dt : float
+        Control period [s]: the env step and the host loop period (1/30 s: the robot's
+        30 Hz link).
+    kf_options : tuple of float
+        K_f value of each option (``EnvConfig.options``).
+    alpha_scale : float
+        Tonic map ``alpha = alpha_scale * action`` (FOC bound ``u_max tanh(alpha_scale/2)``).
+    feedback_gain : float
+        The CPG receives ``feedback_gain * p``.
+    trigger : {"global", "link"}
+        Event trigger of R2's feedback (``EnvConfig.regulator_trigger``).
+    jam_grace : float
+        No jam failure before this time after reset [s] (``EnvConfig.jam_grace``).
+    coupling : {"head_leading", "core"}
+        CPG coupling.
+    c1_obs_scale : tuple of float
+        Divisors of C1's 13 observation entries (the maze's 6 extra entries use 1).
+    contact_eps : float
+        Event-trigger threshold on the normalized readings.
+    regulator_scale : float
+        R2 action scale before the decoder.
+    u_max, c : float
+        Tonic input scale and the CPG's free-response input.
+    force_gain : float
+        Gain of ``snake.normalize_force`` [1/N].
+    """
+
+    control_dt: float = 1.0 / 30.0
+    kf_options: tuple[float, ...] = (0.25, 0.35, 0.5, 0.6, 0.75)
+    alpha_scale: float = 0.5
+    feedback_gain: float = 0.1
+    trigger: str = "link"
+    jam_grace: float = 3.0
+    coupling: str = "head_leading"
+    c1_obs_scale: tuple[float, ...] = DEFAULT_C1_OBS_SCALE
+    contact_eps: float = 0.05
+    regulator_scale: float = 6.0
+    u_max: float = 2.0
+    c: float = 0.5
+    force_gain: float = 4.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "kf_options", tuple(float(k) for k in self.kf_options))
+        object.__setattr__(self, "c1_obs_scale", tuple(float(k) for k in self.c1_obs_scale))
+        for name in ("control_dt", "alpha_scale", "contact_eps", "regulator_scale", "u_max",
+                     "force_gain"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"settings.{name} must be a finite number > 0, got {v!r}")
+        for name in ("feedback_gain", "jam_grace"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ValueError(f"settings.{name} must be a finite number >= 0, got {v!r}")
+        if not (isinstance(self.c, int | float) and math.isfinite(self.c)):
+            raise ValueError(f"settings.c must be finite, got {self.c!r}")
+        if not self.kf_options or not all(math.isfinite(k) and k > 0 for k in self.kf_options):
+            raise ValueError(f"settings.kf_options must be positive K_f values, "
+                             f"got {self.kf_options}")
+        if len(self.c1_obs_scale) != 13 or not all(math.isfinite(s) and s > 0
+                                                   for s in self.c1_obs_scale):
+            raise ValueError("settings.c1_obs_scale must be 13 positive divisors")
+        if self.trigger not in TRIGGERS:
+            raise ValueError(f"settings.trigger must be one of {TRIGGERS}, got {self.trigger!r}")
+        if self.coupling not in COUPLINGS:
+            raise ValueError(f"settings.coupling must be one of {COUPLINGS}, "
+                             f"got {self.coupling!r}")
+
+    # ------------------------------------------------------------ views
+    @property
+    def rate_hz(self) -> float:
+        """Control rate ``1 / control_dt`` [Hz]."""
+        return 1.0 / self.control_dt
+
+    @property
+    def initial_kf(self) -> float:
+        """K_f before the first option is chosen (the middle option, as the envs start)."""
+        return self.kf_options[len(self.kf_options) // 2]
+
+    def obs_scale(self, n: int):
+        """Divisors (n,) float32 of an n-entry observation (13: C1, 19: the maze)."""
+        import numpy as np
+
+        if n == 13:
+            return np.asarray(self.c1_obs_scale, np.float32)
+        if n == 19:
+            return np.concatenate([np.asarray(self.c1_obs_scale, np.float32),
+                                   np.ones(6, np.float32)])
+        raise ValueError(f"no observation scale for {n} entries (13 or 19)")
+
+    def actuation(self, feedback: str) -> ActuationConfig:
+        """The :class:`snake.actuation.ActuationConfig` of these settings and a feedback form."""
+        return ActuationConfig(feedback=feedback, coupling=self.coupling, c=self.c,
+                               u_max=self.u_max, alpha_scale=self.alpha_scale,
+                               feedback_gain=self.feedback_gain)
+
+    def env_overrides(self) -> dict[str, Any]:
+        """``EnvConfig`` fields (keyword arguments of the snake envs) of these settings."""
+        from snake.sim.simulator import SimConfig
+
+        return {"alpha_scale": self.alpha_scale, "options": self.kf_options,
+                "jam_grace": self.jam_grace, "feedback_gain": self.feedback_gain,
+                "regulator_trigger": self.trigger, "coupling": self.coupling,
+                "contact_eps": self.contact_eps, "regulator_scale": self.regulator_scale,
+                "u_max": self.u_max, "c": self.c, "force_gain": self.force_gain,
+                "sim": dataclasses.replace(SimConfig(), control_dt=self.control_dt)}
+
+    # ------------------------------------------------------------ JSON
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dict (the ``settings`` object of the metadata)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.init}
+        d["kf_options"] = list(self.kf_options)
+        d["c1_obs_scale"] = list(self.c1_obs_scale)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: Any) -> ControllerSettings:
+        """Strict inverse of :meth:`to_dict`: unknown keys and bad values raise ValueError.
+
+        ``control_dt``, ``kf_options``, ``alpha_scale``, ``feedback_gain`` and ``trigger`` are
+        required (a policy's behaviour depends on them); other fields default.
+        """
+        if not isinstance(data, dict):
+            raise ValueError(f"settings must be a JSON object, got {type(data).__name__}")
+        names = {f.name for f in dataclasses.fields(cls) if f.init}
+        unknown = set(data) - names
+        if unknown:
+            raise ValueError(f"unknown settings keys {sorted(unknown)}")
+        required = {"control_dt", "kf_options", "alpha_scale", "feedback_gain", "trigger"}
+        missing = required - set(data)
+        if missing:
+            raise ValueError(f"settings lack {sorted(missing)}")
+        for key in ("kf_options", "c1_obs_scale"):
+            if key in data and not (isinstance(data[key], list | tuple)
+                                    and all(isinstance(v, int | float) and not isinstance(v, bool)
+                                            for v in data[key])):
+                raise ValueError(f"settings.{key} must be a list of numbers")
+        for key in names - {"kf_options", "c1_obs_scale", "trigger", "coupling"}:
+            if key in data and (isinstance(data[key], bool)
+                                or not isinstance(data[key], int | float)):
+                raise ValueError(f"settings.{key} must be a number, got {data[key]!r}")
+        return cls(**data)
+
+    @classmethod
+    def from_env_overrides(cls, overrides: dict, control_dt: float = LEGACY_CONTROL_DT
+                           ) -> ControllerSettings:
+        """Settings of a run recorded before ``settings`` existed (its ``env_overrides``).
+
+        Fields the record lacks take the ``EnvConfig`` defaults of that time (trigger
+        ``"global"``, K_f options 0.5-1.5, alpha_scale 4, feedback gain 1, no jam grace).
+        """
+        return cls(control_dt=control_dt,
+                   kf_options=tuple(overrides.get("options", (0.5, 0.75, 1.0, 1.25, 1.5))),
+                   alpha_scale=float(overrides.get("alpha_scale", 4.0)),
+                   feedback_gain=float(overrides.get("feedback_gain", 1.0)),
+                   trigger=str(overrides.get("regulator_trigger", "global")),
+                   jam_grace=float(overrides.get("jam_grace", 0.0)),
+                   coupling=str(overrides.get("coupling", "head_leading")),
+                   contact_eps=float(overrides.get("contact_eps", 0.05)),
+                   regulator_scale=float(overrides.get("regulator_scale", 6.0)),
+                   u_max=float(overrides.get("u_max", 2.0)),
+                   c=float(overrides.get("c", 0.5)),
+                   force_gain=float(overrides.get("force_gain", 4.0)))
+
+
+def _records(model_path: Path):
+    """Metadata files of a policy zip: ``<stem>.json`` (shipped), ``../recipe.json`` (a run)."""
+    return ((model_path.with_suffix(".json"), "settings", "recipe"),
+            (model_path.parent.parent / "recipe.json", "settings", None))
+
+
+def policy_settings(model_path: str | Path) -> ControllerSettings:
+    """The :class:`ControllerSettings` a policy zip was trained with.
+
+    Reads the ``settings`` object of its shipped metadata (``<stem>.json``) or of its run's
+    ``recipe.json`` (one folder up from ``checkpoints/ckpt_<N>.zip``); a record of a run
+    without ``settings`` gives :meth:`ControllerSettings.from_env_overrides` of its
+    ``env_overrides`` at the 50 Hz period of that time. A zip without any record gets the
+    defaults, with a warning.
+
+    Raises
+    ------
+    ValueError
+        If a record exists but its settings are malformed.
+    """
+    path = Path(model_path)
+    for meta, key, legacy_key in _records(path):
+        if not meta.is_file():
+            continue
+        try:
+            data = json.loads(meta.read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise ValueError(f"cannot read the policy metadata {meta}: {err}") from err
+        if not isinstance(data, dict):
+            raise ValueError(f"{meta}: expected a JSON object")
+        if key in data:
+            try:
+                return ControllerSettings.from_dict(data[key])
+            except (TypeError, ValueError) as err:
+                raise ValueError(f"{meta}: bad settings: {err}") from err
+        recipe = data.get(legacy_key, {}) if legacy_key else data
+        if isinstance(recipe, dict) and isinstance(recipe.get("env_overrides"), dict):
+            return ControllerSettings.from_env_overrides(recipe["env_overrides"])
+    log.warning("no recorded settings for %s: using the defaults %s", path, ControllerSettings())
+    return ControllerSettings()

@@ -1,0 +1,110 @@
+"""Host-side tactile front end: raw MLX90393 counts of the 12 sensors -> forces -> contact vector.
+
+Per host period: counts -> uT (``counts * Mlx90393Config.sensitivity()``) -> force magnitude
+per sensor (:class:`snake.TactileModel`, one per sensor or one for all) ->
+``snake.normalize_force`` -> ``snake.contact_vector`` N (5,), as the envs compute them from
+the simulated chips.
+
+Without a tactile calibration the force model is :func:`default_tactile_model`: the
+paper's polynomial (order 3) fitted to the synthetic dipole sensor
+(:class:`snake.DipoleTactileSensor`, default parameters; 60 presses up to 2.5 N with
+shear up to 0.3 F_z). On normal presses it reads 0.045 / 0.28 / 1.02 / 1.99 N for
+0.05 / 0.3 / 1 / 2 N. It matches the sim's chips exactly and real chips only roughly:
+calibrate real sensors (``snake calibrate``) and pass the model files.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+import snake
+from snake.hw import protocol as p
+from snake.hw.link import RobotState
+from snake.tactile import (
+    DipoleTactileSensor,
+    TactileModel,
+    default_sensor_config,
+    press_sequence,
+)
+
+__all__ = ["TactileFrontEnd", "default_tactile_model"]
+
+
+@functools.lru_cache(maxsize=4)
+def default_tactile_model(seed: int = 0):
+    """The documented default force model: fitted to the default dipole sensor.
+
+    Parameters
+    ----------
+    seed : int
+        Seed of the synthetic calibration run (deterministic).
+
+    Returns
+    -------
+    snake.TactileModel
+        Order-3 global polynomial; see the module docstring for its accuracy.
+    """
+    sensor = DipoleTactileSensor()
+    rng = np.random.default_rng(seed)
+    t, force = press_sequence(60, rng, rate_hz=100.0, fz_max=2.5, friction=0.3)
+    _, field_ut = sensor.measure(t, force, rng)
+    return TactileModel.fit(field_ut, force, order=3, method="poly", sensor=sensor.config)
+
+
+class TactileFrontEnd:
+    """Raw counts of the 12 sensors -> forces [N] -> normalized signals -> contact vector.
+
+    Parameters
+    ----------
+    models : TactileModel or sequence of 12 TactileModel, optional
+        Force models (one for all sensors, or one per sensor in protocol order);
+        :func:`default_tactile_model` when None.
+    chip : snake.Mlx90393Config, optional
+        Chip settings the counts were taken with (the model's ``sensor`` or the
+        dipole default).
+    force_gain : float
+        Gain ``a`` of ``snake.normalize_force`` [1/N] (envs: 4).
+    max_age : float
+        A sensor whose last frame is older than this [s], never seen, or flagged FAULT
+        reads zero force.
+    """
+
+    def __init__(self, models=None, chip=None, force_gain: float = 4.0,
+                 max_age: float = 0.5) -> None:
+        if models is None:
+            models = default_tactile_model()
+        self.models = list(models) if isinstance(models, Sequence) else [models]
+        if len(self.models) not in (1, p.NUM_SENSORS):
+            raise ValueError(f"need 1 or {p.NUM_SENSORS} tactile models, got {len(self.models)}")
+        if chip is None:
+            chip = self.models[0].sensor
+        if chip is None:
+            chip = default_sensor_config()
+        self.chip = chip
+        self.sensitivity = np.asarray(chip.sensitivity(), float)
+        self.force_gain = float(force_gain)
+        self.max_age = float(max_age)
+        self.faults = 0
+
+    def forces(self, state: RobotState, now: float | None = None) -> np.ndarray:
+        """Force magnitude per sensor [N], shape (12,), protocol order (left 0..5, right)."""
+        now = time.monotonic() if now is None else now
+        field_ut = state.counts.astype(float) * self.sensitivity
+        if len(self.models) == 1:
+            f = np.asarray(self.models[0].magnitude(field_ut), float)
+        else:
+            f = np.array([float(m.magnitude(field_ut[i])) for i, m in enumerate(self.models)])
+        ok = (np.isfinite(state.sensor_stamp) & (now - state.sensor_stamp <= self.max_age)
+              & ((state.sensor_flags & p.SENSOR_FLAG_FAULT) == 0))
+        self.faults += int(np.count_nonzero(~ok & np.isfinite(state.sensor_stamp)))
+        return np.where(ok & np.isfinite(f), f, 0.0)
+
+    def contact(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(sigma_left (6,), sigma_right (6,), N (5,))`` of forces (12,) [N]."""
+        sigma = np.asarray(snake.normalize_force(forces, self.force_gain), float)
+        left, right = sigma[: p.SENSORS_PER_SIDE], sigma[p.SENSORS_PER_SIDE :]
+        return left, right, np.asarray(snake.contact_vector(left, right), float)
