@@ -3,8 +3,7 @@
 Measured in one run and printed (no pass/fail here; tests never time anything):
 
 * C codec: encode+decode frames/s of firmware/common/protocol.c (``snk_bench_protocol``);
-* Python codec: encode+decode frames/s of snake.hw.protocol (per-frame reference codec, and
-  the numpy batch codec for SENSOR_DATA at 12 frames per call = one 30 Hz cycle, and 4096);
+* Python codec: encode+decode frames/s of snake.hw.protocol (the per-frame codec);
 * control-loop latency at 30 Hz (send VALVE_CMD -> VALVE_STATE echo received), p50/p99,
   over loopback UDP to the ``snk_fw_sim`` process and over python-can ``virtual`` to the
   ctypes firmware bridge.
@@ -52,20 +51,6 @@ def bench_python(cycles: int = 20000) -> dict:
     dt = time.perf_counter() - t0
     n = cycles * len(msgs)
     return {"frames": n, "frames_per_s": n / dt}
-
-
-def bench_python_batched(batch: int, total: int = 400_000) -> dict:
-    """Encode+decode SENSOR_DATA frames with the numpy batch codec, ``batch`` frames per call."""
-    rng = np.random.default_rng(0)
-    sensor, xyz = rng.integers(0, p.NUM_SENSORS, batch), rng.integers(-2000, 2000, (batch, 3))
-    seq = rng.integers(0, p.SENSOR_SEQ_MOD, batch)
-    reps = max(1, total // batch)
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        ids, data = p.encode_sensor_batch(sensor, xyz, seq)
-        p.decode_sensor_batch(ids, data)
-    dt = time.perf_counter() - t0
-    return {"batch": batch, "frames": reps * batch, "frames_per_s": reps * batch / dt}
 
 
 def _loop(link: RobotLink, steps: int) -> dict:
@@ -119,8 +104,6 @@ def main(argv: list[str] | None = None) -> int:
     res = {
         "c_codec": bench_c(build),
         "python_codec": bench_python(),
-        "python_batch12": bench_python_batched(12),
-        "python_batch4096": bench_python_batched(4096),
         "udp_loopback": bench_udp(build, args.steps),
         "can_virtual": bench_can(build, args.steps),
     }

@@ -30,6 +30,9 @@ ctest --test-dir build/ctest --output-on-failure --no-tests=error
 echo "== ruff =="
 "$PYTHON" -m ruff check python tests tools
 
+echo "== import layers (lint-imports, [tool.importlinter] in pyproject.toml) =="
+"$PYTHON" -c "import sys; from importlinter.cli import lint_imports_command as c; sys.argv[0] = 'lint-imports'; sys.exit(c())" --no-cache
+
 echo "== pytest =="
 "$PYTHON" -m pytest
 

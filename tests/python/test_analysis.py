@@ -25,7 +25,6 @@ from snake.analysis import (
 from snake.analysis.remark1 import recovery_delays
 from snake.analysis.signals import (
     fundamental_amplitude,
-    longest_run,
     oscillation_period,
     smooth_pulse_train,
     square_wave,
@@ -66,11 +65,6 @@ def test_zero_crossings_and_period_of_a_sine():
     assert oscillation_period(t, z) == pytest.approx(2.5, abs=1e-4)
     win = (t >= ups[0]) & (t < ups[-1])
     assert fundamental_amplitude(t[win], z[win], 2.5) == pytest.approx(0.3, rel=1e-3)
-
-
-def test_longest_run():
-    assert longest_run(np.array([0, 1, 1, 0, 1, 1, 1, 0], bool)) == (4, 3)
-    assert longest_run(np.zeros(5, bool)) == (0, 0)
 
 
 def test_recovery_delay_of_a_synthetic_restart():

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.calibration_data import write_synthetic_csv
 
 from snake.calibration import hysteresis, read_samples
-from snake.calibration.synthetic import write_synthetic_csv
 from snake.cli import main
 from snake.tactile import TactileModel, block_split
 

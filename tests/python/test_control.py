@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 
@@ -20,6 +21,7 @@ from snake.control.adapters import (
 )
 from snake.control.controllers import METHODS, load_controller
 from snake.control.registry import available_policies, policy_metadata, policy_path
+from snake.control.settings import ControllerSettings, policy_settings
 from snake.training.train_tasks import C1_OPTIONS, make_c1_env, run_recipe
 
 SHIPPED = available_policies()
@@ -247,7 +249,11 @@ def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
     recipe = json.loads((run / "recipe.json").read_text())
     assert recipe["feedback"] == "mpf" and recipe["warm_start"] == "reflex"
     assert recipe["c1_path"] == str(policy_path("c1"))
-    assert recipe["env_overrides"]["regulator_trigger"] == "link"
+    # the run's settings travel with its checkpoints: the frozen C1's, R2's own trigger
+    c1_settings = policy_settings(policy_path("c1"))
+    expected = dataclasses.replace(c1_settings, trigger="link")
+    assert recipe["settings"] == expected.to_dict()
+    assert policy_settings(run / "checkpoints" / "ckpt_000000000000.zip") == expected
     warm = json.loads((run / "warm_start.json").read_text())
     assert warm["teacher"]["teacher"] == "local_reflex" and warm["samples"] == 1500
     assert warm["action_noise"] == train_tasks.R2_CLONE_NOISE
@@ -286,32 +292,77 @@ def test_r2_trains_from_random_weights_without_warm_start(tmp_path):
         run_recipe("r2", tmp_path / "y", total_timesteps=1024, learning_rate=0.0)
 
 
-def test_regulator_runs_with_the_trigger_it_was_trained_with(tmp_path):
-    """snake eval / load_controller give an R2 the env trigger of its training record."""
+def test_regulator_runs_with_the_settings_it_was_trained_with(tmp_path):
+    """snake eval / load_controller build an R2's env from the settings of its record."""
     import shutil
 
-    from snake.control.controllers import LearnedRegulatorController, regulator_trigger_of
-    from snake.training.train_tasks import C1_ENV_OVERRIDES
+    from snake.control.controllers import LearnedRegulatorController
 
     shipped = policy_path("r2_af")
-    assert regulator_trigger_of(shipped) == "link"  # shipped r2_af.json
-    # a checkpoint in a run dir: the run's recipe.json; without the field, the paper's rule
+    assert policy_settings(shipped).trigger == "link"  # shipped r2_af.json
+    # a checkpoint in a run dir recorded before `settings` existed: its env_overrides, at
+    # the 50 Hz of that time; without the trigger field, the paper's global rule
     run = tmp_path / "run"
     (run / "checkpoints").mkdir(parents=True)
     ckpt = run / "checkpoints" / "ckpt_000000020480.zip"
     shutil.copy(shipped, ckpt)
-    (run / "recipe.json").write_text(json.dumps({"env_overrides": {"feedback_gain": 0.1}}))
-    assert regulator_trigger_of(ckpt) == "global"
+    legacy = {"alpha_scale": 0.5, "options": [0.25, 0.35, 0.5, 0.6, 0.75], "jam_grace": 3.0,
+              "randomization": None, "feedback_gain": 0.1}
+    (run / "recipe.json").write_text(json.dumps({"env_overrides": legacy}))
+    settings = policy_settings(ckpt)
+    assert settings.trigger == "global" and settings.control_dt == 0.02
     ctrl = LearnedRegulatorController("af-learning", model_path=ckpt)
     env = ctrl.make_env()
     try:
-        assert env.unwrapped.config.regulator_trigger == "global"
+        cfg = env.unwrapped.config
+        assert cfg.regulator_trigger == "global" and cfg.sim.control_dt == 0.02
+        assert cfg.options == (0.25, 0.35, 0.5, 0.6, 0.75) and cfg.feedback_gain == 0.1
     finally:
         env.close()
-    # no record anywhere: the current training setting
+    # a frozen C1 with other K_f options than R2's training is refused
+    (run / "recipe.json").write_text(json.dumps({"env_overrides": {**legacy,
+                                                                   "options": [0.5, 1.0]}}))
+    with pytest.raises(ValueError, match="K_f options"):
+        LearnedRegulatorController("af-learning", model_path=ckpt)
+    # no record anywhere: the defaults of new policies
     bare = tmp_path / "r2.zip"
     shutil.copy(shipped, bare)
-    assert regulator_trigger_of(bare) == C1_ENV_OVERRIDES["regulator_trigger"]
+    assert policy_settings(bare) == ControllerSettings()
+
+
+def test_settings_round_trip_and_strict_schema(tmp_path):
+    s = ControllerSettings(control_dt=0.02, kf_options=(0.3, 0.6), trigger="global")
+    assert ControllerSettings.from_dict(json.loads(json.dumps(s.to_dict()))) == s
+    assert s.rate_hz == pytest.approx(50.0) and s.initial_kf == 0.6
+    assert s.obs_scale(19).shape == (19,) and s.obs_scale(13)[0] == np.float32(1.5)
+    good = s.to_dict()
+    for bad, match in (({**good, "extra": 1}, "unknown"),
+                       ({**good, "control_dt": -1}, "control_dt"),
+                       ({**good, "kf_options": "0.5"}, "kf_options"),
+                       ({**good, "alpha_scale": True}, "alpha_scale"),
+                       ({**good, "trigger": "any"}, "trigger"),
+                       ({k: v for k, v in good.items() if k != "control_dt"}, "lack")):
+        with pytest.raises(ValueError, match=match):
+            ControllerSettings.from_dict(bad)
+    meta = tmp_path / "p.json"
+    meta.write_text(json.dumps({"settings": {**good, "feedback_gain": "x"}}))
+    with pytest.raises(ValueError, match="feedback_gain"):
+        policy_settings(tmp_path / "p.zip")
+
+
+def test_shipped_policies_record_their_training_settings():
+    """Each shipped policy's settings are what it was trained with (50 Hz, its recipe)."""
+    from snake.control.registry import POLICY_NAMES, policy_metadata
+
+    for name in POLICY_NAMES:
+        meta = policy_metadata(name)
+        recorded = meta["recipe"]["env_overrides"]
+        s = policy_settings(policy_path(name))
+        assert s.control_dt == 0.02  # trained before the 30 Hz period
+        assert s.kf_options == tuple(recorded["options"])
+        assert (s.alpha_scale, s.feedback_gain, s.jam_grace) == (
+            recorded["alpha_scale"], recorded["feedback_gain"], recorded["jam_grace"])
+        assert s.trigger == recorded.get("regulator_trigger", "global")
 
 
 def test_c1plus_warm_start_acts_like_c1():

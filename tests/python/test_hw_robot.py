@@ -136,3 +136,20 @@ def test_realtime_sim_watchdog_vents_when_the_host_goes_silent():
 def test_unknown_sim_mode_is_rejected():
     with pytest.raises(ValueError, match="mode"):
         SimRobot(mode="warp")
+
+
+def test_head_node_timing_constants_match_their_python_twins():
+    """SimRobotNode times the watchdog and idle reports with the firmware's constants."""
+    import re
+    from pathlib import Path
+
+    from snake.actuation import DUTY_MAX
+    from snake.hw import robot
+
+    header = (Path(__file__).resolve().parents[2] / "firmware" / "head_node"
+              / "head_node.h").read_text()
+    defines = dict(re.findall(r"^#define (SNK_\w+) (\d+)\b", header, re.M))
+    assert int(defines["SNK_WATCHDOG_MS"]) == round(robot.WATCHDOG_S * 1000)
+    assert int(defines["SNK_IDLE_REPORT_MS"]) == round(robot.IDLE_REPORT_S * 1000)
+    # the actuation's duty scale is the wire protocol's VALVE_CMD range
+    assert DUTY_MAX == p.DUTY_MAX

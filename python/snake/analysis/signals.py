@@ -270,26 +270,3 @@ def fundamental_amplitude(t: np.ndarray, signal: np.ndarray, period: float) -> f
     w = 2.0 * np.pi / period
     coeff = 2.0 * np.mean(np.asarray(signal) * np.exp(-1j * w * np.asarray(t)))
     return float(np.abs(coeff))
-
-
-def longest_run(mask: np.ndarray) -> tuple[int, int]:
-    """Longest run of consecutive True values.
-
-    Parameters
-    ----------
-    mask : numpy.ndarray
-        Boolean samples, shape (n,).
-
-    Returns
-    -------
-    start, length : int
-        Index of the first sample of the longest run and its length in
-        samples; ``(0, 0)`` when ``mask`` has no True value.
-    """
-    m = np.concatenate(([False], np.asarray(mask, dtype=bool), [False]))
-    edges = np.flatnonzero(np.diff(m.astype(np.int8)))
-    if edges.size == 0:
-        return 0, 0
-    starts, ends = edges[::2], edges[1::2]
-    k = int(np.argmax(ends - starts))
-    return int(starts[k]), int(ends[k] - starts[k])

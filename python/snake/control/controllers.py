@@ -46,6 +46,7 @@ from snake.control.frozen_c1 import FrozenC1Tonic
 from snake.control.option_policy import OptionPolicy
 from snake.control.registry import policy_path
 from snake.control.settings import ControllerSettings, policy_settings
+from snake.envs.goal_tracking import make_config
 
 log = logging.getLogger(__name__)
 
@@ -128,8 +129,6 @@ class Controller:
         if task == "free":
             if self.method != "c1":
                 raise ValueError("the obstacle-free task is for method 'c1' only")
-            from snake.envs.goal_tracking import make_config
-
             fields = {**self.settings.env_overrides(), **EVAL_ENV_EXTRAS}
             env_kwargs = {k: overrides.pop(k) for k in ("render_mode", "gui") if k in overrides}
             cfg = make_config(**{**fields, **overrides})
@@ -220,6 +219,10 @@ class LearnedRegulatorController(Controller):
             raise ValueError(f"C1 {self.c1_path.name} has K_f options {c1_settings.kf_options}, "
                              f"R2 {self.model_path.name} was trained with "
                              f"{self.settings.kf_options}")
+        if c1_settings.control_dt != self.settings.control_dt:
+            log.warning("C1 %s was trained at a control period of %.4f s, R2 %s at %.4f s",
+                        self.c1_path.name, c1_settings.control_dt, self.model_path.name,
+                        self.settings.control_dt)
         self.policy = OptionPolicy(self.model_path, deterministic)
         self.tonic = FrozenC1Tonic(self.c1_path, deterministic,
                                    scale=c1_settings.obs_scale(13))

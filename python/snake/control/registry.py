@@ -2,7 +2,8 @@
 
 Each trained policy is ``snake/policies/<name>.zip`` (a PPOC model) with
 ``<name>.json`` (how it was produced: command, seed, config, steps, wall time,
-measured results) and ``<name>_curve.png`` (its training curve). Names:
+measured results, and the ``settings`` it runs with, :mod:`snake.control.settings`) and
+``<name>_curve.png`` (its training curve). Names:
 ``c1`` (goal tracking), ``r2_af`` / ``r2_mpf`` (learned regulators) and ``c1plus``.
 """
 
@@ -17,7 +18,6 @@ __all__ = [
     "available_policies",
     "policy_metadata",
     "policy_path",
-    "training_env_overrides",
 ]
 
 #: Policy file stem of each learned component.
@@ -56,27 +56,3 @@ def policy_metadata(name: str) -> dict:
 def available_policies() -> list[str]:
     """Names of the policies that are shipped."""
     return [n for n, stem in POLICY_NAMES.items() if _file(stem, ".zip").is_file()]
-
-
-def training_env_overrides(model_path: str | Path) -> dict | None:
-    """The ``EnvConfig`` overrides a policy zip was trained with, if recorded.
-
-    Looks for the shipped metadata next to the zip (``<stem>.json``, its
-    ``recipe.env_overrides``) and then for the run's ``recipe.json`` one folder up from a
-    checkpoint (``<run_dir>/checkpoints/ckpt_<N>.zip``).
-
-    Returns
-    -------
-    dict or None
-        None if neither file is there.
-    """
-    path = Path(model_path)
-    for meta, key in ((path.with_suffix(".json"), "recipe"), (path.parent.parent / "recipe.json",
-                                                               None)):
-        if meta.is_file():
-            data = json.loads(meta.read_text())
-            recipe = data.get(key, {}) if key else data
-            if isinstance(recipe, dict) and "env_overrides" in recipe:
-                return dict(recipe["env_overrides"])
-    return None
-

@@ -19,7 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from snake.actuation import COUPLINGS, ActuationConfig
+from snake.sim.simulator import SimConfig
 
 log = logging.getLogger(__name__)
 
@@ -131,8 +134,6 @@ class ControllerSettings:
 
     def obs_scale(self, n: int):
         """Divisors (n,) float32 of an n-entry observation (13: C1, 19: the maze)."""
-        import numpy as np
-
         if n == 13:
             return np.asarray(self.c1_obs_scale, np.float32)
         if n == 19:
@@ -148,14 +149,22 @@ class ControllerSettings:
 
     def env_overrides(self) -> dict[str, Any]:
         """``EnvConfig`` fields (keyword arguments of the snake envs) of these settings."""
-        from snake.sim.simulator import SimConfig
-
         return {"alpha_scale": self.alpha_scale, "options": self.kf_options,
                 "jam_grace": self.jam_grace, "feedback_gain": self.feedback_gain,
                 "regulator_trigger": self.trigger, "coupling": self.coupling,
                 "contact_eps": self.contact_eps, "regulator_scale": self.regulator_scale,
                 "u_max": self.u_max, "c": self.c, "force_gain": self.force_gain,
-                "sim": dataclasses.replace(SimConfig(), control_dt=self.control_dt)}
+                "sim": self.sim_config()}
+
+    def sim_config(self) -> SimConfig:
+        """The simulator's :class:`~snake.sim.simulator.SimConfig` at this control period.
+
+        The physics step stays the simulator's default (``SimConfig().physics_dt``): the
+        substeps per control step scale with the period (8 at 0.02 s give 13 at 1/30 s).
+        """
+        base = SimConfig()
+        substeps = max(1, round(base.physics_substeps * self.control_dt / base.control_dt))
+        return dataclasses.replace(base, control_dt=self.control_dt, physics_substeps=substeps)
 
     # ------------------------------------------------------------ JSON
     def to_dict(self) -> dict[str, Any]:

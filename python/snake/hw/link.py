@@ -243,6 +243,10 @@ class RobotLink:
         self._closed = False
 
     # ---- sending ----
+    def awaiting(self, seq: int) -> bool:
+        """Whether command ``seq`` was sent and its echo has not arrived (yet)."""
+        return seq in self._pending
+
     @property
     def unanswered(self) -> int:
         """Commands sent whose ``VALVE_STATE`` echo has not arrived (yet)."""

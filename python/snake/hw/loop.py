@@ -234,6 +234,10 @@ class HostLoop:
         t0 = time.monotonic()
         next_t = t0
         try:
+            # the head node uses its first command only to sync the sequence counter: an
+            # all-vent one, so that the policy's first command is applied
+            robot.wait_reply(robot.send(np.zeros(snake.NUM_LINKS, int)), period)
+            t0 = next_t = time.monotonic()
             for k in range(n_steps):
                 now = time.monotonic()
                 forces = self.tactile.forces(robot.state, now)

@@ -37,6 +37,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from snake.actuation import duty_to_psi
 from snake.hw import protocol as p
 from snake.hw.link import LinkStats, RobotLink, RobotState, open_link
 
@@ -78,7 +79,7 @@ class Robot(ABC):
     def wait_reply(self, seq: int, timeout: float) -> bool:
         """Receive until the echo of command ``seq`` arrived or ``timeout`` [s] passed."""
         deadline = time.monotonic() + max(timeout, 0.0)
-        while seq in self.link._pending:
+        while self.link.awaiting(seq):
             left = deadline - time.monotonic()
             if left <= 0:
                 return False
@@ -254,7 +255,7 @@ class SimRobotNode:
         return time.monotonic()
 
     def _advance_physics(self, n_periods: int) -> None:
-        psi = self.applied / p.DUTY_MAX * self.psi_full
+        psi = duty_to_psi(self.applied, self.psi_full)
         for _ in range(n_periods):
             self.sim.step(psi)
             self.counters["physics_periods"] += 1
@@ -319,14 +320,15 @@ class SimRobotNode:
         self.last_seq = msg.seq
         self.last_cmd_t = now
         self.counters["accepted"] += 1
-        if self.mode == "lockstep":
-            # one period passed since the previous command with the previous duty held
-            self._advance_physics(1)
         if not self.estop:
             self.wdt_tripped = False
             self.applied[:] = np.clip(msg.duty, -p.DUTY_MAX, p.DUTY_MAX)
             self.safe = False
             self.commands.append(tuple(int(d) for d in msg.duty))
+        if self.mode == "lockstep":
+            # the command holds for the period that follows it (as on the robot, whose
+            # state evolves while the host waits): the next frame set shows its effect
+            self._advance_physics(1)
         self._report(now)
 
     def poll(self, now: float | None = None) -> None:

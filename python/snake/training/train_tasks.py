@@ -18,13 +18,9 @@ tensorboard, progress bar).
   zero weights for the 6 new inputs, so training starts from C1's behaviour) and is
   trained further.
 
-FOC constraint used by C1 (see docs/controllers.md): the env maps
-``alpha = alpha_scale * a`` with ``a in [-1, 1]`` to ``u_e = u_max sigmoid(alpha)``,
-``u_f = u_max - u_e``; ``alpha_scale = C1_ALPHA_SCALE = 0.5`` bounds the per-link bias
-``|u_e - u_f| <= u_max tanh(alpha_scale / 2) = 0.49`` (u_max = 2), inside the range
-where the CPG keeps oscillating (measured with a = +-1 on all links, K_f = 0.5, 8 s:
-alpha_scale 0.5 keeps all links oscillating and moves 0.68 m, alpha_scale 2 stops links
-2-4 and moves 0.01 m; the env default is 4).
+Every recipe trains with :func:`task_settings` (C1: :data:`TRAINING_SETTINGS`, R2 and C1+:
+the settings of their C1) and records them in the run's ``recipe.json``; the measurements
+behind the values are in docs/controllers.md ("Controller settings").
 """
 
 from __future__ import annotations
@@ -46,9 +42,10 @@ import snake.envs  # noqa: F401  (registers the env ids)
 from snake.control.adapters import C1_OBS_SCALE, MAZE_OBS_SCALE, FlatOptionAction, ScaledObservation
 from snake.control.frozen_c1 import FrozenC1Tonic
 from snake.control.registry import policy_path
-from snake.control.settings import ControllerSettings
+from snake.control.settings import ControllerSettings, policy_settings
 from snake.envs.goal_tracking import make_config
 from snake.learning.interface import option_action_space
+from snake.training.warm_start import ReflexWarmStart, SteeringWarmStart
 
 log = logging.getLogger(__name__)
 
@@ -74,6 +71,8 @@ __all__ = [
     "make_maze_agent_env",
     "make_r2_env",
     "run_recipe",
+    "task_env_overrides",
+    "task_settings",
 ]
 
 #: The settings new policies are trained with (:class:`snake.control.settings.ControllerSettings`
@@ -174,6 +173,25 @@ def make_c1_env(level: int = 0, **overrides: Any) -> gym.Env:
     return TaskLevel(ScaledObservation(FlatOptionAction(env), C1_OBS_SCALE))
 
 
+def task_settings(task: str, c1_path: str | os.PathLike | None = None) -> ControllerSettings:
+    """The settings a recipe trains with.
+
+    C1 trains with :data:`TRAINING_SETTINGS`. R2 and C1+ keep C1 acting in their envs (R2's
+    frozen C1, C1+'s initial weights), so they inherit the settings of that C1 (its K_f
+    options, tonic map, period, ...); R2 uses the recipe's event trigger.
+    """
+    if task == "c1":
+        return TRAINING_SETTINGS
+    if c1_path is None:
+        raise ValueError(f"task {task!r} needs the C1 it starts from (c1_path)")
+    return dataclasses.replace(policy_settings(c1_path), trigger=TRAINING_SETTINGS.trigger)
+
+
+def task_env_overrides(settings: ControllerSettings) -> dict[str, Any]:
+    """EnvConfig fields of a training env with ``settings`` (nominal physics)."""
+    return {**settings.env_overrides(), **TRAINING_ENV_EXTRAS}
+
+
 def make_r2_env(c1_path: str, feedback: str = "af", **overrides: Any) -> gym.Env:
     """R2's training env: the maze with a frozen C1 on the tonic inputs.
 
@@ -184,12 +202,14 @@ def make_r2_env(c1_path: str, feedback: str = "af", **overrides: Any) -> gym.Env
     feedback : {"af", "mpf"}
         CPG form.
     **overrides
-        :class:`snake.envs.base.EnvConfig` fields.
+        :class:`snake.envs.base.EnvConfig` fields (defaults: :func:`task_settings` of R2).
     """
     _single_thread_torch()
-    overrides = {**C1_ENV_OVERRIDES, **overrides}
+    settings = task_settings("r2", c1_path)
+    overrides = {**task_env_overrides(settings), **overrides}
     env = gym.make("snake/ContactMaze-v0", feedback=feedback, feedback_owner="regulator",
-                   tonic_policy=FrozenC1Tonic(c1_path), **overrides)
+                   tonic_policy=FrozenC1Tonic(c1_path, scale=settings.obs_scale(13)),
+                   **overrides)
     return SingleOptionAction(ScaledObservation(TonicPolicyReset(env), MAZE_OBS_SCALE))
 
 
@@ -400,8 +420,6 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
             state.write_text(json.dumps({"level": int(level), "num_timesteps": 0}))
         env_fn = functools.partial(make_c1_env, 0)
         if warm_start == "steering":
-            from snake.training.warm_start import SteeringWarmStart
-
             config = SteeringWarmStart(env_fn, C1_OBS_SCALE, ppoc_kwargs,
                                        option=C1_OPTIONS.index(C1_TEACHER_KF),
                                        gain=C1_TEACHER_GAIN, max_level=last_level,
@@ -414,10 +432,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
             raise ValueError(f"feedback must be 'af' or 'mpf', got {feedback!r}")
         env_fn = functools.partial(make_r2_env, str(c1_path), feedback)
         if warm_start == "reflex":
-            from snake.envs.base import EnvConfig
-            from snake.training.warm_start import ReflexWarmStart
-
-            scale = C1_ENV_OVERRIDES.get("regulator_scale", EnvConfig.regulator_scale)
+            scale = task_settings(task, c1_path).regulator_scale
             config = ReflexWarmStart(env_fn, MAZE_OBS_SCALE, ppoc_kwargs,
                                      regulator_scale=scale, steps=R2_CLONE_STEPS,
                                      action_noise=R2_CLONE_NOISE,
@@ -425,12 +440,13 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         else:
             config = TrainConfig(PPOC, "MlpPolicy", ppoc_kwargs)
     else:
-        env_fn = functools.partial(make_maze_agent_env, "none", "none")
+        env_fn = functools.partial(make_maze_agent_env, "none", "none",
+                                   **task_env_overrides(task_settings(task, c1_path)))
         config = _WarmStartFromC1(str(c1_path), ppoc_kwargs)
     # the controller settings travel with the run's checkpoints (snake.control.settings)
     record = {"task": task, "total_timesteps": total, "seed": seed, "n_envs": n_envs,
               "c1_path": c1_path, "feedback": feedback if task == "r2" else None,
-              "checkpoint_every": every, "settings": TRAINING_SETTINGS.to_dict(),
+              "checkpoint_every": every, "settings": task_settings(task, c1_path).to_dict(),
               "env_overrides": TRAINING_ENV_EXTRAS, "ppoc": ppoc_kwargs,
               "warm_start": warm_start, "max_level": last_level}
     (root / "recipe.json").write_text(json.dumps(record, indent=2, default=str))

@@ -46,6 +46,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+import snake
 from snake.envs.tonic import HeadingTonicPolicy
 
 log = logging.getLogger(__name__)
@@ -278,8 +279,6 @@ class ReflexTeacher:
 
     def __call__(self, maze_obs: np.ndarray) -> tuple[np.ndarray, int, float]:
         """``(action (4,) in [-1, 1], 0, 0.0)`` for the raw maze observation (19,)."""
-        import snake
-
         p_e, p_f = snake.local_reflex(np.asarray(maze_obs, float)[self.contact_slice])
         total = p_e + p_f
         q = np.clip(p_e / np.maximum(total, 1e-12), self.q_min, 1.0 - self.q_min)

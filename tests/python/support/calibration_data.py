@@ -1,4 +1,4 @@
-"""Synthetic calibration CSV files from the dipole sensor model (for tests and demos)."""
+"""Test support: synthetic calibration CSV files from the dipole sensor model."""
 
 from __future__ import annotations
 
@@ -58,6 +58,6 @@ def write_synthetic_csv(
     field_cols = "bx_raw,by_raw,bz_raw" if raw else "bx,by,bz"
     header = f"timestamp,sensor_id,{field_cols}" + (",temperature" if temperature else "")
     with open(path, "w", encoding="utf-8") as out:
-        out.write("# synthetic dipole-sensor calibration data (snake.calibration.synthetic)\n")
+        out.write("# synthetic dipole-sensor calibration data (tests support)\n")
         out.write(header + ",fx,fy,fz\n")
         out.write("\n".join(rows) + "\n")
