@@ -22,7 +22,7 @@ from snake.control.adapters import (
 from snake.control.controllers import METHODS, load_controller
 from snake.control.registry import available_policies, policy_metadata, policy_path
 from snake.control.settings import ControllerSettings, policy_settings
-from snake.training.train_tasks import C1_OPTIONS, make_c1_env, run_recipe
+from snake.training.train_tasks import C1_OPTIONS, TRAINING_SETTINGS, make_c1_env, run_recipe
 
 SHIPPED = available_policies()
 
@@ -228,6 +228,8 @@ def test_ship_cli_copies_the_checkpoint_with_provenance(tmp_path):
     meta = json.loads((dest / "c1.json").read_text())
     assert meta["command"] == command and meta["num_timesteps"] == 1024
     assert meta["recipe"]["task"] == "c1" and meta["notes"] == "smoke"
+    # the shipped metadata carries the run's settings (new C1s: the training defaults)
+    assert meta["settings"] == TRAINING_SETTINGS.to_dict()
     assert (dest / "c1_curve.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 

@@ -4,7 +4,8 @@
 --command "snake train c1 ..." [--eval results.json]`` writes
 
 * ``snake/policies/<stem>.zip`` -- the checkpoint, byte for byte,
-* ``snake/policies/<stem>.json`` -- command, seed, the run's ``recipe.json`` (env and PPOC
+* ``snake/policies/<stem>.json`` -- command, seed, the controller ``settings`` the policy
+  runs with (:mod:`snake.control.settings`), the run's ``recipe.json`` (env and PPOC
   settings), checkpoint name and step count, training wall time, evaluation results,
 * ``snake/policies/<stem>_curve.png`` -- the training curve of the run up to that
   checkpoint (episode return; C1 also the curriculum level and goal success rate; for a
@@ -22,6 +23,7 @@ from importlib import resources
 from pathlib import Path
 
 from snake.control.registry import POLICY_NAMES
+from snake.control.settings import policy_settings
 
 log = logging.getLogger(__name__)
 
@@ -162,6 +164,8 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
         "name": name,
         "command": command,
         "seed": recipe.get("seed"),
+        # what the policy runs with (snake.control.settings), from the run's record
+        "settings": policy_settings(src).to_dict(),
         "recipe": recipe,
         "checkpoint": checkpoint,
         "num_timesteps": steps,
