@@ -203,15 +203,16 @@ class SimRobotNode:
         range at ~8.7 N).
     seed : int
         Seed of the chip noise.
-    physics_substeps : int
-        Physics steps per control period (13 keeps the physics step at 2.6 ms, near the
-        envs' 2.5 ms).
+    physics_substeps : int, optional
+        Physics steps per control period; default: the envs' physics step
+        (``SimConfig().physics_dt``, 2.5 ms) rounded to whole steps per period (13 at
+        30 Hz, 8 at 50 Hz).
     """
 
     def __init__(self, period: float = DEFAULT_PERIOD_S, physics=None, obstacles=None,
                  head_xy: Sequence[float] = (0.0, 0.0), heading: float = 0.0,
                  mode: str = "lockstep", sensor=None, max_force: float = 5.0, seed: int = 0,
-                 physics_substeps: int = 13) -> None:
+                 physics_substeps: int | None = None) -> None:
         from snake.sim import PhysicsParams, SimConfig, SnakeSimulator
         from snake.tactile import DipoleTactileSensor
 
@@ -220,8 +221,10 @@ class SimRobotNode:
         self.mode = mode
         self.period = float(period)
         self.physics = physics or PhysicsParams()
+        if physics_substeps is None:
+            physics_substeps = max(1, round(self.period / SimConfig().physics_dt))
         self.sim = SnakeSimulator(SimConfig(control_dt=self.period,
-                                            physics_substeps=physics_substeps))
+                                            physics_substeps=int(physics_substeps)))
         obstacles = np.zeros((0, 2)) if obstacles is None else np.asarray(obstacles, float)
         self.sim.reset(self.physics, obstacles, np.asarray(head_xy, float), float(heading))
         base = sensor or DipoleTactileSensor()
