@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from snake.hw import protocol as p
-from snake.hw.host import TactileFrontEnd, default_tactile_model
 from snake.hw.link import RobotState
 from snake.hw.robot import SimRobot, counts_from_words
+from snake.hw.tactile_frontend import TactileFrontEnd, default_tactile_model
 from snake.tactile import DipoleTactileSensor, Mlx90393Config
 
 
@@ -155,3 +155,20 @@ def test_sim_node_clips_and_flags_saturated_sensors_like_the_nodes():
     np.testing.assert_array_equal(flags[6:], p.SENSOR_FLAG_SATURATED)
     np.testing.assert_array_equal(counts[6:, 2], limit)  # clipped, never wrapped
     assert np.all(counts[:6, 2] < limit)
+
+
+def test_head_node_timing_constants_match_their_python_twins():
+    """SimRobotNode times the watchdog and idle reports with the firmware's constants."""
+    import re
+    from pathlib import Path
+
+    from snake.actuation import DUTY_MAX
+    from snake.hw import robot
+
+    header = (Path(__file__).resolve().parents[2] / "firmware" / "head_node"
+              / "head_node.h").read_text()
+    defines = dict(re.findall(r"^#define (SNK_\w+) (\d+)\b", header, re.M))
+    assert int(defines["SNK_WATCHDOG_MS"]) == round(robot.WATCHDOG_S * 1000)
+    assert int(defines["SNK_IDLE_REPORT_MS"]) == round(robot.IDLE_REPORT_S * 1000)
+    # the actuation's duty scale is the wire protocol's VALVE_CMD range
+    assert DUTY_MAX == p.DUTY_MAX

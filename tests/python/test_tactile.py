@@ -198,7 +198,7 @@ def test_saturation_is_flagged_and_res0_overflow_wraps():
 
 
 def test_front_end_rejects_a_model_fitted_under_other_settings():
-    from snake.hw.host import TactileFrontEnd
+    from snake.hw.tactile_frontend import TactileFrontEnd
 
     rng = np.random.default_rng(5)
     other = Mlx90393Config(gain_sel=1, res_x=0, res_y=0, res_z=0)

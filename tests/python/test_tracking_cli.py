@@ -15,7 +15,7 @@ cv2 = pytest.importorskip("cv2")
 import aruco_scenes as sc  # noqa: E402
 
 from snake.cli import main  # noqa: E402
-from snake.hw import host  # noqa: E402
+from snake.hw import observers  # noqa: E402
 from snake.hw.tracking.calibration import (  # noqa: E402
     CameraCalibration,
     calibration_problems,
@@ -148,7 +148,7 @@ def test_track_writes_overlay_and_tracks_every_body(floor, capsys) -> None:
 
 
 def test_run_camera_loads_the_same_files(floor) -> None:
-    """``snake run --camera`` path: host.load_camera on a recorded video with the files the
+    """``snake run --camera`` path: observers.load_camera on a recorded video with the files the
     set-up commands wrote yields valid C1 observations close to the truth."""
     d, _, paths, scenes = floor
     video = d / "run.avi"
@@ -156,7 +156,7 @@ def test_run_camera_loads_the_same_files(floor) -> None:
     for p in paths:
         w.write(cv2.imread(p))
     w.release()
-    obs = host.load_camera(str(video), d / "camera.json", d / "floor_pose.json",
+    obs = observers.load_camera(str(video), d / "camera.json", d / "floor_pose.json",
                            d / "layout.json", pace=False, max_age=60.0).start()
     try:
         deadline = time.monotonic() + 30

@@ -48,7 +48,7 @@ def default_run_dir(task: str, feedback: str = "af") -> Path:
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the recipe selected on the command line."""
-    from snake.learning.train_tasks import run_recipe
+    from snake.training.train_tasks import run_recipe
 
     run_dir = args.run_dir or default_run_dir(args.task, args.feedback)
     model = run_recipe(args.task, run_dir, total_timesteps=args.steps, seed=args.seed,

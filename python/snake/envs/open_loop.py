@@ -6,7 +6,8 @@ sensory feedback p_e, p_f. Everything after that (feedback gain, CPG, actuation,
 physics) is :class:`snake.envs.base.SnakeEnv`'s, the same code the learned controllers run
 through. The scripted trials of :mod:`snake.experiments.envelope` use it.
 
-Action (13, float64): ``[alpha_1..4, K_f, p_e_1..4, p_f_1..4]``.
+Action (13, float64): ``[alpha_1..4, K_f, p_e_1..4, p_f_1..4]`` (``alpha_scale`` is set to
+:data:`ALPHA_LIMIT`, so the tonic map sees ``alpha`` itself).
 Observation (14, float64): ``[B1..B5 x, y (10), link angles L1..L4 (rad)]``.
 """
 
@@ -48,6 +49,8 @@ class OpenLoopEnv(SnakeEnv):
             obstacles, float).reshape(-1, 2)
         self.start = np.asarray(start, float).reshape(2)
         self.start_heading = float(heading)
+        # the action is alpha itself: the tonic map's scale is the accepted alpha range
+        overrides["alpha_scale"] = ALPHA_LIMIT
         super().__init__(config, None, False, **overrides)
 
     @classmethod
@@ -76,8 +79,8 @@ class OpenLoopEnv(SnakeEnv):
             raise ValueError(f"action must be 13 finite values, got {a!r}")
         if not self.action_space.contains(a):
             raise ValueError(f"action outside {self.action_space}: {a!r}")
-        u_e, u_f = self._tonic_from_alpha(a[:N_LINKS])
-        return u_e, u_f, float(a[N_LINKS]), a[N_LINKS + 1:N_LINKS + 5], a[N_LINKS + 5:]
+        tonic = a[:N_LINKS] / ALPHA_LIMIT  # alpha = alpha_scale * tonic (alpha_scale forced)
+        return tonic, float(a[N_LINKS]), a[N_LINKS + 1:N_LINKS + 5], a[N_LINKS + 5:]
 
     def _compute_reward(self) -> float:
         return 0.0

@@ -1,6 +1,6 @@
 """The robot as the host loop sees it: the real robot over a link, or the PyBullet sim.
 
-:class:`Robot` is what :mod:`snake.hw.host` drives: send per-link valve duties, receive
+:class:`Robot` is what :mod:`snake.hw.loop` drives: send per-link valve duties, receive
 the latest sensor frame set (:class:`~snake.hw.link.RobotState`), close in the safe state.
 Every implementation goes through a :class:`~snake.hw.link.RobotLink`, i.e. through the
 wire protocol of ``firmware/common/protocol.h``:
@@ -37,6 +37,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from snake.actuation import duty_to_psi
 from snake.hw import protocol as p
 from snake.hw.link import LinkStats, RobotLink, RobotState, open_link
 
@@ -78,7 +79,7 @@ class Robot(ABC):
     def wait_reply(self, seq: int, timeout: float) -> bool:
         """Receive until the echo of command ``seq`` arrived or ``timeout`` [s] passed."""
         deadline = time.monotonic() + max(timeout, 0.0)
-        while seq in self.link._pending:
+        while self.link.awaiting(seq):
             left = deadline - time.monotonic()
             if left <= 0:
                 return False
@@ -202,15 +203,16 @@ class SimRobotNode:
         3.9 N saturation and the dipole elastomer's ~8.7 N linear range).
     seed : int
         Seed of the chip noise.
-    physics_substeps : int
-        Physics steps per control period (13 keeps the physics step at 2.6 ms, near the
-        envs' 2.5 ms).
+    physics_substeps : int, optional
+        Physics steps per control period; default: the envs' physics step
+        (``SimConfig().physics_dt``, 2.5 ms) rounded to whole steps per period (13 at
+        30 Hz, 8 at 50 Hz).
     """
 
     def __init__(self, period: float = DEFAULT_PERIOD_S, physics=None, obstacles=None,
                  head_xy: Sequence[float] = (0.0, 0.0), heading: float = 0.0,
                  mode: str = "lockstep", sensor=None, max_force: float = 5.0, seed: int = 0,
-                 physics_substeps: int = 13) -> None:
+                 physics_substeps: int | None = None) -> None:
         from snake.sim import PhysicsParams, SimConfig, SnakeSimulator
         from snake.tactile import DipoleTactileSensor
 
@@ -219,8 +221,10 @@ class SimRobotNode:
         self.mode = mode
         self.period = float(period)
         self.physics = physics or PhysicsParams()
+        if physics_substeps is None:
+            physics_substeps = max(1, round(self.period / SimConfig().physics_dt))
         self.sim = SnakeSimulator(SimConfig(control_dt=self.period,
-                                            physics_substeps=physics_substeps))
+                                            physics_substeps=int(physics_substeps)))
         obstacles = np.zeros((0, 2)) if obstacles is None else np.asarray(obstacles, float)
         self.sim.reset(self.physics, obstacles, np.asarray(head_xy, float), float(heading))
         base = sensor or DipoleTactileSensor()
@@ -254,7 +258,7 @@ class SimRobotNode:
         return time.monotonic()
 
     def _advance_physics(self, n_periods: int) -> None:
-        psi = self.applied / p.DUTY_MAX * self.psi_full
+        psi = duty_to_psi(self.applied, self.psi_full)
         for _ in range(n_periods):
             self.sim.step(psi)
             self.counters["physics_periods"] += 1
@@ -319,14 +323,15 @@ class SimRobotNode:
         self.last_seq = msg.seq
         self.last_cmd_t = now
         self.counters["accepted"] += 1
-        if self.mode == "lockstep":
-            # one period passed since the previous command with the previous duty held
-            self._advance_physics(1)
         if not self.estop:
             self.wdt_tripped = False
             self.applied[:] = np.clip(msg.duty, -p.DUTY_MAX, p.DUTY_MAX)
             self.safe = False
             self.commands.append(tuple(int(d) for d in msg.duty))
+        if self.mode == "lockstep":
+            # the command holds for the period that follows it (as on the robot, whose
+            # state evolves while the host waits): the next frame set shows its effect
+            self._advance_physics(1)
         self._report(now)
 
     def poll(self, now: float | None = None) -> None:

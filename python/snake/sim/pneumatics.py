@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from snake.actuation import PSI_FULL
+
 
 @dataclass
 class PneumaticParams:
@@ -38,7 +40,7 @@ class PneumaticParams:
     tau_inflate: float = 0.12
     tau_deflate: float = 0.20
     moment_per_psi: float = 0.024
-    psi_full: float = 0.6
+    psi_full: float = PSI_FULL
 
     def __post_init__(self) -> None:
         for name in ("max_pressure", "tau_inflate", "tau_deflate", "moment_per_psi", "psi_full"):

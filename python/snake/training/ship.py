@@ -1,10 +1,11 @@
 """Copy a trained checkpoint into the package (:mod:`snake.policies`) with its provenance.
 
-``python -m snake.learning.ship c1 --run-dir runs/c1 --checkpoint ckpt_X.zip
+``python -m snake.training.ship c1 --run-dir runs/c1 --checkpoint ckpt_X.zip
 --command "snake train c1 ..." [--eval results.json]`` writes
 
 * ``snake/policies/<stem>.zip`` -- the checkpoint, byte for byte,
-* ``snake/policies/<stem>.json`` -- command, seed, the run's ``recipe.json`` (env and PPOC
+* ``snake/policies/<stem>.json`` -- command, seed, the controller ``settings`` the policy
+  runs with (:mod:`snake.control.settings`), the run's ``recipe.json`` (env and PPOC
   settings), checkpoint name and step count, training wall time, evaluation results,
 * ``snake/policies/<stem>_curve.png`` -- the training curve of the run up to that
   checkpoint (episode return; C1 also the curriculum level and goal success rate; for a
@@ -22,6 +23,7 @@ from importlib import resources
 from pathlib import Path
 
 from snake.control.registry import POLICY_NAMES
+from snake.control.settings import policy_settings
 
 log = logging.getLogger(__name__)
 
@@ -86,7 +88,7 @@ def write_training_curve(run_dir: str | Path, png: str | Path, title: str,
 
 
 def read_warm_start(run_dir: str | Path) -> dict | None:
-    """The run's ``warm_start.json`` (:class:`snake.learning.warm_start.CloneWarmStart`)."""
+    """The run's ``warm_start.json`` (:class:`snake.training.warm_start.CloneWarmStart`)."""
     path = Path(run_dir) / "warm_start.json"
     return json.loads(path.read_text()) if path.is_file() else None
 
@@ -162,6 +164,8 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
         "name": name,
         "command": command,
         "seed": recipe.get("seed"),
+        # what the policy runs with (snake.control.settings), from the run's record
+        "settings": policy_settings(src).to_dict(),
         "recipe": recipe,
         "checkpoint": checkpoint,
         "num_timesteps": steps,
@@ -182,7 +186,7 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
 
 def main(argv: list[str] | None = None) -> int:
     """Command line of the module (see the module docstring)."""
-    p = argparse.ArgumentParser(prog="python -m snake.learning.ship", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m snake.training.ship", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("name", choices=sorted(POLICY_NAMES))
     p.add_argument("--run-dir", required=True)

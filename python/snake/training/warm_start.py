@@ -46,6 +46,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+import snake
 from snake.envs.tonic import HeadingTonicPolicy
 
 log = logging.getLogger(__name__)
@@ -100,8 +101,8 @@ def collect_demonstrations(env_fn: Callable[[], gym.Env], teacher: Callable,
     ----------
     env_fn : callable
         Makes the learner's env: scaled observations, flat ``[a_1..a_4, option]`` actions
-        and, if ``levels`` is given, ``set_level`` (:func:`snake.learning.train_tasks.make_c1_env`,
-        :func:`~snake.learning.train_tasks.make_r2_env`).
+        and, if ``levels`` is given, ``set_level`` (:func:`snake.training.train_tasks.make_c1_env`,
+        :func:`~snake.training.train_tasks.make_r2_env`).
     teacher : callable
         ``teacher(raw_obs) -> (action (4,) in [-1, 1], option index, termination)``, on the
         raw observation (``obs * obs_scale``), with an ``option`` attribute.
@@ -278,8 +279,6 @@ class ReflexTeacher:
 
     def __call__(self, maze_obs: np.ndarray) -> tuple[np.ndarray, int, float]:
         """``(action (4,) in [-1, 1], 0, 0.0)`` for the raw maze observation (19,)."""
-        import snake
-
         p_e, p_f = snake.local_reflex(np.asarray(maze_obs, float)[self.contact_slice])
         total = p_e + p_f
         q = np.clip(p_e / np.maximum(total, 1e-12), self.q_min, 1.0 - self.q_min)
