@@ -18,11 +18,11 @@ import logging
 import sys
 from pathlib import Path
 
+from snake._core import Mlx90393Config
 from snake.actuation import ActuationConfig
 from snake.hw.loop import CpgDriver, HostLoop
 from snake.hw.observers import load_camera
 from snake.hw.policies import LEARNED_METHODS, METHODS, make_policy
-from snake._core import Mlx90393Config
 from snake.hw.robot import LinkRobot, open_robot
 from snake.hw.tactile_frontend import TactileFrontEnd
 from snake.tactile import TactileModel
