@@ -21,11 +21,12 @@ from snake.hw.policies import LEARNED_METHODS, make_policy
 from snake.hw.robot import SimRobot
 from snake.tactile import DipoleTactileSensor
 
-#: 6.3 s at the shipped policies' 50 Hz. On seed 3 the robot touches cylinders on steps
-#: 202-218 and 309-317 (|N| > 0.05), so the comparison includes the contact reflexes / R2;
-#: from step ~325 on, contact makes the two runs drift apart (first |difference| > 1 at step
-#: 325 for af-learning, 356 for af-local: contact is where the rounding below gets amplified).
-STEPS = 315
+#: 3.56 s at the shipped policies' 50 Hz. On seed 3 the head taps a cylinder from step 158
+#: on (14 steps with |N| > 0.05 by step 178), so the comparison includes the contact
+#: reflexes / R2; from step 179 on, contact makes the two runs drift apart (first |difference|
+#: > 1 at step 179 for af-local and af-learning: the stiff tactile fields, 1564 N/m, are where
+#: the rounding below gets amplified; before the simulator's identification, 325 and 356).
+STEPS = 178
 SEED = 3
 
 
@@ -68,9 +69,9 @@ def test_env_and_host_loop_send_the_same_valve_commands(method: str):
     stats = loop.run(STEPS / settings.rate_hz, record=True)
     host_duty = np.array([row["duty"] for row in loop.log])
     assert host_duty.shape == env_duty.shape == (STEPS, 4)
-    # the comparison covers contact, not only free crawling (measured: 23 steps)
+    # the comparison covers contact, not only free crawling (measured: 14 steps)
     touching = [np.abs(row["contact"]).max() > 0.05 for row in loop.log]
-    assert sum(touching) > 15 and stats.contact_steps > 5
+    assert sum(touching) > 10 and stats.contact_steps > 5
     # The env drives its chambers with the exact psi, the host's sim with psi rounded to the
     # per-mille duty (<= 0.5 / 1000 of psi_full), so a command may differ by one count of
     # that rounding (measured on seed 3: max 1 for af-local, af-learning and mpf-local). Any
