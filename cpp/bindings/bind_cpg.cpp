@@ -38,9 +38,7 @@ py::array_t<double> read_only(py::array_t<double> a) {
 Array rollout_arg(const py::handle& obj, int n_steps, int n, const char* name) {
   Array a = to_array(obj, name);
   if (a.ndim() == 0 || a.ndim() == 1) {
-    const std::string expected = "(" + std::to_string(n) + ",) or (" + std::to_string(n_steps) +
-                                 ", " + std::to_string(n) + ")";
-    return matrix_arg(obj, 1, n, name, expected.c_str());
+    return exact_vector_arg(obj, n, name);
   }
   if (a.ndim() != 2 || a.shape(0) != n_steps || a.shape(1) != n)
     throw py::value_error(std::string(name) + " has shape " + shape_str(a) + ", expected (" +
@@ -153,15 +151,14 @@ void bind_cpg(py::module_& m) {
           [](MatsuokaNetwork& n, double dt, const py::object& u_e, const py::object& u_f,
              const py::object& p_e, const py::object& p_f, double kf) {
             const int k = n.n_links();
-            const std::string shape = "(" + std::to_string(k) + ",)";
-            const Array ue = matrix_arg(u_e, 1, k, "u_e", shape.c_str());
-            const Array uf = matrix_arg(u_f, 1, k, "u_f", shape.c_str());
+            const Array ue = exact_vector_arg(u_e, k, "u_e");
+            const Array uf = exact_vector_arg(u_f, k, "u_f");
             // p = None reads zeros; a default-constructed array_t is an empty array
             // (truthy), so presence is tracked explicitly.
             const Eigen::VectorXd zero = Eigen::VectorXd::Zero(k);
             const bool has_pe = !p_e.is_none(), has_pf = !p_f.is_none();
-            const Array pe = has_pe ? matrix_arg(p_e, 1, k, "p_e", shape.c_str()) : Array();
-            const Array pf = has_pf ? matrix_arg(p_f, 1, k, "p_f", shape.c_str()) : Array();
+            const Array pe = has_pe ? exact_vector_arg(p_e, k, "p_e") : Array();
+            const Array pf = has_pf ? exact_vector_arg(p_f, k, "p_f") : Array();
             return to_numpy(n.step(dt, ConstVecMap(ue.data(), k), ConstVecMap(uf.data(), k),
                                    ConstVecMap(has_pe ? pe.data() : zero.data(), k),
                                    ConstVecMap(has_pf ? pf.data() : zero.data(), k), kf));

@@ -7,6 +7,7 @@
 #include <pybind11/pybind11.h>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <sstream>
 #include <string>
 #include <type_traits>
@@ -28,10 +29,16 @@ inline std::string shape_str(const py::array& a) {
   return out.str();
 }
 
-/// Convert any array-like to a float64 C-contiguous array (no copy if it already is one).
+/// Convert any real array-like (bool, int or float) to a float64 C-contiguous array
+/// (no copy if it already is one). Complex, object and string data are refused: a
+/// cast would silently drop the imaginary part or parse text.
 inline Array to_array(const py::handle& obj, const char* name) {
   if (obj.is_none()) throw py::value_error(std::string(name) + " must be an array, got None");
-  Array a = Array::ensure(obj);  // null (Python error cleared) if not convertible
+  const py::array raw = py::array::ensure(obj);  // null (Python error cleared) if not an array-like
+  const char kind = raw ? raw.dtype().kind() : 'O';
+  if (kind != 'b' && kind != 'i' && kind != 'u' && kind != 'f')
+    throw py::value_error(std::string(name) + " must be a real number or array of real numbers");
+  Array a = Array::ensure(raw);
   if (!a) throw py::value_error(std::string(name) + " must be a real number or array of real numbers");
   return a;
 }
@@ -53,6 +60,20 @@ inline Array matrix_arg(const py::handle& obj, py::ssize_t rows, py::ssize_t col
   if (!ok)
     throw py::value_error(std::string(name) + " has shape " + shape_str(a) + ", expected " +
                           expected);
+  return a;
+}
+
+/// A scalar becomes a filled (n,) array; otherwise exactly (n,) (no (1, n) rows).
+inline Array exact_vector_arg(const py::handle& obj, py::ssize_t n, const char* name) {
+  Array a = to_array(obj, name);
+  if (a.ndim() == 0) {
+    Array full(n);
+    std::fill(full.mutable_data(), full.mutable_data() + n, *a.data());
+    return full;
+  }
+  if (a.ndim() != 1 || a.shape(0) != n)
+    throw py::value_error(std::string(name) + " has shape " + shape_str(a) + ", expected (" +
+                          std::to_string(n) + ",)");
   return a;
 }
 

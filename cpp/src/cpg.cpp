@@ -189,19 +189,20 @@ void MatsuokaBatch::check_inputs(double dt, const Eigen::Ref<const RowMatrixXd>&
   detail::require_positive(dt, "dt");
   detail::require_shape(u_e, batch_, n_, "u_e");
   detail::require_shape(u_f, batch_, n_, "u_f");
-  detail::require_all_finite(u_e, "u_e");
-  detail::require_all_finite(u_f, "u_f");
+  detail::require_bounded(u_e, "u_e");
+  detail::require_bounded(u_f, "u_f");
   if (p_e) {
     detail::require_shape(*p_e, batch_, n_, "p_e");
-    detail::require_all_finite(*p_e, "p_e");
+    detail::require_bounded(*p_e, "p_e");
   }
   if (p_f) {
     detail::require_shape(*p_f, batch_, n_, "p_f");
-    detail::require_all_finite(*p_f, "p_f");
+    detail::require_bounded(*p_f, "p_f");
   }
   if (kf.size() != 1 && kf.size() != batch_)
     fail("kf must be a scalar or have shape (", batch_, ",), got ", kf.size(), " values");
   for (Eigen::Index k = 0; k < kf.size(); ++k) detail::require_positive(kf[k], "kf");
+  detail::require_bounded(kf, "kf");
 }
 
 const RowMatrixXd& MatsuokaBatch::advance(double dt, const double* u_e, const double* u_f,
@@ -294,11 +295,12 @@ RowMatrixXd MatsuokaNetwork::rollout(double dt, int n_steps, const Eigen::Ref<co
     if (in.m->cols() != n || (in.m->rows() != 1 && in.m->rows() != n_steps))
       fail(in.name, " has shape (", in.m->rows(), ", ", in.m->cols(), "), expected (", n,
            ",) or (n_steps=", n_steps, ", ", n, ")");
-    detail::require_all_finite(*in.m, in.name);
+    detail::require_bounded(*in.m, in.name);
   }
   if (kf.size() != 1 && kf.size() != n_steps)
     fail("kf must be a scalar or have shape (n_steps=", n_steps, ",), got ", kf.size(), " values");
   for (Eigen::Index k = 0; k < kf.size(); ++k) detail::require_positive(kf[k], "kf");
+  detail::require_bounded(kf, "kf");
 
   const RowMatrixXd saved = batch_.state();
   RowMatrixXd z(n_steps, n);

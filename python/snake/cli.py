@@ -84,9 +84,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as err:
-        log.error("%s", err)
+    except KeyboardInterrupt:
+        # the command's own finally blocks have run (robot vented, envs closed)
+        log.error("interrupted")
+        return EXIT_INTERRUPTED
+    except (ValueError, OSError, RecursionError, MemoryError) as err:
+        log.error("%s", _one_line(err))
         return 1
+
+
+#: Exit code after Ctrl-C (128 + SIGINT), as shells report it.
+EXIT_INTERRUPTED = 130
+
+
+def _one_line(err: BaseException) -> str:
+    """A user-facing, single-line message for an expected error."""
+    if isinstance(err, OSError) and err.strerror:
+        where = f"{err.filename}: " if err.filename else ""
+        return f"{where}{err.strerror}"
+    if isinstance(err, RecursionError):
+        return "input nested too deeply"
+    if isinstance(err, MemoryError):
+        return "out of memory (an argument or input file is far too large)"
+    text = " ".join(str(err).split())
+    return text or type(err).__name__
 
 
 if __name__ == "__main__":

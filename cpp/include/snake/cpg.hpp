@@ -79,7 +79,8 @@ class MatsuokaBatch {
   RowMatrixXd output() const;
 
   /// One RK4 step of length dt [s] with inputs held constant over the step.
-  /// u_e, u_f, p_e, p_f: (batch, n_links); kf: (1,) shared or (batch,).
+  /// u_e, u_f, p_e, p_f: (batch, n_links); kf: (1,) shared or (batch,). Every input
+  /// must be finite with |value| <= detail::kInputLimit (1e6), else invalid_argument.
   /// Returns the link outputs after the step, (batch, n_links).
   const RowMatrixXd& step(double dt, const Eigen::Ref<const RowMatrixXd>& u_e,
                           const Eigen::Ref<const RowMatrixXd>& u_f,
@@ -131,7 +132,7 @@ class MatsuokaNetwork {
   void reset() { batch_.reset(); }
   Eigen::VectorXd output() const;
 
-  /// One RK4 step; inputs (n_links,). Returns z (n_links,).
+  /// One RK4 step; inputs (n_links,), bounded as for MatsuokaBatch::step. Returns z (n_links,).
   Eigen::VectorXd step(double dt, const Eigen::Ref<const Eigen::VectorXd>& u_e,
                        const Eigen::Ref<const Eigen::VectorXd>& u_f,
                        const Eigen::Ref<const Eigen::VectorXd>& p_e,

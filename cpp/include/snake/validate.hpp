@@ -31,6 +31,23 @@ void require_all_finite(const Eigen::DenseBase<Derived>& m, const char* name) {
   if (!m.allFinite()) fail(name, " contains NaN or inf");
 }
 
+/// Largest |value| the core accepts as a network input (tonic drive u, feedback p,
+/// time-scale kf). Physical inputs are O(1)..O(100); a bound keeps every RK4 state
+/// of a finite input finite and of the input's order instead of letting 1e300 drive
+/// the state to 1e298. Stated in the step/rollout docs of cpg.hpp and the bindings.
+inline constexpr double kInputLimit = 1e6;
+
+/// Finite and |value| <= limit everywhere.
+template <typename Derived>
+void require_bounded(const Eigen::DenseBase<Derived>& m, const char* name,
+                     double limit = kInputLimit) {
+  require_all_finite(m, name);
+  if (m.size() > 0) {
+    const double worst = m.derived().cwiseAbs().maxCoeff();
+    if (worst > limit) fail(name, " has |value| ", worst, " above the input bound ", limit);
+  }
+}
+
 template <typename Derived>
 void require_shape(const Eigen::DenseBase<Derived>& m, Eigen::Index rows, Eigen::Index cols,
                    const char* name) {

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import io
 import json
-from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -19,7 +18,7 @@ def table(results: dict[int, dict]) -> str:
         f"{'sensor':>6} {'method':>6} {'n':>2} {'h':>5} {'train':>7} {'test':>6}"
         + "".join(f" {a + ' %FS':>8}" for a in AXES)
         + "".join(f" {a + ' max N':>9}" for a in AXES)
-        + f" {'hyst %':>7}"
+        + f" {'hyst %':>7} {'dropped':>7}"
     )
     lines = [head, "-" * len(head)]
     for sid, r in sorted(results.items()):
@@ -29,9 +28,13 @@ def table(results: dict[int, dict]) -> str:
             f" {m['samples']:>6}"
             + "".join(f" {v:>8.2f}" for v in m["rmse_pct_fs"])
             + "".join(f" {v:>9.4f}" for v in m["max_error_n"])
-            + f" {m['hysteresis_pct_fs']:>7.2f}"
+            + f" {m['hysteresis_pct_fs']:>7.2f} {_dropped(r):>7}"
         )
     return "\n".join(lines)
+
+
+def _dropped(result: dict) -> int:
+    return int(result.get("rejected", {}).get("samples", 0))
 
 
 def markdown(results: dict[int, dict], sources: list[str]) -> str:
@@ -44,18 +47,19 @@ def markdown(results: dict[int, dict], sources: list[str]) -> str:
         "Held-out samples are whole blocks of time, never seen by the fit. RMSE and max",
         "error per axis; % FS is of the per-axis full scale; hysteresis is the largest",
         "gap between loading and unloading mean |F| error at equal reference force, in %",
-        "of the force-magnitude full scale.",
+        "of the force-magnitude full scale. Dropped: non-physical samples outside the",
+        "load-cell or field range, left out of fit and test.",
         "",
-        "| sensor | method | n | h | train | test | RMSE fx N (%FS) | RMSE fy N (%FS) "
+        "| sensor | method | n | h | train | test | dropped | RMSE fx N (%FS) | RMSE fy N (%FS) "
         "| RMSE fz N (%FS) | max err fx/fy/fz N | hysteresis N (%) | plot |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for sid, r in sorted(results.items()):
         m = r["heldout"]
         cells = [f"{m['rmse_n'][k]:.4f} ({m['rmse_pct_fs'][k]:.2f})" for k in range(3)]
         out.append(
             f"| {sid} | {r['method']} | {r['order']} | {r['h']:.3g} | {r['train_samples']} "
-            f"| {m['samples']} | "
+            f"| {m['samples']} | {_dropped(r)} | "
             + " | ".join(cells)
             + " | "
             + "/".join(f"{v:.4f}" for v in m["max_error_n"])
@@ -69,7 +73,8 @@ def report_json(results: dict[int, dict], sources: list[str]) -> str:
     """The JSON report (all numbers of :func:`markdown` and the model files)."""
     return (
         json.dumps(
-            {"sources": sources, "sensors": {str(k): v for k, v in results.items()}}, indent=1
+            {"sources": sources, "sensors": {str(k): v for k, v in results.items()}}, indent=1,
+            allow_nan=False,
         )
         + "\n"
     )
@@ -99,10 +104,3 @@ def plot_png(sensor_id: int, ref: np.ndarray, pred: np.ndarray) -> bytes:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png")
     return buffer.getvalue()
-
-
-def write_bytes_atomic(path: Path, data: bytes) -> None:
-    """Write binary data via a temporary file + rename."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    tmp.replace(path)

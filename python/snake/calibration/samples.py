@@ -8,6 +8,7 @@ from __future__ import annotations
 import csv
 import logging
 import os
+import re
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +25,19 @@ FORCE = ("fx", "fy", "fz")
 REQUIRED = ("timestamp", "sensor_id", *FORCE)
 OPTIONAL = ("temperature", "t_raw")
 PROGRESS_ROWS = 100_000
+#: Most sensor ids one --sensors expression may name (the robot has 12; a bound
+#: keeps "0-2000000000" from building a set of 2e9 ids).
+MAX_SENSOR_IDS = 4096
+#: Decimal numbers as written by instruments: no underscores, hex, nan or inf, which
+#: Python's float() would also take.
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+_INTEGER = re.compile(r"[+-]?\d+")
+#: Plausible |B| of a magnetic tactile sensor in uT: the embedded magnet gives mT-scale
+#: fields, the earth alone about 25-65 uT. A sensor whose largest |B| stays below this
+#: was almost certainly logged in mT; above MAX_FIELD_UT (beyond any MLX90393 range,
+#: +-50 mT per axis) in nT.
+MIN_PEAK_FIELD_UT = 100.0
+MAX_FIELD_UT = 1.0e5
 
 
 @dataclass
@@ -49,17 +63,31 @@ class SensorSamples:
 
 
 def parse_sensor_ids(text: str) -> list[int]:
-    """'0-11' or '0,2,5-7' -> sorted list of ids."""
-    ids: set[int] = set()
-    try:
-        for part in text.split(","):
-            lo, _, hi = part.strip().partition("-")
-            ids.update(range(int(lo), int(hi or lo) + 1))
-    except ValueError as err:
-        raise ValueError(f"sensor ids must look like '0-11' or '0,2,5', got {text!r}") from err
-    if not ids:
-        raise ValueError("no sensor ids given")
-    return sorted(ids)
+    """'0-11' or '0,2,5-7' -> sorted list of ids (non-negative, at most MAX_SENSOR_IDS)."""
+    usage = f"sensor ids must look like '0-11' or '0,2,5' (ids >= 0), got {text!r}"
+    ranges = []
+    for part in text.split(","):
+        lo, dash, hi = part.strip().partition("-")
+        if not _INTEGER.fullmatch(lo) or (dash and not _INTEGER.fullmatch(hi)):
+            raise ValueError(usage)
+        a, b = int(lo), int(hi) if dash else int(lo)
+        if a < 0 or b < a:
+            raise ValueError(usage)
+        ranges.append((a, b))
+    if sum(b - a + 1 for a, b in ranges) > MAX_SENSOR_IDS:
+        raise ValueError(f"{text!r} names more than {MAX_SENSOR_IDS} sensor ids")
+    return sorted({k for a, b in ranges for k in range(a, b + 1)})
+
+
+def _decoded_lines(handle, path: str) -> Iterator[str]:
+    """Lines of a binary file as text: a UTF-8 BOM is dropped, bad bytes name the line."""
+    for n, raw in enumerate(handle, start=1):
+        try:
+            line = raw.decode("utf-8")
+        except UnicodeDecodeError as err:
+            raise ValueError(
+                f"{path}:{n}: not UTF-8 text (byte {err.start + 1} of the line)") from None
+        yield line[1:] if n == 1 and line.startswith("\ufeff") else line
 
 
 def _lines_with_progress(handle, path: str, size: int) -> Iterator[str]:
@@ -81,10 +109,16 @@ def read_csv(
     """
     path = str(path)
     known = set(known_ids)
-    size = Path(path).stat().st_size
     out: dict[int, dict[str, list]] = {}
-    with open(path, newline="", encoding="utf-8") as handle:
-        lines = (ln for ln in _lines_with_progress(handle, path, size))
+    try:
+        if Path(path).is_dir():
+            raise IsADirectoryError(21, "is a directory, expected a CSV file")
+        size = Path(path).stat().st_size
+        handle = open(path, "rb")  # closed by the with below
+    except OSError as err:
+        raise ValueError(f"{path}: cannot read: {err.strerror or err}") from None
+    with handle:
+        lines = _lines_with_progress(_decoded_lines(handle, path), path, size)
         numbered = ((n, ln) for n, ln in enumerate(lines, start=1))
         content = ((n, ln) for n, ln in numbered if ln.strip() and not ln.lstrip().startswith("#"))
         line_numbers: list[int] = []
@@ -100,6 +134,9 @@ def read_csv(
             raise ValueError(f"{path}: empty file (no header line)")
         header = [h.strip().lower() for h in header]
         where = f"{path}:{line_numbers[-1]}"
+        repeated = sorted({h for h in header if header.count(h) > 1})
+        if repeated:
+            raise ValueError(f"{where}: duplicated column(s) {', '.join(repeated)}")
         missing = [c for c in REQUIRED if c not in header]
         if missing:
             raise ValueError(f"{where}: missing column(s) {', '.join(missing)}")
@@ -122,23 +159,20 @@ def read_csv(
             where = f"{path}:{line_numbers[-1]}"
             if len(row) != len(header):
                 raise ValueError(f"{where}: {len(row)} cells, the header has {len(header)}")
-            try:
-                sid = int(row[index["sensor_id"]])
-            except ValueError:
-                raise ValueError(
-                    f"{where}: sensor_id {row[index['sensor_id']]!r} is not an integer"
-                ) from None
+            cell = row[index["sensor_id"]].strip()
+            if not _INTEGER.fullmatch(cell):
+                raise ValueError(f"{where}: sensor_id {cell!r} is not an integer")
+            sid = int(cell)
             if sid not in known:
                 raise ValueError(f"{where}: unknown sensor id {sid} (known: {sorted(known)})")
             values = []
             for c in columns:
                 cell = row[index[c]].strip()
-                try:
-                    v = float(cell)
-                except ValueError:
-                    raise ValueError(f"{where}: column {c}: {cell!r} is not a number") from None
+                if not _NUMBER.fullmatch(cell):
+                    raise ValueError(f"{where}: column {c}: {cell!r} is not a decimal number")
+                v = float(cell)
                 if not np.isfinite(v):
-                    raise ValueError(f"{where}: column {c}: {cell!r} is not finite")
+                    raise ValueError(f"{where}: column {c}: {cell!r} is out of range")
                 values.append(v)
             cols = out.setdefault(sid, {"t": [], "B": [], "F": [], "T": [], "lines": []})
             cols["t"].append(values[0])
@@ -160,7 +194,24 @@ def read_csv(
                     raise ValueError(f"{path}: sensor {sid}: {err}") from err
             if temp_col == "t_raw":
                 cols["T"] = config.temperature(np.asarray(cols["T"])).tolist()
+            _check_field_units(np.asarray(cols["B"], dtype=float), f"{path}: sensor {sid}")
     return out
+
+
+def _check_field_units(B: np.ndarray, where: str) -> None:
+    """Catch fields logged in mT (or nT) under the uT columns: ValueError."""
+    magnitude = np.linalg.norm(B, axis=1)
+    peak = float(np.median(np.sort(magnitude)[-max(1, len(magnitude) // 100):]))
+    if peak < MIN_PEAK_FIELD_UT:
+        raise ValueError(
+            f"{where}: the largest fields are only about {peak:.3g} uT; a sensor with its "
+            f"magnet reads at least {MIN_PEAK_FIELD_UT:g} uT, so these look like mT "
+            "(the bx, by, bz columns are in uT: multiply by 1000)")
+    typical = float(np.median(magnitude))
+    if typical > MAX_FIELD_UT:
+        raise ValueError(
+            f"{where}: typical |B| is {typical:.3g} uT, beyond any MLX90393 range "
+            f"({MAX_FIELD_UT:g} uT); are these nT? (the columns are in uT)")
 
 
 def read_samples(

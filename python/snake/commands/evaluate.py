@@ -14,9 +14,17 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import logging
 from pathlib import Path
+
+from snake.argtypes import (
+    input_file,
+    json_text,
+    nonnegative_int,
+    number,
+    output_file,
+    positive_int,
+)
 
 log = logging.getLogger(__name__)
 
@@ -61,7 +69,7 @@ def run_from_args(args: argparse.Namespace) -> int:
             log.warning("skipping %s: %s", m, err)
     print(format_table(results))
     if args.json:
-        Path(args.json).write_text(json.dumps([r.summary() for r in results], indent=2))
+        Path(args.json).write_text(json_text([r.summary() for r in results]))
         print(f"wrote {args.json}")
     return 0
 
@@ -86,7 +94,7 @@ def _scores(methods, args) -> int:
               f"{r['std_return']:>9.1f}{sum(r['goals_reached']) / r['episodes']:>10.2f}"
               f"{sum(r['failures']) / r['episodes']:>10.2f}")
     if args.json:
-        Path(args.json).write_text(json.dumps(rows, indent=2))
+        Path(args.json).write_text(json_text(rows))
         print(f"wrote {args.json}")
     return 0
 
@@ -98,17 +106,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--method", choices=["c1", *ALL_METHODS], default=None)
     p.add_argument("--all", action="store_true", help="the five maze methods")
-    p.add_argument("--episodes", type=int, default=50)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--episodes", type=number(1, 1_000_000, integer=True), default=50)
+    p.add_argument("--seed", type=nonnegative_int, default=0)
     p.add_argument("--task", choices=["maze", "free"], default="maze")
-    p.add_argument("--level", type=int, default=None, help="curriculum level of --task free")
-    p.add_argument("--max-steps", type=int, default=None, help="step limit of one trial")
-    p.add_argument("--model", default=None, help="policy zip instead of the shipped one")
-    p.add_argument("--c1", default=None, help="C1 zip for the learning methods")
+    p.add_argument("--level", type=nonnegative_int, default=None,
+                   help="curriculum level of --task free")
+    p.add_argument("--max-steps", type=positive_int, default=None,
+                   help="step limit of one trial")
+    p.add_argument("--model", type=input_file, default=None,
+                   help="policy zip instead of the shipped one")
+    p.add_argument("--c1", type=input_file, default=None, help="C1 zip for the learning methods")
     p.add_argument("--score", action="store_true",
                    help="mean return of whole 60 s episodes (goals resampled), like the "
                         "paper's training-score comparison, instead of per-goal trials")
     p.add_argument("--dr", action="store_true",
                    help="domain randomization on (Table II ranges); default nominal physics")
-    p.add_argument("--json", default=None, help="also write the results as JSON")
+    p.add_argument("--json", type=output_file, default=None,
+                   help="also write the results as JSON")
     p.set_defaults(func=run_from_args)

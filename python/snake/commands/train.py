@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import logging
 
+from snake.argtypes import input_file, nonnegative_int, number, output_dir, positive_int
+
 log = logging.getLogger(__name__)
 
 
@@ -27,7 +29,7 @@ def run_from_args(args: argparse.Namespace) -> int:
                        checkpoint_every=args.checkpoint_every, vec_env=args.vec_env,
                        progress=not args.no_progress, level=args.level,
                        max_level=args.max_level, warm_start=args.warm_start,
-                       learning_rate=args.learning_rate)
+                       learning_rate=args.learning_rate, restart=args.restart)
     print(f"trained {args.task} to {model.num_timesteps} env steps; run dir {args.run_dir}")
     return 0
 
@@ -38,20 +40,28 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                               description=__doc__,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("task", choices=["c1", "r2", "c1+"])
-    p.add_argument("--run-dir", required=True, help="checkpoints and logs (resumed if present)")
-    p.add_argument("--steps", type=int, default=None, help="final env-step count")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--n-envs", type=int, default=4, help="parallel simulated robots")
-    p.add_argument("--c1", default=None, help="frozen C1 zip for r2/c1+ (default: shipped)")
+    p.add_argument("--run-dir", required=True, type=output_dir,
+                   help="checkpoints and logs (resumed if present)")
+    p.add_argument("--restart", action="store_true",
+                   help="move the run's checkpoints aside (to checkpoints.old-<time>) and "
+                        "start afresh; needed when none of them can be read")
+    p.add_argument("--steps", type=positive_int, default=None, help="final env-step count")
+    p.add_argument("--seed", type=nonnegative_int, default=0)
+    p.add_argument("--n-envs", type=number(1, 256, integer=True), default=4,
+                   help="parallel simulated robots")
+    p.add_argument("--c1", type=input_file, default=None,
+                   help="frozen C1 zip for r2/c1+ (default: shipped)")
     p.add_argument("--feedback", choices=["af", "mpf"], default="af", help="CPG form for r2")
-    p.add_argument("--checkpoint-every", type=int, default=None)
+    p.add_argument("--checkpoint-every", type=positive_int, default=None)
     p.add_argument("--vec-env", choices=["subproc", "dummy"], default="subproc")
-    p.add_argument("--level", type=int, default=None, help="C1: start curriculum level")
-    p.add_argument("--max-level", type=int, default=None, help="C1: last curriculum level")
+    p.add_argument("--level", type=nonnegative_int, default=None,
+                   help="C1: start curriculum level")
+    p.add_argument("--max-level", type=nonnegative_int, default=None,
+                   help="C1: last curriculum level")
     p.add_argument("--warm-start", choices=["steering", "reflex", "none"], default=None,
                    help="behaviour-clone a teacher before PPOC (the default of c1: "
                         "'steering', of r2: 'reflex') or start from random weights ('none')")
-    p.add_argument("--learning-rate", type=float, default=None,
+    p.add_argument("--learning-rate", type=number(0.0, 1.0, lo_open=True), default=None,
                    help="PPOC learning rate (default: the recipe's)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_from_args)

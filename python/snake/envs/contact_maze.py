@@ -209,8 +209,8 @@ class ContactMazeEnv(SnakeEnv):
             else:
                 p_e, p_f = np.zeros(4), np.zeros(4)
         self.prev_alpha = tonic
-        self.prev_option = float(cfg.options[int(option)])
-        self.prev_termination = float(term)
+        self.prev_option = float(cfg.options[_option_index(option, len(cfg.options))])
+        self.prev_termination = _termination(term)
         self.feedback_p = (np.asarray(p_e), np.asarray(p_f))
         u_e, u_f = self._tonic_from_alpha(cfg.alpha_scale * tonic)
         return u_e, u_f, self.prev_option, self.feedback_p[0], self.feedback_p[1]
@@ -234,3 +234,19 @@ class ContactMazeEnv(SnakeEnv):
 def make_config(**overrides) -> EnvConfig:
     """:meth:`ContactMazeEnv.default_config` with fields replaced."""
     return dataclasses.replace(ContactMazeEnv.default_config(), **overrides)
+
+
+def _option_index(option, n: int) -> int:
+    """The option as an index in [0, n): ValueError otherwise (no wrap-around of -1)."""
+    value = float(np.asarray(option).reshape(-1)[0]) if np.size(option) == 1 else np.nan
+    if not (np.isfinite(value) and value == int(value) and 0 <= value < n):
+        raise ValueError(f"option must be an integer index in [0, {n - 1}], got {option!r}")
+    return int(value)
+
+
+def _termination(term) -> float:
+    """A finite termination probability, clipped to its Box [0, 1]."""
+    value = float(term)
+    if not np.isfinite(value):
+        raise ValueError(f"termination must be finite, got {term!r}")
+    return min(max(value, 0.0), 1.0)

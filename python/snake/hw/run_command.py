@@ -13,11 +13,11 @@ See ``docs/robot.md``.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import sys
 from pathlib import Path
 
+from snake.argtypes import input_file, json_text, nonnegative_int, number, output_file
 from snake.hw import host
 
 log = logging.getLogger(__name__)
@@ -30,30 +30,35 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         description=__doc__.splitlines()[0])
     ap.add_argument("--robot", default="sim",
                     help="sim | sim:realtime | udp://HOST:PORT | can://INTERFACE/CHANNEL")
-    ap.add_argument("--duration", type=float, default=10.0, help="run time [s]")
-    ap.add_argument("--rate", type=float, default=30.0, help="control rate [Hz]")
+    ap.add_argument("--duration", type=number(0.0, 1.0e6, lo_open=True), default=10.0,
+                    help="run time [s]")
+    ap.add_argument("--rate", type=number(0.0, 1000.0, lo_open=True), default=30.0,
+                    help="control rate [Hz]")
     ap.add_argument("--method", default="heading",
                     choices=(*host.METHODS, *host.LEARNED_METHODS),
                     help="tonic policy: built-in heading / open_loop, or a trained "
                          "snake.control method")
-    ap.add_argument("--kf", type=float, default=1.0,
+    ap.add_argument("--kf", type=number(0.0, 100.0, lo_open=True), default=1.0,
                     help="CPG frequency ratio K_f (built-in policies)")
     ap.add_argument("--feedback", choices=("af", "mpf", "none"), default=None,
                     help="feedback form of the Matsuoka CPG (default: the method's, else af)")
     ap.add_argument("--reflex", choices=("local", "none"), default=None,
                     help="sensory feedback p: local reflex of the contact vector, or zero "
                          "(default: the method's, else local)")
-    ap.add_argument("--tactile-model", action="append", default=None, metavar="JSON",
+    ap.add_argument("--tactile-model", action="append", type=input_file, default=None,
+                    metavar="JSON",
                     help="TactileModel file; once for all sensors or 12 times (protocol order)")
     ap.add_argument("--camera", default=None, metavar="DEV|VIDEO_FILE",
                     help="camera index / device or a video file played back in real time")
-    ap.add_argument("--calib", default=None, metavar="camera.json")
-    ap.add_argument("--floor-pose", default=None, metavar="floor_pose.json")
-    ap.add_argument("--layout", default=None, metavar="layout.json")
-    ap.add_argument("--goal", type=float, nargs=2, default=(1.5, 0.5), metavar=("X", "Y"),
+    ap.add_argument("--calib", type=input_file, default=None, metavar="camera.json")
+    ap.add_argument("--floor-pose", type=input_file, default=None, metavar="floor_pose.json")
+    ap.add_argument("--layout", type=input_file, default=None, metavar="layout.json")
+    ap.add_argument("--goal", type=number(-1.0e3, 1.0e3), nargs=2, default=(1.5, 0.5),
+                    metavar=("X", "Y"),
                     help="goal [m] of the sim's ground-truth observation (no camera)")
-    ap.add_argument("--seed", type=int, default=0, help="sim chip-noise seed")
-    ap.add_argument("--json", default=None, metavar="PATH", help="write the statistics as JSON")
+    ap.add_argument("--seed", type=nonnegative_int, default=0, help="sim chip-noise seed")
+    ap.add_argument("--json", type=output_file, default=None, metavar="PATH",
+                    help="write the statistics as JSON")
     ap.set_defaults(func=run)
 
 
@@ -103,5 +108,5 @@ def run(args: argparse.Namespace) -> int:
     for line in stats.lines():
         sys.stdout.write(line + "\n")
     if args.json:
-        Path(args.json).write_text(json.dumps(stats.as_dict(), indent=2, default=float) + "\n")
+        Path(args.json).write_text(json_text(stats.as_dict()))
     return 0

@@ -22,6 +22,7 @@ import logging
 import os
 import re
 import tempfile
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -231,6 +232,7 @@ def train(
     callbacks: Sequence[BaseCallback] = (),
     keep_checkpoints: int | None = 5,
     verbose: int = 0,
+    restart: bool = False,
 ) -> BaseAlgorithm:
     """Train (or resume training) until ``num_timesteps >= total_timesteps``.
 
@@ -265,6 +267,10 @@ def train(
         Newest checkpoints kept on disk.
     verbose : int, default 0
         ``>= 1`` also logs SB3's tables to stdout.
+    restart : bool, default False
+        Move existing checkpoints aside (``checkpoints.old-<unix time>``) and start
+        afresh. Without it, a checkpoint set none of which can be read is an error
+        (ValueError): training never silently starts over from random weights.
 
     Returns
     -------
@@ -277,6 +283,10 @@ def train(
 
     latest_steps = 0
     latest: Path | None = None
+    if restart and list_checkpoints(ckpt_dir):
+        aside = root / f"checkpoints.old-{int(time.time())}"
+        ckpt_dir.rename(aside)
+        logger.warning("--restart: moved the checkpoints to %s; training starts afresh", aside)
     if resume:
         for steps, path in reversed(list_checkpoints(ckpt_dir)):
             latest, latest_steps = path, steps
@@ -295,6 +305,12 @@ def train(
             logger.info("resuming from %s at %d env steps", path, model.num_timesteps)
             latest_steps = steps
             break
+        else:
+            venv.close()
+            raise ValueError(
+                f"{ckpt_dir}: none of the {len(list_checkpoints(ckpt_dir))} checkpoints can "
+                "be read (see the errors above); pass --restart (restart=True) to move them "
+                "aside and train afresh")
 
     formats = ["csv", "log"]
     if has_tensorboard():

@@ -356,7 +356,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
                feedback: str = "af", checkpoint_every: int | None = None,
                vec_env: str = "subproc", progress: bool = True, level: int | None = None,
                max_level: int | None = None, warm_start: str | None = None,
-               learning_rate: float | None = None):
+               learning_rate: float | None = None, restart: bool = False):
     """Train (or resume) one controller.
 
     Parameters
@@ -386,6 +386,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         ``"none"``: random weights. Not an option of C1+ (it starts from C1).
     learning_rate : float, optional
         PPOC's learning rate (default: the recipe's), > 0.
+    restart : bool
+        Move the run's checkpoints aside and start afresh (see :func:`train`).
 
     Returns
     -------
@@ -462,4 +464,4 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     log.info("training %s for %d env steps in %s", task, total, root)
     return train(config, env_fn, total, n_envs=n_envs, seed=seed, log_dir=root,
                  checkpoint_every=every, resume=True, vec_env=vec_env, progress=progress,
-                 callbacks=callbacks, keep_checkpoints=None)
+                 callbacks=callbacks, keep_checkpoints=None, restart=restart)

@@ -345,7 +345,8 @@ class CloneWarmStart:
         model = PPOC("MlpPolicy", venv, seed=seed, **self.kwargs)
         ckpt = self.checkpoint_dir
         if ckpt is not None and find_latest_checkpoint(ckpt) is not None:
-            return model  # train() resumes from it (the same file-name rule as train())
+            log.info("warm start skipped: resuming from the checkpoints in %s", ckpt)
+            return model  # train() resumes from it, or fails if none can be read
         levels = "-" if self.levels is None else f"{self.levels[0]}-{self.levels[-1]}"
         log.info("warm start: %d teacher steps per level, levels %s, action noise %g (%s)",
                  self.steps_per_level, levels, self.action_noise, self.describe_teacher())

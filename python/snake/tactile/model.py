@@ -13,7 +13,7 @@ import json
 import logging
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -85,6 +85,223 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def dumps_json(data: Any) -> str:
+    """Strict JSON text (indented, trailing newline): NaN / Infinity raise ValueError."""
+    return json.dumps(data, indent=1, allow_nan=False) + "\n"
+
+
+def _reject_constant(name: str) -> None:
+    raise ValueError(f"{name} is not valid JSON (non-finite numbers are not allowed)")
+
+
+def loads_json(text: str) -> Any:
+    """Parse strict JSON: ValueError on syntax errors, NaN / Infinity and deep nesting."""
+    try:
+        return json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as err:
+        raise ValueError(f"invalid JSON: {err}") from None
+    except RecursionError:
+        raise ValueError("invalid JSON: nested too deeply") from None
+
+
+def read_text(path: str | os.PathLike) -> str:
+    """UTF-8 text of a file; ValueError (one line, no traceback) if it cannot be read."""
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except IsADirectoryError:
+        raise ValueError("is a directory, expected a file") from None
+    except OSError as err:
+        raise ValueError(f"cannot read: {err.strerror or err}") from None
+    except UnicodeDecodeError as err:
+        raise ValueError(f"not UTF-8 text (byte {err.start})") from None
+
+
+# ---- strict schema of the model file ------------------------------------------------
+# Each entry: field -> check(value) raising ValueError with the problem. A new field of
+# the document is one more line here (and in to_dict). Bounds are generous physical
+# limits: they catch corrupt files, not unusual calibrations.
+MAX_FIELD_UT = 1.0e5  # |B| of any MLX90393 setting is below 50 mT
+MAX_COEFFICIENT = 1.0e9  # coefficients act on normalized (Bz, Br) in [0, 1]; N-scale outputs
+MAX_FORCE_N = 1.0e4
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _number(lo: float, hi: float) -> Callable[[Any], None]:
+    def check(value: Any) -> None:
+        if not _is_number(value):
+            raise ValueError(f"must be a number, got {type(value).__name__}")
+        if not np.isfinite(value) or not lo <= value <= hi:
+            raise ValueError(f"must be finite and in [{lo:g}, {hi:g}], got {value!r}")
+
+    return check
+
+
+def _integer(lo: int, hi: int) -> Callable[[Any], None]:
+    def check(value: Any) -> None:
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise ValueError(f"must be an integer, got {value!r}")
+        if not lo <= value <= hi:
+            raise ValueError(f"must be in [{lo}, {hi}], got {value}")
+
+    return check
+
+
+def _array(shape: tuple, bound: float, positive: bool = False) -> Callable[[Any], None]:
+    """A nested list of numbers; ``None`` in ``shape`` is any length >= 1."""
+
+    def check(value: Any) -> None:
+        def walk(v: Any, depth: int) -> None:
+            if depth == len(shape):
+                if not _is_number(v):
+                    raise ValueError(f"must hold numbers only, got {type(v).__name__}")
+                return
+            if not isinstance(v, list) or (shape[depth] or len(v) or 1) != len(v) or not v:
+                raise ValueError(f"must be a nested list of shape {shape}")
+            for item in v:
+                walk(item, depth + 1)
+
+        walk(value, 0)
+        arr = np.asarray(value, dtype=float)
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("contains NaN or inf")
+        if np.any(np.abs(arr) > bound):
+            raise ValueError(f"has |value| {np.abs(arr).max():.3g} above {bound:g}")
+        if positive and np.any(arr <= 0):
+            raise ValueError("must be > 0 everywhere")
+
+    return check
+
+
+def _one_of(*choices: Any) -> Callable[[Any], None]:
+    def check(value: Any) -> None:
+        if not any(type(value) is type(c) and value == c for c in choices):
+            raise ValueError(f"must be one of {list(choices)}, got {value!r}")
+
+    return check
+
+
+def _of_type(kind: type, optional: bool = False) -> Callable[[Any], None]:
+    def check(value: Any) -> None:
+        if not (isinstance(value, kind) or (optional and value is None)):
+            raise ValueError(f"must be a {kind.__name__}{' or null' if optional else ''}")
+
+    return check
+
+
+def _optional(check: Callable[[Any], None]) -> Callable[[Any], None]:
+    return lambda value: None if value is None else check(value)
+
+
+def _record(fields: dict[str, Callable[[Any], None]], optional: bool = False):
+    def check(value: Any) -> None:
+        if value is None and optional:
+            return
+        _check_record(value, fields, "")
+
+    return check
+
+
+def _check_record(value: Any, fields: dict, where: str) -> None:
+    if not isinstance(value, dict):
+        raise ValueError(f"{where.rstrip('.') or 'document'}: must be a JSON object")
+    unknown = sorted(set(value) - set(fields))
+    if unknown:
+        raise ValueError(f"{where}{unknown[0]}: unknown field")
+    for name, check in fields.items():
+        if name not in value:
+            raise ValueError(f"{where}{name}: missing")
+        if isinstance(check, dict):
+            _check_record(value[name], check, f"{where}{name}.")
+            continue
+        try:
+            check(value[name])
+        except ValueError as err:
+            raise ValueError(f"{where}{name}: {err}") from None
+
+
+SENSOR_SCHEMA: dict[str, Any] = {
+    "gain_sel": _integer(0, 7), "res_x": _integer(0, 3), "res_y": _integer(0, 3),
+    "res_z": _integer(0, 3), "hallconf": _integer(0, 15), "osr": _integer(0, 3),
+    "dig_filt": _integer(0, 7), "tref": _number(0.0, 65535.0),
+}
+
+SCHEMA: dict[str, Any] = {
+    "format": _one_of(FORMAT),
+    "version": _one_of(FORMAT_VERSION),
+    "snake_version": _of_type(str),
+    "units": _of_type(dict),
+    "method": _one_of("poly", "mls"),
+    "order": _integer(0, 8),
+    "sensor": _record(SENSOR_SCHEMA, optional=True),
+    "conditioning": {
+        "baseline": _array((3,), MAX_FIELD_UT),
+        "drift": _array((3,), MAX_FIELD_UT),
+        "t_ref": _number(-100.0, 200.0),  # degC, beyond any chip's operating range
+        "alpha": _number(-0.1, 0.1),  # 1/degC; NdFeB is about -0.0012
+        "use_temperature": _one_of(True, False),
+    },
+    "model": {
+        "method": _one_of("poly", "mls"),
+        "order": _integer(0, 8),
+        "weight": _one_of("wendland", "gaussian"),
+        "h": _number(0.0, 1.0e3),
+        "offset": _array((2,), MAX_FIELD_UT),
+        "scale": _array((2,), MAX_FIELD_UT, positive=True),
+        "br_epsilon": _number(0.0, 1.0),
+        "grid": _array((2,), 4096, positive=True),
+        "node_radius": _array((None,), 1.0e3, positive=True),
+        "coef_z": _array((None, None), MAX_COEFFICIENT),
+        "coef_r": _array((None, None), MAX_COEFFICIENT),
+    },
+    "full_scale": _optional(_array((3,), MAX_FORCE_N, positive=True)),
+    "fit": _of_type(dict, optional=True),
+}
+
+
+def _check_document(data: Any) -> None:
+    """Validate a model document against :data:`SCHEMA`; ValueError names the field."""
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise ValueError(f"not a {FORMAT} document")
+    version = data.get("version")
+    if version != FORMAT_VERSION or not isinstance(version, int) or isinstance(version, bool):
+        raise ValueError(
+            f"version: unsupported {FORMAT} version {version!r} (this is {FORMAT_VERSION})")
+    _check_record(data, SCHEMA, "")
+    if data["model"]["method"] != data["method"] or data["model"]["order"] != data["order"]:
+        raise ValueError("method/order: differ between the document and its model")
+    grid = data["model"]["grid"]
+    if any(not isinstance(g, int) or isinstance(g, bool) for g in grid):
+        raise ValueError("model.grid: must be two integers")
+
+
+def _check_predictions(model: TactileModel) -> None:
+    """Forces over the calibrated field range must be finite and of plausible size.
+
+    Probes the corners and centre of the normalized (Bz, Br) box the model was
+    fitted on (offset + [0, 1] * scale), mapped back to fields around the baseline.
+    """
+    state = model.core.state()
+    bz0, br0 = state["offset"]
+    sz, sr = state["scale"]
+    probes = []
+    for u in (0.0, 0.5, 1.0):
+        for v in (0.0, 0.5, 1.0):
+            bz, br = bz0 + u * sz, max(br0 + v * sr, 0.0)
+            probes.append((br, 0.0, bz))
+    fields = np.asarray(probes) + model.conditioning.baseline
+    temperature = (np.full(len(fields), model.conditioning.t_ref)
+                   if model.conditioning.use_temperature else None)
+    forces = model.predict(fields, temperature)
+    worst = float(np.max(np.abs(forces))) if np.all(np.isfinite(forces)) else np.inf
+    if not worst <= MAX_FORCE_N:
+        raise ValueError(
+            f"model: predictions over the calibrated range reach {worst:.3g} N "
+            f"(limit {MAX_FORCE_N:g} N); the coefficients are corrupt")
 
 
 class TactileModel:
@@ -315,42 +532,59 @@ class TactileModel:
         }
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> TactileModel:
-        """Inverse of :meth:`to_dict`; raises ValueError on a foreign or newer document."""
-        if not isinstance(data, dict) or data.get("format") != FORMAT:
-            raise ValueError(f"not a {FORMAT} document")
-        version = data.get("version")
-        if version != FORMAT_VERSION:
-            raise ValueError(f"unsupported {FORMAT} version {version!r} (this is {FORMAT_VERSION})")
+    def from_dict(cls, data: Any) -> TactileModel:
+        """Inverse of :meth:`to_dict`, checked against the strict schema (:data:`SCHEMA`).
+
+        Raises ValueError naming the first bad field (``conditioning.t_ref: ...``)
+        on a foreign or newer document, a wrong type, a non-finite or out-of-range
+        number, or a model whose predictions over its calibrated range are not finite.
+        """
+        _check_document(data)
+        state = dict(data["model"])
+        for key in ("offset", "scale", "node_radius", "coef_z", "coef_r"):
+            state[key] = np.asarray(state[key], dtype=float)
+        state["grid"] = tuple(state["grid"])
         try:
-            state = dict(data["model"])
-            for key in ("offset", "scale", "node_radius", "coef_z", "coef_r"):
-                state[key] = np.asarray(state[key], dtype=float)
-            state["grid"] = tuple(state["grid"])
             core = TactileForceModel.from_state(state)
-            cond = data["conditioning"]
-            conditioning = TactileConditioning()
-            conditioning.baseline = np.asarray(cond["baseline"], dtype=float)
-            conditioning.drift = np.asarray(cond["drift"], dtype=float)
-            conditioning.t_ref = float(cond["t_ref"])
-            conditioning.alpha = float(cond["alpha"])
-            conditioning.use_temperature = bool(cond["use_temperature"])
+        except ValueError as err:
+            raise ValueError(f"model: {err}") from err
+        cond = data["conditioning"]
+        conditioning = TactileConditioning()
+        conditioning.baseline = np.asarray(cond["baseline"], dtype=float)
+        conditioning.drift = np.asarray(cond["drift"], dtype=float)
+        conditioning.t_ref = float(cond["t_ref"])
+        conditioning.alpha = float(cond["alpha"])
+        conditioning.use_temperature = cond["use_temperature"]
+        try:
             sensor = None if data.get("sensor") is None else sensor_from_dict(data["sensor"])
-        except (KeyError, TypeError) as err:
-            raise ValueError(f"malformed {FORMAT} document: {err!r}") from err
-        return cls(core, conditioning, sensor, data.get("fit"), data.get("full_scale"))
+        except (ValueError, TypeError) as err:
+            raise ValueError(f"sensor: {err}") from err
+        model = cls(core, conditioning, sensor, data.get("fit"), data.get("full_scale"))
+        _check_predictions(model)
+        return model
 
     def save(self, path: str | os.PathLike) -> None:
-        """Write the model as versioned JSON, atomically (temporary file + rename)."""
-        atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
+        """Write the model as strict versioned JSON, atomically (temporary file + rename).
+
+        Raises ValueError (nothing written) if the document would not pass :meth:`load`.
+        """
+        text = dumps_json(self.to_dict())
+        _check_document(loads_json(text))
+        atomic_write_text(path, text)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> TactileModel:
-        """Read a model written by :meth:`save`; ValueError names the file on bad content."""
+        """Read a model written by :meth:`save`.
+
+        Raises
+        ------
+        ValueError
+            ``"<file>: <field>: <problem>"`` on unreadable, non-strict or invalid
+            content (also a directory, a permission error or deep nesting).
+        """
         try:
-            data = json.loads(Path(path).read_text(encoding="utf-8"))
-            return cls.from_dict(data)
-        except (json.JSONDecodeError, ValueError) as err:
+            return cls.from_dict(loads_json(read_text(path)))
+        except ValueError as err:
             raise ValueError(f"{path}: {err}") from err
 
     def __repr__(self) -> str:
