@@ -57,13 +57,25 @@ nonnegative_int = number(0, integer=True)
 
 
 def output_file(text: str) -> str:
-    """A path a file can be written to: not a directory, its parent an existing directory."""
+    """A path a file can be written to, checked before any work starts.
+
+    Not a directory, in an existing directory, and writable: probed by opening it for
+    appending (an existing file is not changed; a new empty one is removed again).
+    """
     path = Path(text)
     if path.is_dir():
         raise argparse.ArgumentTypeError(f"{text!r} is a directory, expected a file name")
     parent = path.parent
     if not parent.is_dir():
         raise argparse.ArgumentTypeError(f"{text!r}: the directory {str(parent)!r} does not exist")
+    existed = path.exists()
+    try:
+        with open(path, "a", encoding="utf-8"):
+            pass
+    except OSError as err:
+        raise argparse.ArgumentTypeError(f"{text!r}: cannot write: {err.strerror}") from None
+    if not existed:
+        path.unlink(missing_ok=True)
     return text
 
 

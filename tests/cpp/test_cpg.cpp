@@ -4,6 +4,7 @@
 #include <random>
 
 #include "snake/cpg.hpp"
+#include "snake/validate.hpp"
 
 namespace {
 
@@ -191,6 +192,30 @@ TEST(Validation, BadInputLeavesStateUnchanged) {
   EXPECT_THROW(MatsuokaNetwork(4, bad), std::invalid_argument);
   EXPECT_THROW(MatsuokaNetwork(4, MatsuokaParams{}, FeedbackForm::kAF, Eigen::MatrixXd::Zero(3, 3)),
                std::invalid_argument);
+}
+
+TEST(Validation, InputMagnitudeIsBounded) {
+  // snake::detail::kInputLimit: |u|, |p|, kf above 1e6 are refused before integrating, so a
+  // finite but absurd input (1e300) can no longer drive the state to 1e298.
+  MatsuokaNetwork net;
+  const RowMatrixXd before = net.state();
+  const Eigen::VectorXd ok = Eigen::VectorXd::Constant(4, 0.5);
+  const Eigen::VectorXd huge = Eigen::VectorXd::Constant(4, 1e300);
+  Eigen::VectorXd over = ok;
+  over[1] = -1.000001e6;
+  EXPECT_THROW(net.step(0.01, huge, ok, ok, ok, 1.0), std::invalid_argument);
+  EXPECT_THROW(net.step(0.01, ok, over, ok, ok, 1.0), std::invalid_argument);
+  EXPECT_THROW(net.step(0.01, ok, ok, huge, ok, 1.0), std::invalid_argument);
+  EXPECT_THROW(net.step(0.01, ok, ok, ok, ok, 2e6), std::invalid_argument);
+  EXPECT_THROW(net.rollout(0.01, 3, constant_row(4, 1e300), constant_row(4, 0), constant_row(4, 0),
+                           constant_row(4, 0), Eigen::VectorXd::Constant(1, 1.0)),
+               std::invalid_argument);
+  EXPECT_EQ((net.state() - before).norm(), 0.0);
+  // The bound itself is accepted, and the state stays of the input's order: x -> u at rest.
+  const Eigen::VectorXd limit = Eigen::VectorXd::Constant(4, snake::detail::kInputLimit);
+  for (int k = 0; k < 200; ++k) net.step(0.01, limit, ok, ok, ok, 1.0);
+  EXPECT_TRUE(net.state().allFinite());
+  EXPECT_LE(net.state().cwiseAbs().maxCoeff(), 2.0 * snake::detail::kInputLimit);
 }
 
 TEST(Batch, MatchesIndependentNetworks) {

@@ -239,6 +239,13 @@ def _check_out_dir(out: Path) -> Path:
             raise ValueError(
                 f"{out}: holds files calibrate did not write ({', '.join(foreign[:5])}); "
                 "give a new or a previous calibration output directory")
+    # fail before the fits if the directory cannot be made: probe the nearest existing
+    # ancestor with a temporary directory (removed again; nothing else is created)
+    existing = next(p for p in [out.parent, *out.parent.parents] if p.exists())
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".snake-probe-", dir=existing))
+    except OSError as err:
+        raise ValueError(f"{out}: cannot write in {existing}: {err.strerror}") from None
     return out
 
 

@@ -200,17 +200,17 @@ def read_csv(
 
 def _check_field_units(B: np.ndarray, where: str) -> None:
     """Catch fields logged in mT (or nT) under the uT columns: ValueError."""
-    magnitude = np.linalg.norm(B, axis=1)
+    magnitude = np.max(np.abs(B), axis=1)  # largest component: no overflow on 1e300 glitches
     peak = float(np.median(np.sort(magnitude)[-max(1, len(magnitude) // 100):]))
     if peak < MIN_PEAK_FIELD_UT:
         raise ValueError(
-            f"{where}: the largest fields are only about {peak:.3g} uT; a sensor with its "
-            f"magnet reads at least {MIN_PEAK_FIELD_UT:g} uT, so these look like mT "
+            f"{where}: the largest field components are only about {peak:.3g} uT; a sensor "
+            f"with its magnet reads at least {MIN_PEAK_FIELD_UT:g} uT, so these look like mT "
             "(the bx, by, bz columns are in uT: multiply by 1000)")
     typical = float(np.median(magnitude))
     if typical > MAX_FIELD_UT:
         raise ValueError(
-            f"{where}: typical |B| is {typical:.3g} uT, beyond any MLX90393 range "
+            f"{where}: the typical field component is {typical:.3g} uT, beyond any MLX90393 range "
             f"({MAX_FIELD_UT:g} uT); are these nT? (the columns are in uT)")
 
 

@@ -202,7 +202,7 @@ class ContactMazeEnv(SnakeEnv):
                                                 cfg.contact_eps, cfg.regulator_trigger)
         else:
             tonic = np.clip(np.asarray(action["tonic"], dtype=float), -1.0, 1.0)
-            option = int(action["option"])
+            option = action["option"]
             term = float(np.asarray(action["termination"]).reshape(-1)[0])
             if self.feedback_owner == "local":
                 p_e, p_f = snake.local_reflex(self.contact)

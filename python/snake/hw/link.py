@@ -402,8 +402,8 @@ def open_link(url: str, rate_hz: float = 30.0) -> RobotLink:
     """
     if url.startswith("udp://"):
         host, _, port = url[len("udp://") :].rpartition(":")
-        if not host or not port.isdigit():
-            raise ValueError(f"expected udp://HOST:PORT, got {url!r}")
+        if not host or not port.isdigit() or not 1 <= int(port) <= 65535:
+            raise ValueError(f"expected udp://HOST:PORT with a port in 1..65535, got {url!r}")
         return RobotLink(UdpTransport(host, int(port)), rate_hz)
     if url.startswith("can://"):
         import can

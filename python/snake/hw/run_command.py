@@ -100,7 +100,14 @@ def run(args: argparse.Namespace) -> int:
     try:
         loop = host.HostLoop(robot, policy, cpg, host.TactileFrontEnd(models), camera,
                              sim_goal=args.goal)
-        stats = loop.run(args.duration)
+        try:
+            stats = loop.run(args.duration)
+        except KeyboardInterrupt:
+            # HostLoop.run has already vented every chamber (its finally)
+            confirmed = bool(getattr(robot.link.state, "safe", False))
+            log.warning("interrupted: all chambers vented; the head %s the safe state",
+                        "reports" if confirmed else "did not confirm")
+            raise
     finally:
         if camera is not None:
             camera.close()

@@ -21,6 +21,7 @@ import importlib.util
 import logging
 import os
 import re
+import signal
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -214,7 +215,19 @@ def _make_env(
     # SB3 passes render_mode="rgb_array" to gym.make for string ids; envs without
     # rendering then warn, so build the factory here instead
     env_fn = functools.partial(gym.make, env) if isinstance(env, str) else env
+    if cls is SubprocVecEnv:
+        env_fn = functools.partial(_worker_env, env_fn)
     return make_vec_env(env_fn, n_envs=n_envs, seed=seed, vec_env_cls=cls, env_kwargs=env_kwargs)
+
+
+def _worker_env(env_fn: Callable[..., gym.Env], **kwargs: Any) -> gym.Env:
+    """Build an env inside a SubprocVecEnv worker that ignores Ctrl-C.
+
+    The terminal sends SIGINT to the whole process group; only the main process
+    should stop (and then close the workers), not each worker on its own.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return env_fn(**kwargs)
 
 
 def train(
@@ -344,6 +357,10 @@ def train(
         if model.num_timesteps >= total_timesteps:
             cb[0].save_now()  # type: ignore[attr-defined]
             _atomic_save(model, root / "final_model.zip")
+    except KeyboardInterrupt:
+        logger.warning("interrupted at %d env steps; re-run the command to resume from the "
+                       "newest checkpoint in %s", model.num_timesteps, ckpt_dir)
+        raise
     finally:
         venv.close()
         run_logger.close()
