@@ -89,11 +89,11 @@ def input_file(text: str) -> str:
     return text
 
 
-def output_dir(text: str) -> str:
+def output_dir(text: str) -> Path:
     """A directory to create or reuse: refused if it exists as a file."""
     if Path(text).exists() and not Path(text).is_dir():
         raise argparse.ArgumentTypeError(f"{text!r} exists and is not a directory")
-    return text
+    return Path(text)
 
 
 def json_text(data: object) -> str:

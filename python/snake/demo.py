@@ -38,6 +38,7 @@ from snake.analysis.signals import (
     time_grid,
     windowed_amplitude_and_mean,
 )
+from snake.argtypes import nonnegative_int, number, output_dir
 
 log = logging.getLogger(__name__)
 
@@ -284,11 +285,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         choices=["c1", "af-local", "mpf-local", "af-learning", "mpf-learning",
                                  "c1+"], help="maze demo: controller")
     parser.add_argument("--no-gif", action="store_true", help="maze demo: skip the GIF")
-    parser.add_argument("--out", type=Path, default=Path("out/demo"), help="output directory")
-    parser.add_argument("--duration", type=float, default=60.0, help="--cpg: simulated time [s]")
-    parser.add_argument("--dt", type=float, default=0.01, help="--cpg: integration step [s]")
-    parser.add_argument("--c", type=float, default=0.5, help="--cpg: free-response tonic input c")
-    parser.add_argument("--seed", type=int, default=None,
+    parser.add_argument("--out", type=output_dir, default="out/demo", help="output directory")
+    parser.add_argument("--duration", type=number(0.0, 1.0e5, lo_open=True), default=60.0,
+                        help="--cpg: simulated time [s]")
+    parser.add_argument("--dt", type=number(0.0, 1.0, lo_open=True), default=0.01,
+                        help="--cpg: integration step [s]")
+    parser.add_argument("--c", type=number(-1.0e3, 1.0e3), default=0.5,
+                        help="--cpg: free-response tonic input c")
+    parser.add_argument("--seed", type=nonnegative_int, default=None,
                         help=f"seed of the maze (default {MAZE_DEMO_SEED}, a maze the shipped "
                         "AF-local completes; `snake eval` gives success rates over many "
                         "seeds) or of the --cpg contact sequence (default 0)")

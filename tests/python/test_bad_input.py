@@ -380,6 +380,13 @@ def _cli_cases(tmp: Path) -> list[tuple[str, list[str], int, str]]:
                                  "--learning-rate", "nan"], 2, "--learning-rate"),
         ("--run-dir is a file", ["train", "c1", "--run-dir", str(afile)], 2,
          "exists and is not a directory"),
+        ("--c1 is a directory", ["train", "r2", "--run-dir", str(tmp / "r"), "--c1", str(tmp)],
+         2, "is a directory"),
+        ("demo --dt 0", ["demo", "--cpg", "--dt", "0"], 2, "--dt"),
+        ("demo --out is a file", ["demo", "--out", str(afile)], 2, "not a directory"),
+        ("experiment --trials 0", ["experiment", "escape", "--trials", "0"], 2, "--trials"),
+        ("experiment --duration inf", ["experiment", "af-vs-mpf", "--duration", "inf"], 2,
+         "--duration"),
     ]
 
 

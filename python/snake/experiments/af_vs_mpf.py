@@ -20,6 +20,7 @@ import numpy as np
 
 import snake
 from snake.analysis import run_remark1, write_remark1_figure
+from snake.argtypes import finite_float, positive_float
 from snake.experiments.runner import add_common_args, write_csv
 
 log = logging.getLogger(__name__)
@@ -102,6 +103,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "af-vs-mpf")
     p.add_argument("--sides", nargs="+", default=list(SIDES), choices=SIDES)
-    p.add_argument("--c", type=float, default=None, help="free-response input c (Table I)")
-    p.add_argument("--duration", type=float, default=None, help="simulated time [s] (60)")
+    p.add_argument("--c", type=finite_float, default=None, help="free-response input c (Table I)")
+    p.add_argument("--duration", type=positive_float, default=None, help="simulated time [s] (60)")
     p.set_defaults(func=_run)

@@ -23,6 +23,7 @@ import numpy as np
 
 import snake
 from snake.analysis import run_proposition1, write_proposition1_figure
+from snake.argtypes import finite_float, positive_int
 from snake.experiments.runner import add_common_args, write_csv
 
 log = logging.getLogger(__name__)
@@ -89,6 +90,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bias", help="Proposition 1: output bias vs tonic / feedback bias",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "bias")
-    p.add_argument("--c", type=float, default=None, help="free-response input c (Table I)")
-    p.add_argument("--duties", type=int, default=None, help="grid points per axis (5)")
+    p.add_argument("--c", type=finite_float, default=None, help="free-response input c (Table I)")
+    p.add_argument("--duties", type=positive_int, default=None, help="grid points per axis (5)")
     p.set_defaults(func=_run)

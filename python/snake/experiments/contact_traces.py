@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from snake.argtypes import finite_float, positive_int
 from snake.experiments.runner import (
     FIVE_METHODS,
     NOT_TRAINED,
@@ -181,7 +182,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "contact-traces")
     p.add_argument("--methods", nargs="+", default=[*FIVE_METHODS, "c1"])
-    p.add_argument("--c", type=float, default=0.5, help="free-response input c (0.5)")
-    p.add_argument("--max-steps", type=int, default=None)
-    p.add_argument("--every", type=int, default=None, help="CSV decimation (5)")
+    p.add_argument("--c", type=finite_float, default=0.5, help="free-response input c (0.5)")
+    p.add_argument("--max-steps", type=positive_int, default=None)
+    p.add_argument("--every", type=positive_int, default=None, help="CSV decimation (5)")
     p.set_defaults(func=_run)

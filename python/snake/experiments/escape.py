@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from snake.argtypes import finite_float, positive_int
 from snake.experiments.runner import (
     FIVE_METHODS,
     NOT_TRAINED,
@@ -180,9 +181,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_common_args(p, "escape")
     p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS),
                    help="methods to run (default: the five and C1)")
-    p.add_argument("--c", nargs="+", type=float, default=[0.2, 0.5],
+    p.add_argument("--c", nargs="+", type=finite_float, default=[0.2, 0.5],
                    help="free-response inputs c of the CPG (default 0.2 0.5)")
-    p.add_argument("--trials", type=int, default=None, help="trials per method and c (5)")
-    p.add_argument("--max-steps", type=int, default=None,
+    p.add_argument("--trials", type=positive_int, default=None, help="trials per method and c (5)")
+    p.add_argument("--max-steps", type=positive_int, default=None,
                    help="control steps per trial (default 6000 = 120 s)")
     p.set_defaults(func=_run)

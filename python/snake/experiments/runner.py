@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from snake.argtypes import nonnegative_int
+
 log = logging.getLogger(__name__)
 
 __all__ = [
@@ -263,6 +265,6 @@ def add_common_args(parser: argparse.ArgumentParser, name: str) -> None:
     """``--quick``, ``--seed`` and ``--out`` (default ``out/experiments/<name>``)."""
     parser.add_argument("--quick", action="store_true",
                         help="small run (a few seconds) that checks the whole pipeline")
-    parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="base seed (default 0)")
     parser.add_argument("--out", type=Path, default=Path("out/experiments") / name,
                         help=f"output directory (default out/experiments/{name})")

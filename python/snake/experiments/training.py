@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from snake.argtypes import positive_int
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
@@ -345,6 +346,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="where to look for <stem>[_seed<k>] run dirs (default /tmp/train_runs)")
     p.add_argument("--run", action="append", default=[], metavar="METHOD=DIR",
                    help="run dir of a learned method (repeat for more seeds)")
-    p.add_argument("--eval-episodes", type=int, default=None,
+    p.add_argument("--eval-episodes", type=positive_int, default=None,
                    help="evaluation episodes of AF-/MPF-local (3)")
     p.set_defaults(func=_run)

@@ -25,6 +25,7 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from snake.argtypes import positive_float
 from snake.envs.contact_maze import ContactMazeEnv
 from snake.experiments.runner import (
     NOT_TRAINED,
@@ -253,7 +254,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_common_args(p, "waypoints")
     p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS))
     p.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
-    p.add_argument("--size", type=float, default=1.0, help="side of the figure [m] (1.0)")
+    p.add_argument("--size", type=positive_float, default=1.0, help="side of the figure [m] (1.0)")
     p.add_argument("--c", type=float, default=0.5, help="free-response input c (0.5)")
     p.add_argument("--max-steps", type=int, default=None)
     p.set_defaults(func=_run)
