@@ -123,6 +123,19 @@ def test_model_schema_names_the_field(tmp_path, model_doc, field, value, message
     assert message.split(":")[0] in str(err.value) or "not valid JSON" in str(err.value)
 
 
+def test_schema_takes_one_more_field_in_one_line(model_doc, monkeypatch):
+    from snake.tactile import model as model_mod
+
+    doc, _ = model_doc
+    # what issue 22 adds (the MLX90393 configuration record): one SCHEMA line
+    monkeypatch.setitem(model_mod.SCHEMA, "chip", model_mod.may_be_absent(
+        model_mod._record({"osr": model_mod._integer(0, 3)})))
+    TactileModel.from_dict(doc)  # files without it still load
+    TactileModel.from_dict(_set(doc, "chip", {"osr": 2}))
+    with pytest.raises(ValueError, match=r"chip: osr: must be in \[0, 3\]"):
+        TactileModel.from_dict(_set(doc, "chip", {"osr": 9}))
+
+
 def test_huge_coefficients_are_refused(model_doc):
     doc, s = model_doc
     coef = np.asarray(doc["model"]["coef_z"])
@@ -310,7 +323,7 @@ def test_sensors_absent_from_new_data_are_reported(previous_out, tmp_path, caplo
     with caplog.at_level(logging.WARNING):
         calibrate([only0], previous_out, method="poly", plots=False)
     # was: the old sensor_1.json stayed, silently
-    assert "previous models of sensor(s) 1 are removed" in caplog.text
+    assert "previous models of sensor(s) 1 were removed" in caplog.text
     assert not (previous_out / "sensor_1.json").exists()
     manifest = _strict((previous_out / "manifest.json").read_text())
     assert manifest["sensors"] == [0] and manifest["removed_sensors"] == [1]
@@ -439,8 +452,9 @@ def _interrupt(argv: list[str], marker: str, after_s: float, cwd: Path):
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
-    reader.join(10)
-    proc.stderr.close()
+            proc.wait()
+        reader.join(10)
+        proc.stderr.close()
     return code, "".join(lines)
 
 

@@ -263,10 +263,6 @@ def _replace_dir(out: Path, files: dict[str, bytes], sensors: list[int],
     renames (old aside, new in), undone if the second fails.
     """
     stale = sorted(_previous_sensors(out) - set(sensors))
-    if stale:
-        log.warning("%s: the previous models of sensor(s) %s are removed: these sensors are "
-                    "absent from the new data (keep a copy if you still need them)",
-                    out, ", ".join(map(str, stale)))
     manifest = {
         "format": MANIFEST_FORMAT, "version": 1, "sensors": sensors, "sources": sources,
         "removed_sensors": stale,
@@ -295,6 +291,9 @@ def _replace_dir(out: Path, files: dict[str, bytes], sensors: list[int],
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    if stale:
+        log.warning("%s: the previous models of sensor(s) %s were removed: these sensors are "
+                    "absent from the new data", out, ", ".join(map(str, stale)))
 
 
 _ORDER = number(0, 8, integer=True)

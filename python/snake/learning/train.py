@@ -220,6 +220,21 @@ def _make_env(
     return make_vec_env(env_fn, n_envs=n_envs, seed=seed, vec_env_cls=cls, env_kwargs=env_kwargs)
 
 
+def _stop_workers(venv: VecEnv) -> None:
+    """After Ctrl-C: end SubprocVecEnv workers without waiting for their replies.
+
+    An interrupt inside ``step_wait`` leaves some replies read and others not, and
+    SB3's ``close`` then waits for a reply from every worker, forever. The envs hold
+    no state worth saving, so the workers are terminated instead.
+    """
+    if isinstance(venv, SubprocVecEnv) and not venv.closed:
+        for process in venv.processes:
+            process.terminate()
+        for process in venv.processes:
+            process.join(5.0)
+        venv.closed = True  # close() is then a no-op
+
+
 def _worker_env(env_fn: Callable[..., gym.Env], **kwargs: Any) -> gym.Env:
     """Build an env inside a SubprocVecEnv worker that ignores Ctrl-C.
 
@@ -360,6 +375,7 @@ def train(
     except KeyboardInterrupt:
         logger.warning("interrupted at %d env steps; re-run the command to resume from the "
                        "newest checkpoint in %s", model.num_timesteps, ckpt_dir)
+        _stop_workers(venv)
         raise
     finally:
         venv.close()

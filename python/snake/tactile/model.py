@@ -119,9 +119,10 @@ def read_text(path: str | os.PathLike) -> str:
 
 
 # ---- strict schema of the model file ------------------------------------------------
-# Each entry: field -> check(value) raising ValueError with the problem. A new field of
-# the document is one more line here (and in to_dict). Bounds are generous physical
-# limits: they catch corrupt files, not unusual calibrations.
+# Each entry: field -> check(value) raising ValueError with the problem; a dict is a
+# nested record. A new field of the document is one more line here (and in to_dict),
+# wrapped in may_be_absent() if files written before it must still load. Bounds are
+# generous physical limits: they catch corrupt files, not unusual calibrations.
 MAX_FIELD_UT = 1.0e5  # |B| of any MLX90393 setting is below 50 mT
 MAX_COEFFICIENT = 1.0e9  # coefficients act on normalized (Bz, Br) in [0, 1]; N-scale outputs
 MAX_FORCE_N = 1.0e4
@@ -197,6 +198,16 @@ def _optional(check: Callable[[Any], None]) -> Callable[[Any], None]:
     return lambda value: None if value is None else check(value)
 
 
+def may_be_absent(check: Callable[[Any], None]) -> Callable[[Any], None]:
+    """Mark a field that older files lack (a field added after version 1 was released)."""
+
+    def wrapped(value: Any) -> None:
+        check(value)
+
+    wrapped.may_be_absent = True  # type: ignore[attr-defined]
+    return wrapped
+
+
 def _record(fields: dict[str, Callable[[Any], None]], optional: bool = False):
     def check(value: Any) -> None:
         if value is None and optional:
@@ -214,6 +225,8 @@ def _check_record(value: Any, fields: dict, where: str) -> None:
         raise ValueError(f"{where}{unknown[0]}: unknown field")
     for name, check in fields.items():
         if name not in value:
+            if getattr(check, "may_be_absent", False):
+                continue
             raise ValueError(f"{where}{name}: missing")
         if isinstance(check, dict):
             _check_record(value[name], check, f"{where}{name}.")
