@@ -12,6 +12,7 @@ import hashlib
 import json
 import logging
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -104,6 +105,8 @@ NAN = float("nan")
         ("method", "spline", "method"),
         ("sensor", {"gain_sel": 9}, "sensor"),
         ("sensor", [1, 2], "sensor"),
+        ("sensor.osr2", 9, "sensor: osr2: must be in"),
+        ("sensor.gain_sel", True, "sensor: gain_sel: must be an integer"),
         ("model.grid", [1.5, 1], "model.grid"),
         ("model.scale", [0.0, 1.0], "model.scale"),
         ("extra", 1, "extra: unknown field"),
@@ -113,7 +116,7 @@ NAN = float("nan")
 def test_model_schema_names_the_field(tmp_path, model_doc, field, value, message):
     doc, _ = model_doc
     bad = _set(doc, field, value)
-    with pytest.raises(ValueError, match=message.replace(".", r"\.")):
+    with pytest.raises(ValueError, match=re.escape(message)):
         TactileModel.from_dict(bad)
     # through a file: NaN written by json.dumps' default is not strict JSON either
     path = tmp_path / "m.json"
