@@ -27,7 +27,7 @@ from snake.argtypes import input_file, nonnegative_int, number, output_dir, posi
 from snake.calibration import report
 from snake.calibration.metrics import heldout_metrics
 from snake.calibration.samples import MAX_FIELD_UT, SensorSamples, parse_sensor_ids, read_samples
-from snake.tactile.model import TactileModel, dumps_json
+from snake.tactile.model import TactileModel, dumps_json, loads_json
 from snake.tactile.selection import DEFAULT_ORDER_CANDIDATES, block_split
 
 log = logging.getLogger(__name__)
@@ -101,8 +101,6 @@ def sanity_check(model: TactileModel, B: np.ndarray, F: np.ndarray,
 
 def json_roundtrip(data: dict) -> dict:
     """``data`` through strict JSON text and back (ValueError on NaN/inf)."""
-    from snake.tactile.model import loads_json
-
     return loads_json(dumps_json(data))
 
 
