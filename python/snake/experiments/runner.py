@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from snake.argtypes import nonnegative_int
 from snake.control.controllers import load_controller, maze_env_kwargs
 from snake.control.episodes import run_episode as run_controller_episode
 from snake.envs import ENV_SPECS, TASK_SPECS
@@ -265,6 +266,6 @@ def add_common_args(parser: argparse.ArgumentParser, name: str) -> None:
     """``--quick``, ``--seed`` and ``--out`` (default ``out/experiments/<name>``)."""
     parser.add_argument("--quick", action="store_true",
                         help="small run (a few seconds) that checks the whole pipeline")
-    parser.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    parser.add_argument("--seed", type=nonnegative_int, default=0, help="base seed (default 0)")
     parser.add_argument("--out", type=Path, default=Path("out/experiments") / name,
                         help=f"output directory (default out/experiments/{name})")

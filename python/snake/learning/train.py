@@ -21,7 +21,9 @@ import importlib.util
 import logging
 import os
 import re
+import signal
 import tempfile
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -213,7 +215,34 @@ def _make_env(
     # SB3 passes render_mode="rgb_array" to gym.make for string ids; envs without
     # rendering then warn, so build the factory here instead
     env_fn = functools.partial(gym.make, env) if isinstance(env, str) else env
+    if cls is SubprocVecEnv:
+        env_fn = functools.partial(_worker_env, env_fn)
     return make_vec_env(env_fn, n_envs=n_envs, seed=seed, vec_env_cls=cls, env_kwargs=env_kwargs)
+
+
+def _stop_workers(venv: VecEnv) -> None:
+    """After Ctrl-C: end SubprocVecEnv workers without waiting for their replies.
+
+    An interrupt inside ``step_wait`` leaves some replies read and others not, and
+    SB3's ``close`` then waits for a reply from every worker, forever. The envs hold
+    no state worth saving, so the workers are terminated instead.
+    """
+    if isinstance(venv, SubprocVecEnv) and not venv.closed:
+        for process in venv.processes:
+            process.terminate()
+        for process in venv.processes:
+            process.join(5.0)
+        venv.closed = True  # close() is then a no-op
+
+
+def _worker_env(env_fn: Callable[..., gym.Env], **kwargs: Any) -> gym.Env:
+    """Build an env inside a SubprocVecEnv worker that ignores Ctrl-C.
+
+    The terminal sends SIGINT to the whole process group; only the main process
+    should stop (and then close the workers), not each worker on its own.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return env_fn(**kwargs)
 
 
 def train(
@@ -231,6 +260,7 @@ def train(
     callbacks: Sequence[BaseCallback] = (),
     keep_checkpoints: int | None = 5,
     verbose: int = 0,
+    restart: bool = False,
 ) -> BaseAlgorithm:
     """Train (or resume training) until ``num_timesteps >= total_timesteps``.
 
@@ -265,6 +295,10 @@ def train(
         Newest checkpoints kept on disk.
     verbose : int, default 0
         ``>= 1`` also logs SB3's tables to stdout.
+    restart : bool, default False
+        Move existing checkpoints aside (``checkpoints.old-<unix time>``) and start
+        afresh. Without it, a checkpoint set none of which can be read is an error
+        (ValueError): training never silently starts over from random weights.
 
     Returns
     -------
@@ -277,6 +311,10 @@ def train(
 
     latest_steps = 0
     latest: Path | None = None
+    if restart and list_checkpoints(ckpt_dir):
+        aside = root / f"checkpoints.old-{int(time.time())}"
+        ckpt_dir.rename(aside)
+        logger.warning("--restart: moved the checkpoints to %s; training starts afresh", aside)
     if resume:
         for steps, path in reversed(list_checkpoints(ckpt_dir)):
             latest, latest_steps = path, steps
@@ -295,6 +333,12 @@ def train(
             logger.info("resuming from %s at %d env steps", path, model.num_timesteps)
             latest_steps = steps
             break
+        else:
+            venv.close()
+            raise ValueError(
+                f"{ckpt_dir}: none of the {len(list_checkpoints(ckpt_dir))} checkpoints can "
+                "be read (see the errors above); pass --restart (restart=True) to move them "
+                "aside and train afresh")
 
     formats = ["csv", "log"]
     if has_tensorboard():
@@ -328,6 +372,11 @@ def train(
         if model.num_timesteps >= total_timesteps:
             cb[0].save_now()  # type: ignore[attr-defined]
             _atomic_save(model, root / "final_model.zip")
+    except KeyboardInterrupt:
+        logger.warning("interrupted at %d env steps; re-run the command to resume from the "
+                       "newest checkpoint in %s", model.num_timesteps, ckpt_dir)
+        _stop_workers(venv)
+        raise
     finally:
         venv.close()
         run_logger.close()
