@@ -81,9 +81,29 @@ def _documented(program: str) -> list[tuple[str, str, list[str]]]:
     return rows
 
 
-def test_every_documented_snake_command_parses(capsys):
+def _touch_input_files(argv: list[str], root: Path) -> None:
+    """Create the files a documented command reads, under ``root`` (the cwd of the parse).
+
+    The parser checks that input files exist (snake.argtypes.input_file); the docs name
+    files a user would have (data.csv, camera.json, a checkpoint), so each path-like word is
+    made an empty file first. Outputs named the same way are harmless: they are not written.
+    """
+    for word in argv:
+        if word.startswith("-") or "://" in word or not ("/" in word or "." in word):
+            continue
+        if word.endswith("/"):
+            (root / word).mkdir(parents=True, exist_ok=True)
+            continue
+        path = root / word
+        if path.suffix and not path.exists():
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.touch()
+
+
+def test_every_documented_snake_command_parses(capsys, tmp_path, monkeypatch):
     rows = _documented("snake")
     parser = build_parser()
+    monkeypatch.chdir(tmp_path)
     bad, full = [], 0
     for doc, cmd, argv in rows:
         try:
@@ -92,6 +112,7 @@ def test_every_documented_snake_command_parses(capsys):
         except (StopIteration, KeyError):
             pass
         full += 1
+        _touch_input_files(argv, tmp_path)
         try:
             parser.parse_args(argv)
         except SystemExit:
