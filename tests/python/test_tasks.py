@@ -145,3 +145,23 @@ def test_generalized_forces_equal_external_force():
     # round-off along); a wrong lever arm or sign would differ by O(1)
     np.testing.assert_allclose(runs[0], runs[1], rtol=2e-3, atol=1e-6)
     assert np.abs(runs[0]).max() > 1e-3
+
+
+def test_escape_pocket_exit_is_detected():
+    """AF-local with a steering P-law leaves the pocket on its left (measured: 4.6-4.8 s,
+    seeds 0-2); ``info["in_pocket"]`` turns False then and stays a fact of the trial."""
+    env = gymnasium.make("snake/Escape-v0", feedback_owner="local", randomization=None,
+                         alpha_scale=0.5, options=(0.5,), feedback_gain=0.1)
+    env.reset(seed=0)
+    u = env.unwrapped
+    exit_time = None
+    for _ in range(500):  # 10 s
+        a = float(np.clip(-2.0 * u.theta_g, -1.0, 1.0))
+        _, _, term, _, info = env.step({"tonic": np.full(4, a, np.float32), "option": 0,
+                                        "termination": np.zeros(1, np.float32)})
+        if not info["in_pocket"]:
+            exit_time = info["time"]
+            break
+        assert not term
+    env.close()
+    assert exit_time is not None and 2.0 < exit_time < 10.0

@@ -9,7 +9,8 @@ A failure (jammed 0.9 s, moving away 7.2 s) does not end a trial: the env keeps 
 goal and the controller keeps trying, as the robot in the real experiment.
 
 Outputs in ``--out``: ``escape_trials.csv`` (one row per trial; ``status`` is
-``"not trained"`` for a method whose policy is missing), ``escape_summary.csv``
+``"not trained"`` for a method whose policy is missing; ``pocket_exit_time_s`` is when the
+head left the pocket, nan if it never did), ``escape_summary.csv``
 (per method and c) and ``escape_times.png`` (box plot of the finishing times).
 """
 
@@ -45,9 +46,10 @@ __all__ = ["DEFAULT_METHODS", "SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_parser", 
 DEFAULT_METHODS = (*FIVE_METHODS, "c1")
 TRIAL_COLUMNS = ("method", "c", "trial", "seed", "status", "success", "finish_time_s",
                  "sim_time_s", "n_failures", "min_distance_m", "final_distance_m",
-                 "contact_fraction", "steps")
+                 "contact_fraction", "steps", "pocket_exit_time_s")
 SUMMARY_COLUMNS = ("method", "c", "status", "trials", "successes", "success_rate",
-                   "mean_finish_time_s", "median_finish_time_s", "mean_min_distance_m")
+                   "mean_finish_time_s", "median_finish_time_s", "mean_min_distance_m",
+                   "pocket_exits", "mean_pocket_exit_time_s")
 
 
 def run_escape(out: str | Path, seed: int = 0, quick: bool = False,
@@ -104,16 +106,20 @@ def run_escape(out: str | Path, seed: int = 0, quick: bool = False,
                                  "sim_time_s": ep.time, "n_failures": ep.n_failure,
                                  "min_distance_m": ep.min_distance,
                                  "final_distance_m": ep.final_distance,
-                                 "contact_fraction": ep.contact_fraction, "steps": ep.steps})
+                                 "contact_fraction": ep.contact_fraction, "steps": ep.steps,
+                                 "pocket_exit_time_s": ep.pocket_exit_time})
             finally:
                 env.close()
             times = [e.finish_time for e in eps if e.success]
+            exits = [e.pocket_exit_time for e in eps if not math.isnan(e.pocket_exit_time)]
             summary.append({
                 "method": method, "c": c, "status": "ok", "trials": len(eps),
                 "successes": len(times), "success_rate": len(times) / len(eps),
                 "mean_finish_time_s": float(np.mean(times)) if times else math.nan,
                 "median_finish_time_s": float(np.median(times)) if times else math.nan,
                 "mean_min_distance_m": float(np.mean([e.min_distance for e in eps])),
+                "pocket_exits": len(exits),
+                "mean_pocket_exit_time_s": float(np.mean(exits)) if exits else math.nan,
             })
     files = [write_csv(out / "escape_trials.csv", rows, TRIAL_COLUMNS),
              write_csv(out / "escape_summary.csv", summary, SUMMARY_COLUMNS),

@@ -127,6 +127,9 @@ class Episode:
         Control steps run.
     time : float
         Simulated time at the end [s].
+    pocket_exit_time : float
+        Simulated time at which the head first left the escape pocket [s]
+        (``info["in_pocket"]``; nan if it never did or the task has no pocket).
     finish_time : float
         Time of the first success [s] (``nan`` if none).
     n_success, n_failure : int
@@ -146,6 +149,7 @@ class Episode:
     steps: int = 0
     time: float = 0.0
     finish_time: float = math.nan
+    pocket_exit_time: float = math.nan
     n_success: int = 0
     n_failure: int = 0
     min_distance: float = math.inf
@@ -203,6 +207,8 @@ def run_episode(controller, env, seed: int, max_steps: int, record: bool = False
             rows["goal"].append(np.asarray(info["goal"], float))
         if info["success"] and math.isnan(ep.finish_time):
             ep.finish_time = float(info["time"])
+        if info.get("in_pocket") is False and math.isnan(ep.pocket_exit_time):
+            ep.pocket_exit_time = float(info["time"])
         ep.n_success = int(info["n_success"])
 
     res = run_controller_episode(env, controller, seed, max_steps,
