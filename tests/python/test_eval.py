@@ -94,6 +94,27 @@ def test_eval_command_prints_table_and_json(tmp_path, capsys):
     assert [t["seed"] for t in data[0]["trials"]] == [3, 4]
 
 
+def test_eval_without_the_jam_rule(tmp_path):
+    """``--no-jam-rule``: the jam window outlasts the episode, so no trial ends "jammed"."""
+    from snake.commands.evaluate import NO_JAM_WINDOW_S
+    from snake.envs.open_loop import OpenLoopEnv
+    from snake.sim.world import OBSTACLE_DIAMETER
+
+    # the stall against a can of test_envs.py that jams at 0.9 s: not with the long window
+    can = np.array([[-0.235, 0.025 + 0.003 + OBSTACLE_DIAMETER / 2]])
+    env = OpenLoopEnv(obstacles=can, jam_time=NO_JAM_WINDOW_S)
+    env.reset(seed=0)
+    for _ in range(80):
+        *_, info = env.step(np.r_[np.zeros(4), 10.0, np.zeros(8)])
+        assert info["failure"] is None
+    env.close()
+    out = tmp_path / "r.json"
+    assert snake.cli.main(["eval", "--method", "af-local", "--episodes", "2", "--seed", "3",
+                           "--max-steps", "150", "--no-jam-rule", "--json", str(out)]) == 0
+    trials = json.loads(out.read_text())[0]["trials"]
+    assert len(trials) == 2 and all(t["outcome"] != "jammed" for t in trials)
+
+
 def test_eval_command_needs_one_selection():
     assert snake.cli.main(["eval", "--episodes", "1"]) == 1
 

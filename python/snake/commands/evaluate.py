@@ -31,6 +31,9 @@ log = logging.getLogger(__name__)
 ALL_METHODS = ("af-local", "mpf-local", "af-learning", "mpf-learning", "c1+")
 
 
+#: Jam window of ``--no-jam-rule`` [s]: longer than any episode.
+NO_JAM_WINDOW_S = 1.0e6
+
 def run_from_args(args: argparse.Namespace) -> int:
     """Evaluate and print the table."""
     from snake.training.evaluate import evaluate, format_table
@@ -48,6 +51,10 @@ def run_from_args(args: argparse.Namespace) -> int:
         from snake.sim.randomization import DomainRandomization
 
         env_kwargs["randomization"] = DomainRandomization()
+    if args.no_jam_rule:
+        # a window longer than any episode: the 900 ms rule never fires, and a trial's time
+        # is the time to the goal (or it ends as "backward" / "timeout")
+        env_kwargs["jam_time"] = NO_JAM_WINDOW_S
     if args.score:
         return _scores(methods, args)
     results = []
@@ -118,6 +125,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "paper's training-score comparison, instead of per-goal trials")
     p.add_argument("--dr", action="store_true",
                    help="domain randomization on (Table II ranges); default nominal physics")
+    p.add_argument("--no-jam-rule", action="store_true",
+                   help="without the paper's 900 ms jam rule: time to the goal of every trial")
     p.add_argument("--json", type=output_file, default=None,
                    help="also write the results as JSON")
     p.set_defaults(func=run_from_args)
