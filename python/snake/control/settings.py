@@ -61,6 +61,9 @@ class ControllerSettings:
         K_f value of each option (``EnvConfig.options``).
     alpha_scale : float
         Tonic map ``alpha = alpha_scale * action`` (FOC bound ``u_max tanh(alpha_scale/2)``).
+        2: along the steering pattern the CPG still oscillates at alpha 4 (``snake
+        envelope``); one bias of 2 on every link stops it, so C1's actions take the pattern's
+        shape from its teacher. (0.5 for the policies of the model before identification.)
     feedback_gain : float
         The CPG receives ``feedback_gain * p``.
     trigger : {"global", "link"}
@@ -83,7 +86,7 @@ class ControllerSettings:
 
     control_dt: float = 1.0 / 30.0
     kf_options: tuple[float, ...] = (0.25, 0.35, 0.5, 0.6, 0.75)
-    alpha_scale: float = 0.5
+    alpha_scale: float = 2.0
     feedback_gain: float = 0.1
     trigger: str = "link"
     jam_grace: float = 3.0

@@ -16,7 +16,7 @@ import numpy as np
 
 @dataclass
 class HeadingTonicPolicy:
-    """alpha_i = clip(-gain * theta_g, -1, 1) for every link, constant option.
+    """a_i = clip(-gain * theta_g, -1, 1) * pattern_i, constant option.
 
     Attributes
     ----------
@@ -24,6 +24,9 @@ class HeadingTonicPolicy:
         Steering gain [1/rad] on the heading error theta_g (obs[2]).
     option : int
         Index of the K_f option to use.
+    pattern : tuple of float, optional
+        Per-link direction of the steering action (peak 1), e.g.
+        :func:`snake.analysis.steering.steering_pattern`; None: the same on every link.
 
     Notes
     -----
@@ -34,8 +37,18 @@ class HeadingTonicPolicy:
 
     gain: float = 2.0
     option: int = 2
+    pattern: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        if self.pattern is not None:
+            g = np.asarray(self.pattern, dtype=float)
+            if g.shape != (4,) or not np.isfinite(g).all() or np.abs(g).max() > 1.0:
+                raise ValueError(f"pattern must be 4 finite values in [-1, 1], got {self.pattern}")
+            self.pattern = tuple(float(v) for v in g)
 
     def __call__(self, c1_obs: np.ndarray) -> tuple[np.ndarray, int, float]:
         """``(action (4,) in [-1, 1], option index, termination probability)`` for C1's obs."""
         a = float(np.clip(-self.gain * c1_obs[2], -1.0, 1.0))
-        return np.full(4, a), self.option, 0.0
+        if self.pattern is None:
+            return np.full(4, a), self.option, 0.0
+        return a * np.asarray(self.pattern), self.option, 0.0

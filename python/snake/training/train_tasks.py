@@ -39,6 +39,9 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 import snake.envs  # noqa: F401  (registers the env ids)
+from snake._core import MatsuokaParams
+from snake.actuation import coupling_matrix
+from snake.analysis.steering import steering_pattern
 from snake.control.adapters import C1_OBS_SCALE, MAZE_OBS_SCALE, FlatOptionAction, ScaledObservation
 from snake.control.frozen_c1 import FrozenC1Tonic
 from snake.control.registry import policy_path
@@ -88,8 +91,11 @@ JAM_GRACE_S = TRAINING_SETTINGS.jam_grace
 #: p = FEEDBACK_GAIN * (reflex or decoded R2 action) into the CPG.
 FEEDBACK_GAIN = TRAINING_SETTINGS.feedback_gain
 #: Teacher of C1's behaviour-cloning warm start (:mod:`snake.training.warm_start`): the
-#: steering law ``clip(-C1_TEACHER_GAIN * theta_g, -1, 1)`` on every link at this K_f.
-C1_TEACHER_KF = 0.35
+#: steering law ``clip(-C1_TEACHER_GAIN * theta_g, -1, 1)`` along the CPG's steering pattern
+#: (:func:`snake.analysis.steering.steering_pattern`) at this K_f. Measured on the identified
+#: model, 20 goals each (seeds 0-19): level 6 20/20, level 11 16/20; the same law with one
+#: bias on every link (alpha_scale 0.5, K_f 0.35, the previous teacher): 18/20 and 0/20.
+C1_TEACHER_KF = 0.5
 #: Steering gain of the teacher [1/rad].
 C1_TEACHER_GAIN = 2.0
 #: EnvConfig fields of the training envs that are not controller settings: nominal
@@ -422,10 +428,14 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
             state.write_text(json.dumps({"level": int(level), "num_timesteps": 0}))
         env_fn = functools.partial(make_c1_env, 0)
         if warm_start == "steering":
+            pattern = steering_pattern(
+                coupling_matrix(TRAINING_SETTINGS.coupling, MatsuokaParams(c=TRAINING_SETTINGS.c)),
+                c=TRAINING_SETTINGS.c, u_max=TRAINING_SETTINGS.u_max, kf=C1_TEACHER_KF)
             config = SteeringWarmStart(env_fn, C1_OBS_SCALE, ppoc_kwargs,
                                        option=C1_OPTIONS.index(C1_TEACHER_KF),
                                        gain=C1_TEACHER_GAIN, max_level=last_level,
-                                       checkpoint_dir=root / "checkpoints")
+                                       checkpoint_dir=root / "checkpoints",
+                                       pattern=tuple(float(v) for v in pattern))
         else:
             config = TrainConfig(PPOC, "MlpPolicy", ppoc_kwargs)
         callbacks.append(CurriculumCallback(state, last_level))

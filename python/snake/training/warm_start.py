@@ -384,18 +384,22 @@ class SteeringWarmStart(CloneWarmStart):
         Teacher's steering gain [1/rad].
     max_level : int
         Demonstrations at curriculum levels ``0..max_level``.
+    pattern : tuple of float, optional
+        Teacher's per-link steering direction (:class:`HeadingTonicPolicy`).
     """
 
     def __init__(self, env_fn: Callable[[], gym.Env], obs_scale: np.ndarray,
                  kwargs: dict[str, Any], option: int, gain: float = 2.0, max_level: int = 6,
                  steps_per_level: int = 3000, epochs: int = 30,
-                 checkpoint_dir: str | Path | None = None) -> None:
-        super().__init__(env_fn, obs_scale, kwargs, HeadingTonicPolicy(gain=gain, option=option),
-                         range(int(max_level) + 1), steps_per_level, epochs,
-                         checkpoint_dir=checkpoint_dir)
+                 checkpoint_dir: str | Path | None = None,
+                 pattern: tuple[float, ...] | None = None) -> None:
+        teacher = HeadingTonicPolicy(gain=gain, option=option, pattern=pattern)
+        super().__init__(env_fn, obs_scale, kwargs, teacher, range(int(max_level) + 1),
+                         steps_per_level, epochs, checkpoint_dir=checkpoint_dir)
 
     def describe_teacher(self) -> dict[str, Any]:
-        return {"gain": self.teacher.gain, "option": self.teacher.option}
+        return {"gain": self.teacher.gain, "option": self.teacher.option,
+                "pattern": None if self.teacher.pattern is None else list(self.teacher.pattern)}
 
 
 class ReflexWarmStart(CloneWarmStart):
