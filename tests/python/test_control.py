@@ -250,7 +250,7 @@ def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
     assert m.action_space.shape == (5,) and m.n_options == 1
     recipe = json.loads((run / "recipe.json").read_text())
     assert recipe["feedback"] == "mpf" and recipe["warm_start"] == "reflex"
-    assert recipe["c1_path"] == str(policy_path("c1"))
+    assert recipe["c1_path"] == "snake/policies/c1.zip"  # the shipped C1, package-relative
     # the run's settings travel with its checkpoints: the frozen C1's, R2's own trigger
     c1_settings = policy_settings(policy_path("c1"))
     expected = dataclasses.replace(c1_settings, trigger="link")
@@ -353,18 +353,16 @@ def test_settings_round_trip_and_strict_schema(tmp_path):
 
 
 def test_shipped_policies_record_their_training_settings():
-    """Each shipped policy's settings are what it was trained with (50 Hz, its recipe)."""
+    """Each shipped policy's settings are what its run recorded (the run's recipe.json)."""
     from snake.control.registry import POLICY_NAMES, policy_metadata
 
     for name in POLICY_NAMES:
         meta = policy_metadata(name)
-        recorded = meta["recipe"]["env_overrides"]
         s = policy_settings(policy_path(name))
-        assert s.control_dt == 0.02  # trained before the 30 Hz period
-        assert s.kf_options == tuple(recorded["options"])
-        assert (s.alpha_scale, s.feedback_gain, s.jam_grace) == (
-            recorded["alpha_scale"], recorded["feedback_gain"], recorded["jam_grace"])
-        assert s.trigger == recorded.get("regulator_trigger", "global")
+        assert s == ControllerSettings.from_dict(meta["recipe"]["settings"])
+        # trained on the identified simulator at the robot's 30 Hz link (docs/controllers.md)
+        assert s.control_dt == pytest.approx(1.0 / 30.0)
+        assert s.alpha_scale == 2.0 and s.feedback_gain == 0.1
 
 
 def test_c1plus_warm_start_acts_like_c1():

@@ -248,14 +248,13 @@ def test_feedback_gain_is_validated():
 def test_regulator_trigger_decides_which_links_get_r2(trigger):
     """R2's p is its decoded action on all links at any contact (global) or on the links
     whose own sensors touch (link); checked against the readings of every step."""
-    from snake.envs.tonic import HeadingTonicPolicy
-    from snake.training.train_tasks import C1_ENV_OVERRIDES
+    from snake.training.train_tasks import C1_ENV_OVERRIDES, c1_teacher
 
-    # the learned controllers' settings and a steering law at K_f 0.35, which walks into
-    # the cans (contacts on 160-410 of 900 steps for seeds 0-3)
+    # the learned controllers' settings and C1's teacher (the steering law along the CPG's
+    # steering pattern), which walks into the cans
     env = gymnasium.make("snake/ContactMaze-v0", feedback_owner="regulator",
-                         tonic_policy=HeadingTonicPolicy(option=C1_ENV_OVERRIDES["options"].index(
-                             0.35)), **{**C1_ENV_OVERRIDES, "regulator_trigger": trigger})
+                         tonic_policy=c1_teacher(),
+                         **{**C1_ENV_OVERRIDES, "regulator_trigger": trigger})
     env.reset(seed=2)
     base = env.unwrapped
     action = np.array([0.5, -0.5, 0.25, -1.0], np.float32)

@@ -126,9 +126,10 @@ def test_maze_demo_writes_png_and_gif(tmp_path):
     width, height = struct.unpack(">II", png[16:24])
     assert width >= 600 and height >= 500
     assert res["gif"].read_bytes()[:6] in (b"GIF87a", b"GIF89a")
-    # 120 steps = 2.4 s, inside the env's jam grace and before the 360-step backward rule
+    # 120 steps at the policy's 30 Hz = 4 s: before the 360-step backward rule, and the jam
+    # rule needs a can touched
     assert res["outcome"] in ("success", "timeout")
-    assert res["time"] == pytest.approx(120 * 0.02)
+    assert res["time"] == pytest.approx(120 * policy_settings("c1").control_dt)
 
 
 def test_episode_scores_count_goals_of_whole_episodes():

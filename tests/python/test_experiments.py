@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from snake.cli import main
-from snake.control.registry import available_policies
+from snake.control.registry import available_policies, policy_path
+from snake.control.settings import policy_settings
 from snake.experiments import af_vs_mpf, bias, contact_traces, escape, training, waypoints
 from snake.experiments.runner import NOT_TRAINED
 
@@ -16,6 +17,9 @@ from snake.experiments.runner import NOT_TRAINED
 _NEEDS = {"c1": "c1", "af-local": "c1", "mpf-local": "c1", "af-learning": "r2_af",
           "mpf-learning": "r2_mpf", "c1+": "c1+"}
 
+
+#: A quick run's 150 control steps at the shipped policies' period [s].
+QUICK_SECONDS = 150 * policy_settings(policy_path("c1")).control_dt
 
 def _trained(method: str) -> bool:
     have = set(available_policies())
@@ -49,10 +53,10 @@ def test_escape_outputs(escape_out):
             assert r["status"] == NOT_TRAINED and r["success"] == ""
             continue
         assert r["status"] == "ok" and r["seed"] == "3"
-        # quick: 150 control steps of 20 ms unless the goal was reached first
+        # quick: 150 control steps of the policies' period unless the goal was reached first
         finished = r["success"] == "1"
         assert float(r["sim_time_s"]) == pytest.approx(float(r["finish_time_s"]) if finished
-                                                       else 3.0, abs=1e-6)
+                                                       else QUICK_SECONDS, abs=1e-6)
         # the robot starts in the pocket, 0.2-0.6 m from the goal, touching cans
         assert 0.05 < float(r["min_distance_m"]) < 0.8
         assert float(r["contact_fraction"]) > 0.5
@@ -140,8 +144,8 @@ def test_waypoints(tmp_path):
         # the env's figures return to the start corner: square 4 targets, triangle 3
         assert r["targets"] == {"square": "4", "triangle": "3"}[r["task"]]
         assert int(r["n_obstacles"]) > 20
-        assert float(r["time_s"]) == pytest.approx(3.0)
-        assert 0.0 < float(r["path_length_m"]) < 1.0  # < 0.33 m/s for 3 s
+        assert float(r["time_s"]) == pytest.approx(QUICK_SECONDS)
+        assert 0.0 < float(r["path_length_m"]) < 1.7  # < 0.33 m/s for 5 s
 
 
 def test_training_quick(tmp_path):

@@ -170,9 +170,9 @@ def test_run_with_a_trained_snake_control_policy(tmp_path: Path):
         control.load_controller("af-local")
     except FileNotFoundError as err:
         pytest.skip(f"shipped policy missing: {err}")
-    # the shipped C1 was trained at 50 Hz: `snake run` defaults to the policy's rate
+    # `snake run` defaults to the policy's rate (the shipped C1's: 30 Hz)
     st = run_cli(tmp_path, "--robot", "sim", "--duration", "1", "--method", "af-local")
-    assert st["steps"] == 50 and st["obs_steps"] == {"sim": 50}
+    assert st["steps"] == 30 and st["obs_steps"] == {"sim": 30}
     assert st["duty_rms"] > 100  # the learned tonic inputs drove the CPG and the valves
     assert st["shutdown"]["safe"] and st["sim"]["last_command"] == [0, 0, 0, 0]
 
@@ -183,12 +183,13 @@ def test_run_refuses_a_policy_at_another_control_period(tmp_path: Path, caplog):
         control.load_controller("c1")
     except FileNotFoundError as err:
         pytest.skip(f"shipped policy missing: {err}")
-    assert cli.main(["run", "--robot", "sim", "--duration", "0.2", "--rate", "30",
+    # the shipped C1 runs at 30 Hz; 50 Hz is refused unless allowed
+    assert cli.main(["run", "--robot", "sim", "--duration", "0.2", "--rate", "50",
                      "--method", "c1"]) == 1
-    assert "trained at a control period of 0.0200 s" in caplog.text
-    st = run_cli(tmp_path, "--robot", "sim", "--duration", "0.2", "--rate", "30",
+    assert "trained at a control period of 0.0333 s" in caplog.text
+    st = run_cli(tmp_path, "--robot", "sim", "--duration", "0.2", "--rate", "50",
                  "--method", "c1", "--allow-rate-mismatch")
-    assert st["steps"] == 6
+    assert st["steps"] == 10
 
 
 @pytest.mark.parametrize("method", ["af-learning", "mpf-learning"])
@@ -201,10 +202,9 @@ def test_run_with_a_learned_regulator(tmp_path: Path, method: str):
     # The sim behind `snake run` has no cans, so this checks the wiring end to end: the
     # frozen C1 drives the valves from the sim's ground-truth observation, and R2's p stays
     # off because only sensor noise reaches the trigger (the trigger itself is tested below).
-    # 3 s: from rest the shipped C1 (K_f 0.35) needs ~2 s to get its wave going
-    # (measured displacement 0.03 m after 2 s, 0.16 m after 3 s, 0.33 m after 4 s)
+    # 3 s: from rest the shipped C1 (K_f 0.5) needs ~2 s to get its wave going
     st = run_cli(tmp_path, "--robot", "sim", "--duration", "3", "--method", method)
-    assert st["steps"] == 150 and st["obs_steps"] == {"sim": 150}  # 50 Hz, its training rate
+    assert st["steps"] == 90 and st["obs_steps"] == {"sim": 90}  # 30 Hz, its training rate
     assert st["duty_rms"] > 100
     assert st["max_force_n"] < 0.05  # chip noise through the default model: ~0.004 N
     assert st["regulator_steps"] == 0

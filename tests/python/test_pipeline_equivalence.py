@@ -21,12 +21,14 @@ from snake.hw.policies import LEARNED_METHODS, make_policy
 from snake.hw.robot import SimRobot
 from snake.tactile import DipoleTactileSensor
 
-#: 3.56 s at the shipped policies' 50 Hz. On seed 3 the head taps a cylinder from step 158
-#: on (14 steps with |N| > 0.05 by step 178), so the comparison includes the contact
-#: reflexes / R2; from step 179 on, contact makes the two runs drift apart (first |difference|
-#: > 1 at step 179 for af-local and af-learning: the stiff tactile fields, 1564 N/m, are where
-#: the rounding below gets amplified; before the simulator's identification, 325 and 356).
-STEPS = 178
+#: 2.93 s at the shipped policies' 30 Hz. On seed 3 the head first touches a cylinder at step
+#: 74 and leans on it over steps 80-84 (6 steps with |N| > 0.05), so the comparison includes
+#: the contact reflexes / R2. From step 89 on the runs drift apart: the contact ends one step
+#: earlier in one of them (a 30-count jump), since the host's forces come through the chip
+#: model and the stiff tactile fields (1564 N/m) turn tiny differences into contact timing.
+STEPS = 88
+#: Step of the first contact: up to it the runs differ by the duty rounding only.
+FIRST_CONTACT = 74
 SEED = 3
 
 
@@ -69,13 +71,16 @@ def test_env_and_host_loop_send_the_same_valve_commands(method: str):
     stats = loop.run(STEPS / settings.rate_hz, record=True)
     host_duty = np.array([row["duty"] for row in loop.log])
     assert host_duty.shape == env_duty.shape == (STEPS, 4)
-    # the comparison covers contact, not only free crawling (measured: 14 steps)
+    # the comparison covers contact, not only free crawling (measured: 6 steps)
     touching = [np.abs(row["contact"]).max() > 0.05 for row in loop.log]
-    assert sum(touching) > 10 and stats.contact_steps > 5
+    assert sum(touching) >= 5 and stats.contact_steps >= 5
     # The env drives its chambers with the exact psi, the host's sim with psi rounded to the
     # per-mille duty (<= 0.5 / 1000 of psi_full), so a command may differ by one count of
     # that rounding (measured on seed 3: max 1 for af-local, af-learning and mpf-local). Any
     # difference of the two pipelines shows at once: the chips' noise alone (~0.004 N)
     # moves af-local's duties by 10-50 per-mille within 3 steps.
-    np.testing.assert_array_less(np.abs(host_duty - env_duty), 2)
+    np.testing.assert_array_less(np.abs(host_duty - env_duty)[:FIRST_CONTACT], 2)
+    # in contact the host's forces come through the chip model (quantization and the force
+    # model's fit, ~1 %), so p and the duty may move by a count more (measured: max 2)
+    np.testing.assert_array_less(np.abs(host_duty - env_duty), 3)
     assert np.mean(np.abs(env_duty)) > 300  # the commands are not trivially zero

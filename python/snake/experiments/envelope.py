@@ -44,6 +44,7 @@ from snake.analysis.locomotion import (
     uturn_width,
 )
 from snake.analysis.steering import steering_pattern
+from snake.control.settings import ControllerSettings
 from snake.envs.base import EnvConfig
 from snake.envs.open_loop import OpenLoopEnv
 from snake.sim.friction import FrictionParams
@@ -126,8 +127,10 @@ class _Trials:
                  tactile: TactileParams | None = None):
         self.physics = physics
         self.gait_kf = gait_kf
+        # the robot's control period (30 Hz), as the policies run
         self.config = EnvConfig(randomization=None, physics=physics, jam_time=1e9,
-                                backward_steps=10**9, tactile=tactile or TactileParams())
+                                backward_steps=10**9, tactile=tactile or TactileParams(),
+                                sim=ControllerSettings().sim_config())
         self.records: dict[str, Trajectory] = {}
 
     def run(self, name: str, alpha, kf: float, seconds: float, p_e=None, p_f=None,

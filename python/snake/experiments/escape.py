@@ -25,6 +25,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from snake.argtypes import finite_float, positive_int
+from snake.control.registry import policy_path
+from snake.control.settings import policy_settings
 from snake.experiments.runner import (
     FIVE_METHODS,
     NOT_TRAINED,
@@ -123,7 +125,8 @@ def run_escape(out: str | Path, seed: int = 0, quick: bool = False,
             })
     files = [write_csv(out / "escape_trials.csv", rows, TRIAL_COLUMNS),
              write_csv(out / "escape_summary.csv", summary, SUMMARY_COLUMNS),
-             write_escape_figure(rows, methods, c_values, max_steps * 0.02,
+             write_escape_figure(rows, methods, c_values,
+                                 max_steps * policy_settings(policy_path("c1")).control_dt,
                                  out / "escape_times.png")]
     return {"trials": rows, "summary": summary, "files": files}
 

@@ -175,7 +175,7 @@ def run_episode(controller, env, seed: int, max_steps: int, record: bool = False
     seed : int
         Seed of ``env.reset`` and ``controller.reset``.
     max_steps : int
-        Step limit (control steps of 20 ms).
+        Step limit (control steps of the controller's period).
     record : bool
         Keep every step's signals in :attr:`Episode.trace`.
     stop_on_success : bool

@@ -47,6 +47,7 @@ from snake.control.frozen_c1 import FrozenC1Tonic
 from snake.control.registry import policy_path
 from snake.control.settings import ControllerSettings, policy_settings
 from snake.envs.goal_tracking import make_config
+from snake.envs.tonic import HeadingTonicPolicy
 from snake.learning.interface import option_action_space
 from snake.training.warm_start import ReflexWarmStart, SteeringWarmStart
 
@@ -70,6 +71,7 @@ __all__ = [
     "SingleOptionAction",
     "TaskLevel",
     "TonicPolicyReset",
+    "c1_teacher",
     "make_c1_env",
     "make_maze_agent_env",
     "make_r2_env",
@@ -108,6 +110,24 @@ C1_ENV_OVERRIDES: dict[str, Any] = {**TRAINING_SETTINGS.env_overrides(), **TRAIN
 R2_CLONE_NOISE = 0.22
 #: R2 demonstration steps (one maze env; contact fires on a part of them).
 R2_CLONE_STEPS = 24_000
+
+
+def _recorded_path(path) -> str | None:
+    """A path as the run records it: the shipped policies package-relative, not machine paths."""
+    if path is None:
+        return None
+    p = Path(path).resolve()
+    shipped = policy_path("c1").resolve().parent
+    return f"snake/policies/{p.name}" if p.parent == shipped else str(path)
+
+
+def c1_teacher() -> HeadingTonicPolicy:
+    """C1's teacher: the steering law along the CPG's steering pattern at ``C1_TEACHER_KF``."""
+    pattern = steering_pattern(
+        coupling_matrix(TRAINING_SETTINGS.coupling, MatsuokaParams(c=TRAINING_SETTINGS.c)),
+        c=TRAINING_SETTINGS.c, u_max=TRAINING_SETTINGS.u_max, kf=C1_TEACHER_KF)
+    return HeadingTonicPolicy(gain=C1_TEACHER_GAIN, option=C1_OPTIONS.index(C1_TEACHER_KF),
+                              pattern=tuple(float(v) for v in pattern))
 
 
 def _single_thread_torch() -> None:
@@ -428,14 +448,12 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
             state.write_text(json.dumps({"level": int(level), "num_timesteps": 0}))
         env_fn = functools.partial(make_c1_env, 0)
         if warm_start == "steering":
-            pattern = steering_pattern(
-                coupling_matrix(TRAINING_SETTINGS.coupling, MatsuokaParams(c=TRAINING_SETTINGS.c)),
-                c=TRAINING_SETTINGS.c, u_max=TRAINING_SETTINGS.u_max, kf=C1_TEACHER_KF)
+            teacher = c1_teacher()
             config = SteeringWarmStart(env_fn, C1_OBS_SCALE, ppoc_kwargs,
-                                       option=C1_OPTIONS.index(C1_TEACHER_KF),
-                                       gain=C1_TEACHER_GAIN, max_level=last_level,
+                                       option=teacher.option, gain=teacher.gain,
+                                       max_level=last_level,
                                        checkpoint_dir=root / "checkpoints",
-                                       pattern=tuple(float(v) for v in pattern))
+                                       pattern=teacher.pattern)
         else:
             config = TrainConfig(PPOC, "MlpPolicy", ppoc_kwargs)
         callbacks.append(CurriculumCallback(state, last_level))
@@ -457,7 +475,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         config = _WarmStartFromC1(str(c1_path), ppoc_kwargs)
     # the controller settings travel with the run's checkpoints (snake.control.settings)
     record = {"task": task, "total_timesteps": total, "seed": seed, "n_envs": n_envs,
-              "c1_path": c1_path, "feedback": feedback if task == "r2" else None,
+              "c1_path": _recorded_path(c1_path),
+              "feedback": feedback if task == "r2" else None,
               "checkpoint_every": every, "settings": task_settings(task, c1_path).to_dict(),
               "env_overrides": TRAINING_ENV_EXTRAS, "ppoc": ppoc_kwargs,
               "warm_start": warm_start, "max_level": last_level}
