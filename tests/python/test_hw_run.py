@@ -109,7 +109,7 @@ def test_run_with_camera_playback_uses_the_tracker_observation(tmp_path: Path):
         default_floor_markers,
         estimate_floor_pose,
     )
-    from snake.hw.tracking.synthetic import (
+    from support.tracking_scenes import (
         Degradation,
         PinholeCamera,
         SceneRenderer,

@@ -25,7 +25,7 @@ from snake.hw.tracking.detector import Detections, MarkerDetector  # noqa: E402
 from snake.hw.tracking.filters import wrap_angle  # noqa: E402
 from snake.hw.tracking.homography import FloorProjector, estimate_floor_pose  # noqa: E402
 from snake.hw.tracking.layout import MarkerLayout, default_floor_markers  # noqa: E402
-from snake.hw.tracking.synthetic import (  # noqa: E402
+from support.tracking_scenes import (  # noqa: E402
     Degradation,
     PinholeCamera,
     SceneRenderer,

@@ -16,7 +16,7 @@ from snake.hw.tracking.calibration import (  # noqa: E402
 from snake.hw.tracking.detector import MarkerDetector  # noqa: E402
 from snake.hw.tracking.homography import estimate_floor_pose  # noqa: E402
 from snake.hw.tracking.layout import MarkerLayout, default_floor_markers  # noqa: E402
-from snake.hw.tracking.synthetic import (  # noqa: E402
+from support.tracking_scenes import (  # noqa: E402
     Degradation,
     PinholeCamera,
     SceneRenderer,

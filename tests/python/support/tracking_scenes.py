@@ -1,4 +1,4 @@
-"""Synthetic camera images with known marker poses, for tests and benchmarks.
+"""Synthetic camera images with known marker poses, for the tests (test support code).
 
 The renderer ray-casts every pixel of a (supersampled) pinhole camera with radial/tangential
 distortion onto textured planar patches (floor, rigid-body plates, ArUco markers, calibration
