@@ -102,19 +102,20 @@ def test_run_can_virtual_against_the_firmware_simulator(tmp_path: Path, fw_build
 
 def test_run_with_camera_playback_uses_the_tracker_observation(tmp_path: Path):
     cv2 = pytest.importorskip("cv2")
-    from snake.hw.tracking import (
-        CameraCalibration,
-        MarkerDetector,
-        MarkerLayout,
-        default_floor_markers,
-        estimate_floor_pose,
-    )
     from support.tracking_scenes import (
         Degradation,
         PinholeCamera,
         SceneRenderer,
         SnakeScene,
         snake_chain_pose,
+    )
+
+    from snake.hw.tracking import (
+        CameraCalibration,
+        MarkerDetector,
+        MarkerLayout,
+        default_floor_markers,
+        estimate_floor_pose,
     )
 
     layout = MarkerLayout(floor_markers=default_floor_markers(0.6, 0.42, 0.08))

@@ -14,6 +14,14 @@ import pytest
 
 cv2 = pytest.importorskip("cv2")
 
+from support.tracking_scenes import (  # noqa: E402
+    Degradation,
+    PinholeCamera,
+    SceneRenderer,
+    SnakeScene,
+    snake_chain_pose,
+)
+
 from snake.hw.tracking.calibration import CameraCalibration  # noqa: E402
 from snake.hw.tracking.chain_state import (  # noqa: E402
     ChainEstimator,
@@ -25,13 +33,6 @@ from snake.hw.tracking.detector import Detections, MarkerDetector  # noqa: E402
 from snake.hw.tracking.filters import wrap_angle  # noqa: E402
 from snake.hw.tracking.homography import FloorProjector, estimate_floor_pose  # noqa: E402
 from snake.hw.tracking.layout import MarkerLayout, default_floor_markers  # noqa: E402
-from support.tracking_scenes import (  # noqa: E402
-    Degradation,
-    PinholeCamera,
-    SceneRenderer,
-    SnakeScene,
-    snake_chain_pose,
-)
 from snake.hw.tracking.tracker import Tracker  # noqa: E402
 
 LINK = 0.0625

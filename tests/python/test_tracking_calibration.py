@@ -7,6 +7,15 @@ import pytest
 
 cv2 = pytest.importorskip("cv2")
 
+from support.tracking_scenes import (  # noqa: E402
+    Degradation,
+    PinholeCamera,
+    SceneRenderer,
+    SnakeScene,
+    checkerboard_texture,
+    snake_chain_pose,
+)
+
 from snake.hw.tracking.calibration import (  # noqa: E402
     CameraCalibration,
     calibrate_charuco,
@@ -16,14 +25,6 @@ from snake.hw.tracking.calibration import (  # noqa: E402
 from snake.hw.tracking.detector import MarkerDetector  # noqa: E402
 from snake.hw.tracking.homography import estimate_floor_pose  # noqa: E402
 from snake.hw.tracking.layout import MarkerLayout, default_floor_markers  # noqa: E402
-from support.tracking_scenes import (  # noqa: E402
-    Degradation,
-    PinholeCamera,
-    SceneRenderer,
-    SnakeScene,
-    checkerboard_texture,
-    snake_chain_pose,
-)
 
 
 @pytest.fixture(scope="module")
