@@ -207,7 +207,7 @@ def measure_envelope(physics: PhysicsParams | None = None,
     trials = _Trials(physics, s.gait_kf, tactile)
     dt = trials.config.sim.control_dt
     width = physics.robot.body_width
-    coupling = np.asarray(snake.default_coupling(4)).T  # the envs' head-leading chain
+    coupling = np.asarray(snake.head_leading_coupling(4))  # the envs' and the host's chain
     pattern = steering_pattern(coupling, kf=s.gait_kf)
 
     speed_vs_kf = []
