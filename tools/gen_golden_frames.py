@@ -89,7 +89,7 @@ def _reject_lines() -> list[str]:
     body = bytes((6, 0, 0, 0, 0, 0))
     lines.append(f"reject 020 {(body + bytes((p.frame_crc(0x20, body),))).hex()} "
                  f"{p.ERR_RANGE}  # config target body 6")
-    body = bytes((0x40, 0, 0, 0, 0, 0, 0))
+    body = bytes((p.STATUS_RESERVED, 0, 0, 0, 0, 0, 0))
     lines.append(f"reject 182 {(body + bytes((p.frame_crc(0x182, body),))).hex()} "
                  f"{p.ERR_RANGE}  # status reserved flag")
     return lines

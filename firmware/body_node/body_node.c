@@ -12,9 +12,10 @@ static int body_send(void *ctx, const snk_frame_t *f) {
   }
   snk_frame_t out = *f;
   snk_msg_t m;
-  if (b->can.off_seen && f->id >= SNK_ID_STATUS_BASE && snk_decode(f, &m) == SNK_OK &&
-      m.type == SNK_MSG_STATUS) {
-    m.u.status.flags |= SNK_STATUS_BUS_OFF;
+  if ((b->can.off_seen || b->can.passive_seen) && f->id >= SNK_ID_STATUS_BASE &&
+      snk_decode(f, &m) == SNK_OK && m.type == SNK_MSG_STATUS) {
+    if (b->can.off_seen) m.u.status.flags |= SNK_STATUS_BUS_OFF;
+    if (b->can.passive_seen) m.u.status.flags |= SNK_STATUS_BUS_PASSIVE;
     snk_encode_status(&m.u.status, &out);
   }
   return b->bus->send(b->bus->ctx, &out);

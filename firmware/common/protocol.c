@@ -120,7 +120,8 @@ int snk_encode_sensor_data(const snk_sensor_data_t *m, snk_frame_t *out) {
 }
 
 int snk_encode_status(const snk_status_t *m, snk_frame_t *out) {
-  if (m->body < 1 || m->body > SNK_NUM_BODIES || (m->flags & 0xC0u) != 0) return SNK_ERR_ARG;
+  if (m->body < 1 || m->body > SNK_NUM_BODIES || (m->flags & SNK_STATUS_RESERVED) != 0)
+    return SNK_ERR_ARG;
   out->data[0] = m->flags;
   out->data[1] = m->last_cmd_seq;
   put_u16(out->data + 2, m->bad_frames);
@@ -218,7 +219,7 @@ int snk_decode(const snk_frame_t *f, snk_msg_t *out) {
     }
     case SNK_MSG_STATUS: {
       snk_status_t *s = &out->u.status;
-      if (d[0] & 0xC0u) return SNK_ERR_RANGE;
+      if (d[0] & SNK_STATUS_RESERVED) return SNK_ERR_RANGE;
       s->body = (uint8_t)(f->id - SNK_ID_STATUS_BASE);
       s->flags = d[0];
       s->last_cmd_seq = d[1];

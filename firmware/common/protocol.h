@@ -85,6 +85,8 @@ extern "C" {
 #define SNK_STATUS_BUS_OFF 0x08     /* CAN bus-off seen since boot */
 #define SNK_STATUS_SENSOR_FAULT 0x10 /* at least one local sensor faulted on the last read */
 #define SNK_STATUS_CONFIG_REJECTED 0x20 /* last SENSOR_CONFIG was rejected (forbidden combo) */
+#define SNK_STATUS_BUS_PASSIVE 0x40 /* CAN error-passive seen since boot */
+#define SNK_STATUS_RESERVED 0x80    /* must be zero */
 
 /* ---- UDP framing ---- */
 #define SNK_UDP_MAGIC0 0x53 /* 'S' */

@@ -152,6 +152,7 @@ void snk_head_handle(snk_head_node_t *h, const snk_frame_t *f) {
 static uint8_t status_flags(const snk_head_node_t *h) {
   return (uint8_t)((h->safe ? SNK_STATUS_SAFE : 0) | (h->wdt_tripped ? SNK_STATUS_WDT_TRIPPED : 0) |
                    (h->estop ? SNK_STATUS_ESTOP : 0) | (h->bus_off_seen ? SNK_STATUS_BUS_OFF : 0) |
+                   (h->can.passive_seen ? SNK_STATUS_BUS_PASSIVE : 0) |
                    (h->local.sensor_fault ? SNK_STATUS_SENSOR_FAULT : 0) |
                    (h->local.config_rejected ? SNK_STATUS_CONFIG_REJECTED : 0));
 }

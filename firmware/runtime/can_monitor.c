@@ -38,6 +38,7 @@ unsigned snk_can_monitor_poll(snk_can_monitor_t *m) {
     ++m->recoveries;
   }
   if (s != m->state) m->action_pending = 1; /* a new state gets its action at once */
+  if (s == SNK_BUS_PASSIVE) m->passive_seen = 1;
   if (s == SNK_BUS_PASSIVE && !m->passive) {
     ev |= SNK_CAN_EV_PASSIVE;
     ++m->passive_events;

@@ -32,6 +32,7 @@ typedef struct {
   snk_bus_state_t state;  /* as read on the last pass */
   uint8_t up;             /* running (ACTIVE or PASSIVE) on the last pass */
   uint8_t off_seen;       /* latched: the bus was lost at least once since boot */
+  uint8_t passive_seen;   /* latched: error-passive at least once since boot (STATUS flag) */
   uint8_t passive;        /* error-passive on the last pass */
   uint8_t action_pending; /* a recover()/start() is due (first try or retry) */
   uint32_t last_action_ms;

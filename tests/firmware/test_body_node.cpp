@@ -96,4 +96,12 @@ TEST_F(Body, ErrorPassiveIsReportedButTheNodeKeepsSending) {
   run_ms(40);
   EXPECT_GT(twai.sent.size(), before);
   EXPECT_EQ(b.can.passive_events, 1u);
+  // and says so in its heartbeat from then on (latched, as bus-off)
+  twai.st = SNK_BUS_ACTIVE;
+  run_ms(600);
+  std::vector<snk_msg_t> st;
+  count(SNK_MSG_STATUS, &st);
+  ASSERT_FALSE(st.empty());
+  EXPECT_TRUE(st.back().u.status.flags & SNK_STATUS_BUS_PASSIVE);
+  EXPECT_FALSE(st.back().u.status.flags & SNK_STATUS_BUS_OFF);
 }

@@ -204,3 +204,12 @@ def test_dbc_matches_the_header_and_decodes_the_golden_frames():
             assert decoded[name] == value, (hex(can_id), name)
         # and the DBC encodes the same bytes from the same signal values
         assert db.encode_message(can_id, decoded) == data
+
+
+def test_status_carries_the_bus_passive_flag_and_rejects_the_reserved_bit():
+    """0x40 = CAN error-passive seen since boot; 0x80 stays reserved (golden: rejected)."""
+    msg = p.Status(3, p.STATUS_BUS_PASSIVE | p.STATUS_BUS_OFF, 7, 1, 2, 9)
+    frame = p.encode(msg)
+    assert p.decode(frame.can_id, frame.data) == msg
+    with pytest.raises(ValueError):
+        p.encode(p.Status(3, p.STATUS_RESERVED, 7, 1, 2, 9))

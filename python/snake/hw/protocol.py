@@ -52,6 +52,9 @@ STATUS_ESTOP = 0x04
 STATUS_BUS_OFF = 0x08
 STATUS_SENSOR_FAULT = 0x10
 STATUS_CONFIG_REJECTED = 0x20
+STATUS_BUS_PASSIVE = 0x40
+#: STATUS flag bits that must be zero.
+STATUS_RESERVED = 0x80
 
 UDP_MAGIC0 = 0x53
 UDP_MAGIC1 = 0x4B
@@ -254,7 +257,7 @@ def encode(msg: Message) -> Frame:
         body = _U16X3.pack(msg.x, msg.y, msg.z, msg.seq | msg.flags)
         return _finish(ID_SENSOR_BASE + msg.sensor, body)
     if isinstance(msg, Status):
-        if not 1 <= msg.body <= NUM_BODIES or msg.flags & 0xC0 or not 0 <= msg.flags:
+        if not 1 <= msg.body <= NUM_BODIES or msg.flags & STATUS_RESERVED or not 0 <= msg.flags:
             raise FrameError(ERR_ARG, "bad body/flags")
         for name in ("bad_frames", "err_count"):
             if not 0 <= getattr(msg, name) <= 0xFFFF:
@@ -356,7 +359,7 @@ def decode(can_id: int, data: bytes | bytearray | memoryview) -> Message:
         return ValveState(_unpack_duty(data), data[6])
     if kind == "status":
         flags, last, bad, err, seq = _STATUS.unpack_from(data)
-        if flags & 0xC0:
+        if flags & STATUS_RESERVED:
             raise FrameError(ERR_RANGE, "status flags")
         return Status(can_id - ID_STATUS_BASE, flags, last, bad, err, seq)
     if kind == "estop":
