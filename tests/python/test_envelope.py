@@ -151,5 +151,10 @@ def test_envelope_command_writes_strict_json(tmp_path):
     assert main(["envelope", "--from-recording", str(rec), "--json",
                  str(tmp_path / "rec.json"), "--out", str(out)]) == 0
     assert json.loads((tmp_path / "rec.json").read_text())["free_speed_mps"] > 0.05
-    assert main(["envelope", "--from-recording", str(tmp_path / "missing.csv"),
-                 "--out", str(out)]) == 2
+    # a missing recording is an argument error: one line, exit 2 (argparse)
+    with pytest.raises(SystemExit) as stop:
+        main(["envelope", "--from-recording", str(tmp_path / "missing.csv"), "--out", str(out)])
+    assert stop.value.code == 2
+    bad = tmp_path / "bad.csv"
+    bad.write_text("trial,t\n")
+    assert main(["envelope", "--from-recording", str(bad), "--out", str(out)]) == 2

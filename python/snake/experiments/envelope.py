@@ -44,6 +44,7 @@ from snake.analysis.locomotion import (
     uturn_width,
 )
 from snake.analysis.steering import steering_pattern
+from snake.argtypes import input_file, nonnegative_int, number, output_dir, output_file
 from snake.control.settings import ControllerSettings
 from snake.envs.base import EnvConfig
 from snake.envs.open_loop import OpenLoopEnv
@@ -474,9 +475,6 @@ def run_command(args: argparse.Namespace) -> int:
         result = {"source": str(args.from_recording), **envelope}
     else:
         settings = EnvelopeSettings.quick() if args.quick else EnvelopeSettings()
-        if args.samples < 1:
-            log.error("snake envelope: --samples must be >= 1, got %d", args.samples)
-            return 2
         if args.dr:
             rng = np.random.default_rng(args.seed)
             draws = [measure_envelope(DomainRandomization().sample(rng), settings)[0]
@@ -511,14 +509,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser(
         "envelope", help="measure the simulator's (or a recorded robot's) locomotion envelope",
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--json", metavar="FILE", help="JSON output (default OUT/envelope.json)")
+    parser.add_argument("--json", metavar="FILE", type=output_file,
+                        help="JSON output (default OUT/envelope.json)")
     parser.add_argument("--dr", action="store_true",
                         help="over Table II domain randomization draws (mean and std)")
-    parser.add_argument("--samples", type=int, default=5, help="draws with --dr (default 5)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the --dr draws (default 0)")
-    parser.add_argument("--from-recording", metavar="FILE",
+    parser.add_argument("--samples", type=number(1, 1000, integer=True), default=5,
+                        help="draws with --dr (default 5)")
+    parser.add_argument("--seed", type=nonnegative_int, default=0,
+                        help="seed of the --dr draws (default 0)")
+    parser.add_argument("--from-recording", metavar="FILE", type=input_file,
                         help="score a recorded run (envelope_recording.csv format) instead")
     parser.add_argument("--quick", action="store_true", help="short trials (seconds)")
-    parser.add_argument("--out", default="out/envelope",
+    parser.add_argument("--out", type=output_dir, default=Path("out/envelope"),
                         help="output directory (default out/envelope)")
     parser.set_defaults(func=run_command)
