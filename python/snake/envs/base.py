@@ -26,6 +26,7 @@ from __future__ import annotations
 import collections
 import dataclasses
 import logging
+import math
 from dataclasses import dataclass, field
 
 import gymnasium
@@ -326,7 +327,8 @@ class SnakeEnv(gymnasium.Env):
     def _start_goal(self) -> None:
         n_jam = max(1, round(self.config.jam_time / self.config.sim.control_dt))
         self._com_history = collections.deque([self.com_pos.copy()], maxlen=n_jam + 1)
-        self._touch_history = collections.deque([self.sim.touching()], maxlen=n_jam + 1)
+        # control steps since the robot last touched a can (inf: not in this goal's window)
+        self._since_touch = 0 if self.sim.touching() else math.inf
         self._backward = 0
 
     def _update_task(self) -> None:
@@ -335,9 +337,9 @@ class SnakeEnv(gymnasium.Env):
         self._failure = None
         hist = self._com_history
         hist.append(self.com_pos.copy())
-        self._touch_history.append(self.sim.touching())
+        self._since_touch = 0 if self.sim.touching() else self._since_touch + 1
         if (len(hist) == hist.maxlen and np.hypot(*(hist[-1] - hist[0])) < cfg.jam_distance
-                and self.sim.time >= cfg.jam_grace and any(self._touch_history)):
+                and self.sim.time >= cfg.jam_grace and self._since_touch < hist.maxlen):
             self._failure = "jammed"
         self._backward = self._backward + 1 if self.v_g < 0 else 0
         if self._backward >= cfg.backward_steps:
