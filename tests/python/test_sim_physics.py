@@ -190,3 +190,51 @@ def test_head_slides_past_an_offset_can(round_nose):
     head_x = float(env.head[0])
     env.close()
     assert head_x > 0.25
+
+
+def test_link_bend_limit_stops_a_full_stroke():
+    """Full left-chamber duty on L1 for 2 s: the link stops at its 80 deg strain limit.
+
+    Measured: 80.7 deg with the limit, 91.4 deg without (0.204 N m against the sub-joints'
+    0.125 N m/rad and the ground friction); the link-level spring of 2 N m/rad holds the
+    overshoot to ~1 deg.
+    """
+    angles = []
+    for limit in (np.deg2rad(80.0), 1e9):  # 1e9 rad: no limit
+        sim = SnakeSimulator()
+        sim.reset(PhysicsParams(robot=RobotParams(bend_limit=limit)), np.zeros((0, 2)),
+                  (0, 0), 0.0)
+        for _ in range(100):
+            sim.step(np.array([2.0, 0.0, 0.0, 0.0]))
+        angles.append(np.degrees(sim.robot.link_angles()[0]))
+        sim.close()
+    assert 75.0 < angles[0] < 82.0
+    assert angles[1] > 88.0
+
+
+def test_scales_slide_on_cans_with_friction():
+    """The robot pushed forward along a wall of cans while pressed into it (0.5 s).
+
+    The scales' Coulomb friction (scale_friction 0.3) holds it back: measured 0.295 m
+    against 0.402 m with friction ~0, i.e. a force 2 M dx / t^2 = 0.6 N, 1.2 x mu times the
+    fields' mean normal force (1.7 N; the rigid shapes' contacts add their own friction).
+    """
+    wall = np.stack([np.arange(-0.8, 0.6, 0.1), np.full(14, 0.025 + 0.003 + 0.05)], axis=1)
+    push = np.zeros((5, 2))
+    push[:, 0], push[:, 1] = 0.6, 0.5  # forward, and into the wall on the left
+    travel, normal = {}, {}
+    for mu in (0.3, 1e-9):
+        sim = SnakeSimulator()
+        sim.reset(PhysicsParams(robot=RobotParams(scale_friction=mu)), wall, (0, 0), 0.0)
+        x0 = sim.robot.com()[0].copy()
+        fields = 0.0
+        for _ in range(25):
+            sim.step(np.zeros(4), push)
+            fields += sim.tactile.left.sum() / 25
+        travel[mu], normal[mu] = float(sim.robot.com()[0][0] - x0[0]), fields
+        sim.close()
+    mass = PhysicsParams().robot.total_mass
+    held = 2.0 * mass * (travel[1e-9] - travel[0.3]) / 0.5**2
+    assert normal[0.3] > 1.0  # the fields were pressed throughout
+    # between half and twice mu N: the fields' friction plus the rigid contacts'
+    assert 0.5 < held / (0.3 * normal[0.3]) < 2.0
