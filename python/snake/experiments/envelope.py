@@ -178,13 +178,11 @@ class _Trials:
         return traj, np.asarray(ang)
 
 
-def _score(traj: Trajectory, angles: np.ndarray | None, settle: float, dt: float):
+def _settle(traj: Trajectory, angles: np.ndarray, settle: float, dt: float):
+    """The trial after ``settle`` [s], its link angles (T', 4) and gait period from L1 [s]."""
     part = traj.after(settle)
-    if angles is not None:
-        period = gait_period(angles[len(traj.t) - len(part.t):, 0], dt)
-    else:
-        period = gait_period(part.heading, dt)
-    return part, period
+    settled = angles[len(traj.t) - len(part.t):]
+    return part, settled, gait_period(settled[:, 0], dt)
 
 
 def measure_envelope(physics: PhysicsParams | None = None,
@@ -213,23 +211,24 @@ def measure_envelope(physics: PhysicsParams | None = None,
 
     speed_vs_kf = []
     for kf in s.kf_values:
-        traj, ang = trials.run(f"free_kf{kf:g}", 0.0, kf, s.duration_s)
-        part, period = _score(traj, ang, s.settle_s, dt)
+        part, _, period = _settle(*trials.run(f"free_kf{kf:g}", 0.0, kf, s.duration_s),
+                                  s.settle_s, dt)
         speed_vs_kf.append({"kf": kf, "speed_mps": mean_speed(part, period),
                             "period_s": period})
-    traj, ang = trials.run("free", 0.0, s.gait_kf, s.duration_s)
-    free, period = _score(traj, ang, s.settle_s, dt)
+    free, free_ang, period = _settle(*trials.run("free", 0.0, s.gait_kf, s.duration_s),
+                                     s.settle_s, dt)
     free_speed = mean_speed(free, period)
     amplitude, wavelength = body_wave(free, period)
-    free_std = ang[len(traj.t) - len(free.t):].std(axis=0)
+    free_std = free_ang.std(axis=0)
 
     turn_vs_bias, usable = [], []
     for steer in s.steer_values:
         if steer == 0.0:
             continue
-        traj, ang = trials.run(f"turn_s{steer:g}", steer * pattern, s.gait_kf, s.duration_s)
-        part, per = _score(traj, ang, s.settle_s, dt)
-        std = ang[len(traj.t) - len(part.t):].std(axis=0)
+        part, part_ang, per = _settle(
+            *trials.run(f"turn_s{steer:g}", steer * pattern, s.gait_kf, s.duration_s),
+            s.settle_s, dt)
+        std = part_ang.std(axis=0)
         row = {"steer": steer, "radius_m": turn_radius(part, per),
                "speed_mps": mean_speed(part, per),
                "oscillating": bool((std >= 0.5 * free_std).all())}
@@ -253,7 +252,7 @@ def measure_envelope(physics: PhysicsParams | None = None,
 
     p_one = np.r_[1.0, 0.0, 0.0, 0.0]
     traj, ang = trials.run("case1", 0.0, s.gait_kf, s.duration_s, p_e=p_one)
-    part, _ = _score(traj, None, s.settle_s, dt)
+    part = traj.after(s.settle_s)  # scored with the free gait's period (L1 is held)
     case1 = mean_speed(part, period) / free_speed if free_speed > 0 else 0.0
     case1_l1 = float(np.degrees(ang[len(traj.t) - len(part.t):, 0].mean()))
     case1_vs_scale = []
@@ -262,14 +261,14 @@ def measure_envelope(physics: PhysicsParams | None = None,
             continue
         traj, ang = trials.run(f"case1_p{scale:g}", 0.0, s.gait_kf, s.duration_s,
                                p_e=scale * p_one)
-        part, _ = _score(traj, None, s.settle_s, dt)
+        part = traj.after(s.settle_s)
         case1_vs_scale.append({
             "scale": scale, "speed_ratio": mean_speed(part, period) / free_speed,
             "l1_mean_deg": float(np.degrees(ang[len(traj.t) - len(part.t):, 0].mean()))})
         del trials.records[f"case1_p{scale:g}"]
     case1_vs_scale.append({"scale": 1.0, "speed_ratio": case1, "l1_mean_deg": case1_l1})
     traj, _ = trials.run("case2", 0.0, s.gait_kf, s.duration_s, p_e=p_one, p_f=p_one)
-    part, _ = _score(traj, None, s.settle_s, dt)
+    part = traj.after(s.settle_s)
     case2 = mean_speed(part, period) / free_speed if free_speed > 0 else 0.0
 
     pegs = _peg_row(wavelength, amplitude, width)
