@@ -53,6 +53,7 @@ message(STATUS "snake ${SNAKE_VERSION}: Eigen ${Eigen3_VERSION} from ${Eigen3_DI
 add_library(snake_core
   cpp/src/cpg.cpp
   cpp/src/reflex.cpp
+  cpp/src/contact_gate.cpp
   cpp/src/planar_snake.cpp
   cpp/src/mlx90393.cpp
   cpp/src/tactile.cpp

@@ -1,5 +1,5 @@
-// Bindings of snake/reflex.hpp: force normalization, contact vector, local
-// reflex, R2's action decoder and event trigger. Each takes one sample (1-D)
+// Bindings of snake/reflex.hpp (force normalization, contact vector, local
+// reflex, R2's action decoder and event trigger) and snake/contact_gate.hpp. Each takes one sample (1-D)
 // or a batch (one sample per row) and answers in the same form.
 #include <pybind11/stl.h>
 
@@ -7,6 +7,7 @@
 #include <tuple>
 
 #include "numpy_args.hpp"
+#include "snake/contact_gate.hpp"
 #include "snake/reflex.hpp"
 
 namespace snake::bindings {
@@ -139,6 +140,35 @@ void bind_reflex(py::module_& m) {
       "elsewhere. trigger 'global' (the paper): all links while ||[left, right]|| > eps; "
       "'link': link i while link_contact_triggered fires for it. a: (4,) or (B, 4), already "
       "scaled; left, right: (6,) or (B, 6). Returns (p_e, p_f), each (4,) or (B, 4).");
+
+  py::class_<ContactGate>(
+      m, "ContactGate",
+      "Force threshold with hysteresis per tactile sensor, before sigma(F): a sensor touches "
+      "from on_force until its force falls below off_force; otherwise it reads 0 N.")
+      .def(py::init<int, double, double>(), py::arg("sensors"), py::arg("on_force"),
+           py::arg("off_force"),
+           "sensors >= 1; 0 <= off_force <= on_force [N].")
+      .def(
+          "apply",
+          [](ContactGate& g, const py::object& force) {
+            const Array f = exact_vector_arg(force, g.sensors(), "force");
+            const Eigen::Map<const Eigen::ArrayXd> flat(f.data(), f.size());
+            return to_numpy(Eigen::VectorXd(g.apply(flat).matrix()));
+          },
+          py::arg("force"),
+          "Gated force magnitudes (sensors,) [N] of force (sensors,) [N]; updates the state.")
+      .def("reset", &ContactGate::reset, "Release every sensor.")
+      .def_property_readonly("sensors", &ContactGate::sensors)
+      .def_property_readonly("on_force", &ContactGate::on_force, "[N]")
+      .def_property_readonly("off_force", &ContactGate::off_force, "[N]")
+      .def_property_readonly(
+          "touching",
+          [](const ContactGate& g) {
+            py::array_t<bool> out(g.sensors());
+            for (int k = 0; k < g.sensors(); ++k) out.mutable_data()[k] = g.touching()[k];
+            return out;
+          },
+          "Touching state (sensors,) bool after the last apply.");
 }
 
 }  // namespace snake::bindings

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "snake/contact_gate.hpp"
 #include "snake/reflex.hpp"
 
 namespace {
@@ -120,3 +121,49 @@ TEST(RegulatorFeedback, GatesTheDecoderByTheTrigger) {
 }
 
 }  // namespace
+
+// ---- ContactGate: threshold with hysteresis before sigma(F) ----
+
+TEST(ContactGate, NoiseBelowTheOnForceReadsZero) {
+  // 0.03 / 0.015 N: the project's thresholds (ControllerSettings); 0.0026 N is the largest
+  // at-rest reading of the default dipole sensor through its force model (docs/controllers.md).
+  snake::ContactGate gate(2, 0.03, 0.015);
+  Eigen::ArrayXd f(2);
+  f << 0.0026, -0.0026;
+  EXPECT_TRUE((gate.apply(f) == 0.0).all());
+  EXPECT_FALSE(gate.touching()[0]);
+}
+
+TEST(ContactGate, TouchesFromOnForceUntilBelowOffForce) {
+  snake::ContactGate gate(1, 0.03, 0.015);
+  Eigen::ArrayXd f(1);
+  const double sequence[] = {0.02, 0.03, 0.02, 0.015, 0.0149, 0.02};
+  const double expected[] = {0.0, 0.03, 0.02, 0.015, 0.0, 0.0};
+  for (int k = 0; k < 6; ++k) {
+    f[0] = sequence[k];
+    EXPECT_DOUBLE_EQ(gate.apply(f)[0], expected[k]) << "step " << k;
+  }
+}
+
+TEST(ContactGate, SignIsDroppedAndResetReleases) {
+  snake::ContactGate gate(1, 0.03, 0.015);
+  Eigen::ArrayXd f(1);
+  f[0] = -0.5;
+  EXPECT_DOUBLE_EQ(gate.apply(f)[0], 0.5);
+  gate.reset();
+  f[0] = 0.02;  // in the hysteresis band: stays released after the reset
+  EXPECT_DOUBLE_EQ(gate.apply(f)[0], 0.0);
+}
+
+TEST(ContactGate, RejectsBadArguments) {
+  EXPECT_THROW(snake::ContactGate(0, 0.03, 0.015), std::invalid_argument);
+  EXPECT_THROW(snake::ContactGate(1, 0.01, 0.02), std::invalid_argument);
+  EXPECT_THROW(snake::ContactGate(1, 0.03, -0.1), std::invalid_argument);
+  snake::ContactGate gate(2, 0.03, 0.015);
+  Eigen::ArrayXd wrong(3);
+  wrong.setZero();
+  EXPECT_THROW(gate.apply(wrong), std::invalid_argument);
+  Eigen::ArrayXd nan(2);
+  nan << 0.1, std::nan("");
+  EXPECT_THROW(gate.apply(nan), std::invalid_argument);
+}

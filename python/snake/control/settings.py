@@ -23,6 +23,7 @@ import numpy as np
 
 from snake.actuation import COUPLINGS, ActuationConfig
 from snake.sim.simulator import SimConfig
+from snake.tactile.contact_signals import CONTACT_OFF_FORCE, CONTACT_ON_FORCE
 
 log = logging.getLogger(__name__)
 
@@ -65,7 +66,12 @@ class ControllerSettings:
         envelope``); one bias of 2 on every link stops it, so C1's actions take the pattern's
         shape from its teacher. (0.5 for the policies of the model before identification.)
     feedback_gain : float
-        The CPG receives ``feedback_gain * p``.
+        The CPG receives ``feedback_gain * p`` (the paper: 1). 0.2, chosen on the frozen
+        model's envelope before any controller was evaluated (``case1_vs_scale`` of
+        ``snake envelope``, docs/controllers.md "Feedback scale"): the largest scale of the
+        grid (0.1, 0.2, 0.5, 1) whose Case I keeps >= 0.5 of the free speed with L1 off its
+        80 deg bend limit (< 60 deg): 0.77 at 38 deg; at 0.5 and 1 the link sits on the
+        limit (79 deg) and the robot keeps 0.50 / 0.49.
     trigger : {"global", "link"}
         Event trigger of R2's feedback (``EnvConfig.regulator_trigger``).
     jam_grace : float
@@ -74,6 +80,9 @@ class ControllerSettings:
         CPG coupling.
     c1_obs_scale : tuple of float
         Divisors of C1's 13 observation entries (the maze's 6 extra entries use 1).
+    contact_on_force, contact_off_force : float
+        Contact gate of every tactile sensor before the normalization [N]
+        (:class:`snake.ContactGate`, :mod:`snake.tactile.contact_signals`).
     contact_eps : float
         Event-trigger threshold on the normalized readings.
     regulator_scale : float
@@ -87,11 +96,13 @@ class ControllerSettings:
     control_dt: float = 1.0 / 30.0
     kf_options: tuple[float, ...] = (0.25, 0.35, 0.5, 0.6, 0.75)
     alpha_scale: float = 2.0
-    feedback_gain: float = 0.1
+    feedback_gain: float = 0.2
     trigger: str = "link"
     jam_grace: float = 3.0
     coupling: str = "head_leading"
     c1_obs_scale: tuple[float, ...] = DEFAULT_C1_OBS_SCALE
+    contact_on_force: float = CONTACT_ON_FORCE
+    contact_off_force: float = CONTACT_OFF_FORCE
     contact_eps: float = 0.05
     regulator_scale: float = 6.0
     u_max: float = 2.0
@@ -106,6 +117,10 @@ class ControllerSettings:
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
                 raise ValueError(f"settings.{name} must be a finite number > 0, got {v!r}")
+        if not (math.isfinite(self.contact_on_force)
+                and 0 <= self.contact_off_force <= self.contact_on_force):
+            raise ValueError("settings need 0 <= contact_off_force <= contact_on_force, got "
+                             f"{self.contact_off_force}, {self.contact_on_force}")
         for name in ("feedback_gain", "jam_grace"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
@@ -155,7 +170,9 @@ class ControllerSettings:
         return {"alpha_scale": self.alpha_scale, "options": self.kf_options,
                 "jam_grace": self.jam_grace, "feedback_gain": self.feedback_gain,
                 "regulator_trigger": self.trigger, "coupling": self.coupling,
-                "contact_eps": self.contact_eps, "regulator_scale": self.regulator_scale,
+                "contact_eps": self.contact_eps, "contact_on_force": self.contact_on_force,
+                "contact_off_force": self.contact_off_force,
+                "regulator_scale": self.regulator_scale,
                 "u_max": self.u_max, "c": self.c, "force_gain": self.force_gain,
                 "sim": self.sim_config()}
 
@@ -211,7 +228,8 @@ class ControllerSettings:
         """Settings of a run recorded before ``settings`` existed (its ``env_overrides``).
 
         Fields the record lacks take the ``EnvConfig`` defaults of that time (trigger
-        ``"global"``, K_f options 0.5-1.5, alpha_scale 4, feedback gain 1, no jam grace).
+        ``"global"``, K_f options 0.5-1.5, alpha_scale 4, feedback gain 1, no jam grace, no
+        contact gate).
         """
         return cls(control_dt=control_dt,
                    kf_options=tuple(overrides.get("options", (0.5, 0.75, 1.0, 1.25, 1.5))),
@@ -221,6 +239,7 @@ class ControllerSettings:
                    jam_grace=float(overrides.get("jam_grace", 0.0)),
                    coupling=str(overrides.get("coupling", "head_leading")),
                    contact_eps=float(overrides.get("contact_eps", 0.05)),
+                   contact_on_force=0.0, contact_off_force=0.0,  # no gate then
                    regulator_scale=float(overrides.get("regulator_scale", 6.0)),
                    u_max=float(overrides.get("u_max", 2.0)),
                    c=float(overrides.get("c", 0.5)),

@@ -39,6 +39,7 @@ from snake.observation import C1_HIGH, C1_LOW, HeadingErrorRate, c1_vector, chai
 from snake.sim.randomization import DomainRandomization, PhysicsParams
 from snake.sim.sensors import TactileParams
 from snake.sim.simulator import SimConfig, SnakeSimulator
+from snake.tactile.contact_signals import CONTACT_OFF_FORCE, CONTACT_ON_FORCE, ContactSignals
 
 log = logging.getLogger(__name__)
 
@@ -72,6 +73,10 @@ class EnvConfig:
         The K_f values selectable as options.
     force_gain : float
         Gain ``a`` of :func:`snake.normalize_force` [1/N].
+    contact_on_force, contact_off_force : float
+        Thresholds of the tactile contact gate [N] (:class:`snake.ContactGate`): a sensor
+        touches from ``contact_on_force`` until its force falls below
+        ``contact_off_force``, else it reads 0 before the normalization.
     contact_eps : float
         Event-trigger threshold on the norm of the 12 normalized readings.
     regulator_scale : float
@@ -105,6 +110,8 @@ class EnvConfig:
     alpha_scale: float = 4.0
     options: tuple[float, ...] = (0.5, 0.75, 1.0, 1.25, 1.5)
     force_gain: float = 4.0
+    contact_on_force: float = CONTACT_ON_FORCE
+    contact_off_force: float = CONTACT_OFF_FORCE
     contact_eps: float = 0.05
     regulator_scale: float = 6.0
     regulator_trigger: str = "global"
@@ -131,6 +138,10 @@ class EnvConfig:
         if self.regulator_trigger not in REGULATOR_TRIGGERS:
             raise ValueError(f"regulator_trigger must be one of {REGULATOR_TRIGGERS}, "
                              f"got {self.regulator_trigger!r}")
+        if not (np.isfinite(self.contact_off_force)
+                and 0 <= self.contact_off_force <= self.contact_on_force < np.inf):
+            raise ValueError("need 0 <= contact_off_force <= contact_on_force (finite), got "
+                             f"{self.contact_off_force}, {self.contact_on_force}")
         if not (np.isfinite(self.feedback_gain) and self.feedback_gain >= 0):
             raise ValueError(f"feedback_gain must be finite and >= 0, got {self.feedback_gain}")
 
@@ -185,6 +196,8 @@ class SnakeEnv(gymnasium.Env):
             psi_full=config.physics.pneumatics.psi_full))
         self.cpg = self.actuator.cpg
         self._theta_rate = HeadingErrorRate()
+        self.contact_signals = ContactSignals(config.force_gain, config.contact_on_force,
+                                              config.contact_off_force)
         self.action_space = self._action_space()
         self.observation_space = self._observation_space()
         self.goal = np.zeros(2)
@@ -257,6 +270,7 @@ class SnakeEnv(gymnasium.Env):
         obstacles, head_xy, heading, joints, goal = self._build_task(rng)
         self.sim.reset(physics, obstacles, head_xy, heading, joints)
         self.actuator.reset()
+        self.contact_signals.reset()
         self.goal = np.asarray(goal, float)
         self.z = np.zeros(snake.NUM_LINKS)
         self.prev_alpha = np.zeros(snake.NUM_LINKS)
@@ -316,10 +330,8 @@ class SnakeEnv(gymnasium.Env):
         if first:
             self._theta_rate.reset()
         self.theta_rate = self._theta_rate.update(self.theta_g, self.config.sim.control_dt)
-        gain = self.config.force_gain
-        self.sigma_left = np.asarray(snake.normalize_force(self.sim.tactile.left, gain))
-        self.sigma_right = np.asarray(snake.normalize_force(self.sim.tactile.right, gain))
-        self.contact = np.asarray(snake.contact_vector(self.sigma_left, self.sigma_right))
+        self.sigma_left, self.sigma_right, self.contact = self.contact_signals(
+            self.sim.tactile.left, self.sim.tactile.right)
         if not (np.isfinite(st.pos).all() and (np.abs(st.vel) < 5.0).all()):
             log.warning("simulation diverged at t=%.2f s", self.sim.time)
             self._diverged = True

@@ -1,8 +1,12 @@
-"""The goal-tracking curriculum of C1: a 12-level table of the paper's LaTeX source,
-commented out of its published text; the numbers are all here (docs/references.md).
+"""The goal-tracking curriculum of C1: the 12-level table of the paper's LaTeX source,
+commented out of its published text (levels 0-11; docs/references.md), and level 12.
 
 Each level gives the range of the goal distance [m], of the goal direction
 relative to the robot's heading [deg] and the accepting radius [m].
+
+Level 12 is ours: goals at any bearing (-180..180 deg, straight behind included) at the
+distances and radius of level 11. The paper's table stops at +-80 deg, but a robot
+driven towards waypoints or back to a goal it overshot must also turn around.
 """
 
 from __future__ import annotations
@@ -31,4 +35,7 @@ CURRICULUM: tuple[Level, ...] = (
     Level((0.9, 1.5), (-60, 70), 0.06),
     Level((0.9, 1.5), (-70, 70), 0.05),
     Level((0.8, 1.5), (-80, 80), 0.05),
+    Level((0.8, 1.5), (-180, 180), 0.05),
 )
+#: Levels of the paper's table (0-11); level 12 is :data:`CURRICULUM`'s last.
+PAPER_LEVELS = 12

@@ -30,8 +30,7 @@ class GoalTrackingEnv(SnakeEnv):
 
     @classmethod
     def default_config(cls) -> EnvConfig:
-        radii = tuple(level.radius for level in CURRICULUM)
-        return EnvConfig(reward=RewardConfig(radii=radii, level=0))
+        return EnvConfig(reward=RewardConfig(level=0))
 
     def _action_space(self) -> gymnasium.Space:
         return spaces.Dict(

@@ -19,9 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Accepting radii [m] of the 12 curriculum levels (the paper's source, commented out of its
-#: published text; docs/references.md).
-CURRICULUM_RADII = (0.5, 0.4, 0.3, 0.25, 0.2, 0.18, 0.15, 0.12, 0.09, 0.06, 0.05, 0.05)
+from snake.envs.curriculum import CURRICULUM
+
+#: Accepting radii [m] of the curriculum levels (:data:`snake.envs.curriculum.CURRICULUM`).
+CURRICULUM_RADII = tuple(level.radius for level in CURRICULUM)
 
 
 @dataclass

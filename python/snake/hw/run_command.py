@@ -20,6 +20,7 @@ from pathlib import Path
 from snake._core import Mlx90393Config
 from snake.actuation import ActuationConfig
 from snake.argtypes import input_file, json_text, nonnegative_int, number, output_file
+from snake.control.settings import ControllerSettings
 from snake.hw.loop import CpgDriver, HostLoop
 from snake.hw.observers import load_camera
 from snake.hw.policies import LEARNED_METHODS, METHODS, make_policy
@@ -107,7 +108,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         if isinstance(robot, LinkRobot):  # real nodes: one sensor configuration, confirmed
             robot.link.apply_sensor_config(Mlx90393Config())
-        loop = HostLoop(robot, policy, cpg, TactileFrontEnd(models), camera, sim_goal=args.goal,
+        settings = getattr(policy, "settings", None) or ControllerSettings()
+        tactile = TactileFrontEnd(models, force_gain=settings.force_gain,
+                                  on_force=settings.contact_on_force,
+                                  off_force=settings.contact_off_force)
+        loop = HostLoop(robot, policy, cpg, tactile, camera, sim_goal=args.goal,
                         allow_period_mismatch=args.allow_rate_mismatch)
         try:
             stats = loop.run(args.duration)

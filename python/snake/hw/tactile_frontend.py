@@ -2,8 +2,8 @@
 
 Per host period: counts -> uT (``counts * Mlx90393Config.sensitivity()``) -> force magnitude
 per sensor (:class:`snake.TactileModel`, one per sensor or one for all) ->
-``snake.normalize_force`` -> ``snake.contact_vector`` N (5,), as the envs compute them from
-the simulated chips.
+contact gate -> ``snake.normalize_force`` -> ``snake.contact_vector`` N (5,)
+(:class:`snake.tactile.ContactSignals`, the envs' own step) from the simulated chips.
 
 Without a tactile calibration the force model is :func:`default_tactile_model`: the
 paper's polynomial (order 3) fitted to the synthetic dipole sensor
@@ -24,7 +24,14 @@ import numpy as np
 import snake
 from snake.hw import protocol as p
 from snake.hw.link import RobotState
-from snake.tactile import DipoleTactileSensor, TactileModel, press_sequence
+from snake.tactile import (
+    CONTACT_OFF_FORCE,
+    CONTACT_ON_FORCE,
+    ContactSignals,
+    DipoleTactileSensor,
+    TactileModel,
+    press_sequence,
+)
 
 __all__ = ["TactileFrontEnd", "default_tactile_model", "same_sensor_config"]
 
@@ -72,13 +79,17 @@ class TactileFrontEnd:
         gives the force of the clipped field: a lower bound of the true force.
     force_gain : float
         Gain ``a`` of ``snake.normalize_force`` [1/N] (envs: 4).
+    on_force, off_force : float
+        Contact gate thresholds [N] (:class:`snake.ContactGate`; a policy's settings give
+        them).
     max_age : float
         A sensor whose last frame is older than this [s], never seen, or flagged FAULT
         reads zero force.
     """
 
     def __init__(self, models=None, chip=None, force_gain: float = 4.0,
-                 max_age: float = 0.5) -> None:
+                 max_age: float = 0.5, on_force: float = CONTACT_ON_FORCE,
+                 off_force: float = CONTACT_OFF_FORCE) -> None:
         if models is None:
             models = default_tactile_model()
         self.models = list(models) if isinstance(models, Sequence) else [models]
@@ -93,6 +104,7 @@ class TactileFrontEnd:
         self.chip = chip
         self.sensitivity = np.asarray(chip.sensitivity(), float)
         self.force_gain = float(force_gain)
+        self.signals = ContactSignals(self.force_gain, on_force, off_force)
         self.max_age = float(max_age)
         self.faults = 0
 
@@ -110,7 +122,6 @@ class TactileFrontEnd:
         return np.where(ok & np.isfinite(f), f, 0.0)
 
     def contact(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(sigma_left (6,), sigma_right (6,), N (5,))`` of forces (12,) [N]."""
-        sigma = np.asarray(snake.normalize_force(forces, self.force_gain), float)
-        left, right = sigma[: p.SENSORS_PER_SIDE], sigma[p.SENSORS_PER_SIDE :]
-        return left, right, np.asarray(snake.contact_vector(left, right), float)
+        """``(sigma_left (6,), sigma_right (6,), N (5,))`` of forces (12,) [N]; updates the gate."""
+        forces = np.asarray(forces, float)
+        return self.signals(forces[: p.SENSORS_PER_SIDE], forces[p.SENSORS_PER_SIDE :])

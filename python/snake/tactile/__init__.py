@@ -3,17 +3,20 @@
 * :class:`TactileModel` -- field (uT) -> force (N) model with save / load.
 * :class:`DipoleTactileSensor`, :func:`press_sequence` -- synthetic sensor data
   from a point-dipole magnet in a linear-elastic hemisphere (not the fitting model).
+* :class:`ContactSignals` -- forces -> contact gate -> normalized signals -> contact vector.
 * :func:`block_split`, :func:`select_hyperparameters` -- honest held-out selection.
 """
 
 from snake._core import (
     TACTILE_MAX_ORDER,
+    ContactGate,
     Mlx90393Config,
     TactileConditioning,
     TactileForceModel,
     tactile_basis,
     tactile_basis_size,
 )
+from snake.tactile.contact_signals import CONTACT_OFF_FORCE, CONTACT_ON_FORCE, ContactSignals
 from snake.tactile.dipole import (
     DipoleTactileSensor,
     default_sensor_config,
@@ -24,7 +27,11 @@ from snake.tactile.model import TactileModel, atomic_write_text
 from snake.tactile.selection import block_split, full_scale, relative_rmse, select_hyperparameters
 
 __all__ = [
+    "CONTACT_OFF_FORCE",
+    "CONTACT_ON_FORCE",
     "TACTILE_MAX_ORDER",
+    "ContactGate",
+    "ContactSignals",
     "DipoleTactileSensor",
     "Mlx90393Config",
     "TactileConditioning",
