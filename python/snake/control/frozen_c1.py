@@ -5,7 +5,8 @@
 ``(action (4,), option index, termination probability)``.
 :class:`FrozenC1Tonic` does exactly that with a shipped or trained C1 zip; wrap the env
 in :class:`snake.training.train_tasks.TonicPolicyReset` (or call :meth:`reset`) so the
-option state starts fresh every episode.
+option state starts fresh every episode. :class:`BatchedFrozenC1` is the same policy for
+all envs of a vector env at once (one forward pass per step).
 """
 
 from __future__ import annotations
@@ -15,9 +16,9 @@ import os
 import numpy as np
 
 from snake.control.adapters import C1_OBS_SCALE, scale_observation
-from snake.control.option_policy import OptionPolicy
+from snake.control.option_policy import BatchedOptionPolicy, OptionPolicy
 
-__all__ = ["FrozenC1Tonic"]
+__all__ = ["BatchedFrozenC1", "FrozenC1Tonic"]
 
 
 class FrozenC1Tonic:
@@ -57,3 +58,29 @@ class FrozenC1Tonic:
     def __getstate__(self) -> dict:
         return {"model_path": self.model_path, "deterministic": self.deterministic,
                 "scale": self.scale, "_policy": None}
+
+
+class BatchedFrozenC1:
+    """A frozen C1 for ``n`` robots: raw C1 observations (n, 13) -> tonic, option, beta.
+
+    Parameters
+    ----------
+    model_path : str or os.PathLike
+    n : int
+    deterministic : bool, default True
+    scale : numpy.ndarray, shape (13,), optional
+        As :class:`FrozenC1Tonic`.
+    """
+
+    def __init__(self, model_path: str | os.PathLike, n: int, deterministic: bool = True,
+                 scale: np.ndarray | None = None) -> None:
+        self.scale = np.asarray(C1_OBS_SCALE if scale is None else scale, np.float32)
+        self.policy = BatchedOptionPolicy(model_path, n, deterministic)
+
+    def reset(self, index: int | None = None) -> None:
+        """New episode of robot ``index`` (all if None): forget its option."""
+        self.policy.reset(index)
+
+    def __call__(self, c1_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(tonic (n, 4), options (n,), beta (n,))`` for raw observations (n, 13)."""
+        return self.policy(scale_observation(c1_obs, self.scale))

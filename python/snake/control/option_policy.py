@@ -1,9 +1,11 @@
 """Frozen PPOC policy with call-and-return option state, for inference in the controllers.
 
-A :class:`OptionPolicy` wraps a saved :class:`snake.learning.ppoc.PPOC` model (a zip
-written by :func:`snake.learning.train.train`). It keeps the active option of one robot
-between calls, like the learner does during rollouts, and also reports the termination
-probability ``beta(s, o)`` of the active option (the maze observation entry zeta_14).
+A :class:`BatchedOptionPolicy` wraps a saved :class:`snake.learning.ppoc.PPOC` model (a zip
+written by :func:`snake.learning.train.train`) for ``n`` robots at once: one forward pass
+per call for all of them (a frozen C1 across a vector env, ``snake.training.batched_c1``).
+It keeps each robot's active option between calls, like the learner does during
+rollouts, and reports the termination probability ``beta(s, o)`` of the active option
+(the maze observation entry zeta_14). :class:`OptionPolicy` is the one-robot view.
 """
 
 from __future__ import annotations
@@ -15,19 +17,120 @@ import numpy as np
 
 log = logging.getLogger(__name__)
 
-__all__ = ["OptionPolicy"]
+__all__ = ["BatchedOptionPolicy", "OptionPolicy"]
+
+
+class BatchedOptionPolicy:
+    """``n`` robots' view of one trained PPOC model.
+
+    Parameters
+    ----------
+    model_path : str or os.PathLike
+        PPOC zip file.
+    n : int
+        Number of robots.
+    deterministic : bool, default True
+        Mean primitive action, ``argmax pi_Omega``, terminate iff ``beta > 0.5``;
+        ``False`` samples all three (seeded by :meth:`reset`).
+
+    Attributes
+    ----------
+    options : numpy.ndarray, shape (n,), int
+        Active option of each robot (-1 before its first call after a reset).
+    beta : numpy.ndarray, shape (n,)
+        Termination probability ``beta(s_t, o_t)`` of each robot's option at the last call.
+    """
+
+    def __init__(self, model_path: str | os.PathLike, n: int = 1,
+                 deterministic: bool = True) -> None:
+        import torch as th
+
+        from snake.learning.ppoc import PPOC
+
+        if n < 1:
+            raise ValueError(f"need at least one robot, got n={n}")
+        th.set_num_threads(1)
+        self._th = th
+        self.model = PPOC.load(str(model_path), device="cpu")
+        self.model.policy.set_training_mode(False)
+        self.deterministic = deterministic
+        self.n = int(n)
+        self.n_options = int(self.model.n_options)
+        self.obs_dim = int(self.model.observation_space.shape[0])
+        space = self.model.primitive_space
+        self._low, self._high = space.low, space.high
+        self.options = np.full(self.n, -1, dtype=np.int64)
+        self.beta = np.zeros(self.n)
+        self._generator = th.Generator().manual_seed(0)
+
+    def reset(self, index: int | None = None, seed: int | None = None) -> None:
+        """Forget the active option of robot ``index`` (all if None); reseed if ``seed``."""
+        if index is None:
+            self.options[:] = -1
+            self.beta[:] = 0.0
+        else:
+            self.options[index] = -1
+            self.beta[index] = 0.0
+        if seed is not None:
+            self._generator.manual_seed(int(seed))
+
+    def __call__(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Act on the (already scaled) observations of all robots.
+
+        Parameters
+        ----------
+        obs : numpy.ndarray, shape (n, obs_dim)
+
+        Returns
+        -------
+        actions : numpy.ndarray, shape (n, n_primitive)
+            Primitive actions clipped to the training bounds.
+        options : numpy.ndarray, shape (n,), int
+            Active option of each robot after termination / re-selection.
+        beta : numpy.ndarray, shape (n,)
+            ``beta(s, option)``.
+        """
+        th = self._th
+        x = th.as_tensor(np.asarray(obs, dtype=np.float32).reshape(self.n, self.obs_dim))
+        rows = th.arange(self.n)
+        with th.no_grad():
+            h = self.model.policy.heads(x)
+            current = th.as_tensor(self.options)
+            fresh = current < 0
+            beta_now = h.beta[rows, current.clamp(min=0)]
+            if self.deterministic:
+                ends = beta_now > 0.5
+            else:
+                ends = th.bernoulli(beta_now, generator=self._generator).bool()
+            select = fresh | ends
+            if bool(select.any()):
+                if self.deterministic:
+                    chosen = h.option_logits.argmax(dim=-1)
+                else:
+                    probs = th.softmax(h.option_logits, dim=-1)
+                    chosen = th.multinomial(probs, 1, generator=self._generator)[:, 0]
+                current = th.where(select, chosen, current)
+            mean = h.mean[rows, current]
+            if self.deterministic:
+                action = mean
+            else:
+                std = th.exp(h.log_std[current])
+                action = mean + std * th.randn(mean.shape, generator=self._generator)
+            beta = h.beta[rows, current]
+        self.options = current.numpy().astype(np.int64)
+        self.beta = beta.numpy().astype(float)
+        return np.clip(action.numpy(), self._low, self._high), self.options.copy(), self.beta.copy()
 
 
 class OptionPolicy:
-    """One robot's view of a trained PPOC model.
+    """One robot's view of a trained PPOC model (a :class:`BatchedOptionPolicy` of one).
 
     Parameters
     ----------
     model_path : str or os.PathLike
         PPOC zip file.
     deterministic : bool, default True
-        Mean primitive action, ``argmax pi_Omega``, terminate iff ``beta > 0.5``;
-        ``False`` samples all three (seeded by :meth:`reset`).
+        See :class:`BatchedOptionPolicy`.
 
     Attributes
     ----------
@@ -38,69 +141,28 @@ class OptionPolicy:
     """
 
     def __init__(self, model_path: str | os.PathLike, deterministic: bool = True) -> None:
-        import torch as th
-
-        from snake.learning.ppoc import PPOC
-
-        th.set_num_threads(1)
-        self._th = th
-        self.model = PPOC.load(str(model_path), device="cpu")
-        self.model.policy.set_training_mode(False)
+        self._batch = BatchedOptionPolicy(model_path, 1, deterministic)
+        self.model = self._batch.model
         self.deterministic = deterministic
-        self.n_options = int(self.model.n_options)
-        self.obs_dim = int(self.model.observation_space.shape[0])
-        self.option: int | None = None
-        self.beta = 0.0
-        self._generator = th.Generator().manual_seed(0)
+        self.n_options = self._batch.n_options
+        self.obs_dim = self._batch.obs_dim
+
+    @property
+    def option(self) -> int | None:
+        """Active option index, None before the first call after :meth:`reset`."""
+        o = int(self._batch.options[0])
+        return None if o < 0 else o
+
+    @property
+    def beta(self) -> float:
+        """``beta(s_t, o_t)`` of the option chosen at the last call."""
+        return float(self._batch.beta[0])
 
     def reset(self, seed: int | None = None) -> None:
         """Forget the active option (new episode); reseed the sampling if ``seed`` is given."""
-        self.option = None
-        self.beta = 0.0
-        if seed is not None:
-            self._generator.manual_seed(int(seed))
+        self._batch.reset(None, seed)
 
     def __call__(self, obs: np.ndarray) -> tuple[np.ndarray, int, float]:
-        """Act on one (already scaled) observation.
-
-        Parameters
-        ----------
-        obs : numpy.ndarray, shape (obs_dim,)
-
-        Returns
-        -------
-        action : numpy.ndarray, shape (n_primitive,)
-            Primitive action clipped to the training bounds.
-        option : int
-            Active option index after termination / re-selection.
-        beta : float
-            ``beta(s, option)``.
-        """
-        th = self._th
-        policy = self.model.policy
-        x = th.as_tensor(np.asarray(obs, dtype=np.float32).reshape(1, -1))
-        with th.no_grad():
-            h = policy.heads(x)
-            beta_all = h.beta[0]
-            if self.option is None:
-                select = True
-            elif self.deterministic:
-                select = bool(beta_all[self.option] > 0.5)
-            else:
-                select = bool(th.bernoulli(beta_all[self.option], generator=self._generator))
-            if select:
-                logits = h.option_logits[0]
-                if self.deterministic:
-                    self.option = int(logits.argmax())
-                else:
-                    probs = th.softmax(logits, dim=-1)
-                    self.option = int(th.multinomial(probs, 1, generator=self._generator))
-            mean = h.mean[0, self.option]
-            if self.deterministic:
-                action = mean
-            else:
-                std = th.exp(h.log_std[self.option])
-                action = mean + std * th.randn(mean.shape, generator=self._generator)
-            self.beta = float(beta_all[self.option])
-        space = self.model.primitive_space
-        return np.clip(action.numpy(), space.low, space.high), self.option, self.beta
+        """``(action (n_primitive,), option, beta)`` for one scaled observation (obs_dim,)."""
+        actions, options, beta = self._batch(np.asarray(obs).reshape(1, -1))
+        return actions[0], int(options[0]), float(beta[0])

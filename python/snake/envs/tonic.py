@@ -52,3 +52,25 @@ class HeadingTonicPolicy:
         if self.pattern is None:
             return np.full(4, a), self.option, 0.0
         return a * np.asarray(self.pattern), self.option, 0.0
+
+
+class GivenTonic:
+    """Tonic policy whose next answer is set from outside (a batched frozen C1).
+
+    :class:`snake.training.batched_c1.ExternalTonicChannel` calls :meth:`set` with the
+    tonic action, option and termination probability computed for this env in the main
+    process, then steps the env, which asks this object for exactly those values.
+    """
+
+    def __init__(self) -> None:
+        self._next: tuple[np.ndarray, int, float] | None = None
+
+    def set(self, tonic: np.ndarray, option: int, beta: float) -> None:
+        """The answer of the next call: tonic (4,) in [-1, 1], option index, beta."""
+        self._next = (np.asarray(tonic, dtype=float), int(option), float(beta))
+
+    def __call__(self, c1_obs: np.ndarray) -> tuple[np.ndarray, int, float]:
+        if self._next is None:
+            raise RuntimeError("GivenTonic was stepped without a tonic input set for the step")
+        out, self._next = self._next, None
+        return out

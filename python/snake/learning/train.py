@@ -227,6 +227,7 @@ def _stop_workers(venv: VecEnv) -> None:
     SB3's ``close`` then waits for a reply from every worker, forever. The envs hold
     no state worth saving, so the workers are terminated instead.
     """
+    venv = venv.unwrapped
     if isinstance(venv, SubprocVecEnv) and not venv.closed:
         for process in venv.processes:
             process.terminate()
@@ -261,6 +262,7 @@ def train(
     keep_checkpoints: int | None = 5,
     verbose: int = 0,
     restart: bool = False,
+    vec_wrapper: Callable[[VecEnv], VecEnv] | None = None,
 ) -> BaseAlgorithm:
     """Train (or resume training) until ``num_timesteps >= total_timesteps``.
 
@@ -299,6 +301,9 @@ def train(
         Move existing checkpoints aside (``checkpoints.old-<unix time>``) and start
         afresh. Without it, a checkpoint set none of which can be read is an error
         (ValueError): training never silently starts over from random weights.
+    vec_wrapper : callable, optional
+        ``vec_wrapper(venv) -> VecEnv`` wraps the vector env before the model sees it
+        (e.g. :class:`snake.training.batched_c1.BatchedC1VecEnv`).
 
     Returns
     -------
@@ -321,6 +326,8 @@ def train(
             break
 
     venv = _make_env(env, n_envs, seed + latest_steps, vec_env, env_kwargs)
+    if vec_wrapper is not None:
+        venv = vec_wrapper(venv)
     model = config(venv, seed=seed)
     if latest is not None:
         algo_class = type(model)

@@ -46,15 +46,18 @@ from snake.control.adapters import C1_OBS_SCALE, MAZE_OBS_SCALE, FlatOptionActio
 from snake.control.frozen_c1 import FrozenC1Tonic
 from snake.control.registry import policy_path
 from snake.control.settings import ControllerSettings, policy_settings
+from snake.envs.curriculum import CURRICULUM
 from snake.envs.goal_tracking import make_config
-from snake.envs.tonic import HeadingTonicPolicy
+from snake.envs.tonic import GivenTonic, HeadingTonicPolicy
 from snake.learning.interface import option_action_space
+from snake.training.batched_c1 import BatchedC1VecEnv, ExternalTonicChannel
 from snake.training.warm_start import ReflexWarmStart, SteeringWarmStart
 
 log = logging.getLogger(__name__)
 
 __all__ = [
     "C1_ALPHA_SCALE",
+    "C1_CLONE_NOISE",
     "C1_ENV_OVERRIDES",
     "C1_OPTIONS",
     "C1_TEACHER_GAIN",
@@ -105,6 +108,11 @@ C1_TEACHER_GAIN = 2.0
 TRAINING_ENV_EXTRAS: dict[str, Any] = {"randomization": None}
 #: EnvConfig fields every env of the learned controllers is trained with.
 C1_ENV_OVERRIDES: dict[str, Any] = {**TRAINING_SETTINGS.env_overrides(), **TRAINING_ENV_EXTRAS}
+#: Executed-action noise of C1's steering demonstrations (DART-style): a plain clone partly
+#: copies its previous-action input, which PPOC's exploration noise then feeds back; with
+#: N(0, 0.3^2) on the executed action that copying fell from +0.08 to +0.016 per +0.2
+#: (docs/controllers.md, "Status").
+C1_CLONE_NOISE = 0.3
 #: Executed-action noise of R2's reflex demonstrations (DART-style), the std of R2's
 #: PPOC exploration at the recipe's log std -1.5, so the clone has seen those states.
 R2_CLONE_NOISE = 0.22
@@ -218,7 +226,8 @@ def task_env_overrides(settings: ControllerSettings) -> dict[str, Any]:
     return {**settings.env_overrides(), **TRAINING_ENV_EXTRAS}
 
 
-def make_r2_env(c1_path: str, feedback: str = "af", **overrides: Any) -> gym.Env:
+def make_r2_env(c1_path: str, feedback: str = "af", batched_c1: bool = False,
+                **overrides: Any) -> gym.Env:
     """R2's training env: the maze with a frozen C1 on the tonic inputs.
 
     Parameters
@@ -227,16 +236,22 @@ def make_r2_env(c1_path: str, feedback: str = "af", **overrides: Any) -> gym.Env
         C1 policy zip.
     feedback : {"af", "mpf"}
         CPG form.
+    batched_c1 : bool
+        False: the env runs C1 itself (:class:`FrozenC1Tonic`). True: C1's input and
+        answer travel through :class:`snake.training.batched_c1.ExternalTonicChannel`;
+        wrap the vector env in :class:`~snake.training.batched_c1.BatchedC1VecEnv`.
     **overrides
         :class:`snake.envs.base.EnvConfig` fields (defaults: :func:`task_settings` of R2).
     """
     _single_thread_torch()
     settings = task_settings("r2", c1_path)
     overrides = {**task_env_overrides(settings), **overrides}
+    tonic = (GivenTonic() if batched_c1
+             else FrozenC1Tonic(c1_path, scale=settings.obs_scale(13)))
     env = gym.make("snake/ContactMaze-v0", feedback=feedback, feedback_owner="regulator",
-                   tonic_policy=FrozenC1Tonic(c1_path, scale=settings.obs_scale(13)),
-                   **overrides)
-    return SingleOptionAction(ScaledObservation(TonicPolicyReset(env), MAZE_OBS_SCALE))
+                   tonic_policy=tonic, **overrides)
+    env = SingleOptionAction(ScaledObservation(TonicPolicyReset(env), MAZE_OBS_SCALE))
+    return ExternalTonicChannel(env) if batched_c1 else env
 
 
 def make_maze_agent_env(feedback: str = "none", feedback_owner: str = "none",
@@ -321,8 +336,11 @@ def _ppoc_kwargs(**extra: Any) -> dict[str, Any]:
 
 #: Recipe defaults: total env steps, checkpoint interval, curriculum levels, PPOC settings.
 RECIPES: dict[str, dict[str, Any]] = {
-    "c1": {"total_timesteps": 0, "checkpoint_every": 40_960, "max_level": 6,
-           "ppoc": _ppoc_kwargs(), "warm_start": "steering"},
+    "c1": {"total_timesteps": 1_000_000, "checkpoint_every": 20_480,
+           "max_level": len(CURRICULUM) - 1,
+           "ppoc": _ppoc_kwargs(learning_rate=3e-5,
+                                policy_kwargs={"log_std_init": -1.5, "net_arch": [64, 64]}),
+           "warm_start": "steering"},
     "r2": {"total_timesteps": 1_000_000, "checkpoint_every": 20_480,
            "ppoc": _ppoc_kwargs(deliberation_cost=0.0, learning_rate=3e-5,
                                 policy_kwargs={"log_std_init": -1.5, "net_arch": [64, 64]}),
@@ -440,6 +458,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     total = int(recipe["total_timesteps"] if total_timesteps is None else total_timesteps)
     every = int(checkpoint_every or recipe["checkpoint_every"])
     callbacks: list[BaseCallback] = []
+    vec_wrapper = None
     if task != "c1" and c1_path is None:
         c1_path = str(policy_path("c1"))
     if task == "c1":
@@ -453,17 +472,22 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
                                        option=teacher.option, gain=teacher.gain,
                                        max_level=last_level,
                                        checkpoint_dir=root / "checkpoints",
-                                       pattern=teacher.pattern)
+                                       pattern=teacher.pattern, action_noise=C1_CLONE_NOISE)
         else:
             config = TrainConfig(PPOC, "MlpPolicy", ppoc_kwargs)
         callbacks.append(CurriculumCallback(state, last_level))
     elif task == "r2":
         if feedback not in ("af", "mpf"):
             raise ValueError(f"feedback must be 'af' or 'mpf', got {feedback!r}")
-        env_fn = functools.partial(make_r2_env, str(c1_path), feedback)
+        # the frozen C1 runs once per step for all envs in this process (batched_c1)
+        env_fn = functools.partial(make_r2_env, str(c1_path), feedback, True)
+        vec_wrapper = functools.partial(BatchedC1VecEnv, c1_path=str(c1_path),
+                                        scale=task_settings(task, c1_path).obs_scale(13))
         if warm_start == "reflex":
             scale = task_settings(task, c1_path).regulator_scale
-            config = ReflexWarmStart(env_fn, MAZE_OBS_SCALE, ppoc_kwargs,
+            # demonstrations in one env that runs its own C1
+            demo_env_fn = functools.partial(make_r2_env, str(c1_path), feedback)
+            config = ReflexWarmStart(demo_env_fn, MAZE_OBS_SCALE, ppoc_kwargs,
                                      regulator_scale=scale, steps=R2_CLONE_STEPS,
                                      action_noise=R2_CLONE_NOISE,
                                      checkpoint_dir=root / "checkpoints")
@@ -484,4 +508,5 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     log.info("training %s for %d env steps in %s", task, total, root)
     return train(config, env_fn, total, n_envs=n_envs, seed=seed, log_dir=root,
                  checkpoint_every=every, resume=True, vec_env=vec_env, progress=progress,
-                 callbacks=callbacks, keep_checkpoints=None, restart=restart)
+                 callbacks=callbacks, keep_checkpoints=None, restart=restart,
+                 vec_wrapper=vec_wrapper)

@@ -386,16 +386,18 @@ class SteeringWarmStart(CloneWarmStart):
         Demonstrations at curriculum levels ``0..max_level``.
     pattern : tuple of float, optional
         Teacher's per-link steering direction (:class:`HeadingTonicPolicy`).
+    action_noise : float
+        Executed-action noise of the demonstrations (:func:`collect_demonstrations`).
     """
 
     def __init__(self, env_fn: Callable[[], gym.Env], obs_scale: np.ndarray,
                  kwargs: dict[str, Any], option: int, gain: float = 2.0, max_level: int = 6,
                  steps_per_level: int = 3000, epochs: int = 30,
                  checkpoint_dir: str | Path | None = None,
-                 pattern: tuple[float, ...] | None = None) -> None:
+                 pattern: tuple[float, ...] | None = None, action_noise: float = 0.0) -> None:
         teacher = HeadingTonicPolicy(gain=gain, option=option, pattern=pattern)
         super().__init__(env_fn, obs_scale, kwargs, teacher, range(int(max_level) + 1),
-                         steps_per_level, epochs, checkpoint_dir=checkpoint_dir)
+                         steps_per_level, epochs, action_noise, checkpoint_dir)
 
     def describe_teacher(self) -> dict[str, Any]:
         return {"gain": self.teacher.gain, "option": self.teacher.option,
