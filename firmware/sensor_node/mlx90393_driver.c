@@ -19,26 +19,33 @@ void mlx_default_config(mlx_config_t *cfg) {
 }
 
 uint32_t mlx_conversion_time_us(const mlx_config_t *cfg, int n_axes, int with_t) {
-  /* §16.2.4: TCONVM = 67 + 64 * 2^OSR * (2 + 2^DIG_FILT) µs per magnetic axis,
+  /* Table 8: TCONVM = 67 + 64 * 2^OSR * (2 + 2^DIG_FILT) µs per magnetic axis,
    * TCONVT = 67 + 192 * 2^OSR2 µs for the temperature channel. */
   uint32_t per_axis = 67u + 64u * (1u << cfg->osr) * (2u + (1u << cfg->dig_filt));
   uint32_t t = with_t ? 67u + 192u * (1u << cfg->osr2) : 0u;
   return (uint32_t)n_axes * per_axis + t;
 }
 
-/* `us` on the slowest permitted oscillator, rounded up */
-static uint32_t slow(uint32_t us) {
-  return (uint32_t)((uint64_t)us * (1000u + MLX_OSC_TOL_PERMILLE) / 1000u + 1u);
+/* `us` on an oscillator `permille` slow, rounded up */
+static uint32_t slow(uint32_t us, uint32_t permille) {
+  return (uint32_t)(((uint64_t)us * (1000u + permille) + 999u) / 1000u);
 }
 
 uint32_t mlx_burst_period_us(const mlx_config_t *cfg, int slowest) {
-  uint32_t us = (uint32_t)cfg->burst_data_rate * 20000u + MLX_T_ACTIVE_US +
-                mlx_conversion_time_us(cfg, 3, 0) + MLX_T_CONV_END_US;
-  return slowest ? slow(us) : us;
+  const uint32_t interval = (uint32_t)cfg->burst_data_rate * 20000u;
+  const int dly = cfg->burst_data_rate > 0; /* T_CONV_BURST_DLY wakes through ACTIVE */
+  const uint32_t conv = mlx_conversion_time_us(cfg, 3, 0);
+  if (!slowest)
+    return interval + (dly ? MLX_T_ACTIVE_US : 0u) + conv + MLX_T_CONV_END_US + MLX_T_INT_RDY_US;
+  return slow(interval, MLX_LPOSC_TOL_PERMILLE) +
+         slow((dly ? MLX_T_ACTIVE_MAX_US : 0u) + conv + MLX_T_CONV_END_MAX_US + MLX_T_INT_RDY_US,
+              MLX_OSC_TOL_PERMILLE);
 }
 
 uint32_t mlx_first_sample_us(const mlx_config_t *cfg) {
-  return slow(MLX_T_ACTIVE_US + mlx_conversion_time_us(cfg, 3, 0) + MLX_T_CONV_END_US);
+  return slow(MLX_T_STBY_MAX_US + MLX_T_ACTIVE_MAX_US + mlx_conversion_time_us(cfg, 3, 0) +
+                  MLX_T_CONV_END_MAX_US + MLX_T_INT_RDY_US,
+              MLX_OSC_TOL_PERMILLE);
 }
 
 int mlx_config_valid(const mlx_config_t *cfg, uint32_t sample_period_ms) {
@@ -46,7 +53,7 @@ int mlx_config_valid(const mlx_config_t *cfg, uint32_t sample_period_ms) {
       cfg->res_z > 3 || cfg->osr > 3 || cfg->osr2 > 3 || cfg->dig_filt > 7 ||
       cfg->burst_data_rate > 63)
     return 0;
-  /* §16.2.4: (OSR, DIG_FILT) = (0,0), (0,1), (1,0) are not permitted. */
+  /* §16.2.5 / Table 19: (OSR, DIG_FILT) = (0,0), (0,1), (1,0) are not permitted. */
   if ((cfg->osr == 0 && cfg->dig_filt <= 1) || (cfg->osr == 1 && cfg->dig_filt == 0)) return 0;
   /* Every read must find a new sample: the whole burst cycle, on the slowest
    * oscillator, has to fit in the node's sample period. */
@@ -67,9 +74,11 @@ static int transact_once(mlx_dev_t *dev, const uint8_t *w, size_t wn, uint8_t *r
   }
   uint8_t st = buf[0];
   dev->last_status = st;
-  if ((st & MLX_ST_RS) && dev->ready) {
-    /* reset since we configured it (brown-out): the chip is idle with default
-     * registers, so its ERROR answer is not worth retrying - reconfigure */
+  if (dev->ready && ((st & MLX_ST_RS) || !(st & MLX_ST_BURST))) {
+    /* reset since we configured it (brown-out) or out of burst mode: the chip is
+     * idle (default registers after a reset), so its ERROR answer is not worth
+     * retrying - reconfigure. BURST_MODE is checked as well as RS because the
+     * datasheet documents RS for the RT command only, not for a power-on reset. */
     sat_inc(&dev->err_mode);
     return MLX_E_MODE;
   }
@@ -146,7 +155,7 @@ static int configure(mlx_dev_t *dev) {
                   (uint16_t)(c->gain_sel << MLX_REG0_GAIN_SHIFT | c->hallconf));
   if (rc != MLX_OK) return rc;
   /* reg 1: burst rate and BURST_SEL = zyx, temperature compensation off so RES
-   * 0/1 outputs stay two's complement (§16.2.5). */
+   * 0/1 outputs stay two's complement (§16.2.10 Table 21). */
   rc = update_reg(dev, MLX_REG1,
                   (uint16_t)(0x3Fu << MLX_REG1_BURST_RATE_SHIFT | 0xFu << MLX_REG1_BURST_SEL_SHIFT |
                              MLX_REG1_TCMP_EN),
@@ -184,7 +193,7 @@ int mlx_init(mlx_dev_t *dev, const snk_i2c_t *i2c, const snk_clock_t *clock, uin
 }
 
 /* Signed counts of an output word, clipped to the usable range; *sat set when
- * the word is beyond it. §16.2.5: RES 2 and 3 are unsigned with the zero field
+ * the word is beyond it. Table 21: RES 2 and 3 are unsigned with the zero field
  * at 0x8000 / 0x4000 and usable +-22000 / +-11000; RES 0/1 are two's complement
  * and wrap on overflow, so only a word at either rail can be flagged. */
 static int16_t to_counts(uint16_t raw, uint8_t res, int *sat) {
@@ -214,7 +223,7 @@ static int read_once(mlx_dev_t *dev, int16_t xyz[3]) {
     sat_inc(&dev->err_mode);
     return MLX_E_MODE;
   }
-  /* RM answers T (if selected), X, Y, Z, each MSB first (§15.1 RM) */
+  /* RM answers T (if selected), X, Y, Z, each MSB first (§15.4.1.3) */
   const uint8_t res[3] = {dev->cfg.res_x, dev->cfg.res_y, dev->cfg.res_z};
   dev->saturated = 0;
   for (int a = 0; a < 3; ++a) {

@@ -1,17 +1,20 @@
 /*
  * MLX90393 on-chip byte protocol (I2C) for the sensor nodes.
  *
- * References are to the Melexis MLX90393 datasheet (3901090393, rev. 005+):
- *   §15.1 "Command List"  - command bytes (EX 0x80, SB 0x1zyxt, SM 0x3zyxt,
- *                           RM 0x4zyxt, RR 0x50, WR 0x60, RT 0xF0, NOP 0x00)
- *   §15.2 "Status byte"   - BURST_MODE, WOC_MODE, SM_MODE, ERROR, SED, RS, D1:D0
- *   §16.2 "Register map"  - reg 0 GAIN_SEL/HALLCONF, reg 1 BURST_SEL/BURST_DATA_RATE,
- *                           reg 2 OSR/DIG_FILT/RES_XYZ/OSR2
- *   §16.2.4/table "TCONV" - conversion time vs OSR/DIG_FILT; the combinations
- *                           (OSR, DIG_FILT) = (0,0), (0,1), (1,0) are not permitted
- *   §16.2.5 "RES_XYZ"     - RES 0/1: signed 16-bit; RES 2: unsigned, 0x8000 = 0 field;
- *                           RES 3: unsigned, 0x4000 = 0 field
- *   timing table          - T_ACTIVE, T_CONV_END; oscillator trim +-4 %, drift +-5 %
+ * References are to the Melexis MLX90393 datasheet (3901090393, rev. 011, 24 Sep
+ * 2024; docs/tactile.md "Sources" lists what was checked against what):
+ *   §15.1 Table 11   - command bytes (EX 0x80, SB 0x1zyxt, SM 0x3zyxt, RM 0x4zyxt,
+ *                      RR 0x50, WR 0x60, RT 0xF0, NOP 0x00)
+ *   §15.2 Table 12   - status byte: BURST_MODE, WOC_MODE, SM_MODE, ERROR, SED, RS, D1:D0
+ *   §15.4.1.2        - EX, wait 1 ms, RT, wait 1.5 ms
+ *   §16.1 Figure 23  - reg 0 GAIN_SEL/HALLCONF, reg 1 BURST_SEL/BURST_DATA_RATE/TCMP_EN,
+ *                      reg 2 OSR/DIG_FILT/RES_XYZ/OSR2
+ *   §12 Table 8      - T_STBY, T_ACTIVE, T_CONVM, T_CONVT, T_CONV_END, the burst sums,
+ *                      oscillator trim and drift
+ *   §16.2.5 Table 19 - typical T_CONV per OSR/DIG_FILT; some pairs are not permitted at
+ *                      HALLCONF 0xC (red cells; (0,0), (0,1), (1,0) here)
+ *   §16.2.10 Table 21 - TCMP_EN 0: RES 0/1 two's complement over +-2^15; RES 2 unsigned,
+ *                      0x8000 = 0 field, +-22000; RES 3 unsigned, 0x4000 = 0 field, +-11000
  * Counts -> microtesla lives in the host tactile model (cpp/include/snake/mlx90393.hpp);
  * this driver only moves raw counts, clipped to the usable range and flagged when
  * an axis saturates (never wrapped). The configuration the nodes boot with is
@@ -29,7 +32,7 @@
 extern "C" {
 #endif
 
-/* command bytes (§15.1); the low nibble of SB/SM/RM selects z,y,x,t */
+/* command bytes (§15.1 Table 11); the low nibble of SB/SM/RM selects z,y,x,t */
 #define MLX_CMD_NOP 0x00
 #define MLX_CMD_SB 0x10
 #define MLX_CMD_SWOC 0x20
@@ -45,7 +48,7 @@ extern "C" {
 #define MLX_AXIS_Z 0x08
 #define MLX_AXES_XYZ (MLX_AXIS_X | MLX_AXIS_Y | MLX_AXIS_Z)
 
-/* status byte bits (§15.2) */
+/* status byte bits (§15.2 Table 12) */
 #define MLX_ST_BURST 0x80
 #define MLX_ST_WOC 0x40
 #define MLX_ST_SM 0x20
@@ -54,7 +57,7 @@ extern "C" {
 #define MLX_ST_RS 0x04  /* device has been reset (power-on / RT): configuration lost */
 #define MLX_ST_D_MASK 0x03 /* response data bytes = 2 * D + 2 */
 
-/* register addresses and field positions (§16.2) */
+/* register addresses and field positions (§16.1 Figure 23) */
 #define MLX_REG0 0x00
 #define MLX_REG1 0x01
 #define MLX_REG2 0x02
@@ -72,17 +75,27 @@ extern "C" {
 
 #define MLX_MAX_RETRIES 2          /* extra attempts per transaction */
 #define MLX_REINIT_AFTER_FAILURES 3 /* consecutive failed reads before a re-init */
-#define MLX_RESET_WAIT_MS 2         /* power-on/reset time before the first command */
-#define MLX_EX_RT_WAIT_MS 1         /* datasheet: 1 ms between EX and RT */
+#define MLX_RESET_WAIT_MS 2         /* after RT: 1.5 ms recommended (§15.4.1.2), T_POR max 1.5 ms */
+#define MLX_EX_RT_WAIT_MS 1         /* 1 ms between EX and RT (§15.4.1.2) */
 
-/* Burst timing (datasheet timing table): each burst cycle is the programmed
- * interval (BURST_DATA_RATE x 20 ms), T_ACTIVE to wake the analog chain, the
- * conversions and T_CONV_END. The values are the largest quoted in the
- * datasheet revisions seen (see docs/tactile.md). All of it runs on the chip's
- * oscillator: +-4 % trim plus +-5 % over temperature and supply. */
-#define MLX_T_ACTIVE_US 360u
-#define MLX_T_CONV_END_US 120u
-#define MLX_OSC_TOL_PERMILLE 90u
+/* Timing, datasheet rev. 011 section 12 "Timing Specification" (Table 8), in us.
+ * Nominal (Nom column) and worst case (Max column) of the fixed steps: */
+#define MLX_T_STBY_US 220u         /* IDLE -> STBY (min 176, max 264) */
+#define MLX_T_STBY_MAX_US 264u
+#define MLX_T_ACTIVE_US 360u       /* STBY -> ACTIVE (min 288, max 432) */
+#define MLX_T_ACTIVE_MAX_US 432u
+#define MLX_T_CONV_END_US 100u     /* end of the analog active mode (min 80, max 120) */
+#define MLX_T_CONV_END_MAX_US 120u
+/* Table 19's typical T_CONV(TXYZ) is, in all 32 OSR/DIG_FILT cells, the Table 8
+ * sum 3 T_CONVM + T_CONVT + T_CONV_END plus 0.13 ms (+-4 us of print rounding),
+ * the T_INT_RDY of Table 8: counted in every measurement. */
+#define MLX_T_INT_RDY_US 132u
+/* Oscillator tolerances (Table 8), per mille: the main oscillator (conversions,
+ * T_STBY, T_ACTIVE, T_CONV_END) is trimmed to +-5 % and drifts +-5 % over
+ * temperature; the low-power oscillator (T_INTERVAL = BURST_DATA_RATE x 20 ms)
+ * +-4 % and +-5 %. Table 20's maximum data rates are 1 / (1.10 x Table 19). */
+#define MLX_OSC_TOL_PERMILLE 100u
+#define MLX_LPOSC_TOL_PERMILLE 90u
 
 typedef struct {
   uint8_t gain_sel; /* 0..7 */
@@ -97,15 +110,21 @@ typedef struct {
 /* The robot's configuration (sensor_config.h): every node boots with it. */
 void mlx_default_config(mlx_config_t *cfg);
 
-/* Magnetic conversion time of `n_axes` axes (+ temperature if `with_t`), in µs:
- * per axis 67 + 64 * 2^OSR * (2 + 2^DIG_FILT), temperature 67 + 192 * 2^OSR2. */
+/* Magnetic conversion time of `n_axes` axes (+ temperature if `with_t`), in µs,
+ * nominal: per axis T_CONVM = 67 + 64 * 2^OSR * (2 + 2^DIG_FILT), temperature
+ * T_CONVT = 67 + 192 * 2^OSR2 (Table 8). */
 uint32_t mlx_conversion_time_us(const mlx_config_t *cfg, int n_axes, int with_t);
 
-/* One XYZ burst cycle in µs: interval + T_ACTIVE + 3 T_CONVM + T_CONV_END,
- * nominal (`slowest` = 0) or on the slowest permitted oscillator (+9 %). */
+/* One XYZ burst cycle in µs (Table 8): T_CONV_BURST_NDLY = 3 T_CONVM + T_CONV_END
+ * at BURST_DATA_RATE 0, T_INTERVAL + T_CONV_BURST_DLY = T_INTERVAL + T_ACTIVE +
+ * 3 T_CONVM + T_CONV_END above, plus T_INT_RDY. `slowest` = 0: nominal values;
+ * 1: the Max column and the slowest oscillators (main +10 %, low-power +9 %). */
 uint32_t mlx_burst_period_us(const mlx_config_t *cfg, int slowest);
 
-/* Worst-case time from SB to the first XYZ sample, µs (slowest oscillator). */
+/* Worst-case time from SB to the first XYZ sample, µs: the chip leaves IDLE
+ * through STBY and ACTIVE first, T_STBY + T_ACTIVE + 3 T_CONVM + T_CONV_END (the
+ * T_CONV_SMM sum; the datasheet gives no separate figure for the first burst
+ * sample) + T_INT_RDY, Max column, main oscillator +10 %. */
 uint32_t mlx_first_sample_us(const mlx_config_t *cfg);
 
 /* 1 when every field is in range, the (OSR, DIG_FILT) pair is permitted and the

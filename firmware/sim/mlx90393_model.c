@@ -27,31 +27,46 @@ static uint64_t now_us(const mlx_model_t *m) {
   return m->clock ? (uint64_t)m->clock->now_ms(m->clock->ctx) * 1000u : 0u;
 }
 
-/* One measurement of `n_axes` magnetic axes from wake-up to data: T_ACTIVE +
- * n T_CONVM + T_CONV_END, T_CONVM = 67 + 64 2^OSR (2 + 2^DIG_FILT) (datasheet),
- * on the model's oscillator. */
-static uint64_t scaled(const mlx_model_t *m, uint64_t us) {
-  return us * (uint64_t)(1000 + m->osc_permille) / 1000u;
-}
-static uint64_t measurement_us(const mlx_model_t *m, int n_axes) {
-  uint16_t reg2 = m->reg[MLX_REG2];
-  unsigned osr = (reg2 >> MLX_REG2_OSR_SHIFT) & 3u, df = (reg2 >> MLX_REG2_DIG_FILT_SHIFT) & 7u;
-  uint64_t tconvm = 67u + 64u * (1u << osr) * (2u + (1u << df));
-  return scaled(m, MLX_T_ACTIVE_US + (uint64_t)n_axes * tconvm + MLX_T_CONV_END_US);
+/* Timing, datasheet rev. 011 Table 8, nominal values on the model's oscillators:
+ * the main one (osc_permille: conversions, T_STBY, T_ACTIVE, T_CONV_END) and the
+ * low-power one (lp_osc_permille: T_INTERVAL = BURST_DATA_RATE x 20 ms). */
+static uint64_t scaled(uint64_t us, int32_t permille) {
+  return us * (uint64_t)(1000 + permille) / 1000u;
 }
 
 static int n_axes_of(uint8_t axes) {
   return !!(axes & MLX_AXIS_X) + !!(axes & MLX_AXIS_Y) + !!(axes & MLX_AXIS_Z);
 }
 
-/* Burst samples completed by now. */
+/* The conversions of `axes` (zyxt mask): m T_CONVM + T_CONVT if t + T_CONV_END,
+ * plus the 0.13 ms by which Table 19's typical times exceed that sum (T_INT_RDY). */
+static uint64_t conversions_us(const mlx_model_t *m, uint8_t axes) {
+  uint16_t reg2 = m->reg[MLX_REG2];
+  unsigned osr = (reg2 >> MLX_REG2_OSR_SHIFT) & 3u, df = (reg2 >> MLX_REG2_DIG_FILT_SHIFT) & 7u;
+  unsigned osr2 = (reg2 >> MLX_REG2_OSR2_SHIFT) & 3u;
+  uint64_t tconvm = 67u + 64u * (1u << osr) * (2u + (1u << df));
+  uint64_t tconvt = (axes & MLX_AXIS_T) ? 67u + 192u * (1u << osr2) : 0u;
+  return (uint64_t)n_axes_of(axes) * tconvm + tconvt + MLX_T_CONV_END_US + MLX_T_INT_RDY_US;
+}
+
+/* From IDLE (SM, or the first sample after SB): T_CONV_SMM = T_STBY + T_ACTIVE +
+ * the conversions. */
+static uint64_t from_idle_us(const mlx_model_t *m, uint8_t axes) {
+  return scaled(MLX_T_STBY_US + MLX_T_ACTIVE_US + conversions_us(m, axes), m->osc_permille);
+}
+
+/* Burst samples completed by now. Later cycles: T_INTERVAL + T_CONV_BURST_DLY
+ * (T_ACTIVE + conversions) at BURST_DATA_RATE > 0, T_CONV_BURST_NDLY (the
+ * conversions alone) at 0. */
 static uint32_t samples_done(const mlx_model_t *m) {
   if (!m->clock) return m->samples_read + 1u;
-  uint64_t first = m->t_start_us + measurement_us(m, n_axes_of(m->burst_axes));
+  uint64_t first = m->t_start_us + from_idle_us(m, m->burst_axes);
   uint64_t t = now_us(m);
   if (t < first) return 0;
   unsigned rate = (m->reg[MLX_REG1] >> MLX_REG1_BURST_RATE_SHIFT) & 0x3Fu;
-  uint64_t period = scaled(m, (uint64_t)rate * 20000u) + measurement_us(m, n_axes_of(m->burst_axes));
+  uint64_t period = scaled((uint64_t)rate * 20000u, m->lp_osc_permille) +
+                    scaled((rate ? MLX_T_ACTIVE_US : 0u) + conversions_us(m, m->burst_axes),
+                           m->osc_permille);
   return (uint32_t)(1u + (t - first) / period);
 }
 
@@ -123,8 +138,7 @@ int mlx_model_transfer(mlx_model_t *m, const uint8_t *w, size_t wn, uint8_t *r, 
       }
       /* data-ready: a new sample must exist */
       uint32_t done = m->burst ? samples_done(m)
-                               : (!m->clock || now_us(m) >= m->t_start_us +
-                                                                measurement_us(m, n_axes_of(avail)))
+                               : (!m->clock || now_us(m) >= m->t_start_us + from_idle_us(m, avail))
                                      ? m->samples_read + 1u
                                      : 0u;
       if (done <= m->samples_read) {

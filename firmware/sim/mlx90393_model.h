@@ -4,16 +4,23 @@
  * correctness depends on it:
  *   - commands EX, RT, RR, WR, SB, SM, RM, NOP and the status byte (§15.2);
  *     registers are locked (ERROR) while a mode is running;
- *   - burst timing: the first XYZ sample exists T_ACTIVE + 3 T_CONVM +
- *     T_CONV_END after SB, then one every BURST_DATA_RATE x 20 ms + that again,
- *     all scaled by the oscillator deviation `osc_permille`;
+ *   - burst timing (Table 8, nominal values): the first XYZ sample exists
+ *     T_STBY + T_ACTIVE + 3 T_CONVM + T_CONV_END after SB, then one every
+ *     T_CONV_BURST_NDLY (3 T_CONVM + T_CONV_END) at BURST_DATA_RATE 0 or
+ *     BURST_DATA_RATE x 20 ms + T_ACTIVE + 3 T_CONVM + T_CONV_END above, each
+ *     measurement 0.13 ms longer as in Table 19; the conversions run on the main
+ *     oscillator (deviation `osc_permille`), the interval on the low-power one
+ *     (`lp_osc_permille`);
  *   - data-ready: RM before a new sample exists answers ERROR (§15.2 "reading
  *     back data while DRDY is low");
- *   - output formats and saturation (§16.2.5): RES 0/1 two's complement that
+ *   - output formats and saturation (§16.2.10 Table 21): RES 0/1 two's complement that
  *     wraps on overflow, RES 2/3 unsigned that clips at the word ends;
- *   - RS after power-on / RT until the next command; a brown-out (`brown_out`)
- *     drops to idle with default registers;
- *   - EX -> RT needs 1 ms: an RT sooner is rejected (ERROR, no reset).
+ *   - RS on the status of the command after RT (§15.4.1.2) and, here, after a
+ *     power-on (the datasheet documents RS for RT only: clear `reset_flag`
+ *     after `mlx_model_brown_out` for a chip that does not report it); a
+ *     brown-out (`brown_out`) drops to idle with default registers;
+ *   - EX -> RT: the datasheet recommends 1 ms (§15.4.1.2); the model enforces
+ *     it, rejecting an RT sooner (ERROR, no reset).
  * The field is set by the owner in counts at the chip's current settings
  * (int32: may exceed what the 16-bit word can carry).
  */
@@ -38,7 +45,8 @@ typedef struct {
   int32_t field[3];    /* x, y, z counts (before the output format) */
   uint16_t temperature; /* raw temperature word */
   const snk_clock_t *clock; /* time base; NULL: every conversion is instantly done */
-  int32_t osc_permille; /* oscillator deviation, +90 = 9 % slow (periods 9 % longer) */
+  int32_t osc_permille; /* main oscillator deviation, +100 = 10 % slow (times 10 % longer) */
+  int32_t lp_osc_permille; /* low-power oscillator (burst interval) deviation, likewise */
   uint64_t t_start_us;  /* SB / SM time */
   uint64_t t_ex_us;     /* last EX time */
   uint32_t samples_read; /* burst samples already returned by RM */

@@ -49,16 +49,19 @@ TEST_F(Driver, InitProgramsRegistersAndWaitsAfterReset) {
   EXPECT_EQ(clock.delayed, (uint32_t)(MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS));
   EXPECT_EQ(i2c.calls, 12);
   EXPECT_EQ(mlx_error_total(&dev), 0u);
-  // the first read waits for the first sample: (360 + 3 * 1603 + 120) us * 1.09 = 5.77 ms -> 6
+  // the first read waits for the first sample, datasheet rev. 011 Table 8 Max column
+  // (T_STBY 264 + T_ACTIVE 432 + 3 T_CONVM 3 x 1603 + T_CONV_END 120 + T_INT_RDY 132
+  // = 5757 us) on the slowest main oscillator (+5 % trim +5 % drift): 6333 us -> 7 ms
+  EXPECT_EQ(mlx_first_sample_us(&cfg), 6333u);
   clock.now += 2;
   i2c.expect(kAddr, {0x4E}, {0x82, 0x80, 0, 0x80, 0, 0x80, 0});
   int16_t xyz[3];
   ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
-  EXPECT_EQ(clock.delayed, (uint32_t)(MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS + 6 - 2));
+  EXPECT_EQ(clock.delayed, (uint32_t)(MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS + 7 - 2));
   clock.now += 20;  // later reads do not wait
   i2c.expect(kAddr, {0x4E}, {0x82, 0x80, 0, 0x80, 0, 0x80, 0});
   ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
-  EXPECT_EQ(clock.delayed, (uint32_t)(MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS + 4));
+  EXPECT_EQ(clock.delayed, (uint32_t)(MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS + 5));
 }
 
 TEST_F(Driver, BurstReadDecodesSignedCountsBigEndian) {
@@ -157,6 +160,18 @@ TEST_F(Driver, ResetBitDuringBurstForcesReconfiguration) {
   EXPECT_EQ(xyz[0], 4);
 }
 
+TEST_F(Driver, IdleStatusWithoutResetBitAlsoReinitsAtOnce) {
+  // The datasheet documents RS for the RT command only (rev. 011 §15.2, §15.4.1.2),
+  // so a chip back from a power-on reset may answer RM with ERROR alone: BURST_MODE
+  // is gone, which is enough to re-initialise without retries.
+  i2c.expect(kAddr, {0x4E}, {0x10, 0, 0, 0, 0, 0, 0});
+  int16_t xyz[3];
+  EXPECT_EQ(mlx_read(&dev, xyz), MLX_E_MODE);
+  EXPECT_EQ(dev.ready, 0);
+  EXPECT_EQ(dev.err_status, 0);
+  EXPECT_EQ(i2c.calls, 13);  // 12 of init + 1
+}
+
 TEST_F(Driver, ResetBitWithErrorIsNotRetriedAndReinitsAtOnce) {
   // After a brown-out the idle chip answers RM with ERROR | RS: one failed read, no retries.
   i2c.expect(kAddr, {0x4E}, {0x16, 0, 0, 0, 0, 0, 0});
@@ -205,23 +220,51 @@ TEST(DriverConfig, ConversionTimeFollowsTheDatasheetFormula) {
   mlx_default_config(&c);
   c.osr = 1;
   c.dig_filt = 2;
+  // Datasheet rev. 011 Table 8: T_CONVM = 67 + 64 2^OSR (2 + 2^DIG_FILT), T_CONVT = 67 + 192 2^OSR2
   EXPECT_EQ(mlx_conversion_time_us(&c, 1, 0), 67u + 64u * 2u * 6u);
   EXPECT_EQ(mlx_conversion_time_us(&c, 3, 1), 3u * 835u + 67u + 192u);
-  // burst cycle = interval + T_ACTIVE + 3 T_CONVM + T_CONV_END; slowest oscillator +9 %
+  // BURST_DATA_RATE > 0: T_INTERVAL + T_CONV_BURST_DLY (T_ACTIVE 360 + 3 T_CONVM + T_CONV_END
+  // 100, Nom column) + T_INT_RDY 132; slowest: T_INTERVAL on the low-power oscillator +9 %,
+  // the rest at the Max column (432, 120) on the main oscillator +10 %
   c.burst_data_rate = 1;
-  EXPECT_EQ(mlx_burst_period_us(&c, 0), 20000u + 360u + 3u * 835u + 120u);
-  EXPECT_GT(mlx_burst_period_us(&c, 1), 25000u);
+  EXPECT_EQ(mlx_burst_period_us(&c, 0), 20000u + 360u + 3u * 835u + 100u + 132u);
+  EXPECT_EQ(mlx_burst_period_us(&c, 1), 21800u + (1100u * (432u + 3u * 835u + 120u + 132u) + 999u) / 1000u);
   // so BURST_DATA_RATE 1 cannot serve a 20 ms sample period (the interval alone fits)
   EXPECT_FALSE(mlx_config_valid(&c, 20));
   EXPECT_TRUE(mlx_config_valid(&c, 26));
+  // BURST_DATA_RATE 0: T_CONV_BURST_NDLY = 3 T_CONVM + T_CONV_END, no T_ACTIVE
+  c.burst_data_rate = 0;
+  EXPECT_EQ(mlx_burst_period_us(&c, 0), 3u * 835u + 100u + 132u);
   c.osr = 3;
   c.dig_filt = 7;
-  c.burst_data_rate = 0;
   EXPECT_EQ(mlx_conversion_time_us(&c, 3, 0), 3u * (67u + 64u * 8u * 130u));
   EXPECT_FALSE(mlx_config_valid(&c, 20));  // 200 ms > the 20 ms sample period
   mlx_default_config(&c);
   EXPECT_TRUE(mlx_config_valid(&c, 20));
-  EXPECT_LE(mlx_burst_period_us(&c, 1), 6000u);  // the robot's configuration: < 6 ms
+  // the robot's configuration: 1.10 x (3 x 1603 + 120 + 132) = 5567.1 us
+  EXPECT_EQ(mlx_burst_period_us(&c, 1), 5568u);
   c.gain_sel = 8;
   EXPECT_FALSE(mlx_config_valid(&c, 20));
+}
+
+// Datasheet rev. 011 Table 19, typical T_CONV(TXYZ) in ms at OSR2 = 0, typed as printed
+// (rows DIG_FILT 0..7, columns OSR 0..3). Every cell is the Table 8 sum T_CONVT +
+// 3 T_CONVM + T_CONV_END (Nom 100 us) plus 0.128..0.136 ms: 0.13 ms (the driver's
+// T_INT_RDY term) and the table's rounding to 0.01 ms (+-5 us).
+TEST(DriverConfig, MeasurementTimeMatchesTable19) {
+  const double table19[8][4] = {{1.27, 1.84, 3.00, 5.30},       {1.46, 2.23, 3.76, 6.84},
+                                {1.84, 3.00, 5.30, 9.91},       {2.61, 4.53, 8.37, 16.05},
+                                {4.15, 7.60, 14.52, 28.34},     {7.22, 13.75, 26.80, 52.92},
+                                {13.36, 26.04, 51.38, 102.07}, {25.65, 50.61, 100.53, 200.37}};
+  mlx_config_t c;
+  mlx_default_config(&c);
+  for (uint8_t df = 0; df < 8; ++df) {
+    for (uint8_t osr = 0; osr < 4; ++osr) {
+      c.osr = osr;
+      c.dig_filt = df;
+      c.osr2 = 0;
+      const double ours_us = mlx_conversion_time_us(&c, 3, 1) + MLX_T_CONV_END_US + MLX_T_INT_RDY_US;
+      EXPECT_NEAR(ours_us, table19[df][osr] * 1000.0, 5.0 + 1e-9) << int(osr) << "," << int(df);
+    }
+  }
 }

@@ -56,8 +56,12 @@ TEST_F(WithModel, FirstReadAfterInitHasData) {
 }
 
 TEST_F(WithModel, RobotConfigurationNeverReadsEarlyEvenOnTheSlowestOscillator) {
-  bus.chip.osc_permille = 90;  // 4 % trim + 5 % drift, slow
+  // datasheet rev. 011 Table 8: main oscillator +5 % trim +5 % drift, low-power +4 % +5 %
+  bus.chip.osc_permille = 100;
+  bus.chip.lp_osc_permille = 90;
   ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);
+  int16_t xyz[3];
+  EXPECT_EQ(mlx_read(&dev, xyz), MLX_OK);  // at once: the first-sample wait must cover it
   EXPECT_EQ(run(500, 20), 0);
   EXPECT_EQ(bus.chip.drdy_errors, 0u);
 }
@@ -68,7 +72,8 @@ TEST_F(WithModel, BurstRateOneAt20msMissesSamplesWhichIsWhyTheCheckRejectsIt) {
   cfg.burst_data_rate = 1;  // 20 ms interval + ~3 ms of measurement per cycle
   EXPECT_FALSE(mlx_config_valid(&cfg, 20));
   ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);  // valid at 1 s
-  // RM every 20 ms straight to the chip: one cycle is ~23 ms, so about 13 % of
+  // RM every 20 ms straight to the chip: one cycle is 20 ms + T_ACTIVE 0.36 + 3 x 0.835
+  // + T_CONV_END 0.1 + 0.132 = 23.1 ms (Table 8, nominal), so 1 - 20 / 23.1 = 13 % of
   // the reads find data-ready low and get ERROR (the old check let this through)
   clock.now += 10;
   int errors = 0;
@@ -86,7 +91,7 @@ TEST_F(WithModel, DelayedReadWaitsForTheNextSampleInsteadOfFaulting) {
   ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);
   int16_t xyz[3];
   ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
-  clock.now += 2;  // less than one burst period (5.3 ms) later
+  clock.now += 2;  // less than one burst period (5.06 ms nominal) later
   const uint32_t before = clock.delayed;
   EXPECT_EQ(mlx_read(&dev, xyz), MLX_OK);
   EXPECT_LE(clock.delayed - before, 4u);  // waited for the next conversion only
@@ -112,6 +117,31 @@ TEST_F(WithModel, BrownOutCostsOneSample) {
   mlx_model_brown_out(&bus.chip);
   EXPECT_EQ(run(10, 20), 1);
   EXPECT_EQ(dev.reinits, 1);
+}
+
+TEST_F(WithModel, BrownOutWithoutResetBitAlsoCostsOneSample) {
+  // the datasheet documents RS after RT only: a chip silent about its power-on reset
+  ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);
+  ASSERT_EQ(run(5, 20), 0);
+  mlx_model_brown_out(&bus.chip);
+  bus.chip.reset_flag = 0;
+  EXPECT_EQ(run(10, 20), 1);
+  EXPECT_EQ(dev.reinits, 1);
+}
+
+TEST_F(WithModel, SlowChipAtBurstRateOneNeverReadsEarlyAtItsValidPeriod) {
+  // the slowest-oscillator bound is what makes the period check safe at BURST_DATA_RATE > 0
+  bus.chip.osc_permille = 100;
+  bus.chip.lp_osc_permille = 90;
+  cfg.osr = 1;
+  cfg.dig_filt = 2;
+  cfg.burst_data_rate = 1;
+  uint32_t period = 20;
+  while (!mlx_config_valid(&cfg, period)) ++period;  // the shortest period the check allows
+  EXPECT_EQ(period, 26u);  // 25.3 ms worst case (test_mlx_driver.cpp)
+  ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);
+  EXPECT_EQ(run(200, period), 0);
+  EXPECT_EQ(bus.chip.drdy_errors, 0u);
 }
 
 TEST_F(WithModel, SaturationIsFlaggedAtRes2AndWrapsUnseenAtRes0) {

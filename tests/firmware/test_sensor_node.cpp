@@ -213,9 +213,11 @@ TEST_F(Node, SensorConfigCostsNoFaultFrameAndOneSharedFirstSampleWait) {
   run_ms(200);
   for (const auto &s : sensor_frames()) EXPECT_EQ(s.flags, 0) << int(s.sensor);
   // 4 x (EX -> RT 1 ms + reset 2 ms); the first conversions overlap (one wait of at
-  // most 6 ms, not 4 x 6 ms), and the next sample, read less than a period after the
-  // delayed ones, is waited for once more (<= 6 ms): 24 ms against 36 sequentially
-  EXPECT_LE(clock.delayed - delayed, 4u * (MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS) + 2u * 6u);
+  // most 7 ms, not 4 x 7 ms), and the next sample, read less than a period after the
+  // delayed ones, is waited for once more (<= 6 ms): 25 ms against 40 sequentially
+  EXPECT_LE(clock.delayed - delayed, 4u * (MLX_EX_RT_WAIT_MS + MLX_RESET_WAIT_MS) +
+                                         (mlx_first_sample_us(&node.cfg) + 999u) / 1000u +
+                                         (mlx_burst_period_us(&node.cfg, 1) + 999u) / 1000u);
   EXPECT_EQ(node.dev[3].cfg.gain_sel, 2);
   EXPECT_EQ(node.dev[0].reinits, 1);
 }
