@@ -13,16 +13,17 @@ using detail::fail;
 namespace {
 
 // Sensitivity (uT/LSB) at RES = 0, per GAIN_SEL 0..7, for the XY and Z
-// channels at HALLCONF = 0xC (datasheet rev. 011 sensitivity table); the
+// channels at HALLCONF = 0xC (datasheet rev. 011 Table 17, 25 degC); the
 // table's RES = 1, 2, 3 columns are these values times 2, 4, 8 (to the printed
-// 3 decimals). The HALLCONF = 0x0 table is the same times 98/75
-// (e.g. 0.150 -> 0.196, 0.242 -> 0.316 at GAIN_SEL 7).
+// 3 decimals, except the misprinted 4.840 at GAIN_SEL 1, RES 3, XY: 4.808). For
+// HALLCONF = 0x0 the footnote 11 factor 98/75 applies (0.150 -> 0.196 at GAIN_SEL 7).
 constexpr std::array<double, 8> kSensXyHallC{0.751, 0.601, 0.451, 0.376, 0.300, 0.250, 0.200, 0.150};
 constexpr std::array<double, 8> kSensZHallC{1.210, 0.968, 0.726, 0.605, 0.484, 0.403, 0.323, 0.242};
 constexpr double kHall0Factor = 98.0 / 75.0;
 
-constexpr double kTempLsbPerDegC = 45.2;  // datasheet: temperature sensor resolution
-constexpr double kTempAtTref = 35.0;      // degC at which the chip reads TREF (register 0x24)
+constexpr double kTempLsbPerDegC = 45.2;  // datasheet Table 7: temperature sensor resolution
+constexpr double kTempAtTref = 35.0;      // degC at which the chip reads TREF (register 0x24;
+                                          // Melexis temperature compensation application note)
 
 void check_range(int value, int lo, int hi, const char* name) {
   if (value < lo || value > hi) fail(name, " must be in [", lo, ", ", hi, "], got ", value);

@@ -55,44 +55,76 @@ TEST(TactileBasis, SizeAndPaperOrder) {
   for (int j = 0; j < 6; ++j) EXPECT_DOUBLE_EQ(phi[j], expected[j]);
 }
 
-// Sensitivity tables typed as printed (uT/LSB, {XY, Z} per GAIN_SEL at RES 0 and,
-// at GAIN_SEL 0, per RES), not computed from the code: HALLCONF 0xC as in the
-// MLX90393 datasheet (rev. 011) and public drivers; HALLCONF 0x0 as read from rev.
-// 011 for issue 22 (0.196 / 0.316 at GAIN_SEL 7, i.e. 98/75 of 0xC). The tables
-// print 3 decimals, so the model is checked to half a printed digit.
-TEST(Mlx90393, SensitivityFollowsDatasheetTables) {
-  const double hall_c[8][2] = {{0.751, 1.210}, {0.601, 0.968}, {0.451, 0.726}, {0.376, 0.605},
-                               {0.300, 0.484}, {0.250, 0.403}, {0.200, 0.323}, {0.150, 0.242}};
-  const double hall_0[8][2] = {{0.981, 1.581}, {0.785, 1.265}, {0.589, 0.949}, {0.491, 0.791},
-                               {0.392, 0.632}, {0.327, 0.527}, {0.261, 0.422}, {0.196, 0.316}};
-  const double hall_c_gain0_res[4][2] = {{0.751, 1.210}, {1.502, 2.420}, {3.004, 4.840},
-                                         {6.009, 9.680}};
-  const double tol = 0.0005 + 1e-9;  // half of the table's last printed digit
+// MLX90393 datasheet rev. 011 (Melexis 3901090393, 24 Sep 2024), Table 17 "Sensitivity
+// table for given gain and resolution selection for HALLCONF=0xC" (uT/LSB, TC off,
+// 25 degC), typed as printed: [GAIN_SEL][RES], XY and Z. The same numbers are in the
+// public drivers (e.g. pantaluna's esp32 mjd_mlx90393, "Table 14" of an older revision).
+const double kTable17Xy[8][4] = {{0.751, 1.502, 3.004, 6.009}, {0.601, 1.202, 2.403, 4.840},
+                                 {0.451, 0.901, 1.803, 3.605}, {0.376, 0.751, 1.502, 3.004},
+                                 {0.300, 0.601, 1.202, 2.403}, {0.250, 0.501, 1.001, 2.003},
+                                 {0.200, 0.401, 0.801, 1.602}, {0.150, 0.300, 0.601, 1.202}};
+const double kTable17Z[8][4] = {{1.210, 2.420, 4.840, 9.680}, {0.968, 1.936, 3.872, 7.744},
+                                {0.726, 1.452, 2.904, 5.808}, {0.605, 1.210, 2.420, 4.840},
+                                {0.484, 0.968, 1.936, 3.872}, {0.403, 0.807, 1.613, 3.227},
+                                {0.323, 0.645, 1.291, 2.581}, {0.242, 0.484, 0.968, 1.936}};
+
+// The model is the RES 0 column times 2^RES (one RES step drops one of the ADC's
+// 19 bits). Each printed entry is rounded to 0.0005 and the RES 0 entry's rounding
+// is multiplied by 2^RES, so the model may differ from the RES column by
+// (2^RES + 1) x 0.0005. One entry is outside that: GAIN_SEL 1, RES 3, XY prints
+// 4.840 where its own row gives 2 x 2.403 = 4.806 and 8 x 0.601 = 4.808 (a misprint,
+// 0.7 %: the Z column's 4.840 at GAIN_SEL 0, RES 2); the model keeps 4.808.
+TEST(Mlx90393, SensitivityFollowsDatasheetTable17) {
   snake::Mlx90393Config c;
+  c.hallconf = 0xC;
+  for (int g = 0; g < 8; ++g) {
+    for (int r = 0; r < 4; ++r) {
+      c.gain_sel = g;
+      c.res_x = c.res_y = c.res_z = r;
+      const double tol = (std::ldexp(1.0, r) + 1.0) * 0.0005 + 1e-9;
+      const Eigen::Vector3d s = c.sensitivity();
+      if (g == 1 && r == 3) {
+        EXPECT_NEAR(s[0], 8 * 0.601, 1e-12);
+        EXPECT_GT(kTable17Xy[g][r] - s[0], 0.03);  // the misprint
+      } else {
+        EXPECT_NEAR(s[0], kTable17Xy[g][r], tol) << "gain " << g << " res " << r;
+        EXPECT_NEAR(s[1], kTable17Xy[g][r], tol) << "gain " << g << " res " << r;
+      }
+      EXPECT_NEAR(s[2], kTable17Z[g][r], tol) << "gain " << g << " res " << r;
+    }
+  }
+}
+
+// HALLCONF 0x0 has no table in rev. 011: footnote 11 of Tables 17/18 says the
+// sensitivity "scales with a factor 98/75", e.g. 0.150 -> 0.196 uT/LSB (the one
+// printed value); tedyapo/arduino-MLX90393 (ESPHome's backend) uses 0.196 / 0.316 at
+// GAIN_SEL 7. Several drivers label Table 18 (HALLCONF 0xC at 35 degC: 0.787 ...
+// 0.157 XY) as HALLCONF 0x0; it is not, and is not used.
+TEST(Mlx90393, Hallconf0IsTable17Times98Over75) {
+  snake::Mlx90393Config c;
+  c.hallconf = 0x0;
   c.res_x = c.res_y = c.res_z = 0;
+  c.gain_sel = 7;
+  EXPECT_NEAR(c.sensitivity()[0], 0.196, 0.0005);  // footnote 11
+  EXPECT_NEAR(c.sensitivity()[2], 0.316, 0.0005);  // tedyapo/arduino-MLX90393
   for (int g = 0; g < 8; ++g) {
     c.gain_sel = g;
-    c.hallconf = 0xC;
-    EXPECT_NEAR(c.sensitivity()[0], hall_c[g][0], tol) << "gain " << g;
-    EXPECT_NEAR(c.sensitivity()[2], hall_c[g][1], tol) << "gain " << g;
-    c.hallconf = 0x0;
-    EXPECT_NEAR(c.sensitivity()[1], hall_0[g][0], tol) << "gain " << g;
-    EXPECT_NEAR(c.sensitivity()[2], hall_0[g][1], tol) << "gain " << g;
+    // the footnote's factor applied to the typed Table 17, to the table's rounding
+    EXPECT_NEAR(c.sensitivity()[1], kTable17Xy[g][0] * 98.0 / 75.0, 0.0007) << "gain " << g;
+    EXPECT_NEAR(c.sensitivity()[2], kTable17Z[g][0] * 98.0 / 75.0, 0.0007) << "gain " << g;
   }
   c.gain_sel = 0;
-  c.hallconf = 0xC;
-  for (int r = 0; r < 4; ++r) {
-    c.res_x = c.res_z = r;
-    // RES 3 rounds the table's 6.009 from 8 x 0.751125: the model's 8 x 0.751 = 6.008
-    EXPECT_NEAR(c.sensitivity()[0], hall_c_gain0_res[r][0], 2 * tol) << "res " << r;
-    EXPECT_NEAR(c.sensitivity()[2], hall_c_gain0_res[r][1], tol) << "res " << r;
-  }
+  EXPECT_GT(std::abs(c.sensitivity()[0] - 0.787), 0.1);  // not Table 18's 35 degC value
+}
+
+TEST(Mlx90393, ConfigurationChecks) {
+  snake::Mlx90393Config c;
   c.gain_sel = 8;
   EXPECT_THROW(c.sensitivity(), std::invalid_argument);
   c.gain_sel = 0;
   c.hallconf = 0x5;
   EXPECT_THROW(c.validate(), std::invalid_argument);
-  // T_CONVM = 67 + 64 * 2^OSR * (2 + 2^DIG_FILT): OSR 1, DIG_FILT 2 -> 67 + 128 * 6.
+  // Table 8: T_CONVM = 67 + 64 * 2^OSR * (2 + 2^DIG_FILT): OSR 1, DIG_FILT 2 -> 67 + 128 * 6.
   snake::Mlx90393Config t;
   t.osr = 1;
   t.dig_filt = 2;
@@ -133,7 +165,8 @@ TEST(Mlx90393, WordFormatsPerResolution) {
   EXPECT_FALSE(snake::mlx90393_saturated(c, raw).any());
   // Round trip through the chip output is exact on representable fields.
   EXPECT_EQ((snake::mlx90393_to_words(c, b) - raw).cwiseAbs().maxCoeff(), 0.0);
-  // Usable ranges (datasheet RES_XYZ): +-2^15 at RES 0/1, +-22000 at RES 2, +-11000 at RES 3.
+  // Usable ranges, datasheet rev. 011 Table 21 (TCMP_EN = 0): +-2^15 at RES 0/1,
+  // +-22000 at RES 2 (0 uT = 2^15 LSB), +-11000 at RES 3 (0 uT = 2^14 LSB).
   const Eigen::Vector3d range = c.word_range();
   EXPECT_DOUBLE_EQ(range[0], 32767 * s[0]);
   EXPECT_DOUBLE_EQ(range[1], 22000 * s[1]);
@@ -161,7 +194,10 @@ TEST(Mlx90393, WordFormatsPerResolution) {
 }
 
 TEST(Mlx90393, TemperatureAnchoredAt35C) {
-  // Datasheet: 45.2 LSB/degC; TREF (register 0x24) is the output at 35 degC.
+  // 35 + (T - TREF) / 45.2 with TREF from register 0x24: Melexis' application note
+  // "MLX90393 temperature compensation" as cited by the RIOT driver (drivers/mlx90393,
+  // MLX90393_TEMP_OFFSET 35 degC, resolution 45.2) and pantaluna's mjd_mlx90393; the
+  // datasheet (rev. 011 Table 7) gives 45.2 LSB/degC and 46244 LSB at 25 degC.
   snake::Mlx90393Config c;
   c.tref = 46000;  // a chip's own TREF
   Eigen::VectorXd tw(3);
@@ -170,7 +206,8 @@ TEST(Mlx90393, TemperatureAnchoredAt35C) {
   EXPECT_DOUBLE_EQ(t[0], 35.0);
   EXPECT_NEAR(t[1], 45.0, 1e-12);
   EXPECT_NEAR(t[2], 15.0, 1e-12);
-  // The default TREF keeps the datasheet's typical 46244 LSB at 25 degC.
+  // The default TREF (46696 = 46244 + 10 x 45.2, derived, not printed anywhere) keeps
+  // Table 7's typical 46244 LSB at 25 degC.
   EXPECT_NEAR(snake::mlx90393_temperature(snake::Mlx90393Config{},
                                           Eigen::VectorXd::Constant(1, 46244))[0],
               25.0, 1e-12);

@@ -1,13 +1,15 @@
 // Melexis MLX90393 3-axis Hall sensor: register settings and the conversion of
 // raw output words to microtesla and degrees Celsius.
 //
-// Numbers are from the MLX90393 datasheet (Melexis 3901090393, rev. 011): the
-// sensitivity tables "for given gain and resolution selection" for HALLCONF 0xC
-// and HALLCONF 0x0 (the 0x0 values are 98/75 of the 0xC ones), the RES_XYZ
-// output formats (RES 0/1 two's complement over +-2^15; RES 2 unsigned with
-// 0x8000 = 0 field, usable +-22000 LSB; RES 3 unsigned with 0x4000 = 0 field,
-// usable +-11000 LSB), the temperature sensor (45.2 LSB/degC, TREF in register
-// 0x24 is the output at 35 degC) and T_CONVM of the OSR / DIG_FILT section.
+// Numbers are from the MLX90393 datasheet (Melexis 3901090393, rev. 011, 24 Sep
+// 2024; docs/tactile.md "Sources"): Table 17, sensitivity for HALLCONF 0xC at 25 degC
+// (Table 18, the same at 35 degC, is not used), and its footnote 11, HALLCONF 0x0 =
+// 98/75 of it; Table 21, the RES_XYZ output formats at TCMP_EN = 0 (RES 0/1 two's
+// complement over +-2^15; RES 2 unsigned with 0x8000 = 0 field, usable +-22000 LSB;
+// RES 3 unsigned with 0x4000 = 0 field, usable +-11000 LSB); Table 7, the temperature
+// sensor (45.2 LSB/degC, 46244 LSB at 25 degC); Table 8, T_CONVM. The temperature
+// formula 35 + (T - TREF) / 45.2 with TREF from register 0x24 is Melexis' application
+// note on temperature compensation, as used by the RIOT and mjd_mlx90393 drivers.
 // The robot's one configuration is firmware/common/sensor_config.h: a
 // default-constructed Mlx90393Config is that configuration.
 #pragma once
@@ -29,7 +31,8 @@ struct Mlx90393Config {
   int hallconf = SNK_MLX_HALLCONF;   ///< HALLCONF, 0xC (default spinning) or 0x0
   int osr = SNK_MLX_OSR;             ///< OSR, 0..3: magnetic oversampling 2^OSR
   int dig_filt = SNK_MLX_DIG_FILT;   ///< DIG_FILT, 0..7: digital filter 2^DIG_FILT
-  double tref = 46696;               ///< temperature word at 35 degC (register 0x24; typical)
+  double tref = 46696;               ///< temperature word at 35 degC (register 0x24); default
+                                     ///< 46244 + 10 x 45.2 from Table 7 (derived)
   int osr2 = SNK_MLX_OSR2;           ///< OSR2, 0..3: temperature oversampling
   int burst_data_rate = SNK_MLX_BURST_DATA_RATE;  ///< BURST_DATA_RATE, 0..63 (x 20 ms)
 
