@@ -22,7 +22,8 @@ extern "C" {
 #define SNK_NODE_MAX_SENSORS 4
 #define SNK_NODE_DEFAULT_PERIOD_MS 20 /* 50 Hz: faster than the 30 Hz PC loop */
 #define SNK_NODE_STATUS_EVERY 25      /* one heartbeat per 0.5 s at 50 Hz */
-#define SNK_MLX_BASE_ADDR 0x0C        /* 7-bit address with A1 = A0 = 0; +A0 +2*A1 */
+#define SNK_MLX_BASE_ADDR 0x0C        /* MLX90393xLW-ABA-011, A1 = A0 = 0 (+A0 +2*A1);
+                                         other parts: docs/tactile.md "Supported parts" */
 
 typedef struct {
   uint8_t body;      /* 1..5 */
