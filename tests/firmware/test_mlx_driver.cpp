@@ -241,7 +241,9 @@ TEST(DriverConfig, ConversionTimeFollowsTheDatasheetFormula) {
   EXPECT_FALSE(mlx_config_valid(&c, 20));  // 200 ms > the 20 ms sample period
   mlx_default_config(&c);
   EXPECT_TRUE(mlx_config_valid(&c, 20));
-  // the robot's configuration: 1.10 x (3 x 1603 + 120 + 132) = 5567.1 us
+  // the robot's configuration: 3 x 1603 + 100 + 132 = 5041 us nominal (Table 19: 5.30 ms
+  // for TXYZ, which adds T_CONVT 259 us), 1.10 x (3 x 1603 + 120 + 132) = 5567.1 us at worst
+  EXPECT_EQ(mlx_burst_period_us(&c, 0), 5041u);
   EXPECT_EQ(mlx_burst_period_us(&c, 1), 5568u);
   c.gain_sel = 8;
   EXPECT_FALSE(mlx_config_valid(&c, 20));

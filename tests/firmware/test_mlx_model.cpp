@@ -91,7 +91,7 @@ TEST_F(WithModel, DelayedReadWaitsForTheNextSampleInsteadOfFaulting) {
   ASSERT_EQ(mlx_init(&dev, &bus.hal, &clock.hal, 0x0C, &cfg), MLX_OK);
   int16_t xyz[3];
   ASSERT_EQ(mlx_read(&dev, xyz), MLX_OK);
-  clock.now += 2;  // less than one burst period (5.06 ms nominal) later
+  clock.now += 2;  // less than one burst period (5.04 ms nominal) later
   const uint32_t before = clock.delayed;
   EXPECT_EQ(mlx_read(&dev, xyz), MLX_OK);
   EXPECT_LE(clock.delayed - before, 4u);  // waited for the next conversion only
