@@ -4,7 +4,8 @@ Examples
 --------
 ``snake eval --method af-local --episodes 50 --seed 0``
 ``snake eval --all --episodes 50 --seed 0 --json results.json``
-``snake eval --method c1 --task free --level 6`` (obstacle-free goal tracking)
+``snake eval --method c1 --task free --level 6`` (obstacle-free goal tracking; levels
+0-11 of the paper's curriculum, 12 goals at any bearing)
 ``snake eval --all --dr`` (domain randomization on)
 ``snake eval --all --score --episodes 10`` (return of whole episodes, the paper's score)
 ``snake eval --method c1 --model runs/c1/checkpoints/ckpt_000001024000.zip --task free``
@@ -24,6 +25,7 @@ from snake.argtypes import (
     output_file,
     positive_int,
 )
+from snake.envs.curriculum import CURRICULUM
 
 log = logging.getLogger(__name__)
 
@@ -113,8 +115,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--episodes", type=number(1, 1_000_000, integer=True), default=50)
     p.add_argument("--seed", type=nonnegative_int, default=0)
     p.add_argument("--task", choices=["maze", "free"], default="maze")
-    p.add_argument("--level", type=nonnegative_int, default=None,
-                   help="curriculum level of --task free")
+    p.add_argument("--level", type=number(0, len(CURRICULUM) - 1, integer=True), default=None,
+                   help=f"curriculum level of --task free: 0-{len(CURRICULUM) - 2} the "
+                        f"paper's table, {len(CURRICULUM) - 1} goals at any bearing")
     p.add_argument("--max-steps", type=positive_int, default=None,
                    help="step limit of one trial (default: the env's time limit)")
     p.add_argument("--model", type=input_file, default=None,
