@@ -32,6 +32,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     env = gymnasium.make(
         "snake/ContactMaze-v0",
+        action_space="dict",
         feedback_owner="local",
         task=args.task,
         render_mode="rgb_array",

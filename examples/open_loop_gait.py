@@ -25,7 +25,7 @@ def main(argv: list[str] | None = None) -> dict:
 
     import snake.envs  # noqa: F401
 
-    env = gymnasium.make("snake/GoalTracking-v0", randomization=None)
+    env = gymnasium.make("snake/GoalTracking-v0", action_space="dict", randomization=None)
     env.reset(seed=0)
     u = env.unwrapped
     start, heading0 = u.com_pos.copy(), u.heading

@@ -92,7 +92,7 @@ class ClosedLoop:
         import snake.envs  # noqa: F401
 
         self.name = env_id.split("/")[1] + (" AF-local" if kwargs else "")
-        self.env = gymnasium.make(env_id, **kwargs)
+        self.env = gymnasium.make(env_id, action_space="dict", **kwargs)
         self.unwrapped = self.env.unwrapped
         self.env.reset(seed=0)
         self.action = {"tonic": np.zeros(4, np.float32), "option": 2}

@@ -47,7 +47,7 @@ class SteeringController:
                  steer_gain: float) -> None:
         self.method = f"steering ({feedback}, {owner})"
         self.env_kwargs = {**C1_ENV_OVERRIDES, "options": (kf,), "feedback_gain": gain,
-                           "feedback": feedback, "feedback_owner": owner}
+                           "feedback": feedback, "feedback_owner": owner, "action_space": "dict"}
         self.policy = HeadingTonicPolicy(gain=steer_gain, option=0)
         self._base = None
         self._term = np.zeros(1, np.float32)

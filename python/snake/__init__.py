@@ -1,9 +1,11 @@
 """snake: the open software stack for a contact-aware soft snake robot.
 
 The compiled core (:mod:`snake._core`) holds the one implementation of the
-Matsuoka CPG network and the contact reflexes; this package re-exports it.
+Matsuoka CPG network and the contact reflexes; this package re-exports it. Importing it
+registers the Gymnasium ids ``snake/...-v0`` (:mod:`snake.registration`; no PyBullet import).
 """
 
+import snake.registration  # noqa: F401  (registers the Gymnasium ids)
 from snake._core import (
     NUM_BODIES,
     NUM_LINKS,

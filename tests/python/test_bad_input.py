@@ -532,7 +532,8 @@ def test_warm_start_skip_is_logged(tmp_path, caplog):
 def maze():
     import gymnasium
 
-    env = gymnasium.make("snake/ContactMaze-v0", feedback_owner="local", randomization=None)
+    env = gymnasium.make("snake/ContactMaze-v0", preset="paper", action_space="dict",
+                         feedback_owner="local", randomization=None)
     env.reset(seed=0)
     yield env
     env.close()

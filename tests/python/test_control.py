@@ -28,7 +28,8 @@ SHIPPED = available_policies()
 
 
 def test_flat_option_action_maps_to_the_env_dict():
-    env = gym.make("snake/ContactMaze-v0", feedback_owner="local")
+    env = gym.make("snake/ContactMaze-v0", preset="paper", action_space="dict",
+                   feedback_owner="local")
     try:
         w = FlatOptionAction(env)
         assert w.action_space.shape == (5,)
@@ -212,7 +213,7 @@ def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog):
     assert len(list((run / "logs").glob("run_*"))) == 2
 
 
-def test_ship_cli_copies_the_checkpoint_with_provenance(tmp_path):
+def test_ship_cli_exports_the_checkpoint_with_provenance(tmp_path):
     from snake.training import ship
 
     run = tmp_path / "c1"
@@ -224,8 +225,16 @@ def test_ship_cli_copies_the_checkpoint_with_provenance(tmp_path):
     assert ship.main(["c1", "--run-dir", str(run), "--checkpoint", "ckpt_000000001024.zip",
                       "--command", command, "--dest", str(dest), "--notes", "smoke"]) == 0
     src = run / "checkpoints" / "ckpt_000000001024.zip"
-    assert (dest / "c1.zip").read_bytes() == src.read_bytes()  # byte for byte
+    assert not (dest / "c1.zip").exists()  # shipped as tensors, no pickle
+    from snake.learning.policy_file import load_policy
+    from snake.learning.ppoc import PPOC
+
+    shipped = load_policy(dest / "c1.safetensors").state_dict()
+    trained = PPOC.load(src, device="cpu").policy.state_dict()
+    assert shipped.keys() == trained.keys()
+    assert all(bool((shipped[k] == trained[k]).all()) for k in shipped)  # the same weights
     meta = json.loads((dest / "c1.json").read_text())
+    assert meta["files"]["policy"] == "c1.safetensors"
     assert meta["command"] == command and meta["num_timesteps"] == 1024
     assert meta["recipe"]["task"] == "c1" and meta["notes"] == "smoke"
     # the shipped metadata carries the run's settings (new C1s: the training defaults)
@@ -250,7 +259,7 @@ def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
     assert m.action_space.shape == (5,) and m.n_options == 1
     recipe = json.loads((run / "recipe.json").read_text())
     assert recipe["feedback"] == "mpf" and recipe["warm_start"] == "reflex"
-    assert recipe["c1_path"] == "snake/policies/c1.zip"  # the shipped C1, package-relative
+    assert recipe["c1_path"] == "snake/policies/c1.safetensors"  # shipped C1, package-relative
     # the run's settings travel with its checkpoints: the frozen C1's, R2's own trigger
     c1_settings = policy_settings(policy_path("c1"))
     expected = dataclasses.replace(c1_settings, trigger="link")
@@ -306,8 +315,11 @@ def test_regulator_runs_with_the_settings_it_was_trained_with(tmp_path):
     # the 50 Hz of that time; without the trigger field, the paper's global rule
     run = tmp_path / "run"
     (run / "checkpoints").mkdir(parents=True)
-    ckpt = run / "checkpoints" / "ckpt_000000020480.zip"
+    ckpt = run / "checkpoints" / "ckpt_000000020480.safetensors"
     shutil.copy(shipped, ckpt)
+    # the weights' network description only: the settings come from the run's record
+    network = {"network": json.loads(shipped.with_suffix(".json").read_text())["network"]}
+    ckpt.with_suffix(".json").write_text(json.dumps(network))
     legacy = {"alpha_scale": 0.5, "options": [0.25, 0.35, 0.5, 0.6, 0.75], "jam_grace": 3.0,
               "randomization": None, "feedback_gain": 0.1}
     (run / "recipe.json").write_text(json.dumps({"env_overrides": legacy}))
@@ -327,8 +339,9 @@ def test_regulator_runs_with_the_settings_it_was_trained_with(tmp_path):
     with pytest.raises(ValueError, match="K_f options"):
         LearnedRegulatorController("af-learning", model_path=ckpt)
     # no record anywhere: the defaults of new policies
-    bare = tmp_path / "r2.zip"
+    bare = tmp_path / "r2.safetensors"
     shutil.copy(shipped, bare)
+    bare.with_suffix(".json").write_text(json.dumps(network))
     assert policy_settings(bare) == ControllerSettings()
 
 
@@ -371,7 +384,7 @@ def test_c1plus_warm_start_acts_like_c1():
     import torch as th
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from snake.learning.ppoc import PPOC
+    from snake.learning.policy_file import load_policy
     from snake.training.train_tasks import RECIPES, _WarmStartFromC1, make_maze_agent_env
 
     venv = DummyVecEnv([make_maze_agent_env])
@@ -379,11 +392,11 @@ def test_c1plus_warm_start_acts_like_c1():
         plus = _WarmStartFromC1(str(policy_path("c1")), RECIPES["c1+"]["ppoc"])(venv, seed=0)
     finally:
         venv.close()
-    c1 = PPOC.load(policy_path("c1"), device="cpu")
+    c1 = load_policy(policy_path("c1"))
     rng = np.random.default_rng(0)
     x19 = th.as_tensor(rng.uniform(-2, 2, size=(8, 19)).astype(np.float32))
     with th.no_grad():
         h_plus = plus.policy.heads(x19)
-        h_c1 = c1.policy.heads(x19[:, :13])
+        h_c1 = c1.heads(x19[:, :13])
     for a, b in zip(h_plus, h_c1, strict=True):
         th.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)

@@ -59,8 +59,8 @@ def test_same_seed_same_trajectory(env_id, kwargs):
 
 
 def test_several_envs_coexist():
-    a = gymnasium.make("snake/GoalTracking-v0")
-    b = gymnasium.make("snake/GoalTracking-v0")
+    a = gymnasium.make("snake/GoalTracking-v0", preset="paper", action_space="dict")
+    b = gymnasium.make("snake/GoalTracking-v0", preset="paper", action_space="dict")
     oa, _ = a.reset(seed=3)
     ob, _ = b.reset(seed=3)
     act = {"tonic": np.zeros(4, np.float32), "option": 2}
@@ -76,7 +76,8 @@ def test_maze_observation_sees_contacts():
     # C1's FOC bound (alpha_scale 0.5): the registered default 4 saturates the bias at
     # |theta_g| > 0.125 rad, the CPG stops and the robot never reaches the maze
     env = gymnasium.make(
-        "snake/ContactMaze-v0", feedback_owner="local", randomization=None, options=(0.5,),
+        "snake/ContactMaze-v0", preset="paper", action_space="dict",
+        feedback_owner="local", randomization=None, options=(0.5,),
         alpha_scale=0.5,
     )
     env.reset(seed=0)
@@ -105,7 +106,8 @@ def _stalled_failures(env, action, steps: int):
 
 def test_stalled_robot_in_free_space_is_not_jammed():
     """A saturated bias stops the oscillation; with no can around, that is no jam."""
-    env = gymnasium.make("snake/GoalTracking-v0", randomization=None, alpha_scale=4.0)
+    env = gymnasium.make("snake/GoalTracking-v0", preset="paper", action_space="dict",
+                         randomization=None, alpha_scale=4.0)
     env.reset(seed=1)
     failures, _ = _stalled_failures(env, {"tonic": np.ones(4, np.float32), "option": 2}, 120)
     env.close()
@@ -193,7 +195,8 @@ def test_waypoints():
 def test_rgb_render_and_gif(tmp_path):
     from snake.envs.rendering import save_animation
 
-    env = gymnasium.make("snake/ContactMaze-v0", render_mode="rgb_array", render_size=(96, 72))
+    env = gymnasium.make("snake/ContactMaze-v0", preset="paper", action_space="dict",
+                         render_mode="rgb_array", render_size=(96, 72))
     env.reset(seed=2)
     frames = [env.render()]
     for _ in range(3):
@@ -218,7 +221,8 @@ def test_rgb_render_and_gif(tmp_path):
 def test_feedback_gain_scales_what_the_cpg_receives():
     """The CPG gets feedback_gain * p: replay the env's own p through a fresh network."""
     gain = 0.3
-    env = gymnasium.make("snake/ContactMaze-v0", feedback_owner="local", randomization=None,
+    env = gymnasium.make("snake/ContactMaze-v0", preset="paper", action_space="dict",
+                         feedback_owner="local", randomization=None,
                          options=(0.35,), feedback_gain=gain, alpha_scale=0.5)
     env.reset(seed=2)
     base = env.unwrapped
@@ -294,7 +298,8 @@ def test_free_goal_tracking_never_jams():
     from snake.envs.tonic import HeadingTonicPolicy
 
     steer = HeadingTonicPolicy(gain=2.0, option=1)
-    env = gymnasium.make("snake/GoalTracking-v0", randomization=None, jam_grace=0.0,
+    env = gymnasium.make("snake/GoalTracking-v0", preset="paper", action_space="dict",
+                         randomization=None, jam_grace=0.0,
                          options=(0.35, 0.5), alpha_scale=0.5)
     jams = 0
     for seed in range(10):

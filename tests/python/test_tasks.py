@@ -18,7 +18,8 @@ LOCAL = {"tonic": np.zeros(4, np.float32), "option": 2, "termination": np.zeros(
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
 def test_escape_geometry(seed):
-    env = gymnasium.make("snake/Escape-v0", feedback_owner="local")
+    env = gymnasium.make("snake/Escape-v0", preset="paper", action_space="dict",
+                         feedback_owner="local")
     env.reset(seed=seed)
     u = env.unwrapped
     spec = EscapeSpec()
@@ -53,7 +54,8 @@ def test_escape_geometry(seed):
 
 def test_escape_episode_stays_in_pocket_without_exit():
     """1 s of AF-local: the robot moves but the cans hold it (readings stay > 0)."""
-    env = gymnasium.make("snake/Escape-v0", feedback_owner="local", randomization=None)
+    env = gymnasium.make("snake/Escape-v0", preset="paper", action_space="dict",
+                         feedback_owner="local", randomization=None)
     env.reset(seed=0)
     seen = 0.0
     for _ in range(50):
@@ -68,7 +70,8 @@ def test_escape_episode_stays_in_pocket_without_exit():
 def test_waypoints_advance_on_success(shape):
     """The goal moves to the next corner when the head is within the accepting radius."""
     env = gymnasium.make(
-        f"snake/{shape.capitalize()}Waypoints-v0", feedback_owner="local", waypoint_size=0.8
+        f"snake/{shape.capitalize()}Waypoints-v0", preset="paper", action_space="dict",
+        feedback_owner="local", waypoint_size=0.8
     )
     env.reset(seed=4)
     u = env.unwrapped
@@ -150,7 +153,8 @@ def test_generalized_forces_equal_external_force():
 def test_escape_pocket_exit_is_detected():
     """AF-local with a steering P-law leaves the pocket on its left (measured: 4.6-4.8 s,
     seeds 0-2); ``info["in_pocket"]`` turns False then and stays a fact of the trial."""
-    env = gymnasium.make("snake/Escape-v0", feedback_owner="local", randomization=None,
+    env = gymnasium.make("snake/Escape-v0", preset="paper", action_space="dict",
+                         feedback_owner="local", randomization=None,
                          alpha_scale=0.5, options=(0.5,), feedback_gain=0.1)
     env.reset(seed=0)
     u = env.unwrapped

@@ -8,6 +8,11 @@ Examples
 ``snake eval --all --dr`` (domain randomization on)
 ``snake eval --all --score --episodes 10`` (return of whole episodes, the paper's score)
 ``snake eval --method c1 --model runs/c1/checkpoints/ckpt_000001024000.zip --task free``
+``snake eval --method c1 --model my_c1.safetensors`` (an exported policy, with my_c1.json)
+
+``--model`` and ``--c1`` take ``.safetensors`` policies (with their ``.json``) or SB3
+checkpoint zips of a run directory; any other zip needs ``--trust`` (a zip is a pickle
+and can run code when loaded).
 """
 
 from __future__ import annotations
@@ -59,7 +64,7 @@ def run_from_args(args: argparse.Namespace) -> int:
         return _scores(methods, args)
     results = []
     for m in methods:
-        kwargs = {}
+        kwargs = {"trust": args.trust}
         if args.model:
             kwargs["model_path"] = args.model
         if args.c1:
@@ -86,6 +91,7 @@ def _scores(methods, args) -> int:
     rows = []
     for m in methods:
         kwargs = {k: v for k, v in (("model_path", args.model), ("c1_path", args.c1)) if v}
+        kwargs["trust"] = args.trust
         try:
             rows.append(episode_scores(load_controller(m, **kwargs), args.episodes, args.seed))
         except FileNotFoundError as err:
@@ -118,8 +124,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--max-steps", type=positive_int, default=None,
                    help="step limit of one trial (default: the env's time limit)")
     p.add_argument("--model", type=input_file, default=None,
-                   help="policy zip (default: the shipped one)")
-    p.add_argument("--c1", type=input_file, default=None, help="C1 zip for the learning methods")
+                   help="policy file (.safetensors, or a run's checkpoint .zip; default: the "
+                        "shipped one)")
+    p.add_argument("--c1", type=input_file, default=None,
+                   help="C1 policy file for the learning methods")
+    p.add_argument("--trust", action="store_true",
+                   help="allow --model/--c1 SB3 zips from outside a run directory (zips are "
+                        "pickles and can run code when loaded)")
     p.add_argument("--score", action="store_true",
                    help="mean return of whole 60 s episodes (goals resampled), like the "
                         "paper's training-score comparison, instead of per-goal trials")

@@ -7,6 +7,13 @@ to fine-tune it with PPOC, ``--warm-start none`` for PPOC from scratch)
 ``snake train r2 --feedback af`` (R2 cloned from the local reflex, then PPOC, into
 ``runs/r2_af``; ``--warm-start none`` starts R2 from random weights)
 ``snake train c1+ --run-dir runs/c1plus_lr1e-4 --learning-rate 1e-4`` (a variant elsewhere)
+``snake train r2 --config my_r2.yml --set n_epochs=10 --set policy_kwargs.net_arch=[128,128]``
+``snake train c1 --print-config`` (the effective YAML config, then exit)
+
+Hyperparameters come from the recipe's YAML file shipped in ``snake/configs``
+(rl-baselines3-zoo layout), then ``--config FILE``, then each ``--set key=value``, then the
+options below (docs/configs.md). The run's effective recipe is saved once, in
+``<run-dir>/recipe.json``; every resume appends a line to ``<run-dir>/history.jsonl``.
 
 Without ``--run-dir`` a run goes to ``runs/<stem>`` under the working directory, with the
 shipped policy's stem (``c1``, ``r2_af``, ``r2_mpf``, ``c1plus``), where
@@ -49,15 +56,21 @@ def default_run_dir(task: str, feedback: str = "af") -> Path:
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the recipe selected on the command line."""
+    from snake.training.configs import dump_config, load_recipe
     from snake.training.train_tasks import run_recipe
 
+    recipe = load_recipe(args.task, args.config, args.set or ())
+    if args.print_config:
+        print(dump_config(args.task, recipe), end="")
+        return 0
     run_dir = args.run_dir or default_run_dir(args.task, args.feedback)
     model = run_recipe(args.task, run_dir, total_timesteps=args.steps, seed=args.seed,
                        n_envs=args.n_envs, c1_path=args.c1, feedback=args.feedback,
                        checkpoint_every=args.checkpoint_every, vec_env=args.vec_env,
                        progress=not args.no_progress, level=args.level,
                        max_level=args.max_level, warm_start=args.warm_start,
-                       learning_rate=args.learning_rate, restart=args.restart)
+                       learning_rate=args.learning_rate, restart=args.restart,
+                       recipe=recipe, trust=args.trust)
     print(f"trained {args.task} to {model.num_timesteps} env steps; run dir {run_dir}")
     return 0
 
@@ -77,10 +90,21 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--steps", type=positive_int, default=None,
                    help="final env-step count (default: the recipe's)")
     p.add_argument("--seed", type=nonnegative_int, default=0)
-    p.add_argument("--n-envs", type=number(1, 256, integer=True), default=4,
-                   help="parallel simulated robots")
+    p.add_argument("--config", type=input_file, default=None,
+                   help="YAML file overriding the shipped config of the recipe "
+                        "(same layout: {task: {key: value}})")
+    p.add_argument("--set", action="append", default=None, metavar="KEY=VALUE",
+                   help="override one config key (YAML value; dotted keys into "
+                        "policy_kwargs); repeatable")
+    p.add_argument("--print-config", action="store_true",
+                   help="print the effective config as YAML and exit")
+    p.add_argument("--n-envs", type=number(1, 256, integer=True), default=None,
+                   help="parallel simulated robots (default 4, the config's n_envs)")
     p.add_argument("--c1", type=input_file, default=None,
-                   help="frozen C1 zip for r2/c1+ (default: shipped)")
+                   help="frozen C1 policy file for r2/c1+ (default: shipped)")
+    p.add_argument("--trust", action="store_true",
+                   help="allow a --c1 SB3 zip from outside a run directory (zips are "
+                        "pickles and can run code when loaded)")
     p.add_argument("--feedback", choices=["af", "mpf"], default="af", help="CPG form for r2")
     p.add_argument("--checkpoint-every", type=positive_int, default=None)
     p.add_argument("--vec-env", choices=["subproc", "dummy"], default="subproc")

@@ -135,12 +135,13 @@ class Controller:
             if level is not None:
                 cfg = dataclasses.replace(cfg, reward=dataclasses.replace(cfg.reward,
                                                                           level=int(level)))
-            return gym.make("snake/GoalTracking-v0", config=cfg, **env_kwargs)
+            return gym.make("snake/GoalTracking-v0", config=cfg, action_space="dict",
+                            **env_kwargs)
         if task != "maze":
             raise ValueError(f"task must be 'maze' or 'free', got {task!r}")
         if level is not None:
             raise ValueError("level is an option of the free task only")
-        return gym.make("snake/ContactMaze-v0",
+        return gym.make("snake/ContactMaze-v0", action_space="dict",
                         **{**maze_env_kwargs(self.method, self.settings), **overrides})
 
     def reset(self, seed: int | None = None) -> None:
@@ -159,19 +160,21 @@ class TonicController(Controller):
     ----------
     method : {"c1", "af-local", "mpf-local", "c1+"}
     model_path : str or os.PathLike, optional
-        PPOC zip (default: the shipped C1, or C1+ for ``"c1+"``).
+        Policy file (default: the shipped C1, or C1+ for ``"c1+"``).
     deterministic : bool, default True
+    trust : bool, default False
+        Allow a policy zip outside a run directory (:func:`snake.learning.policy_file.load_policy`).
     """
 
     def __init__(self, method: str, model_path: str | os.PathLike | None = None,
-                 deterministic: bool = True) -> None:
+                 deterministic: bool = True, trust: bool = False) -> None:
         super().__init__(method)
         if method in ("af-learning", "mpf-learning"):
             raise ValueError(f"{method} is a LearnedRegulatorController")
         default = "c1+" if method == "c1+" else "c1"
         self.model_path = Path(model_path) if model_path else policy_path(default)
         self.settings = policy_settings(self.model_path)
-        self.policy = OptionPolicy(self.model_path, deterministic)
+        self.policy = OptionPolicy(self.model_path, deterministic, trust)
         self.scale = self.settings.obs_scale(self.policy.obs_dim)
         # C1+ was trained with zeta_14 = 0 (PPOC does not hand beta to the env), C1 never
         # sees it; the local-reflex methods report C1's beta there.
@@ -198,14 +201,17 @@ class LearnedRegulatorController(Controller):
     ----------
     method : {"af-learning", "mpf-learning"}
     model_path : str or os.PathLike, optional
-        R2 zip (default: shipped ``r2_af`` / ``r2_mpf``).
+        R2 policy file (default: shipped ``r2_af`` / ``r2_mpf``).
     c1_path : str or os.PathLike, optional
-        C1 zip (default: the shipped C1).
+        C1 policy file (default: the shipped C1).
     deterministic : bool, default True
+    trust : bool, default False
+        Allow policy zips outside a run directory.
     """
 
     def __init__(self, method: str, model_path: str | os.PathLike | None = None,
-                 c1_path: str | os.PathLike | None = None, deterministic: bool = True) -> None:
+                 c1_path: str | os.PathLike | None = None, deterministic: bool = True,
+                 trust: bool = False) -> None:
         super().__init__(method)
         if method not in ("af-learning", "mpf-learning"):
             raise ValueError(f"{method} is not a learned-regulator method")
@@ -223,9 +229,9 @@ class LearnedRegulatorController(Controller):
             log.warning("C1 %s was trained at a control period of %.4f s, R2 %s at %.4f s",
                         self.c1_path.name, c1_settings.control_dt, self.model_path.name,
                         self.settings.control_dt)
-        self.policy = OptionPolicy(self.model_path, deterministic)
+        self.policy = OptionPolicy(self.model_path, deterministic, trust)
         self.tonic = FrozenC1Tonic(self.c1_path, deterministic,
-                                   scale=c1_settings.obs_scale(13))
+                                   scale=c1_settings.obs_scale(13), trust=trust)
         self.scale = self.settings.obs_scale(19)
 
     @property
@@ -252,7 +258,7 @@ class LearnedRegulatorController(Controller):
 
 def load_controller(method: str, model_path: str | os.PathLike | None = None,
                     c1_path: str | os.PathLike | None = None,
-                    deterministic: bool = True) -> Controller:
+                    deterministic: bool = True, trust: bool = False) -> Controller:
     """Controller of ``method`` from the shipped (or the given) policy files.
 
     Parameters
@@ -260,10 +266,12 @@ def load_controller(method: str, model_path: str | os.PathLike | None = None,
     method : str
         One of :data:`METHODS`.
     model_path : str or os.PathLike, optional
-        Policy zip of the learned part (C1, C1+ or R2).
+        Policy file of the learned part (C1, C1+ or R2).
     c1_path : str or os.PathLike, optional
-        C1 zip of the learned-regulator methods.
+        C1 policy file of the learned-regulator methods.
     deterministic : bool, default True
+    trust : bool, default False
+        Allow policy zips outside a run directory (they are unpickled).
 
     Raises
     ------
@@ -271,5 +279,5 @@ def load_controller(method: str, model_path: str | os.PathLike | None = None,
         If a needed policy is not shipped.
     """
     if method in ("af-learning", "mpf-learning"):
-        return LearnedRegulatorController(method, model_path, c1_path, deterministic)
-    return TonicController(method, model_path, deterministic)
+        return LearnedRegulatorController(method, model_path, c1_path, deterministic, trust)
+    return TonicController(method, model_path, deterministic, trust)

@@ -3,7 +3,7 @@
 ``snake/ContactMaze-v0`` with ``feedback_owner="regulator"`` calls
 ``tonic_policy(c1_obs)`` every step with C1's raw 13 observations and expects
 ``(action (4,), option index, termination probability)``.
-:class:`FrozenC1Tonic` does exactly that with a shipped or trained C1 zip; wrap the env
+:class:`FrozenC1Tonic` does exactly that with a shipped or trained C1 policy file; wrap the env
 in :class:`snake.training.train_tasks.TonicPolicyReset` (or call :meth:`reset`) so the
 option state starts fresh every episode.
 """
@@ -21,7 +21,7 @@ __all__ = ["FrozenC1Tonic"]
 
 
 class FrozenC1Tonic:
-    """Callable tonic policy from a C1 PPOC zip (loaded on first use, so it pickles cheaply).
+    """Callable tonic policy from a C1 policy file (loaded on first use, so it pickles cheaply).
 
     Parameters
     ----------
@@ -30,12 +30,15 @@ class FrozenC1Tonic:
     scale : numpy.ndarray, shape (13,), optional
         Observation divisors of C1's training (its settings' ``obs_scale(13)``; default
         :data:`snake.control.adapters.C1_OBS_SCALE`).
+    trust : bool, default False
+        Allow a C1 zip outside a run directory (:class:`OptionPolicy`).
     """
 
     def __init__(self, model_path: str | os.PathLike, deterministic: bool = True,
-                 scale: np.ndarray | None = None) -> None:
+                 scale: np.ndarray | None = None, trust: bool = False) -> None:
         self.model_path = str(model_path)
         self.deterministic = deterministic
+        self.trust = bool(trust)
         self.scale = np.asarray(C1_OBS_SCALE if scale is None else scale, np.float32)
         self._policy = None
 
@@ -43,7 +46,7 @@ class FrozenC1Tonic:
     def policy(self):
         """The loaded :class:`snake.control.option_policy.OptionPolicy`."""
         if self._policy is None:
-            self._policy = OptionPolicy(self.model_path, self.deterministic)
+            self._policy = OptionPolicy(self.model_path, self.deterministic, self.trust)
         return self._policy
 
     def reset(self, seed: int | None = None) -> None:
@@ -56,4 +59,4 @@ class FrozenC1Tonic:
 
     def __getstate__(self) -> dict:
         return {"model_path": self.model_path, "deterministic": self.deterministic,
-                "scale": self.scale, "_policy": None}
+                "scale": self.scale, "trust": self.trust, "_policy": None}

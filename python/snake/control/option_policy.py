@@ -1,7 +1,9 @@
 """Frozen PPOC policy with call-and-return option state, for inference in the controllers.
 
-A :class:`OptionPolicy` wraps a saved :class:`snake.learning.ppoc.PPOC` model (a zip
-written by :func:`snake.learning.train.train`). It keeps the active option of one robot
+A :class:`OptionPolicy` wraps a saved :class:`snake.learning.ppoc.PPOC` policy: a shipped
+or exported ``<name>.safetensors`` (with its ``<name>.json``), or a checkpoint zip written
+by :func:`snake.learning.train.train` (zips outside a run directory need ``trust``,
+:func:`snake.learning.policy_file.load_policy`). It keeps the active option of one robot
 between calls, like the learner does during rollouts, and also reports the termination
 probability ``beta(s, o)`` of the active option (the maze observation entry zeta_14).
 """
@@ -24,10 +26,12 @@ class OptionPolicy:
     Parameters
     ----------
     model_path : str or os.PathLike
-        PPOC zip file.
+        Policy file (``.safetensors``, or a PPOC checkpoint ``.zip``).
     deterministic : bool, default True
         Mean primitive action, ``argmax pi_Omega``, terminate iff ``beta > 0.5``;
         ``False`` samples all three (seeded by :meth:`reset`).
+    trust : bool, default False
+        Allow a zip outside a run directory (it is unpickled).
 
     Attributes
     ----------
@@ -37,18 +41,18 @@ class OptionPolicy:
         Termination probability ``beta(s_t, o_t)`` of the option chosen at the last call.
     """
 
-    def __init__(self, model_path: str | os.PathLike, deterministic: bool = True) -> None:
+    def __init__(self, model_path: str | os.PathLike, deterministic: bool = True,
+                 trust: bool = False) -> None:
         import torch as th
 
-        from snake.learning.ppoc import PPOC
+        from snake.learning.policy_file import load_policy
 
         th.set_num_threads(1)
         self._th = th
-        self.model = PPOC.load(str(model_path), device="cpu")
-        self.model.policy.set_training_mode(False)
+        self.net = load_policy(model_path, trust=trust)
         self.deterministic = deterministic
-        self.n_options = int(self.model.n_options)
-        self.obs_dim = int(self.model.observation_space.shape[0])
+        self.n_options = int(self.net.n_options)
+        self.obs_dim = int(self.net.observation_space.shape[0])
         self.option: int | None = None
         self.beta = 0.0
         self._generator = th.Generator().manual_seed(0)
@@ -77,7 +81,7 @@ class OptionPolicy:
             ``beta(s, option)``.
         """
         th = self._th
-        policy = self.model.policy
+        policy = self.net
         x = th.as_tensor(np.asarray(obs, dtype=np.float32).reshape(1, -1))
         with th.no_grad():
             h = policy.heads(x)
@@ -102,5 +106,5 @@ class OptionPolicy:
                 std = th.exp(h.log_std[self.option])
                 action = mean + std * th.randn(mean.shape, generator=self._generator)
             self.beta = float(beta_all[self.option])
-        space = self.model.primitive_space
+        space = self.net.primitive_space
         return np.clip(action.numpy(), space.low, space.high), self.option, self.beta

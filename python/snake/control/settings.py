@@ -228,13 +228,13 @@ class ControllerSettings:
 
 
 def _records(model_path: Path):
-    """Metadata files of a policy zip: ``<stem>.json`` (shipped), ``../recipe.json`` (a run)."""
+    """Metadata files of a policy file: ``<stem>.json`` (shipped), ``../recipe.json`` (a run)."""
     return ((model_path.with_suffix(".json"), "settings", "recipe"),
             (model_path.parent.parent / "recipe.json", "settings", None))
 
 
 def policy_settings(model_path: str | Path) -> ControllerSettings:
-    """The :class:`ControllerSettings` a policy zip was trained with.
+    """The :class:`ControllerSettings` a policy file (``.safetensors``, ``.zip``) was trained with.
 
     Reads the ``settings`` object of its shipped metadata (``<stem>.json``) or of its run's
     ``recipe.json`` (one folder up from ``checkpoints/ckpt_<N>.zip``); a record of a run

@@ -36,6 +36,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import Logger, configure
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
+from snake.fileio import follow_umask
 from snake.learning.ppoc import PPOC
 
 __all__ = [
@@ -91,6 +92,7 @@ def _atomic_save(model: BaseAlgorithm, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=".tmp_", suffix=".zip", dir=path.parent)
     try:
+        follow_umask(fd)  # mkstemp's 0600 would outlive the rename
         with os.fdopen(fd, "wb") as f:
             model.save(f)
             f.flush()

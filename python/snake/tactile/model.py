@@ -21,6 +21,7 @@ import numpy as np
 
 from snake import _core
 from snake._core import Mlx90393Config, TactileConditioning, TactileForceModel
+from snake.fileio import follow_umask
 from snake.tactile.selection import (
     DEFAULT_H_CANDIDATES,
     DEFAULT_ORDER_CANDIDATES,
@@ -74,11 +75,13 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` to ``path`` via a temporary file in the same directory and rename.
 
     An existing file is replaced in one step (``os.replace``) and never left
-    half-written; on error the temporary file is removed.
+    half-written; on error the temporary file is removed. The file's mode follows the
+    umask (:func:`snake.fileio.follow_umask`).
     """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        follow_umask(fd)  # mkstemp's 0600 would outlive the rename
         with os.fdopen(fd, "w", encoding="utf-8") as out:
             out.write(text)
             out.flush()

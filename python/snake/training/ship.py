@@ -1,33 +1,41 @@
-"""Copy a trained checkpoint into the package (:mod:`snake.policies`) with its provenance.
+"""Ship a trained checkpoint into the package (:mod:`snake.policies`) with its provenance.
 
 ``python -m snake.training.ship c1 --run-dir runs/c1 --checkpoint ckpt_X.zip
 --command "snake train c1 ..." [--eval results.json]`` writes
 
-* ``snake/policies/<stem>.zip`` -- the checkpoint, byte for byte,
-* ``snake/policies/<stem>.json`` -- command, seed, the controller ``settings`` the policy
+* ``snake/policies/<stem>.safetensors`` -- the checkpoint's policy weights
+  (:mod:`snake.learning.policy_file`: loaded without unpickling),
+* ``snake/policies/<stem>.json`` -- the ``network`` the weights belong to, command, seed,
+  the controller ``settings`` the policy
   runs with (:mod:`snake.control.settings`), the run's ``recipe.json`` (env and PPOC
   settings), checkpoint name and step count, training wall time, evaluation results,
 * ``snake/policies/<stem>_curve.png`` -- the training curve of the run up to that
   checkpoint (episode return; C1 also the curriculum level and goal success rate; for a
   behaviour clone shipped before any PPOC step, its loss per cloning epoch).
+
+:func:`convert_policy` turns an SB3 zip that is already shipped or exported (with its JSON)
+into the same form; ``tools/convert_policies.py`` runs it on the package's zips.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import json
 import logging
-import shutil
+import os
 from importlib import resources
 from pathlib import Path
 
 from snake.control.registry import POLICY_NAMES
 from snake.control.settings import policy_settings
+from snake.learning.policy_file import POLICY_SUFFIX, load_policy, save_policy
 
 log = logging.getLogger(__name__)
 
-__all__ = ["read_progress", "read_warm_start", "ship_policy", "write_training_curve"]
+__all__ = ["convert_policy", "read_progress", "read_warm_start", "ship_policy",
+           "write_training_curve"]
 
 
 def read_progress(run_dir: str | Path) -> list[dict[str, float]]:
@@ -137,7 +145,7 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
     Returns
     -------
     Path
-        The shipped zip.
+        The shipped weights (``<stem>.safetensors``).
     """
     run_dir = Path(run_dir)
     src = run_dir / "checkpoints" / checkpoint
@@ -146,8 +154,6 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
     steps = int(src.stem.split("_")[1])
     stem = POLICY_NAMES[name]
     dest = Path(dest) if dest else Path(str(resources.files("snake.policies")))
-    zip_path = dest / f"{stem}.zip"
-    shutil.copyfile(src, zip_path)
     rows = [r for r in read_progress(run_dir) if r.get("time/total_timesteps", 0) <= steps]
     wall = 0.0
     last_elapsed = None
@@ -175,13 +181,78 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
                        | {"final_losses": warm["losses"][-1]}) if warm else None,
         "evaluation": eval_results or [],
         "notes": notes,
-        "files": {"policy": zip_path.name, "curve": f"{stem}_curve.png"},
+        "files": {"policy": f"{stem}{POLICY_SUFFIX}", "curve": f"{stem}_curve.png"},
     }
-    zip_path.with_suffix(".json").write_text(json.dumps(meta, indent=2, default=str))
+    # the run's own checkpoint (the shipper trained it): unpickled once, shipped as tensors
+    weights = save_policy(load_policy(src, trust=True), dest / stem,
+                          json.loads(json.dumps(meta, default=str)))
+    _drop_stale_zip(dest / f"{stem}.zip")
     write_training_curve(run_dir, dest / f"{stem}_curve.png",
                          f"{name}: {command.split(' --run-dir')[0]}", until_steps=steps)
-    log.info("shipped %s (%d steps) to %s", name, steps, zip_path)
-    return zip_path
+    log.info("shipped %s (%d steps) to %s", name, steps, weights)
+    return weights
+
+
+def _drop_stale_zip(path: Path) -> None:
+    if path.is_file():
+        path.unlink()
+        log.info("removed %s (replaced by %s%s)", path, path.stem, POLICY_SUFFIX)
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def convert_policy(src: str | os.PathLike, dest_stem: str | os.PathLike | None = None,
+                   trust: bool = False, remove_zip: bool = False) -> Path:
+    """Turn an SB3 PPOC zip into ``<stem>.safetensors`` + ``<stem>.json``.
+
+    The metadata is the zip's own ``<zip stem>.json`` (a shipped or exported policy) if
+    present, else a new record of a run checkpoint: its ``settings`` and ``recipe``
+    (:func:`snake.control.settings.policy_settings`, ``<run>/recipe.json``). Either way
+    ``network``, ``files.policy`` and ``converted_from`` (file name and SHA-256 of the zip)
+    are set.
+
+    Parameters
+    ----------
+    src : str or os.PathLike
+        The zip. It is unpickled: a run checkpoint, or ``trust=True``
+        (:func:`snake.learning.policy_file.load_policy`).
+    dest_stem : str or os.PathLike, optional
+        Output path without suffix (default: next to ``src``, same stem).
+    trust : bool
+    remove_zip : bool
+        Delete ``src`` after writing (the package ships no zips).
+
+    Returns
+    -------
+    Path
+        The weights file.
+    """
+    src = Path(src)
+    policy = load_policy(src, trust=trust)
+    stem = Path(dest_stem) if dest_stem is not None else src.with_suffix("")
+    own = src.with_suffix(".json")
+    if own.is_file():
+        meta = json.loads(own.read_text())
+        if not isinstance(meta, dict):
+            raise ValueError(f"{own}: expected a JSON object")
+    else:
+        recipe = src.parent.parent / "recipe.json"
+        meta = {"settings": policy_settings(src).to_dict(),
+                "recipe": json.loads(recipe.read_text()) if recipe.is_file() else None,
+                "checkpoint": src.name}
+    meta["files"] = {**(meta.get("files") or {}), "policy": f"{stem.name}{POLICY_SUFFIX}"}
+    meta["converted_from"] = {"file": src.name, "sha256": _sha256(src)}
+    weights = save_policy(policy, stem, meta)
+    if remove_zip:
+        _drop_stale_zip(src)
+    log.info("converted %s -> %s", src, weights)
+    return weights
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -49,6 +49,8 @@ from snake.control.settings import ControllerSettings, policy_settings
 from snake.envs.goal_tracking import make_config
 from snake.envs.tonic import HeadingTonicPolicy
 from snake.learning.interface import option_action_space
+from snake.learning.policy_file import load_policy
+from snake.training.configs import CONFIG_FILES, load_recipe, record_run
 from snake.training.warm_start import ReflexWarmStart, SteeringWarmStart
 
 log = logging.getLogger(__name__)
@@ -195,7 +197,7 @@ def make_c1_env(level: int = 0, **overrides: Any) -> gym.Env:
     overrides = {**C1_ENV_OVERRIDES, **overrides}
     cfg = make_config(**overrides)
     cfg = dataclasses.replace(cfg, reward=dataclasses.replace(cfg.reward, level=int(level)))
-    env = gym.make("snake/GoalTracking-v0", config=cfg)
+    env = gym.make("snake/GoalTracking-v0", config=cfg, action_space="dict")
     return TaskLevel(ScaledObservation(FlatOptionAction(env), C1_OBS_SCALE))
 
 
@@ -218,15 +220,18 @@ def task_env_overrides(settings: ControllerSettings) -> dict[str, Any]:
     return {**settings.env_overrides(), **TRAINING_ENV_EXTRAS}
 
 
-def make_r2_env(c1_path: str, feedback: str = "af", **overrides: Any) -> gym.Env:
+def make_r2_env(c1_path: str, feedback: str = "af", trust: bool = False,
+                **overrides: Any) -> gym.Env:
     """R2's training env: the maze with a frozen C1 on the tonic inputs.
 
     Parameters
     ----------
     c1_path : str
-        C1 policy zip.
+        C1 policy file.
     feedback : {"af", "mpf"}
         CPG form.
+    trust : bool
+        Allow a C1 zip outside a run directory.
     **overrides
         :class:`snake.envs.base.EnvConfig` fields (defaults: :func:`task_settings` of R2).
     """
@@ -234,7 +239,8 @@ def make_r2_env(c1_path: str, feedback: str = "af", **overrides: Any) -> gym.Env
     settings = task_settings("r2", c1_path)
     overrides = {**task_env_overrides(settings), **overrides}
     env = gym.make("snake/ContactMaze-v0", feedback=feedback, feedback_owner="regulator",
-                   tonic_policy=FrozenC1Tonic(c1_path, scale=settings.obs_scale(13)),
+                   tonic_policy=FrozenC1Tonic(c1_path, scale=settings.obs_scale(13),
+                                              trust=trust),
                    **overrides)
     return SingleOptionAction(ScaledObservation(TonicPolicyReset(env), MAZE_OBS_SCALE))
 
@@ -245,7 +251,7 @@ def make_maze_agent_env(feedback: str = "none", feedback_owner: str = "none",
     _single_thread_torch()
     overrides = {**C1_ENV_OVERRIDES, **overrides}
     env = gym.make("snake/ContactMaze-v0", feedback=feedback, feedback_owner=feedback_owner,
-                   **overrides)
+                   action_space="dict", **overrides)
     return ScaledObservation(FlatOptionAction(env), MAZE_OBS_SCALE)
 
 
@@ -311,25 +317,10 @@ class CurriculumCallback(BaseCallback):
         os.replace(tmp, self.state_file)
 
 
-def _ppoc_kwargs(**extra: Any) -> dict[str, Any]:
-    kwargs = dict(n_steps=512, batch_size=256, n_epochs=5, learning_rate=3e-4, gamma=0.99,
-                  gae_lambda=0.95, ent_coef=0.0, deliberation_cost=0.01,
-                  policy_kwargs={"log_std_init": -0.5, "net_arch": [64, 64]}, device="cpu")
-    kwargs.update(extra)
-    return kwargs
-
-
-#: Recipe defaults: total env steps, checkpoint interval, curriculum levels, PPOC settings.
-RECIPES: dict[str, dict[str, Any]] = {
-    "c1": {"total_timesteps": 0, "checkpoint_every": 40_960, "max_level": 6,
-           "ppoc": _ppoc_kwargs(), "warm_start": "steering"},
-    "r2": {"total_timesteps": 1_000_000, "checkpoint_every": 20_480,
-           "ppoc": _ppoc_kwargs(deliberation_cost=0.0, learning_rate=3e-5,
-                                policy_kwargs={"log_std_init": -1.5, "net_arch": [64, 64]}),
-           "warm_start": "reflex"},
-    "c1+": {"total_timesteps": 1_000_000, "checkpoint_every": 20_480,
-            "ppoc": _ppoc_kwargs(learning_rate=1e-4)},
-}
+#: Recipe defaults from the shipped YAML configs (:mod:`snake.configs`, read by
+#: :func:`snake.training.configs.load_recipe`): env id, robots, total env steps, checkpoint
+#: interval, curriculum levels, warm start and the PPOC settings.
+RECIPES: dict[str, dict[str, Any]] = {task: load_recipe(task) for task in CONFIG_FILES}
 
 
 #: Warm starts each task accepts (C1+ always starts from C1's weights).
@@ -345,9 +336,10 @@ class _WarmStartFromC1:
     acting as C1.
     """
 
-    def __init__(self, c1_path: str, kwargs: dict[str, Any]) -> None:
+    def __init__(self, c1_path: str, kwargs: dict[str, Any], trust: bool = False) -> None:
         self.c1_path = c1_path
         self.kwargs = kwargs
+        self.trust = trust
 
     def __call__(self, venv, seed: int | None = None):
         import torch as th
@@ -355,8 +347,7 @@ class _WarmStartFromC1:
         from snake.learning.ppoc import PPOC
 
         model = PPOC("MlpPolicy", venv, seed=seed, **self.kwargs)
-        c1 = PPOC.load(self.c1_path, device="cpu")
-        src = c1.policy.state_dict()
+        src = load_policy(self.c1_path, trust=self.trust).state_dict()
         dst = model.policy.state_dict()
         for name, value in src.items():
             target = dst[name]
@@ -374,11 +365,12 @@ class _WarmStartFromC1:
 
 
 def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | None = None,
-               seed: int = 0, n_envs: int = 4, c1_path: str | None = None,
+               seed: int = 0, n_envs: int | None = None, c1_path: str | None = None,
                feedback: str = "af", checkpoint_every: int | None = None,
                vec_env: str = "subproc", progress: bool = True, level: int | None = None,
                max_level: int | None = None, warm_start: str | None = None,
-               learning_rate: float | None = None, restart: bool = False):
+               learning_rate: float | None = None, restart: bool = False,
+               recipe: dict[str, Any] | None = None, trust: bool = False):
     """Train (or resume) one controller.
 
     Parameters
@@ -389,10 +381,10 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     total_timesteps : int, optional
         Final env-step count (recipe default if None).
     seed : int
-    n_envs : int
-        Parallel robots (the paper trains 4).
+    n_envs : int, optional
+        Parallel robots (default: the recipe's; the paper trains 4).
     c1_path : str, optional
-        Frozen C1 zip for "r2" and the warm start of "c1+" (default: the shipped C1).
+        Frozen C1 policy file for "r2" and the warm start of "c1+" (default: the shipped C1).
     feedback : {"af", "mpf"}
         CPG form for "r2".
     checkpoint_every : int, optional
@@ -410,6 +402,11 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         PPOC's learning rate (default: the recipe's), > 0.
     restart : bool
         Move the run's checkpoints aside and start afresh (see :func:`train`).
+    recipe : dict, optional
+        Effective recipe (:func:`snake.training.configs.load_recipe`, i.e. ``--config`` /
+        ``--set``); default :data:`RECIPES` ``[task]``. The arguments above override it.
+    trust : bool
+        Allow a ``c1_path`` zip outside a run directory (it is unpickled).
 
     Returns
     -------
@@ -425,8 +422,9 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     allowed = WARM_STARTS[task]
     if warm_start is not None and not allowed:
         raise ValueError(f"warm_start is not an option of task {task!r}")
-    recipe = RECIPES[task]
+    recipe = RECIPES[task] if recipe is None else recipe
     ppoc_kwargs = dict(recipe["ppoc"])
+    n_envs = int(recipe.get("n_envs", 4) if n_envs is None else n_envs)
     if learning_rate is not None:
         if not (np.isfinite(learning_rate) and learning_rate > 0):
             raise ValueError(f"learning_rate must be > 0, got {learning_rate}")
@@ -442,6 +440,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     callbacks: list[BaseCallback] = []
     if task != "c1" and c1_path is None:
         c1_path = str(policy_path("c1"))
+    if task != "c1":  # refuse an untrusted zip here, not in the env workers
+        load_policy(c1_path, trust=trust)
     if task == "c1":
         state = root / "curriculum.json"
         if level is not None and not state.exists():
@@ -460,7 +460,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     elif task == "r2":
         if feedback not in ("af", "mpf"):
             raise ValueError(f"feedback must be 'af' or 'mpf', got {feedback!r}")
-        env_fn = functools.partial(make_r2_env, str(c1_path), feedback)
+        env_fn = functools.partial(make_r2_env, str(c1_path), feedback, trust=trust)
         if warm_start == "reflex":
             scale = task_settings(task, c1_path).regulator_scale
             config = ReflexWarmStart(env_fn, MAZE_OBS_SCALE, ppoc_kwargs,
@@ -472,7 +472,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     else:
         env_fn = functools.partial(make_maze_agent_env, "none", "none",
                                    **task_env_overrides(task_settings(task, c1_path)))
-        config = _WarmStartFromC1(str(c1_path), ppoc_kwargs)
+        config = _WarmStartFromC1(str(c1_path), ppoc_kwargs, trust)
     # the controller settings travel with the run's checkpoints (snake.control.settings)
     record = {"task": task, "total_timesteps": total, "seed": seed, "n_envs": n_envs,
               "c1_path": _recorded_path(c1_path),
@@ -480,7 +480,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
               "checkpoint_every": every, "settings": task_settings(task, c1_path).to_dict(),
               "env_overrides": TRAINING_ENV_EXTRAS, "ppoc": ppoc_kwargs,
               "warm_start": warm_start, "max_level": last_level}
-    (root / "recipe.json").write_text(json.dumps(record, indent=2, default=str))
+    record_run(root, record, restart=restart)  # once per run; resumes go to history.jsonl
     log.info("training %s for %d env steps in %s", task, total, root)
     return train(config, env_fn, total, n_envs=n_envs, seed=seed, log_dir=root,
                  checkpoint_every=every, resume=True, vec_env=vec_env, progress=progress,

@@ -1,0 +1,363 @@
+"""Training configs: the shipped YAML files, ``--config FILE``, ``--set key=value``, run records.
+
+Each recipe of :mod:`snake.training.train_tasks` has one YAML file in :mod:`snake.configs`
+(``c1.yml``, ``r2.yml``, ``c1plus.yml``), rl-baselines3-zoo style: a top-level entry named
+after the recipe holding the run keys (``env_id``, ``algo``, ``policy``, ``n_envs``,
+``n_timesteps``, ``checkpoint_every``, ``max_level``, ``warm_start``) and the PPOC
+hyperparameters (keyword arguments of :class:`snake.learning.ppoc.PPOC`,
+``policy_kwargs`` as a mapping). :func:`load_recipe` reads the shipped file, then a user
+file (``--config``: the same layout, any subset of keys), then ``--set`` assignments
+(``learning_rate=1e-4``, ``policy_kwargs.net_arch=[128,128]``; values are YAML), and checks
+every key and value.
+
+A run records its effective recipe once, in ``<run>/recipe.json``, when it starts; a
+resume leaves it alone and appends a line to ``<run>/history.jsonl`` (time, command line,
+step count, and the keys whose values differ from the record). Resuming with other
+controller settings, task, CPG form or C1 is refused: the checkpoints were trained with
+the recorded ones (:func:`record_run`).
+"""
+
+from __future__ import annotations
+
+import copy
+import datetime as _dt
+import json
+import math
+import os
+import re
+import sys
+from collections.abc import Sequence
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from snake.learning.train import list_checkpoints
+
+__all__ = [
+    "CONFIG_FILES",
+    "IDENTITY_KEYS",
+    "dump_config",
+    "load_recipe",
+    "parse_assignment",
+    "record_run",
+]
+
+#: Shipped config file of each recipe (in :mod:`snake.configs`).
+CONFIG_FILES = {"c1": "c1.yml", "r2": "r2.yml", "c1+": "c1plus.yml"}
+#: Record keys a resume must not change (the checkpoints were trained with them).
+IDENTITY_KEYS = ("task", "feedback", "c1_path", "settings")
+#: Run keys of each recipe besides ``env_id, algo, policy, n_envs, n_timesteps,
+#: checkpoint_every``.
+_TASK_KEYS = {"c1": ("max_level", "warm_start"), "r2": ("warm_start",), "c1+": ()}
+_RUN_KEYS = ("env_id", "algo", "policy", "n_envs", "n_timesteps", "checkpoint_every")
+_FLOAT = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _int(lo: int, hi: int | None = None):
+    def check(v: Any) -> int:
+        if isinstance(v, float) and v.is_integer():
+            v = int(v)
+        if not (isinstance(v, int) and not isinstance(v, bool) and v >= lo
+                and (hi is None or v <= hi)):
+            raise ValueError(f"must be an integer >= {lo}" + (f" and <= {hi}" if hi else ""))
+        return v
+    return check
+
+
+def _num(lo: float, hi: float | None = None, lo_open: bool = False, none: bool = False):
+    def check(v: Any) -> float | None:
+        if v is None and none:
+            return None
+        if not _is_number(v) or (v <= lo if lo_open else v < lo) or (hi is not None and v > hi):
+            raise ValueError(f"must be a number {'>' if lo_open else '>='} {lo}"
+                             + (f" and <= {hi}" if hi is not None else "")
+                             + (" or null" if none else ""))
+        return float(v)
+    return check
+
+
+def _bool(v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise ValueError("must be true or false")
+    return v
+
+
+def _choice(*values: str):
+    def check(v: Any) -> str:
+        if v not in values:
+            raise ValueError(f"must be one of {list(values)}")
+        return v
+    return check
+
+
+def _layers(v: Any) -> list[int]:
+    if not (isinstance(v, list) and len(v) <= 16
+            and all(isinstance(x, int) and not isinstance(x, bool) and 0 < x <= 4096
+                    for x in v)):
+        raise ValueError("must be a list of at most 16 layer sizes in 1..4096")
+    return list(v)
+
+
+def _net_arch(v: Any):
+    if isinstance(v, dict):
+        if not set(v) <= {"pi", "vf", "opt"}:
+            raise ValueError("keys must be among pi, vf, opt")
+        return {k: _layers(x) for k, x in v.items()}
+    return _layers(v)
+
+
+#: PPOC keyword arguments a config may set, with their checks.
+_PPOC_KEYS = {
+    "learning_rate": _num(0.0, 1.0, lo_open=True),
+    "n_steps": _int(2, 1 << 20),
+    "batch_size": _int(2, 1 << 24),
+    "n_epochs": _int(1, 1000),
+    "gamma": _num(0.0, 1.0, lo_open=True),
+    "gae_lambda": _num(0.0, 1.0),
+    "clip_range": _num(0.0, lo_open=True),
+    "clip_range_vf": _num(0.0, lo_open=True, none=True),
+    "normalize_advantage": _bool,
+    "ent_coef": _num(0.0),
+    "option_ent_coef": _num(0.0),
+    "vf_coef": _num(0.0),
+    "option_coef": _num(0.0),
+    "termination_coef": _num(0.0),
+    "option_critic_coef": _num(0.0),
+    "deliberation_cost": _num(0.0),
+    "max_grad_norm": _num(0.0, lo_open=True),
+    "target_kl": _num(0.0, lo_open=True, none=True),
+    "stats_window_size": _int(1, 100_000),
+    "device": _choice("cpu", "cuda", "auto"),
+}
+_POLICY_KWARGS = {"log_std_init": _num(-20.0, 2.0), "net_arch": _net_arch,
+                  "ortho_init": _bool}
+
+
+def _read_yaml(path: Path | str, text: str, task: str) -> dict[str, Any]:
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ValueError(f"{path}: not valid YAML: {err}") from err
+    if not isinstance(data, dict) or task not in data:
+        raise ValueError(f"{path}: expected a mapping with the entry {task!r} "
+                         "(rl-baselines3-zoo layout, docs/configs.md)")
+    others = set(data) - set(CONFIG_FILES)
+    if others:
+        raise ValueError(f"{path}: unknown recipes {sorted(others)} (choose from "
+                         f"{sorted(CONFIG_FILES)})")
+    entry = data[task]
+    if not isinstance(entry, dict):
+        raise ValueError(f"{path}: {task!r} must be a mapping")
+    return entry
+
+
+def _merge(base: dict, over: dict) -> dict:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
+            else v
+    return out
+
+
+def parse_assignment(text: str) -> tuple[list[str], Any]:
+    """``"a.b=value"`` -> ``(["a", "b"], value)``; the value is YAML (``1e-4`` is a float).
+
+    Raises
+    ------
+    ValueError
+        Without ``=`` or with an empty key.
+    """
+    key, sep, value = text.partition("=")
+    parts = key.strip().split(".")
+    if not sep or not all(re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", p) for p in parts):
+        raise ValueError(f"--set expects key=value with a dotted key, got {text!r}")
+    value = value.strip()
+    if _FLOAT.match(value):  # YAML 1.1 reads 1e-4 as a string
+        parsed: Any = float(value) if any(c in value for c in ".eE") else int(value)
+    else:
+        try:
+            parsed = yaml.safe_load(value)
+        except yaml.YAMLError as err:
+            raise ValueError(f"--set {key}: value is not valid YAML: {err}") from err
+    return parts, parsed
+
+
+def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
+    allowed = set(_RUN_KEYS) | set(_TASK_KEYS[task]) | set(_PPOC_KEYS) | {"policy_kwargs"}
+    unknown = set(entry) - allowed
+    if unknown:
+        raise ValueError(f"{source}: unknown keys {sorted(unknown)} for recipe {task!r} "
+                         f"(allowed: {sorted(allowed)})")
+    checks = {"n_envs": _int(1, 256), "n_timesteps": _int(0), "checkpoint_every": _int(1),
+              "max_level": _int(0, 1000), **_PPOC_KEYS}
+    out: dict[str, Any] = {}
+    for key, value in entry.items():
+        try:
+            if key in checks:
+                out[key] = checks[key](value)
+            elif key == "policy_kwargs":
+                if not isinstance(value, dict) or set(value) - set(_POLICY_KWARGS):
+                    raise ValueError(f"must be a mapping with keys among "
+                                     f"{sorted(_POLICY_KWARGS)}")
+                out[key] = {k: _POLICY_KWARGS[k](v) for k, v in value.items()}
+            elif key == "warm_start":
+                out[key] = _choice("steering", "reflex", "none")(value)
+            else:
+                out[key] = value
+        except ValueError as err:
+            raise ValueError(f"{source}: {key} {err}, got {value!r}") from err
+    return out
+
+
+def _shipped(task: str) -> tuple[str, str]:
+    name = CONFIG_FILES[task]
+    return f"snake/configs/{name}", (resources.files("snake.configs") / name).read_text()
+
+
+def load_recipe(task: str, config: str | os.PathLike | None = None,
+                sets: Sequence[str] = ()) -> dict[str, Any]:
+    """The effective recipe of ``task``: shipped YAML, then ``config``, then ``sets``.
+
+    Parameters
+    ----------
+    task : {"c1", "r2", "c1+"}
+    config : str or os.PathLike, optional
+        A YAML file in the shipped layout (``{task: {key: value}}``, any subset of keys).
+    sets : sequence of str
+        ``key=value`` assignments (dotted keys into ``policy_kwargs``).
+
+    Returns
+    -------
+    dict
+        ``env_id``, ``n_envs``, ``total_timesteps``, ``checkpoint_every``, ``ppoc`` (PPOC
+        keyword arguments) and, per recipe, ``max_level`` and ``warm_start``.
+
+    Raises
+    ------
+    ValueError
+        On an unknown recipe, key or a bad value (naming the file or ``--set``).
+    """
+    if task not in CONFIG_FILES:
+        raise ValueError(f"task must be one of {sorted(CONFIG_FILES)}, got {task!r}")
+    name, text = _shipped(task)
+    base = _check(task, _read_yaml(name, text, task), name)
+    entry = copy.deepcopy(base)
+    if config is not None:
+        path = Path(config)
+        try:
+            text = path.read_text()
+        except OSError as err:
+            raise ValueError(f"cannot read --config {path}: {err}") from err
+        entry = _merge(entry, _check(task, _read_yaml(path, text, task), str(path)))
+    for assignment in sets:
+        keys, value = parse_assignment(assignment)
+        node: dict = {}
+        over = node
+        for k in keys[:-1]:
+            over = over.setdefault(k, {})
+        over[keys[-1]] = value
+        entry = _merge(entry, _check(task, node, f"--set {assignment}"))
+    for key, expected in (("env_id", base["env_id"]), ("algo", "ppoc"),
+                          ("policy", "MlpPolicy")):
+        if entry.get(key) != expected:
+            raise ValueError(f"recipe {task!r}: {key} must be {expected!r}, got "
+                             f"{entry.get(key)!r}")
+    recipe = {"env_id": entry["env_id"], "n_envs": entry["n_envs"],
+              "total_timesteps": entry["n_timesteps"],
+              "checkpoint_every": entry["checkpoint_every"],
+              "ppoc": {k: v for k, v in entry.items()
+                       if k in _PPOC_KEYS or k == "policy_kwargs"}}
+    for key in _TASK_KEYS[task]:
+        if key in entry:
+            recipe[key] = entry[key]
+    return recipe
+
+
+def dump_config(task: str, recipe: dict[str, Any]) -> str:
+    """The YAML text of ``recipe`` in the shipped layout (``snake train --print-config``)."""
+    entry = {"env_id": recipe["env_id"], "algo": "ppoc", "policy": "MlpPolicy",
+             "n_envs": recipe["n_envs"], "n_timesteps": recipe["total_timesteps"],
+             "checkpoint_every": recipe["checkpoint_every"]}
+    entry.update({k: recipe[k] for k in _TASK_KEYS[task] if k in recipe})
+    entry.update(recipe["ppoc"])
+    return yaml.safe_dump({task: entry}, sort_keys=False)
+
+
+def _flat(d: Any, prefix: str = "") -> dict[str, Any]:
+    if not isinstance(d, dict):
+        return {prefix: d}
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        out.update(_flat(v, f"{prefix}{k}."))
+    return out if out or not prefix else {prefix[:-1]: {}}
+
+
+def _changes(old: dict, new: dict) -> dict[str, list]:
+    a = {k.rstrip("."): v for k, v in _flat(old).items()}
+    b = {k.rstrip("."): v for k, v in _flat(new).items()}
+    return {k: [a.get(k), b.get(k)] for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)}
+
+
+def record_run(root: str | os.PathLike, record: dict[str, Any], restart: bool = False,
+               argv: Sequence[str] | None = None) -> dict[str, Any]:
+    """Save the run's effective recipe once and append this start to its history.
+
+    ``<root>/recipe.json`` is written when the run starts (no checkpoints yet, or
+    ``restart``); otherwise it is kept and compared with ``record``.
+    ``<root>/history.jsonl`` gets one JSON line per call: ``event`` ("start", "restart"
+    or "resume"), ``utc``, ``argv``, ``num_timesteps`` (newest checkpoint) and ``changes``
+    (``{dotted key: [recorded, now]}``).
+
+    Parameters
+    ----------
+    root : str or os.PathLike
+        The run directory.
+    record : dict
+        JSON-able effective recipe (task, settings, ppoc, ...).
+    restart : bool
+        The run starts afresh (``snake train --restart``).
+    argv : sequence of str, optional
+        Command line to record (default ``sys.argv``).
+
+    Returns
+    -------
+    dict
+        The history entry.
+
+    Raises
+    ------
+    ValueError
+        If a resume changes one of :data:`IDENTITY_KEYS`.
+    """
+    root = Path(root)
+    path = root / "recipe.json"
+    record = json.loads(json.dumps(record, default=str))
+    ckpts = list_checkpoints(root / "checkpoints")
+    steps = ckpts[-1][0] if ckpts else 0
+    entry: dict[str, Any] = {
+        "utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "argv": list(sys.argv if argv is None else argv), "num_timesteps": steps}
+    saved = json.loads(path.read_text()) if path.is_file() else None
+    if saved is None or restart or not ckpts:
+        entry["event"] = "restart" if saved is not None else "start"
+        entry["changes"] = _changes(saved, record) if saved is not None else {}
+        path.write_text(json.dumps(record, indent=2) + "\n")
+    else:
+        changes = _changes(saved, record)
+        fixed = sorted(k for k in changes if k.split(".")[0] in IDENTITY_KEYS)
+        if fixed:
+            raise ValueError(
+                f"{root} was started with other {', '.join(fixed)} than this command "
+                f"(recorded in {path.name}); its checkpoints belong to those. Resume with "
+                "the recorded ones, use another --run-dir, or --restart.")
+        entry["event"] = "resume"
+        entry["changes"] = changes
+    with (root / "history.jsonl").open("a") as f:
+        f.write(json.dumps(entry) + "\n")
+    return entry
