@@ -375,6 +375,15 @@ def test_record_is_written_once_and_resumes_are_appended(tmp_path):
     assert second["changes"] == {"ppoc.learning_rate": [3e-4, 1e-4],
                                  "total_timesteps": [100, 200]}
     assert json.loads((run / "recipe.json").read_text()) == base  # saved once
+    # a run on the shipped C1 recorded while it was a zip resumes on its safetensors form
+    r2 = run.parent / "r2"
+    (r2 / "checkpoints").mkdir(parents=True)
+    record_run(r2, {**base, "c1_path": "snake/policies/c1.zip"})
+    (r2 / "checkpoints" / "ckpt_000000000064.zip").write_bytes(b"")
+    assert record_run(r2, {**base, "c1_path": "snake/policies/c1.safetensors"})["event"] == \
+        "resume"
+    with pytest.raises(ValueError, match="c1_path"):
+        record_run(r2, {**base, "c1_path": "runs/c1/checkpoints/ckpt_000000000064.zip"})
     other = {**base, "settings": {**base["settings"], "alpha_scale": 4.0}}
     with pytest.raises(ValueError, match=r"settings\.alpha_scale"):
         record_run(run, other)

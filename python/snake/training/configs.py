@@ -304,6 +304,13 @@ def _changes(old: dict, new: dict) -> dict[str, list]:
     return {k: [a.get(k), b.get(k)] for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)}
 
 
+def _same_policy(key: str, old: Any, new: Any) -> bool:
+    """A shipped C1 converted from its zip to safetensors is the same C1."""
+    return (key == "c1_path" and isinstance(old, str) and isinstance(new, str)
+            and old.startswith("snake/policies/") and old.endswith(".zip")
+            and Path(old).with_suffix("") == Path(new).with_suffix(""))
+
+
 def record_run(root: str | os.PathLike, record: dict[str, Any], restart: bool = False,
                argv: Sequence[str] | None = None) -> dict[str, Any]:
     """Save the run's effective recipe once and append this start to its history.
@@ -350,12 +357,14 @@ def record_run(root: str | os.PathLike, record: dict[str, Any], restart: bool = 
         path.write_text(json.dumps(record, indent=2) + "\n")
     else:
         changes = _changes(saved, record)
-        fixed = sorted(k for k in changes if k.split(".")[0] in IDENTITY_KEYS)
+        fixed = sorted(k for k, (old, new) in changes.items()
+                       if k.split(".")[0] in IDENTITY_KEYS and not _same_policy(k, old, new))
         if fixed:
+            detail = "; ".join(f"{k}: {changes[k][0]!r} -> {changes[k][1]!r}" for k in fixed)
             raise ValueError(
                 f"{root} was started with other {', '.join(fixed)} than this command "
-                f"(recorded in {path.name}); its checkpoints belong to those. Resume with "
-                "the recorded ones, use another --run-dir, or --restart.")
+                f"({detail}; recorded in {path.name}); its checkpoints belong to those. "
+                "Resume with the recorded ones, use another --run-dir, or --restart.")
         entry["event"] = "resume"
         entry["changes"] = changes
     with (root / "history.jsonl").open("a") as f:
