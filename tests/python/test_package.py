@@ -268,6 +268,18 @@ def test_crafted_zip_is_refused_by_snake_eval_and_does_not_run(run_checkpoint, t
     assert marker.exists()
 
 
+def test_training_refuses_an_untrusted_c1_zip_before_writing(run_checkpoint, tmp_path):
+    from snake.training.train_tasks import run_recipe
+
+    marker = tmp_path / "pwned"
+    evil = _crafted_zip(run_checkpoint, tmp_path / "c1.zip", marker)
+    for task in ("r2", "c1+"):
+        with pytest.raises(UntrustedPolicyError, match="--trust"):
+            run_recipe(task, tmp_path / "run", total_timesteps=64, c1_path=str(evil),
+                       vec_env="dummy", progress=False)
+    assert not marker.exists() and not (tmp_path / "run").exists()
+
+
 def test_only_own_run_checkpoints_load_without_trust(run_checkpoint, tmp_path):
     assert is_run_checkpoint(run_checkpoint)
     load_policy(run_checkpoint)

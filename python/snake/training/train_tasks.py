@@ -433,15 +433,15 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     if allowed and warm_start not in allowed:
         raise ValueError(f"warm_start of {task!r} must be one of {allowed}, got {warm_start!r}")
     last_level = recipe.get("max_level") if max_level is None else max_level
+    if task != "c1" and c1_path is None:
+        c1_path = str(policy_path("c1"))
+    if task != "c1":  # refuse an untrusted zip before anything is written or spawned
+        load_policy(c1_path, trust=trust)
     root = Path(run_dir)
     root.mkdir(parents=True, exist_ok=True)
     total = int(recipe["total_timesteps"] if total_timesteps is None else total_timesteps)
     every = int(checkpoint_every or recipe["checkpoint_every"])
     callbacks: list[BaseCallback] = []
-    if task != "c1" and c1_path is None:
-        c1_path = str(policy_path("c1"))
-    if task != "c1":  # refuse an untrusted zip here, not in the env workers
-        load_policy(c1_path, trust=trust)
     if task == "c1":
         state = root / "curriculum.json"
         if level is not None and not state.exists():
