@@ -1,7 +1,9 @@
 """Frozen PPOC policy with call-and-return option state, for inference in the controllers.
 
-A :class:`BatchedOptionPolicy` wraps a saved :class:`snake.learning.ppoc.PPOC` model (a zip
-written by :func:`snake.learning.train.train`) for ``n`` robots at once: one forward pass
+A :class:`BatchedOptionPolicy` wraps a saved :class:`snake.learning.ppoc.PPOC` policy (a
+shipped or exported ``<name>.safetensors`` with its ``<name>.json``, or a checkpoint zip
+written by :func:`snake.learning.train.train`; zips outside a run directory need ``trust``,
+:func:`snake.learning.policy_file.load_policy`) for ``n`` robots at once: one forward pass
 per call for all of them (a frozen C1 across a vector env, ``snake.training.batched_c1``).
 It keeps each robot's active option between calls, like the learner does during
 rollouts, and reports the termination probability ``beta(s, o)`` of the active option
@@ -26,12 +28,14 @@ class BatchedOptionPolicy:
     Parameters
     ----------
     model_path : str or os.PathLike
-        PPOC zip file.
+        Policy file (``.safetensors``, or a PPOC checkpoint ``.zip``).
     n : int
         Number of robots.
     deterministic : bool, default True
         Mean primitive action, ``argmax pi_Omega``, terminate iff ``beta > 0.5``;
         ``False`` samples all three (seeded by :meth:`reset`).
+    trust : bool, default False
+        Allow a zip outside a run directory (it is unpickled).
 
     Attributes
     ----------
@@ -42,22 +46,21 @@ class BatchedOptionPolicy:
     """
 
     def __init__(self, model_path: str | os.PathLike, n: int = 1,
-                 deterministic: bool = True) -> None:
+                 deterministic: bool = True, trust: bool = False) -> None:
         import torch as th
 
-        from snake.learning.ppoc import PPOC
+        from snake.learning.policy_file import load_policy
 
         if n < 1:
             raise ValueError(f"need at least one robot, got n={n}")
         th.set_num_threads(1)
         self._th = th
-        self.model = PPOC.load(str(model_path), device="cpu")
-        self.model.policy.set_training_mode(False)
+        self.net = load_policy(model_path, trust=trust)
         self.deterministic = deterministic
         self.n = int(n)
-        self.n_options = int(self.model.n_options)
-        self.obs_dim = int(self.model.observation_space.shape[0])
-        space = self.model.primitive_space
+        self.n_options = int(self.net.n_options)
+        self.obs_dim = int(self.net.observation_space.shape[0])
+        space = self.net.primitive_space
         self._low, self._high = space.low, space.high
         self.options = np.full(self.n, -1, dtype=np.int64)
         self.beta = np.zeros(self.n)
@@ -94,7 +97,7 @@ class BatchedOptionPolicy:
         x = th.as_tensor(np.asarray(obs, dtype=np.float32).reshape(self.n, self.obs_dim))
         rows = th.arange(self.n)
         with th.no_grad():
-            h = self.model.policy.heads(x)
+            h = self.net.heads(x)
             current = th.as_tensor(self.options)
             fresh = current < 0
             beta_now = h.beta[rows, current.clamp(min=0)]
@@ -128,9 +131,11 @@ class OptionPolicy:
     Parameters
     ----------
     model_path : str or os.PathLike
-        PPOC zip file.
+        Policy file (``.safetensors``, or a PPOC checkpoint ``.zip``).
     deterministic : bool, default True
         See :class:`BatchedOptionPolicy`.
+    trust : bool, default False
+        Allow a zip outside a run directory (it is unpickled).
 
     Attributes
     ----------
@@ -140,9 +145,10 @@ class OptionPolicy:
         Termination probability ``beta(s_t, o_t)`` of the option chosen at the last call.
     """
 
-    def __init__(self, model_path: str | os.PathLike, deterministic: bool = True) -> None:
-        self._batch = BatchedOptionPolicy(model_path, 1, deterministic)
-        self.model = self._batch.model
+    def __init__(self, model_path: str | os.PathLike, deterministic: bool = True,
+                 trust: bool = False) -> None:
+        self._batch = BatchedOptionPolicy(model_path, 1, deterministic, trust)
+        self.net = self._batch.net
         self.deterministic = deterministic
         self.n_options = self._batch.n_options
         self.obs_dim = self._batch.obs_dim

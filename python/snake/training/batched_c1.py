@@ -81,10 +81,12 @@ class BatchedC1VecEnv(VecEnvWrapper):
         Frozen C1 zip.
     scale : numpy.ndarray, shape (13,), optional
         C1's observation divisors (its settings' ``obs_scale(13)``).
+    trust : bool, default False
+        Allow a C1 zip outside a run directory.
     """
 
     def __init__(self, venv: VecEnv, c1_path: str | os.PathLike,
-                 scale: np.ndarray | None = None) -> None:
+                 scale: np.ndarray | None = None, trust: bool = False) -> None:
         obs, act = venv.observation_space, venv.action_space
         self._n_obs = obs.shape[0] - C1_OBS_SIZE
         n_act = act.shape[0] - TONIC_CHANNEL_SIZE
@@ -93,7 +95,7 @@ class BatchedC1VecEnv(VecEnvWrapper):
             observation_space=spaces.Box(obs.low[: self._n_obs], obs.high[: self._n_obs],
                                          dtype=obs.dtype),
             action_space=spaces.Box(act.low[:n_act], act.high[:n_act], dtype=act.dtype))
-        self.c1 = BatchedFrozenC1(c1_path, venv.num_envs, scale=scale)
+        self.c1 = BatchedFrozenC1(c1_path, venv.num_envs, scale=scale, trust=trust)
         self._c1_obs = np.zeros((venv.num_envs, C1_OBS_SIZE), np.float32)
 
     def reset(self) -> np.ndarray:
