@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import csv
+import shutil
 
 import numpy as np
 import pytest
 
+from snake.analysis.stats import wilson_interval
 from snake.cli import main
 from snake.control.registry import available_policies, policy_path
 from snake.control.settings import policy_settings
@@ -209,3 +211,39 @@ def test_bias(tmp_path):
     # the relation is linear, and p moves the bias more than u (the paper's point)
     assert float(summary["r_squared"]) > 0.99
     assert float(summary["fit_p"]) > 3 * float(summary["fit_u"]) > 0
+
+
+def test_maze_quick_pools_policies_with_wilson_intervals(tmp_path):
+    shipped = policy_path("c1")
+    copies = []
+    for name in ("a", "b"):  # two "seeds": copies of the shipped C1 with its metadata
+        (tmp_path / name).mkdir()
+        for f in (shipped, shipped.with_suffix(".json")):
+            shutil.copy(f, tmp_path / name / f.name)
+        copies.append(str(tmp_path / name / shipped.name))
+    _run("maze", "--quick", "--seed", "5", "--methods", "c1", "af-local",
+         "--run", f"c1={copies[0]}", "--run", f"c1={copies[1]}", "--workers", "2",
+         "--out", str(tmp_path))
+    _, trials = _read(tmp_path / "maze_trials.csv")
+    _, rows = _read(tmp_path / "maze_summary.csv")
+    summary = {r["method"]: r for r in rows}
+    assert set(summary) == {"c1", "af-local"}
+    # two copies of the shipped C1: 2 policies x 3 goals, identical outcomes (deterministic)
+    c1_trials = [t for t in trials if t["method"] == "c1"]
+    assert len(c1_trials) == 6 and int(summary["c1"]["policies"]) == 2
+    assert [t["outcome"] for t in c1_trials[:3]] == [t["outcome"] for t in c1_trials[3:]]
+    assert float(summary["c1"]["policy_std"]) == 0.0
+    for row in summary.values():
+        k, n = int(row["successes"]), int(row["goals"])
+        low, high = wilson_interval(k, n)
+        assert float(row["wilson_low"]) == pytest.approx(low, abs=1e-4)
+        assert float(row["wilson_high"]) == pytest.approx(high, abs=1e-4)
+    assert (tmp_path / "maze_success.png").stat().st_size > 0
+
+
+def test_wilson_interval_matches_the_textbook_values():
+    # 8 of 10 at 95 %: (0.4902, 0.9433) (Wilson 1927; Newcombe 1998, Table I)
+    assert wilson_interval(8, 10) == pytest.approx((0.4902, 0.9433), abs=1e-4)
+    assert wilson_interval(0, 20)[0] == 0.0 and wilson_interval(20, 20)[1] == 1.0
+    with pytest.raises(ValueError):
+        wilson_interval(3, 2)

@@ -3,6 +3,7 @@
 ==================  ====================================================  =====================
 name                reproduces                                            module
 ==================  ====================================================  =====================
+``maze``            maze success per method, Wilson intervals, seeds      :mod:`.maze`
 ``escape``          escaping task, finishing time per method and c        :mod:`.escape`
 ``waypoints``       square / triangle targets in a dense can array        :mod:`.waypoints`
 ``training``        training score curves of the five methods             :mod:`.training`
@@ -25,6 +26,7 @@ __all__ = ["EXPERIMENTS", "add_parser"]
 
 #: Sub-command name -> module (under ``snake.experiments``).
 EXPERIMENTS = {
+    "maze": "maze",
     "escape": "escape",
     "waypoints": "waypoints",
     "training": "training",

@@ -1,0 +1,199 @@
+"""``snake experiment maze``: maze success of every method, with intervals (paper Sec. VI).
+
+Each method runs ``--goals`` trials on the training maze (``snake eval``'s trials: one
+goal per trial, the paper's 900 ms jam rule and 360-step moving-away rule, seeds
+``seed .. seed + goals - 1``, the same layouts for every method). A learned method can be
+given several policies (``--run METHOD=POLICY``, repeated: e.g. one checkpoint per
+training seed); each policy runs the same goals, and the summary reports the pooled
+success rate with its Wilson 95 % interval and the mean and standard deviation over the
+policies. Without ``--run`` a method uses its shipped policy.
+
+Outputs in ``--out``: ``maze_trials.csv`` (method, policy, seed, outcome, time),
+``maze_summary.csv`` and ``maze_success.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import logging
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from snake.analysis.stats import wilson_interval
+from snake.argtypes import positive_int
+from snake.control.controllers import METHODS, load_controller
+from snake.experiments.runner import add_common_args, method_label, save_figure, write_csv
+from snake.training.evaluate import evaluate_controller
+
+log = logging.getLogger(__name__)
+
+__all__ = ["SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_parser", "run_maze"]
+
+TRIAL_COLUMNS = ("method", "policy", "seed", "outcome", "time_s")
+SUMMARY_COLUMNS = ("method", "policies", "goals", "successes", "success_rate", "wilson_low",
+                   "wilson_high", "policy_mean", "policy_std", "mean_time_to_goal_s",
+                   "jammed", "backward", "timeout", "diverged")
+#: Methods whose policy ``--run`` may replace (C1 belongs to every method but C1+).
+LEARNED = ("c1", "af-learning", "mpf-learning", "c1+")
+
+
+def _trials(method: str, policy: str | None, goals: int, seed: int, dr: bool,
+            max_steps: int | None) -> list[dict]:
+    """One method and policy on ``goals`` maze goals (runs in a worker process)."""
+    env_kwargs = {}
+    if dr:
+        from snake.sim.randomization import DomainRandomization
+
+        env_kwargs["randomization"] = DomainRandomization()
+    ctrl = load_controller(method, model_path=policy)
+    result = evaluate_controller(ctrl, goals, seed, "maze", max_steps, env_kwargs)
+    name = policy or "shipped"
+    return [{"method": method, "policy": name, "seed": t.seed, "outcome": t.outcome,
+             "time_s": round(t.time, 3)} for t in result.trials]
+
+
+def summarize(rows: list[dict]) -> list[dict]:
+    """Per method: pooled success with its Wilson interval, mean / std over the policies."""
+    by_method: dict[str, dict[str, list[dict]]] = defaultdict(lambda: defaultdict(list))
+    for r in rows:
+        by_method[r["method"]][r["policy"]].append(r)
+    out = []
+    for method in (m for m in METHODS if m in by_method):
+        policies = by_method[method]
+        trials = [t for ts in policies.values() for t in ts]
+        k = sum(t["outcome"] == "success" for t in trials)
+        low, high = wilson_interval(k, len(trials))
+        rates = [np.mean([t["outcome"] == "success" for t in ts]) for ts in policies.values()]
+        times = [t["time_s"] for t in trials if t["outcome"] == "success"]
+        out.append({
+            "method": method, "policies": len(policies), "goals": len(trials), "successes": k,
+            "success_rate": round(k / len(trials), 4), "wilson_low": round(low, 4),
+            "wilson_high": round(high, 4), "policy_mean": round(float(np.mean(rates)), 4),
+            "policy_std": round(float(np.std(rates)), 4) if len(rates) > 1 else "",
+            "mean_time_to_goal_s": round(float(np.mean(times)), 2) if times else "",
+            **{o: sum(t["outcome"] == o for t in trials)
+               for o in ("jammed", "backward", "timeout", "diverged")}})
+    return out
+
+
+def _figure(summary: list[dict], title: str) -> Figure:
+    fig = Figure(figsize=(7, 3.6))
+    ax = fig.subplots()
+    x = np.arange(len(summary))
+    rate = np.array([s["success_rate"] for s in summary]) * 100
+    err = np.array([[s["success_rate"] - s["wilson_low"], s["wilson_high"] - s["success_rate"]]
+                    for s in summary]).T * 100
+    ax.bar(x, rate, yerr=err, capsize=4, color="tab:blue", alpha=0.8)
+    for i, s in enumerate(summary):
+        if s["policies"] > 1:
+            ax.errorbar(i + 0.25, s["policy_mean"] * 100, yerr=s["policy_std"] * 100, fmt="o",
+                        color="k", capsize=3, label="mean ± std over policies" if i == 0 or
+                        all(t["policies"] == 1 for t in summary[:i]) else None)
+    ax.set_xticks(x, [method_label(s["method"]) for s in summary], rotation=20)
+    ax.set_ylabel("goals reached [%]")
+    ax.set_ylim(0, 100)
+    ax.set_title(title)
+    if any(s["policies"] > 1 for s in summary):
+        ax.legend(loc="lower right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def run_maze(out: str | Path, seed: int = 0, quick: bool = False,
+             methods: tuple[str, ...] = METHODS, goals: int | None = None,
+             runs: dict[str, list[str]] | None = None, dr: bool = False,
+             workers: int = 1) -> list[dict]:
+    """Run the maze comparison and write its CSVs and figure.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Output directory.
+    seed : int
+        Goal ``k`` uses seed ``seed + k``.
+    quick : bool
+        3 goals of at most 150 steps per policy.
+    methods : tuple of str
+    goals : int, optional
+        Goals per policy (default 200).
+    runs : dict, optional
+        Method -> policy files to evaluate instead of the shipped one.
+    dr : bool
+        Domain randomization (Table II) on.
+    workers : int
+        Processes running (method, policy) jobs in parallel.
+
+    Returns
+    -------
+    list of dict
+        The summary rows.
+    """
+    goals = 3 if quick else (goals or 200)
+    max_steps = 150 if quick else None
+    runs = runs or {}
+    jobs = [(m, p) for m in methods for p in (runs.get(m) or [None])]
+    rows: list[dict] = []
+    with concurrent.futures.ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
+        futures = {pool.submit(_trials, m, p, goals, seed, dr, max_steps): (m, p)
+                   for m, p in jobs}
+        for done, future in enumerate(concurrent.futures.as_completed(futures), 1):
+            method, policy = futures[future]
+            result = future.result()
+            k = sum(r["outcome"] == "success" for r in result)
+            log.info("[%d/%d] %s (%s): %d / %d goals", done, len(jobs), method,
+                     policy or "shipped", k, len(result))
+            rows.extend(result)
+    order = {m: i for i, m in enumerate(METHODS)}
+    rows.sort(key=lambda r: (order[r["method"]], r["policy"], r["seed"]))
+    summary = summarize(rows)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(out / "maze_trials.csv", rows, TRIAL_COLUMNS)
+    write_csv(out / "maze_summary.csv", summary, SUMMARY_COLUMNS)
+    title = f"maze, {goals} goals per policy, seeds {seed}-{seed + goals - 1}" + (
+        ", Table II randomization" if dr else ", nominal physics")
+    save_figure(_figure(summary, title), out / "maze_success.png")
+    for s in summary:
+        log.info("%-13s %5.1f %% [%4.1f, %4.1f] of %d goals (%d policies)", s["method"],
+                 100 * s["success_rate"], 100 * s["wilson_low"], 100 * s["wilson_high"],
+                 s["goals"], s["policies"])
+    return summary
+
+
+def _run_spec(text: str) -> tuple[str, str]:
+    method, sep, path = text.partition("=")
+    if not sep or method not in LEARNED or not path:
+        raise argparse.ArgumentTypeError(
+            f"expected METHOD=POLICY with METHOD one of {', '.join(LEARNED)}, got {text!r}")
+    if not Path(path).is_file():
+        raise argparse.ArgumentTypeError(f"no policy file {path!r}")
+    return method, path
+
+
+def _run(args: argparse.Namespace) -> int:
+    runs: dict[str, list[str]] = defaultdict(list)
+    for method, path in args.run or ():
+        runs[method].append(path)
+    run_maze(args.out, args.seed, args.quick, tuple(args.methods), args.goals, dict(runs),
+             args.dr, args.workers)
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``snake experiment maze``."""
+    p = sub.add_parser("maze", help="maze success of every method with Wilson intervals",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_common_args(p, "maze")
+    p.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS),
+                   help="methods to run (default: all six)")
+    p.add_argument("--goals", type=positive_int, default=None, help="goals per policy (200)")
+    p.add_argument("--run", type=_run_spec, action="append", metavar="METHOD=POLICY",
+                   help="evaluate this policy file for METHOD (repeat for several seeds)")
+    p.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
+    p.add_argument("--workers", type=positive_int, default=1,
+                   help="parallel worker processes (default 1)")
+    p.set_defaults(func=_run)
