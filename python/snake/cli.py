@@ -7,8 +7,11 @@ through an ``add_parser(subparsers)`` function that sets ``func`` on its parser.
 from __future__ import annotations
 
 import argparse
+import copy
 import logging
+import re
 import sys
+import textwrap
 from collections.abc import Callable, Sequence
 
 import snake
@@ -83,6 +86,106 @@ _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _markers_parser, _camera_parser, _track_parser]
 
 
+#: reStructuredText roles of the docstrings: ``:func:`~a.b``` -> ``b``, ``:mod:`a.b``` -> ``a.b``.
+_RST_ROLE = re.compile(r":[a-z]+:`~?([^`<]*?)(?:\s*<[^>]*>)?`")
+
+
+def plain_text(text: str) -> str:
+    """Docstring reStructuredText as terminal text: roles and double backquotes removed.
+
+    ``:class:`~snake.sim.SnakeSimulator``` becomes ``SnakeSimulator``, a literal
+    ````--seed```` becomes ``--seed``; the line layout is kept.
+    """
+    def role(m: re.Match) -> str:
+        name = m.group(1).strip()
+        return name.rsplit(".", 1)[-1] if m.group(0).split("`", 1)[1].startswith("~") else name
+
+    return _RST_ROLE.sub(role, text).replace("``", "")
+
+
+#: A rule of a reStructuredText simple table (``====  ====``).
+_TABLE_RULE = re.compile(r"^\s*=+(\s+=+)+\s*$")
+#: Lines that start an item of their own: bullets, numbered items, commands, headings.
+_ITEM_START = re.compile(r"^\s*([*-] |\d+[.)] |[-=~]{3,}\s*$)")
+#: A command line of an example list (an item when the line before is one, or a rule).
+_COMMAND = re.compile(r"^\s*(snake|python) ")
+
+
+def _items(lines: list[str]) -> list[tuple[str, str]]:
+    """``(text, hanging indent)`` of each item of a paragraph's lines.
+
+    Continuation lines join the item before them, so that the text can be wrapped to the
+    terminal; a heading (a line over a rule of dashes) and its rule stay lines of their own.
+    """
+    items: list[list] = []
+    for i, line in enumerate(lines):
+        nxt = lines[i + 1] if i + 1 < len(lines) else ""
+        heading = re.fullmatch(r"\s*[-=~]{3,}\s*", nxt) is not None
+        prev = lines[i - 1] if i else ""
+        command = _COMMAND.match(line) and (not i or _COMMAND.match(prev)
+                                            or re.fullmatch(r"\s*[-=~]{3,}\s*", prev))
+        starts = _ITEM_START.match(line) or command or heading or not items or items[-1][2]
+        if starts:
+            lead = line[: len(line) - len(line.lstrip())]
+            bullet = re.match(r"\s*([*-] |\d+[.)] )", line)
+            hang = lead + " " * (len(bullet.group(1)) if bullet else 0)
+            closed = heading or re.fullmatch(r"\s*[-=~]{3,}\s*", line) is not None
+            items.append([line.rstrip(), hang, closed])
+        else:
+            items[-1][0] += " " + line.strip()
+    return [(text, hang) for text, hang, _ in items]
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """``--help`` of every ``snake`` command: plain text, defaults shown.
+
+    Descriptions (the commands' module docstrings) keep their line layout, with
+    reStructuredText markup removed and over-long lines wrapped; an option's help ends
+    with ``(default: X)`` unless its default is None or False or the help already says it.
+    """
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        out: list[str] = []
+        for block in re.split(r"\n\s*\n", plain_text(text).strip("\n")):
+            lines = block.splitlines()
+            if any(_TABLE_RULE.match(line) for line in lines):
+                out += [indent + line for line in lines]  # a table: as written
+            else:
+                for item, hang in _items(lines):
+                    out.append(textwrap.fill(item, width, initial_indent=indent,
+                                             subsequent_indent=indent + hang,
+                                             break_on_hyphens=False))
+            out.append("")
+        return "\n".join(out).rstrip("\n")
+
+    def _format_action(self, action: argparse.Action) -> str:
+        if action.help is None and self._get_help_string(action):
+            action = copy.copy(action)  # no help text of its own: show the default alone
+            action.help = "default: %(default)s"
+        return super()._format_action(action)
+
+    def _expand_help(self, action: argparse.Action) -> str:
+        return plain_text(super()._expand_help(action))
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        default = action.default
+        if (default is None or default is False or default is argparse.SUPPRESS
+                or "default" in text or not action.option_strings
+                or action.nargs == 0):
+            return text
+        return f"{text} (default: %(default)s)" if text else "default: %(default)s"
+
+
+def _walk_parsers(parser: argparse.ArgumentParser):
+    """``parser`` and every sub-command parser below it."""
+    yield parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in dict.fromkeys(action.choices.values()):
+                yield from _walk_parsers(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="snake",
@@ -93,6 +196,8 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for register in _COMMANDS:
         register(subparsers)
+    for p in _walk_parsers(parser):
+        p.formatter_class = HelpFormatter
     return parser
 
 

@@ -34,13 +34,9 @@ ALL_METHODS = ("af-local", "mpf-local", "af-learning", "mpf-learning", "c1+")
 #: Jam window of ``--no-jam-rule`` [s]: longer than any episode.
 NO_JAM_WINDOW_S = 1.0e6
 
-def run_from_args(args: argparse.Namespace) -> int:
-    """Evaluate and print the table."""
-    from snake.training.evaluate import evaluate, format_table
-
-    if args.all == bool(args.method):
-        raise ValueError("give exactly one of --method and --all")
-    methods = ALL_METHODS if args.all else (args.method,)
+def eval_env_kwargs(args: argparse.Namespace) -> dict:
+    """``Controller.make_env`` arguments of the eval options (``--level``, ``--dr``,
+    ``--no-jam-rule``); ``snake sweep eval`` builds its envs with the same function."""
     env_kwargs: dict = {}
     if args.level is not None:
         if args.task != "free":
@@ -55,27 +51,74 @@ def run_from_args(args: argparse.Namespace) -> int:
         # a window longer than any episode: the 900 ms rule never fires, and a trial's time
         # is the time to the goal (or it ends as "backward" / "timeout")
         env_kwargs["jam_time"] = NO_JAM_WINDOW_S
+    return env_kwargs
+
+
+def controller_kwargs(args: argparse.Namespace) -> dict:
+    """:func:`snake.control.load_controller` arguments of ``--model`` and ``--c1``."""
+    return {k: v for k, v in (("model_path", args.model), ("c1_path", args.c1)) if v}
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Evaluate and print the table."""
+    from snake.training.evaluate import format_table
+    from snake.training.parallel import default_workers
+
+    if args.all == bool(args.method):
+        raise ValueError("give exactly one of --method and --all")
+    methods = ALL_METHODS if args.all else (args.method,)
+    env_kwargs = eval_env_kwargs(args)
     if args.score:
         return _scores(methods, args)
-    results = []
-    for m in methods:
-        kwargs = {}
-        if args.model:
-            kwargs["model_path"] = args.model
-        if args.c1:
-            kwargs["c1_path"] = args.c1
-        try:
-            results.append(evaluate(m, args.episodes, args.seed, args.task, args.max_steps,
-                                    env_kwargs, **kwargs))
-        except FileNotFoundError as err:
-            if not args.all:
-                raise
-            log.warning("skipping %s: %s", m, err)
+    workers = args.workers or default_workers()
+    results = run_trials(methods, args.episodes, args.seed, args.task, args.max_steps,
+                         env_kwargs, controller_kwargs(args), workers=workers,
+                         progress=not args.no_progress, skip_missing=args.all)
     print(format_table(results))
     if args.json:
         Path(args.json).write_text(json_text([r.summary() for r in results]))
         print(f"wrote {args.json}")
     return 0
+
+
+def run_trials(methods, episodes: int, seed: int, task: str, max_steps: int | None,
+               env_kwargs: dict, ctrl_kwargs: dict, workers: int = 1, progress: bool = True,
+               skip_missing: bool = False) -> list:
+    """The :class:`~snake.training.evaluate.EvalResult` of each method, behind a progress bar.
+
+    Parameters
+    ----------
+    methods : sequence of str
+    episodes, seed, task, max_steps, env_kwargs
+        As :func:`snake.training.evaluate.evaluate`.
+    ctrl_kwargs : dict
+        :func:`snake.control.load_controller` arguments.
+    workers : int
+        Processes (:func:`snake.training.parallel.evaluate_jobs`).
+    progress : bool
+        Show the bar.
+    skip_missing : bool
+        Leave out (with a warning) a method whose policy file is missing, instead of failing.
+    """
+    from snake.control.controllers import load_controller
+    from snake.progress import progress_bar
+    from snake.training.parallel import EvalJob, evaluate_jobs
+
+    jobs = []
+    for m in methods:
+        if skip_missing:
+            try:
+                load_controller(m, **ctrl_kwargs)
+            except FileNotFoundError as err:
+                log.warning("skipping %s: %s", m, err)
+                continue
+        jobs.append(EvalJob(m, episodes, seed, task, max_steps, env_kwargs, ctrl_kwargs))
+    with progress_bar(len(jobs) * episodes, "eval", progress, unit="trials") as bar:
+        def done(method, trial) -> None:
+            bar.describe(f"eval {method}")
+            bar.advance()
+
+        return evaluate_jobs(jobs, workers, done)
 
 
 def _scores(methods, args) -> int:
@@ -85,7 +128,7 @@ def _scores(methods, args) -> int:
 
     rows = []
     for m in methods:
-        kwargs = {k: v for k, v in (("model_path", args.model), ("c1_path", args.c1)) if v}
+        kwargs = controller_kwargs(args)
         try:
             rows.append(episode_scores(load_controller(m, **kwargs), args.episodes, args.seed))
         except FileNotFoundError as err:
@@ -129,4 +172,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="without the paper's 900 ms jam rule: time to the goal of every trial")
     p.add_argument("--json", type=output_file, default=None,
                    help="also write the results as JSON")
+    p.add_argument("--workers", type=number(1, 256, integer=True), default=None,
+                   help="parallel processes (default: the CPUs available; 1: in this "
+                        "process); the results are the same for any number")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_from_args)

@@ -11,8 +11,11 @@ three PyBullet calls. It knows nothing about CPGs or rewards.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import logging
+import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,12 +55,47 @@ class SimConfig:
         return self.control_dt / self.physics_substeps
 
 
-def connect(gui: bool = False):
-    """A new PyBullet client (DIRECT, or GUI for the viewer) with its own world."""
-    import pybullet
-    from pybullet_utils import bullet_client
+@contextlib.contextmanager
+def _silenced(*fds: int):
+    """Send the C-level output on file descriptors ``fds`` to /dev/null meanwhile.
 
-    return bullet_client.BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
+    PyBullet's C code prints a banner on import ("pybullet build time: ...", stderr) and on
+    every connect ("argv[0]=", stdout), past Python's ``sys.stdout``: only the descriptors
+    themselves can be redirected. Python's buffers are flushed first so that nothing of ours
+    is lost.
+    """
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(AttributeError, ValueError, OSError):
+            stream.flush()
+    saved = []
+    try:
+        with open(os.devnull, "wb") as null:
+            for fd in fds:
+                try:
+                    saved.append((fd, os.dup(fd)))
+                except OSError:  # descriptor closed (a daemon): nothing to silence
+                    continue
+                os.dup2(null.fileno(), fd)
+            yield
+    finally:
+        for fd, copy in saved:
+            os.dup2(copy, fd)
+            os.close(copy)
+
+
+def connect(gui: bool = False):
+    """A new PyBullet client (DIRECT, or GUI for the viewer) with its own world.
+
+    PyBullet's banners are suppressed; the GUI's stderr is kept (it explains a missing
+    display).
+    """
+    with _silenced(1, 2):
+        import pybullet
+        from pybullet_utils import bullet_client
+
+    with _silenced(1):
+        return bullet_client.BulletClient(
+            connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
 
 
 class SnakeSimulator:

@@ -20,6 +20,7 @@ randomization) and the controller.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -36,6 +37,7 @@ __all__ = [
     "evaluate",
     "evaluate_controller",
     "format_table",
+    "run_trial",
 ]
 
 
@@ -86,9 +88,20 @@ class EvalResult:
                 "trials": [asdict(t) for t in self.trials]}
 
 
+def run_trial(env, controller, seed: int, max_steps: int | None = None) -> Trial:
+    """One trial (the first goal) of ``controller`` in its ``env``, seeded ``seed``.
+
+    The episode is independent of what ran in ``env`` before (``reset(seed)`` rebuilds the
+    world and the controller's state), so trials may run in any order or process.
+    """
+    ep = run_episode(env, controller, seed, max_steps, until="goal")
+    log.debug("%s trial %d: %s at %.2f s", controller.method, ep.seed, ep.outcome, ep.time)
+    return Trial(ep.seed, ep.outcome, ep.time)
+
+
 def evaluate_controller(controller, episodes: int = 50, seed: int = 0, task: str = "maze",
                         max_steps: int | None = None, env_kwargs: dict | None = None,
-                        ) -> EvalResult:
+                        on_trial: Callable[[Trial], None] | None = None) -> EvalResult:
     """Run ``episodes`` trials of ``controller`` (see the module docstring).
 
     Parameters
@@ -102,6 +115,8 @@ def evaluate_controller(controller, episodes: int = 50, seed: int = 0, task: str
         Step limit of a trial (default: the env's episode limit, 3000 maze / 1500 free).
     env_kwargs : dict, optional
         Extra arguments of :meth:`Controller.make_env`.
+    on_trial : callable, optional
+        ``on_trial(trial)`` after each trial (progress bars).
 
     Returns
     -------
@@ -111,10 +126,9 @@ def evaluate_controller(controller, episodes: int = 50, seed: int = 0, task: str
     result = EvalResult(controller.method, task)
     try:
         for i in range(episodes):
-            ep = run_episode(env, controller, seed + i, max_steps, until="goal")
-            result.trials.append(Trial(ep.seed, ep.outcome, ep.time))
-            log.debug("%s trial %d: %s at %.2f s", controller.method, ep.seed, ep.outcome,
-                      ep.time)
+            result.trials.append(run_trial(env, controller, seed + i, max_steps))
+            if on_trial is not None:
+                on_trial(result.trials[-1])
     finally:
         env.close()
     return result
@@ -150,12 +164,13 @@ def episode_scores(controller, episodes: int = 10, seed: int = 0, task: str = "m
 
 def evaluate(method: str, episodes: int = 50, seed: int = 0, task: str = "maze",
              max_steps: int | None = None, env_kwargs: dict | None = None,
+             on_trial: Callable[[Trial], None] | None = None,
              **controller_kwargs) -> EvalResult:
     """:func:`evaluate_controller` of :func:`snake.control.load_controller` ``(method)``."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS}, got {method!r}")
     ctrl = load_controller(method, **controller_kwargs)
-    return evaluate_controller(ctrl, episodes, seed, task, max_steps, env_kwargs)
+    return evaluate_controller(ctrl, episodes, seed, task, max_steps, env_kwargs, on_trial)
 
 
 def format_table(results: list[EvalResult]) -> str:

@@ -1,0 +1,151 @@
+"""Evaluation trials in parallel processes: what ``snake eval`` and ``snake sweep eval`` run.
+
+Each trial is :func:`snake.training.evaluate.run_trial` (the serial evaluation's own trial),
+seeded ``seed + i`` as there; a trial rebuilds the world and the controller's state from
+its seed, so the trials of a method give the same :class:`EvalResult` whether they run one
+after another in this process or spread over worker processes in any order (tested).
+
+A worker process loads each method's controller and env once (the first time it gets one
+of its trials) and keeps them for the method's other trials. Workers are started with
+``spawn`` (no fork of a process that already holds PyTorch's thread pools) and run PyTorch
+single-threaded, so ``workers`` processes use about ``workers`` cores.
+"""
+
+from __future__ import annotations
+
+import atexit
+import concurrent.futures as cf
+import logging
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from snake.control.controllers import METHODS, load_controller
+from snake.training.evaluate import EvalResult, Trial, evaluate, run_trial
+
+log = logging.getLogger(__name__)
+
+__all__ = ["EvalJob", "default_workers", "evaluate_jobs"]
+
+
+@dataclass(frozen=True)
+class EvalJob:
+    """The trials of one method: the arguments of :func:`snake.training.evaluate.evaluate`.
+
+    Attributes
+    ----------
+    method : str
+        One of :data:`snake.control.controllers.METHODS`.
+    episodes : int
+        Trials, seeded ``seed`` .. ``seed + episodes - 1``.
+    seed : int
+    task : {"maze", "free"}
+    max_steps : int, optional
+        Step limit of a trial (default: the env's).
+    env_kwargs : dict
+        Extra arguments of ``Controller.make_env``.
+    controller_kwargs : dict
+        Arguments of :func:`snake.control.load_controller` (``model_path``, ``c1_path``).
+    """
+
+    method: str
+    episodes: int
+    seed: int = 0
+    task: str = "maze"
+    max_steps: int | None = None
+    env_kwargs: dict = field(default_factory=dict)
+    controller_kwargs: dict = field(default_factory=dict)
+
+
+def default_workers() -> int:
+    """Worker processes of ``snake eval`` by default: the CPUs this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def evaluate_jobs(jobs: Sequence[EvalJob], workers: int = 1,
+                  on_trial: Callable[[str, Trial], None] | None = None) -> list[EvalResult]:
+    """The :class:`EvalResult` of each job, its trials in seed order.
+
+    Parameters
+    ----------
+    jobs : sequence of EvalJob
+    workers : int
+        Processes; 1 runs :func:`snake.training.evaluate.evaluate` here, one trial after
+        another. More are capped at the number of trials.
+    on_trial : callable, optional
+        ``on_trial(method, trial)`` as each trial ends (in completion order).
+
+    Returns
+    -------
+    list of EvalResult
+        One per job, in the order of ``jobs``.
+
+    Raises
+    ------
+    FileNotFoundError
+        A job's policy file is missing (checked before any worker starts).
+    """
+    for job in jobs:
+        if job.method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {job.method!r}")
+    n_trials = sum(job.episodes for job in jobs)
+    workers = max(1, min(int(workers), n_trials))
+    if workers == 1:
+        results = []
+        for job in jobs:
+            done = (None if on_trial is None
+                    else lambda trial, m=job.method: on_trial(m, trial))
+            results.append(evaluate(job.method, job.episodes, job.seed, job.task,
+                                    job.max_steps, job.env_kwargs, done,
+                                    **job.controller_kwargs))
+        return results
+    for job in jobs:  # a missing or unreadable policy: one clear error, before the pool
+        load_controller(job.method, **job.controller_kwargs)
+    trials: list[dict[int, Trial]] = [{} for _ in jobs]
+    ctx = multiprocessing.get_context("spawn")
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                  initializer=_init_worker)
+    try:
+        futures = {pool.submit(_worker_trial, k, job, job.seed + i): k
+                   for k, job in enumerate(jobs) for i in range(job.episodes)}
+        for fut in cf.as_completed(futures):
+            k = futures[fut]
+            trial = fut.result()
+            trials[k][trial.seed] = trial
+            if on_trial is not None:
+                on_trial(jobs[k].method, trial)
+    finally:
+        # Ctrl-C or an error: drop the queued trials, let the running ones finish
+        pool.shutdown(wait=True, cancel_futures=True)
+    return [EvalResult(job.method, job.task, [trials[k][s] for s in sorted(trials[k])])
+            for k, job in enumerate(jobs)]
+
+
+#: Per worker process: job index -> (controller, env), built on the job's first trial.
+_WORKER_STATE: dict[int, tuple] = {}
+
+
+def _init_worker() -> None:
+    import torch
+
+    # one core per worker: the pool's size is the parallelism
+    torch.set_num_threads(1)
+    atexit.register(_close_worker_envs)
+
+
+def _close_worker_envs() -> None:
+    for _, env in _WORKER_STATE.values():
+        env.close()
+    _WORKER_STATE.clear()
+
+
+def _worker_trial(k: int, job: EvalJob, seed: int) -> Trial:
+    if k not in _WORKER_STATE:
+        ctrl = load_controller(job.method, **job.controller_kwargs)
+        _WORKER_STATE[k] = (ctrl, ctrl.make_env(job.task, **job.env_kwargs))
+    ctrl, env = _WORKER_STATE[k]
+    return run_trial(env, ctrl, seed, job.max_steps)

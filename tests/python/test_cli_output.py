@@ -1,0 +1,52 @@
+"""What the ``snake`` command prints: plain ``--help`` with defaults, no PyBullet banner."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+from snake.cli import _walk_parsers, build_parser, plain_text
+
+
+def test_plain_text_removes_rst_markup():
+    assert plain_text("``snake eval`` runs :func:`~snake.training.evaluate.evaluate`") == \
+        "snake eval runs evaluate"
+    assert plain_text(":mod:`snake.envs` and :class:`Env <snake.envs.base.SnakeEnv>`") == \
+        "snake.envs and Env"
+
+
+def test_every_help_is_plain_text_with_defaults(monkeypatch):
+    monkeypatch.setenv("COLUMNS", "100")
+    parser = build_parser()
+    n = 0
+    for p in _walk_parsers(parser):
+        text = p.format_help()
+        assert "``" not in text and ":mod:`" not in text and ":func:`" not in text, p.prog
+        assert ":class:`" not in text and ":data:`" not in text, p.prog
+        # width 100: every line fits except a table of the experiment list and usage words
+        for line in text.splitlines():
+            assert len(line) <= 100 or "=====" in line, (p.prog, line)
+        n += 1
+    assert n >= 15  # every sub-command was walked (19 in December 2026)
+    sub = {a.dest: a for a in parser._actions}["command"].choices
+    help_eval = sub["eval"].format_help()
+    assert "--episodes EPISODES   default: 50" in help_eval
+    assert "(default: maze)" in " ".join(help_eval.split()) or "default: maze" in help_eval
+    # a store_true flag and an option with a None default show no "(default: ...)"
+    assert "(default: False)" not in help_eval and "default: None" not in help_eval
+    # reflowed docstring paragraphs: the train epilogue is one paragraph, not cut mid-line
+    help_train = " ".join(sub["train"].format_help().split())
+    assert "where snake experiment training looks for it" in help_train
+
+
+def test_no_pybullet_banner_in_commands():
+    """``snake eval`` connects PyBullet (import banner on stderr, "argv[0]=" on stdout)."""
+    cmd = [sys.executable, "-m", "snake.cli", "eval", "--method", "c1", "--task", "free",
+           "--episodes", "2", "--max-steps", "3", "--workers", "2", "--no-progress"]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300,
+                         env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert res.returncode == 0, res.stderr
+    assert "c1" in res.stdout  # the table is still printed
+    for banner in ("pybullet build time", "argv[0]"):
+        assert banner not in res.stdout and banner not in res.stderr
