@@ -43,6 +43,12 @@ def _eval_parser(subparsers: argparse._SubParsersAction) -> None:
     evaluate.add_parser(subparsers)
 
 
+def _sweep_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake.commands import sweep
+
+    sweep.add_parser(subparsers)
+
+
 def _run_parser(subparsers: argparse._SubParsersAction) -> None:
     from snake.hw import run_command
 
@@ -81,7 +87,8 @@ def _track_parser(subparsers: argparse._SubParsersAction) -> None:
 
 # Sub-command registrations, in the order they appear in --help.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
-    _demo_parser, _calibrate_parser, _train_parser, _eval_parser, _run_parser,
+    _demo_parser, _calibrate_parser, _train_parser, _eval_parser, _sweep_parser,
+    _run_parser,
     _experiment_parser, _envelope_parser,
     _markers_parser, _camera_parser, _track_parser]
 
