@@ -151,11 +151,14 @@ class Actuator:
                                    coupling=coupling_matrix(cfg.coupling, params))
         self._zero_p = np.zeros(NUM_LINKS)
         self.z = np.zeros(NUM_LINKS)
+        #: Tonic inputs (4,) of the last step (for viewers and logs).
+        self.u_e = self.u_f = np.zeros(NUM_LINKS)
 
     def reset(self) -> None:
         """CPG back to its initial state."""
         self.cpg.reset()
         self.z = np.zeros(NUM_LINKS)
+        self.u_e = self.u_f = np.zeros(NUM_LINKS)
 
     def step(self, dt: float, action: np.ndarray, kf: float, p_e: np.ndarray | None = None,
              p_f: np.ndarray | None = None) -> np.ndarray:
@@ -174,6 +177,7 @@ class Actuator:
         """
         cfg = self.config
         u_e, u_f = tonic_inputs(action, cfg.alpha_scale, cfg.u_max)
+        self.u_e, self.u_f = u_e, u_f
         gain = cfg.feedback_gain
         # explicit zeros rather than None: one code path into the core
         p_e = self._zero_p if p_e is None else gain * np.asarray(p_e, float)

@@ -70,6 +70,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     env_kwargs = eval_env_kwargs(args)
     if args.score:
         return _scores(methods, args)
+    if args.gui or args.rerun or args.mp4:
+        return _watch(args, env_kwargs)
     workers = args.workers or default_workers()
     results = run_trials(methods, args.episodes, args.seed, args.task, args.max_steps,
                          env_kwargs, controller_kwargs(args), workers=workers,
@@ -119,6 +121,45 @@ def run_trials(methods, episodes: int, seed: int, task: str, max_steps: int | No
             bar.advance()
 
         return evaluate_jobs(jobs, workers, done)
+
+
+def _watch(args: argparse.Namespace, env_kwargs: dict) -> int:
+    """``--gui`` / ``--rerun`` / ``--mp4``: the trials of one method, one after another in
+    this process, seen through :class:`snake.control.viewer.EpisodeViewer` (the same trials,
+    and so the same table, as without)."""
+    from snake.control.controllers import load_controller
+    from snake.control.viewer import VIDEO_SIZE, EpisodeViewer
+    from snake.training.evaluate import EvalResult, format_table, run_trial
+
+    if args.all:
+        raise ValueError("--gui, --rerun and --mp4 watch one --method, not --all")
+    ctrl = load_controller(args.method, **controller_kwargs(args))
+    extra = {"gui": True} if args.gui else {}
+    if args.mp4:
+        extra.update(render_mode="rgb_array", render_size=VIDEO_SIZE)
+    env = ctrl.make_env(args.task, **env_kwargs, **extra)
+    viewer = EpisodeViewer(env, args.method, pace=args.gui, speed=args.speed,
+                           rerun=args.rerun, video=bool(args.mp4))
+    result = EvalResult(args.method, args.task)
+    try:
+        for i in range(args.episodes):
+            viewer.start(args.seed + i)
+            trial = run_trial(env, ctrl, args.seed + i, args.max_steps,
+                              on_step=viewer.on_step, on_reset=viewer.on_reset)
+            viewer.end(trial.outcome, trial.time)
+            result.trials.append(trial)
+        if args.mp4:
+            print(f"video: {viewer.save(args.mp4)}")
+    finally:
+        viewer.close()
+        env.close()
+    print(format_table([result]))
+    if args.rerun and args.rerun != "live":
+        print(f"rerun recording: {args.rerun} (open with `rerun {args.rerun}`)")
+    if args.json:
+        Path(args.json).write_text(json_text([result.summary()]))
+        print(f"wrote {args.json}")
+    return 0
 
 
 def _scores(methods, args) -> int:
@@ -176,4 +217,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="parallel processes (default: the CPUs available; 1: in this "
                         "process); the results are the same for any number")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_view_arguments(p)
     p.set_defaults(func=run_from_args)
+
+
+def add_view_arguments(p: argparse.ArgumentParser) -> None:
+    """``--gui``, ``--speed``, ``--rerun`` and ``--mp4`` (``snake eval`` and ``snake demo``)."""
+    p.add_argument("--gui", action="store_true",
+                   help="watch in the PyBullet GUI, paced to real time (needs a display)")
+    p.add_argument("--speed", type=number(0.0, 100.0, lo_open=True), default=1.0,
+                   help="--gui: simulated seconds per wall-clock second")
+    p.add_argument("--rerun", nargs="?", const="live", default=None, metavar="FILE.rrd",
+                   help="log robot, contacts, p, z and tonic inputs to Rerun: the live viewer, "
+                        'or an .rrd file (pip install "soft-snake-cpg[rerun]")')
+    p.add_argument("--mp4", type=output_file, default=None, metavar="FILE.mp4",
+                   help="write a video, frames labelled with time, method and outcome")

@@ -295,10 +295,26 @@ class SnakeEnv(gymnasium.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
+        return self.render_frame()
+
+    def render_frame(self, goal: np.ndarray | None = None) -> np.ndarray:
+        """Top-down RGB image (``config.render_size``) with the goal marker at ``goal``.
+
+        ``goal`` defaults to the current goal; a viewer passes the goal of a trial that has
+        just ended (the env has already drawn the next one). Any render mode.
+        """
         from snake.envs.rendering import render_top_down
 
-        self._draw_goal()
-        return render_top_down(self.sim, self.goal, *self.config.render_size)
+        current = self.goal
+        if goal is not None:
+            self.goal = np.asarray(goal, float)
+        try:
+            self._draw_goal()
+            return render_top_down(self.sim, self.goal, *self.config.render_size)
+        finally:
+            self.goal = current
+            if self.gui:
+                self._draw_goal()
 
     def close(self) -> None:
         if getattr(self, "sim", None) is not None:

@@ -59,6 +59,34 @@ def render_top_down(
     return np.ascontiguousarray(img[:, :, :3])
 
 
+def label_frame(frame: np.ndarray, lines: Sequence[str]) -> np.ndarray:
+    """``frame`` with ``lines`` of text in its top-left corner, on a dark band.
+
+    Parameters
+    ----------
+    frame : ndarray, shape (H, W, 3), uint8
+    lines : sequence of str
+        Text lines (ASCII), e.g. time, method, outcome.
+
+    Returns
+    -------
+    ndarray, shape (H, W, 3), uint8
+        A labelled copy; the text scales with the frame height.
+    """
+    import cv2
+
+    img = np.ascontiguousarray(frame, dtype=np.uint8).copy()
+    scale = max(0.35, img.shape[0] / 600.0)
+    thick = max(1, round(scale * 1.6))
+    step = round(24 * scale) + 4
+    band = step * len(lines) + 6
+    img[:band] = (0.45 * img[:band]).astype(np.uint8)  # darken behind the text
+    for i, text in enumerate(lines):
+        cv2.putText(img, text, (6, step * (i + 1)), cv2.FONT_HERSHEY_SIMPLEX, scale,
+                    (255, 255, 255), thick, cv2.LINE_AA)
+    return img
+
+
 def save_animation(frames: Sequence[np.ndarray], path: str | Path, fps: float = 25.0) -> Path:
     """Write RGB frames (each (H, W, 3) uint8) as a GIF (Pillow) or MP4 (imageio).
 

@@ -88,13 +88,18 @@ class EvalResult:
                 "trials": [asdict(t) for t in self.trials]}
 
 
-def run_trial(env, controller, seed: int, max_steps: int | None = None) -> Trial:
+def run_trial(env, controller, seed: int, max_steps: int | None = None,
+              on_step: Callable[[dict, float], None] | None = None,
+              on_reset: Callable[[dict], None] | None = None) -> Trial:
     """One trial (the first goal) of ``controller`` in its ``env``, seeded ``seed``.
 
     The episode is independent of what ran in ``env`` before (``reset(seed)`` rebuilds the
     world and the controller's state), so trials may run in any order or process.
+    ``on_step`` and ``on_reset`` are :func:`snake.control.episodes.run_episode`'s hooks (a
+    viewer's).
     """
-    ep = run_episode(env, controller, seed, max_steps, until="goal")
+    ep = run_episode(env, controller, seed, max_steps, until="goal", on_step=on_step,
+                     on_reset=on_reset)
     log.debug("%s trial %d: %s at %.2f s", controller.method, ep.seed, ep.outcome, ep.time)
     return Trial(ep.seed, ep.outcome, ep.time)
 
