@@ -38,7 +38,7 @@ from snake.analysis.signals import (
     time_grid,
     windowed_amplitude_and_mean,
 )
-from snake.argtypes import nonnegative_int, number, output_dir
+from snake.argtypes import nonnegative_int, number, output_dir, output_file
 
 log = logging.getLogger(__name__)
 
@@ -260,13 +260,20 @@ def run_maze_from_args(args: argparse.Namespace) -> int:
     from snake.control.maze_demo import run_maze_demo
 
     seed = MAZE_DEMO_SEED if args.seed is None else args.seed
-    res = run_maze_demo(args.out, method=args.method, seed=seed, gif=not args.no_gif)
+    view = {k: getattr(args, k) for k in ("gui", "rerun", "mp4") if getattr(args, k)}
+    if args.gui:
+        view["speed"] = args.speed
+    res = run_maze_demo(args.out, method=args.method, seed=seed, gif=not args.no_gif, **view)
     verdict = "reached the goal" if res["success"] else f"did not reach the goal ({res['outcome']})"
     print(f"{res['method']} in the maze (seed {res['seed']}): {verdict} at t = {res['time']:.1f} s;"
           f" contact feedback on L1 during {res['contact_steps']} steps")
     print(f"trajectory: {res['png']}")
     if res["gif"] is not None:
         print(f"animation:  {res['gif']}")
+    if res.get("mp4") is not None:
+        print(f"video:      {res['mp4']}")
+    if args.rerun and args.rerun != "live":
+        print(f"rerun:      {args.rerun}")
     return 0
 
 
@@ -285,6 +292,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         choices=["c1", "af-local", "mpf-local", "af-learning", "mpf-learning",
                                  "c1+"], help="maze demo: controller")
     parser.add_argument("--no-gif", action="store_true", help="maze demo: skip the GIF")
+    parser.add_argument("--gui", action="store_true",
+                        help="maze demo: watch in the PyBullet GUI, paced to real time")
+    parser.add_argument("--speed", type=number(0.0, 100.0, lo_open=True), default=1.0,
+                        help="maze demo --gui: simulated seconds per wall-clock second")
+    parser.add_argument("--rerun", nargs="?", const="live", default=None, metavar="FILE.rrd",
+                        help="maze demo: log robot, contacts, p, z and tonic inputs to Rerun "
+                             '(live viewer, or an .rrd file; pip install "soft-snake-cpg[rerun]")')
+    parser.add_argument("--mp4", type=output_file, default=None, metavar="FILE.mp4",
+                        help="maze demo: also write the animation as an MP4 (640x480)")
     parser.add_argument("--out", type=output_dir, default="out/demo", help="output directory")
     parser.add_argument("--duration", type=number(0.0, 1.0e5, lo_open=True), default=60.0,
                         help="--cpg: simulated time [s]")

@@ -3,7 +3,9 @@
 Runs one seeded ``snake/ContactMaze-v0`` trial headless with the shipped policy, prints
 whether the goal was reached and when, and writes
 
-* ``maze_<method>.gif`` -- top-down animation (PyBullet's tiny renderer),
+* ``maze_<method>.gif`` -- top-down animation (PyBullet's tiny renderer), frames labelled
+  with time, method, seed and outcome, the last one (the goal reached, or the failure)
+  held for 2 s,
 * ``maze_<method>.png`` -- the head trajectory over the maze, coloured by the reactive
   signal of link L1, ``p_1^e - p_1^f`` (the sensory feedback the reflex or R2 sends to
   the first oscillator; 0 without contact), like the paper's waypoint figures.
@@ -20,7 +22,7 @@ import numpy as np
 
 from snake.control.controllers import load_controller
 from snake.control.episodes import run_episode
-from snake.envs.rendering import save_animation
+from snake.control.viewer import VIDEO_SIZE, EpisodeViewer
 
 log = logging.getLogger(__name__)
 
@@ -80,7 +82,9 @@ def write_trajectory_figure(path: Path, head: np.ndarray, signal: np.ndarray,
 
 
 def run_maze_demo(out: str | Path, method: str = "af-local", seed: int = 0,
-                  max_steps: int = 3000, frame_every: int = 10, gif: bool = True) -> dict:
+                  max_steps: int = 3000, frame_every: int = 3, gif: bool = True,
+                  gui: bool = False, speed: float = 1.0, rerun: str | Path | None = None,
+                  mp4: str | Path | None = None) -> dict:
     """Run one maze trial of ``method`` and write the GIF and trajectory PNG.
 
     Parameters
@@ -94,55 +98,70 @@ def run_maze_demo(out: str | Path, method: str = "af-local", seed: int = 0,
     max_steps : int
         Step limit (3000 = 60 s).
     frame_every : int
-        Control steps between GIF frames.
+        Control steps between GIF / MP4 frames (3 at 30 Hz: 10 frames per second, played
+        at real time).
     gif : bool
         Write the GIF (rendering is the slow part).
+    gui : bool
+        Watch in the PyBullet GUI, paced to real time (``speed`` x).
+    speed : float
+    rerun : str or Path, optional
+        ``"live"`` or an ``.rrd`` path (:class:`snake.control.viewer.EpisodeViewer`).
+    mp4 : str or Path, optional
+        Also write the frames as this MP4 (at :data:`snake.control.viewer.VIDEO_SIZE`).
 
     Returns
     -------
     dict
         ``success`` (bool), ``outcome``, ``time`` [s], ``contact_steps`` (steps with
-        feedback on L1), ``png`` and ``gif`` paths.
+        feedback on L1), ``png``, ``gif`` and ``mp4`` paths.
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ctrl = load_controller(method)
-    env = ctrl.make_env("maze", render_mode="rgb_array" if gif else None)
+    video = gif or mp4 is not None
+    extra: dict = {"gui": True} if gui else {}
+    if video:
+        extra["render_mode"] = "rgb_array"
+    if mp4 is not None:
+        extra["render_size"] = VIDEO_SIZE
+    env = ctrl.make_env("maze", **extra)
     base = env.unwrapped
+    viewer = EpisodeViewer(env, method, pace=gui, speed=speed, rerun=rerun, video=video,
+                           frame_every=frame_every)
     try:
-        heads, signal, frames, goal = [], [], [], []
+        heads, signal, goal = [], [], []
 
         def start(info: dict) -> None:
             goal.append(info["goal"].copy())
             heads.append(base.head.copy())
             signal.append(0.0)
-            if gif:
-                frames.append(env.render())
+            viewer.on_reset(info)
 
         def record(info: dict, reward: float) -> None:
-            step = len(signal) - 1  # index of this step
             heads.append(base.head.copy())
             signal.append(float(info["feedback_p_e"][0] - info["feedback_p_f"][0]))
-            if gif and step % frame_every == 0:
-                frames.append(env.render())
+            viewer.on_step(info, reward)
 
+        viewer.start(seed)
         ep = run_episode(env, ctrl, seed, max_steps, until="goal", on_reset=start,
                          on_step=record)
         outcome, info, goal = ep.outcome, ep.info, goal[0]
-        if gif:
-            frames.append(env.render())
+        viewer.end(outcome, float(info["time"]))
         obstacles = np.asarray(base.sim.obstacles.centers)
         radius = float(base.sim.obstacles.radius)
         accept = base.config.reward.accept_radius
         t = float(info["time"])
+        gif_path = viewer.save(out / f"maze_{method}.gif") if gif else None
+        mp4_path = viewer.save(mp4) if mp4 is not None else None
     finally:
+        viewer.close()
         env.close()
     sig = np.asarray(signal)
     title = (f"{method}, seed {seed}: {'reached the goal' if outcome == 'success' else outcome}"
              f" at {t:.1f} s")
     png = write_trajectory_figure(out / f"maze_{method}.png", np.asarray(heads), sig,
                                   obstacles, radius, goal, accept, title)
-    gif_path = save_animation(frames, out / f"maze_{method}.gif", fps=10.0) if gif else None
     return {"method": method, "seed": seed, "success": outcome == "success",
             "outcome": outcome, "time": t, "contact_steps": int(np.count_nonzero(sig)),
-            "png": png, "gif": gif_path}
+            "png": png, "gif": gif_path, "mp4": mp4_path}

@@ -76,7 +76,7 @@ def label_frame(frame: np.ndarray, lines: Sequence[str]) -> np.ndarray:
     import cv2
 
     img = np.ascontiguousarray(frame, dtype=np.uint8).copy()
-    scale = max(0.35, img.shape[0] / 600.0)
+    scale = max(0.35, img.shape[0] / 800.0)
     thick = max(1, round(scale * 1.6))
     step = round(24 * scale) + 4
     band = step * len(lines) + 6
