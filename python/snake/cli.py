@@ -193,6 +193,25 @@ def _walk_parsers(parser: argparse.ArgumentParser):
                 yield from _walk_parsers(sub)
 
 
+#: Long commands whose work ticks :func:`snake.progress.tick`: the bar's text and unit.
+_PROGRESS = {"snake calibrate": ("calibrate", "sensors"), "snake envelope": ("envelope", "trials"),
+             "snake experiment escape": ("escape", "episodes"),
+             "snake experiment waypoints": ("waypoints", "episodes"),
+             "snake experiment contact-traces": ("contact-traces", "episodes"),
+             "snake experiment training": ("training", "episodes")}
+
+
+def _with_progress(func: Callable[[argparse.Namespace], int], text: str, unit: str):
+    """``func`` run inside a progress bar that the work advances (:func:`snake.progress.tick`)."""
+    def run(args: argparse.Namespace) -> int:
+        from snake.progress import progress_bar
+
+        with progress_bar(None, text, unit=unit):
+            return func(args)
+
+    return run
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="snake",
@@ -205,6 +224,9 @@ def build_parser() -> argparse.ArgumentParser:
         register(subparsers)
     for p in _walk_parsers(parser):
         p.formatter_class = HelpFormatter
+        func = p.get_default("func")
+        if p.prog in _PROGRESS and func is not None:
+            p.set_defaults(func=_with_progress(func, *_PROGRESS[p.prog]))
     return parser
 
 

@@ -6,7 +6,7 @@ import os
 import subprocess
 import sys
 
-from snake.cli import _walk_parsers, build_parser, plain_text
+from snake.cli import _walk_parsers, build_parser, main, plain_text
 
 
 def test_plain_text_removes_rst_markup():
@@ -50,3 +50,50 @@ def test_no_pybullet_banner_in_commands():
     assert "c1" in res.stdout  # the table is still printed
     for banner in ("pybullet build time", "argv[0]"):
         assert banner not in res.stdout and banner not in res.stderr
+
+
+def test_tick_advances_the_open_bar_only(capsys):
+    from snake.progress import expect, progress_bar, tick
+
+    tick()  # no bar open: nothing happens, nothing printed
+    expect(5)
+    with progress_bar(None, "work", enabled=True, unit="items") as bar:
+        expect(4)
+        for _ in range(3):
+            tick(text="item")
+        task = bar._progress.tasks[0]
+        assert (task.completed, task.total, task.description) == (3, 4, "item")
+    with progress_bar(2, "off", enabled=False) as bar:
+        tick()  # the disabled bar swallows the tick
+    out, err = capsys.readouterr()
+    assert out == ""  # the bar is on stderr: stdout keeps the command's results
+    assert "3/4" in err and "items" in err
+
+
+def test_long_commands_run_inside_a_bar_their_work_advances(tmp_path, capsys, monkeypatch):
+    import snake.progress
+    from snake.cli import _PROGRESS
+
+    names = {p.prog for p in _walk_parsers(build_parser())}
+    assert set(_PROGRESS) <= names
+    monkeypatch.setattr(snake.progress, "_is_terminal", lambda stream: True)
+    assert main(["envelope", "--quick", "--out", str(tmp_path / "env")]) == 0
+    err = capsys.readouterr().err
+    # one tick per scripted trial (free_kf*, free, turn_s*, uturn*, case*, pegs*): the
+    # quick envelope runs 9 (measured); the bar ends with its count as the total
+    import re
+
+    m = re.search(r"(\d+)/(\d+) trials", err)
+    assert m and m.group(1) == m.group(2) and int(m.group(1)) >= 5, err[-500:]
+
+
+def test_experiment_rows_print_as_a_table():
+    from snake.experiments.runner import format_rows
+
+    text = format_rows([{"method": "af-local", "c": 0.2, "success": True, "times": [1.0]},
+                        {"method": "c1", "c": float("nan"), "success": False, "times": []}])
+    lines = text.splitlines()
+    assert lines[0].split() == ["method", "c", "success"]  # lists stay in the CSV / JSON
+    assert lines[2].split() == ["af-local", "0.200", "yes"]
+    assert lines[3].split() == ["c1", "nan", "no"]
+    assert set(lines[1]) == {"-"} and format_rows([]) == "(no results)"

@@ -27,6 +27,7 @@ from snake.argtypes import input_file, nonnegative_int, number, output_dir, posi
 from snake.calibration import report
 from snake.calibration.metrics import heldout_metrics
 from snake.calibration.samples import MAX_FIELD_UT, SensorSamples, parse_sensor_ids, read_samples
+from snake.progress import expect, tick
 from snake.tactile.model import TactileModel, dumps_json, loads_json
 from snake.tactile.selection import DEFAULT_ORDER_CANDIDATES, block_split
 
@@ -165,7 +166,9 @@ def calibrate(
     results: dict[int, dict] = {}
     models: dict[int, TactileModel] = {}
     pngs: dict[int, bytes] = {}
+    expect(len(samples))
     for sid, s in samples.items():
+        tick(0, f"calibrate sensor {sid}")
         where = ", ".join(s.sources)
         keep, rejected = physical_mask(s, force_range)
         if not keep.all():
@@ -216,6 +219,7 @@ def calibrate(
             pngs[sid] = report.plot_png(sid, s.F[test], pred)
             results[sid]["plot"] = f"sensor_{sid}_heldout.png"
         log.info("sensor %d: held-out RMSE %s %% FS", sid, np.round(metrics["rmse_pct_fs"], 2))
+        tick()
     sources = sorted({p for s in samples.values() for p in s.sources})
     files: dict[str, bytes] = {"report.md": report.markdown(results, sources).encode(),
                                "report.json": report.report_json(results, sources).encode()}

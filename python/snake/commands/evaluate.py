@@ -75,7 +75,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     workers = args.workers or default_workers()
     results = run_trials(methods, args.episodes, args.seed, args.task, args.max_steps,
                          env_kwargs, controller_kwargs(args), workers=workers,
-                         progress=not args.no_progress, skip_missing=args.all)
+                         progress=False if args.no_progress else None, skip_missing=args.all)
     print(format_table(results))
     if args.json:
         Path(args.json).write_text(json_text([r.summary() for r in results]))
@@ -84,7 +84,7 @@ def run_from_args(args: argparse.Namespace) -> int:
 
 
 def run_trials(methods, episodes: int, seed: int, task: str, max_steps: int | None,
-               env_kwargs: dict, ctrl_kwargs: dict, workers: int = 1, progress: bool = True,
+               env_kwargs: dict, ctrl_kwargs: dict, workers: int = 1, progress: bool | None = None,
                skip_missing: bool = False) -> list:
     """The :class:`~snake.training.evaluate.EvalResult` of each method, behind a progress bar.
 
@@ -97,8 +97,8 @@ def run_trials(methods, episodes: int, seed: int, task: str, max_steps: int | No
         :func:`snake.control.load_controller` arguments.
     workers : int
         Processes (:func:`snake.training.parallel.evaluate_jobs`).
-    progress : bool
-        Show the bar.
+    progress : bool, optional
+        Show the bar (None: when stderr is a terminal).
     skip_missing : bool
         Leave out (with a warning) a method whose policy file is missing, instead of failing.
     """

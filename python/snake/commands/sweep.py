@@ -122,7 +122,7 @@ def run_sweep(kind: str, methods: list[str], seeds: list[int], drs: tuple[bool, 
               level: int | None = None, steps: int | None = None, n_envs: int = 4,
               vec_env: str = "subproc", warm_start: str | None = None,
               address: str | None = None, num_cpus: int | None = None,
-              progress: bool = True) -> list[dict]:
+              progress: bool | None = None) -> list[dict]:
     """Run the sweep on Ray and write ``summary.csv``, ``summary.json``, ``summary.png``.
 
     Parameters
@@ -145,7 +145,8 @@ def run_sweep(kind: str, methods: list[str], seeds: list[int], drs: tuple[bool, 
         An already initialized Ray (``ray.init`` by the caller) is used as it is.
     num_cpus : int, optional
         CPUs of the local Ray (default: all).
-    progress : bool
+    progress : bool, optional
+        Show the bar (None: when stderr is a terminal).
 
     Returns
     -------
@@ -271,7 +272,7 @@ def run_from_args(args: argparse.Namespace) -> int:
                      no_jam_rule=args.no_jam_rule, level=args.level, steps=args.steps,
                      n_envs=args.n_envs, vec_env=args.vec_env, warm_start=args.warm_start,
                      address=args.address, num_cpus=args.num_cpus,
-                     progress=not args.no_progress)
+                     progress=False if args.no_progress else None)
     print(f"{'method':<14}{'seed':>5}{'DR':>5}{'trials':>8}{'success':>9}{'time [s]':>10}")
     for r in rows:
         print(f"{r['method']:<14}{r['seed']:>5d}{'on' if r['dr'] else 'off':>5}"

@@ -26,6 +26,7 @@ from snake.experiments.runner import (
     FIVE_METHODS,
     NOT_TRAINED,
     add_common_args,
+    format_rows,
     load_method,
     make_task_env,
     method_label,
@@ -171,8 +172,7 @@ def run_contact_traces(out: str | Path, seed: int = 0, quick: bool = False,
 def _run(args: argparse.Namespace) -> int:
     res = run_contact_traces(args.out, args.seed, args.quick, tuple(args.methods), args.c,
                              args.max_steps, args.every)
-    for row in res["summary"]:
-        log.info("contact-traces summary %s", row)
+    print(format_rows(res["summary"]))
     return 0
 
 

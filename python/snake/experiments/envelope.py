@@ -48,6 +48,7 @@ from snake.argtypes import input_file, nonnegative_int, number, output_dir, outp
 from snake.control.settings import ControllerSettings
 from snake.envs.base import EnvConfig
 from snake.envs.open_loop import OpenLoopEnv
+from snake.progress import tick
 from snake.sim.friction import FrictionParams
 from snake.sim.randomization import DomainRandomization, PhysicsParams
 from snake.sim.sensors import TactileParams
@@ -175,6 +176,7 @@ class _Trials:
             env.close()
         traj = Trajectory(np.asarray(t), np.asarray(xy))
         self.records[name] = traj
+        tick(text=f"envelope {name}")  # the command's progress bar, if open
         return traj, np.asarray(ang)
 
 

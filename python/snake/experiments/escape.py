@@ -31,6 +31,7 @@ from snake.experiments.runner import (
     FIVE_METHODS,
     NOT_TRAINED,
     add_common_args,
+    format_rows,
     load_method,
     make_task_env,
     method_label,
@@ -178,8 +179,7 @@ def write_escape_figure(rows: list[dict], methods, c_values, time_limit: float,
 def _run(args: argparse.Namespace) -> int:
     res = run_escape(args.out, args.seed, args.quick, tuple(args.methods), tuple(args.c),
                      args.trials, args.max_steps)
-    for row in res["summary"]:
-        log.info("escape summary %s", row)
+    print(format_rows(res["summary"]))
     return 0
 
 

@@ -29,6 +29,7 @@ from snake.control.controllers import load_controller, maze_env_kwargs
 from snake.control.episodes import run_episode as run_controller_episode
 from snake.envs import ENV_SPECS, TASK_SPECS
 from snake.envs.contact_maze import ContactMazeEnv
+from snake.progress import tick
 
 log = logging.getLogger(__name__)
 
@@ -223,7 +224,32 @@ def run_episode(controller, env, seed: int, max_steps: int, record: bool = False
     ep.contact_fraction = n_contact / max(ep.steps, 1)
     if record:
         ep.trace = {k: np.asarray(v) for k, v in rows.items()}
+    tick(text=f"{controller.method} seed {seed}")  # the command's progress bar, if open
     return ep
+
+
+def format_rows(rows: Sequence[Mapping]) -> str:
+    """A plain-text table of result rows (the scalar fields of the first row, in order).
+
+    Floats show 3 decimals, booleans yes/no, lists and dicts are left to the CSV / JSON.
+    """
+    if not rows:
+        return "(no results)"
+    columns = [k for k, v in rows[0].items() if not isinstance(v, (list, tuple, dict))]
+
+    def cell(v) -> str:
+        if isinstance(v, bool):
+            return "yes" if v else "no"
+        if isinstance(v, float):
+            return "nan" if math.isnan(v) else f"{v:.3f}"
+        return str(v)
+
+    table = [[str(c) for c in columns], *([cell(r.get(c, "")) for c in columns] for r in rows)]
+    widths = [max(len(line[i]) for line in table) for i in range(len(columns))]
+    lines = ["  ".join(f"{v:>{w}}" for v, w in zip(line, widths, strict=True))
+             for line in table]
+    lines.insert(1, "-" * len(lines[0]))
+    return "\n".join(lines)
 
 
 def write_csv(path: str | Path, rows: Iterable[Mapping], columns: Sequence[str]) -> Path:

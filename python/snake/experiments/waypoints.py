@@ -30,6 +30,7 @@ from snake.envs.contact_maze import ContactMazeEnv
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
+    format_rows,
     load_method,
     make_task_env,
     method_label,
@@ -242,8 +243,7 @@ def write_paths_figure(runs: dict, methods, tasks, path: str | Path) -> Path:
 def _run(args: argparse.Namespace) -> int:
     res = run_waypoints(args.out, args.seed, args.quick, tuple(args.methods), tuple(args.tasks),
                         args.size, args.c, args.max_steps)
-    for row in res["rows"]:
-        log.info("waypoints result %s", row)
+    print(format_rows(res["rows"]))
     return 0
 
 
