@@ -4,6 +4,9 @@ real-time pacing, and that watching does not change a trial."""
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -117,3 +120,32 @@ def test_pacer_sleeps_until_the_wall_clock_catches_up(monkeypatch):
 def test_watch_options_need_one_method_and_an_rrd_path(tmp_path):
     assert snake.cli.main(["eval", "--all", "--mp4", str(tmp_path / "a.mp4")]) == 1
     assert snake.cli.main(["eval", "--method", "c1", "--rerun", str(tmp_path / "a.txt")]) == 1
+
+
+def test_gui_without_a_display_is_one_clear_error(monkeypatch, tmp_path):
+    # PyBullet's GUI would print "cannot connect to X server" and end the process
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert snake.cli.main(["eval", "--method", "af-local", "--episodes", "1", "--gui"]) == 1
+    assert snake.cli.main(["demo", "--out", str(tmp_path), "--gui"]) == 1
+    assert snake.cli.main(["run", "--robot", "sim", "--gui", "--duration", "1"]) == 1
+    # --gui shows the simulation: not a real robot
+    assert snake.cli.main(["run", "--robot", "udp://127.0.0.1:9", "--gui",
+                           "--duration", "1"]) == 1
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb (tools/test.sh installs it)")
+def test_gui_eval_on_a_virtual_display_gives_the_same_trials(tmp_path):
+    """``snake eval --gui`` on Xvfb: the GUI client, the followed camera and the paced loop
+    run, and the trials are those of the headless evaluation."""
+    base = ["eval", "--method", "af-local", "--episodes", "1", "--seed", "2", "--max-steps",
+            "40", "--workers", "1", "--no-progress"]
+    assert snake.cli.main([*base, "--json", str(tmp_path / "plain.json")]) == 0
+    cmd = ["xvfb-run", "-a", "-s", "-screen 0 800x600x24", sys.executable, "-m", "snake.cli",
+           *base, "--gui", "--speed", "4", "--json", str(tmp_path / "gui.json")]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "af-local" in res.stdout
+    assert json.loads((tmp_path / "gui.json").read_text()) == \
+        json.loads((tmp_path / "plain.json").read_text())

@@ -165,17 +165,22 @@ def _watch(args: argparse.Namespace, env_kwargs: dict) -> int:
 def _scores(methods, args) -> int:
     """``--score``: mean return of whole episodes (the paper's training-score comparison)."""
     from snake.control.controllers import load_controller
+    from snake.progress import progress_bar
     from snake.training.evaluate import episode_scores
 
     rows = []
-    for m in methods:
-        kwargs = controller_kwargs(args)
-        try:
-            rows.append(episode_scores(load_controller(m, **kwargs), args.episodes, args.seed))
-        except FileNotFoundError as err:
-            if not args.all:
-                raise
-            log.warning("skipping %s: %s", m, err)
+    with progress_bar(len(methods) * args.episodes, "score",
+                      False if args.no_progress else None, unit="episodes") as bar:
+        for m in methods:
+            kwargs = controller_kwargs(args)
+            try:
+                rows.append(episode_scores(load_controller(m, **kwargs), args.episodes,
+                                           args.seed))
+            except FileNotFoundError as err:
+                if not args.all:
+                    raise
+                log.warning("skipping %s: %s", m, err)
+                bar.advance(args.episodes)
     print(f"{'method':<14}{'episodes':>9}{'return':>10}{'std':>9}{'goals/ep':>10}{'fails/ep':>10}")
     for r in rows:
         print(f"{r['method']:<14}{r['episodes']:>9d}{r['mean_return']:>10.1f}"

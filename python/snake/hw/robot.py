@@ -203,6 +203,8 @@ class SimRobotNode:
         3.9 N saturation and the dipole elastomer's ~8.7 N linear range).
     seed : int
         Seed of the chip noise.
+    gui : bool
+        Show the simulation in the PyBullet GUI (``snake run --gui``; needs a display).
     physics_substeps : int, optional
         Physics steps per control period; default: the envs' physics step
         (``SimConfig().physics_dt``, 2.5 ms) rounded to whole steps per period (13 at
@@ -212,7 +214,7 @@ class SimRobotNode:
     def __init__(self, period: float = DEFAULT_PERIOD_S, physics=None, obstacles=None,
                  head_xy: Sequence[float] = (0.0, 0.0), heading: float = 0.0,
                  mode: str = "lockstep", sensor=None, max_force: float = 5.0, seed: int = 0,
-                 physics_substeps: int | None = None) -> None:
+                 physics_substeps: int | None = None, gui: bool = False) -> None:
         from snake.sim import PhysicsParams, SimConfig, SnakeSimulator
         from snake.tactile import DipoleTactileSensor
 
@@ -224,7 +226,7 @@ class SimRobotNode:
         if physics_substeps is None:
             physics_substeps = max(1, round(self.period / SimConfig().physics_dt))
         self.sim = SnakeSimulator(SimConfig(control_dt=self.period,
-                                            physics_substeps=int(physics_substeps)))
+                                            physics_substeps=int(physics_substeps)), gui=gui)
         obstacles = np.zeros((0, 2)) if obstacles is None else np.asarray(obstacles, float)
         self.sim.reset(self.physics, obstacles, np.asarray(head_xy, float), float(heading))
         base = sensor or DipoleTactileSensor()

@@ -69,6 +69,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     ap.add_argument("--seed", type=nonnegative_int, default=0, help="sim chip-noise seed")
     ap.add_argument("--json", type=output_file, default=None, metavar="PATH",
                     help="write the statistics as JSON")
+    ap.add_argument("--gui", action="store_true",
+                    help="--robot sim in the PyBullet GUI, at real time (sim:realtime)")
     ap.set_defaults(func=run)
 
 
@@ -98,8 +100,14 @@ def run(args: argparse.Namespace) -> int:
         camera = load_camera(args.camera, args.calib, args.floor_pose, args.layout,
                              max_seconds=args.duration + 30.0)
     sim_kwargs = {"seed": args.seed} if args.robot.startswith("sim") else {}
+    url = args.robot
+    if args.gui:
+        if not url.startswith("sim"):
+            raise ValueError("--gui shows the simulation: use it with --robot sim")
+        # the GUI at real time: the sim's physics follows the wall clock
+        url, sim_kwargs["gui"] = "sim:realtime", True
     try:
-        robot = open_robot(args.robot, rate, **sim_kwargs)
+        robot = open_robot(url, rate, **sim_kwargs)
     except BaseException:
         if camera is not None:
             camera.close()

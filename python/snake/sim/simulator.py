@@ -86,9 +86,18 @@ def _silenced(*fds: int):
 def connect(gui: bool = False):
     """A new PyBullet client (DIRECT, or GUI for the viewer) with its own world.
 
-    PyBullet's banners are suppressed; the GUI's stderr is kept (it explains a missing
-    display).
+    PyBullet's banners are suppressed; the GUI's stderr is kept (it explains a display
+    that cannot be opened).
+
+    Raises
+    ------
+    ValueError
+        ``gui`` on Linux without a display: PyBullet would end the process.
     """
+    if gui and sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ValueError("the PyBullet GUI needs a display (DISPLAY is not set); "
+                         "watch headless with --mp4 or --rerun FILE.rrd")
     with _silenced(1, 2):
         import pybullet
         from pybullet_utils import bullet_client
@@ -126,7 +135,8 @@ class SnakeSimulator:
         """Disconnect the PyBullet client."""
         if self.client is not None:
             try:
-                self.client.disconnect()
+                with _silenced(1):  # the GUI's shutdown chatter ("Thread TERMINATED", ...)
+                    self.client.disconnect()
             except Exception:  # already disconnected (e.g. GUI closed by the user)
                 log.debug("client already disconnected")
             self.client = None

@@ -27,6 +27,7 @@ import numpy as np
 
 from snake.control.controllers import METHODS, load_controller
 from snake.control.episodes import run_episode
+from snake.progress import tick
 
 log = logging.getLogger(__name__)
 
@@ -160,6 +161,7 @@ def episode_scores(controller, episodes: int = 10, seed: int = 0, task: str = "m
             returns.append(ep.total_reward)
             reached.append(ep.n_success)
             failed.append(ep.n_failure)
+            tick(text=f"score {controller.method}")  # the command's progress bar, if open
     finally:
         env.close()
     return {"method": controller.method, "episodes": episodes,
