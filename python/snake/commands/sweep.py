@@ -109,7 +109,7 @@ def train_task(method: str, seed: int, run_dir: str, steps: int | None, n_envs: 
     rows = []
     for dr in eval_args["drs"]:
         row = eval_task(method, seed, dr, eval_args["episodes"], 0, eval_args["task"],
-                        eval_args["max_steps"], eval_args["no_jam_rule"], None,
+                        eval_args["max_steps"], eval_args["no_jam_rule"], eval_args["level"],
                         {"model_path": str(ckpt)})
         rows.append({**row, "kind": "train", "num_timesteps": int(model.num_timesteps),
                      "checkpoint": str(ckpt)})
@@ -205,7 +205,7 @@ def _submit(ray, kind, methods, seeds, drs, episodes, out, task, max_steps, no_j
     remote = ray.remote(num_cpus=n_envs if vec_env == "subproc" else 1,
                         max_retries=0)(train_task)
     eval_args = {"drs": drs, "episodes": episodes, "task": task, "max_steps": max_steps,
-                 "no_jam_rule": no_jam_rule}
+                 "no_jam_rule": no_jam_rule, "level": level}
     return [remote.remote(m, s, str((out / "runs" / f"{m}_s{s}").resolve()), steps, n_envs,
                           vec_env, warm_start, eval_args)
             for m in methods for s in seeds]
@@ -300,7 +300,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=output_dir, default="out/sweep", help="output directory")
     p.add_argument("--task", choices=["maze", "free"], default="maze")
     p.add_argument("--level", type=nonnegative_int, default=None,
-                   help="eval: curriculum level of --task free")
+                   help="curriculum level of the --task free trials")
     p.add_argument("--max-steps", type=positive_int, default=None,
                    help="step limit of one trial (default: the env's time limit)")
     p.add_argument("--no-jam-rule", action="store_true",
