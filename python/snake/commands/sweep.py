@@ -248,11 +248,12 @@ def plot_summary(rows: list[dict], png: Path) -> Path:
                color="tab:orange" if dr else "tab:blue", alpha=0.8)
     ax.set_xticks(np.arange(len(methods)), methods)
     ax.set_ylabel("success rate [%]")
-    ax.set_ylim(0, 105)
+    ax.set_ylim(0, 122)  # room for the legend above the 100 % line
+    ax.set_yticks(range(0, 101, 20))
     seeds = sorted({r["seed"] for r in rows})
     ax.set_title(f"{rows[0]['kind']} sweep: {len(seeds)} seed(s), "
                  f"{rows[0]['episodes']} trials each")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="upper center", ncol=2, frameon=False)
     fig.tight_layout()
     fig.savefig(png)
     plt.close(fig)
