@@ -3,9 +3,9 @@
 Runs one seeded ``snake/ContactMaze-v0`` trial headless with the shipped policy, prints
 whether the goal was reached and when, and writes
 
-* ``maze_<method>.gif`` -- top-down animation (PyBullet's tiny renderer), frames labelled
-  with time, method, seed and outcome, the last one (the goal reached, or the failure)
-  held for 2 s,
+* ``maze_<method>.gif`` -- top-down animation (PyBullet's tiny renderer, 480x360), frames
+  labelled with time, method, seed and outcome, the last one (the goal reached, or the
+  failure) held for 2 s,
 * ``maze_<method>.png`` -- the head trajectory over the maze, coloured by the reactive
   signal of link L1, ``p_1^e - p_1^f`` (the sensory feedback the reflex or R2 sends to
   the first oscillator; 0 without contact), like the paper's waypoint figures.
@@ -26,7 +26,10 @@ from snake.control.viewer import VIDEO_SIZE, EpisodeViewer
 
 log = logging.getLogger(__name__)
 
-__all__ = ["run_maze_demo", "write_trajectory_figure"]
+__all__ = ["GIF_SIZE", "run_maze_demo", "write_trajectory_figure"]
+
+#: Frame size [px] of the demo's GIF without ``--mp4`` (with it, the video's size).
+GIF_SIZE = (480, 360)
 
 
 def write_trajectory_figure(path: Path, head: np.ndarray, signal: np.ndarray,
@@ -123,8 +126,7 @@ def run_maze_demo(out: str | Path, method: str = "af-local", seed: int = 0,
     extra: dict = {"gui": True} if gui else {}
     if video:
         extra["render_mode"] = "rgb_array"
-    if mp4 is not None:
-        extra["render_size"] = VIDEO_SIZE
+        extra["render_size"] = VIDEO_SIZE if mp4 is not None else GIF_SIZE
     env = ctrl.make_env("maze", **extra)
     base = env.unwrapped
     viewer = EpisodeViewer(env, method, pace=gui, speed=speed, rerun=rerun, video=video,

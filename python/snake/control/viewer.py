@@ -30,7 +30,7 @@ log = logging.getLogger(__name__)
 
 __all__ = ["VIDEO_SIZE", "EpisodeViewer", "RealTimePacer"]
 
-#: Frame size [px] of ``--mp4`` videos (the GIF of ``snake demo`` keeps the env's 320x240).
+#: Frame size [px] of ``--mp4`` videos.
 VIDEO_SIZE = (640, 480)
 
 
