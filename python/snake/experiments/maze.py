@@ -15,7 +15,6 @@ Outputs in ``--out``: ``maze_trials.csv`` (method, policy, seed, outcome, time),
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import logging
 from collections import defaultdict
 from pathlib import Path
@@ -25,9 +24,11 @@ from matplotlib.figure import Figure
 
 from snake.analysis.stats import wilson_interval
 from snake.argtypes import positive_int
-from snake.control.controllers import METHODS, load_controller
+from snake.control.controllers import METHODS
 from snake.experiments.runner import add_common_args, method_label, save_figure, write_csv
-from snake.training.evaluate import evaluate_controller
+from snake.progress import progress_bar
+from snake.sim.randomization import DomainRandomization
+from snake.training.parallel import EvalJob, evaluate_jobs
 
 log = logging.getLogger(__name__)
 
@@ -39,21 +40,6 @@ SUMMARY_COLUMNS = ("method", "policies", "goals", "successes", "success_rate", "
                    "jammed", "backward", "timeout", "diverged")
 #: Methods whose policy ``--run`` may replace (C1 belongs to every method but C1+).
 LEARNED = ("c1", "af-learning", "mpf-learning", "c1+")
-
-
-def _trials(method: str, policy: str | None, goals: int, seed: int, dr: bool,
-            max_steps: int | None) -> list[dict]:
-    """One method and policy on ``goals`` maze goals (runs in a worker process)."""
-    env_kwargs = {}
-    if dr:
-        from snake.sim.randomization import DomainRandomization
-
-        env_kwargs["randomization"] = DomainRandomization()
-    ctrl = load_controller(method, model_path=policy)
-    result = evaluate_controller(ctrl, goals, seed, "maze", max_steps, env_kwargs)
-    name = policy or "shipped"
-    return [{"method": method, "policy": name, "seed": t.seed, "outcome": t.outcome,
-             "time_s": round(t.time, 3)} for t in result.trials]
 
 
 def summarize(rows: list[dict]) -> list[dict]:
@@ -135,18 +121,18 @@ def run_maze(out: str | Path, seed: int = 0, quick: bool = False,
     goals = 3 if quick else (goals or 200)
     max_steps = 150 if quick else None
     runs = runs or {}
-    jobs = [(m, p) for m in methods for p in (runs.get(m) or [None])]
+    env_kwargs = {"randomization": DomainRandomization()} if dr else {}
+    pairs = [(m, p) for m in methods for p in (runs.get(m) or [None])]
+    jobs = [EvalJob(m, goals, seed, "maze", max_steps, env_kwargs,
+                    {"model_path": p} if p else {}) for m, p in pairs]
+    with progress_bar(len(jobs) * goals, "maze", unit="goals") as bar:
+        results = evaluate_jobs(jobs, workers, on_trial=lambda _m, _t: bar.advance(1))
     rows: list[dict] = []
-    with concurrent.futures.ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
-        futures = {pool.submit(_trials, m, p, goals, seed, dr, max_steps): (m, p)
-                   for m, p in jobs}
-        for done, future in enumerate(concurrent.futures.as_completed(futures), 1):
-            method, policy = futures[future]
-            result = future.result()
-            k = sum(r["outcome"] == "success" for r in result)
-            log.info("[%d/%d] %s (%s): %d / %d goals", done, len(jobs), method,
-                     policy or "shipped", k, len(result))
-            rows.extend(result)
+    for (method, policy), result in zip(pairs, results, strict=True):
+        log.info("%s (%s): %d / %d goals", method, policy or "shipped",
+                 result.count("success"), result.n)
+        rows.extend({"method": method, "policy": policy or "shipped", "seed": t.seed,
+                     "outcome": t.outcome, "time_s": round(t.time, 3)} for t in result.trials)
     order = {m: i for i, m in enumerate(METHODS)}
     rows.sort(key=lambda r: (order[r["method"]], r["policy"], r["seed"]))
     summary = summarize(rows)
