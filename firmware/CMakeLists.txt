@@ -28,8 +28,17 @@ endif()
 set(SNAKE_FW_RUNTIME_SOURCES
   runtime/can_monitor.c runtime/failsafe.c runtime/link_drain.c runtime/udp_link.c
   runtime/delay_plan.c runtime/valve_pwm.c runtime/pin_map.c)
+# HMAC-SHA256 of the authenticated datagrams (common/secoc.c): mbedTLS, as in
+# ESP-IDF; on the host Debian's libmbedtls-dev.
+find_path(SNAKE_MBEDTLS_INCLUDE mbedtls/md.h)
+find_library(SNAKE_MBEDCRYPTO mbedcrypto)
+if(NOT SNAKE_MBEDTLS_INCLUDE OR NOT SNAKE_MBEDCRYPTO)
+  message(FATAL_ERROR "mbedTLS not found: install libmbedtls-dev (Debian) for the firmware's MAC")
+endif()
+
 add_library(snake_fw STATIC
   common/protocol.c
+  common/secoc.c
   sensor_node/mlx90393_driver.c
   sensor_node/sensor_node.c
   head_node/head_node.c
@@ -37,6 +46,8 @@ add_library(snake_fw STATIC
   ${SNAKE_FW_RUNTIME_SOURCES}
 )
 target_include_directories(snake_fw PUBLIC common hal sensor_node head_node body_node runtime)
+target_include_directories(snake_fw SYSTEM PUBLIC ${SNAKE_MBEDTLS_INCLUDE})
+target_link_libraries(snake_fw PUBLIC ${SNAKE_MBEDCRYPTO})
 set_target_properties(snake_fw PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
 target_compile_options(snake_fw PRIVATE ${_fw_warn})
 
@@ -49,9 +60,11 @@ target_compile_options(snake_fwsim_core PRIVATE ${_fw_warn})
 
 # Shared library for snake.hw.fwsim (ctypes) and the UDP simulator executable.
 add_library(snake_fwsim SHARED sim/mlx90393_model.c sim/sim_robot.c
-  common/protocol.c sensor_node/mlx90393_driver.c sensor_node/sensor_node.c head_node/head_node.c
+  common/protocol.c common/secoc.c sensor_node/mlx90393_driver.c sensor_node/sensor_node.c head_node/head_node.c
   body_node/body_node.c ${SNAKE_FW_RUNTIME_SOURCES})
 target_include_directories(snake_fwsim PRIVATE common hal sensor_node head_node body_node runtime sim)
+target_include_directories(snake_fwsim SYSTEM PRIVATE ${SNAKE_MBEDTLS_INCLUDE})
+target_link_libraries(snake_fwsim PRIVATE ${SNAKE_MBEDCRYPTO})
 set_target_properties(snake_fwsim PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
 
 add_executable(snk_fw_sim sim/fw_sim_udp.c)

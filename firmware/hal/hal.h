@@ -61,7 +61,8 @@ typedef enum {
 
 /* A frame link: CAN (TWAI) or the UDP uplink. recv returns 1 when a frame was
  * stored, 0 when none is pending, negative on a driver error. `state`,
- * `recover`, `start` and `rx_lost` may be NULL for links without a bus (UDP).
+ * `recover`, `start` and `rx_lost` may be NULL for links without a bus (UDP);
+ * `flush` is NULL for links that send each frame at once (CAN).
  * recover starts bus-off recovery, start (re)starts a STOPPED controller; both
  * return 0 or negative. rx_lost is the driver's running count of received
  * frames it dropped (receive queue full or hardware FIFO overrun). */
@@ -73,6 +74,7 @@ typedef struct {
   int (*recover)(void *ctx);
   int (*start)(void *ctx);
   uint32_t (*rx_lost)(void *ctx);
+  int (*flush)(void *ctx); /* send what send() queued (batched UDP); NULL: sends at once */
 } snk_link_t;
 
 /* Raw datagram socket (the UDP uplink). recv stores one queued datagram and

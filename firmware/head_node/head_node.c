@@ -121,11 +121,19 @@ void snk_head_handle(snk_head_node_t *h, const snk_frame_t *f) {
     case SNK_MSG_VALVE_CMD: handle_valve(h, &m.u.valve); break;
     case SNK_MSG_ESTOP:
       if (m.u.estop.engage) {
+        /* engaging is always safe, whatever its sequence number */
         h->estop = 1;
+        h->estop_seq = m.u.estop.seq;
         enter_safe(h);
       } else if (h->estop) {
-        h->estop = 0;
-        h->synced = 0;
+        /* only a release newer than the engage that latched it: a delayed,
+         * duplicated or replayed release is refused (protocol.h sequence rule) */
+        if (snk_seq_advances(h->estop_seq, m.u.estop.seq)) {
+          h->estop = 0;
+          h->synced = 0;
+        } else {
+          ++h->estop_rejects;
+        }
       }
       h->reply_due = 1;
       break;
@@ -165,7 +173,7 @@ static void report(snk_head_node_t *h) {
   vs.seq = h->last_seq;
   snk_encode_valve_state(&vs, &frames[n++]);
   uint32_t trips = h->wdt_trips > UINT16_MAX ? UINT16_MAX : h->wdt_trips;
-  uint32_t bad = h->bad_frames + h->seq_rejects + h->can.rx_lost;
+  uint32_t bad = h->bad_frames + h->seq_rejects + h->estop_rejects + h->can.rx_lost;
   snk_status_t st = {1,
                      status_flags(h),
                      h->last_seq,
@@ -195,6 +203,7 @@ static void report(snk_head_node_t *h) {
     }
   }
   for (size_t i = 0; i < n; ++i) h->uplink->send(h->uplink->ctx, &frames[i]);
+  if (h->uplink->flush) h->uplink->flush(h->uplink->ctx); /* one report, one datagram */
   h->last_report_ms = now(h);
   h->reply_due = 0;
   ++h->reports_sent;

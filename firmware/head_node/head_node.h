@@ -7,7 +7,8 @@
  *   - CAN bus lost (bus-off, recovering or stopped; firmware/runtime/can_monitor.h
  *     drives the recovery) -> safe state at once, re-sync needed; commands
  *     received while the bus is down are counted but actuate nothing;
- *   - ESTOP engage -> safe state latched until ESTOP release;
+ *   - ESTOP engage (any seq) -> safe state latched until an ESTOP release whose
+ *     seq advances past the engage's (a stale or replayed release is refused);
  *   - a PWM write that fails -> every chamber vented, safe state;
  *   - with a fail-safe attached (snk_head_attach_failsafe, the ESP32 build
  *     always does), each accepted command first re-arms the independent
@@ -70,6 +71,7 @@ typedef struct {
   uint8_t last_seq;
   uint8_t wdt_tripped;
   uint8_t estop;
+  uint8_t estop_seq; /* seq of the ESTOP engage that latched the stop */
   uint8_t bus_off_seen;
   uint8_t reply_due;
   uint8_t status_seq;
@@ -78,6 +80,7 @@ typedef struct {
   /* counters */
   uint32_t cmds_accepted;
   uint32_t seq_rejects;
+  uint32_t estop_rejects; /* ESTOP releases refused: not newer than the engage */
   uint32_t bad_frames;
   uint32_t wdt_trips;
   uint32_t bus_off_events;

@@ -1,19 +1,30 @@
 /*
  * Frame link over a datagram socket (the head's Wi-Fi uplink): presents a
- * snk_dgram_t as a snk_link_t. recv hands out the frames of the queued
- * datagrams one by one and reads the next datagram when the current one is
- * used up; empty and malformed datagrams are counted and skipped inside the
+ * snk_dgram_t as a snk_link_t, with the batched packer/unpacker of the UDP
+ * transport (the ESP32 glue and the UDP firmware simulator both use it).
+ *
+ * recv hands out the frames of the queued datagrams one by one and reads the
+ * next datagram when the current one is used up; empty, malformed,
+ * unauthenticated and replayed datagrams are counted and skipped inside the
  * same call, so they neither end the caller's drain pass nor hide the valid
  * datagrams queued behind them (at most SNK_UDP_SKIP_MAX are skipped per call
  * so a flood of junk cannot hold the loop). Frames are not CRC-checked here:
- * the node decodes each. send puts one frame per datagram (the batched packer
- * is issue 17).
+ * the node decodes each.
+ *
+ * With a key (the robot always has one) only authenticated datagrams
+ * (common/secoc.h) from the host whose freshness is new are accepted, and only
+ * they set the reply address. Without a key (host simulators run with
+ * --insecure) plain datagrams are accepted and sent instead.
+ *
+ * send queues frames; flush (or a full batch of SNK_UDP_MAX_FRAMES) sends them
+ * as one datagram, so one head report is one datagram.
  */
 #ifndef SNAKE_FIRMWARE_UDP_LINK_H
 #define SNAKE_FIRMWARE_UDP_LINK_H
 
 #include "hal.h"
 #include "protocol.h"
+#include "secoc.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -25,17 +36,33 @@ extern "C" {
 
 typedef struct {
   const snk_dgram_t *sock;
+  int authenticated;               /* 1: key set, only authenticated datagrams */
+  uint8_t key[SNK_AUTH_KEY_LEN];
+  snk_replay_t replay;             /* host freshness window */
+  uint64_t tx_freshness;           /* last freshness sent */
   snk_frame_t rx[SNK_UDP_MAX_FRAMES];
   int rx_n, rx_i;
+  snk_frame_t tx[SNK_UDP_MAX_FRAMES];
+  size_t tx_n;
   snk_link_t link; /* the frame link to hand to the node */
   /* counters */
-  uint32_t datagrams;    /* well-formed, non-empty datagrams read */
+  uint32_t datagrams;    /* accepted, non-empty datagrams read */
   uint32_t empty;        /* zero-length or zero-record datagrams */
-  uint32_t malformed;    /* rejected by snk_udp_unpack */
+  uint32_t malformed;    /* rejected by the unpacker (format) */
+  uint32_t unauthenticated; /* bad MAC, wrong sender, or plain datagram when a key is set */
+  uint32_t replayed;     /* authenticated but not fresh (duplicate, too old) */
+  uint32_t sent;         /* datagrams sent */
   uint32_t sock_errors;  /* recv/send errors of the socket */
 } snk_udp_link_t;
 
-void snk_udp_link_init(snk_udp_link_t *u, const snk_dgram_t *sock);
+/* key: SNK_AUTH_KEY_LEN bytes, or NULL for plain datagrams (host simulators
+ * only). floor: host freshness values <= floor are refused (0 after boot). */
+void snk_udp_link_init(snk_udp_link_t *u, const snk_dgram_t *sock, const uint8_t *key,
+                       uint64_t floor);
+
+/* Send the queued frames as one datagram; 0, or negative (no reply address
+ * yet, socket error); the queue is emptied either way. */
+int snk_udp_link_flush(snk_udp_link_t *u);
 
 #ifdef __cplusplus
 }

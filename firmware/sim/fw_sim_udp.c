@@ -1,17 +1,21 @@
 /*
  * snk_fw_sim: the host build of the robot firmware (head + 4 body nodes, see
- * sim_robot.h) reachable over UDP on the loopback interface, as the real head
- * ESP32 is over WiFi. POSIX only (host tool, not firmware).
+ * sim_robot.h) reachable over UDP, as the real head ESP32 is over Wi-Fi. The
+ * datagrams go through the same runtime/udp_link.c (batched packer,
+ * authentication, reply address) as on the ESP32. POSIX only (host tool).
  *
- *   snk_fw_sim [--port N] [--max-seconds S]
+ *   snk_fw_sim [--listen HOST:PORT] (--key FILE | --insecure) [--max-seconds S]
  *
- * Binds 127.0.0.1:N (N = 0 picks a free port), prints "port N" on stdout, then
- * runs the firmware on the real monotonic clock, answering the address of the
- * latest valid datagram. Exits on SIGTERM/SIGINT or after S seconds (default
- * 120: every network loop is bounded in time), printing counters to stderr.
+ * HOST is an IPv4/IPv6 address or name (default 127.0.0.1; IPv6 as [::1]:PORT),
+ * PORT 0 picks a free port. Prints "port N" on stdout, then runs the firmware
+ * on the real monotonic clock. With --key only authenticated datagrams
+ * (common/secoc.h) are accepted; --insecure accepts plain ones (local tests).
+ * Exits on SIGTERM/SIGINT or after S seconds (default 120: every network loop
+ * is bounded in time), printing counters to stderr.
  */
 #define _POSIX_C_SOURCE 200809L
-#include <arpa/inet.h>
+#include <errno.h>
+#include <netdb.h>
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
@@ -19,11 +23,14 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
 
 #include "protocol.h"
+#include "secoc.h"
 #include "sim_robot.h"
+#include "udp_link.h"
 
 static volatile sig_atomic_t stop_requested;
 static void on_signal(int sig) {
@@ -37,93 +44,166 @@ static uint64_t mono_ms(void) {
   return (uint64_t)ts.tv_sec * 1000u + (uint64_t)ts.tv_nsec / 1000000u;
 }
 
+/* ---- POSIX datagram socket as a snk_dgram_t ---- */
+typedef struct {
+  int fd;
+  struct sockaddr_storage last, peer;
+  socklen_t last_len, peer_len;
+} posix_dgram_t;
+
+static int pd_recv(void *ctx, uint8_t *buf, size_t cap) {
+  posix_dgram_t *d = (posix_dgram_t *)ctx;
+  d->last_len = sizeof(d->last);
+  ssize_t n = recvfrom(d->fd, buf, cap, MSG_DONTWAIT, (struct sockaddr *)&d->last, &d->last_len);
+  if (n < 0) return (errno == EAGAIN || errno == EWOULDBLOCK) ? SNK_DGRAM_NONE : -2;
+  return (int)n;
+}
+
+static void pd_keep(void *ctx) {
+  posix_dgram_t *d = (posix_dgram_t *)ctx;
+  d->peer = d->last;
+  d->peer_len = d->last_len;
+}
+
+static int pd_send(void *ctx, const uint8_t *buf, size_t n) {
+  posix_dgram_t *d = (posix_dgram_t *)ctx;
+  if (d->peer_len == 0) return -1;
+  return sendto(d->fd, buf, n, 0, (struct sockaddr *)&d->peer, d->peer_len) == (ssize_t)n ? 0 : -1;
+}
+
+/* Key file: '#' comment lines, then one line of 64 hex digits (snake keygen).
+ * Refused when group or others may read it. Returns 0 or prints why. */
+static int load_key(const char *path, uint8_t key[SNK_AUTH_KEY_LEN]) {
+  struct stat st;
+  if (stat(path, &st) != 0) { fprintf(stderr, "snk_fw_sim: %s: %s\n", path, strerror(errno)); return -1; }
+  if (st.st_mode & 077) {
+    fprintf(stderr, "snk_fw_sim: %s: key file readable by others (chmod 600 it)\n", path);
+    return -1;
+  }
+  FILE *fp = fopen(path, "r");
+  if (!fp) { fprintf(stderr, "snk_fw_sim: %s: %s\n", path, strerror(errno)); return -1; }
+  char line[256];
+  int rc = -1;
+  while (fgets(line, sizeof(line), fp)) {
+    size_t n = strcspn(line, "\r\n");
+    line[n] = 0;
+    if (n == 0 || line[0] == '#') continue;
+    if (n != 2 * SNK_AUTH_KEY_LEN) break;
+    rc = 0;
+    for (size_t i = 0; i < SNK_AUTH_KEY_LEN && rc == 0; ++i) {
+      unsigned v;
+      char pair[3] = {line[2 * i], line[2 * i + 1], 0};
+      char *end;
+      v = (unsigned)strtoul(pair, &end, 16);
+      if (*end != 0 || !pair[0] || pair[0] == '-' || pair[0] == '+' || pair[1] == ' ') rc = -1;
+      key[i] = (uint8_t)v;
+    }
+    break;
+  }
+  fclose(fp);
+  if (rc != 0) fprintf(stderr, "snk_fw_sim: %s: expected one line of 64 hex digits\n", path);
+  return rc;
+}
+
+static int open_socket(const char *listen, int *port_out) {
+  char host[256] = "127.0.0.1";
+  const char *port = "0";
+  if (listen) {
+    const char *colon = strrchr(listen, ':');
+    if (!colon || strlen(listen) >= sizeof(host)) return -1;
+    size_t hl = (size_t)(colon - listen);
+    const char *h = listen;
+    if (hl >= 2 && listen[0] == '[' && listen[hl - 1] == ']') { h = listen + 1; hl -= 2; }
+    memcpy(host, h, hl);
+    host[hl] = 0;
+    port = colon + 1;
+  }
+  struct addrinfo hints, *res = NULL;
+  memset(&hints, 0, sizeof(hints));
+  hints.ai_socktype = SOCK_DGRAM;
+  hints.ai_flags = AI_PASSIVE;
+  int g = getaddrinfo(host[0] ? host : NULL, port, &hints, &res);
+  if (g != 0) { fprintf(stderr, "snk_fw_sim: %s: %s\n", listen, gai_strerror(g)); return -1; }
+  int fd = socket(res->ai_family, SOCK_DGRAM, 0);
+  if (fd < 0 || bind(fd, res->ai_addr, res->ai_addrlen) != 0) {
+    perror("snk_fw_sim: bind");
+    freeaddrinfo(res);
+    if (fd >= 0) close(fd);
+    return -1;
+  }
+  freeaddrinfo(res);
+  struct sockaddr_storage a;
+  socklen_t alen = sizeof(a);
+  getsockname(fd, (struct sockaddr *)&a, &alen);
+  *port_out = a.ss_family == AF_INET6 ? ntohs(((struct sockaddr_in6 *)&a)->sin6_port)
+                                      : ntohs(((struct sockaddr_in *)&a)->sin_port);
+  return fd;
+}
+
 int main(int argc, char **argv) {
-  int port = 0;
+  const char *listen = NULL, *key_path = NULL;
+  int insecure = 0;
   double max_seconds = 120.0;
   for (int i = 1; i < argc; ++i) {
-    if (!strcmp(argv[i], "--port") && i + 1 < argc) port = atoi(argv[++i]);
+    if (!strcmp(argv[i], "--listen") && i + 1 < argc) listen = argv[++i];
+    else if (!strcmp(argv[i], "--port") && i + 1 < argc) {
+      static char buf[32];
+      snprintf(buf, sizeof(buf), "127.0.0.1:%s", argv[++i]);
+      listen = buf;
+    } else if (!strcmp(argv[i], "--key") && i + 1 < argc) key_path = argv[++i];
+    else if (!strcmp(argv[i], "--insecure")) insecure = 1;
     else if (!strcmp(argv[i], "--max-seconds") && i + 1 < argc) max_seconds = atof(argv[++i]);
     else {
-      fprintf(stderr, "usage: %s [--port N] [--max-seconds S]\n", argv[0]);
+      fprintf(stderr, "usage: %s [--listen HOST:PORT] (--key FILE | --insecure) [--max-seconds S]\n",
+              argv[0]);
       return 2;
     }
   }
+  if (!!key_path == !!insecure) {
+    fprintf(stderr, "snk_fw_sim: give exactly one of --key FILE and --insecure\n");
+    return 2;
+  }
+  uint8_t key[SNK_AUTH_KEY_LEN];
+  if (key_path && load_key(key_path, key) != 0) return 2;
   struct sigaction sa;
   memset(&sa, 0, sizeof(sa));
   sa.sa_handler = on_signal;
   sigaction(SIGTERM, &sa, NULL);
   sigaction(SIGINT, &sa, NULL);
 
-  int fd = socket(AF_INET, SOCK_DGRAM, 0);
-  if (fd < 0) { perror("socket"); return 1; }
-  struct sockaddr_in addr;
-  memset(&addr, 0, sizeof(addr));
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  addr.sin_port = htons((uint16_t)port);
-  if (bind(fd, (struct sockaddr *)&addr, sizeof(addr)) != 0) { perror("bind"); return 1; }
-  socklen_t alen = sizeof(addr);
-  getsockname(fd, (struct sockaddr *)&addr, &alen);
-  printf("port %d\n", ntohs(addr.sin_port));
+  int port = 0;
+  posix_dgram_t pd;
+  memset(&pd, 0, sizeof(pd));
+  pd.fd = open_socket(listen, &port);
+  if (pd.fd < 0) return 1;
+  printf("port %d\n", port);
   fflush(stdout);
+
+  snk_dgram_t dgram = {&pd, pd_recv, pd_keep, pd_send};
+  static snk_udp_link_t u;
+  snk_udp_link_init(&u, &dgram, key_path ? key : NULL, 0);
+  memset(key, 0, sizeof(key));
 
   uint64_t t0 = mono_ms();
   snk_sim_t *sim = snk_sim_create(1, 0);
-  struct sockaddr_in peer;
-  int have_peer = 0;
-  unsigned long datagrams_in = 0, datagrams_bad = 0, datagrams_out = 0;
-  uint8_t buf[2048];
-  snk_frame_t frames[SNK_UDP_MAX_FRAMES];
-
   while (!stop_requested && (double)(mono_ms() - t0) < max_seconds * 1000.0) {
-    struct pollfd pfd = {fd, POLLIN, 0};
+    struct pollfd pfd = {pd.fd, POLLIN, 0};
     poll(&pfd, 1, 1); /* 1 ms scheduler tick */
-    for (int k = 0; k < 64; ++k) {
-      struct sockaddr_in from;
-      socklen_t flen = sizeof(from);
-      ssize_t n = recvfrom(fd, buf, sizeof(buf), MSG_DONTWAIT, (struct sockaddr *)&from, &flen);
-      if (n < 0) break;
-      ++datagrams_in;
-      int count = snk_udp_unpack(buf, (size_t)n, frames, SNK_UDP_MAX_FRAMES);
-      if (count < 0) {
-        ++datagrams_bad; /* frames inside are CRC-checked by the head itself */
-        continue;
-      }
-      peer = from;
-      have_peer = 1;
-      for (int i = 0; i < count; ++i) snk_sim_push(sim, frames[i].id, frames[i].len, frames[i].data);
-    }
+    snk_frame_t f;
+    for (int k = 0; k < 256 && u.link.recv(u.link.ctx, &f) == 1; ++k)
+      snk_sim_push(sim, f.id, f.len, f.data);
     snk_sim_step(sim, (uint32_t)(mono_ms() - t0));
-    size_t nf = 0;
-    uint16_t id;
-    uint8_t len;
-    uint8_t data[SNK_MAX_LEN];
-    for (;;) {
-      int got = snk_sim_pop(sim, &id, &len, data);
-      if (got) {
-        frames[nf].id = id;
-        frames[nf].len = len;
-        memcpy(frames[nf].data, data, SNK_MAX_LEN);
-        ++nf;
-      }
-      if ((!got && nf > 0) || nf == SNK_UDP_MAX_FRAMES) {
-        int n = snk_udp_pack(frames, nf, buf, sizeof(buf));
-        if (have_peer && n > 0) {
-          sendto(fd, buf, (size_t)n, 0, (struct sockaddr *)&peer, sizeof(peer));
-          ++datagrams_out;
-        }
-        nf = 0;
-      }
-      if (!got) break;
-    }
+    /* the head's report for this pass, batched into one datagram (as on the ESP32) */
+    while (snk_sim_pop(sim, &f.id, &f.len, f.data)) u.link.send(u.link.ctx, &f);
+    snk_udp_link_flush(&u);
   }
   uint32_t c[8];
   snk_sim_head_counters(sim, c);
   fprintf(stderr,
-          "snk_fw_sim: datagrams in %lu (bad %lu) out %lu; accepted %u seq_rejects %u bad_frames %u "
-          "wdt_trips %u\n",
-          datagrams_in, datagrams_bad, datagrams_out, c[0], c[1], c[2], c[3]);
+          "snk_fw_sim: datagrams in %u (malformed %u, unauthenticated %u, replayed %u) out %u; "
+          "accepted %u seq_rejects %u bad_frames %u wdt_trips %u\n",
+          u.datagrams, u.malformed, u.unauthenticated, u.replayed, u.sent, c[0], c[1], c[2], c[3]);
   snk_sim_destroy(sim);
-  close(fd);
+  close(pd.fd);
   return 0;
 }

@@ -168,6 +168,52 @@ TEST_F(Head, EstopLatchesUntilReleased) {
   EXPECT_EQ(pwm.duty[0], 400);
 }
 
+namespace {
+void push_estop(FakeLink &l, uint8_t engage, uint8_t seq) {
+  snk_estop_t e = {engage, seq};
+  snk_frame_t f;
+  snk_encode_estop(&e, &f);
+  l.inbox.push_back(f);
+}
+}  // namespace
+
+TEST_F(Head, EstopReleaseMustBeNewerThanTheEngage) {
+  cmd(0, 0, 0, 0);
+  cmd(400, 0, 0, 0);
+  run_ms(1);
+  ASSERT_EQ(pwm.duty[0], 400);
+  push_estop(uplink, 0, 9);  // a release while not latched: nothing to do
+  push_estop(uplink, 1, 10);  // engage with seq 10
+  run_ms(1);
+  ASSERT_TRUE(pwm.all_vented());
+  // reordered: a release sent before the engage (seq 9) arrives after it
+  push_estop(uplink, 0, 9);
+  // duplicate: the engage's own seq
+  push_estop(uplink, 0, 10);
+  // replayed from an older cycle, 100 back (mod 256 "behind")
+  push_estop(uplink, 0, (uint8_t)(10 - 100));
+  cmd(400, 0, 0, 0);
+  cmd(400, 0, 0, 0);
+  run_ms(20);
+  EXPECT_TRUE(pwm.all_vented());
+  EXPECT_EQ(h.estop, 1);
+  EXPECT_EQ(h.estop_rejects, 3u);
+  // a repeated engage re-latches with its own (newer) seq: a release must pass that one
+  push_estop(uplink, 1, 12);
+  push_estop(uplink, 0, 11);
+  run_ms(1);
+  EXPECT_EQ(h.estop, 1);
+  push_estop(uplink, 0, 13);  // fresh release
+  cmd(400, 0, 0, 0);  // re-sync
+  cmd(500, 0, 0, 0);
+  run_ms(1);
+  EXPECT_EQ(h.estop, 0);
+  EXPECT_EQ(pwm.duty[0], 500);
+  // bad frames include the refused releases (STATUS b2..3)
+  auto st = sent_of(SNK_MSG_STATUS);
+  EXPECT_GE(st.back().u.status.bad_frames, 4u);
+}
+
 TEST_F(Head, ForwardsAllTwelveSensorsWithStaleFlags) {
   // body nodes' frames arrive on the bus; the head's own 4 come from I2C
   for (uint8_t i : {2, 3, 4, 5, 8, 9, 10, 11}) {
@@ -234,11 +280,13 @@ struct HeadRig : ::testing::Test {
   snk_failsafe_t fs{};
   snk_head_node_t h{};
   uint8_t seq = 0;
+  uint64_t fresh = 1000;
+  uint8_t key[SNK_AUTH_KEY_LEN] = {0xA5, 1, 2, 3};  // the rest zero: any fixed key will do
 
   void SetUp() override {
     snk_head_config_t cfg;
     snk_head_default_config(&cfg);
-    snk_udp_link_init(&udp, &sock.hal);
+    snk_udp_link_init(&udp, &sock.hal, key, 0);  // as on the ESP32: authenticated
     for (auto &d : pwm.inner.duty) d = 999;  // garbage before boot
     ASSERT_EQ(snk_failsafe_init(&fs, &pwm.hal, &timer.hal, cfg.watchdog_ms), 0u);
     EXPECT_TRUE(pwm.inner.all_vented());  // vented on boot, before anything else
@@ -252,7 +300,13 @@ struct HeadRig : ::testing::Test {
     snk_encode_valve_cmd(&v, &f);
     return f;
   }
-  void cmd(int16_t d0) { sock.push_frames({valve(d0, seq++)}); }
+  void cmd(int16_t d0) {
+    snk_frame_t f = valve(d0, seq++);
+    std::vector<uint8_t> buf(SNK_AUTH_MAX_LEN);
+    int n = snk_auth_pack(key, SNK_SENDER_HOST, ++fresh, 0, &f, 1, buf.data(), buf.size());
+    buf.resize(size_t(n));
+    sock.queued.push_back(buf);
+  }
   // one millisecond: the control pass, then the timer task gets to run
   void run_ms(uint32_t ms) {
     for (uint32_t t = 0; t < ms; ++t) {
@@ -271,7 +325,9 @@ struct HeadRig : ::testing::Test {
     std::vector<snk_msg_t> v;
     for (auto &g : sock.sent) {
       snk_frame_t fr[SNK_UDP_MAX_FRAMES];
-      int n = snk_udp_unpack(g.data(), g.size(), fr, SNK_UDP_MAX_FRAMES);
+      uint64_t f_robot = 0, echo = 0;
+      int n = snk_auth_unpack(key, SNK_SENDER_ROBOT, g.data(), g.size(), fr, SNK_UDP_MAX_FRAMES,
+                              &f_robot, &echo);
       for (int i = 0; i < n; ++i) {
         snk_msg_t m;
         if (snk_decode(&fr[i], &m) == SNK_OK && m.type == SNK_MSG_STATUS) v.push_back(m);
@@ -414,4 +470,36 @@ TEST_F(HeadRig, JunkDatagramsDoNotStarveCommandsInTheSamePass) {
   EXPECT_EQ(udp.empty, 2u);
   EXPECT_EQ(udp.malformed, 2u);
   EXPECT_TRUE(sock.queued.empty());
+}
+
+TEST_F(HeadRig, ForgedAndReplayedCommandDatagramsNeverDrive) {
+  cmd(0);
+  cmd(100);
+  run_ms(1);
+  ASSERT_EQ(pwm.inner.duty[0], 100);
+  std::vector<uint8_t> captured = sock.queued.empty() ? std::vector<uint8_t>{} : sock.queued.back();
+  cmd(200);  // the one an attacker records
+  captured = sock.queued.back();
+  run_ms(1);
+  // 200 more commands: the recorded one's 8-bit seq now looks "advancing" again
+  for (int i = 0; i < 200; ++i) {
+    cmd(300);
+    run_ms(1);
+  }
+  ASSERT_EQ(pwm.inner.duty[0], 300);
+  uint32_t accepted = h.cmds_accepted;
+  sock.queued.push_back(captured);  // replay
+  // forged: right layout, wrong key
+  uint8_t wrong[SNK_AUTH_KEY_LEN] = {0x5A};
+  snk_frame_t f = valve(900, seq);
+  std::vector<uint8_t> buf(SNK_AUTH_MAX_LEN);
+  buf.resize(size_t(snk_auth_pack(wrong, SNK_SENDER_HOST, fresh + 1, 0, &f, 1, buf.data(), buf.size())));
+  sock.queued.push_back(buf);
+  // plain (unauthenticated) datagram
+  sock.push_frames({valve(900, seq)});
+  run_ms(1);
+  EXPECT_EQ(pwm.inner.duty[0], 300);
+  EXPECT_EQ(h.cmds_accepted, accepted);
+  EXPECT_EQ(udp.replayed, 1u);
+  EXPECT_EQ(udp.unauthenticated, 2u);
 }

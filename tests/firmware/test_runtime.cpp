@@ -259,7 +259,7 @@ TEST(Failsafe, VentsOnInitAndOnExpiry) {
 struct Udp : ::testing::Test {
   FakeDgram sock;
   snk_udp_link_t u{};
-  void SetUp() override { snk_udp_link_init(&u, &sock.hal); }
+  void SetUp() override { snk_udp_link_init(&u, &sock.hal, nullptr, 0); }
   std::vector<snk_frame_t> pass(unsigned max = SNK_DRAIN_MAX_FRAMES) {
     std::vector<snk_frame_t> got;
     snk_link_drain(&u.link, max, collect, &got, nullptr);
@@ -314,18 +314,125 @@ TEST_F(Udp, AFloodOfJunkDelaysButDoesNotStarveAValidDatagram) {
   EXPECT_EQ(passes, (100 + SNK_UDP_SKIP_MAX) / SNK_UDP_SKIP_MAX);
 }
 
-TEST_F(Udp, SendNeedsAKnownSenderAndPacksOneFramePerDatagram) {
+TEST_F(Udp, SendNeedsAKnownSenderAndBatchesFramesUntilFlush) {
   snk_frame_t f = valve_frame(5, 9);
-  EXPECT_NE(u.link.send(u.link.ctx, &f), 0);
+  EXPECT_EQ(u.link.send(u.link.ctx, &f), 0);  // queued
+  EXPECT_NE(u.link.flush(u.link.ctx), 0);      // no reply address yet
   EXPECT_EQ(u.sock_errors, 1u);
   sock.push_frames({valve_frame(1, 1)});
   pass();
-  EXPECT_EQ(u.link.send(u.link.ctx, &f), 0);
-  ASSERT_EQ(sock.sent.size(), 1u);
+  for (int i = 0; i < 18; ++i) EXPECT_EQ(u.link.send(u.link.ctx, &f), 0);
+  EXPECT_TRUE(sock.sent.empty());
+  EXPECT_EQ(u.link.flush(u.link.ctx), 0);
+  ASSERT_EQ(sock.sent.size(), 1u);  // one head report (18 frames), one datagram
+  snk_frame_t back[SNK_UDP_MAX_FRAMES];
+  ASSERT_EQ(snk_udp_unpack(sock.sent[0].data(), sock.sent[0].size(), back, SNK_UDP_MAX_FRAMES), 18);
+  EXPECT_EQ(back[17].id, f.id);
+  EXPECT_EQ(std::memcmp(back[17].data, f.data, f.len), 0);
+  // a full batch goes out by itself
+  for (int i = 0; i < SNK_UDP_MAX_FRAMES; ++i) u.link.send(u.link.ctx, &f);
+  EXPECT_EQ(sock.sent.size(), 2u);
+  EXPECT_EQ(u.link.flush(u.link.ctx), 0);  // nothing left: no empty datagram
+  EXPECT_EQ(sock.sent.size(), 2u);
+}
+
+// ---- authenticated UDP link (secoc.h) ----
+
+namespace {
+const uint8_t kKey[SNK_AUTH_KEY_LEN] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16,
+                                        17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32};
+std::vector<uint8_t> auth_dgram(const uint8_t *key, uint8_t sender, uint64_t fresh,
+                                const std::vector<snk_frame_t> &frames) {
+  std::vector<uint8_t> buf(SNK_AUTH_MAX_LEN);
+  int n = snk_auth_pack(key, sender, fresh, 0, frames.data(), frames.size(), buf.data(), buf.size());
+  buf.resize(n < 0 ? 0 : size_t(n));
+  return buf;
+}
+}  // namespace
+
+struct AuthUdp : ::testing::Test {
+  FakeDgram sock;
+  snk_udp_link_t u{};
+  void SetUp() override { snk_udp_link_init(&u, &sock.hal, kKey, 0); }
+  std::vector<snk_frame_t> pass() {
+    std::vector<snk_frame_t> got;
+    snk_link_drain(&u.link, SNK_DRAIN_MAX_FRAMES, collect, &got, nullptr);
+    return got;
+  }
+  void host(uint64_t fresh, uint8_t seq) {
+    sock.queued.push_back(auth_dgram(kKey, SNK_SENDER_HOST, fresh, {valve_frame(10, seq)}));
+  }
+};
+
+TEST_F(AuthUdp, OnlyAuthenticFreshHostDatagramsAreAcceptedAndSetTheReplyAddress) {
+  uint8_t other[SNK_AUTH_KEY_LEN];
+  std::memcpy(other, kKey, sizeof(other));
+  other[31] ^= 1;
+  sock.queued.push_back(auth_dgram(other, SNK_SENDER_HOST, 5, {valve_frame(1, 1)}));  // forged
+  sock.push_frames({valve_frame(1, 1)});                                            // plain
+  sock.queued.push_back(auth_dgram(kKey, SNK_SENDER_ROBOT, 6, {valve_frame(1, 1)}));  // reflected
+  EXPECT_TRUE(pass().empty());
+  EXPECT_EQ(u.unauthenticated, 3u);
+  EXPECT_EQ(sock.kept, 0);  // no reply address learned from any of them
+  host(100, 1);
+  ASSERT_EQ(pass().size(), 1u);
+  EXPECT_EQ(sock.kept, 1);
+  host(100, 1);  // duplicate
+  host(90, 2);   // reordered, inside the window, not seen: accepted once
+  host(90, 2);
+  host(100 - SNK_AUTH_WINDOW, 3);  // older than the window
+  EXPECT_EQ(pass().size(), 1u);
+  EXPECT_EQ(u.replayed, 3u);
+  EXPECT_EQ(sock.kept, 2);
+}
+
+TEST_F(AuthUdp, EverySingleBitFlipIsRejected) {
+  auto good = auth_dgram(kKey, SNK_SENDER_HOST, 7, {valve_frame(300, 3), valve_frame(-5, 4)});
+  for (size_t bit = 0; bit < good.size() * 8; ++bit) {
+    auto bad = good;
+    bad[bit / 8] ^= uint8_t(1u << (bit % 8));
+    sock.queued.push_back(bad);
+  }
+  int got = 0;
+  for (int k = 0; k < 100 && !sock.queued.empty(); ++k) got += int(pass().size());
+  EXPECT_EQ(got, 0);
+  EXPECT_EQ(u.unauthenticated + u.malformed, good.size() * 8);
+  EXPECT_EQ(sock.kept, 0);
+}
+
+TEST_F(AuthUdp, RepliesAreAuthenticatedAndEchoTheHostFreshness) {
+  host(1234, 1);
+  pass();
+  snk_frame_t f = valve_frame(7, 7);
+  u.link.send(u.link.ctx, &f);
+  ASSERT_EQ(u.link.flush(u.link.ctx), 0);
+  u.link.send(u.link.ctx, &f);
+  ASSERT_EQ(u.link.flush(u.link.ctx), 0);
+  ASSERT_EQ(sock.sent.size(), 2u);
   snk_frame_t back[2];
-  ASSERT_EQ(snk_udp_unpack(sock.sent[0].data(), sock.sent[0].size(), back, 2), 1);
-  EXPECT_EQ(back[0].id, f.id);
-  EXPECT_EQ(std::memcmp(back[0].data, f.data, f.len), 0);
+  uint64_t fresh = 0, echo = 0;
+  ASSERT_EQ(snk_auth_unpack(kKey, SNK_SENDER_ROBOT, sock.sent[1].data(), sock.sent[1].size(), back, 2,
+                            &fresh, &echo), 1);
+  EXPECT_EQ(fresh, 2u);  // one per datagram
+  EXPECT_EQ(echo, 1234u);
+  EXPECT_EQ(snk_auth_unpack(kKey, SNK_SENDER_HOST, sock.sent[1].data(), sock.sent[1].size(), back, 2,
+                            &fresh, &echo), SNK_ERR_MAC);
+}
+
+TEST(Replay, WindowAcceptsEachValueOnceAndNothingBelowIt) {
+  snk_replay_t w;
+  snk_replay_init(&w, 0);
+  EXPECT_EQ(snk_replay_check(&w, 0), SNK_ERR_REPLAY);
+  for (uint64_t v : {5u, 3u, 200u, 199u, 137u}) {
+    ASSERT_EQ(snk_replay_check(&w, v), SNK_OK) << v;
+    snk_replay_accept(&w, v);
+    EXPECT_EQ(snk_replay_check(&w, v), SNK_ERR_REPLAY) << v;
+  }
+  EXPECT_EQ(snk_replay_check(&w, 136), SNK_ERR_REPLAY);  // 200 - 64: outside
+  EXPECT_EQ(snk_replay_check(&w, 138), SNK_OK);
+  snk_replay_init(&w, 1000);  // a floor (persisted across reboots) is itself seen
+  EXPECT_EQ(snk_replay_check(&w, 1000), SNK_ERR_REPLAY);
+  EXPECT_EQ(snk_replay_check(&w, 1001), SNK_OK);
 }
 
 TEST(LinkDrain, BoundedPerPassAndResumedOnTheNext) {

@@ -1,0 +1,111 @@
+/* Authenticated datagrams; see secoc.h for the layout and the rules. */
+#include "secoc.h"
+
+#include <string.h>
+
+#include "mbedtls/md.h"
+
+int snk_auth_mac(const uint8_t key[SNK_AUTH_KEY_LEN], const uint8_t *buf, size_t n,
+                 uint8_t mac[SNK_AUTH_MAC_LEN]) {
+  const mbedtls_md_info_t *info = mbedtls_md_info_from_type(MBEDTLS_MD_SHA256);
+  if (info == NULL) return SNK_ERR_ARG;
+  uint8_t full[32];
+  if (mbedtls_md_hmac(info, key, SNK_AUTH_KEY_LEN, buf, n, full) != 0) return SNK_ERR_ARG;
+  memcpy(mac, full, SNK_AUTH_MAC_LEN);
+  memset(full, 0, sizeof(full));
+  return SNK_OK;
+}
+
+static void put_u64(uint8_t *p, uint64_t v) {
+  for (int i = 0; i < 8; ++i) p[i] = (uint8_t)(v >> (8 * i));
+}
+
+static uint64_t get_u64(const uint8_t *p) {
+  uint64_t v = 0;
+  for (int i = 0; i < 8; ++i) v |= (uint64_t)p[i] << (8 * i);
+  return v;
+}
+
+int snk_auth_pack(const uint8_t key[SNK_AUTH_KEY_LEN], uint8_t sender, uint64_t freshness,
+                  uint64_t echo, const snk_frame_t *frames, size_t n, uint8_t *buf, size_t cap) {
+  if (n > SNK_UDP_MAX_FRAMES || cap < SNK_AUTH_HEADER_LEN + SNK_AUTH_MAC_LEN || freshness == 0)
+    return SNK_ERR_ARG;
+  size_t pos = SNK_AUTH_HEADER_LEN;
+  for (size_t i = 0; i < n; ++i) {
+    const snk_frame_t *f = &frames[i];
+    if (f->len < 1 || f->len > SNK_MAX_LEN || f->id > 0x7FF) return SNK_ERR_ARG;
+    if (pos + 3u + f->len + SNK_AUTH_MAC_LEN > cap) return SNK_ERR_ARG;
+    buf[pos++] = (uint8_t)(f->id & 0xFFu);
+    buf[pos++] = (uint8_t)(f->id >> 8);
+    buf[pos++] = f->len;
+    memcpy(buf + pos, f->data, f->len);
+    pos += f->len;
+  }
+  buf[0] = SNK_UDP_MAGIC0;
+  buf[1] = SNK_UDP_MAGIC1;
+  buf[2] = SNK_UDP_VERSION_AUTH;
+  buf[3] = (uint8_t)n;
+  buf[4] = sender;
+  put_u64(buf + 5, freshness);
+  put_u64(buf + 13, echo);
+  if (snk_auth_mac(key, buf, pos, buf + pos) != SNK_OK) return SNK_ERR_ARG;
+  return (int)(pos + SNK_AUTH_MAC_LEN);
+}
+
+int snk_auth_unpack(const uint8_t key[SNK_AUTH_KEY_LEN], uint8_t sender, const uint8_t *buf,
+                    size_t n, snk_frame_t *frames, size_t cap, uint64_t *freshness,
+                    uint64_t *echo) {
+  if (n < SNK_AUTH_HEADER_LEN + SNK_AUTH_MAC_LEN || n > SNK_AUTH_MAX_LEN ||
+      buf[0] != SNK_UDP_MAGIC0 || buf[1] != SNK_UDP_MAGIC1 || buf[2] != SNK_UDP_VERSION_AUTH)
+    return SNK_ERR_FORMAT;
+  /* the MAC first: nothing of an unauthenticated datagram is parsed further */
+  size_t body = n - SNK_AUTH_MAC_LEN;
+  uint8_t mac[SNK_AUTH_MAC_LEN];
+  if (snk_auth_mac(key, buf, body, mac) != SNK_OK) return SNK_ERR_MAC;
+  uint8_t diff = 0;
+  for (size_t i = 0; i < SNK_AUTH_MAC_LEN; ++i) diff |= (uint8_t)(mac[i] ^ buf[body + i]);
+  if (diff != 0 || buf[4] != sender) return SNK_ERR_MAC;
+  size_t count = buf[3];
+  if (count > SNK_UDP_MAX_FRAMES || count > cap) return SNK_ERR_FORMAT;
+  size_t pos = SNK_AUTH_HEADER_LEN;
+  for (size_t i = 0; i < count; ++i) {
+    if (pos + 3u > body) return SNK_ERR_FORMAT;
+    uint16_t id = (uint16_t)(buf[pos] | (buf[pos + 1] << 8));
+    uint8_t len = buf[pos + 2];
+    pos += 3;
+    if (id > 0x7FF || len < 1 || len > SNK_MAX_LEN || pos + len > body) return SNK_ERR_FORMAT;
+    frames[i].id = id;
+    frames[i].len = len;
+    memset(frames[i].data, 0, SNK_MAX_LEN);
+    memcpy(frames[i].data, buf + pos, len);
+    pos += len;
+  }
+  if (pos != body) return SNK_ERR_FORMAT;
+  *freshness = get_u64(buf + 5);
+  *echo = get_u64(buf + 13);
+  return (int)count;
+}
+
+void snk_replay_init(snk_replay_t *w, uint64_t floor) {
+  w->high = floor;
+  w->seen = floor ? 1u : 0u; /* the floor itself counts as seen */
+}
+
+int snk_replay_check(const snk_replay_t *w, uint64_t freshness) {
+  if (freshness == 0) return SNK_ERR_REPLAY;
+  if (freshness > w->high) return SNK_OK;
+  uint64_t back = w->high - freshness;
+  if (back >= SNK_AUTH_WINDOW) return SNK_ERR_REPLAY;
+  return (w->seen >> back) & 1u ? SNK_ERR_REPLAY : SNK_OK;
+}
+
+void snk_replay_accept(snk_replay_t *w, uint64_t freshness) {
+  if (freshness > w->high) {
+    uint64_t shift = freshness - w->high;
+    w->seen = shift >= SNK_AUTH_WINDOW ? 0u : w->seen << shift;
+    w->seen |= 1u;
+    w->high = freshness;
+  } else {
+    w->seen |= (uint64_t)1u << (w->high - freshness);
+  }
+}
