@@ -29,6 +29,8 @@
  *
  * UDP transport (the paper's WiFi link)
  * -------------------------------------
+ * Port SNK_UDP_PORT. On the robot every datagram is authenticated (secoc.h);
+ * the plain layout below is the insecure one of local simulators.
  * A datagram is a 4-byte header 'S' 'K' SNK_UDP_VERSION count, followed by
  * `count` records  id_lo id_hi len data[len]  (the same frames as on CAN).
  *
@@ -89,6 +91,7 @@ extern "C" {
 #define SNK_STATUS_RESERVED 0x80    /* must be zero */
 
 /* ---- UDP framing ---- */
+#define SNK_UDP_PORT 9750 /* the head's port (Kconfig SNAKE_UDP_PORT default) */
 #define SNK_UDP_MAGIC0 0x53 /* 'S' */
 #define SNK_UDP_MAGIC1 0x4B /* 'K' */
 #define SNK_UDP_VERSION 2 /* 2: SENSOR_DATA 5-bit seq + SATURATED flag */

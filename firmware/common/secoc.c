@@ -55,6 +55,9 @@ int snk_auth_pack(const uint8_t key[SNK_AUTH_KEY_LEN], uint8_t sender, uint64_t 
 int snk_auth_unpack(const uint8_t key[SNK_AUTH_KEY_LEN], uint8_t sender, const uint8_t *buf,
                     size_t n, snk_frame_t *frames, size_t cap, uint64_t *freshness,
                     uint64_t *echo) {
+  /* a plain datagram where an authenticated one is required */
+  if (n >= 3 && buf[0] == SNK_UDP_MAGIC0 && buf[1] == SNK_UDP_MAGIC1 && buf[2] == SNK_UDP_VERSION)
+    return SNK_ERR_MAC;
   if (n < SNK_AUTH_HEADER_LEN + SNK_AUTH_MAC_LEN || n > SNK_AUTH_MAX_LEN ||
       buf[0] != SNK_UDP_MAGIC0 || buf[1] != SNK_UDP_MAGIC1 || buf[2] != SNK_UDP_VERSION_AUTH)
     return SNK_ERR_FORMAT;

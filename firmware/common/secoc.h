@@ -61,7 +61,7 @@ int snk_auth_pack(const uint8_t key[SNK_AUTH_KEY_LEN], uint8_t sender, uint64_t 
 
 /* Check format, sender and MAC (constant-time compare) and split the records
  * (not yet CRC-checked). Returns the number of frames, SNK_ERR_FORMAT or
- * SNK_ERR_MAC. The freshness is NOT checked here (see snk_replay_*). */
+ * SNK_ERR_MAC (also for a plain, unauthenticated datagram). The freshness is NOT checked here (see snk_replay_*). */
 int snk_auth_unpack(const uint8_t key[SNK_AUTH_KEY_LEN], uint8_t sender, const uint8_t *buf,
                     size_t n, snk_frame_t *frames, size_t cap, uint64_t *freshness,
                     uint64_t *echo);

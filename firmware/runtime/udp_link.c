@@ -11,7 +11,6 @@ static int unpack(snk_udp_link_t *u, const uint8_t *buf, size_t n, uint64_t *fre
   uint64_t echo;
   int count = snk_auth_unpack(u->key, SNK_SENDER_HOST, buf, n, u->rx, SNK_UDP_MAX_FRAMES, fresh,
                               &echo);
-  if (count == SNK_ERR_FORMAT && n >= 3 && buf[2] == SNK_UDP_VERSION) return SNK_ERR_MAC;
   if (count >= 0 && snk_replay_check(&u->replay, *fresh) != SNK_OK) return SNK_ERR_REPLAY;
   return count;
 }

@@ -20,6 +20,7 @@ import pytest
 
 from snake.hw import fwsim
 from snake.hw import protocol as p
+from snake.hw import secoc
 from snake.hw.link import CanTransport, RobotLink, UdpTransport, open_link
 
 
@@ -47,9 +48,11 @@ def wait_for(link: RobotLink, cond, timeout_s: float) -> bool:
     return cond()
 
 
-def test_udp_end_to_end_commands_sensors_and_watchdog(fw_build: Path):
-    with fwsim.UdpFirmwareSim(fw_build, max_seconds=20) as sim:
-        link = open_link(sim.url, rate_hz=30.0)
+def test_udp_end_to_end_commands_sensors_and_watchdog(fw_build: Path, tmp_path: Path):
+    key = secoc.new_key()
+    secoc.write_key(tmp_path / "link.key", key)
+    with fwsim.UdpFirmwareSim(fw_build, max_seconds=20, key_file=tmp_path / "link.key") as sim:
+        link = open_link(sim.url, rate_hz=30.0, key=key)  # authenticated, as on the robot
         steps = 30
         stats = link.run(lambda _state, _t: pattern(link.stats.commands_sent), steps)
         assert stats.commands_sent == steps
@@ -164,7 +167,7 @@ def test_sensor_configuration_is_sent_and_confirmed_by_every_node(fw_build: Path
     from snake._core import Mlx90393Config
 
     with fwsim.UdpFirmwareSim(fw_build, max_seconds=20) as sim:
-        link = open_link(sim.url, rate_hz=30.0)
+        link = open_link(sim.url, rate_hz=30.0, insecure=True)
         robot_cfg = Mlx90393Config()
         link.apply_sensor_config(robot_cfg)  # the boot configuration: confirmed
         for b in range(2, p.NUM_BODIES + 1):

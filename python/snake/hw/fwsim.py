@@ -74,7 +74,7 @@ def build_firmware(
 
 
 class UdpFirmwareSim:
-    """The ``snk_fw_sim`` process on a loopback UDP port.
+    """The ``snk_fw_sim`` process on a UDP port (loopback by default).
 
     Parameters
     ----------
@@ -82,27 +82,37 @@ class UdpFirmwareSim:
         Passed to :func:`build_firmware`.
     max_seconds : float
         The process exits by itself after this long [s] (bounded network loop).
+    key_file : path, optional
+        Link key file (``snake keygen``): only authenticated datagrams are accepted.
+        Without it the simulator runs insecure (plain datagrams, local tests only).
+    listen : str
+        ``HOST:PORT`` to bind (``[::1]:0`` for IPv6; port 0 = a free one).
     """
 
     def __init__(
-        self, build_dir: str | os.PathLike | None = None, max_seconds: float = 60.0
+        self, build_dir: str | os.PathLike | None = None, max_seconds: float = 60.0,
+        key_file: str | os.PathLike | None = None, listen: str = "127.0.0.1:0",
     ) -> None:
         exe = build_firmware(build_dir) / "snk_fw_sim"
+        auth = ["--key", str(key_file)] if key_file is not None else ["--insecure"]
         self.proc = subprocess.Popen(
-            [str(exe), "--port", "0", "--max-seconds", str(max_seconds)],
+            [str(exe), "--listen", listen, *auth, "--max-seconds", str(max_seconds)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )
         line = self.proc.stdout.readline() if self.proc.stdout else ""
         if not line.startswith("port "):
-            self.stop()
-            raise RuntimeError(f"snk_fw_sim did not start: {line!r}")
+            err = self.stop().strip()
+            raise RuntimeError(f"snk_fw_sim did not start: {err or line!r}")
         self.port = int(line.split()[1])
-        self.host = "127.0.0.1"
+        host = listen.rpartition(":")[0]
+        self.host = host if host not in ("", "0.0.0.0") else "127.0.0.1"
+        if host == "[::]":
+            self.host = "[::1]"
         self.log = ""
 
     @property
     def url(self) -> str:
-        """``udp://127.0.0.1:PORT`` for :func:`snake.hw.link.open_link`."""
+        """``udp://HOST:PORT`` for :func:`snake.hw.link.open_link`."""
         return f"udp://{self.host}:{self.port}"
 
     def stop(self, timeout: float = 5.0) -> str:

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from snake.hw import protocol as p
+from snake.hw import secoc
 
 log = logging.getLogger(__name__)
 
@@ -81,32 +82,107 @@ class CanTransport:
             self.bus.shutdown()
 
 
+class LinkError(ConnectionError):
+    """The link to the robot failed (cannot resolve, cannot send, lost)."""
+
+
+def split_host_port(text: str, default_port: int | None = None) -> tuple[str, int]:
+    """``HOST[:PORT]`` -> ``(host, port)``; IPv6 literals as ``[::1]:PORT`` or bare ``::1``.
+
+    Raises ValueError with one line when the port is missing (and no default) or
+    outside 1..65535 (0 is allowed only when ``default_port`` is 0: a local bind).
+    """
+    host, port = text, None
+    if text.startswith("["):
+        close = text.find("]")
+        if close < 0 or (text[close + 1 :] and not text[close + 1 :].startswith(":")):
+            raise ValueError(f"expected [IPV6]:PORT, got {text!r}")
+        host, rest = text[1:close], text[close + 1 :]
+        port = rest[1:] if rest else None
+    elif text.count(":") == 1:
+        host, port = text.split(":")
+    if port is None:
+        if default_port is None:
+            raise ValueError(f"expected HOST:PORT, got {text!r}")
+        port = str(default_port)
+    lo = 0 if default_port == 0 else 1
+    if not host or not port.isdigit() or not lo <= int(port) <= 65535:
+        raise ValueError(f"expected HOST:PORT with a port in {lo}..65535, got {text!r}")
+    return host, int(port)
+
+
 class UdpTransport:
-    """Frames over UDP datagrams (protocol.h "UDP transport").
+    """Frames over UDP datagrams (protocol.h "UDP transport"), authenticated by default.
 
     Parameters
     ----------
     host, port : str, int
-        Address of the head node (or the firmware simulator).
-    bind : tuple of (str, int)
-        Local address; the default picks a free loopback port.
+        The head node (or the firmware simulator): an IPv4 or IPv6 address or a host
+        name (e.g. ``snake-head.local``), resolved once here.
+    bind : str or tuple of (str, int), optional
+        Local address (``"ADDR"``, ``"ADDR:PORT"`` or a tuple); default: any address
+        of the robot's address family, a free port.
+    key : bytes, optional
+        The 32-byte link key (:mod:`snake.hw.secoc`). Without it datagrams are plain
+        (``--insecure``: local simulators only).
+    send_retries : int
+        A send that fails (``OSError``: no route, buffer full, ...) is retried this
+        many times, 5 ms apart, then :class:`LinkError` is raised.
+
+    Only datagrams from the robot's address are read; with a key, only authentic
+    fresh ones (forged and replayed ones are counted in ``bad``).
     """
 
-    def __init__(self, host: str, port: int, bind: tuple[str, int] = ("127.0.0.1", 0)) -> None:
-        self.addr = (host, int(port))
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(bind)
+    RETRY_WAIT_S = 0.005
+
+    def __init__(self, host: str, port: int, bind: str | tuple[str, int] | None = None,
+                 key: bytes | None = None, send_retries: int = 3) -> None:
+        try:
+            infos = socket.getaddrinfo(host, int(port), type=socket.SOCK_DGRAM)
+        except socket.gaierror as err:
+            raise LinkError(f"cannot resolve robot address {host!r}: {err.strerror}") from None
+        family, _, _, _, addr = infos[0]
+        self.addr = addr
+        self.family = family
+        self.sock = socket.socket(family, socket.SOCK_DGRAM)
+        if isinstance(bind, str):
+            bind = split_host_port(bind, 0)
+        if bind is None:
+            bind = ("::" if family == socket.AF_INET6 else "0.0.0.0", 0)
+        try:
+            local = socket.getaddrinfo(bind[0], bind[1], family, socket.SOCK_DGRAM)[0][4]
+            self.sock.bind(local)
+        except OSError as err:
+            self.sock.close()
+            raise LinkError(f"cannot bind {bind[0]}:{bind[1]} for {host}: "
+                            f"{err.strerror or err}") from None
         self.sock.setblocking(False)
+        self.session = secoc.HostSession(key) if key is not None else None
+        self.send_retries = int(send_retries)
         self.bad: Counter[str] = Counter()
+        self.datagrams_sent = 0
+
+    def _sendto(self, buf: bytes) -> None:
+        for attempt in range(self.send_retries + 1):
+            try:
+                self.sock.sendto(buf, self.addr)
+                self.datagrams_sent += 1
+                return
+            except OSError as err:
+                self.bad["send_error"] += 1
+                if attempt == self.send_retries:
+                    raise LinkError(f"cannot send to the robot at {self.addr[0]} port "
+                                    f"{self.addr[1]}: {err.strerror or err} "
+                                    f"(after {self.send_retries + 1} tries)") from None
+                log.debug("UDP send failed (%s), retrying", err)
+                time.sleep(self.RETRY_WAIT_S)
 
     def send(self, frames: Sequence[p.Frame]) -> None:
         """Send all frames in as few datagrams as possible (32 frames each)."""
         for i in range(0, len(frames), p.UDP_MAX_FRAMES):
-            try:
-                self.sock.sendto(p.udp_pack(frames[i : i + p.UDP_MAX_FRAMES]), self.addr)
-            except OSError as err:  # e.g. ECONNREFUSED reported by a previous send
-                self.bad["send_error"] += 1
-                log.debug("UDP send failed: %s", err)
+            chunk = frames[i : i + p.UDP_MAX_FRAMES]
+            buf = self.session.seal(chunk) if self.session else p.udp_pack(chunk)
+            self._sendto(buf)
 
     def recv(self, timeout: float) -> list[p.Frame]:
         """Frames of the datagrams received within ``timeout`` seconds."""
@@ -116,15 +192,18 @@ class UdpTransport:
             return out
         for _ in range(64):  # bounded drain
             try:
-                buf, _addr = self.sock.recvfrom(4096)
+                buf, addr = self.sock.recvfrom(4096)
             except BlockingIOError:
                 break
             except OSError as err:
                 self.bad["recv_error"] += 1
                 log.debug("UDP recv failed: %s", err)
                 break
+            if addr[:2] != self.addr[:2]:
+                self.bad["foreign_sender"] += 1
+                continue
             try:
-                out.extend(p.udp_unpack(buf))
+                out.extend(self.session.open(buf) if self.session else p.udp_unpack(buf))
             except p.FrameError as err:
                 self.bad[p.ERROR_NAMES[err.code]] += 1
                 log.debug("bad datagram (%d bytes): %s", len(buf), err)
@@ -452,18 +531,22 @@ class RobotLink:
         self.close()
 
 
-def open_link(url: str, rate_hz: float = 30.0) -> RobotLink:
+def open_link(url: str, rate_hz: float = 30.0, key: bytes | None = None,
+              bind: str | None = None, insecure: bool = False) -> RobotLink:
     """Open a :class:`RobotLink` from a URL.
 
-    ``udp://HOST:PORT`` (head node over WiFi / firmware simulator) or
-    ``can://INTERFACE/CHANNEL`` (any python-can interface, e.g.
-    ``can://socketcan/can0`` or ``can://virtual/snake``).
+    ``udp://HOST[:PORT]`` (head node over Wi-Fi / firmware simulator; IPv4, IPv6 as
+    ``udp://[::1]:9750``, or a name such as ``udp://snake-head.local``; the port
+    defaults to 9750) or ``can://INTERFACE/CHANNEL`` (any python-can interface, e.g.
+    ``can://socketcan/can0`` or ``can://virtual/snake``; the CAN bus is trusted).
+    UDP needs the link ``key`` unless ``insecure`` (plain datagrams: local simulators).
     """
     if url.startswith("udp://"):
-        host, _, port = url[len("udp://") :].rpartition(":")
-        if not host or not port.isdigit() or not 1 <= int(port) <= 65535:
-            raise ValueError(f"expected udp://HOST:PORT with a port in 1..65535, got {url!r}")
-        return RobotLink(UdpTransport(host, int(port)), rate_hz)
+        host, port = split_host_port(url[len("udp://") :], p.UDP_PORT)
+        if key is None and not insecure:
+            raise ValueError("a UDP robot link needs --key FILE (snake keygen), or --insecure "
+                             "for a local simulator")
+        return RobotLink(UdpTransport(host, port, bind=bind, key=key), rate_hz)
     if url.startswith("can://"):
         import can
 
