@@ -76,11 +76,23 @@ def _track_parser(subparsers: argparse._SubParsersAction) -> None:
     track.add_parser(subparsers)
 
 
+def _keygen_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake.commands import keygen
+
+    keygen.add_parser(subparsers)
+
+
+def _fwsim_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake.commands import fwsim
+
+    fwsim.add_parser(subparsers)
+
+
 # Sub-command registrations, in the order they appear in --help.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _demo_parser, _calibrate_parser, _train_parser, _eval_parser, _run_parser,
     _experiment_parser, _envelope_parser,
-    _markers_parser, _camera_parser, _track_parser]
+    _markers_parser, _camera_parser, _track_parser, _keygen_parser, _fwsim_parser]
 
 
 def build_parser() -> argparse.ArgumentParser:

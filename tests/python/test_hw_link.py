@@ -18,10 +18,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from snake.hw import fwsim
+from snake.hw import fwsim, secoc
 from snake.hw import protocol as p
-from snake.hw import secoc
-from snake.hw.link import CanTransport, RobotLink, UdpTransport, open_link
+from snake.hw.link import CanTransport, RobotLink, SensorConfigError, UdpTransport, open_link
 
 
 def expected_counts(applied: np.ndarray) -> np.ndarray:
@@ -176,7 +175,7 @@ def test_sensor_configuration_is_sent_and_confirmed_by_every_node(fw_build: Path
         # another legal configuration is applied by the nodes and confirmed too
         link.apply_sensor_config(Mlx90393Config(gain_sel=2))
         # one too slow for the nodes' 20 ms period (3 x 66.6 ms) is rejected: error
-        with pytest.raises(RuntimeError, match="rejected"):
+        with pytest.raises(SensorConfigError, match="rejected"):
             link.apply_sensor_config(Mlx90393Config(osr=3, dig_filt=7), timeout=1.5)
         link.close()
         sim.stop()
@@ -216,5 +215,5 @@ def test_apply_sensor_config_checks_every_nodes_fingerprint():
     RobotLink(t).apply_sensor_config(cfg, timeout=1.0)
     assert isinstance(p.decode_frame(t.sent[0]), p.SensorConfig)
     # a node that keeps running another configuration: error naming it
-    with pytest.raises(RuntimeError, match=f"runs configuration 0x{want ^ 1:02x}"):
+    with pytest.raises(SensorConfigError, match=f"runs configuration 0x{want ^ 1:02x}"):
         RobotLink(_StatusTransport([want ^ 1])).apply_sensor_config(cfg, timeout=0.2)

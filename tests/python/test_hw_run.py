@@ -66,8 +66,11 @@ def test_run_sim_heading_controller_steers_towards_the_goal(tmp_path: Path):
 
 
 def test_run_udp_against_the_firmware_simulator(tmp_path: Path, fw_build: Path):
-    with fwsim.UdpFirmwareSim(fw_build, max_seconds=20) as sim:
-        st = run_cli(tmp_path, "--robot", sim.url, "--duration", "2", "--method", "open_loop")
+    key = tmp_path / "link.key"
+    assert cli.main(["keygen", "-o", str(key)]) == 0
+    with fwsim.UdpFirmwareSim(fw_build, max_seconds=20, key_file=key) as sim:
+        st = run_cli(tmp_path, "--robot", sim.url, "--key", str(key), "--duration", "2",
+                     "--method", "open_loop")
         log = sim.stop()
     check_link_stats(st, 60)
     assert st["shutdown"] == {"safe": True, "watchdog": True, "vented": True}
@@ -76,6 +79,8 @@ def test_run_udp_against_the_firmware_simulator(tmp_path: Path, fw_build: Path):
     # after the host's final all-vent commands
     assert "wdt_trips 1" in log
     assert "bad_frames 0" in log
+    assert st["stopped"] == "" and st["safe_steps"] == 0
+    assert st["link"]["loss_periods"] == 0 and st["link"]["watchdog_trips"] == 0
 
 
 def test_run_can_virtual_against_the_firmware_simulator(tmp_path: Path, fw_build: Path):

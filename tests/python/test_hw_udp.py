@@ -14,9 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from snake.hw import fwsim
+from snake.hw import fwsim, secoc
 from snake.hw import protocol as p
-from snake.hw import secoc
 from snake.hw.link import LinkError, RobotLink, UdpTransport, open_link, split_host_port
 
 

@@ -102,7 +102,7 @@ class UdpFirmwareSim:
         line = self.proc.stdout.readline() if self.proc.stdout else ""
         if not line.startswith("port "):
             err = self.stop().strip()
-            raise RuntimeError(f"snk_fw_sim did not start: {err or line!r}")
+            raise ChildProcessError(f"snk_fw_sim did not start: {err or line!r}")
         self.port = int(line.split()[1])
         host = listen.rpartition(":")[0]
         self.host = host if host not in ("", "0.0.0.0") else "127.0.0.1"

@@ -83,7 +83,11 @@ class CanTransport:
 
 
 class LinkError(ConnectionError):
-    """The link to the robot failed (cannot resolve, cannot send, lost)."""
+    """The link to the robot failed (cannot resolve, cannot send, lost, never answered)."""
+
+
+class SensorConfigError(LinkError):
+    """A node did not confirm the sensor configuration (rejected, other one, silent)."""
 
 
 def split_host_port(text: str, default_port: int | None = None) -> tuple[str, int]:
@@ -233,6 +237,9 @@ class RobotState:
         STATUS_* flags of the head's last STATUS frame.
     body_status : dict
         Last :class:`~snake.hw.protocol.Status` per body number.
+    echo_stamp, status_stamp : float
+        ``time.monotonic()`` [s] of the last VALVE_STATE echo of a command sent, and of
+        the head's last STATUS (nan = never).
     """
 
     counts: np.ndarray = field(default_factory=lambda: np.zeros((p.NUM_SENSORS, 3), np.int32))
@@ -243,6 +250,8 @@ class RobotState:
     head_flags: int = 0
     last_echo_seq: int = -1
     body_status: dict[int, p.Status] = field(default_factory=dict)
+    echo_stamp: float = float("nan")
+    status_stamp: float = float("nan")
 
     @property
     def safe(self) -> bool:
@@ -379,7 +388,8 @@ class RobotLink:
         2..5) report the fingerprint of the configuration they run in STATUS byte 1,
         which must be this one's; the head (body 1) reports only whether its own
         sensors rejected it (``STATUS_CONFIG_REJECTED``). A mismatch, a rejection or
-        a silent body raises RuntimeError, so nothing is driven with unknown
+        a silent body raises :class:`SensorConfigError` (:class:`LinkError` when no body
+        answered at all), so nothing is driven with unknown
         sensor settings.
         """
         msg = p.SensorConfig(
@@ -407,8 +417,10 @@ class RobotLink:
                         problems.append(f"body {b}: rejected it")
                     else:
                         problems.append(f"body {b}: runs configuration 0x{st.last_cmd_seq:02x}")
-                raise RuntimeError(f"sensor configuration {chip!r} (0x{expected:02x}) not "
-                                   f"confirmed within {timeout} s: " + "; ".join(problems))
+                if not latest and not self.state.body_status:
+                    raise LinkError(f"the robot never answered (no STATUS within {timeout} s)")
+                raise SensorConfigError(f"sensor configuration {chip!r} (0x{expected:02x}) not "
+                                        f"confirmed within {timeout} s: " + "; ".join(problems))
             self.poll(min(left, 0.02))
             for b, st in self.state.body_status.items():
                 if b in confirmed or before.get(b) == st.seq:
@@ -462,9 +474,11 @@ class RobotLink:
             if sent is not None:
                 self.stats.replies += 1
                 self.stats.latency_s.append(now - sent)
+                st.echo_stamp = now
         elif isinstance(msg, p.Status):
             if msg.body == 1:
                 st.head_flags = msg.flags
+                st.status_stamp = now
                 if self._last_status_seq is not None:
                     gap = (msg.seq - self._last_status_seq) & 0xFF
                     if gap > 1:

@@ -32,6 +32,7 @@ from snake.actuation import ActuationConfig, Actuator
 from snake.control.settings import ControllerSettings
 from snake.hw.observers import CameraObserver, SimObserver
 from snake.hw.policies import Observation
+from snake.hw.supervisor import HEAD_WATCHDOG_S, LinkSupervisor
 from snake.hw.tactile_frontend import TactileFrontEnd
 
 log = logging.getLogger(__name__)
@@ -142,11 +143,15 @@ class RunStats:
     max_force_n: float = 0.0
     duty_rms: float = 0.0
     shutdown: dict = field(default_factory=dict)
+    safe_steps: int = 0  # periods the supervisor sent the safe state instead of the policy's
+    link: dict = field(default_factory=dict)  # snake.hw.supervisor.SupervisionStats
+    stopped: str = ""  # why the run ended early ("" = it ran its duration)
     camera: dict | None = None
     sim: dict | None = None
 
     def lines(self) -> list[str]:
         """Human-readable summary."""
+        lk = self.link
         out = [
             f"robot {self.robot}: {self.steps} steps in {self.elapsed_s:.2f} s "
             f"= {self.rate_hz:.2f} Hz, deadline misses {self.deadline_misses}",
@@ -156,8 +161,15 @@ class RunStats:
             f"observation per step {self.obs_steps}; mean alpha {self.mean_alpha:+.3f}; "
             f"duty rms {self.duty_rms:.0f} per-mille; contact steps {self.contact_steps}, "
             f"max force {self.max_force_n:.3f} N",
+            f"link: loss periods {lk.get('loss_periods', 0)} ({lk.get('lost_s', 0.0):.2f} s, "
+            f"longest {lk.get('longest_loss_s', 0.0):.2f} s), "
+            f"stale sensors {lk.get('stale_sensor_s', 0.0):.2f} s, "
+            f"vented {lk.get('vented_s', 0.0):.2f} s, "
+            f"watchdog trips {lk.get('watchdog_trips', 0)}, safe steps {self.safe_steps}",
             f"shutdown {self.shutdown}",
         ]
+        if self.stopped:
+            out.append(f"STOPPED: {self.stopped}")
         if self.camera is not None:
             out.append(f"camera {self.camera}")
         if self.sim is not None:
@@ -187,14 +199,22 @@ class HostLoop:
         observation [m].
     allow_period_mismatch : bool
         Run a learned policy at a link rate other than its training period (warns).
+    supervisor : snake.hw.supervisor.LinkSupervisor, optional
+        Link supervision (default timeouts: 0.2 s stale, 2 s loss, 1 s first reply).
     """
 
     def __init__(self, robot, policy, cpg: CpgDriver | None = None,
                  tactile: TactileFrontEnd | None = None, camera: CameraObserver | None = None,
                  sim_goal: Sequence[float] | None = None,
-                 allow_period_mismatch: bool = False) -> None:
+                 allow_period_mismatch: bool = False,
+                 supervisor: LinkSupervisor | None = None) -> None:
         settings = getattr(policy, "settings", None)
         check_period(settings, robot.link.rate_hz, allow_period_mismatch)
+        if 1.0 / robot.link.rate_hz >= HEAD_WATCHDOG_S:
+            raise ValueError(f"a control rate of {robot.link.rate_hz:g} Hz is too slow: the "
+                             f"head vents every chamber {HEAD_WATCHDOG_S * 1e3:.0f} ms after "
+                             "a command, so run above 10 Hz")
+        self.supervisor = supervisor or LinkSupervisor()
         self.robot = robot
         self.policy = policy
         self.cpg = cpg or CpgDriver()
@@ -250,6 +270,12 @@ class HostLoop:
                     feedback = self.policy.feedback(np.r_[left, right])
                     stats.regulator_steps += int(np.any(feedback[0] + feedback[1] > 0))
                 duty = self.cpg.step(period, alpha, kf, contact, feedback)
+                if not self.supervisor.check(robot.state, now):
+                    if self.supervisor.stats.stopped:
+                        log.error("stopping: %s", self.supervisor.stats.stopped)
+                        break
+                    duty = np.zeros(snake.NUM_LINKS, int)  # stale link: the safe state
+                    stats.safe_steps += 1
                 seq = robot.send(duty)
                 robot.wait_reply(seq, 0.9 * period)
                 alphas.append(float(np.mean(alpha)))
@@ -275,6 +301,8 @@ class HostLoop:
                 self.camera.close()
                 stats.camera = self.camera.stats()
             stats.shutdown = robot.shutdown()
+            stats.link = dataclasses.asdict(self.supervisor.stats)
+            stats.stopped = self.supervisor.stats.stopped
         ls = robot.stats
         lat = ls.latency_percentiles((50, 99))
         stats.rate_hz = stats.steps / stats.elapsed_s if stats.elapsed_s > 0 else float("nan")

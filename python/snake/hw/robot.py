@@ -34,12 +34,14 @@ import time
 from abc import ABC, abstractmethod
 from collections import Counter
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
 from snake.actuation import duty_to_psi
+from snake.hw import fwsim, secoc
 from snake.hw import protocol as p
-from snake.hw.link import LinkStats, RobotLink, RobotState, open_link
+from snake.hw.link import LinkError, LinkStats, RobotLink, RobotState, open_link
 
 log = logging.getLogger(__name__)
 
@@ -104,9 +106,12 @@ class Robot(ABC):
             "vented": head applied all-zero duty}``.
         """
         link = self.link
-        for _ in range(3):
-            link.send_command(np.zeros(p.NUM_LINKS, int))
-            link.poll(0.005)
+        try:
+            for _ in range(3):
+                link.send_command(np.zeros(p.NUM_LINKS, int))
+                link.poll(0.005)
+        except LinkError as err:  # the head's watchdog vents by itself 100 ms after the last
+            log.error("could not send the safe state: %s", err)
         end = time.monotonic() + observe_s
         while time.monotonic() < end and not link.state.safe:
             link.poll(0.01)
@@ -138,14 +143,18 @@ class LinkRobot(Robot):
     Parameters
     ----------
     url : str
-        ``udp://HOST:PORT`` or ``can://INTERFACE/CHANNEL``.
+        ``udp://HOST[:PORT]`` or ``can://INTERFACE/CHANNEL``.
     rate_hz : float
         Control rate [Hz].
+    key, bind, insecure
+        Passed to :func:`snake.hw.link.open_link` (UDP: link key, local address,
+        plain datagrams for local simulators).
     """
 
-    def __init__(self, url: str, rate_hz: float = 30.0) -> None:
+    def __init__(self, url: str, rate_hz: float = 30.0, key: bytes | None = None,
+                 bind: str | None = None, insecure: bool = False) -> None:
         self.url = url
-        self.link = open_link(url, rate_hz)
+        self.link = open_link(url, rate_hz, key=key, bind=bind, insecure=insecure)
 
     def describe(self) -> str:
         return self.url
@@ -476,20 +485,62 @@ class SimRobot(Robot):
             self.node.close()
 
 
-def open_robot(url: str, rate_hz: float = 30.0, **sim_kwargs) -> Robot:
+class FirmwareSimRobot(LinkRobot):
+    """The firmware simulator (``snk_fw_sim``, the real C firmware logic) on loopback.
+
+    Started with a fresh link key of its own (only this process knows it), so the
+    chain is the robot's: authenticated UDP, batched head reports, watchdog.
+
+    Parameters
+    ----------
+    rate_hz : float
+        Control rate [Hz].
+    max_seconds : float
+        The simulator process exits by itself after this long [s].
+    """
+
+    def __init__(self, rate_hz: float = 30.0, max_seconds: float = 3600.0) -> None:
+        import tempfile
+
+        key = secoc.new_key()
+        with tempfile.TemporaryDirectory(prefix="snake-fwsim-") as tmp:
+            path = Path(tmp) / "link.key"
+            secoc.write_key(path, key)
+            self.sim = fwsim.UdpFirmwareSim(max_seconds=max_seconds, key_file=path)
+        try:
+            super().__init__(self.sim.url, rate_hz, key=key)
+        except BaseException:
+            self.sim.stop()
+            raise
+        self.url = f"fwsim ({self.sim.url})"
+
+    def close(self) -> None:
+        """Close the link, then stop the simulator process."""
+        try:
+            super().close()
+        finally:
+            self.sim.stop()
+
+
+def open_robot(url: str, rate_hz: float = 30.0, key: bytes | None = None,
+               bind: str | None = None, insecure: bool = False, **sim_kwargs) -> Robot:
     """Open a robot from a URL.
 
     Parameters
     ----------
     url : str
-        ``sim`` (lockstep), ``sim:realtime``, ``udp://HOST:PORT`` or
-        ``can://INTERFACE/CHANNEL``.
+        ``sim`` (lockstep), ``sim:realtime``, ``fwsim`` (the firmware simulator on
+        loopback, started here), ``udp://HOST[:PORT]`` or ``can://INTERFACE/CHANNEL``.
     rate_hz : float
         Control rate [Hz].
+    key, bind, insecure
+        UDP link key (bytes), local address, plain datagrams (local simulators only).
     **sim_kwargs
         For ``sim``: passed to :class:`SimRobotNode`.
     """
     if url in ("sim", "sim:lockstep", "sim:realtime"):
         mode = "realtime" if url.endswith("realtime") else "lockstep"
         return SimRobot(rate_hz, mode=mode, **sim_kwargs)
-    return LinkRobot(url, rate_hz)
+    if url == "fwsim":
+        return FirmwareSimRobot(rate_hz)
+    return LinkRobot(url, rate_hz, key=key, bind=bind, insecure=insecure)

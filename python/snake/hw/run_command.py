@@ -3,8 +3,9 @@
 Examples::
 
     snake run --robot sim --duration 10
-    snake run --robot udp://192.168.4.1:5005 --duration 60 --camera 0 \\
+    snake run --robot udp://snake-head.local:9750 --key link.key --duration 60 --camera 0 \\
         --calib camera.json --floor-pose floor_pose.json --layout layout.json
+    snake run --robot fwsim --duration 5   # the C firmware logic on loopback
     snake run --robot can://socketcan/can0 --method open_loop --feedback none
 
 See ``docs/robot.md``.
@@ -20,6 +21,8 @@ from pathlib import Path
 from snake._core import Mlx90393Config
 from snake.actuation import ActuationConfig
 from snake.argtypes import input_file, json_text, nonnegative_int, number, output_file
+from snake.hw import secoc
+from snake.hw.link import LinkError
 from snake.hw.loop import CpgDriver, HostLoop
 from snake.hw.observers import load_camera
 from snake.hw.policies import LEARNED_METHODS, METHODS, make_policy
@@ -36,7 +39,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "run", help="run a controller on the robot or the sim (host loop)",
         description=__doc__.splitlines()[0])
     ap.add_argument("--robot", default="sim",
-                    help="sim | sim:realtime | udp://HOST:PORT | can://INTERFACE/CHANNEL")
+                    help="sim | sim:realtime | fwsim | udp://HOST[:PORT] (port 9750 by "
+                         "default; IPv6 as udp://[ADDR]:PORT) | can://INTERFACE/CHANNEL")
+    ap.add_argument("--key", type=input_file, default=None, metavar="FILE",
+                    help="link key file of a UDP robot (snake keygen)")
+    ap.add_argument("--insecure", action="store_true",
+                    help="plain, unauthenticated UDP: only for a local simulator")
+    ap.add_argument("--bind", default=None, metavar="ADDR[:PORT]",
+                    help="local address of the UDP link (default: any)")
     ap.add_argument("--duration", type=number(0.0, 1.0e6, lo_open=True), default=10.0,
                     help="run time [s]")
     ap.add_argument("--rate", type=number(0.0, 1000.0, lo_open=True), default=None,
@@ -98,6 +108,13 @@ def run(args: argparse.Namespace) -> int:
         camera = load_camera(args.camera, args.calib, args.floor_pose, args.layout,
                              max_seconds=args.duration + 30.0)
     sim_kwargs = {"seed": args.seed} if args.robot.startswith("sim") else {}
+    if args.robot.startswith("udp://"):
+        sim_kwargs = {"key": secoc.load_key(args.key) if args.key else None,
+                      "bind": args.bind, "insecure": args.insecure}
+        if args.key and args.insecure:
+            raise ValueError("--key and --insecure exclude each other")
+    elif args.key or args.insecure or args.bind:
+        raise ValueError("--key, --insecure and --bind are for udp:// robots")
     try:
         robot = open_robot(args.robot, rate, **sim_kwargs)
     except BaseException:
@@ -106,7 +123,11 @@ def run(args: argparse.Namespace) -> int:
         raise
     try:
         if isinstance(robot, LinkRobot):  # real nodes: one sensor configuration, confirmed
-            robot.link.apply_sensor_config(Mlx90393Config())
+            try:
+                robot.link.apply_sensor_config(Mlx90393Config())
+            except LinkError as err:
+                log.error("%s", err)
+                return EXIT_LINK_LOST
         loop = HostLoop(robot, policy, cpg, TactileFrontEnd(models), camera, sim_goal=args.goal,
                         allow_period_mismatch=args.allow_rate_mismatch)
         try:
@@ -125,4 +146,11 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(line + "\n")
     if args.json:
         Path(args.json).write_text(json_text(stats.as_dict()))
+    if stats.stopped:
+        log.error("run stopped early: %s", stats.stopped)
+        return EXIT_LINK_LOST
     return 0
+
+
+#: Exit code of a run the link supervision stopped (never answered, lost too long).
+EXIT_LINK_LOST = 3
