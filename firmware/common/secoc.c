@@ -89,6 +89,29 @@ int snk_auth_unpack(const uint8_t key[SNK_AUTH_KEY_LEN], uint8_t sender, const u
   return (int)count;
 }
 
+static int hex_digit(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+int snk_auth_key_from_hex(const char *hex, uint8_t key[SNK_AUTH_KEY_LEN]) {
+  uint8_t k[SNK_AUTH_KEY_LEN];
+  uint8_t any = 0;
+  for (size_t i = 0; i < SNK_AUTH_KEY_LEN; ++i) {
+    int hi = hex_digit(hex[2 * i]);
+    int lo = hi < 0 ? -1 : hex_digit(hex[2 * i + 1]); /* stops at a NUL: never reads past it */
+    if (lo < 0) return SNK_ERR_ARG;
+    k[i] = (uint8_t)(hi << 4 | lo);
+    any |= k[i];
+  }
+  if (hex[2 * SNK_AUTH_KEY_LEN] != '\0' || !any) return SNK_ERR_ARG;
+  memcpy(key, k, sizeof(k));
+  memset(k, 0, sizeof(k));
+  return SNK_OK;
+}
+
 void snk_replay_init(snk_replay_t *w, uint64_t floor) {
   w->high = floor;
   w->seen = floor ? 1u : 0u; /* the floor itself counts as seen */

@@ -66,6 +66,10 @@ int snk_auth_unpack(const uint8_t key[SNK_AUTH_KEY_LEN], uint8_t sender, const u
                     size_t n, snk_frame_t *frames, size_t cap, uint64_t *freshness,
                     uint64_t *echo);
 
+/* Parse a key given as exactly 64 hex digits (Kconfig SNAKE_LINK_KEY, key files):
+ * SNK_OK, or SNK_ERR_ARG for anything else (wrong length, non-hex, all-zero key). */
+int snk_auth_key_from_hex(const char *hex, uint8_t key[SNK_AUTH_KEY_LEN]);
+
 /* Sliding replay window over a peer's freshness values. */
 typedef struct {
   uint64_t high; /* highest accepted freshness (0 = none yet) */

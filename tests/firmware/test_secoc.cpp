@@ -99,3 +99,17 @@ TEST(Secoc, PackRefusesZeroFreshnessTooManyFramesAndSmallBuffers) {
   EXPECT_EQ(snk_auth_pack(key, SNK_SENDER_HOST, 1, 0, many.data(), SNK_UDP_MAX_FRAMES, buf, sizeof(buf)),
             SNK_AUTH_MAX_LEN);
 }
+
+TEST(Secoc, KeyFromHexTakesExactly64HexDigits) {
+  uint8_t key[SNK_AUTH_KEY_LEN];
+  std::string good = "000102030405060708090a0b0c0d0e0f101112131415161718191A1B1C1D1E1F";
+  ASSERT_EQ(snk_auth_key_from_hex(good.c_str(), key), SNK_OK);
+  for (int i = 0; i < SNK_AUTH_KEY_LEN; ++i) EXPECT_EQ(key[i], i);
+  EXPECT_EQ(snk_auth_key_from_hex("", key), SNK_ERR_ARG);  // Kconfig default: not provisioned
+  EXPECT_EQ(snk_auth_key_from_hex(good.substr(0, 63).c_str(), key), SNK_ERR_ARG);
+  EXPECT_EQ(snk_auth_key_from_hex((good + "0").c_str(), key), SNK_ERR_ARG);
+  std::string bad = good;
+  bad[10] = 'g';
+  EXPECT_EQ(snk_auth_key_from_hex(bad.c_str(), key), SNK_ERR_ARG);
+  EXPECT_EQ(snk_auth_key_from_hex(std::string(64, '0').c_str(), key), SNK_ERR_ARG);  // all zero
+}
