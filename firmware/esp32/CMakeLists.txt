@@ -8,3 +8,9 @@ if(NOT IDF_VERSION_MAJOR EQUAL 5 OR IDF_VERSION_MINOR LESS 3 OR IDF_VERSION_MINO
                       "v${IDF_VERSION_MAJOR}.${IDF_VERSION_MINOR} (see firmware/esp32/README.md)")
 endif()
 project(snake_firmware_esp32)
+# The node role is the Kconfig choice SNAKE_ROLE (main/Kconfig.projbuild), not a
+# CMake variable: a -D on the idf.py line never reached the compiler.
+if(DEFINED SNK_BODY)
+  message(FATAL_ERROR "SNK_BODY is gone: choose the role in menuconfig (Snake robot -> Node "
+                      "role) or with -D SDKCONFIG_DEFAULTS=\"sdkconfig.defaults;roles/bN.defaults\"")
+endif()

@@ -1,6 +1,6 @@
 /*
- * Entry point (ESP-IDF v5.3-v5.5). Build with -DSNK_BODY=1 (head) or 2..5
- * (body nodes); see ../README.md.
+ * Entry point (ESP-IDF v5.3-v5.5). The node role is the Kconfig choice
+ * SNAKE_ROLE (CONFIG_SNAKE_BODY: 1 = head, 2..5 = body nodes); see ../README.md.
  *
  * Tasks:
  *   snk_ctl   CPU1, priority CONFIG_SNAKE_CONTROL_TASK_PRIORITY (10): brings up
@@ -17,6 +17,7 @@
  */
 #include <inttypes.h>
 #include <stdlib.h>
+#include <string.h>
 
 #include "esp_idf_version.h"
 #include "esp_log.h"
@@ -37,12 +38,14 @@
 #error "the control task needs CPU1"
 #endif
 
-#ifndef SNK_BODY
-#define SNK_BODY 1
+#define SNK_BODY CONFIG_SNAKE_BODY
+#if SNK_BODY < 1 || SNK_BODY > 5
+#error "CONFIG_SNAKE_BODY must be 1..5 (menuconfig: Snake robot -> Node role)"
 #endif
 
 #if SNK_BODY == 1
 #include "head_node.h"
+#include "secoc.h"
 #include "udp_link.h"
 extern void snk_wifi_connect_blocking(void); /* wifi_esp32.c */
 #else
@@ -63,6 +66,7 @@ static snk_oneshot_t s_oneshot;
 static snk_failsafe_t s_failsafe;
 static snk_dgram_t s_dgram;
 static snk_udp_link_t s_uplink;
+static volatile int s_key_ok; /* set by the control task once the link key is loaded */
 static snk_head_node_t s_head;
 #else
 static snk_body_node_t s_body;
@@ -108,8 +112,15 @@ static void control_task(void *arg) {
   (void)snk_esp32_init_i2c(&s_i2c, s_pins.i2c_sda, s_pins.i2c_scl); /* failure: sensors FAULT */
   (void)snk_esp32_init_twai(&s_bus, s_pins.can_tx, s_pins.can_rx);  /* failure: retried by start() */
 #if SNK_BODY == 1
-  snk_esp32_init_dgram(&s_dgram);
-  snk_udp_link_init(&s_uplink, &s_dgram);
+  {
+    /* authenticated only: without a key the valves stay vented and no socket opens */
+    uint8_t key[SNK_AUTH_KEY_LEN];
+    if (snk_esp32_load_link_key(key) != ESP_OK) halt("no link key provisioned (docs/robot.md)");
+    snk_esp32_init_dgram(&s_dgram);
+    snk_udp_link_init(&s_uplink, &s_dgram, key, 0);
+    memset(key, 0, sizeof(key));
+    s_key_ok = 1;
+  }
   snk_head_config_t cfg;
   snk_head_default_config(&cfg);
   cfg.watchdog_ms = CONFIG_SNAKE_VALVE_TIMEOUT_MS;
@@ -140,9 +151,11 @@ static void control_task(void *arg) {
       stats_at = now;
 #if SNK_BODY == 1
       ESP_LOGI(TAG, "cmds %" PRIu32 " wdt %" PRIu32 " failsafe %" PRIu32 " bad %" PRIu32 " lost %" PRIu32
-                    " pwm_err %" PRIu32 " udp junk %" PRIu32 " overruns %" PRIu32,
+                    " pwm_err %" PRIu32 " udp junk %" PRIu32 " forged %" PRIu32 " replayed %" PRIu32
+                    " overruns %" PRIu32,
                s_head.cmds_accepted, s_head.wdt_trips, s_head.failsafe_trips, s_head.bad_frames,
-               can->rx_lost, s_head.pwm_errors, s_uplink.malformed + s_uplink.empty, overruns);
+               can->rx_lost, s_head.pwm_errors, s_uplink.malformed + s_uplink.empty,
+               s_uplink.unauthenticated, s_uplink.replayed, overruns);
 #else
       ESP_LOGI(TAG, "samples %" PRIu32 " i2c err %" PRIu32 " held %" PRIu32 " lost %" PRIu32
                     " overruns %" PRIu32,
@@ -155,6 +168,12 @@ static void control_task(void *arg) {
 }
 
 void app_main(void) {
+#if SNK_BODY == 1
+  /* before the control task (which reads the link key) and Wi-Fi (calibration data) */
+  esp_err_t nvs = snk_esp32_init_nvs();
+  if (nvs != ESP_OK) ESP_LOGE(TAG, "nvs_flash_init: %s (the key can only come from sdkconfig)",
+                              esp_err_to_name(nvs));
+#endif
   /* xTaskCreatePinnedToCore returns pdPASS or errCOULD_NOT_ALLOCATE_REQUIRED_MEMORY */
   if (xTaskCreatePinnedToCore(control_task, "snk_ctl", SNK_CTL_STACK, NULL,
                               CONFIG_SNAKE_CONTROL_TASK_PRIORITY, NULL, 1) != pdPASS) {
@@ -163,6 +182,7 @@ void app_main(void) {
   }
 #if SNK_BODY == 1
   snk_wifi_connect_blocking();
+  while (!s_key_ok) vTaskDelay(pdMS_TO_TICKS(100)); /* no key: the control task halted */
   while (snk_esp32_open_udp(CONFIG_SNAKE_UDP_PORT) != ESP_OK) vTaskDelay(pdMS_TO_TICKS(1000));
   ESP_LOGI(TAG, "UDP port %d open", CONFIG_SNAKE_UDP_PORT);
 #endif

@@ -323,7 +323,8 @@ esp_err_t snk_esp32_init_oneshot(snk_oneshot_t *out, snk_failsafe_t *fs) {
 }
 
 /* ---- UDP socket (lwIP BSD sockets): non-blocking recvfrom (MSG_DONTWAIT), the
- * reply address is the sender of the last well-formed datagram. ---- */
+ * reply address is the sender of the last authentic, fresh datagram
+ * (runtime/udp_link.c calls keep_sender only for those). ---- */
 
 static struct {
   volatile int sock; /* -1 until snk_esp32_open_udp */

@@ -28,3 +28,8 @@ esp_err_t snk_esp32_init_oneshot(snk_oneshot_t *out, snk_failsafe_t *fs);
 void snk_esp32_init_dgram(snk_dgram_t *out);
 /* Bind UDP `port` on all interfaces (Wi-Fi must be up). */
 esp_err_t snk_esp32_open_udp(int port);
+
+/* NVS flash init (erased and re-initialised when full / from a newer IDF). */
+esp_err_t snk_esp32_init_nvs(void);
+/* The link key (link_key_esp32.c): NVS snake/psk, else CONFIG_SNAKE_LINK_KEY. */
+esp_err_t snk_esp32_load_link_key(uint8_t key[32]);

@@ -10,6 +10,8 @@
  * esp_wifi_types.h in v5.3): wifi_sta_config_t.ssid[32], .password[64], not
  * necessarily NUL-terminated when full.
  */
+#include "sdkconfig.h"
+#if CONFIG_SNAKE_ROLE_HEAD /* head only: body nodes have no Wi-Fi link */
 #include <stdlib.h>
 #include <string.h>
 
@@ -19,7 +21,8 @@
 #include "esp_wifi.h"
 #include "freertos/FreeRTOS.h"
 #include "freertos/event_groups.h"
-#include "nvs_flash.h"
+#include "mdns.h"
+#include "sdkconfig.h"
 
 #define SNK_WIFI_CONNECTED_BIT BIT0
 
@@ -45,13 +48,26 @@ static void on_wifi_event(void *arg, esp_event_base_t base, int32_t id, void *da
   }
 }
 
+/* Announce NAME.local and the _snake._udp service (espressif/mdns, see
+ * idf_component.yml). A failure is logged, not fatal: the head still answers at
+ * its DHCP address (serial log "got ip"). API: mdns.h of espressif/mdns 1.x:
+ * mdns_init, mdns_hostname_set, mdns_instance_name_set, mdns_service_add
+ * return esp_err_t. */
+static void announce_mdns(void) {
+  esp_err_t err = mdns_init();
+  if (err == ESP_OK) err = mdns_hostname_set(CONFIG_SNAKE_MDNS_HOSTNAME);
+  if (err == ESP_OK) err = mdns_instance_name_set("snake robot head node");
+  mdns_txt_item_t txt[] = {{"proto", "secoc-hmac-sha256-16"}};
+  if (err == ESP_OK)
+    err = mdns_service_add(NULL, "_snake", "_udp", CONFIG_SNAKE_UDP_PORT, txt, sizeof(txt) / sizeof(txt[0]));
+  if (err == ESP_OK)
+    ESP_LOGI(TAG, "mDNS: %s.local, _snake._udp port %d", CONFIG_SNAKE_MDNS_HOSTNAME, CONFIG_SNAKE_UDP_PORT);
+  else
+    ESP_LOGW(TAG, "mDNS announcement failed (%s): use the address above", esp_err_to_name(err));
+}
+
+/* NVS is initialised by app_main (snk_esp32_init_nvs) before this runs. */
 void snk_wifi_connect_blocking(void) {
-  esp_err_t err = nvs_flash_init(); /* the WiFi driver keeps calibration data in NVS */
-  if (err == ESP_ERR_NVS_NO_FREE_PAGES || err == ESP_ERR_NVS_NEW_VERSION_FOUND) {
-    ESP_ERROR_CHECK(nvs_flash_erase());
-    err = nvs_flash_init();
-  }
-  ESP_ERROR_CHECK(err);
   s_wifi_events = xEventGroupCreate();
   if (!s_wifi_events) abort();
   ESP_ERROR_CHECK(esp_netif_init());
@@ -78,4 +94,6 @@ void snk_wifi_connect_blocking(void) {
   ESP_ERROR_CHECK(esp_wifi_set_ps(WIFI_PS_NONE));
   ESP_ERROR_CHECK(esp_wifi_start());
   xEventGroupWaitBits(s_wifi_events, SNK_WIFI_CONNECTED_BIT, pdFALSE, pdTRUE, portMAX_DELAY);
+  announce_mdns();
 }
+#endif /* CONFIG_SNAKE_ROLE_HEAD */
