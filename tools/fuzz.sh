@@ -51,3 +51,30 @@ start=$(date +%s.%N)
 end=$(date +%s.%N)
 grep -E "stat::number_of_executed_units|Done" "$OUT/atheris.log" | tail -2
 echo "atheris: $(awk "BEGIN{print $end-$start}") s"
+
+# Authenticated datagrams (firmware/common/secoc.c with mbedTLS, snake.hw.secoc with
+# hmac): seeds are the golden authenticated datagrams, without their MAC so that the
+# sealed variant of each is valid. HMAC per input: RUNS_SECOC (default RUNS / 5).
+RUNS_SECOC=${RUNS_SECOC:-$((RUNS / 5))}
+mkdir -p "$OUT/corpus_secoc"
+"$PYTHON" - "$OUT/corpus_secoc" <<'PY'
+import sys
+from pathlib import Path
+out = Path(sys.argv[1])
+for i, line in enumerate(Path("firmware/common/golden_secoc.txt").read_text().splitlines()):
+    parts = line.split()
+    if parts[:1] == ["ok"]:
+        (out / f"dgram{i:02d}").write_bytes(bytes.fromhex(parts[5])[:-16])
+PY
+echo "== libFuzzer (C authenticated decoder), $RUNS_SECOC runs =="
+"$CLANG" -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
+  -I firmware/common firmware/common/protocol.c firmware/common/secoc.c tests/fuzz/fuzz_secoc.c \
+  -lmbedcrypto -o "$OUT/fuzz_secoc"
+"$OUT/fuzz_secoc" -runs="$RUNS_SECOC" -max_len=400 -seed=1 -print_final_stats=1 \
+  "$OUT/corpus_secoc" 2>"$OUT/libfuzzer_secoc.log" || { tail -40 "$OUT/libfuzzer_secoc.log"; exit 1; }
+grep -E "stat::number_of_executed_units|Done" "$OUT/libfuzzer_secoc.log" | tail -2
+echo "== atheris (Python authenticated decoder), $RUNS_SECOC runs =="
+"$PYTHON" tests/fuzz/fuzz_secoc_py.py -runs="$RUNS_SECOC" -max_len=400 -seed=1 \
+  -print_final_stats=1 "$OUT/corpus_secoc" 2>"$OUT/atheris_secoc.log" \
+  || { tail -40 "$OUT/atheris_secoc.log"; exit 1; }
+grep -E "stat::number_of_executed_units|Done" "$OUT/atheris_secoc.log" | tail -2

@@ -9,7 +9,8 @@ PYTHON=${PYTHON:-python3}
 if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
   missing=()
   # clang + libclang-rt-14-dev: libFuzzer for the protocol decoder (tools/fuzz.sh)
-  for pkg in libgtest-dev libeigen3-dev clang libclang-rt-14-dev; do
+  # libmbedtls-dev: HMAC-SHA256 of the authenticated UDP link (firmware/common/secoc.c)
+  for pkg in libgtest-dev libeigen3-dev clang libclang-rt-14-dev libmbedtls-dev; do
     dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
   done
   if [ ${#missing[@]} -gt 0 ]; then
