@@ -94,6 +94,27 @@ def test_sim_robot_follows_the_head_node_rules_over_bytes():
         robot.close()
 
 
+def test_sim_node_estop_release_must_be_newer_than_the_engage():
+    """The PyBullet node follows the head's ESTOP rule (firmware/head_node)."""
+    node = SimRobotNode()
+    try:
+        def send(*msgs):
+            node.receive(p.udp_pack([p.encode(m) for m in msgs]))
+
+        send(p.ValveCommand((0, 0, 0, 0), 0), p.ValveCommand((300, 0, 0, 0), 1))
+        assert node.applied[0] == 300
+        send(p.Estop(1, 20))
+        for seq in (20, 19, 20 - 100 & 0xFF):  # duplicate, reordered, replayed
+            send(p.Estop(0, seq))
+        send(p.ValveCommand((300, 0, 0, 0), 2))
+        assert node.estop and node.applied[0] == 0
+        assert node.counters["estop_rejects"] == 3
+        send(p.Estop(0, 21), p.ValveCommand((0, 0, 0, 0), 3), p.ValveCommand((400, 0, 0, 0), 4))
+        assert not node.estop and node.applied[0] == 400
+    finally:
+        node.close()
+
+
 def test_sim_contact_goes_out_as_counts_and_comes_back_as_force():
     # a cylinder (r = 5 cm) whose surface is 4.5 mm from B3's left side: 1.5 mm inside the
     # 6 mm hemisphere fields of sensor 3 (left B3), so the sim reads about 2 N there

@@ -186,3 +186,39 @@ def test_the_host_takes_robot_data_only_from_the_authenticated_robot(key_file):
     other.close()
     robot.close()
     t.close()
+
+
+def test_estop_release_needs_a_fresh_authentic_newer_frame(fw_build: Path, key_file):
+    """Replayed, duplicated and reordered (older) releases leave the e-stop latched."""
+    path, key = key_file
+    with fwsim.UdpFirmwareSim(fw_build, max_seconds=20, key_file=path) as sim:
+        t = UdpTransport("127.0.0.1", sim.port, key=key)
+        link = RobotLink(t)
+        sent: list[bytes] = []
+        orig = t._sendto
+        t._sendto = lambda buf: (sent.append(buf), orig(buf))[1]
+        link.estop(True)
+        link.estop(False)  # an earlier e-stop cycle: its release is what gets replayed
+        old_release = sent[-1]
+        _drive(link, 4, 300)
+        assert link.state.applied_duty[0] == 300
+        link.estop(True)
+        link.poll(0.05)
+        assert link.state.head_flags & p.STATUS_ESTOP
+        engage_seq = (link._aux_seq - 1) & 0xFF
+        spy = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        spy.sendto(old_release, ("127.0.0.1", sim.port))  # replayed datagram
+        spy.close()
+        # reordered / duplicated: authentic fresh datagrams whose release is not newer
+        for seq in (engage_seq, (engage_seq - 1) & 0xFF):
+            t.send([p.encode(p.Estop(0, seq))])
+        _drive(link, 4, 400)
+        assert link.state.head_flags & p.STATUS_ESTOP
+        assert link.state.applied_duty[0] == 0
+        link.estop(False)  # fresh, newer: released; first command re-syncs
+        _drive(link, 4, 500)
+        assert not link.state.head_flags & p.STATUS_ESTOP
+        assert link.state.applied_duty[0] == 500
+        link.close()
+        log = sim.stop()
+    assert "replayed 1" in log

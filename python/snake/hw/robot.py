@@ -248,6 +248,7 @@ class SimRobotNode:
         self.safe = True
         self.synced = False
         self.estop = False
+        self.estop_seq = 0  # seq of the ESTOP engage that latched the stop
         self.wdt_tripped = False
         self.last_seq = 0
         self.last_cmd_t = -np.inf
@@ -309,12 +310,17 @@ class SimRobotNode:
             if isinstance(msg, p.ValveCommand):
                 self._handle_valve(msg, now)
             elif isinstance(msg, p.Estop):
+                # as firmware/head_node: engage always; release only newer than the engage
                 if msg.engage:
                     self.estop = True
+                    self.estop_seq = msg.seq
                     self._enter_safe()
                 elif self.estop:
-                    self.estop = False
-                    self.synced = False
+                    if p.seq_advances(self.estop_seq, msg.seq):
+                        self.estop = False
+                        self.synced = False
+                    else:
+                        self.counters["estop_rejects"] += 1
                 self._report(now)
             elif isinstance(msg, p.SensorConfig):
                 self.counters["sensor_configs"] += 1
