@@ -13,7 +13,7 @@ import pytest
 
 from snake.hw import protocol as p
 from snake.hw.link import RobotState
-from snake.hw.robot import SimRobot, counts_from_words
+from snake.hw.robot import SimRobot, SimRobotNode, counts_from_words
 from snake.hw.tactile_frontend import TactileFrontEnd, default_tactile_model
 from snake.tactile import DipoleTactileSensor, Mlx90393Config
 
@@ -162,7 +162,6 @@ def test_unknown_sim_mode_is_rejected():
 def test_sim_node_clips_and_flags_saturated_sensors_like_the_nodes():
     from types import SimpleNamespace
 
-    from snake.hw.robot import SimRobotNode
 
     node = SimRobotNode(max_force=8.0)
     # left sensors pressed at 2 N (in range), right ones at 6 N (Bz beyond 53.2 mT)
