@@ -61,9 +61,10 @@ struct snk_sim {
 
 static uint32_t clk_now(void *ctx) { return ((snk_sim_t *)ctx)->now; }
 static void clk_delay(void *ctx, uint32_t ms) {
-  /* the chip models need no settling time; simulated time only moves in step() */
-  (void)ctx;
-  (void)ms;
+  /* a blocking delay lets simulated time pass, as on the robot: the chip models
+   * check the waits the driver must keep (1 ms from EX to RT, conversion times);
+   * step() never moves the clock back (snk_sim_step) */
+  ((snk_sim_t *)ctx)->now += ms;
 }
 
 static int pwm_set(void *ctx, unsigned ch, uint16_t permille) {
@@ -167,7 +168,8 @@ snk_sim_t *snk_sim_create(int forward_sensors, uint32_t now_ms) {
 void snk_sim_destroy(snk_sim_t *s) { free(s); }
 
 void snk_sim_step(snk_sim_t *s, uint32_t now_ms) {
-  s->now = now_ms;
+  /* monotonic: the delays of the last pass may have run ahead of the caller's clock */
+  if ((int32_t)(now_ms - s->now) > 0) s->now = now_ms;
   update_fields(s);
   for (int n = 1; n < N_NODES; ++n) snk_body_poll(&s->body[n - 1]);
   snk_head_poll(&s->head);

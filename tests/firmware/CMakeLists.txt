@@ -10,6 +10,7 @@ add_executable(snake_fw_tests
   test_body_node.cpp
   test_runtime.cpp
   test_secoc.cpp
+  test_sim_robot.cpp
 )
 target_link_libraries(snake_fw_tests PRIVATE snake_fwsim_core snake_fw GTest::gtest GTest::gtest_main)
 target_compile_definitions(snake_fw_tests PRIVATE

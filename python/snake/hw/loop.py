@@ -30,8 +30,10 @@ import numpy as np
 import snake
 from snake.actuation import ActuationConfig, Actuator
 from snake.control.settings import ControllerSettings
+from snake.hw import protocol as p
 from snake.hw.observers import CameraObserver, SimObserver
 from snake.hw.policies import Observation
+from snake.hw.protocol import NUM_SENSORS
 from snake.hw.supervisor import HEAD_WATCHDOG_S, LinkSupervisor
 from snake.hw.tactile_frontend import TactileFrontEnd
 
@@ -234,6 +236,50 @@ class HostLoop:
         if self.sim_observer is not None:
             return Observation(self.sim_observer.observe(), contact, "sim")
         return Observation(None, contact, "none")
+
+    def collect_rest(self, n_frames: int = 15) -> tuple[np.ndarray, np.ndarray]:
+        """Frame sets at rest: ``n_frames`` all-vent commands at the loop rate.
+
+        Returns the counts (k, 12, 3) and flags (k, 12) of each period by which all 12
+        sensors were refreshed since the previous set (k <= n_frames; at most
+        2 n_frames periods plus 1 s); the robot stays vented throughout.
+        Frame sets with a FAULT before the first good one are skipped (the nodes flag
+        their sensors FAULT until their first sample after boot), for at most 1 s.
+        """
+        robot = self.robot
+        period = 1.0 / robot.link.rate_hz
+        counts, flags = [], []
+        # bounded: n_frames periods plus at most 1 s of boot faults or incomplete sets
+        last = np.nan_to_num(robot.state.sensor_stamp, nan=-np.inf)
+        for _ in range(2 * int(n_frames) + max(1, round(1.0 / period))):
+            if len(counts) >= n_frames:
+                break
+            robot.wait_reply(robot.send(np.zeros(snake.NUM_LINKS, int)), period)
+            st = robot.state
+            robot.poll(max(0.0, period * 0.1))
+            # a set: every sensor refreshed since the last set (on CAN they come one by one)
+            if not np.all(st.sensor_stamp > last):
+                continue
+            last = st.sensor_stamp.copy()
+            if not counts and np.any(st.sensor_flags & p.SENSOR_FLAG_FAULT):
+                continue
+            counts.append(st.counts.copy())
+            flags.append(st.sensor_flags.copy())
+        return (np.asarray(counts).reshape(-1, NUM_SENSORS, 3),
+                np.asarray(flags).reshape(-1, NUM_SENSORS))
+
+    def tare(self, n_frames: int = 15) -> np.ndarray:
+        """Re-zero the tactile baselines from ``n_frames`` periods at rest (vented).
+
+        Raises :class:`snake.hw.tactile_frontend.TareError` (a ValueError) when the
+        readings vary as in contact or fewer than 3 complete frame sets arrived.
+        Returns the largest rest force per sensor after the re-zero [N].
+        """
+        counts, flags = self.collect_rest(n_frames)
+        worst = self.tactile.tare(counts, flags)
+        log.info("tactile baselines re-zeroed from %d frame sets at rest (max %.3f N after)",
+                 len(counts), float(worst.max()))
+        return worst
 
     def run(self, duration_s: float, record: bool = False) -> RunStats:
         """Run for ``duration_s`` [s] (``round(duration_s * rate)`` periods), then shut down.

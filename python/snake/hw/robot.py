@@ -512,20 +512,21 @@ class FirmwareSimRobot(LinkRobot):
         with tempfile.TemporaryDirectory(prefix="snake-fwsim-") as tmp:
             path = Path(tmp) / "link.key"
             secoc.write_key(path, key)
-            self.sim = fwsim.UdpFirmwareSim(max_seconds=max_seconds, key_file=path)
+            # not `sim`: HostLoop takes a robot's `sim` for the PyBullet ground truth
+            self.process = fwsim.UdpFirmwareSim(max_seconds=max_seconds, key_file=path)
         try:
-            super().__init__(self.sim.url, rate_hz, key=key)
+            super().__init__(self.process.url, rate_hz, key=key)
         except BaseException:
-            self.sim.stop()
+            self.process.stop()
             raise
-        self.url = f"fwsim ({self.sim.url})"
+        self.url = f"fwsim ({self.process.url})"
 
     def close(self) -> None:
         """Close the link, then stop the simulator process."""
         try:
             super().close()
         finally:
-            self.sim.stop()
+            self.process.stop()
 
 
 def open_robot(url: str, rate_hz: float = 30.0, key: bytes | None = None,

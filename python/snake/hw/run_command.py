@@ -77,6 +77,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     metavar=("X", "Y"),
                     help="goal [m] of the sim's ground-truth observation (no camera)")
     ap.add_argument("--seed", type=nonnegative_int, default=0, help="sim chip-noise seed")
+    ap.add_argument("--no-tare", action="store_true",
+                    help="keep the force models' baselines (default on a real or firmware-"
+                         "simulated robot: re-zero every sensor from 0.5 s at rest, vented, "
+                         "before the run; refused under contact)")
     ap.add_argument("--json", type=output_file, default=None, metavar="PATH",
                     help="write the statistics as JSON")
     ap.set_defaults(func=run)
@@ -130,6 +134,9 @@ def run(args: argparse.Namespace) -> int:
                 return EXIT_LINK_LOST
         loop = HostLoop(robot, policy, cpg, TactileFrontEnd(models), camera, sim_goal=args.goal,
                         allow_period_mismatch=args.allow_rate_mismatch)
+        # the PyBullet sim's chips are the default model's own: nothing to re-zero there
+        if isinstance(robot, LinkRobot) and not args.no_tare:
+            loop.tare(max(3, round(0.5 * rate)))
         try:
             stats = loop.run(args.duration)
         except KeyboardInterrupt:

@@ -26,7 +26,17 @@ from snake.hw import protocol as p
 from snake.hw.link import RobotState
 from snake.tactile import DipoleTactileSensor, TactileModel, press_sequence
 
-__all__ = ["TactileFrontEnd", "default_tactile_model", "same_sensor_config"]
+__all__ = ["TactileFrontEnd", "TareError", "default_tactile_model", "same_sensor_config"]
+
+#: Largest force [N] a sensor may read during the rest frames, measured against their own
+#: mean after the re-zero: more means the reading varied as under contact (or the robot
+#: moved), and the tare is refused. 0.1 N is 2.5 x the smallest press the default model
+#: resolves (0.045 N for 0.05 N) and far above the chip noise at rest (about 0.01 N).
+TARE_MAX_REST_FORCE_N = 0.1
+
+
+class TareError(ValueError):
+    """The rest frames were not at rest (contact, motion, fault): no re-zero."""
 
 
 @functools.lru_cache(maxsize=4)
@@ -95,11 +105,13 @@ class TactileFrontEnd:
         self.force_gain = float(force_gain)
         self.max_age = float(max_age)
         self.faults = 0
+        self.tared = False
+        self.field_shift = np.zeros((p.NUM_SENSORS, 3))  # uT, set by tare()
 
     def forces(self, state: RobotState, now: float | None = None) -> np.ndarray:
         """Force magnitude per sensor [N], shape (12,), protocol order (left 0..5, right)."""
         now = time.monotonic() if now is None else now
-        field_ut = state.counts.astype(float) * self.sensitivity
+        field_ut = state.counts.astype(float) * self.sensitivity + self.field_shift
         if len(self.models) == 1:
             f = np.asarray(self.models[0].magnitude(field_ut), float)
         else:
@@ -108,6 +120,59 @@ class TactileFrontEnd:
               & ((state.sensor_flags & p.SENSOR_FLAG_FAULT) == 0))
         self.faults += int(np.count_nonzero(~ok & np.isfinite(state.sensor_stamp)))
         return np.where(ok & np.isfinite(f), f, 0.0)
+
+    def tare(self, counts: np.ndarray, flags: np.ndarray | None = None,
+             max_rest_force_n: float = TARE_MAX_REST_FORCE_N) -> np.ndarray:
+        """Re-zero each sensor's no-contact baseline from frames at rest.
+
+        Parameters
+        ----------
+        counts : ndarray, shape (k, 12, 3), int
+            Raw counts of ``k >= 3`` frame sets taken with nothing touching the robot.
+        flags : ndarray, shape (k, 12), int, optional
+            Their SENSOR_FLAG_* bits: a FAULT or SATURATED sample refuses the tare.
+        max_rest_force_n : float
+            A sensor reading more than this [N] in any rest frame after the re-zero
+            (i.e. its field varied as under contact) refuses the tare.
+
+        Returns
+        -------
+        ndarray, shape (12,)
+            The largest rest force per sensor after the re-zero [N].
+
+        Raises
+        ------
+        TareError
+            Nothing is changed then.
+        """
+        counts = np.asarray(counts, float)
+        if counts.ndim != 3 or counts.shape[1:] != (p.NUM_SENSORS, 3) or len(counts) < 3:
+            raise TareError(f"tare needs (k >= 3, 12, 3) counts, got shape {counts.shape}")
+        if flags is not None:
+            bad = np.asarray(flags) & (p.SENSOR_FLAG_FAULT | p.SENSOR_FLAG_SATURATED)
+            if np.any(bad):
+                raise TareError("tare refused: sensors "
+                                f"{sorted(set(np.nonzero(bad)[1].tolist()))} faulted or saturated")
+        field_ut = counts * self.sensitivity
+        # the models subtract their own no-contact baseline: shift each sensor's field so
+        # that its mean at rest lands on that baseline (a re-zero in field space)
+        baselines = np.array([np.asarray(self._model(i).conditioning.baseline, float)
+                              for i in range(p.NUM_SENSORS)])
+        shift = baselines - field_ut.mean(axis=0)
+        shifted = field_ut + shift
+        worst = np.array([float(np.max(self._model(i).magnitude(shifted[:, i])))
+                          for i in range(p.NUM_SENSORS)])
+        if np.any(worst > max_rest_force_n):
+            moving = np.flatnonzero(worst > max_rest_force_n).tolist()
+            raise TareError(f"tare refused: sensors {moving} vary as in contact (up to "
+                            f"{worst.max():.2f} N > {max_rest_force_n} N); keep the robot "
+                            "untouched and still, or run without the tare")
+        self.field_shift = shift
+        self.tared = True
+        return worst
+
+    def _model(self, i: int):
+        return self.models[0 if len(self.models) == 1 else i]
 
     def contact(self, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(sigma_left (6,), sigma_right (6,), N (5,))`` of forces (12,) [N]."""
