@@ -86,3 +86,22 @@ def test_snake_run_fwsim_tares_and_runs_the_whole_chain(tmp_path: Path, fw_build
     # z = 1500 + 40 i + duty / 4 counts: the open-loop duty (rms > 300 per-mille) moves the
     # field by tens of counts, so forces are small but non-zero; untared they were ~2.5 N
     assert 0 < st["max_force_n"] < 1.0
+
+
+def test_snake_sensors_shows_every_sensor_tared(fw_build: Path, monkeypatch, capsys):
+    monkeypatch.setenv("SNAKE_FW_BUILD_DIR", str(fw_build))
+    assert cli.main(["sensors", "--robot", "fwsim", "--duration", "0.5"]) == 0
+    out = capsys.readouterr().out
+    rows = [ln for ln in out.splitlines() if ln.startswith("│") and ("B1s" in ln or " B" in ln)]
+    assert len(rows) == 12
+    forces = [float(r.split("│")[6]) for r in rows]
+    assert max(forces) < 0.01  # re-zeroed (untared: ~2.5 N)
+    assert "FAULT" not in out
+
+
+def test_snake_sensors_rejects_bad_input_in_one_line(caplog):
+    assert cli.main(["sensors", "--robot", "udp://127.0.0.1", "--insecure", "--key",
+                     __file__]) == 1
+    assert "exclude each other" in caplog.text
+    assert cli.main(["sensors", "--robot", "sim", "--insecure"]) == 1
+    assert "are for udp:// robots" in caplog.text
