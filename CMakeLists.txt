@@ -84,6 +84,12 @@ if(SNAKE_BUILD_PYTHON)
   )
   target_link_libraries(_core PRIVATE snake::core)
   install(TARGETS _core LIBRARY DESTINATION snake)
+  # the firmware sources as package data: snake.hw.fwsim builds the firmware simulator
+  # from them on first use in an installed package (no repository checkout there)
+  install(DIRECTORY firmware/common firmware/hal firmware/head_node firmware/body_node
+                    firmware/sensor_node firmware/runtime firmware/sim
+          DESTINATION snake/_firmware FILES_MATCHING PATTERN "*.c" PATTERN "*.h" PATTERN "*.txt")
+  install(FILES firmware/CMakeLists.txt DESTINATION snake/_firmware)
 endif()
 
 # ---- C++ tests ----

@@ -71,11 +71,14 @@ add_executable(snk_fw_sim sim/fw_sim_udp.c)
 target_link_libraries(snk_fw_sim PRIVATE snake_fwsim_core)
 set_target_properties(snk_fw_sim PROPERTIES C_STANDARD 11)
 
-# Codec throughput benchmark (tools/bench_protocol.py runs it).
-add_executable(snk_bench_protocol ${CMAKE_CURRENT_SOURCE_DIR}/../tools/bench_protocol.c)
-target_link_libraries(snk_bench_protocol PRIVATE snake_fw)
-set_target_properties(snk_bench_protocol PROPERTIES C_STANDARD 11)
+# Codec throughput benchmark (tools/bench_protocol.py runs it); absent from the copy
+# of the sources installed with the Python package (snake/_firmware).
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../tools/bench_protocol.c)
+  add_executable(snk_bench_protocol ${CMAKE_CURRENT_SOURCE_DIR}/../tools/bench_protocol.c)
+  target_link_libraries(snk_bench_protocol PRIVATE snake_fw)
+  set_target_properties(snk_bench_protocol PROPERTIES C_STANDARD 11)
+endif()
 
-if(SNAKE_FW_TESTS)
+if(SNAKE_FW_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/../tests/firmware)
   add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../tests/firmware ${CMAKE_CURRENT_BINARY_DIR}/tests)
 endif()

@@ -23,10 +23,29 @@ import threading
 import time
 from pathlib import Path
 
+import snake
+from snake import _core
+
 log = logging.getLogger(__name__)
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
+#: The firmware sources: the repository's ``firmware/`` in a checkout, else the copy
+#: installed with the package (``snake/_firmware``, next to the compiled ``_core``).
 FIRMWARE_DIR = REPO_ROOT / "firmware"
+if not (FIRMWARE_DIR / "CMakeLists.txt").is_file():
+    FIRMWARE_DIR = Path(_core.__file__).resolve().parent / "_firmware"
+
+
+def default_build_dir() -> Path:
+    """Where :func:`build_firmware` builds by default.
+
+    ``build/fwsim`` of the repository checkout; in an installed package the user's
+    cache (``$XDG_CACHE_HOME`` or ``~/.cache``) ``/snake/fwsim-VERSION``.
+    """
+    if (REPO_ROOT / "firmware" / "CMakeLists.txt").is_file():
+        return REPO_ROOT / "build" / "fwsim"
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return cache / "snake" / f"fwsim-{snake.__version__}"
 
 
 def _has_artifacts(d: Path) -> bool:
@@ -42,9 +61,10 @@ def build_firmware(
 
     Looks at ``build_dir``, then ``$SNAKE_FW_BUILD_DIR``, then the CMake trees
     ``build/ctest/firmware`` and ``build/hw-ctest/firmware`` of the repository;
-    otherwise configures ``source_dir`` (default: ``firmware/`` of this checkout)
-    standalone into ``build_dir`` (default ``build/fwsim``) and builds the two
-    targets. ``timeout_s`` bounds each CMake call [s].
+    and :func:`default_build_dir`; otherwise configures ``source_dir`` (default
+    :data:`FIRMWARE_DIR`: the checkout's or the installed copy) standalone into
+    ``build_dir`` (default :func:`default_build_dir`) and builds the two targets.
+    ``timeout_s`` bounds each CMake call [s].
     """
     candidates = []
     if build_dir is not None:
@@ -52,22 +72,27 @@ def build_firmware(
     if os.environ.get("SNAKE_FW_BUILD_DIR"):
         candidates.append(Path(os.environ["SNAKE_FW_BUILD_DIR"]))
     candidates += [REPO_ROOT / "build" / name / "firmware" for name in ("ctest", "hw-ctest")]
+    candidates.append(default_build_dir())
     for c in candidates:
         if _has_artifacts(c):
             return c
     src = Path(source_dir) if source_dir is not None else FIRMWARE_DIR
     if not (src / "CMakeLists.txt").is_file():
         raise FileNotFoundError(f"firmware sources not found at {src}")
-    out = Path(build_dir) if build_dir is not None else REPO_ROOT / "build" / "fwsim"
-    log.info("building the firmware simulator in %s", out)
-    subprocess.run(
-        ["cmake", "-S", str(src), "-B", str(out), "-DCMAKE_BUILD_TYPE=Release"],
-        check=True, capture_output=True, timeout=timeout_s,
-    )
-    subprocess.run(
-        ["cmake", "--build", str(out), "--target", "snk_fw_sim", "snake_fwsim", "-j", "2"],
-        check=True, capture_output=True, timeout=timeout_s,
-    )
+    out = Path(build_dir) if build_dir is not None else default_build_dir()
+    log.info("building the firmware simulator from %s in %s (once)", src, out)
+    for cmd in (["cmake", "-S", str(src), "-B", str(out), "-DCMAKE_BUILD_TYPE=Release"],
+                ["cmake", "--build", str(out), "--target", "snk_fw_sim", "snake_fwsim",
+                 "-j", "2"]):
+        try:
+            subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=timeout_s)
+        except FileNotFoundError:
+            raise FileNotFoundError("cmake not found: the firmware simulator is built with "
+                                    "CMake and a C compiler (and libmbedtls-dev)") from None
+        except subprocess.CalledProcessError as err:
+            last = (err.stderr or err.stdout or "").strip().splitlines()[-3:]
+            raise ChildProcessError(f"building the firmware simulator failed: "
+                                    f"{' | '.join(last)}") from None
     if not _has_artifacts(out):
         raise FileNotFoundError(f"build in {out} did not produce the simulator")
     return out

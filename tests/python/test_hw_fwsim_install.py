@@ -1,0 +1,57 @@
+"""The firmware simulator builds from the sources installed with the package.
+
+An installed package has no repository: ``snake.hw.fwsim`` builds from the copy of
+``firmware/`` that CMake installs as package data (``snake/_firmware``). This test lays
+out exactly what the install rule of CMakeLists.txt copies, builds it standalone and
+runs the result.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from snake.hw import fwsim
+from snake.hw.link import open_link
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _installed_copy(dest: Path) -> Path:
+    text = (ROOT / "CMakeLists.txt").read_text()
+    dirs = re.search(r"install\(DIRECTORY (.*?)\n\s+DESTINATION snake/_firmware", text, re.S)
+    assert dirs, "CMakeLists.txt installs the firmware sources as package data"
+    fw = dest / "_firmware"
+    for d in dirs.group(1).split():
+        src = ROOT / d
+        shutil.copytree(src, fw / src.name,
+                        ignore=lambda _d, names: [n for n in names
+                                                  if Path(_d, n).is_file()
+                                                  and not n.endswith((".c", ".h", ".txt"))])
+    shutil.copy(ROOT / "firmware" / "CMakeLists.txt", fw / "CMakeLists.txt")
+    return fw
+
+
+@pytest.mark.slow
+def test_the_simulator_builds_and_runs_from_the_installed_sources(tmp_path: Path):
+    src = _installed_copy(tmp_path)
+    assert not (src.parent / "tools").exists() and not (src.parent / "tests").exists()
+    build = fwsim.build_firmware(tmp_path / "build", source_dir=src, timeout_s=600)
+    with fwsim.UdpFirmwareSim(build, max_seconds=10) as sim:
+        link = open_link(sim.url, insecure=True)
+        for _ in range(5):
+            link.step([200, 0, 0, 0], timeout=0.1)
+        assert link.state.applied_duty[0] == 200
+        link.close()
+
+
+def test_the_default_build_dir_is_the_checkout_or_the_user_cache(monkeypatch, tmp_path: Path):
+    assert fwsim.default_build_dir() == ROOT / "build" / "fwsim"  # a checkout
+    monkeypatch.setattr(fwsim, "REPO_ROOT", tmp_path)  # as if installed
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    import snake
+
+    assert fwsim.default_build_dir() == tmp_path / "cache" / "snake" / f"fwsim-{snake.__version__}"
