@@ -94,12 +94,18 @@ def _sensors_parser(subparsers: argparse._SubParsersAction) -> None:
     sensors.add_parser(subparsers)
 
 
+def _replay_parser(subparsers: argparse._SubParsersAction) -> None:
+    from snake.commands import replay
+
+    replay.add_parser(subparsers)
+
+
 # Sub-command registrations, in the order they appear in --help.
 _COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
     _demo_parser, _calibrate_parser, _train_parser, _eval_parser, _run_parser,
     _experiment_parser, _envelope_parser,
     _markers_parser, _camera_parser, _track_parser, _keygen_parser, _fwsim_parser,
-    _sensors_parser]
+    _sensors_parser, _replay_parser]
 
 
 def build_parser() -> argparse.ArgumentParser:

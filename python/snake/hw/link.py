@@ -329,6 +329,14 @@ class RobotLink:
         self._last_status_seq: int | None = None
         self._aux_seq = 0
         self._closed = False
+        #: optional :class:`snake.hw.recording.RunRecorder`: every frame sent and accepted
+        self.recorder = None
+
+    def _send(self, frames: list[p.Frame]) -> None:
+        if self.recorder is not None:
+            for f in frames:
+                self.recorder.frame("tx", f)
+        self.transport.send(frames)
 
     # ---- sending ----
     def awaiting(self, seq: int) -> bool:
@@ -364,20 +372,20 @@ class RobotLink:
             self.stats.reply_timeouts += len(self._pending)
             self._pending.clear()
         self._pending[seq] = time.monotonic()
-        self.transport.send([frame])
+        self._send([frame])
         self.stats.commands_sent += 1
         return seq
 
     def estop(self, engage: bool = True) -> None:
         """Send an emergency stop (``engage``) or its release."""
-        self.transport.send([p.encode(p.Estop(int(engage), self._aux_seq))])
+        self._send([p.encode(p.Estop(int(engage), self._aux_seq))])
         self._aux_seq = (self._aux_seq + 1) & 0xFF
 
     def configure_sensors(self, config: p.SensorConfig) -> None:
         """Send a SENSOR_CONFIG frame (its ``seq`` is replaced by the link's)."""
         cfg = p.SensorConfig(**{**config.__dict__, "seq": self._aux_seq})
         self._aux_seq = (self._aux_seq + 1) & 0xFF
-        self.transport.send([p.encode(cfg)])
+        self._send([p.encode(cfg)])
 
     def apply_sensor_config(self, chip, timeout: float = 2.0) -> None:
         """Send the sensor configuration to every node and check each node took it.
@@ -446,6 +454,8 @@ class RobotLink:
                 log.debug("rejected frame id=0x%03x data=%s: %s", f.can_id, f.data.hex(), err)
                 continue
             valid += 1
+            if self.recorder is not None:
+                self.recorder.frame("rx", f, now)
             self._apply(msg, now)
         for reason, n in self.transport.bad.items():
             if n:

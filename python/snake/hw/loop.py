@@ -34,6 +34,7 @@ from snake.hw import protocol as p
 from snake.hw.observers import CameraObserver, SimObserver
 from snake.hw.policies import Observation
 from snake.hw.protocol import NUM_SENSORS
+from snake.hw.recording import RunRecorder
 from snake.hw.supervisor import HEAD_WATCHDOG_S, LinkSupervisor
 from snake.hw.tactile_frontend import TactileFrontEnd
 
@@ -281,11 +282,14 @@ class HostLoop:
                  len(counts), float(worst.max()))
         return worst
 
-    def run(self, duration_s: float, record: bool = False) -> RunStats:
+    def run(self, duration_s: float, record: bool = False,
+            recorder: RunRecorder | None = None) -> RunStats:
         """Run for ``duration_s`` [s] (``round(duration_s * rate)`` periods), then shut down.
 
         The robot is always left in the safe state (all chambers vented), also on error
-        or Ctrl-C. Returns the loop statistics.
+        or Ctrl-C. Returns the loop statistics. ``recorder`` (a
+        :class:`snake.hw.recording.RunRecorder`) gets every frame and period; the caller
+        closes it.
         """
         robot = self.robot
         rate = robot.link.rate_hz
@@ -297,6 +301,8 @@ class HostLoop:
         sources: dict[str, int] = {}
         if self.camera is not None:
             self.camera.start()
+        if recorder is not None:
+            robot.link.recorder = recorder
         t0 = time.monotonic()
         next_t = t0
         try:
@@ -316,12 +322,17 @@ class HostLoop:
                     feedback = self.policy.feedback(np.r_[left, right])
                     stats.regulator_steps += int(np.any(feedback[0] + feedback[1] > 0))
                 duty = self.cpg.step(period, alpha, kf, contact, feedback)
-                if not self.supervisor.check(robot.state, now):
+                drive = self.supervisor.check(robot.state, now)
+                if not drive:
                     if self.supervisor.stats.stopped:
                         log.error("stopping: %s", self.supervisor.stats.stopped)
                         break
                     duty = np.zeros(snake.NUM_LINKS, int)  # stale link: the safe state
                     stats.safe_steps += 1
+                if recorder is not None:
+                    sim = getattr(robot, "sim", None)
+                    recorder.step(now, duty, alpha, kf, contact, forces, drive, obs.source,
+                                  None if sim is None else sim.robot.state.pos)
                 seq = robot.send(duty)
                 robot.wait_reply(seq, 0.9 * period)
                 alphas.append(float(np.mean(alpha)))

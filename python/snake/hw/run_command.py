@@ -26,6 +26,7 @@ from snake.hw.link import LinkError
 from snake.hw.loop import CpgDriver, HostLoop
 from snake.hw.observers import load_camera
 from snake.hw.policies import LEARNED_METHODS, METHODS, make_policy
+from snake.hw.recording import RunRecorder
 from snake.hw.robot import LinkRobot, open_robot
 from snake.hw.tactile_frontend import TactileFrontEnd
 from snake.tactile import TactileModel
@@ -83,6 +84,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                          "before the run; refused under contact)")
     ap.add_argument("--json", type=output_file, default=None, metavar="PATH",
                     help="write the statistics as JSON")
+    ap.add_argument("--record", type=output_file, default=None, metavar="FILE",
+                    help="log every frame and control period (JSON Lines; snake replay FILE)")
     ap.set_defaults(func=run)
 
 
@@ -137,9 +140,12 @@ def run(args: argparse.Namespace) -> int:
         # the PyBullet sim's chips are the default model's own: nothing to re-zero there
         if isinstance(robot, LinkRobot) and not args.no_tare:
             loop.tare(max(3, round(0.5 * rate)))
+        recorder = RunRecorder(args.record, robot.describe(), rate) if args.record else None
         try:
-            stats = loop.run(args.duration)
+            stats = loop.run(args.duration, recorder=recorder)
         except KeyboardInterrupt:
+            if recorder is not None:
+                recorder.close()
             # HostLoop.run has already vented every chamber (its finally)
             confirmed = bool(getattr(robot.link.state, "safe", False))
             log.warning("interrupted: all chambers vented; the head %s the safe state",
@@ -149,6 +155,8 @@ def run(args: argparse.Namespace) -> int:
         if camera is not None:
             camera.close()
         robot.close()
+    if recorder is not None:
+        recorder.close(stats.as_dict())
     for line in stats.lines():
         sys.stdout.write(line + "\n")
     if args.json:
