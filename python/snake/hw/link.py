@@ -544,6 +544,8 @@ class RobotLink:
             for _ in range(safe_repeats):
                 self.send_command(np.zeros(p.NUM_LINKS, int))
                 self.poll(0.005)
+        except LinkError as err:  # the head vents by itself 100 ms after the last command
+            log.error("could not send the safe state: %s", err)
         finally:
             self._pending.clear()
             self.transport.close()
