@@ -10,7 +10,8 @@ if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
   missing=()
   # clang + libclang-rt-14-dev: libFuzzer for the protocol decoder (tools/fuzz.sh)
   # xvfb: a virtual display for the PyBullet GUI test of --gui (tests/python/test_viewer.py)
-  for pkg in libgtest-dev libeigen3-dev clang libclang-rt-14-dev xvfb; do
+  # libmbedtls-dev: HMAC-SHA256 of the authenticated UDP link (firmware/common/secoc.c)
+  for pkg in libgtest-dev libeigen3-dev clang libclang-rt-14-dev xvfb libmbedtls-dev; do
     dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
   done
   if [ ${#missing[@]} -gt 0 ]; then

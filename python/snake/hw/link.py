@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from snake.hw import protocol as p
+from snake.hw import secoc
 
 log = logging.getLogger(__name__)
 
@@ -81,32 +82,111 @@ class CanTransport:
             self.bus.shutdown()
 
 
+class LinkError(ConnectionError):
+    """The link to the robot failed (cannot resolve, cannot send, lost, never answered)."""
+
+
+class SensorConfigError(LinkError):
+    """A node did not confirm the sensor configuration (rejected, other one, silent)."""
+
+
+def split_host_port(text: str, default_port: int | None = None) -> tuple[str, int]:
+    """``HOST[:PORT]`` -> ``(host, port)``; IPv6 literals as ``[::1]:PORT`` or bare ``::1``.
+
+    Raises ValueError with one line when the port is missing (and no default) or
+    outside 1..65535 (0 is allowed only when ``default_port`` is 0: a local bind).
+    """
+    host, port = text, None
+    if text.startswith("["):
+        close = text.find("]")
+        if close < 0 or (text[close + 1 :] and not text[close + 1 :].startswith(":")):
+            raise ValueError(f"expected [IPV6]:PORT, got {text!r}")
+        host, rest = text[1:close], text[close + 1 :]
+        port = rest[1:] if rest else None
+    elif text.count(":") == 1:
+        host, port = text.split(":")
+    if port is None:
+        if default_port is None:
+            raise ValueError(f"expected HOST:PORT, got {text!r}")
+        port = str(default_port)
+    lo = 0 if default_port == 0 else 1
+    if not host or not port.isdigit() or not lo <= int(port) <= 65535:
+        raise ValueError(f"expected HOST:PORT with a port in {lo}..65535, got {text!r}")
+    return host, int(port)
+
+
 class UdpTransport:
-    """Frames over UDP datagrams (protocol.h "UDP transport").
+    """Frames over UDP datagrams (protocol.h "UDP transport"), authenticated by default.
 
     Parameters
     ----------
     host, port : str, int
-        Address of the head node (or the firmware simulator).
-    bind : tuple of (str, int)
-        Local address; the default picks a free loopback port.
+        The head node (or the firmware simulator): an IPv4 or IPv6 address or a host
+        name (e.g. ``snake-head.local``), resolved once here.
+    bind : str or tuple of (str, int), optional
+        Local address (``"ADDR"``, ``"ADDR:PORT"`` or a tuple); default: any address
+        of the robot's address family, a free port.
+    key : bytes, optional
+        The 32-byte link key (:mod:`snake.hw.secoc`). Without it datagrams are plain
+        (``--insecure``: local simulators only).
+    send_retries : int
+        A send that fails (``OSError``: no route, buffer full, ...) is retried this
+        many times, 5 ms apart, then :class:`LinkError` is raised.
+
+    Only datagrams from the robot's address are read; with a key, only authentic
+    fresh ones (forged and replayed ones are counted in ``bad``).
     """
 
-    def __init__(self, host: str, port: int, bind: tuple[str, int] = ("127.0.0.1", 0)) -> None:
-        self.addr = (host, int(port))
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(bind)
+    RETRY_WAIT_S = 0.005
+
+    def __init__(self, host: str, port: int, bind: str | tuple[str, int] | None = None,
+                 key: bytes | None = None, send_retries: int = 3) -> None:
+        try:
+            infos = socket.getaddrinfo(host, int(port), type=socket.SOCK_DGRAM)
+        except socket.gaierror as err:
+            raise LinkError(f"cannot resolve robot address {host!r}: {err.strerror}") from None
+        family, _, _, _, addr = infos[0]
+        self.addr = addr
+        self.family = family
+        self.sock = socket.socket(family, socket.SOCK_DGRAM)
+        if isinstance(bind, str):
+            bind = split_host_port(bind, 0)
+        if bind is None:
+            bind = ("::" if family == socket.AF_INET6 else "0.0.0.0", 0)
+        try:
+            local = socket.getaddrinfo(bind[0], bind[1], family, socket.SOCK_DGRAM)[0][4]
+            self.sock.bind(local)
+        except OSError as err:
+            self.sock.close()
+            raise LinkError(f"cannot bind {bind[0]}:{bind[1]} for {host}: "
+                            f"{err.strerror or err}") from None
         self.sock.setblocking(False)
+        self.session = secoc.HostSession(key) if key is not None else None
+        self.send_retries = int(send_retries)
         self.bad: Counter[str] = Counter()
+        self.datagrams_sent = 0
+
+    def _sendto(self, buf: bytes) -> None:
+        for attempt in range(self.send_retries + 1):
+            try:
+                self.sock.sendto(buf, self.addr)
+                self.datagrams_sent += 1
+                return
+            except OSError as err:
+                self.bad["send_error"] += 1
+                if attempt == self.send_retries:
+                    raise LinkError(f"cannot send to the robot at {self.addr[0]} port "
+                                    f"{self.addr[1]}: {err.strerror or err} "
+                                    f"(after {self.send_retries + 1} tries)") from None
+                log.debug("UDP send failed (%s), retrying", err)
+                time.sleep(self.RETRY_WAIT_S)
 
     def send(self, frames: Sequence[p.Frame]) -> None:
         """Send all frames in as few datagrams as possible (32 frames each)."""
         for i in range(0, len(frames), p.UDP_MAX_FRAMES):
-            try:
-                self.sock.sendto(p.udp_pack(frames[i : i + p.UDP_MAX_FRAMES]), self.addr)
-            except OSError as err:  # e.g. ECONNREFUSED reported by a previous send
-                self.bad["send_error"] += 1
-                log.debug("UDP send failed: %s", err)
+            chunk = frames[i : i + p.UDP_MAX_FRAMES]
+            buf = self.session.seal(chunk) if self.session else p.udp_pack(chunk)
+            self._sendto(buf)
 
     def recv(self, timeout: float) -> list[p.Frame]:
         """Frames of the datagrams received within ``timeout`` seconds."""
@@ -116,15 +196,18 @@ class UdpTransport:
             return out
         for _ in range(64):  # bounded drain
             try:
-                buf, _addr = self.sock.recvfrom(4096)
+                buf, addr = self.sock.recvfrom(4096)
             except BlockingIOError:
                 break
             except OSError as err:
                 self.bad["recv_error"] += 1
                 log.debug("UDP recv failed: %s", err)
                 break
+            if addr[:2] != self.addr[:2]:
+                self.bad["foreign_sender"] += 1
+                continue
             try:
-                out.extend(p.udp_unpack(buf))
+                out.extend(self.session.open(buf) if self.session else p.udp_unpack(buf))
             except p.FrameError as err:
                 self.bad[p.ERROR_NAMES[err.code]] += 1
                 log.debug("bad datagram (%d bytes): %s", len(buf), err)
@@ -154,6 +237,9 @@ class RobotState:
         STATUS_* flags of the head's last STATUS frame.
     body_status : dict
         Last :class:`~snake.hw.protocol.Status` per body number.
+    echo_stamp, status_stamp : float
+        ``time.monotonic()`` [s] of the last VALVE_STATE echo of a command sent, and of
+        the head's last STATUS (nan = never).
     """
 
     counts: np.ndarray = field(default_factory=lambda: np.zeros((p.NUM_SENSORS, 3), np.int32))
@@ -164,6 +250,8 @@ class RobotState:
     head_flags: int = 0
     last_echo_seq: int = -1
     body_status: dict[int, p.Status] = field(default_factory=dict)
+    echo_stamp: float = float("nan")
+    status_stamp: float = float("nan")
 
     @property
     def safe(self) -> bool:
@@ -241,6 +329,14 @@ class RobotLink:
         self._last_status_seq: int | None = None
         self._aux_seq = 0
         self._closed = False
+        #: optional :class:`snake.hw.recording.RunRecorder`: every frame sent and accepted
+        self.recorder = None
+
+    def _send(self, frames: list[p.Frame]) -> None:
+        if self.recorder is not None:
+            for f in frames:
+                self.recorder.frame("tx", f)
+        self.transport.send(frames)
 
     # ---- sending ----
     def awaiting(self, seq: int) -> bool:
@@ -276,20 +372,20 @@ class RobotLink:
             self.stats.reply_timeouts += len(self._pending)
             self._pending.clear()
         self._pending[seq] = time.monotonic()
-        self.transport.send([frame])
+        self._send([frame])
         self.stats.commands_sent += 1
         return seq
 
     def estop(self, engage: bool = True) -> None:
         """Send an emergency stop (``engage``) or its release."""
-        self.transport.send([p.encode(p.Estop(int(engage), self._aux_seq))])
+        self._send([p.encode(p.Estop(int(engage), self._aux_seq))])
         self._aux_seq = (self._aux_seq + 1) & 0xFF
 
     def configure_sensors(self, config: p.SensorConfig) -> None:
         """Send a SENSOR_CONFIG frame (its ``seq`` is replaced by the link's)."""
         cfg = p.SensorConfig(**{**config.__dict__, "seq": self._aux_seq})
         self._aux_seq = (self._aux_seq + 1) & 0xFF
-        self.transport.send([p.encode(cfg)])
+        self._send([p.encode(cfg)])
 
     def apply_sensor_config(self, chip, timeout: float = 2.0) -> None:
         """Send the sensor configuration to every node and check each node took it.
@@ -300,7 +396,8 @@ class RobotLink:
         2..5) report the fingerprint of the configuration they run in STATUS byte 1,
         which must be this one's; the head (body 1) reports only whether its own
         sensors rejected it (``STATUS_CONFIG_REJECTED``). A mismatch, a rejection or
-        a silent body raises RuntimeError, so nothing is driven with unknown
+        a silent body raises :class:`SensorConfigError` (:class:`LinkError` when no body
+        answered at all), so nothing is driven with unknown
         sensor settings.
         """
         msg = p.SensorConfig(
@@ -328,8 +425,10 @@ class RobotLink:
                         problems.append(f"body {b}: rejected it")
                     else:
                         problems.append(f"body {b}: runs configuration 0x{st.last_cmd_seq:02x}")
-                raise RuntimeError(f"sensor configuration {chip!r} (0x{expected:02x}) not "
-                                   f"confirmed within {timeout} s: " + "; ".join(problems))
+                if not latest and not self.state.body_status:
+                    raise LinkError(f"the robot never answered (no STATUS within {timeout} s)")
+                raise SensorConfigError(f"sensor configuration {chip!r} (0x{expected:02x}) not "
+                                        f"confirmed within {timeout} s: " + "; ".join(problems))
             self.poll(min(left, 0.02))
             for b, st in self.state.body_status.items():
                 if b in confirmed or before.get(b) == st.seq:
@@ -355,6 +454,8 @@ class RobotLink:
                 log.debug("rejected frame id=0x%03x data=%s: %s", f.can_id, f.data.hex(), err)
                 continue
             valid += 1
+            if self.recorder is not None:
+                self.recorder.frame("rx", f, now)
             self._apply(msg, now)
         for reason, n in self.transport.bad.items():
             if n:
@@ -383,9 +484,11 @@ class RobotLink:
             if sent is not None:
                 self.stats.replies += 1
                 self.stats.latency_s.append(now - sent)
+                st.echo_stamp = now
         elif isinstance(msg, p.Status):
             if msg.body == 1:
                 st.head_flags = msg.flags
+                st.status_stamp = now
                 if self._last_status_seq is not None:
                     gap = (msg.seq - self._last_status_seq) & 0xFF
                     if gap > 1:
@@ -441,6 +544,8 @@ class RobotLink:
             for _ in range(safe_repeats):
                 self.send_command(np.zeros(p.NUM_LINKS, int))
                 self.poll(0.005)
+        except LinkError as err:  # the head vents by itself 100 ms after the last command
+            log.error("could not send the safe state: %s", err)
         finally:
             self._pending.clear()
             self.transport.close()
@@ -452,18 +557,22 @@ class RobotLink:
         self.close()
 
 
-def open_link(url: str, rate_hz: float = 30.0) -> RobotLink:
+def open_link(url: str, rate_hz: float = 30.0, key: bytes | None = None,
+              bind: str | None = None, insecure: bool = False) -> RobotLink:
     """Open a :class:`RobotLink` from a URL.
 
-    ``udp://HOST:PORT`` (head node over WiFi / firmware simulator) or
-    ``can://INTERFACE/CHANNEL`` (any python-can interface, e.g.
-    ``can://socketcan/can0`` or ``can://virtual/snake``).
+    ``udp://HOST[:PORT]`` (head node over Wi-Fi / firmware simulator; IPv4, IPv6 as
+    ``udp://[::1]:9750``, or a name such as ``udp://snake-head.local``; the port
+    defaults to 9750) or ``can://INTERFACE/CHANNEL`` (any python-can interface, e.g.
+    ``can://socketcan/can0`` or ``can://virtual/snake``; the CAN bus is trusted).
+    UDP needs the link ``key`` unless ``insecure`` (plain datagrams: local simulators).
     """
     if url.startswith("udp://"):
-        host, _, port = url[len("udp://") :].rpartition(":")
-        if not host or not port.isdigit() or not 1 <= int(port) <= 65535:
-            raise ValueError(f"expected udp://HOST:PORT with a port in 1..65535, got {url!r}")
-        return RobotLink(UdpTransport(host, int(port)), rate_hz)
+        host, port = split_host_port(url[len("udp://") :], p.UDP_PORT)
+        if key is None and not insecure:
+            raise ValueError("a UDP robot link needs --key FILE (snake keygen), or --insecure "
+                             "for a local simulator")
+        return RobotLink(UdpTransport(host, port, bind=bind, key=key), rate_hz)
     if url.startswith("can://"):
         import can
 

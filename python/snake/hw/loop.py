@@ -30,8 +30,12 @@ import numpy as np
 import snake
 from snake.actuation import ActuationConfig, Actuator
 from snake.control.settings import ControllerSettings
+from snake.hw import protocol as p
 from snake.hw.observers import CameraObserver, SimObserver
 from snake.hw.policies import Observation
+from snake.hw.protocol import NUM_SENSORS
+from snake.hw.recording import RunRecorder
+from snake.hw.supervisor import HEAD_WATCHDOG_S, LinkSupervisor
 from snake.hw.tactile_frontend import TactileFrontEnd
 
 log = logging.getLogger(__name__)
@@ -142,11 +146,15 @@ class RunStats:
     max_force_n: float = 0.0
     duty_rms: float = 0.0
     shutdown: dict = field(default_factory=dict)
+    safe_steps: int = 0  # periods the supervisor sent the safe state instead of the policy's
+    link: dict = field(default_factory=dict)  # snake.hw.supervisor.SupervisionStats
+    stopped: str = ""  # why the run ended early ("" = it ran its duration)
     camera: dict | None = None
     sim: dict | None = None
 
     def lines(self) -> list[str]:
         """Human-readable summary."""
+        lk = self.link
         out = [
             f"robot {self.robot}: {self.steps} steps in {self.elapsed_s:.2f} s "
             f"= {self.rate_hz:.2f} Hz, deadline misses {self.deadline_misses}",
@@ -156,8 +164,15 @@ class RunStats:
             f"observation per step {self.obs_steps}; mean alpha {self.mean_alpha:+.3f}; "
             f"duty rms {self.duty_rms:.0f} per-mille; contact steps {self.contact_steps}, "
             f"max force {self.max_force_n:.3f} N",
+            f"link: loss periods {lk.get('loss_periods', 0)} ({lk.get('lost_s', 0.0):.2f} s, "
+            f"longest {lk.get('longest_loss_s', 0.0):.2f} s), "
+            f"stale sensors {lk.get('stale_sensor_s', 0.0):.2f} s, "
+            f"vented {lk.get('vented_s', 0.0):.2f} s, "
+            f"watchdog trips {lk.get('watchdog_trips', 0)}, safe steps {self.safe_steps}",
             f"shutdown {self.shutdown}",
         ]
+        if self.stopped:
+            out.append(f"STOPPED: {self.stopped}")
         if self.camera is not None:
             out.append(f"camera {self.camera}")
         if self.sim is not None:
@@ -187,14 +202,22 @@ class HostLoop:
         observation [m].
     allow_period_mismatch : bool
         Run a learned policy at a link rate other than its training period (warns).
+    supervisor : snake.hw.supervisor.LinkSupervisor, optional
+        Link supervision (default timeouts: 0.2 s stale, 2 s loss, 1 s first reply).
     """
 
     def __init__(self, robot, policy, cpg: CpgDriver | None = None,
                  tactile: TactileFrontEnd | None = None, camera: CameraObserver | None = None,
                  sim_goal: Sequence[float] | None = None,
-                 allow_period_mismatch: bool = False) -> None:
+                 allow_period_mismatch: bool = False,
+                 supervisor: LinkSupervisor | None = None) -> None:
         settings = getattr(policy, "settings", None)
         check_period(settings, robot.link.rate_hz, allow_period_mismatch)
+        if 1.0 / robot.link.rate_hz >= HEAD_WATCHDOG_S:
+            raise ValueError(f"a control rate of {robot.link.rate_hz:g} Hz is too slow: the "
+                             f"head vents every chamber {HEAD_WATCHDOG_S * 1e3:.0f} ms after "
+                             "a command, so run above 10 Hz")
+        self.supervisor = supervisor or LinkSupervisor()
         self.robot = robot
         self.policy = policy
         self.cpg = cpg or CpgDriver()
@@ -215,11 +238,58 @@ class HostLoop:
             return Observation(self.sim_observer.observe(), contact, "sim")
         return Observation(None, contact, "none")
 
-    def run(self, duration_s: float, record: bool = False) -> RunStats:
+    def collect_rest(self, n_frames: int = 15) -> tuple[np.ndarray, np.ndarray]:
+        """Frame sets at rest: ``n_frames`` all-vent commands at the loop rate.
+
+        Returns the counts (k, 12, 3) and flags (k, 12) of each period by which all 12
+        sensors were refreshed since the previous set (k <= n_frames; at most
+        2 n_frames periods plus 1 s); the robot stays vented throughout.
+        Frame sets with a FAULT before the first good one are skipped (the nodes flag
+        their sensors FAULT until their first sample after boot), for at most 1 s.
+        """
+        robot = self.robot
+        period = 1.0 / robot.link.rate_hz
+        counts, flags = [], []
+        # bounded: n_frames periods plus at most 1 s of boot faults or incomplete sets
+        last = np.nan_to_num(robot.state.sensor_stamp, nan=-np.inf)
+        for _ in range(2 * int(n_frames) + max(1, round(1.0 / period))):
+            if len(counts) >= n_frames:
+                break
+            robot.wait_reply(robot.send(np.zeros(snake.NUM_LINKS, int)), period)
+            st = robot.state
+            robot.poll(max(0.0, period * 0.1))
+            # a set: every sensor refreshed since the last set (on CAN they come one by one)
+            if not np.all(st.sensor_stamp > last):
+                continue
+            last = st.sensor_stamp.copy()
+            if not counts and np.any(st.sensor_flags & p.SENSOR_FLAG_FAULT):
+                continue
+            counts.append(st.counts.copy())
+            flags.append(st.sensor_flags.copy())
+        return (np.asarray(counts).reshape(-1, NUM_SENSORS, 3),
+                np.asarray(flags).reshape(-1, NUM_SENSORS))
+
+    def tare(self, n_frames: int = 15) -> np.ndarray:
+        """Re-zero the tactile baselines from ``n_frames`` periods at rest (vented).
+
+        Raises :class:`snake.hw.tactile_frontend.TareError` (a ValueError) when the
+        readings vary as in contact or fewer than 3 complete frame sets arrived.
+        Returns the largest rest force per sensor after the re-zero [N].
+        """
+        counts, flags = self.collect_rest(n_frames)
+        worst = self.tactile.tare(counts, flags)
+        log.info("tactile baselines re-zeroed from %d frame sets at rest (max %.3f N after)",
+                 len(counts), float(worst.max()))
+        return worst
+
+    def run(self, duration_s: float, record: bool = False,
+            recorder: RunRecorder | None = None) -> RunStats:
         """Run for ``duration_s`` [s] (``round(duration_s * rate)`` periods), then shut down.
 
         The robot is always left in the safe state (all chambers vented), also on error
-        or Ctrl-C. Returns the loop statistics.
+        or Ctrl-C. Returns the loop statistics. ``recorder`` (a
+        :class:`snake.hw.recording.RunRecorder`) gets every frame and period; the caller
+        closes it.
         """
         robot = self.robot
         rate = robot.link.rate_hz
@@ -231,6 +301,8 @@ class HostLoop:
         sources: dict[str, int] = {}
         if self.camera is not None:
             self.camera.start()
+        if recorder is not None:
+            robot.link.recorder = recorder
         t0 = time.monotonic()
         next_t = t0
         try:
@@ -250,6 +322,17 @@ class HostLoop:
                     feedback = self.policy.feedback(np.r_[left, right])
                     stats.regulator_steps += int(np.any(feedback[0] + feedback[1] > 0))
                 duty = self.cpg.step(period, alpha, kf, contact, feedback)
+                drive = self.supervisor.check(robot.state, now)
+                if not drive:
+                    if self.supervisor.stats.stopped:
+                        log.error("stopping: %s", self.supervisor.stats.stopped)
+                        break
+                    duty = np.zeros(snake.NUM_LINKS, int)  # stale link: the safe state
+                    stats.safe_steps += 1
+                if recorder is not None:
+                    sim = getattr(robot, "sim", None)
+                    recorder.step(now, duty, alpha, kf, contact, forces, drive, obs.source,
+                                  None if sim is None else sim.robot.state.pos)
                 seq = robot.send(duty)
                 robot.wait_reply(seq, 0.9 * period)
                 alphas.append(float(np.mean(alpha)))
@@ -275,6 +358,8 @@ class HostLoop:
                 self.camera.close()
                 stats.camera = self.camera.stats()
             stats.shutdown = robot.shutdown()
+            stats.link = dataclasses.asdict(self.supervisor.stats)
+            stats.stopped = self.supervisor.stats.stopped
         ls = robot.stats
         lat = ls.latency_percentiles((50, 99))
         stats.rate_hz = stats.steps / stats.elapsed_s if stats.elapsed_s > 0 else float("nan")

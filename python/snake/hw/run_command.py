@@ -3,8 +3,9 @@
 Examples::
 
     snake run --robot sim --duration 10
-    snake run --robot udp://192.168.4.1:5005 --duration 60 --camera 0 \\
+    snake run --robot udp://snake-head.local:9750 --key link.key --duration 60 --camera 0 \\
         --calib camera.json --floor-pose floor_pose.json --layout layout.json
+    snake run --robot fwsim --duration 5   # the C firmware logic on loopback
     snake run --robot can://socketcan/can0 --method open_loop --feedback none
 
 See ``docs/robot.md``.
@@ -21,9 +22,12 @@ from snake._core import Mlx90393Config
 from snake.actuation import ActuationConfig
 from snake.argtypes import input_file, json_text, nonnegative_int, number, output_file
 from snake.control.settings import ControllerSettings
+from snake.hw import secoc
+from snake.hw.link import LinkError
 from snake.hw.loop import CpgDriver, HostLoop
 from snake.hw.observers import load_camera
 from snake.hw.policies import LEARNED_METHODS, METHODS, make_policy
+from snake.hw.recording import RunRecorder
 from snake.hw.robot import LinkRobot, open_robot
 from snake.hw.tactile_frontend import TactileFrontEnd
 from snake.tactile import TactileModel
@@ -37,7 +41,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "run", help="run a controller on the robot or the sim (host loop)",
         description=__doc__.splitlines()[0])
     ap.add_argument("--robot", default="sim",
-                    help="sim | sim:realtime | udp://HOST:PORT | can://INTERFACE/CHANNEL")
+                    help="sim | sim:realtime | fwsim | udp://HOST[:PORT] (port 9750 by "
+                         "default; IPv6 as udp://[ADDR]:PORT) | can://INTERFACE/CHANNEL")
+    ap.add_argument("--key", type=input_file, default=None, metavar="FILE",
+                    help="link key file of a UDP robot (snake keygen)")
+    ap.add_argument("--insecure", action="store_true",
+                    help="plain, unauthenticated UDP: only for a local simulator")
+    ap.add_argument("--bind", default=None, metavar="ADDR[:PORT]",
+                    help="local address of the UDP link (default: any)")
     ap.add_argument("--duration", type=number(0.0, 1.0e6, lo_open=True), default=10.0,
                     help="run time [s]")
     ap.add_argument("--rate", type=number(0.0, 1000.0, lo_open=True), default=None,
@@ -68,10 +79,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     metavar=("X", "Y"),
                     help="goal [m] of the sim's ground-truth observation (no camera)")
     ap.add_argument("--seed", type=nonnegative_int, default=0, help="sim chip-noise seed")
+    ap.add_argument("--no-tare", action="store_true",
+                    help="keep the force models' baselines (default on a real or firmware-"
+                         "simulated robot: re-zero every sensor from 0.5 s at rest, vented, "
+                         "before the run; refused under contact)")
     ap.add_argument("--json", type=output_file, default=None, metavar="PATH",
                     help="write the statistics as JSON")
     ap.add_argument("--gui", action="store_true",
                     help="--robot sim in the PyBullet GUI, at real time (sim:realtime)")
+    ap.add_argument("--record", type=output_file, default=None, metavar="FILE",
+                    help="log every frame and control period (JSON Lines; snake replay FILE)")
     ap.set_defaults(func=run)
 
 
@@ -102,6 +119,13 @@ def run(args: argparse.Namespace) -> int:
                              max_seconds=args.duration + 30.0)
     sim_kwargs = {"seed": args.seed} if args.robot.startswith("sim") else {}
     url = args.robot
+    if args.robot.startswith("udp://"):
+        sim_kwargs = {"key": secoc.load_key(args.key) if args.key else None,
+                      "bind": args.bind, "insecure": args.insecure}
+        if args.key and args.insecure:
+            raise ValueError("--key and --insecure exclude each other")
+    elif args.key or args.insecure or args.bind:
+        raise ValueError("--key, --insecure and --bind are for udp:// robots")
     if args.gui:
         if not url.startswith("sim"):
             raise ValueError("--gui shows the simulation: use it with --robot sim")
@@ -115,16 +139,26 @@ def run(args: argparse.Namespace) -> int:
         raise
     try:
         if isinstance(robot, LinkRobot):  # real nodes: one sensor configuration, confirmed
-            robot.link.apply_sensor_config(Mlx90393Config())
+            try:
+                robot.link.apply_sensor_config(Mlx90393Config())
+            except LinkError as err:
+                log.error("%s", err)
+                return EXIT_LINK_LOST
         settings = getattr(policy, "settings", None) or ControllerSettings()
         tactile = TactileFrontEnd(models, force_gain=settings.force_gain,
                                   on_force=settings.contact_on_force,
                                   off_force=settings.contact_off_force)
         loop = HostLoop(robot, policy, cpg, tactile, camera, sim_goal=args.goal,
                         allow_period_mismatch=args.allow_rate_mismatch)
+        # the PyBullet sim's chips are the default model's own: nothing to re-zero there
+        if isinstance(robot, LinkRobot) and not args.no_tare:
+            loop.tare(max(3, round(0.5 * rate)))
+        recorder = RunRecorder(args.record, robot.describe(), rate) if args.record else None
         try:
-            stats = loop.run(args.duration)
+            stats = loop.run(args.duration, recorder=recorder)
         except KeyboardInterrupt:
+            if recorder is not None:
+                recorder.close()
             # HostLoop.run has already vented every chamber (its finally)
             confirmed = bool(getattr(robot.link.state, "safe", False))
             log.warning("interrupted: all chambers vented; the head %s the safe state",
@@ -134,8 +168,17 @@ def run(args: argparse.Namespace) -> int:
         if camera is not None:
             camera.close()
         robot.close()
+    if recorder is not None:
+        recorder.close(stats.as_dict())
     for line in stats.lines():
         sys.stdout.write(line + "\n")
     if args.json:
         Path(args.json).write_text(json_text(stats.as_dict()))
+    if stats.stopped:
+        log.error("run stopped early: %s", stats.stopped)
+        return EXIT_LINK_LOST
     return 0
+
+
+#: Exit code of a run the link supervision stopped (never answered, lost too long).
+EXIT_LINK_LOST = 3
