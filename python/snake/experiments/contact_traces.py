@@ -122,7 +122,7 @@ def run_contact_traces(out: str | Path, seed: int = 0, quick: bool = False,
     c : float
         Free-response input of the CPG.
     max_steps : int, optional
-        Default: 6000 (120 s) or until the goal is reached; quick 150.
+        Default: 120 s or until the goal is reached; quick 150.
     every : int, optional
         CSV decimation (default 5 = 10 Hz; quick 1).
 

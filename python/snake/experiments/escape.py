@@ -74,7 +74,7 @@ def run_escape(out: str | Path, seed: int = 0, quick: bool = False,
     trials : int, optional
         Trials per method and c (default 5, quick 1).
     max_steps : int, optional
-        Step limit per trial (default the task's 6000 = 120 s, quick 150).
+        Step limit per trial (default the task's 120 s, quick 150).
 
     Returns
     -------
@@ -194,5 +194,5 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="free-response inputs c of the CPG (default 0.2 0.5)")
     p.add_argument("--trials", type=positive_int, default=None, help="trials per method and c (5)")
     p.add_argument("--max-steps", type=positive_int, default=None,
-                   help="control steps per trial (default 6000 = 120 s)")
+                   help="control steps per trial (default: 120 s)")
     p.set_defaults(func=_run)

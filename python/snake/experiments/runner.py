@@ -27,7 +27,8 @@ import numpy as np
 from snake.argtypes import nonnegative_int
 from snake.control.controllers import load_controller, maze_env_kwargs
 from snake.control.episodes import run_episode as run_controller_episode
-from snake.envs import ENV_SPECS, TASK_SPECS
+from snake.control.registry import policy_path
+from snake.control.settings import policy_settings
 from snake.envs.contact_maze import ContactMazeEnv
 from snake.progress import tick
 
@@ -36,6 +37,7 @@ log = logging.getLogger(__name__)
 __all__ = [
     "FIVE_METHODS",
     "NOT_TRAINED",
+    "TASK_SECONDS",
     "Episode",
     "add_common_args",
     "load_method",
@@ -81,12 +83,20 @@ def load_method(method: str):
         return None
 
 
-def task_step_limit(task: str) -> int:
-    """Control steps per episode of ``task`` (the registered env's time limit)."""
-    for _, (name, steps) in TASK_SPECS.items():
-        if name == task:
-            return int(steps)
-    return int(ENV_SPECS["snake/ContactMaze-v0"][1])
+#: Time limit of each task's episodes [s]: the paper's 120 s of the escape and waypoint
+#: runs, 60 s maze episodes.
+TASK_SECONDS = {"escape": 120.0, "square": 120.0, "triangle": 120.0, "maze": 60.0}
+
+
+def task_step_limit(task: str, control_dt: float | None = None) -> int:
+    """Control steps in ``task``'s time limit (:data:`TASK_SECONDS`) at ``control_dt`` [s].
+
+    ``control_dt`` defaults to the shipped C1's control period (every shipped policy's).
+    """
+    if task not in TASK_SECONDS:
+        raise ValueError(f"task must be one of {sorted(TASK_SECONDS)}, got {task!r}")
+    dt = policy_settings(policy_path("c1")).control_dt if control_dt is None else control_dt
+    return round(TASK_SECONDS[task] / dt)
 
 
 def make_task_env(controller, task: str, env_cls=None, **overrides):

@@ -145,7 +145,7 @@ def run_waypoints(out: str | Path, seed: int = 0, quick: bool = False,
     c : float
         Free-response input of the CPG.
     max_steps : int, optional
-        Default the task's 6000 (120 s); quick 150.
+        Default the task's 120 s; quick 150.
 
     Returns
     -------
