@@ -83,9 +83,8 @@ def load_method(method: str):
         return None
 
 
-#: Time limit of each task's episodes [s]: the paper's 120 s of the escape and waypoint
-#: runs, 60 s maze episodes.
-TASK_SECONDS = {"escape": 120.0, "square": 120.0, "triangle": 120.0, "maze": 60.0}
+#: Time limit of each task's trials [s]: the paper's 120 s of the escape and waypoint runs.
+TASK_SECONDS = {"escape": 120.0, "square": 120.0, "triangle": 120.0}
 
 
 def task_step_limit(task: str, control_dt: float | None = None) -> int:

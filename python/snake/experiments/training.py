@@ -36,6 +36,7 @@ from matplotlib.figure import Figure
 
 from snake.argtypes import positive_int
 from snake.control.episodes import run_episode
+from snake.envs import ENV_SPECS
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
@@ -43,7 +44,6 @@ from snake.experiments.runner import (
     make_task_env,
     method_label,
     save_figure,
-    task_step_limit,
     write_csv,
 )
 
@@ -228,7 +228,8 @@ def run_training(out: str | Path, seed: int = 0, quick: bool = False,
     else:
         runs = find_runs(runs_root, run_args)
     episodes = eval_episodes or (1 if quick else 3)
-    ep_steps = QUICK_EPISODE if quick else task_step_limit("maze")
+    # the training envs' episodes: the registered maze's step limit
+    ep_steps = QUICK_EPISODE if quick else ENV_SPECS["snake/ContactMaze-v0"][1]
     curve_rows, summary, plotted = [], [], {}
     for method in LEARNED:
         curves = []
