@@ -252,27 +252,31 @@ int snk_udp_pack(const snk_frame_t *frames, size_t n, uint8_t *buf, size_t cap) 
   return (int)pos;
 }
 
-int snk_udp_unpack(const uint8_t *buf, size_t n, snk_frame_t *frames, size_t cap) {
-  if (n < SNK_UDP_HEADER_LEN || buf[0] != SNK_UDP_MAGIC0 || buf[1] != SNK_UDP_MAGIC1 ||
-      buf[2] != SNK_UDP_VERSION)
-    return SNK_ERR_FORMAT;
-  size_t count = buf[3];
+int snk_udp_parse_frames(const uint8_t *buf, size_t start, size_t end, size_t count,
+                         snk_frame_t *frames, size_t cap) {
   if (count > SNK_UDP_MAX_FRAMES || count > cap) return SNK_ERR_FORMAT;
-  size_t pos = SNK_UDP_HEADER_LEN;
+  size_t pos = start;
   for (size_t i = 0; i < count; ++i) {
-    if (pos + 3u > n) return SNK_ERR_FORMAT;
+    if (pos + 3u > end) return SNK_ERR_FORMAT;
     uint16_t id = (uint16_t)(buf[pos] | (buf[pos + 1] << 8));
     uint8_t len = buf[pos + 2];
     pos += 3;
-    if (id > 0x7FF || len < 1 || len > SNK_MAX_LEN || pos + len > n) return SNK_ERR_FORMAT;
+    if (id > 0x7FF || len < 1 || len > SNK_MAX_LEN || pos + len > end) return SNK_ERR_FORMAT;
     frames[i].id = id;
     frames[i].len = len;
     memset(frames[i].data, 0, SNK_MAX_LEN);
     memcpy(frames[i].data, buf + pos, len);
     pos += len;
   }
-  if (pos != n) return SNK_ERR_FORMAT; /* trailing bytes: corrupted count or length */
+  if (pos != end) return SNK_ERR_FORMAT; /* trailing bytes: corrupted count or length */
   return (int)count;
+}
+
+int snk_udp_unpack(const uint8_t *buf, size_t n, snk_frame_t *frames, size_t cap) {
+  if (n < SNK_UDP_HEADER_LEN || buf[0] != SNK_UDP_MAGIC0 || buf[1] != SNK_UDP_MAGIC1 ||
+      buf[2] != SNK_UDP_VERSION)
+    return SNK_ERR_FORMAT;
+  return snk_udp_parse_frames(buf, SNK_UDP_HEADER_LEN, n, buf[3], frames, cap);
 }
 
 int snk_seq_advances(uint8_t last, uint8_t seq) {

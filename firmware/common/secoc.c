@@ -68,25 +68,11 @@ int snk_auth_unpack(const uint8_t key[SNK_AUTH_KEY_LEN], uint8_t sender, const u
   uint8_t diff = 0;
   for (size_t i = 0; i < SNK_AUTH_MAC_LEN; ++i) diff |= (uint8_t)(mac[i] ^ buf[body + i]);
   if (diff != 0 || buf[4] != sender) return SNK_ERR_MAC;
-  size_t count = buf[3];
-  if (count > SNK_UDP_MAX_FRAMES || count > cap) return SNK_ERR_FORMAT;
-  size_t pos = SNK_AUTH_HEADER_LEN;
-  for (size_t i = 0; i < count; ++i) {
-    if (pos + 3u > body) return SNK_ERR_FORMAT;
-    uint16_t id = (uint16_t)(buf[pos] | (buf[pos + 1] << 8));
-    uint8_t len = buf[pos + 2];
-    pos += 3;
-    if (id > 0x7FF || len < 1 || len > SNK_MAX_LEN || pos + len > body) return SNK_ERR_FORMAT;
-    frames[i].id = id;
-    frames[i].len = len;
-    memset(frames[i].data, 0, SNK_MAX_LEN);
-    memcpy(frames[i].data, buf + pos, len);
-    pos += len;
-  }
-  if (pos != body) return SNK_ERR_FORMAT;
+  int count = snk_udp_parse_frames(buf, SNK_AUTH_HEADER_LEN, body, buf[3], frames, cap);
+  if (count < 0) return count;
   *freshness = get_u64(buf + 5);
   *echo = get_u64(buf + 13);
-  return (int)count;
+  return count;
 }
 
 static int hex_digit(char c) {
