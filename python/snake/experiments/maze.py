@@ -155,9 +155,7 @@ def _run_spec(text: str) -> tuple[str, str]:
     if not sep or method not in LEARNED or not path:
         raise argparse.ArgumentTypeError(
             f"expected METHOD=POLICY with METHOD one of {', '.join(LEARNED)}, got {text!r}")
-    if not Path(path).is_file():
-        raise argparse.ArgumentTypeError(f"no policy file {path!r}")
-    return method, path
+    return method, path  # a missing file: one error before any trial (evaluate_jobs)
 
 
 def _run(args: argparse.Namespace) -> int:
