@@ -2,10 +2,12 @@
 
 Baseline: one R2 maze env stepped in this process with random R2 actions and a fixed
 tonic input (no C1, no learning): the raw env step rate. Runs: PPOC on R2's training env
-(``snake.training.train_tasks.run_recipe``'s env and PPOC settings) with ``--workers``
-``SubprocVecEnv`` workers, once with the frozen C1 batched in the main process
-(:class:`snake.training.batched_c1.BatchedC1VecEnv`, what the recipe uses) and once with a
-C1 inside every worker (one torch call per worker step). Each run's rate is env steps per
+(``snake.training.train_tasks.run_recipe``'s env and PPOC settings) in ``--workers``
+processes: one env per process (SB3's ``SubprocVecEnv``) with a C1 inside every worker
+(one torch call per worker step) and with the frozen C1 batched in the main process
+(:class:`snake.training.batched_c1.BatchedC1VecEnv`), and ``--envs-per-worker`` envs per
+process (:class:`snake.learning.grouped_vec_env.GroupedSubprocVecEnv`, what
+``snake train --n-envs 8`` uses on 2 cores) with the batched C1. Each run's rate is env steps per
 wall second over ``--steps`` steps after a warm-up rollout, best of ``--rounds``
 interleaved rounds (a burst of load on a shared machine then hits all parts alike).
 
@@ -46,24 +48,28 @@ def raw_env_rate(seconds: float) -> float:
     return rate
 
 
-def training_rate(workers: int, steps: int, batched: bool) -> float:
+def training_rate(workers: int, steps: int, batched: bool, envs_per_worker: int = 1) -> float:
     """Env steps per wall second of PPOC on R2's env (after one warm-up rollout)."""
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
     from snake.control.registry import policy_path
+    from snake.learning.grouped_vec_env import GroupedSubprocVecEnv
     from snake.learning.ppoc import PPOC
     from snake.training.batched_c1 import BatchedC1VecEnv
     from snake.training.train_tasks import RECIPES, make_r2_env, task_settings
 
     c1 = str(policy_path("c1"))
-    venv = make_vec_env(functools.partial(make_r2_env, c1, "af", batched), n_envs=workers,
-                        seed=0, vec_env_cls=SubprocVecEnv)
+    grouped = envs_per_worker > 1
+    venv = make_vec_env(functools.partial(make_r2_env, c1, "af", batched),
+                        n_envs=workers * envs_per_worker, seed=0,
+                        vec_env_cls=GroupedSubprocVecEnv if grouped else SubprocVecEnv,
+                        vec_env_kwargs={"n_workers": workers} if grouped else None)
     if batched:
         venv = BatchedC1VecEnv(venv, c1, task_settings("r2", c1).obs_scale(13))
     model = PPOC("MlpPolicy", venv, seed=0, **RECIPES["r2"]["ppoc"])
-    warmup = model.n_steps * workers
+    warmup = model.n_steps * venv.num_envs
 
     class Clock(BaseCallback):
         def __init__(self):
@@ -87,23 +93,28 @@ def main(argv: list[str] | None = None) -> dict[str, float]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=2, help="SubprocVecEnv workers")
     parser.add_argument("--steps", type=int, default=8192, help="timed env steps per run")
+    parser.add_argument("--envs-per-worker", type=int, default=4,
+                        help="envs per process of the grouped run")
     parser.add_argument("--rounds", type=int, default=2, help="interleaved rounds")
     parser.add_argument("--raw-seconds", type=float, default=10.0)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
-    best = {"raw": 0.0, "batched": 0.0, "per-worker": 0.0}
+    k = args.envs_per_worker
+    runs = {"1 env/worker, C1 per worker": (False, 1), "1 env/worker, C1 batched": (True, 1),
+            f"{k} envs/worker, C1 batched": (True, k)}
+    best = dict.fromkeys(["raw", *runs], 0.0)
     for _ in range(args.rounds):
         best["raw"] = max(best["raw"], raw_env_rate(args.raw_seconds))
-        best["batched"] = max(best["batched"], training_rate(args.workers, args.steps, True))
-        best["per-worker"] = max(best["per-worker"],
-                                 training_rate(args.workers, args.steps, False))
+        for name, (batched, per_worker) in runs.items():
+            best[name] = max(best[name], training_rate(args.workers, args.steps, batched,
+                                                       per_worker))
     ceiling = best["raw"] * args.workers
-    print(f"raw env (1 process)        : {best['raw']:7.0f} steps/s; x {args.workers} workers "
+    print(f"raw env (1 process): {best['raw']:7.0f} steps/s; x {args.workers} workers "
           f"= {ceiling:.0f}")
-    for name in ("batched", "per-worker"):
-        print(f"training, C1 {name:<12}: {best[name]:7.0f} steps/s = "
+    for name in runs:
+        print(f"training, {name:<28}: {best[name]:7.0f} steps/s = "
               f"{best[name] / ceiling:.2f} x (raw x workers)")
-    print("target: batched >= 0.50 x (raw x workers)")
+    print(f"target: {k} envs/worker, C1 batched >= 0.50 x (raw x workers)")
     return best
 
 

@@ -37,6 +37,7 @@ from stable_baselines3.common.logger import Logger, configure
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 from snake.fileio import follow_umask
+from snake.learning.grouped_vec_env import GroupedSubprocVecEnv
 from snake.learning.ppoc import PPOC
 
 __all__ = [
@@ -210,16 +211,28 @@ def _make_env(
     seed: int,
     vec_env: str,
     env_kwargs: dict[str, Any] | None,
+    n_workers: int | None = None,
 ) -> VecEnv:
     if vec_env not in ("subproc", "dummy"):
         raise ValueError(f"vec_env must be 'subproc' or 'dummy', got {vec_env!r}")
-    cls = SubprocVecEnv if (vec_env == "subproc" and n_envs > 1) else DummyVecEnv
+    workers = min(n_envs, n_workers or len(os.sched_getaffinity(0)))
+    if workers < 1:
+        raise ValueError(f"n_workers must be >= 1, got {n_workers}")
+    cls: type[VecEnv] = DummyVecEnv
+    vec_kwargs: dict[str, Any] = {}
+    if vec_env == "subproc" and n_envs > 1 and workers > 1:
+        # one process per env, or groups of envs per process when there are more envs
+        # than cores (GroupedSubprocVecEnv: one message per worker and step)
+        cls = SubprocVecEnv if workers == n_envs else GroupedSubprocVecEnv
+        if cls is GroupedSubprocVecEnv:
+            vec_kwargs["n_workers"] = workers
     # SB3 passes render_mode="rgb_array" to gym.make for string ids; envs without
     # rendering then warn, so build the factory here instead
     env_fn = functools.partial(gym.make, env) if isinstance(env, str) else env
     if cls is SubprocVecEnv:
         env_fn = functools.partial(_worker_env, env_fn)
-    return make_vec_env(env_fn, n_envs=n_envs, seed=seed, vec_env_cls=cls, env_kwargs=env_kwargs)
+    return make_vec_env(env_fn, n_envs=n_envs, seed=seed, vec_env_cls=cls, env_kwargs=env_kwargs,
+                        vec_env_kwargs=vec_kwargs)
 
 
 def _stop_workers(venv: VecEnv) -> None:
@@ -230,7 +243,7 @@ def _stop_workers(venv: VecEnv) -> None:
     no state worth saving, so the workers are terminated instead.
     """
     venv = venv.unwrapped
-    if isinstance(venv, SubprocVecEnv) and not venv.closed:
+    if isinstance(venv, SubprocVecEnv | GroupedSubprocVecEnv) and not venv.closed:
         for process in venv.processes:
             process.terminate()
         for process in venv.processes:
@@ -265,6 +278,7 @@ def train(
     verbose: int = 0,
     restart: bool = False,
     vec_wrapper: Callable[[VecEnv], VecEnv] | None = None,
+    n_workers: int | None = None,
 ) -> BaseAlgorithm:
     """Train (or resume training) until ``num_timesteps >= total_timesteps``.
 
@@ -306,6 +320,10 @@ def train(
     vec_wrapper : callable, optional
         ``vec_wrapper(venv) -> VecEnv`` wraps the vector env before the model sees it
         (e.g. :class:`snake.training.batched_c1.BatchedC1VecEnv`).
+    n_workers : int, optional
+        Worker processes of ``vec_env="subproc"`` (default: the CPUs this process may
+        use). With fewer workers than envs each worker steps a group of envs
+        (:class:`snake.learning.grouped_vec_env.GroupedSubprocVecEnv`).
 
     Returns
     -------
@@ -327,7 +345,7 @@ def train(
             latest, latest_steps = path, steps
             break
 
-    venv = _make_env(env, n_envs, seed + latest_steps, vec_env, env_kwargs)
+    venv = _make_env(env, n_envs, seed + latest_steps, vec_env, env_kwargs, n_workers)
     if vec_wrapper is not None:
         venv = vec_wrapper(venv)
     model = config(venv, seed=seed)

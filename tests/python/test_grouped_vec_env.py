@@ -1,0 +1,54 @@
+"""GroupedSubprocVecEnv: the envs of a DummyVecEnv, a group per worker process."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from snake.control.registry import policy_path
+from snake.learning.grouped_vec_env import GroupedSubprocVecEnv
+from snake.training.train_tasks import TaskLevel, make_c1_env, make_r2_env
+
+
+def test_same_trajectories_as_a_dummy_vec_env() -> None:
+    n, steps = 5, 80
+    fn = functools.partial(make_r2_env, str(policy_path("c1")), "af", True)
+    plain = make_vec_env(fn, n_envs=n, seed=11, vec_env_cls=DummyVecEnv)
+    grouped = make_vec_env(fn, n_envs=n, seed=11, vec_env_cls=GroupedSubprocVecEnv,
+                           vec_env_kwargs={"n_workers": 2})
+    try:
+        assert grouped.num_envs == n
+        np.testing.assert_array_equal(grouped.reset(), plain.reset())
+        rng = np.random.default_rng(0)
+        low, high = plain.action_space.low, plain.action_space.high
+        for _ in range(steps):
+            action = rng.uniform(low, high, size=(n, low.size)).astype(np.float32)
+            action[:, -2] = 2  # the channel's option index
+            obs_p, rew_p, done_p, info_p = plain.step(action)
+            obs_g, rew_g, done_g, info_g = grouped.step(action)
+            # the same processes' arithmetic in another process: bit-identical
+            np.testing.assert_array_equal(obs_g, obs_p)
+            np.testing.assert_array_equal(rew_g, rew_p)
+            np.testing.assert_array_equal(done_g, done_p)
+            assert [i.get("time") for i in info_g] == [i.get("time") for i in info_p]
+    finally:
+        plain.close()
+        grouped.close()
+
+
+def test_attributes_and_methods_reach_the_right_envs() -> None:
+    venv = make_vec_env(functools.partial(make_c1_env, 0), n_envs=3, seed=0,
+                        vec_env_cls=GroupedSubprocVecEnv, vec_env_kwargs={"n_workers": 2})
+    try:
+        venv.env_method("set_level", 4, indices=[1])
+        assert venv.env_method("get_level") == [0, 4, 0]
+        assert venv.env_is_wrapped(TaskLevel) == [True, True, True]
+        assert len(venv.get_attr("spec")) == 3
+    finally:
+        venv.close()
+    with pytest.raises(ValueError, match="n_workers"):
+        GroupedSubprocVecEnv([functools.partial(make_c1_env, 0)], n_workers=2)
