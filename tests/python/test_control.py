@@ -175,8 +175,9 @@ def test_unknown_method_is_rejected():
 def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog):
     run = tmp_path / "c1"
     with caplog.at_level(logging.INFO, logger="snake.training.warm_start"):
+        # max_level 2: 3 levels of demonstrations keep the smoke run short (the recipe: 0-12)
         m = run_recipe("c1", run, total_timesteps=1024, n_envs=2, vec_env="dummy",
-                       progress=False, checkpoint_every=1024)
+                       progress=False, checkpoint_every=1024, max_level=2)
     assert m.num_timesteps == 1024
     assert (run / "checkpoints" / "ckpt_000000001024.zip").is_file()
     assert (run / "checkpoints" / "ckpt_000000000000.zip").is_file()  # the warm start
@@ -194,7 +195,7 @@ def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog):
     from snake.training import ship
 
     warm = json.loads((run / "warm_start.json").read_text())
-    assert warm["samples"] == 7 * 3000 and len(warm["losses"]) == warm["epochs"]
+    assert warm["samples"] == 3 * 3000 and len(warm["losses"]) == warm["epochs"]
     assert warm["losses"][-1]["mean_mse"] < 0.1 * warm["losses"][0]["mean_mse"]
     dest = tmp_path / "policies"
     dest.mkdir()
@@ -375,7 +376,8 @@ def test_shipped_policies_record_their_training_settings():
         assert s == ControllerSettings.from_dict(meta["recipe"]["settings"])
         # trained on the identified simulator at the robot's 30 Hz link (docs/controllers.md)
         assert s.control_dt == pytest.approx(1.0 / 30.0)
-        assert s.alpha_scale == 2.0 and s.feedback_gain == 0.1
+        assert s.alpha_scale == 2.0 and s.feedback_gain == 0.2  # the envelope's scale
+        assert s.contact_on_force == 0.03 and s.contact_off_force == 0.015
 
 
 def test_c1plus_warm_start_acts_like_c1():

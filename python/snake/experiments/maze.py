@@ -173,7 +173,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "maze")
     p.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS),
-                   help="methods to run (default: all six)")
+                   metavar="METHOD", help=f"methods to run: {', '.join(METHODS)} (default: all)")
     p.add_argument("--goals", type=positive_int, default=None, help="goals per policy (200)")
     p.add_argument("--run", type=_run_spec, action="append", metavar="METHOD=POLICY",
                    help="evaluate this policy file for METHOD (repeat for several seeds)")
