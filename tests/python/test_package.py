@@ -419,7 +419,9 @@ def test_run_recipe_saves_its_config_once_and_records_the_resume(tmp_path):
     assert (run / "recipe.json").read_text() == saved
     history = [json.loads(x) for x in (run / "history.jsonl").read_text().splitlines()]
     assert [h["event"] for h in history] == ["start", "resume"]
-    assert history[1]["changes"]["ppoc.learning_rate"] == [3e-4, 1e-4]
+    # the C1 config's learning rate (configs/c1.yml) -> the --set one
+    assert history[1]["changes"]["ppoc.learning_rate"] == [
+        load_recipe("c1")["ppoc"]["learning_rate"], 1e-4]
     assert history[1]["num_timesteps"] >= 64
 
 
