@@ -49,7 +49,8 @@ def test_the_simulator_builds_and_runs_from_the_installed_sources(tmp_path: Path
 
 
 def test_the_default_build_dir_is_the_checkout_or_the_user_cache(monkeypatch, tmp_path: Path):
-    assert fwsim.default_build_dir() == ROOT / "build" / "fwsim"  # a checkout
+    monkeypatch.setattr(fwsim, "REPO_ROOT", ROOT)  # a checkout (editable or not installed)
+    assert fwsim.default_build_dir() == ROOT / "build" / "fwsim"
     monkeypatch.setattr(fwsim, "REPO_ROOT", tmp_path)  # as if installed
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     import snake

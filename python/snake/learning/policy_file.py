@@ -259,6 +259,8 @@ def load_policy(path: str | os.PathLike, trust: bool = False) -> OptionCriticPol
     if p.suffix != ".zip":
         raise ValueError(f"{p}: a policy file is <name>{POLICY_SUFFIX} (with <name>.json) or, "
                          "for checkpoints, an SB3 .zip")
+    if not p.is_file():
+        raise FileNotFoundError(f"no policy file {p}")
     if not (trust or is_run_checkpoint(p)):
         raise UntrustedPolicyError(
             f"refusing to load {p}: an SB3 zip is a pickle and can run code when loaded. "
