@@ -232,24 +232,32 @@ int snk_decode(const snk_frame_t *f, snk_msg_t *out) {
   return SNK_ERR_ID;
 }
 
-int snk_udp_pack(const snk_frame_t *frames, size_t n, uint8_t *buf, size_t cap) {
-  if (n > SNK_UDP_MAX_FRAMES || cap < SNK_UDP_HEADER_LEN) return SNK_ERR_ARG;
-  size_t pos = SNK_UDP_HEADER_LEN;
+int snk_udp_write_frames(const snk_frame_t *frames, size_t n, uint8_t *buf, size_t start,
+                         size_t end) {
+  if (n > SNK_UDP_MAX_FRAMES) return SNK_ERR_ARG;
+  size_t pos = start;
   for (size_t i = 0; i < n; ++i) {
     const snk_frame_t *f = &frames[i];
     if (f->len < 1 || f->len > SNK_MAX_LEN || f->id > 0x7FF) return SNK_ERR_ARG;
-    if (pos + 3u + f->len > cap) return SNK_ERR_ARG;
+    if (pos + 3u + f->len > end) return SNK_ERR_ARG;
     buf[pos++] = (uint8_t)(f->id & 0xFFu);
     buf[pos++] = (uint8_t)(f->id >> 8);
     buf[pos++] = f->len;
     memcpy(buf + pos, f->data, f->len);
     pos += f->len;
   }
+  return (int)pos;
+}
+
+int snk_udp_pack(const snk_frame_t *frames, size_t n, uint8_t *buf, size_t cap) {
+  if (n > SNK_UDP_MAX_FRAMES || cap < SNK_UDP_HEADER_LEN) return SNK_ERR_ARG;
+  int pos = snk_udp_write_frames(frames, n, buf, SNK_UDP_HEADER_LEN, cap);
+  if (pos < 0) return pos;
   buf[0] = SNK_UDP_MAGIC0;
   buf[1] = SNK_UDP_MAGIC1;
   buf[2] = SNK_UDP_VERSION;
   buf[3] = (uint8_t)n;
-  return (int)pos;
+  return pos;
 }
 
 int snk_udp_parse_frames(const uint8_t *buf, size_t start, size_t end, size_t count,

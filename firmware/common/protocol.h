@@ -217,6 +217,11 @@ int snk_decode(const snk_frame_t *f, snk_msg_t *out);
  * SNK_ERR_FORMAT. */
 int snk_udp_pack(const snk_frame_t *frames, size_t n, uint8_t *buf, size_t cap);
 int snk_udp_unpack(const uint8_t *buf, size_t n, snk_frame_t *frames, size_t cap);
+/* Write the frame list of a datagram: n frames (id u16 LE, len u8, data) from buf[start],
+ * none past buf[end]; at most SNK_UDP_MAX_FRAMES, each 1..SNK_MAX_LEN bytes, id <= 0x7FF.
+ * Returns the end position or SNK_ERR_ARG. Shared by snk_udp_pack and secoc.h. */
+int snk_udp_write_frames(const snk_frame_t *frames, size_t n, uint8_t *buf, size_t start,
+                         size_t end);
 /* The frame list of a datagram: `count` frames (id u16 LE, len u8, data) from buf[start]
  * to exactly buf[end]; at most min(cap, SNK_UDP_MAX_FRAMES). Returns count or
  * SNK_ERR_FORMAT. Shared by snk_udp_unpack and the authenticated datagrams (secoc.h). */

@@ -30,17 +30,10 @@ int snk_auth_pack(const uint8_t key[SNK_AUTH_KEY_LEN], uint8_t sender, uint64_t 
                   uint64_t echo, const snk_frame_t *frames, size_t n, uint8_t *buf, size_t cap) {
   if (n > SNK_UDP_MAX_FRAMES || cap < SNK_AUTH_HEADER_LEN + SNK_AUTH_MAC_LEN || freshness == 0)
     return SNK_ERR_ARG;
-  size_t pos = SNK_AUTH_HEADER_LEN;
-  for (size_t i = 0; i < n; ++i) {
-    const snk_frame_t *f = &frames[i];
-    if (f->len < 1 || f->len > SNK_MAX_LEN || f->id > 0x7FF) return SNK_ERR_ARG;
-    if (pos + 3u + f->len + SNK_AUTH_MAC_LEN > cap) return SNK_ERR_ARG;
-    buf[pos++] = (uint8_t)(f->id & 0xFFu);
-    buf[pos++] = (uint8_t)(f->id >> 8);
-    buf[pos++] = f->len;
-    memcpy(buf + pos, f->data, f->len);
-    pos += f->len;
-  }
+  /* the frames end where the MAC begins (cap >= header + MAC checked above) */
+  int end = snk_udp_write_frames(frames, n, buf, SNK_AUTH_HEADER_LEN, cap - SNK_AUTH_MAC_LEN);
+  if (end < 0) return end;
+  size_t pos = (size_t)end;
   buf[0] = SNK_UDP_MAGIC0;
   buf[1] = SNK_UDP_MAGIC1;
   buf[2] = SNK_UDP_VERSION_AUTH;
