@@ -38,7 +38,8 @@ from snake.analysis.signals import (
     time_grid,
     windowed_amplitude_and_mean,
 )
-from snake.argtypes import nonnegative_int, number, output_dir, output_file
+from snake.argtypes import nonnegative_int, number, output_dir
+from snake.commands.evaluate import add_view_arguments
 
 log = logging.getLogger(__name__)
 
@@ -292,15 +293,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         choices=["c1", "af-local", "mpf-local", "af-learning", "mpf-learning",
                                  "c1+"], help="maze demo: controller")
     parser.add_argument("--no-gif", action="store_true", help="maze demo: skip the GIF")
-    parser.add_argument("--gui", action="store_true",
-                        help="maze demo: watch in the PyBullet GUI, paced to real time")
-    parser.add_argument("--speed", type=number(0.0, 100.0, lo_open=True), default=1.0,
-                        help="maze demo --gui: simulated seconds per wall-clock second")
-    parser.add_argument("--rerun", nargs="?", const="live", default=None, metavar="FILE.rrd",
-                        help="maze demo: log robot, contacts, p, z and tonic inputs to Rerun "
-                             '(live viewer, or an .rrd file; pip install "soft-snake-cpg[rerun]")')
-    parser.add_argument("--mp4", type=output_file, default=None, metavar="FILE.mp4",
-                        help="maze demo: also write the animation as an MP4 (640x480)")
+    add_view_arguments(parser, "maze demo: ")
     parser.add_argument("--out", type=output_dir, default="out/demo", help="output directory")
     parser.add_argument("--duration", type=number(0.0, 1.0e5, lo_open=True), default=60.0,
                         help="--cpg: simulated time [s]")

@@ -241,14 +241,17 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_from_args)
 
 
-def add_view_arguments(p: argparse.ArgumentParser) -> None:
-    """``--gui``, ``--speed``, ``--rerun`` and ``--mp4`` (``snake eval`` and ``snake demo``)."""
+def add_view_arguments(p: argparse.ArgumentParser, scope: str = "") -> None:
+    """``--gui``, ``--speed``, ``--rerun`` and ``--mp4`` (``snake eval`` and ``snake demo``).
+
+    ``scope`` starts each help text (e.g. ``"maze demo: "``).
+    """
     p.add_argument("--gui", action="store_true",
-                   help="watch in the PyBullet GUI, paced to real time (needs a display)")
+                   help=f"{scope}watch in the PyBullet GUI, paced to real time (needs a display)")
     p.add_argument("--speed", type=number(0.0, 100.0, lo_open=True), default=1.0,
-                   help="--gui: simulated seconds per wall-clock second")
+                   help=f"{scope}--gui: simulated seconds per wall-clock second")
     p.add_argument("--rerun", nargs="?", const="live", default=None, metavar="FILE.rrd",
-                   help="log robot, contacts, p, z and tonic inputs to Rerun: the live viewer, "
-                        'or an .rrd file (pip install "soft-snake-cpg[rerun]")')
+                   help=f"{scope}log robot, contacts, p, z and tonic inputs to Rerun: the live "
+                        'viewer, or an .rrd file (pip install "soft-snake-cpg[rerun]")')
     p.add_argument("--mp4", type=output_file, default=None, metavar="FILE.mp4",
-                   help="write a video, frames labelled with time, method and outcome")
+                   help=f"{scope}write a video, frames labelled with time, method and outcome")
