@@ -38,8 +38,8 @@ TRIAL_COLUMNS = ("method", "policy", "seed", "outcome", "time_s")
 SUMMARY_COLUMNS = ("method", "policies", "goals", "successes", "success_rate", "wilson_low",
                    "wilson_high", "policy_mean", "policy_std", "mean_time_to_goal_s",
                    "jammed", "backward", "timeout", "diverged")
-#: Methods whose policy ``--run`` may replace (C1 belongs to every method but C1+).
-LEARNED = ("c1", "af-learning", "mpf-learning", "c1+")
+#: Methods whose own policy ``--run`` may replace (C1, the R2s, C1+).
+RUN_METHODS = ("c1", "af-learning", "mpf-learning", "c1+")
 
 
 def summarize(rows: list[dict]) -> list[dict]:
@@ -152,9 +152,9 @@ def run_maze(out: str | Path, seed: int = 0, quick: bool = False,
 
 def _run_spec(text: str) -> tuple[str, str]:
     method, sep, path = text.partition("=")
-    if not sep or method not in LEARNED or not path:
+    if not sep or method not in RUN_METHODS or not path:
         raise argparse.ArgumentTypeError(
-            f"expected METHOD=POLICY with METHOD one of {', '.join(LEARNED)}, got {text!r}")
+            f"expected METHOD=POLICY with METHOD one of {', '.join(RUN_METHODS)}, got {text!r}")
     return method, path  # a missing file: one error before any trial (evaluate_jobs)
 
 

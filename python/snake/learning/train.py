@@ -44,6 +44,7 @@ __all__ = [
     "AtomicCheckpointCallback",
     "LoggingProgressCallback",
     "TrainConfig",
+    "available_cpus",
     "find_latest_checkpoint",
     "has_progress_bar",
     "has_tensorboard",
@@ -205,6 +206,14 @@ class LoggingProgressCallback(BaseCallback):
         return True
 
 
+def available_cpus() -> int:
+    """The CPUs this process may use (its affinity set on Linux, else all of them)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def _make_env(
     env: str | Callable[[], gym.Env],
     n_envs: int,
@@ -215,7 +224,7 @@ def _make_env(
 ) -> VecEnv:
     if vec_env not in ("subproc", "dummy"):
         raise ValueError(f"vec_env must be 'subproc' or 'dummy', got {vec_env!r}")
-    workers = min(n_envs, n_workers or len(os.sched_getaffinity(0)))
+    workers = min(n_envs, n_workers or available_cpus())
     if workers < 1:
         raise ValueError(f"n_workers must be >= 1, got {n_workers}")
     cls: type[VecEnv] = DummyVecEnv

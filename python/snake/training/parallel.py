@@ -17,11 +17,11 @@ import atexit
 import concurrent.futures as cf
 import logging
 import multiprocessing
-import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from snake.control.controllers import METHODS, load_controller
+from snake.learning.train import available_cpus
 from snake.training.evaluate import EvalResult, Trial, evaluate, run_trial
 
 log = logging.getLogger(__name__)
@@ -60,10 +60,7 @@ class EvalJob:
 
 def default_workers() -> int:
     """Worker processes of ``snake eval`` by default: the CPUs this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not on Linux
-        return max(1, os.cpu_count() or 1)
+    return available_cpus()
 
 
 def evaluate_jobs(jobs: Sequence[EvalJob], workers: int = 1,
