@@ -263,14 +263,10 @@ def policy_settings(model_path: str | Path) -> ControllerSettings:
 
     Raises
     ------
-    FileNotFoundError
-        If there is no policy file at ``model_path``.
     ValueError
         If a record exists but its settings are malformed.
     """
     path = Path(model_path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no policy file {path}")
     for meta, key, legacy_key in _records(path):
         if not meta.is_file():
             continue
