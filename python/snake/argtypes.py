@@ -54,6 +54,7 @@ positive_float = number(0.0, lo_open=True)
 finite_float = number()
 positive_int = number(1, integer=True)
 nonnegative_int = number(0, integer=True)
+nonnegative_float = number(0.0)
 
 
 def output_file(text: str) -> str:

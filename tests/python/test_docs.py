@@ -182,8 +182,9 @@ def test_defaults_in_controllers_md_match_help():
         help_of = _option_help(sub.format_help(), option)
         action = next(a for a in sub._actions if option in a.option_strings)
         where = f"{command} {option}: docs say {documented!r}"
-        if action.default is None:
-            # computed later (recipe, env, shipped file): the help must say the same words
+        if action.default in (None, argparse.SUPPRESS):
+            # computed later (recipe, env, shipped file; SUPPRESS: an experiment setting from
+            # its YAML file): the help must say the same words
             assert re.search(rf"default:? {re.escape(_norm(documented))}", help_of), \
                 f"{where}, --help says {help_of!r}"
         elif action.default is False:
@@ -208,11 +209,12 @@ def test_train_default_run_dir_is_where_experiment_training_looks(tmp_path, monk
     """``snake train r2`` without --run-dir writes runs/r2_af, which ``snake experiment
     training`` finds with its default --runs-root."""
     from snake.commands.train import default_run_dir
+    from snake.experiments.config import shipped_config
     from snake.experiments.training import find_runs
 
     monkeypatch.chdir(tmp_path)
     parser = build_parser()
-    runs_root = parser.parse_args(["experiment", "training"]).runs_root
+    runs_root = shipped_config("training")[0]["runs_root"]
     for task, feedback, method in (("r2", "af", "af-learning"), ("r2", "mpf", "mpf-learning"),
                                    ("c1+", "af", "c1+")):
         args = parser.parse_args(["train", task, "--feedback", feedback])

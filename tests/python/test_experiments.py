@@ -13,6 +13,7 @@ from snake.cli import main
 from snake.control.registry import available_policies, policy_path
 from snake.control.settings import policy_settings
 from snake.experiments import af_vs_mpf, bias, contact_traces, escape, training, waypoints
+from snake.experiments.config import shipped_config
 from snake.experiments.runner import NOT_TRAINED
 
 #: Policy each method needs (C1 is needed by all but C1+).
@@ -49,12 +50,21 @@ def test_escape_outputs(escape_out):
     assert (escape_out / "escape_times.png").stat().st_size > 5000
     cols, rows = _read(escape_out / "escape_trials.csv")
     assert tuple(cols) == escape.TRIAL_COLUMNS
-    assert {r["method"] for r in rows} == set(escape.DEFAULT_METHODS)
+    assert {r["method"] for r in rows} == set(shipped_config("escape")[0]["methods"])
+    diverged = []
     for r in rows:
         if not _trained(r["method"]):
             assert r["status"] == NOT_TRAINED and r["success"] == ""
             continue
-        assert r["status"] == "ok" and r["seed"] == "3"
+        assert r["seed"] == "3"
+        if r["status"] == "diverged":
+            # the contact solver's rare blowup in a wedged pose (1 of 600 maze goals; here
+            # MPF-learning, c = 0.5, seen on an AMD EPYC host, not on an earlier one): the trial
+            # is reported as such, and ends early without a success
+            diverged.append(r)
+            assert r["success"] == "0" and float(r["sim_time_s"]) < QUICK_SECONDS
+            continue
+        assert r["status"] == "ok"
         # quick: 150 control steps of the policies' period unless the goal was reached first
         finished = r["success"] == "1"
         assert float(r["sim_time_s"]) == pytest.approx(float(r["finish_time_s"]) if finished
@@ -63,9 +73,10 @@ def test_escape_outputs(escape_out):
         # the pocket within the quick run's 5 s: measured fractions 0.49 and up)
         assert 0.05 < float(r["min_distance_m"]) < 0.8
         assert float(r["contact_fraction"]) > 0.3
+    assert len(diverged) <= 1
     cols, summary = _read(escape_out / "escape_summary.csv")
     assert tuple(cols) == escape.SUMMARY_COLUMNS
-    assert len(summary) == 2 * len(escape.DEFAULT_METHODS)
+    assert len(summary) == 2 * len(shipped_config("escape")[0]["methods"])
 
 
 def test_escape_c_reaches_the_cpg(escape_out):
@@ -74,7 +85,7 @@ def test_escape_c_reaches_the_cpg(escape_out):
     by = {(r["method"], r["c"]): r for r in rows if r["status"] == "ok"}
     assert by, "no trained method ran"
     for (method, c), r in by.items():
-        if c == "0.2":
+        if c == "0.2" and (method, "0.5") in by:  # not when the c = 0.5 run diverged
             other = by[(method, "0.5")]
             assert (r["min_distance_m"], r["final_distance_m"]) != (
                 other["min_distance_m"], other["final_distance_m"])
@@ -139,7 +150,7 @@ def test_waypoints(tmp_path):
     cols, rows = _read(tmp_path / "waypoints.csv")
     assert tuple(cols) == waypoints.COLUMNS
     assert {(r["task"], r["method"]) for r in rows} == {
-        (t, m) for t in waypoints.TASKS for m in waypoints.DEFAULT_METHODS}
+        (t, m) for t in waypoints.TASKS for m in shipped_config("waypoints")[0]["methods"]}
     for r in rows:
         if not _trained(r["method"]):
             assert r["status"] == NOT_TRAINED

@@ -13,7 +13,10 @@ name                reproduces                                            module
 ==================  ====================================================  =====================
 
 Every experiment takes ``--quick`` (a run of a few seconds), ``--seed`` and ``--out``
-(default ``out/experiments/<name>``) and is deterministic for a seed. Shared code
+(default ``out/experiments/<name>``) and is deterministic for a seed on one machine. Its
+settings come from ``snake/configs/experiments/<name>.yml``, with ``--config FILE``,
+``--set key=value`` and ``--print-config`` (:mod:`.config`); each run writes the effective
+ones to ``<out>/config.yml``. Shared code
 (controllers, task envs, episodes, CSV) is in :mod:`.runner`. Results and the
 comparison with the paper: ``docs/results.md``.
 """

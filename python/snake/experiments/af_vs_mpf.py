@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,7 @@ import numpy as np
 import snake
 from snake.analysis import run_remark1, write_remark1_figure
 from snake.argtypes import finite_float, positive_float
+from snake.experiments.config import add_config_arguments, config_command, settle, write_config
 from snake.experiments.runner import add_common_args, write_csv
 
 log = logging.getLogger(__name__)
@@ -35,23 +37,20 @@ SUMMARY_COLUMNS = ("side", "form", "n_pulses", "n_recovered", "mean_overshoot",
                    "free_period_s")
 
 
-def run_af_vs_mpf(out: str | Path, seed: int = 0, quick: bool = False,
-                  sides: tuple[str, ...] = SIDES, c: float | None = None,
+def run_af_vs_mpf(out: str | Path, seed: int | None = None, quick: bool = False,
+                  sides: Sequence[str] | None = None, c: float | None = None,
                   duration: float | None = None) -> dict:
     """Run Remark 1's comparison for each contact side and write figures and CSVs.
 
     Parameters
     ----------
     out : str or pathlib.Path
-    seed : int
-        Seed of the pulse train.
+    seed, sides, c, duration : optional
+        Settings; ``None`` takes the shipped value (``snake/configs/experiments/
+        af_vs_mpf.yml``): ``seed`` of the pulse train; ``sides`` among "e", "f", "both";
+        ``c`` the oscillators' free-response input (null: Table I); ``duration`` [s].
     quick : bool
-        25 s of simulated time (two pulses) instead of 60 s.
-    sides : tuple of {"e", "f", "both"}
-    c : float, optional
-        Free-response input of the oscillators (default Table I).
-    duration : float, optional
-        Simulated time [s].
+        The config's ``quick`` values (25 s of simulated time: two pulses).
 
     Returns
     -------
@@ -59,7 +58,10 @@ def run_af_vs_mpf(out: str | Path, seed: int = 0, quick: bool = False,
         ``{"pulses": [...], "summary": [...], "files": [...]}``.
     """
     out = Path(out)
-    duration = duration or (25.0 if quick else 60.0)
+    settings = settle("af-vs-mpf", quick, {"seed": seed, "sides": sides, "c": c,
+                                            "duration": duration})
+    write_config(out, "af-vs-mpf", settings, quick)
+    seed, sides, c, duration = (settings[k] for k in ("seed", "sides", "c", "duration"))
     params = snake.MatsuokaParams() if c is None else snake.MatsuokaParams(c=float(c))
     pulses, summary, files = [], [], []
     for side in sides:
@@ -85,11 +87,10 @@ def run_af_vs_mpf(out: str | Path, seed: int = 0, quick: bool = False,
     return {"pulses": pulses, "summary": summary, "files": files}
 
 
-def _run(args: argparse.Namespace) -> int:
-    res = run_af_vs_mpf(args.out, args.seed, args.quick, tuple(args.sides), args.c,
-                        args.duration)
+def _run(args: argparse.Namespace, settings: dict) -> int:
+    res = run_af_vs_mpf(args.out, quick=args.quick, **settings)
     by = {(r["side"], r["form"]): r for r in res["summary"]}
-    for side in args.sides:
+    for side in dict.fromkeys(r["side"] for r in res["summary"]):
         af, mpf = by[(side, "af")], by[(side, "mpf")]
         log.info("side %s: overshoot AF %.3f vs MPF %.3f; recovery AF %.2f s vs MPF %.2f s",
                  side, af["mean_overshoot"], mpf["mean_overshoot"],
@@ -102,7 +103,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("af-vs-mpf", help="Remark 1: AF vs MPF response to contact pulses",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "af-vs-mpf")
-    p.add_argument("--sides", nargs="+", default=list(SIDES), choices=SIDES)
-    p.add_argument("--c", type=finite_float, default=None, help="free-response input c (Table I)")
-    p.add_argument("--duration", type=positive_float, default=None, help="simulated time [s] (60)")
-    p.set_defaults(func=_run)
+    p.add_argument("--sides", nargs="+", choices=SIDES, help="contact sides of the pulses")
+    p.add_argument("--c", type=finite_float, help="free-response input c (the task's: Table I)")
+    p.add_argument("--duration", type=positive_float, help="simulated time [s]")
+    add_config_arguments(p, "af-vs-mpf")
+    p.set_defaults(func=config_command(p, "af-vs-mpf", _run))

@@ -23,7 +23,8 @@ import numpy as np
 
 import snake
 from snake.analysis import run_proposition1, write_proposition1_figure
-from snake.argtypes import finite_float, positive_int
+from snake.argtypes import finite_float, nonnegative_float, positive_float, positive_int
+from snake.experiments.config import add_config_arguments, config_command, settle, write_config
 from snake.experiments.runner import add_common_args, write_csv
 
 log = logging.getLogger(__name__)
@@ -38,33 +39,35 @@ SUMMARY_COLUMNS = ("c", "n_runs", "n_oscillating", "fit_u", "fit_p", "fit_0", "r
                    "identity_residual")
 
 
-def run_bias(out: str | Path, seed: int = 0, quick: bool = False, c: float | None = None,
-             duties: int | None = None) -> dict:
+def run_bias(out: str | Path, seed: int | None = None, quick: bool = False,
+             c: float | None = None, duties: int | None = None, duration: float | None = None,
+             transient: float | None = None) -> dict:
     """Run the Proposition 1 check and write its figure and CSVs.
 
     Parameters
     ----------
     out : str or pathlib.Path
-    seed : int
-        Unused (the duty grid is deterministic); kept for the common interface.
+    seed, c, duties, duration, transient : optional
+        Settings; ``None`` takes the shipped value (``snake/configs/experiments/bias.yml``):
+        ``seed`` is unused (the duty grid is deterministic; kept for the common interface);
+        ``c`` the free-response input (null: Table I); ``duties`` grid points per axis over
+        duty 0.3 .. 0.7; ``duration`` of each run and its start-up ``transient`` [s].
     quick : bool
-        3 x 3 duty grid of 40 s runs instead of 5 x 5 of 60 s.
-    c : float, optional
-        Free-response input (default Table I).
-    duties : int, optional
-        Grid points per axis over duty 0.3 .. 0.7.
+        The config's ``quick`` values (3 x 3 grid of 40 s runs).
 
     Returns
     -------
     dict
         ``{"runs": [...], "summary": {...}, "files": [...]}``.
     """
-    del seed
     out = Path(out)
-    n = duties or (3 if quick else 5)
+    settings = settle("bias", quick, {"seed": seed, "c": c, "duties": duties,
+                                       "duration": duration, "transient": transient})
+    write_config(out, "bias", settings, quick)
+    c = settings["c"]
     params = snake.MatsuokaParams() if c is None else snake.MatsuokaParams(c=float(c))
-    kw = {"duration": 40.0, "transient": 15.0} if quick else {}
-    res = run_proposition1(np.linspace(0.3, 0.7, n), params=params, **kw)
+    res = run_proposition1(np.linspace(0.3, 0.7, settings["duties"]), params=params,
+                           duration=settings["duration"], transient=settings["transient"])
     runs = [{"duty_u": res.duty_u[k], "duty_p": res.duty_p[k], "bias_u": res.bias_u[k],
              "bias_p": res.bias_p[k], "bias_z": res.bias_z[k], "bias_x": res.bias_x[k],
              "period_s": res.period[k], "amplitude": res.amplitude[k],
@@ -80,8 +83,8 @@ def run_bias(out: str | Path, seed: int = 0, quick: bool = False, c: float | Non
     return {"runs": runs, "summary": summary, "files": files}
 
 
-def _run(args: argparse.Namespace) -> int:
-    run_bias(args.out, args.seed, args.quick, args.c, args.duties)
+def _run(args: argparse.Namespace, settings: dict) -> int:
+    run_bias(args.out, quick=args.quick, **settings)
     return 0
 
 
@@ -90,6 +93,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bias", help="Proposition 1: output bias vs tonic / feedback bias",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "bias")
-    p.add_argument("--c", type=finite_float, default=None, help="free-response input c (Table I)")
-    p.add_argument("--duties", type=positive_int, default=None, help="grid points per axis (5)")
-    p.set_defaults(func=_run)
+    p.add_argument("--c", type=finite_float, help="free-response input c (the task's: Table I)")
+    p.add_argument("--duties", type=positive_int, help="grid points per axis")
+    p.add_argument("--duration", type=positive_float, help="simulated time of each run [s]")
+    p.add_argument("--transient", type=nonnegative_float,
+                   help="start-up time left out of the averages [s]")
+    add_config_arguments(p, "bias")
+    p.set_defaults(func=config_command(p, "bias", _run))

@@ -16,14 +16,16 @@ from __future__ import annotations
 
 import argparse
 import logging
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from snake.argtypes import finite_float, positive_int
+from snake.control.controllers import METHODS
+from snake.experiments.config import add_config_arguments, config_command, settle, write_config
 from snake.experiments.runner import (
-    FIVE_METHODS,
     NOT_TRAINED,
     add_common_args,
     format_rows,
@@ -106,25 +108,21 @@ def write_traces_figure(trace: dict, title: str, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
-def run_contact_traces(out: str | Path, seed: int = 0, quick: bool = False,
-                       methods: tuple[str, ...] = (*FIVE_METHODS, "c1"), c: float = 0.5,
+def run_contact_traces(out: str | Path, seed: int | None = None, quick: bool = False,
+                       methods: Sequence[str] | None = None, c: float | None = None,
                        max_steps: int | None = None, every: int | None = None) -> dict:
     """Record one escape run per method and write its figure and CSV.
 
     Parameters
     ----------
     out : str or pathlib.Path
-    seed : int
-        Seed of the escape pocket and the controller.
+    seed, methods, c, max_steps, every : optional
+        Settings; ``None`` takes the shipped value (``snake/configs/experiments/
+        contact_traces.yml``): ``seed`` of the escape pocket and the controller; ``c`` the
+        CPG's free-response input; ``max_steps`` null is the task's 120 s (the run also
+        ends at the goal); ``every`` the CSV decimation (5 = 10 Hz).
     quick : bool
-        150 control steps (3 s) per method, every step in the CSV.
-    methods : tuple of str
-    c : float
-        Free-response input of the CPG.
-    max_steps : int, optional
-        Default: 120 s or until the goal is reached; quick 150.
-    every : int, optional
-        CSV decimation (default 5 = 10 Hz; quick 1).
+        The config's ``quick`` values (150 control steps per method, every step in the CSV).
 
     Returns
     -------
@@ -132,8 +130,11 @@ def run_contact_traces(out: str | Path, seed: int = 0, quick: bool = False,
         ``{"summary": [row, ...], "files": [path, ...]}``.
     """
     out = Path(out)
-    max_steps = max_steps or (150 if quick else task_step_limit("escape"))
-    every = every or (1 if quick else 5)
+    settings = settle("contact-traces", quick, {"seed": seed, "methods": methods, "c": c,
+                                                 "max_steps": max_steps, "every": every})
+    write_config(out, "contact-traces", settings, quick)
+    seed, methods, c, every = (settings[k] for k in ("seed", "methods", "c", "every"))
+    max_steps = settings["max_steps"] or task_step_limit("escape")
     summary, files = [], []
     for method in methods:
         ctrl = load_method(method)
@@ -169,9 +170,8 @@ def run_contact_traces(out: str | Path, seed: int = 0, quick: bool = False,
     return {"summary": summary, "files": files}
 
 
-def _run(args: argparse.Namespace) -> int:
-    res = run_contact_traces(args.out, args.seed, args.quick, tuple(args.methods), args.c,
-                             args.max_steps, args.every)
+def _run(args: argparse.Namespace, settings: dict) -> int:
+    res = run_contact_traces(args.out, quick=args.quick, **settings)
     print(format_rows(res["summary"]))
     return 0
 
@@ -181,8 +181,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("contact-traces", help="per-link N, p and z of one escape run per method",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "contact-traces")
-    p.add_argument("--methods", nargs="+", default=[*FIVE_METHODS, "c1"])
-    p.add_argument("--c", type=finite_float, default=0.5, help="free-response input c (0.5)")
-    p.add_argument("--max-steps", type=positive_int, default=None)
-    p.add_argument("--every", type=positive_int, default=None, help="CSV decimation (5)")
-    p.set_defaults(func=_run)
+    p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
+                   help="methods to run")
+    p.add_argument("--c", type=finite_float, help="free-response input c of the CPG")
+    p.add_argument("--max-steps", type=positive_int, help="control steps per run")
+    p.add_argument("--every", type=positive_int, help="CSV decimation")
+    add_config_arguments(p, "contact-traces")
+    p.set_defaults(func=config_command(p, "contact-traces", _run))

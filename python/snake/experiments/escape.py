@@ -19,16 +19,18 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from snake.argtypes import finite_float, positive_int
+from snake.control.controllers import METHODS
 from snake.control.registry import policy_path
 from snake.control.settings import policy_settings
+from snake.experiments.config import add_config_arguments, config_command, settle, write_config
 from snake.experiments.runner import (
-    FIVE_METHODS,
     NOT_TRAINED,
     add_common_args,
     format_rows,
@@ -43,10 +45,8 @@ from snake.experiments.runner import (
 
 log = logging.getLogger(__name__)
 
-__all__ = ["DEFAULT_METHODS", "SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_parser", "run_escape"]
+__all__ = ["SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_parser", "run_escape"]
 
-#: The five methods plus the sensor-free C1 they are all built on (reference).
-DEFAULT_METHODS = (*FIVE_METHODS, "c1")
 TRIAL_COLUMNS = ("method", "c", "trial", "seed", "status", "success", "finish_time_s",
                  "sim_time_s", "n_failures", "min_distance_m", "final_distance_m",
                  "contact_fraction", "steps", "pocket_exit_time_s")
@@ -55,8 +55,8 @@ SUMMARY_COLUMNS = ("method", "c", "status", "trials", "successes", "success_rate
                    "pocket_exits", "mean_pocket_exit_time_s")
 
 
-def run_escape(out: str | Path, seed: int = 0, quick: bool = False,
-               methods: tuple[str, ...] = DEFAULT_METHODS, c_values: tuple[float, ...] = (0.2, 0.5),
+def run_escape(out: str | Path, seed: int | None = None, quick: bool = False,
+               methods: Sequence[str] | None = None, c_values: Sequence[float] | None = None,
                trials: int | None = None, max_steps: int | None = None) -> dict:
     """Run the escaping experiment and write its CSVs and box plot.
 
@@ -64,17 +64,11 @@ def run_escape(out: str | Path, seed: int = 0, quick: bool = False,
     ----------
     out : str or pathlib.Path
         Output directory.
-    seed : int
-        Trial ``k`` uses seed ``seed + k``.
+    seed, methods, c_values, trials, max_steps : optional
+        Settings; ``None`` takes the shipped value (``snake/configs/experiments/escape.yml``:
+        trial ``k`` uses seed ``seed + k``; ``max_steps`` null is the task's 120 s).
     quick : bool
-        1 trial of 150 control steps (3 s) per method and c.
-    methods : tuple of str
-    c_values : tuple of float
-        Free-response inputs of the CPG.
-    trials : int, optional
-        Trials per method and c (default 5, quick 1).
-    max_steps : int, optional
-        Step limit per trial (default the task's 120 s, quick 150).
+        The config's ``quick`` values (1 trial of 150 control steps per method and c).
 
     Returns
     -------
@@ -82,8 +76,12 @@ def run_escape(out: str | Path, seed: int = 0, quick: bool = False,
         ``{"trials": [row, ...], "summary": [row, ...], "files": [path, ...]}``.
     """
     out = Path(out)
-    trials = trials or (1 if quick else 5)
-    max_steps = max_steps or (150 if quick else task_step_limit("escape"))
+    settings = settle("escape", quick, {"seed": seed, "methods": methods, "c_values": c_values,
+                                         "trials": trials, "max_steps": max_steps})
+    seed, methods, c_values, trials = (settings[k] for k in
+                                       ("seed", "methods", "c_values", "trials"))
+    max_steps = settings["max_steps"] or task_step_limit("escape")
+    write_config(out, "escape", settings, quick)
     rows, summary = [], []
     for method in methods:
         ctrl = load_method(method)
@@ -176,9 +174,8 @@ def write_escape_figure(rows: list[dict], methods, c_values, time_limit: float,
     return save_figure(fig, path)
 
 
-def _run(args: argparse.Namespace) -> int:
-    res = run_escape(args.out, args.seed, args.quick, tuple(args.methods), tuple(args.c),
-                     args.trials, args.max_steps)
+def _run(args: argparse.Namespace, settings: dict) -> int:
+    res = run_escape(args.out, quick=args.quick, **settings)
     print(format_rows(res["summary"]))
     return 0
 
@@ -188,11 +185,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("escape", help="escaping task: finishing time per method and c",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "escape")
-    p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS),
-                   help="methods to run (default: the five and C1)")
-    p.add_argument("--c", nargs="+", type=finite_float, default=[0.2, 0.5],
-                   help="free-response inputs c of the CPG (default 0.2 0.5)")
-    p.add_argument("--trials", type=positive_int, default=None, help="trials per method and c (5)")
-    p.add_argument("--max-steps", type=positive_int, default=None,
-                   help="control steps per trial (default: 120 s)")
-    p.set_defaults(func=_run)
+    p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
+                   help="methods to run")
+    p.add_argument("--c", nargs="+", type=finite_float, dest="c_values", metavar="C",
+                   help="free-response inputs c of the CPG")
+    p.add_argument("--trials", type=positive_int, help="trials per method and c")
+    p.add_argument("--max-steps", type=positive_int, help="control steps per trial")
+    add_config_arguments(p, "escape")
+    p.set_defaults(func=config_command(p, "escape", _run))

@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import logging
 from collections import defaultdict
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +26,7 @@ from matplotlib.figure import Figure
 from snake.analysis.stats import wilson_interval
 from snake.argtypes import positive_int
 from snake.control.controllers import METHODS
+from snake.experiments.config import add_config_arguments, config_command, settle, write_config
 from snake.experiments.runner import add_common_args, method_label, save_figure, write_csv
 from snake.progress import progress_bar
 from snake.sim.randomization import DomainRandomization
@@ -89,44 +91,48 @@ def _figure(summary: list[dict], title: str) -> Figure:
     return fig
 
 
-def run_maze(out: str | Path, seed: int = 0, quick: bool = False,
-             methods: tuple[str, ...] = METHODS, goals: int | None = None,
-             runs: dict[str, list[str]] | None = None, dr: bool = False,
-             workers: int = 1) -> list[dict]:
+def run_maze(out: str | Path, seed: int | None = None, quick: bool = False,
+             methods: Sequence[str] | None = None, goals: int | None = None,
+             runs: Sequence[str] | None = None, dr: bool | None = None,
+             workers: int | None = None, max_steps: int | None = None) -> list[dict]:
     """Run the maze comparison and write its CSVs and figure.
 
     Parameters
     ----------
     out : str or pathlib.Path
         Output directory.
-    seed : int
-        Goal ``k`` uses seed ``seed + k``.
+    seed, methods, goals, dr, workers, max_steps : optional
+        Settings; ``None`` takes the shipped value (``snake/configs/experiments/maze.yml``):
+        goal ``k`` uses seed ``seed + k``; ``goals`` per policy; ``dr`` turns Table II
+        randomization on; ``workers`` processes run the (method, policy) jobs;
+        ``max_steps`` null is the task's limit.
     quick : bool
-        3 goals of at most 150 steps per policy.
-    methods : tuple of str
-    goals : int, optional
-        Goals per policy (default 200).
-    runs : dict, optional
-        Method -> policy files to evaluate instead of the shipped one.
-    dr : bool
-        Domain randomization (Table II) on.
-    workers : int
-        Processes running (method, policy) jobs in parallel.
+        The config's ``quick`` values (3 goals of at most 150 steps per policy).
+    runs : sequence of str, optional
+        ``"METHOD=POLICY"`` files to evaluate instead of a method's shipped policy
+        (repeat a method for several policies).
 
     Returns
     -------
     list of dict
         The summary rows.
     """
-    goals = 3 if quick else (goals or 200)
-    max_steps = 150 if quick else None
-    runs = runs or {}
-    env_kwargs = {"randomization": DomainRandomization()} if dr else {}
-    pairs = [(m, p) for m in methods for p in (runs.get(m) or [None])]
-    jobs = [EvalJob(m, goals, seed, "maze", max_steps, env_kwargs,
+    settings = settle("maze", quick, {"seed": seed, "methods": methods, "goals": goals,
+                                       "runs": runs, "dr": dr, "workers": workers,
+                                       "max_steps": max_steps})
+    write_config(out, "maze", settings, quick)
+    seed, goals = settings["seed"], settings["goals"]
+    policies: dict[str, list[str]] = defaultdict(list)
+    for spec in settings["runs"]:
+        method, path = _run_spec(spec)
+        policies[method].append(path)
+    env_kwargs = {"randomization": DomainRandomization()} if settings["dr"] else {}
+    pairs = [(m, p) for m in settings["methods"] for p in (policies.get(m) or [None])]
+    jobs = [EvalJob(m, goals, seed, "maze", settings["max_steps"], env_kwargs,
                     {"model_path": p} if p else {}) for m, p in pairs]
     with progress_bar(len(jobs) * goals, "maze", unit="goals") as bar:
-        results = evaluate_jobs(jobs, workers, on_trial=lambda _m, _t: bar.advance(1))
+        results = evaluate_jobs(jobs, settings["workers"],
+                                on_trial=lambda _m, _t: bar.advance(1))
     rows: list[dict] = []
     for (method, policy), result in zip(pairs, results, strict=True):
         log.info("%s (%s): %d / %d goals", method, policy or "shipped",
@@ -141,7 +147,7 @@ def run_maze(out: str | Path, seed: int = 0, quick: bool = False,
     write_csv(out / "maze_trials.csv", rows, TRIAL_COLUMNS)
     write_csv(out / "maze_summary.csv", summary, SUMMARY_COLUMNS)
     title = f"maze, {goals} goals per policy, seeds {seed}-{seed + goals - 1}" + (
-        ", Table II randomization" if dr else ", nominal physics")
+        ", Table II randomization" if settings["dr"] else ", nominal physics")
     save_figure(_figure(summary, title), out / "maze_success.png")
     for s in summary:
         log.info("%-13s %5.1f %% [%4.1f, %4.1f] of %d goals (%d policies)", s["method"],
@@ -151,6 +157,7 @@ def run_maze(out: str | Path, seed: int = 0, quick: bool = False,
 
 
 def _run_spec(text: str) -> tuple[str, str]:
+    """``"METHOD=POLICY"`` -> ``(method, policy)``, with METHOD one of :data:`RUN_METHODS`."""
     method, sep, path = text.partition("=")
     if not sep or method not in RUN_METHODS or not path:
         raise argparse.ArgumentTypeError(
@@ -158,12 +165,13 @@ def _run_spec(text: str) -> tuple[str, str]:
     return method, path  # a missing file: one error before any trial (evaluate_jobs)
 
 
-def _run(args: argparse.Namespace) -> int:
-    runs: dict[str, list[str]] = defaultdict(list)
-    for method, path in args.run or ():
-        runs[method].append(path)
-    run_maze(args.out, args.seed, args.quick, tuple(args.methods), args.goals, dict(runs),
-             args.dr, args.workers)
+def _run_arg(text: str) -> str:
+    _run_spec(text)
+    return text
+
+
+def _run(args: argparse.Namespace, settings: dict) -> int:
+    run_maze(args.out, quick=args.quick, **settings)
     return 0
 
 
@@ -172,12 +180,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("maze", help="maze success of every method with Wilson intervals",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "maze")
-    p.add_argument("--methods", nargs="+", choices=METHODS, default=list(METHODS),
-                   metavar="METHOD", help=f"methods to run: {', '.join(METHODS)} (default: all)")
-    p.add_argument("--goals", type=positive_int, default=None, help="goals per policy (200)")
-    p.add_argument("--run", type=_run_spec, action="append", metavar="METHOD=POLICY",
+    p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
+                   help=f"methods to run: {', '.join(METHODS)}")
+    p.add_argument("--goals", type=positive_int, help="goals per policy")
+    p.add_argument("--run", type=_run_arg, action="append", dest="runs",
+                   metavar="METHOD=POLICY",
                    help="evaluate this policy file for METHOD (repeat for several seeds)")
     p.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
-    p.add_argument("--workers", type=positive_int, default=1,
-                   help="parallel worker processes (default 1)")
-    p.set_defaults(func=_run)
+    p.add_argument("--workers", type=positive_int, help="parallel worker processes")
+    p.add_argument("--max-steps", type=positive_int, help="control steps per goal")
+    add_config_arguments(p, "maze")
+    p.set_defaults(func=config_command(p, "maze", _run))

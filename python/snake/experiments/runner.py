@@ -307,6 +307,6 @@ def add_common_args(parser: argparse.ArgumentParser, name: str) -> None:
     """``--quick``, ``--seed`` and ``--out`` (default ``out/experiments/<name>``)."""
     parser.add_argument("--quick", action="store_true",
                         help="small run (a few seconds) that checks the whole pipeline")
-    parser.add_argument("--seed", type=nonnegative_int, default=0, help="base seed (default 0)")
+    parser.add_argument("--seed", type=nonnegative_int, help="base seed")
     parser.add_argument("--out", type=Path, default=Path("out/experiments") / name,
                         help=f"output directory (default out/experiments/{name})")

@@ -29,6 +29,7 @@ import functools
 import logging
 import math
 import re
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +38,7 @@ from matplotlib.figure import Figure
 from snake.argtypes import positive_int
 from snake.control.episodes import run_episode
 from snake.envs import ENV_SPECS
+from snake.experiments.config import add_config_arguments, config_command, settle, write_config
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
@@ -193,29 +195,31 @@ def _aggregate(curves: list[tuple[np.ndarray, np.ndarray]]):
     return grid, vals.mean(axis=0), vals.std(axis=0)
 
 
-def run_training(out: str | Path, seed: int = 0, quick: bool = False,
-                 runs_root: str | Path = "runs", run_args: list[str] | None = None,
+def run_training(out: str | Path, seed: int | None = None, quick: bool = False,
+                 runs_root: str | Path | None = None, runs: Sequence[str] | None = None,
                  eval_episodes: int | None = None) -> dict:
     """Collect the training curves and local evaluation scores; write CSVs and the figure.
 
     Parameters
     ----------
     out : str or pathlib.Path
-    seed : int
-        Seed of the evaluation episodes (and of the quick trainings: ``seed``, ``seed + 1``).
+    seed, runs_root, runs, eval_episodes : optional
+        Settings; ``None`` takes the shipped value (``snake/configs/experiments/
+        training.yml``): ``seed`` of the evaluation episodes (and of the quick trainings:
+        ``seed``, ``seed + 1``); ``runs`` ``"METHOD=DIR"`` entries instead of the run
+        directories found under ``runs_root``; ``eval_episodes`` of the local methods.
     quick : bool
         Train tiny runs instead of reading existing ones (see the module docstring).
-    runs_root : str or pathlib.Path
-    run_args : list of str, optional
-        ``"METHOD=DIR"`` entries.
-    eval_episodes : int, optional
-        Evaluation episodes of the local methods (default 3; quick 1).
 
     Returns
     -------
     dict
         ``{"curves": [...], "summary": [...], "files": [...]}``.
     """
+    settings = settle("training", quick, {"seed": seed, "runs_root": runs_root, "runs": runs,
+                                           "eval_episodes": eval_episodes})
+    write_config(out, "training", settings, quick)
+    seed, episodes = settings["seed"], settings["eval_episodes"]
     out = Path(out)
     if quick:
         runs = {}
@@ -226,8 +230,7 @@ def run_training(out: str | Path, seed: int = 0, quick: bool = False,
                 log.info("training: quick %s run, seed %d -> %s", method, s, d)
                 runs[method].append(quick_train(method, d, s))
     else:
-        runs = find_runs(runs_root, run_args)
-    episodes = eval_episodes or (1 if quick else 3)
+        runs = find_runs(settings["runs_root"], settings["runs"])
     # the training envs' episodes: the registered maze's step limit
     ep_steps = QUICK_EPISODE if quick else ENV_SPECS["snake/ContactMaze-v0"][1]
     curve_rows, summary, plotted = [], [], {}
@@ -324,9 +327,8 @@ def write_training_figure(plotted: dict, summary: list[dict], path: str | Path,
     return save_figure(fig, path)
 
 
-def _run(args: argparse.Namespace) -> int:
-    res = run_training(args.out, args.seed, args.quick, args.runs_root, args.run,
-                       args.eval_episodes)
+def _run(args: argparse.Namespace, settings: dict) -> int:
+    res = run_training(args.out, quick=args.quick, **settings)
     for row in res["summary"]:
         log.info("training summary %s", {k: v for k, v in row.items()
                                          if not (isinstance(v, float) and math.isnan(v))})
@@ -338,11 +340,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("training", help="training score curves of the five methods",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "training")
-    p.add_argument("--runs-root", type=Path, default=Path("runs"),
-                   help="where to look for <stem>[_seed<k>] run dirs (default: runs, where "
-                        "snake train puts them)")
-    p.add_argument("--run", action="append", default=[], metavar="METHOD=DIR",
+    p.add_argument("--runs-root", type=Path,
+                   help="where to look for <stem>[_seed<k>] run dirs (snake train puts them "
+                        "under runs)")
+    p.add_argument("--run", action="append", dest="runs", metavar="METHOD=DIR",
                    help="run dir of a learned method (repeat for more seeds)")
-    p.add_argument("--eval-episodes", type=positive_int, default=None,
-                   help="evaluation episodes of AF-/MPF-local (3)")
-    p.set_defaults(func=_run)
+    p.add_argument("--eval-episodes", type=positive_int,
+                   help="evaluation episodes of AF-/MPF-local")
+    add_config_arguments(p, "training")
+    p.set_defaults(func=config_command(p, "training", _run))

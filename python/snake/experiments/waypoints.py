@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -25,8 +26,10 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
-from snake.argtypes import positive_float
+from snake.argtypes import finite_float, positive_float, positive_int
+from snake.control.controllers import METHODS
 from snake.envs.contact_maze import ContactMazeEnv
+from snake.experiments.config import add_config_arguments, config_command, settle, write_config
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
@@ -48,7 +51,6 @@ __all__ = ["COLUMNS", "DenseWaypointEnv", "add_parser", "dense_obstacles", "run_
 COLUMNS = ("task", "method", "seed", "status", "targets", "targets_reached", "completed",
            "time_s", "n_failures", "path_length_m", "contact_fraction", "n_obstacles")
 TASKS = ("square", "triangle")
-DEFAULT_METHODS = ("af-local", "af-learning")
 
 
 def dense_obstacles(rng: np.random.Generator, points: np.ndarray, heading: float,
@@ -127,25 +129,22 @@ class DenseWaypointEnv(ContactMazeEnv):
         return self.obstacles, start, heading, joints, goal
 
 
-def run_waypoints(out: str | Path, seed: int = 0, quick: bool = False,
-                  methods: tuple[str, ...] = DEFAULT_METHODS, tasks: tuple[str, ...] = TASKS,
-                  size: float = 1.0, c: float = 0.5, max_steps: int | None = None) -> dict:
+def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
+                  methods: Sequence[str] | None = None, tasks: Sequence[str] | None = None,
+                  size: float | None = None, c: float | None = None,
+                  max_steps: int | None = None) -> dict:
     """Run each method on each waypoint task (seed ``seed``) and write CSV and figure.
 
     Parameters
     ----------
     out : str or pathlib.Path
-    seed : int
-        Seed of the figure's orientation, the can grid and the controller.
+    seed, methods, tasks, size, c, max_steps : optional
+        Settings; ``None`` takes the shipped value (``snake/configs/experiments/
+        waypoints.yml``): ``seed`` of the figure's orientation, the can grid and the
+        controller; ``size`` the side of the square / triangle [m]; ``c`` the CPG's
+        free-response input; ``max_steps`` null is the task's 120 s.
     quick : bool
-        150 control steps (3 s) per run.
-    methods, tasks : tuple of str
-    size : float
-        Side of the square / triangle [m].
-    c : float
-        Free-response input of the CPG.
-    max_steps : int, optional
-        Default the task's 120 s; quick 150.
+        The config's ``quick`` values (150 control steps per run).
 
     Returns
     -------
@@ -153,7 +152,12 @@ def run_waypoints(out: str | Path, seed: int = 0, quick: bool = False,
         ``{"rows": [row, ...], "files": [path, ...]}``.
     """
     out = Path(out)
-    max_steps = max_steps or (150 if quick else task_step_limit("square"))
+    settings = settle("waypoints", quick, {"seed": seed, "methods": methods, "tasks": tasks,
+                                            "size": size, "c": c, "max_steps": max_steps})
+    write_config(out, "waypoints", settings, quick)
+    seed, methods, tasks, size, c = (settings[k] for k in
+                                     ("seed", "methods", "tasks", "size", "c"))
+    max_steps = settings["max_steps"] or task_step_limit("square")
     rows, runs = [], {}
     for method in methods:
         ctrl = load_method(method)
@@ -240,9 +244,8 @@ def write_paths_figure(runs: dict, methods, tasks, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
-def _run(args: argparse.Namespace) -> int:
-    res = run_waypoints(args.out, args.seed, args.quick, tuple(args.methods), tuple(args.tasks),
-                        args.size, args.c, args.max_steps)
+def _run(args: argparse.Namespace, settings: dict) -> int:
+    res = run_waypoints(args.out, quick=args.quick, **settings)
     print(format_rows(res["rows"]))
     return 0
 
@@ -252,9 +255,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("waypoints", help="square / triangle targets in a dense can array",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_args(p, "waypoints")
-    p.add_argument("--methods", nargs="+", default=list(DEFAULT_METHODS))
-    p.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
-    p.add_argument("--size", type=positive_float, default=1.0, help="side of the figure [m] (1.0)")
-    p.add_argument("--c", type=float, default=0.5, help="free-response input c (0.5)")
-    p.add_argument("--max-steps", type=int, default=None)
-    p.set_defaults(func=_run)
+    p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
+                   help="methods to run")
+    p.add_argument("--tasks", nargs="+", choices=TASKS, help="waypoint figures")
+    p.add_argument("--size", type=positive_float, help="side of the figure [m]")
+    p.add_argument("--c", type=finite_float, help="free-response input c of the CPG")
+    p.add_argument("--max-steps", type=positive_int, help="control steps per run")
+    add_config_arguments(p, "waypoints")
+    p.set_defaults(func=config_command(p, "waypoints", _run))

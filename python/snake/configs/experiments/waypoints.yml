@@ -1,0 +1,10 @@
+# snake experiment waypoints: square and triangle targets among dense cans (section 5).
+waypoints:
+  seed: 0                  # figure orientation, can grid and controller
+  methods: [af-local, af-learning]
+  tasks: [square, triangle]
+  size: 1.0                # side of the figure [m]
+  c: 0.5                   # free-response input c of the CPG
+  max_steps: null          # control steps per run; null = the task's 120 s
+  quick:
+    max_steps: 150
