@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import collections
+
 import numpy as np
 import pytest
 
@@ -49,7 +51,47 @@ def test_escape_geometry(seed):
     assert d.min() > r + half - 1e-3
     # the head starts inside the pocket
     assert u._compute_info()["in_pocket"]
+    # the right side is closed: the outer row leaves edge gaps of at most wall_gap, less
+    # than the 40 mm links, and its ends meet the pocket's end cans within it
+    outer = cans[8:]
+    row_gaps = np.linalg.norm(np.diff(outer, axis=0), axis=1) - OBSTACLE_DIAMETER
+    assert ((0.0 <= row_gaps) & (row_gaps <= spec.wall_gap + 1e-9)).all()
+    link = u.config.physics.robot.link_width
+    assert spec.wall_gap < link
+    ends = np.linalg.norm(outer[[0, -1]] - cans[[7, 6]], axis=1) - OBSTACLE_DIAMETER
+    assert (ends <= spec.wall_gap + 0.0022).all()  # the end cans' noise <= 2.1 mm
+    # so the shortest way of a link-wide disc from the head to the goal goes out on the left
+    # and round the front wall: measured 1.47-1.68 m on a 4-neighbour grid for seeds 0-7,
+    # against 0.58-0.64 m through the right side of the pocket without the outer row (the
+    # grid's detour factor is at most sqrt(2) on a straight 0.46 m)
+    straight = np.linalg.norm(u.goal - st.pos[0])
+    assert 2.5 * straight < _shortest_way(cans, st.pos[0], u.goal, link / 2) < 2.0
+    assert _shortest_way(cans[:8], st.pos[0], u.goal, link / 2) < 1.5 * straight
     env.close()
+
+
+def _shortest_way(cans, start, goal, radius, cell=0.005):
+    """Length [m] of the shortest 4-neighbour grid path of a disc of ``radius`` from
+    ``start`` to ``goal`` between the cans (inf if there is none)."""
+    lo = np.minimum(cans.min(axis=0), goal) - 0.5
+    hi = np.maximum(cans.max(axis=0), goal) + 0.5
+    xs, ys = np.arange(lo[0], hi[0], cell), np.arange(lo[1], hi[1], cell)
+    pts = np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1)
+    free = (np.linalg.norm(pts[:, :, None] - cans[None, None], axis=-1)
+            > OBSTACLE_DIAMETER / 2 + radius).all(axis=-1)
+    steps = np.full(free.shape, -1)
+    first = tuple(np.round((np.asarray(start) - lo) / cell).astype(int))
+    steps[first] = 0
+    queue = collections.deque([first])
+    while queue:
+        i, j = queue.popleft()
+        for a, b in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
+            if (0 <= a < free.shape[0] and 0 <= b < free.shape[1] and free[a, b]
+                    and steps[a, b] < 0):
+                steps[a, b] = steps[i, j] + 1
+                queue.append((a, b))
+    n = steps[tuple(np.round((np.asarray(goal) - lo) / cell).astype(int))]
+    return n * cell if n >= 0 else np.inf
 
 
 def test_escape_episode_stays_in_pocket_without_exit():
@@ -150,22 +192,35 @@ def test_generalized_forces_equal_external_force():
     assert np.abs(runs[0]).max() > 1e-3
 
 
-def test_escape_pocket_exit_is_detected():
-    """AF-local with a steering P-law leaves the pocket on its left (measured: 4.6-4.8 s,
-    seeds 0-2); ``info["in_pocket"]`` turns False then and stays a fact of the trial."""
+def _steered_escape(seed: int, toward_exit: bool, seconds: float):
+    """AF-local steered by a P-law on the bearing of the goal, or of a point 0.4 m beyond
+    the pocket's exit; the time the head left the pocket (None: it did not)."""
     env = gymnasium.make("snake/Escape-v0", preset="paper", action_space="dict",
                          feedback_owner="local", randomization=None,
                          alpha_scale=0.5, options=(0.5,), feedback_gain=0.1)
-    env.reset(seed=0)
+    env.reset(seed=seed)
     u = env.unwrapped
-    exit_time = None
-    for _ in range(500):  # 10 s
-        a = float(np.clip(-2.0 * u.theta_g, -1.0, 1.0))
-        _, _, term, _, info = env.step({"tonic": np.full(4, a, np.float32), "option": 0,
-                                        "termination": np.zeros(1, np.float32)})
-        if not info["in_pocket"]:
-            exit_time = info["time"]
-            break
-        assert not term
-    env.close()
-    assert exit_time is not None and 2.0 < exit_time < 10.0
+    out = u.escape_exit - u.head
+    target = u.escape_exit + 0.4 * out / np.linalg.norm(out) if toward_exit else u.goal
+    try:
+        for _ in range(round(seconds / u.config.sim.control_dt)):
+            d = target - u.head
+            bearing = np.angle(np.exp(1j * (np.arctan2(d[1], d[0]) - u.heading)))
+            a = float(np.clip(-2.0 * bearing, -1.0, 1.0))
+            _, _, term, _, info = env.step({"tonic": np.full(4, a, np.float32), "option": 0,
+                                            "termination": np.zeros(1, np.float32)})
+            if not info["in_pocket"]:
+                return info["time"]
+            assert not term
+        return None
+    finally:
+        env.close()
+
+
+def test_escape_pocket_exit_is_detected():
+    """Steered out through the exit, the head leaves the pocket (measured 7.9-10.7 s, seeds
+    0-2) and ``info["in_pocket"]`` turns False; steered straight at the goal, the robot
+    presses on the closed right side and stays in (seeds 0-2: all 30 s)."""
+    exit_time = _steered_escape(0, toward_exit=True, seconds=15.0)
+    assert exit_time is not None and 4.0 < exit_time < 15.0
+    assert _steered_escape(0, toward_exit=False, seconds=15.0) is None

@@ -40,7 +40,14 @@ from snake.envs.reward import RewardConfig
 from snake.envs.tonic import HeadingTonicPolicy
 from snake.observation import r2_vector
 from snake.sim.robot import N_LINKS
-from snake.sim.world import EscapeSpec, MazeSpec, escape_layout, maze_layout, waypoints
+from snake.sim.world import (
+    ESCAPE_POCKET_CANS,
+    EscapeSpec,
+    MazeSpec,
+    escape_layout,
+    maze_layout,
+    waypoints,
+)
 
 FEEDBACK_OWNERS = ("regulator", "local", "none")
 WAYPOINT_TASKS = ("square", "triangle")
@@ -171,8 +178,9 @@ class ContactMazeEnv(SnakeEnv):
         obstacles, self.escape_exit, goal = escape_layout(
             rng, st.pos.copy(), st.fwd.copy(), robot.body_width, self.escape
         )
-        self.pocket_center = obstacles.mean(axis=0)
-        self.pocket_radius = float(np.linalg.norm(obstacles - self.pocket_center, axis=1).max())
+        pocket = obstacles[:ESCAPE_POCKET_CANS]  # not the outer row that closes its right side
+        self.pocket_center = pocket.mean(axis=0)
+        self.pocket_radius = float(np.linalg.norm(pocket - self.pocket_center, axis=1).max())
         return obstacles, head, heading, joints, goal
 
     def _sample_goal(self, rng) -> np.ndarray:

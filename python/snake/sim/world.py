@@ -16,6 +16,9 @@ import numpy as np
 
 OBSTACLE_DIAMETER = 0.100
 OBSTACLE_HEIGHT = 0.080
+#: The escape pocket's own cans, first in :func:`escape_layout`'s list (the outer row of
+#: its closed right side follows).
+ESCAPE_POCKET_CANS = 8
 
 
 @dataclass
@@ -107,20 +110,29 @@ class EscapeSpec:
     A pocket of cans around the robot, which starts bent to its left. Four rigid bodies
     touch cans from alternating sides (B2 right, B3 left, B4 right, B5 left), their
     sensors pressed. A wall runs along the right side and on ahead of the head, another
-    behind the tail; the pocket's exit is ahead on the left, the goal lies
-    ``goal_from_exit`` from the exit on the right of the pocket, so the robot leaves to
-    the left and turns back around the front wall.
+    can closes the pocket behind the tail; the pocket's exit is ahead on the left, the
+    goal lies ``goal_from_exit`` from the exit on the right of the pocket, so the robot
+    leaves to the left and turns back around the front wall.
+
+    The right side is closed, as the paper's pocket whose only exit is on the left: an outer
+    row of cans runs behind the right-hand ones (behind the tail, beside B4 and B2, beside
+    the head and along the front wall) with edge gaps of at most ``wall_gap``, along the
+    row and to the inner cans, narrower than any part of the robot.
 
     Attributes
     ----------
     gap : tuple of float
-        Edge-to-edge clearance between neighbouring cans of a wall [m] (85..150 mm).
+        Edge-to-edge clearance between neighbouring cans of the front wall [m] (85..150 mm),
+        before the right side is closed.
     touch_clearance : float
         Gap between a touching can and the body side [m]: inside the 6 mm tactile field,
         so the sensor reads at rest.
     pass_clearance : float
         Clearance between the body and every can it must pass [m]: at least the tactile
         field's radius (6 mm), so a sensor can release when the body moves on.
+    wall_gap : float
+        Largest edge gap of the closed right side's outer row [m], along it and to the inner
+        cans: below the soft links' 40 mm width, so neither a body nor a link fits through.
     bend : float
         Initial bending angle of every link (to the left, i.e. < 0) [rad].
     goal_from_exit : float
@@ -130,8 +142,21 @@ class EscapeSpec:
     gap: tuple[float, float] = (0.085, 0.150)
     touch_clearance: float = 0.003
     pass_clearance: float = 0.010
+    wall_gap: float = 0.030
     bend: float = -0.35
     goal_from_exit: float = 0.540
+
+
+def _row(path: np.ndarray, max_gap: float) -> np.ndarray:
+    """Can centres spaced evenly along ``path`` (K, 2), both ends included.
+
+    As few as leave edge gaps (along the path) of at most ``max_gap`` between neighbours.
+    """
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    n = int(np.ceil(s[-1] / (OBSTACLE_DIAMETER + max_gap)))
+    at = np.linspace(0.0, s[-1], n + 1)
+    return np.stack([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])], axis=1)
 
 
 def escape_layout(
@@ -141,7 +166,7 @@ def escape_layout(
     body_width: float,
     spec: EscapeSpec | None = None,
 ):
-    """Cans around a bent robot pose, with the exit ahead on the robot's left.
+    """Cans around a bent robot pose, with the only exit ahead on the robot's left.
 
     Parameters
     ----------
@@ -157,7 +182,8 @@ def escape_layout(
     Returns
     -------
     centers : ndarray, shape (M, 2)
-        Can centres [m].
+        Can centres [m]: the four touching cans (B2, B3, B4, B5), the front wall (beside
+        the head and two ahead), the can behind the tail, then the outer row of the right.
     exit_point : ndarray, shape (2,)
         Middle of the pocket's exit [m].
     goal : ndarray, shape (2,)
@@ -182,6 +208,14 @@ def escape_layout(
     centers = np.asarray(centers)
     # placement noise well inside the touching gap, so that no can starts inside a body
     centers += clipped_noise(rng, centers.shape, 0.5 * spec.touch_clearance)
+    # close the right side: an outer row of cans behind the right-hand ones (edge gaps of at
+    # most wall_gap along it and to the inner cans), from behind the tail to the front
+    # wall's end, so no opening of the inner side leads out
+    out = 2 * r + spec.wall_gap
+    path = np.concatenate([[centers[7] - out * left[4]],
+                           body_xy[::-1] - (touch + out) * left[::-1],
+                           centers[5:7] - (touch + out - passing) * left[0]])
+    centers = np.concatenate([centers, _row(path, spec.wall_gap)])
     # the exit: the free side ahead of the head on its left
     exit_point = body_xy[0] + passing * left[0] + r * body_fwd[0]
     # the goal is on the head's right, opposite to the exit, goal_from_exit from it
