@@ -86,8 +86,6 @@ class BatchedFrozenC1:
         """New episode of robot ``index`` (all if None): forget its option."""
         self.policy.reset(index)
 
-    def __call__(self, c1_obs: np.ndarray, rows: slice | None = None
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(tonic (m, 4), options (m,), beta (m,))`` for raw observations (m, 13) of the
-        robots ``rows`` (all n if None)."""
-        return self.policy(scale_observation(c1_obs, self.scale), rows)
+    def __call__(self, c1_obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(tonic (n, 4), options (n,), beta (n,))`` for raw observations (n, 13)."""
+        return self.policy(scale_observation(c1_obs, self.scale))

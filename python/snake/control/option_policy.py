@@ -77,36 +77,30 @@ class BatchedOptionPolicy:
         if seed is not None:
             self._generator.manual_seed(int(seed))
 
-    def __call__(self, obs: np.ndarray, rows: slice | None = None
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Act on the (already scaled) observations of the robots ``rows`` (all if None).
+    def __call__(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Act on the (already scaled) observations of all robots.
 
         Parameters
         ----------
-        obs : numpy.ndarray, shape (m, obs_dim)
-            m = the number of robots in ``rows``.
-        rows : slice, optional
-            Robots acting (their options and termination state); the others keep theirs.
+        obs : numpy.ndarray, shape (n, obs_dim)
 
         Returns
         -------
-        actions : numpy.ndarray, shape (m, n_primitive)
+        actions : numpy.ndarray, shape (n, n_primitive)
             Primitive actions clipped to the training bounds.
-        options : numpy.ndarray, shape (m,), int
+        options : numpy.ndarray, shape (n,), int
             Active option of each robot after termination / re-selection.
-        beta : numpy.ndarray, shape (m,)
+        beta : numpy.ndarray, shape (n,)
             ``beta(s, option)``.
         """
         th = self._th
-        robots = slice(0, self.n) if rows is None else rows
-        m = len(range(self.n)[robots])
-        x = th.as_tensor(np.asarray(obs, dtype=np.float32).reshape(m, self.obs_dim))
-        rows_t = th.arange(m)
+        x = th.as_tensor(np.asarray(obs, dtype=np.float32).reshape(self.n, self.obs_dim))
+        rows = th.arange(self.n)
         with th.no_grad():
             h = self.net.heads(x)
-            current = th.as_tensor(self.options[robots])
+            current = th.as_tensor(self.options)
             fresh = current < 0
-            beta_now = h.beta[rows_t, current.clamp(min=0)]
+            beta_now = h.beta[rows, current.clamp(min=0)]
             if self.deterministic:
                 ends = beta_now > 0.5
             else:
@@ -119,17 +113,16 @@ class BatchedOptionPolicy:
                     probs = th.softmax(h.option_logits, dim=-1)
                     chosen = th.multinomial(probs, 1, generator=self._generator)[:, 0]
                 current = th.where(select, chosen, current)
-            mean = h.mean[rows_t, current]
+            mean = h.mean[rows, current]
             if self.deterministic:
                 action = mean
             else:
                 std = th.exp(h.log_std[current])
                 action = mean + std * th.randn(mean.shape, generator=self._generator)
-            beta = h.beta[rows_t, current]
-        self.options[robots] = current.numpy().astype(np.int64)
-        self.beta[robots] = beta.numpy().astype(float)
-        return (np.clip(action.numpy(), self._low, self._high), self.options[robots].copy(),
-                self.beta[robots].copy())
+            beta = h.beta[rows, current]
+        self.options = current.numpy().astype(np.int64)
+        self.beta = beta.numpy().astype(float)
+        return np.clip(action.numpy(), self._low, self._high), self.options.copy(), self.beta.copy()
 
 
 class OptionPolicy:

@@ -21,22 +21,7 @@ import numpy as np
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
 
-__all__ = ["GroupedSubprocVecEnv", "step_groups"]
-
-
-def step_groups(venv: VecEnv) -> list[slice] | None:
-    """The groups of envs that ``venv`` can step separately, or None.
-
-    A vector env (or wrapper) that steps groups separately declares
-    ``supports_group_stepping = True`` on its class and has ``group_slices`` (contiguous
-    slices of its env indices, in order), ``step_group_async(group, actions)`` and
-    ``step_group_wait(group) -> (obs, rewards, dones, infos)`` of that group. Looked up on
-    the class, so that a wrapper which does not declare it (and would pass the calls to
-    the env below without its own processing) is never bypassed.
-    """
-    if not getattr(type(venv), "supports_group_stepping", False):
-        return None
-    return venv.group_slices
+__all__ = ["GroupedSubprocVecEnv"]
 
 
 def _worker(remote, parent_remote, fns_wrapper: CloudpickleWrapper) -> None:
@@ -111,33 +96,12 @@ class GroupedSubprocVecEnv(VecEnv):
             self.remotes.append(remote)
             self.processes.append(process)
         self.waiting = False
-        self._in_flight: set[int] = set()  # workers stepping a group (step_group_async)
         self.closed = False
         self.remotes[0].send(("spaces", None))
         observation_space, action_space = self.remotes[0].recv()
         super().__init__(n_envs, observation_space, action_space)
 
     # ------------------------------------------------------------ stepping
-    supports_group_stepping = True
-
-    @property
-    def group_slices(self) -> list[slice]:
-        """The envs of each worker: contiguous slices of the env indices, in order."""
-        return [slice(g.start, g.stop) for g in self._groups]
-
-    def step_group_async(self, group: slice, actions: np.ndarray) -> None:
-        """Send the actions (len(group), ...) of one worker's envs; see :func:`step_groups`."""
-        k = self.group_slices.index(group)
-        self.remotes[k].send(("step", actions))
-        self._in_flight.add(k)
-
-    def step_group_wait(self, group: slice):
-        """``(obs, rewards, dones, infos)`` of one worker's envs after its step."""
-        k = self.group_slices.index(group)
-        reply = self.remotes[k].recv()
-        self._in_flight.discard(k)
-        return reply
-
     def step_async(self, actions: np.ndarray) -> None:
         for remote, group in zip(self.remotes, self._groups, strict=True):
             remote.send(("step", actions[group.start:group.stop]))
@@ -175,8 +139,6 @@ class GroupedSubprocVecEnv(VecEnv):
         if self.waiting:
             for remote in self.remotes:
                 remote.recv()
-        for k in sorted(self._in_flight):
-            self.remotes[k].recv()
         for remote in self.remotes:
             remote.send(("close", None))
         for process in self.processes:

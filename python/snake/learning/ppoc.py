@@ -52,8 +52,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from snake.learning.buffers import OptionRolloutBuffer
 from snake.learning.interface import n_options_of, primitive_space_of
-from snake.learning.grouped_vec_env import step_groups
-from snake.learning.policies import OptionCriticPolicy, OptionStep
+from snake.learning.policies import OptionCriticPolicy
 
 __all__ = ["PPOC"]
 
@@ -107,9 +106,6 @@ class PPOC(OnPolicyAlgorithm):
     stats_window_size, tensorboard_log, policy_kwargs, verbose, seed, device,
     _init_setup_model :
         As in SB3's ``PPO``.
-    pipelined : bool, default True
-        On a vector env that steps groups of envs separately, act on one group while the
-        others step (see :meth:`collect_rollouts`).
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": OptionCriticPolicy}
@@ -144,7 +140,6 @@ class PPOC(OnPolicyAlgorithm):
         verbose: int = 0,
         seed: int | None = None,
         device: th.device | str = "auto",
-        pipelined: bool = True,
         _init_setup_model: bool = True,
     ) -> None:
         super().__init__(
@@ -195,7 +190,6 @@ class PPOC(OnPolicyAlgorithm):
         self.option_critic_coef = option_critic_coef
         self.deliberation_cost = deliberation_cost
         self.target_kl = target_kl
-        self.pipelined = pipelined
         self._last_options: np.ndarray | None = None
         if _init_setup_model:
             self._setup_model()
@@ -227,21 +221,6 @@ class PPOC(OnPolicyAlgorithm):
             self.clip_range_vf = FloatSchedule(self.clip_range_vf)
 
     # -------------------------------------------------------------- rollouts
-    def _act(self, obs: np.ndarray, prev: np.ndarray, starts: np.ndarray):
-        """Policy step on ``obs`` (B, ...): ``(OptionStep, env actions (B, A + 1))``."""
-        with th.no_grad():
-            step = self.policy.act(
-                obs_as_tensor(obs, self.device),  # type: ignore[arg-type]
-                th.as_tensor(prev, device=self.device),
-                th.as_tensor(starts, device=self.device),
-            )
-        actions = step.actions.cpu().numpy()
-        low, high = self.primitive_space.low, self.primitive_space.high
-        env_actions = np.concatenate(
-            [np.clip(actions, low, high),
-             step.options.cpu().numpy()[:, None].astype(actions.dtype)], axis=1)
-        return step, env_actions
-
     def collect_rollouts(
         self,
         env: VecEnv,
@@ -250,13 +229,6 @@ class PPOC(OnPolicyAlgorithm):
         n_rollout_steps: int,
     ) -> bool:
         """Collect ``n_rollout_steps`` per env with call-and-return option execution.
-
-        On a vector env that steps groups of envs separately
-        (:func:`snake.learning.grouped_vec_env.step_groups`, e.g. a
-        :class:`~snake.learning.grouped_vec_env.GroupedSubprocVecEnv`) and with
-        ``pipelined``, the policy acts on one group while the others step: the same
-        transitions, with the policy called per group (so its random draws come in
-        another order than in one batched call).
 
         Returns
         -------
@@ -270,116 +242,88 @@ class PPOC(OnPolicyAlgorithm):
             self._last_episode_starts = np.ones(env.num_envs, dtype=bool)
         rollout_buffer.reset()
         callback.on_rollout_start()
-        groups = step_groups(env) if self.pipelined else None
-        self._counts = np.zeros(3, dtype=np.int64)  # continuations, terminations, switches
-        self._option_counts = np.zeros(self.n_options, dtype=np.int64)
-        if groups is not None and len(groups) > 1:
-            if not self._collect_pipelined(env, groups, callback, rollout_buffer,
-                                           n_rollout_steps):
+        n_steps = 0
+        n_term = n_switch = n_cont = 0
+        option_counts = np.zeros(self.n_options, dtype=np.int64)
+        low, high = self.primitive_space.low, self.primitive_space.high
+        while n_steps < n_rollout_steps:
+            starts = np.asarray(self._last_episode_starts, dtype=bool)
+            prev = self._last_options
+            with th.no_grad():
+                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
+                step = self.policy.act(
+                    obs_tensor,
+                    th.as_tensor(prev, device=self.device),
+                    th.as_tensor(starts, device=self.device),
+                )
+            actions = step.actions.cpu().numpy()
+            options = step.options.cpu().numpy().astype(np.int64)
+            selected = step.selected.cpu().numpy()
+            env_actions = np.concatenate(
+                [np.clip(actions, low, high), options[:, None].astype(actions.dtype)], axis=1
+            )
+            new_obs, rewards, dones, infos = env.step(env_actions)
+            self.num_timesteps += env.num_envs
+
+            callback.update_locals(locals())
+            if not callback.on_step():
                 return False
-        else:
-            for _ in range(n_rollout_steps):
-                starts = np.asarray(self._last_episode_starts, dtype=bool)
-                step, env_actions = self._act(self._last_obs, self._last_options, starts)
-                if not self._record(env, callback, rollout_buffer, step, starts,
-                                    *env.step(env_actions)):
-                    return False
+            self._update_info_buffer(infos, dones)
+            n_steps += 1
+
+            has_prev = ~starts
+            n_cont += int(has_prev.sum())
+            n_term += int((selected & has_prev).sum())
+            n_switch += int((has_prev & (options != prev)).sum())
+            option_counts += np.bincount(options, minlength=self.n_options)
+
+            for idx, done in enumerate(dones):
+                if (
+                    done
+                    and infos[idx].get("terminal_observation") is not None
+                    and infos[idx].get("TimeLimit.truncated", False)
+                ):
+                    terminal_obs = self.policy.obs_to_tensor(infos[idx]["terminal_observation"])[0]
+                    with th.no_grad():
+                        terminal_value = self.policy.continuation_value(
+                            terminal_obs,  # type: ignore[arg-type]
+                            th.as_tensor(options[idx : idx + 1], device=self.device),
+                        )[0]
+                    rewards[idx] += self.gamma * float(terminal_value)
+
+            rollout_buffer.add_option_step(
+                self._last_obs,  # type: ignore[arg-type]
+                actions,
+                rewards,
+                starts,
+                step.q,
+                step.log_prob,
+                options=options,
+                prev_options=prev,
+                selected=selected,
+                option_log_prob=step.option_log_prob,
+                state_value=step.state_value,
+                q_prev=step.q_prev,
+            )
+            self._last_obs = new_obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+            self._last_options = options
+
         with th.no_grad():
             last_values = self.policy.continuation_value(
-                obs_as_tensor(self._last_obs, self.device),  # type: ignore[arg-type]
+                obs_as_tensor(new_obs, self.device),  # type: ignore[arg-type]
                 th.as_tensor(self._last_options, device=self.device),
             )
-        rollout_buffer.compute_returns_and_advantage(last_values=last_values,
-                                                     dones=self._last_episode_starts)
+        rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
 
-        n_cont, n_term, n_switch = (int(v) for v in self._counts)
-        total = max(n_rollout_steps * env.num_envs, 1)
+        total = max(n_steps * env.num_envs, 1)
         self.logger.record("rollout/termination_rate", n_term / max(n_cont, 1))
         self.logger.record("rollout/switch_rate", n_switch / max(n_cont, 1))
         for k in range(self.n_options):
-            self.logger.record(f"rollout/option_{k}_frac", self._option_counts[k] / total)
+            self.logger.record(f"rollout/option_{k}_frac", option_counts[k] / total)
 
         callback.update_locals(locals())
         callback.on_rollout_end()
-        return True
-
-    def _collect_pipelined(self, env, groups, callback, rollout_buffer,
-                           n_rollout_steps: int) -> bool:
-        """The rollout loop with the policy acting on one group while the others step."""
-        pending = []
-        for g in groups:  # every group's first step goes out before any reply is read
-            starts = np.asarray(self._last_episode_starts[g], dtype=bool)
-            step, env_actions = self._act(self._last_obs[g], self._last_options[g], starts)
-            env.step_group_async(g, env_actions)
-            pending.append((step, starts))
-        for t in range(n_rollout_steps):
-            replies, sent = [], []
-            for k, g in enumerate(groups):
-                obs, rewards, dones, infos = env.step_group_wait(g)
-                replies.append((obs, rewards, dones, infos))
-                if t + 1 < n_rollout_steps:  # this group acts on while the others step
-                    step, env_actions = self._act(obs, pending[k][0].options.cpu().numpy(),
-                                                  dones)
-                    env.step_group_async(g, env_actions)
-                    sent.append((step, dones))
-            step = OptionStep(*(th.cat(parts) for parts in zip(*(s for s, _ in pending))))
-            starts = np.concatenate([st for _, st in pending])
-            obs, rewards, dones = (np.concatenate([r[i] for r in replies]) for i in range(3))
-            infos = [info for r in replies for info in r[3]]
-            if not self._record(env, callback, rollout_buffer, step, starts, obs, rewards,
-                                dones, infos):
-                for g in groups[:len(sent)]:  # the steps in flight: read their replies
-                    env.step_group_wait(g)
-                return False
-            pending = sent
-        return True
-
-    def _record(self, env, callback, rollout_buffer, step, starts, new_obs, rewards, dones,
-                infos) -> bool:
-        """Book one vector step (all envs): callbacks, statistics, bootstrap, buffer."""
-        self.num_timesteps += env.num_envs
-        callback.update_locals(locals())
-        if not callback.on_step():
-            return False
-        self._update_info_buffer(infos, dones)
-        actions = step.actions.cpu().numpy()
-        options = step.options.cpu().numpy().astype(np.int64)
-        selected = step.selected.cpu().numpy()
-        prev = self._last_options
-        has_prev = ~starts
-        self._counts += (int(has_prev.sum()), int((selected & has_prev).sum()),
-                         int((has_prev & (options != prev)).sum()))
-        self._option_counts += np.bincount(options, minlength=self.n_options)
-        for idx, done in enumerate(dones):
-            if (
-                done
-                and infos[idx].get("terminal_observation") is not None
-                and infos[idx].get("TimeLimit.truncated", False)
-            ):
-                terminal_obs = self.policy.obs_to_tensor(infos[idx]["terminal_observation"])[0]
-                with th.no_grad():
-                    terminal_value = self.policy.continuation_value(
-                        terminal_obs,  # type: ignore[arg-type]
-                        th.as_tensor(options[idx : idx + 1], device=self.device),
-                    )[0]
-                rewards[idx] += self.gamma * float(terminal_value)
-        rollout_buffer.add_option_step(
-            self._last_obs,  # type: ignore[arg-type]
-            actions,
-            rewards,
-            starts,
-            step.q,
-            step.log_prob,
-            options=options,
-            prev_options=prev,
-            selected=selected,
-            option_log_prob=step.option_log_prob,
-            state_value=step.state_value,
-            q_prev=step.q_prev,
-        )
-        self._last_obs = new_obs  # type: ignore[assignment]
-        self._last_episode_starts = dones
-        self._last_options = options
         return True
 
     # -------------------------------------------------------------- training

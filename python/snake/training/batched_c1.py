@@ -19,7 +19,6 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from snake.control.frozen_c1 import BatchedFrozenC1
-from snake.learning.grouped_vec_env import step_groups
 from snake.envs.tonic import GivenTonic
 
 __all__ = ["C1_OBS_SIZE", "TONIC_CHANNEL_SIZE", "BatchedC1VecEnv", "ExternalTonicChannel"]
@@ -102,41 +101,21 @@ class BatchedC1VecEnv(VecEnvWrapper):
     def reset(self) -> np.ndarray:
         obs = self.venv.reset()
         self.c1.reset()
-        self._c1_obs = obs[:, self._n_obs:].copy()
+        self._c1_obs = obs[:, self._n_obs:]
         return obs[:, : self._n_obs]
 
-    def _with_tonic(self, actions: np.ndarray, rows: slice) -> np.ndarray:
-        tonic, options, beta = self.c1(self._c1_obs[rows], rows)
+    def step_async(self, actions: np.ndarray) -> None:
+        tonic, options, beta = self.c1(self._c1_obs)
         channel = np.concatenate([tonic, options[:, None], beta[:, None]], axis=1)
-        return np.concatenate([np.asarray(actions, np.float32), channel.astype(np.float32)],
-                              axis=1)
+        self.venv.step_async(np.concatenate([np.asarray(actions, np.float32),
+                                             channel.astype(np.float32)], axis=1))
 
-    def _strip(self, reply, rows: slice):
-        obs, rewards, dones, infos = reply
-        self._c1_obs[rows] = obs[:, self._n_obs:]
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self._c1_obs = obs[:, self._n_obs:]
         for i in np.flatnonzero(dones):
-            self.c1.reset(rows.start + int(i))  # the worker reset its env: a new C1 episode
+            self.c1.reset(int(i))  # the worker has reset its env: a new episode for C1
             terminal = infos[i].get("terminal_observation")
             if terminal is not None:
                 infos[i]["terminal_observation"] = terminal[: self._n_obs]
         return obs[:, : self._n_obs], rewards, dones, infos
-
-    def step_async(self, actions: np.ndarray) -> None:
-        self.venv.step_async(self._with_tonic(actions, slice(0, self.num_envs)))
-
-    def step_wait(self):
-        return self._strip(self.venv.step_wait(), slice(0, self.num_envs))
-
-    # group stepping (snake.learning.grouped_vec_env.step_groups), when the inner env has it
-    supports_group_stepping = True
-
-    @property
-    def group_slices(self) -> list[slice] | None:
-        """The inner env's groups (None if it cannot step groups separately)."""
-        return step_groups(self.venv)
-
-    def step_group_async(self, group: slice, actions: np.ndarray) -> None:
-        self.venv.step_group_async(group, self._with_tonic(actions, group))
-
-    def step_group_wait(self, group: slice):
-        return self._strip(self.venv.step_group_wait(group), group)
