@@ -1,0 +1,8 @@
+# snake experiment escape: effective settings of this run
+# argv: /work/venvs/main/bin/snake experiment escape --out /work/results/escape
+escape:
+  seed: 0
+  methods: [af-local, mpf-local, af-learning, mpf-learning, c1+, c1]
+  c_values: [0.2, 0.5]
+  trials: 5
+  max_steps: null
