@@ -22,7 +22,7 @@ import numpy as np
 import snake
 from snake.analysis import run_remark1, write_remark1_figure
 from snake.argtypes import finite_float, positive_float
-from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.config import add_config_arguments, config_command, settle
 from snake.experiments.runner import add_common_args, write_csv
 
 log = logging.getLogger(__name__)
@@ -59,8 +59,7 @@ def run_af_vs_mpf(out: str | Path, seed: int | None = None, quick: bool = False,
     """
     out = Path(out)
     settings = settle("af-vs-mpf", quick, {"seed": seed, "sides": sides, "c": c,
-                                            "duration": duration})
-    write_config(out, "af-vs-mpf", settings, quick)
+                                            "duration": duration}, out)
     seed, sides, c, duration = (settings[k] for k in ("seed", "sides", "c", "duration"))
     params = snake.MatsuokaParams() if c is None else snake.MatsuokaParams(c=float(c))
     pulses, summary, files = [], [], []

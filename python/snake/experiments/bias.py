@@ -24,7 +24,7 @@ import numpy as np
 import snake
 from snake.analysis import run_proposition1, write_proposition1_figure
 from snake.argtypes import finite_float, nonnegative_float, positive_float, positive_int
-from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.config import add_config_arguments, config_command, settle
 from snake.experiments.runner import add_common_args, write_csv
 
 log = logging.getLogger(__name__)
@@ -62,8 +62,7 @@ def run_bias(out: str | Path, seed: int | None = None, quick: bool = False,
     """
     out = Path(out)
     settings = settle("bias", quick, {"seed": seed, "c": c, "duties": duties,
-                                       "duration": duration, "transient": transient})
-    write_config(out, "bias", settings, quick)
+                                       "duration": duration, "transient": transient}, out)
     c = settings["c"]
     params = snake.MatsuokaParams() if c is None else snake.MatsuokaParams(c=float(c))
     res = run_proposition1(np.linspace(0.3, 0.7, settings["duties"]), params=params,

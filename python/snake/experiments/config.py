@@ -85,10 +85,12 @@ def shipped_config(name: str) -> tuple[dict[str, Any], dict[str, Any]]:
     return _read(f"{CONFIG_DIR}/{file}", text, name)
 
 
-def settle(name: str, quick: bool, given: dict[str, Any]) -> dict[str, Any]:
+def settle(name: str, quick: bool, given: dict[str, Any],
+           out: str | os.PathLike | None = None) -> dict[str, Any]:
     """The shipped settings (with ``quick`` ones under ``quick``) overlaid by ``given``.
 
-    For the Python API: a value of ``None`` in ``given`` keeps the shipped one.
+    For the Python API: a value of ``None`` in ``given`` keeps the shipped one. With
+    ``out``, the result is also written to ``<out>/config.yml`` (:func:`write_config`).
 
     Raises
     ------
@@ -99,9 +101,11 @@ def settle(name: str, quick: bool, given: dict[str, Any]) -> dict[str, Any]:
     unknown = set(given) - set(base)
     if unknown:
         raise TypeError(f"experiment {name!r} has no settings {sorted(unknown)}")
-    out = {**base, **(fast if quick else {})}
-    out.update({k: v for k, v in given.items() if v is not None})
-    return out
+    settings = {**base, **(fast if quick else {})}
+    settings.update({k: v for k, v in given.items() if v is not None})
+    if out is not None:
+        write_config(out, name, settings, quick)
+    return settings
 
 
 def _check(action: argparse.Action, value: Any, nullable: bool) -> Any:

@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 
 from snake.argtypes import finite_float, positive_int
 from snake.control.controllers import METHODS
-from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.config import add_config_arguments, config_command, settle
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
@@ -131,8 +131,7 @@ def run_contact_traces(out: str | Path, seed: int | None = None, quick: bool = F
     """
     out = Path(out)
     settings = settle("contact-traces", quick, {"seed": seed, "methods": methods, "c": c,
-                                                 "max_steps": max_steps, "every": every})
-    write_config(out, "contact-traces", settings, quick)
+                                                 "max_steps": max_steps, "every": every}, out)
     seed, methods, c, every = (settings[k] for k in ("seed", "methods", "c", "every"))
     max_steps = settings["max_steps"] or task_step_limit("escape")
     summary, files = [], []

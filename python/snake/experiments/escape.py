@@ -29,7 +29,7 @@ from snake.argtypes import finite_float, positive_int
 from snake.control.controllers import METHODS
 from snake.control.registry import policy_path
 from snake.control.settings import policy_settings
-from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.config import add_config_arguments, config_command, settle
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
@@ -77,11 +77,10 @@ def run_escape(out: str | Path, seed: int | None = None, quick: bool = False,
     """
     out = Path(out)
     settings = settle("escape", quick, {"seed": seed, "methods": methods, "c_values": c_values,
-                                         "trials": trials, "max_steps": max_steps})
+                                         "trials": trials, "max_steps": max_steps}, out)
     seed, methods, c_values, trials = (settings[k] for k in
                                        ("seed", "methods", "c_values", "trials"))
     max_steps = settings["max_steps"] or task_step_limit("escape")
-    write_config(out, "escape", settings, quick)
     rows, summary = [], []
     for method in methods:
         ctrl = load_method(method)

@@ -26,7 +26,7 @@ from matplotlib.figure import Figure
 from snake.analysis.stats import wilson_interval
 from snake.argtypes import positive_int
 from snake.control.controllers import METHODS
-from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.config import add_config_arguments, config_command, settle
 from snake.experiments.runner import add_common_args, method_label, save_figure, write_csv
 from snake.progress import progress_bar
 from snake.sim.randomization import DomainRandomization
@@ -119,8 +119,7 @@ def run_maze(out: str | Path, seed: int | None = None, quick: bool = False,
     """
     settings = settle("maze", quick, {"seed": seed, "methods": methods, "goals": goals,
                                        "runs": runs, "dr": dr, "workers": workers,
-                                       "max_steps": max_steps})
-    write_config(out, "maze", settings, quick)
+                                       "max_steps": max_steps}, out)
     seed, goals = settings["seed"], settings["goals"]
     policies: dict[str, list[str]] = defaultdict(list)
     for spec in settings["runs"]:

@@ -38,7 +38,7 @@ from matplotlib.figure import Figure
 from snake.argtypes import positive_int
 from snake.control.episodes import run_episode
 from snake.envs import ENV_SPECS
-from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.config import add_config_arguments, config_command, settle
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
@@ -217,8 +217,7 @@ def run_training(out: str | Path, seed: int | None = None, quick: bool = False,
         ``{"curves": [...], "summary": [...], "files": [...]}``.
     """
     settings = settle("training", quick, {"seed": seed, "runs_root": runs_root, "runs": runs,
-                                           "eval_episodes": eval_episodes})
-    write_config(out, "training", settings, quick)
+                                           "eval_episodes": eval_episodes}, out)
     seed, episodes = settings["seed"], settings["eval_episodes"]
     out = Path(out)
     if quick:

@@ -29,7 +29,7 @@ from matplotlib.patches import Circle
 from snake.argtypes import finite_float, positive_float, positive_int
 from snake.control.controllers import METHODS
 from snake.envs.contact_maze import ContactMazeEnv
-from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.config import add_config_arguments, config_command, settle
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
@@ -153,8 +153,7 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
     """
     out = Path(out)
     settings = settle("waypoints", quick, {"seed": seed, "methods": methods, "tasks": tasks,
-                                            "size": size, "c": c, "max_steps": max_steps})
-    write_config(out, "waypoints", settings, quick)
+                                            "size": size, "c": c, "max_steps": max_steps}, out)
     seed, methods, tasks, size, c = (settings[k] for k in
                                      ("seed", "methods", "tasks", "size", "c"))
     max_steps = settings["max_steps"] or task_step_limit("square")
