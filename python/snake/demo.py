@@ -241,9 +241,11 @@ def format_summary(summary: dict) -> str:
     return "\n".join(lines)
 
 
-#: Maze of the default ``snake demo``: one the shipped AF-local controller gets through
-#: (8 of seeds 0-11 succeed: 0, 2, 3, 4, 6, 9, 10, 11; the others jam; rates: ``snake eval``).
-MAZE_DEMO_SEED = 0
+#: Maze of the default ``snake demo``: one the shipped AF-local controller gets through on
+#: every host tried, also with 1e-6 relative noise on its observations (6 of 6 runs; seed 0,
+#: the first default: 4 of 6, and it jams on one host). Outcomes of other seeds hinge on
+#: last-bit differences between CPUs (docs/controllers.md).
+MAZE_DEMO_SEED = 9
 
 
 def run_from_args(args: argparse.Namespace) -> int:
