@@ -116,8 +116,9 @@ class EscapeSpec:
 
     The right side is closed, as the paper's pocket whose only exit is on the left: an outer
     row of cans runs behind the right-hand ones (behind the tail, beside B4 and B2, beside
-    the head and along the front wall) with edge gaps of at most ``wall_gap``, along the
-    row and to the inner cans, narrower than any part of the robot.
+    the head and along the front wall), ``wall_gap`` behind them edge to edge, with edge
+    gaps of at most ``wall_gap`` along it, narrower than any part of the robot; its ends
+    meet the can behind the tail and the front wall's last can.
 
     Attributes
     ----------
@@ -131,8 +132,9 @@ class EscapeSpec:
         Clearance between the body and every can it must pass [m]: at least the tactile
         field's radius (6 mm), so a sensor can release when the body moves on.
     wall_gap : float
-        Largest edge gap of the closed right side's outer row [m], along it and to the inner
-        cans: below the soft links' 40 mm width, so neither a body nor a link fits through.
+        Largest edge gap between neighbouring cans of the closed right side's outer row, and
+        its distance behind the right-hand cans [m]: below the soft links' 40 mm width, so
+        neither a body nor a link fits through the row.
     bend : float
         Initial bending angle of every link (to the left, i.e. < 0) [rad].
     goal_from_exit : float
@@ -208,9 +210,9 @@ def escape_layout(
     centers = np.asarray(centers)
     # placement noise well inside the touching gap, so that no can starts inside a body
     centers += clipped_noise(rng, centers.shape, 0.5 * spec.touch_clearance)
-    # close the right side: an outer row of cans behind the right-hand ones (edge gaps of at
-    # most wall_gap along it and to the inner cans), from behind the tail to the front
-    # wall's end, so no opening of the inner side leads out
+    # close the right side: an outer row of cans wall_gap behind the right-hand ones (edge
+    # gaps of at most wall_gap along it), from behind the tail to the front wall's end, so
+    # no opening of the inner side leads out
     out = 2 * r + spec.wall_gap
     path = np.concatenate([[centers[7] - out * left[4]],
                            body_xy[::-1] - (touch + out) * left[::-1],
