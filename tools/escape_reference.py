@@ -20,6 +20,7 @@ import math
 
 import numpy as np
 
+from snake.argtypes import finite_float, nonnegative_int, positive_int
 from snake.control.controllers import maze_env_kwargs
 from snake.envs.contact_maze import ContactMazeEnv
 from snake.experiments.runner import load_method, task_step_limit
@@ -71,9 +72,9 @@ def trial(feedback_owner: str, c: float, seed: int) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--trials", type=int, default=5)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--c", type=float, nargs="+", default=[0.2, 0.5])
+    parser.add_argument("--trials", type=positive_int, default=5)
+    parser.add_argument("--seed", type=nonnegative_int, default=0)
+    parser.add_argument("--c", type=finite_float, nargs="+", default=[0.2, 0.5])
     parser.add_argument("--feedback", nargs="+", choices=("local", "none"),
                         default=["local", "none"])
     args = parser.parse_args()

@@ -110,6 +110,9 @@ def test_settle_python_api():
     assert settle("escape", True, {"trials": 7})["trials"] == 7
     with pytest.raises(TypeError, match="no settings"):
         settle("escape", False, {"goals": 3})
+    # a caller changing its settings does not change the shipped ones
+    settle("escape", False, {})["methods"].append("c1")
+    assert shipped_config("escape")[0]["methods"].count("c1") == 1
 
 
 def test_run_writes_its_effective_config(tmp_path):

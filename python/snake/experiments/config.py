@@ -22,6 +22,7 @@ The ``run_*`` functions take the same keys as keyword arguments; an argument lef
 from __future__ import annotations
 
 import argparse
+import copy
 import functools
 import logging
 import os
@@ -42,9 +43,9 @@ __all__ = ["CONFIG_DIR", "add_config_arguments", "config_command", "dump_config"
 
 #: Where the shipped experiment configs live inside the package.
 CONFIG_DIR = "snake/configs/experiments"
-#: Options that are not settings (never read from or written to a config).
-_NOT_SETTINGS = {"help", "quick", "out", "config", "set", "print_config", "verbose", "func",
-                 "experiment", "command"}
+#: Options of an experiment's parser that are not settings (never read from or written to a
+#: config).
+_NOT_SETTINGS = {"help", "quick", "out", "config", "set", "print_config"}
 
 
 def _file_name(name: str) -> str:
@@ -67,15 +68,19 @@ def _read(path: str, text: str, name: str) -> tuple[dict[str, Any], dict[str, An
     return entry, quick
 
 
-@functools.cache
 def shipped_config(name: str) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The shipped ``(settings, quick settings)`` of experiment ``name``.
+    """The shipped ``(settings, quick settings)`` of experiment ``name`` (a fresh copy).
 
     Raises
     ------
     ValueError
         If no config file is shipped for ``name``.
     """
+    return copy.deepcopy(_shipped(name))
+
+
+@functools.cache
+def _shipped(name: str) -> tuple[dict[str, Any], dict[str, Any]]:
     file = _file_name(name)
     try:
         text = (resources.files("snake.configs") / "experiments" / file).read_text()
