@@ -186,3 +186,43 @@ def test_untrained_stochastic_policy_switches_more_than_deterministic() -> None:
     assert 4.0 < stoch["switches"].mean() < 12.0
     assert np.all(stoch["lengths"] == 32)
     venv.close()
+
+
+def _reference_act(policy, obs, prev, starts, deterministic):
+    """The acting step written with torch.distributions, as in the option-critic papers."""
+    h = policy.heads(obs)
+    rows = torch.arange(len(obs))
+    has_prev = ~starts
+    beta_prev = h.beta[rows, prev] * has_prev
+    terminate = beta_prev > 0.5 if deterministic else torch.bernoulli(beta_prev).bool()
+    selected = terminate | ~has_prev
+    dist_omega = torch.distributions.Categorical(logits=h.option_logits)
+    new = h.option_logits.argmax(-1) if deterministic else dist_omega.sample()
+    options = torch.where(selected, new, prev)
+    dist = torch.distributions.Normal(h.mean[rows, options], torch.exp(h.log_std)[options])
+    actions = dist.mean if deterministic else dist.sample()
+    return {"actions": actions, "options": options, "selected": selected,
+            "log_prob": dist.log_prob(actions).sum(-1), "q": h.q[rows, options],
+            "state_value": h.state_value, "q_prev": h.q[rows, prev] * has_prev,
+            "beta_prev": beta_prev, "option_log_prob": dist_omega.log_prob(options)}
+
+
+@pytest.mark.parametrize("deterministic", [False, True])
+def test_act_matches_torch_distributions(trained: tuple[PPOC, dict, dict],
+                                         deterministic: bool) -> None:
+    # act writes the distributions' formulas out for speed; the draws and values must be
+    # those of torch.distributions bit for bit (same generator calls in the same order)
+    policy = trained[0].policy
+    rng = np.random.default_rng(1)
+    obs = torch.as_tensor(np.stack([rng.choice([-1.0, 1.0], 64), rng.uniform(0, 1, 64)],
+                                   axis=1).astype(np.float32))
+    prev = torch.as_tensor(rng.integers(0, 2, 64))
+    starts = torch.as_tensor(rng.random(64) < 0.3)
+    with torch.no_grad():
+        torch.manual_seed(7)
+        step = policy.act(obs, prev, starts, deterministic)
+        torch.manual_seed(7)
+        reference = _reference_act(policy, obs, prev, starts, deterministic)
+    for name, value in reference.items():
+        np.testing.assert_array_equal(getattr(step, name).numpy(), value.numpy(), err_msg=name)
+    assert 0 < int(step.selected.sum()) < 64  # both branches of call-and-return are exercised

@@ -18,6 +18,7 @@ recurrent policies, and re-selects the option at ``episode_start``.
 
 from __future__ import annotations
 
+import math
 from functools import partial
 from typing import Any, NamedTuple
 
@@ -36,6 +37,8 @@ from torch import nn
 from snake.learning.interface import n_options_of, primitive_space_of
 
 __all__ = ["OptionCriticPolicy", "OptionHeads", "OptionStep"]
+
+_LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))  # as torch.distributions.Normal.log_prob
 
 
 class OptionHeads(NamedTuple):
@@ -252,32 +255,38 @@ class OptionCriticPolicy(BasePolicy):
         -------
         OptionStep
         """
+        # The distributions' formulas written out: torch.distributions objects cost more
+        # than the network on the rollout's few rows. Same ops, same random draws.
         h = self.heads(obs)
+        rows = th.arange(h.q.shape[0], device=h.q.device)
         prev = prev_options.long()
         has_prev = ~episode_starts.bool()
-        beta_prev = _gather(h.beta, prev) * has_prev
+        beta_prev = h.beta[rows, prev] * has_prev
         if deterministic:
             terminate = beta_prev > 0.5
         else:
             terminate = th.bernoulli(beta_prev).bool()
         selected = terminate | ~has_prev
-        dist_omega = th.distributions.Categorical(logits=h.option_logits)
-        new_options = h.option_logits.argmax(dim=-1) if deterministic else dist_omega.sample()
+        option_log_probs = h.option_logits - h.option_logits.logsumexp(dim=-1, keepdim=True)
+        if deterministic:
+            new_options = h.option_logits.argmax(dim=-1)
+        else:
+            new_options = th.multinomial(th.softmax(option_log_probs, dim=-1), 1, True)[:, 0]
         options = th.where(selected, new_options, prev)
-        mean = _gather(h.mean, options)
+        mean = h.mean[rows, options]
         std = th.exp(h.log_std)[options]
-        dist = th.distributions.Normal(mean, std)
-        actions = mean if deterministic else dist.sample()
+        actions = mean if deterministic else th.normal(mean, std)
+        log_prob = -((actions - mean) ** 2) / (2 * std**2) - std.log() - _LOG_SQRT_2PI
         return OptionStep(
             actions=actions,
             options=options,
             selected=selected,
-            log_prob=dist.log_prob(actions).sum(dim=-1),
-            q=_gather(h.q, options),
+            log_prob=log_prob.sum(dim=-1),
+            q=h.q[rows, options],
             state_value=h.state_value,
-            q_prev=_gather(h.q, prev) * has_prev,
+            q_prev=h.q[rows, prev] * has_prev,
             beta_prev=beta_prev,
-            option_log_prob=dist_omega.log_prob(options),
+            option_log_prob=option_log_probs[rows, options],
         )
 
     def continuation_value(self, obs: PyTorchObs, options: th.Tensor) -> th.Tensor:
