@@ -2,16 +2,22 @@
 
 Baseline: one R2 maze env stepped in this process with random R2 actions and a fixed
 tonic input (no C1, no learning): the raw env step rate. Runs: PPOC on R2's training env
-(``snake.training.train_tasks.run_recipe``'s env and PPOC settings) in ``--workers``
-processes: one env per process (SB3's ``SubprocVecEnv``) with a C1 inside every worker
-(one torch call per worker step) and with the frozen C1 batched in the main process
-(:class:`snake.training.batched_c1.BatchedC1VecEnv`), and ``--envs-per-worker`` envs per
-process (:class:`snake.learning.grouped_vec_env.GroupedSubprocVecEnv`, what
-``snake train --n-envs 8`` uses on 2 cores) with the batched C1. Each run's rate is env steps per
-wall second over ``--steps`` steps after a warm-up rollout, best of ``--rounds``
-interleaved rounds (a burst of load on a shared machine then hits all parts alike).
+(``snake.training.train_tasks.run_recipe``'s env and PPOC settings, the recipe's
+``n_envs`` envs) in ``--workers`` groups of envs
+(:class:`snake.learning.grouped_vec_env.GroupedSubprocVecEnv`):
 
-Target (issue 16): batched training >= 0.5 x (raw env step rate x workers).
+* a worker process per group, blocking pipe reads, a C1 inside every env (one torch call
+  per env step);
+* the same with the frozen C1 batched in the main process
+  (:class:`snake.training.batched_c1.BatchedC1VecEnv`);
+* what ``snake train`` does: C1 batched, the main process stepping one group itself and
+  short busy-polling of the pipes (``in_main``, ``poll_seconds``).
+
+Each run's rate is env steps per wall second over ``--steps`` steps after a warm-up
+rollout, best of ``--rounds`` interleaved rounds (a burst of load on a shared machine then
+hits all parts alike).
+
+Target (issue 16): ``snake train``'s way >= 0.5 x (raw env step rate x workers).
 
     python tools/bench_training.py [--workers 2] [--steps 8192] [--rounds 2]
 """
@@ -20,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import inspect
 import logging
 import time
 
@@ -48,11 +55,11 @@ def raw_env_rate(seconds: float) -> float:
     return rate
 
 
-def training_rate(workers: int, steps: int, batched: bool, envs_per_worker: int = 1) -> float:
+def training_rate(workers: int, steps: int, batched: bool, in_main: bool,
+                  poll_seconds: float) -> float:
     """Env steps per wall second of PPOC on R2's env (after one warm-up rollout)."""
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.vec_env import SubprocVecEnv
 
     from snake.control.registry import policy_path
     from snake.learning.grouped_vec_env import GroupedSubprocVecEnv
@@ -61,11 +68,11 @@ def training_rate(workers: int, steps: int, batched: bool, envs_per_worker: int 
     from snake.training.train_tasks import RECIPES, make_r2_env, task_settings
 
     c1 = str(policy_path("c1"))
-    grouped = envs_per_worker > 1
     venv = make_vec_env(functools.partial(make_r2_env, c1, "af", batched),
-                        n_envs=workers * envs_per_worker, seed=0,
-                        vec_env_cls=GroupedSubprocVecEnv if grouped else SubprocVecEnv,
-                        vec_env_kwargs={"n_workers": workers} if grouped else None)
+                        n_envs=RECIPES["r2"]["n_envs"], seed=0,
+                        vec_env_cls=GroupedSubprocVecEnv,
+                        vec_env_kwargs={"n_workers": workers, "in_main": in_main,
+                                        "poll_seconds": poll_seconds})
     if batched:
         venv = BatchedC1VecEnv(venv, c1, task_settings("r2", c1).obs_scale(13))
     model = PPOC("MlpPolicy", venv, seed=0, **RECIPES["r2"]["ppoc"])
@@ -90,31 +97,32 @@ def training_rate(workers: int, steps: int, batched: bool, envs_per_worker: int 
 
 
 def main(argv: list[str] | None = None) -> dict[str, float]:
+    from snake.learning.grouped_vec_env import GroupedSubprocVecEnv
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--workers", type=int, default=2, help="SubprocVecEnv workers")
+    parser.add_argument("--workers", type=int, default=2, help="groups of envs (processes)")
     parser.add_argument("--steps", type=int, default=8192, help="timed env steps per run")
-    parser.add_argument("--envs-per-worker", type=int, default=4,
-                        help="envs per process of the grouped run")
     parser.add_argument("--rounds", type=int, default=2, help="interleaved rounds")
     parser.add_argument("--raw-seconds", type=float, default=10.0)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
-    k = args.envs_per_worker
-    runs = {"1 env/worker, C1 per worker": (False, 1), "1 env/worker, C1 batched": (True, 1),
-            f"{k} envs/worker, C1 batched": (True, k)}
+    default_poll = inspect.signature(GroupedSubprocVecEnv).parameters["poll_seconds"].default
+    runs = {"C1 in every env, a worker per group": (False, False, 0.0),
+            "C1 batched, a worker per group": (True, False, 0.0),
+            "snake train: C1 batched, main steps a group, polling": (True, True, default_poll)}
     best = dict.fromkeys(["raw", *runs], 0.0)
     for _ in range(args.rounds):
         best["raw"] = max(best["raw"], raw_env_rate(args.raw_seconds))
-        for name, (batched, per_worker) in runs.items():
+        for name, (batched, in_main, poll) in runs.items():
             best[name] = max(best[name], training_rate(args.workers, args.steps, batched,
-                                                       per_worker))
+                                                       in_main, poll))
     ceiling = best["raw"] * args.workers
     print(f"raw env (1 process): {best['raw']:7.0f} steps/s; x {args.workers} workers "
           f"= {ceiling:.0f}")
     for name in runs:
-        print(f"training, {name:<28}: {best[name]:7.0f} steps/s = "
+        print(f"training, {name:<52}: {best[name]:5.0f} steps/s = "
               f"{best[name] / ceiling:.2f} x (raw x workers)")
-    print(f"target: {k} envs/worker, C1 batched >= 0.50 x (raw x workers)")
+    print("target: snake train >= 0.50 x (raw x workers)")
     return best
 
 

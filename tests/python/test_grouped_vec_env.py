@@ -14,14 +14,17 @@ from snake.learning.grouped_vec_env import GroupedSubprocVecEnv
 from snake.training.train_tasks import TaskLevel, make_c1_env, make_r2_env
 
 
-def test_same_trajectories_as_a_dummy_vec_env() -> None:
+@pytest.mark.parametrize(("in_main", "poll_seconds"), [(True, 0.005), (False, 0.0)])
+def test_same_trajectories_as_a_dummy_vec_env(in_main: bool, poll_seconds: float) -> None:
     n, steps = 5, 80
     fn = functools.partial(make_r2_env, str(policy_path("c1")), "af", True)
     plain = make_vec_env(fn, n_envs=n, seed=11, vec_env_cls=DummyVecEnv)
     grouped = make_vec_env(fn, n_envs=n, seed=11, vec_env_cls=GroupedSubprocVecEnv,
-                           vec_env_kwargs={"n_workers": 2})
+                           vec_env_kwargs={"n_workers": 2, "in_main": in_main,
+                                           "poll_seconds": poll_seconds})
     try:
         assert grouped.num_envs == n
+        assert len(grouped.processes) == (1 if in_main else 2)
         np.testing.assert_array_equal(grouped.reset(), plain.reset())
         rng = np.random.default_rng(0)
         low, high = plain.action_space.low, plain.action_space.high
@@ -41,14 +44,38 @@ def test_same_trajectories_as_a_dummy_vec_env() -> None:
 
 
 def test_attributes_and_methods_reach_the_right_envs() -> None:
+    # groups [0, 1] (stepped by the calling process) and [2] (a worker)
     venv = make_vec_env(functools.partial(make_c1_env, 0), n_envs=3, seed=0,
                         vec_env_cls=GroupedSubprocVecEnv, vec_env_kwargs={"n_workers": 2})
     try:
         venv.env_method("set_level", 4, indices=[1])
-        assert venv.env_method("get_level") == [0, 4, 0]
+        venv.env_method("set_level", 7, indices=[2])
+        assert venv.env_method("get_level") == [0, 4, 7]
+        venv.set_attr("note", "a", indices=[0, 2])
+        venv.set_attr("note", "b", indices=[1])
+        assert venv.get_attr("note") == ["a", "b", "a"]
         assert venv.env_is_wrapped(TaskLevel) == [True, True, True]
         assert len(venv.get_attr("spec")) == 3
     finally:
         venv.close()
+    assert venv.closed and not any(p.is_alive() for p in venv.processes)
     with pytest.raises(ValueError, match="n_workers"):
         GroupedSubprocVecEnv([functools.partial(make_c1_env, 0)], n_workers=2)
+    with pytest.raises(ValueError, match="poll_seconds"):
+        GroupedSubprocVecEnv([functools.partial(make_c1_env, 0)], n_workers=1,
+                             poll_seconds=-1.0)
+
+
+def test_one_group_needs_no_worker_process() -> None:
+    venv = GroupedSubprocVecEnv([functools.partial(make_c1_env, 0)] * 2, n_workers=1)
+    plain = DummyVecEnv([functools.partial(make_c1_env, 0)] * 2)
+    try:
+        assert venv.processes == []
+        venv.seed(3)
+        plain.seed(3)
+        np.testing.assert_array_equal(venv.reset(), plain.reset())
+        action = np.stack([venv.action_space.sample() for _ in range(2)])
+        np.testing.assert_array_equal(venv.step(action)[0], plain.step(action)[0])
+    finally:
+        venv.close()
+        plain.close()

@@ -226,3 +226,19 @@ def test_act_matches_torch_distributions(trained: tuple[PPOC, dict, dict],
     for name, value in reference.items():
         np.testing.assert_array_equal(getattr(step, name).numpy(), value.numpy(), err_msg=name)
     assert 0 < int(step.selected.sum()) < 64  # both branches of call-and-return are exercised
+
+
+def test_heads_equal_the_modules_called_as_usual(trained: tuple[PPOC, dict, dict]) -> None:
+    # heads() runs each layer's forward directly (speed); the numbers must not change
+    policy = trained[0].policy
+    obs = torch.as_tensor(np.random.default_rng(2).uniform(-1, 1, (16, 2)).astype(np.float32))
+    with torch.no_grad():
+        h = policy.heads(obs)
+        features = policy.extract_features(obs, policy.features_extractor)
+        latent_opt = policy.opt_net(features)
+        expected = {"mean": policy.mean_head(policy.pi_net(features)).view(16, 2, -1),
+                    "q": policy.q_head(policy.vf_net(features)),
+                    "option_logits": policy.option_head(latent_opt),
+                    "beta": torch.sigmoid(policy.termination_head(latent_opt))}
+    for name, value in expected.items():
+        np.testing.assert_array_equal(getattr(h, name).numpy(), value.numpy(), err_msg=name)

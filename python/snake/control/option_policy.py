@@ -65,6 +65,7 @@ class BatchedOptionPolicy:
         self.options = np.full(self.n, -1, dtype=np.int64)
         self.beta = np.zeros(self.n)
         self._generator = th.Generator().manual_seed(0)
+        self._rows = th.arange(self.n)
 
     def reset(self, index: int | None = None, seed: int | None = None) -> None:
         """Forget the active option of robot ``index`` (all if None); reseed if ``seed``."""
@@ -95,7 +96,7 @@ class BatchedOptionPolicy:
         """
         th = self._th
         x = th.as_tensor(np.asarray(obs, dtype=np.float32).reshape(self.n, self.obs_dim))
-        rows = th.arange(self.n)
+        rows = self._rows
         with th.no_grad():
             h = self.net.heads(x)
             current = th.as_tensor(self.options)

@@ -75,6 +75,17 @@ class OptionStep(NamedTuple):
     option_log_prob: th.Tensor  # (B,) log pi_Omega(o | s)
 
 
+def _run(layers: nn.Sequential, x: th.Tensor) -> th.Tensor:
+    """``layers(x)`` through each layer's ``forward``, skipping nn.Module's call machinery.
+
+    Rollouts evaluate the heads on a few rows per step, where that machinery costs about
+    a third of the heads' time. The policy registers no hooks.
+    """
+    for layer in layers:
+        x = layer.forward(x)
+    return x
+
+
 def _gather(x: th.Tensor, idx: th.Tensor) -> th.Tensor:
     """``x[b, idx[b]]`` for x of shape (B, O, ...) and idx of shape (B,)."""
     index = idx.long().view(-1, *([1] * (x.dim() - 1))).expand(-1, 1, *x.shape[2:])
@@ -215,15 +226,14 @@ class OptionCriticPolicy(BasePolicy):
         OptionHeads
         """
         features = self.extract_features(obs, self.features_extractor)
-        mean = self.mean_head(self.pi_net(features)).view(-1, self.n_options, self.primitive_dim)
-        q = self.q_head(self.vf_net(features))
-        latent_opt = self.opt_net(features)
+        mean = self.mean_head.forward(_run(self.pi_net, features))
+        latent_opt = _run(self.opt_net, features)
         return OptionHeads(
-            mean=mean,
+            mean=mean.view(-1, self.n_options, self.primitive_dim),
             log_std=self.log_std,
-            q=q,
-            option_logits=self.option_head(latent_opt),
-            beta=th.sigmoid(self.termination_head(latent_opt)),
+            q=self.q_head.forward(_run(self.vf_net, features)),
+            option_logits=self.option_head.forward(latent_opt),
+            beta=th.sigmoid(self.termination_head.forward(latent_opt)),
         )
 
     def forward(self, obs: PyTorchObs, deterministic: bool = False) -> OptionStep:

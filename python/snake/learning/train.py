@@ -21,7 +21,6 @@ import importlib.util
 import logging
 import os
 import re
-import signal
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -34,7 +33,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import Logger, configure
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
 from snake.fileio import follow_umask
 from snake.learning.grouped_vec_env import GroupedSubprocVecEnv
@@ -230,44 +229,30 @@ def _make_env(
     cls: type[VecEnv] = DummyVecEnv
     vec_kwargs: dict[str, Any] = {}
     if vec_env == "subproc" and n_envs > 1 and workers > 1:
-        # one process per env, or groups of envs per process when there are more envs
-        # than cores (GroupedSubprocVecEnv: one message per worker and step)
-        cls = SubprocVecEnv if workers == n_envs else GroupedSubprocVecEnv
-        if cls is GroupedSubprocVecEnv:
-            vec_kwargs["n_workers"] = workers
+        # a group of envs per core, the main process stepping one of them
+        cls = GroupedSubprocVecEnv
+        vec_kwargs["n_workers"] = workers
     # SB3 passes render_mode="rgb_array" to gym.make for string ids; envs without
     # rendering then warn, so build the factory here instead
     env_fn = functools.partial(gym.make, env) if isinstance(env, str) else env
-    if cls is SubprocVecEnv:
-        env_fn = functools.partial(_worker_env, env_fn)
     return make_vec_env(env_fn, n_envs=n_envs, seed=seed, vec_env_cls=cls, env_kwargs=env_kwargs,
                         vec_env_kwargs=vec_kwargs)
 
 
 def _stop_workers(venv: VecEnv) -> None:
-    """After Ctrl-C: end SubprocVecEnv workers without waiting for their replies.
+    """After Ctrl-C: end the worker processes without waiting for their replies.
 
     An interrupt inside ``step_wait`` leaves some replies read and others not, and
     SB3's ``close`` then waits for a reply from every worker, forever. The envs hold
     no state worth saving, so the workers are terminated instead.
     """
     venv = venv.unwrapped
-    if isinstance(venv, SubprocVecEnv | GroupedSubprocVecEnv) and not venv.closed:
+    if isinstance(venv, GroupedSubprocVecEnv) and not venv.closed:
         for process in venv.processes:
             process.terminate()
         for process in venv.processes:
             process.join(5.0)
         venv.closed = True  # close() is then a no-op
-
-
-def _worker_env(env_fn: Callable[..., gym.Env], **kwargs: Any) -> gym.Env:
-    """Build an env inside a SubprocVecEnv worker that ignores Ctrl-C.
-
-    The terminal sends SIGINT to the whole process group; only the main process
-    should stop (and then close the workers), not each worker on its own.
-    """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    return env_fn(**kwargs)
 
 
 def train(
@@ -297,7 +282,7 @@ def train(
         ``config(vec_env, seed=seed) -> model`` building a fresh model.
     env : str or callable
         gymnasium id (``"module:Name-v0"`` works) or a no-argument env factory
-        (picklable for ``SubprocVecEnv``).
+        (picklable: worker processes build their envs with it).
     total_timesteps : int
         Final env-step count (summed over envs), counted across resumes.
     n_envs : int, default 4
@@ -311,7 +296,8 @@ def train(
     resume : bool, default True
         Continue from the newest readable checkpoint in ``log_dir/checkpoints``.
     vec_env : {"subproc", "dummy"}, default "subproc"
-        ``SubprocVecEnv`` (if ``n_envs > 1``) or ``DummyVecEnv``.
+        :class:`~snake.learning.grouped_vec_env.GroupedSubprocVecEnv` (if ``n_envs > 1``
+        and more than one worker) or ``DummyVecEnv``.
     env_kwargs : dict, optional
         Passed to the env factory / ``gym.make``.
     progress : bool, default True
@@ -330,8 +316,9 @@ def train(
         ``vec_wrapper(venv) -> VecEnv`` wraps the vector env before the model sees it
         (e.g. :class:`snake.training.batched_c1.BatchedC1VecEnv`).
     n_workers : int, optional
-        Worker processes of ``vec_env="subproc"`` (default: the CPUs this process may
-        use). With fewer workers than envs each worker steps a group of envs
+        Processes that step the envs of ``vec_env="subproc"`` (default: the CPUs this
+        process may use): the main process steps one group of envs and ``n_workers - 1``
+        worker processes one group each
         (:class:`snake.learning.grouped_vec_env.GroupedSubprocVecEnv`).
 
     Returns
