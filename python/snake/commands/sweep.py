@@ -201,7 +201,7 @@ def _submit(ray, kind, methods, seeds, drs, episodes, out, task, max_steps, no_j
         return [remote.remote(m, s, dr, episodes, s * episodes, task, max_steps, no_jam_rule,
                               level)
                 for m in methods for s in seeds for dr in drs]
-    # a training task holds its SubprocVecEnv workers' CPUs
+    # a training task holds the CPUs its env groups step on
     remote = ray.remote(num_cpus=n_envs if vec_env == "subproc" else 1,
                         max_retries=0)(train_task)
     eval_args = {"drs": drs, "episodes": episodes, "task": task, "max_steps": max_steps,

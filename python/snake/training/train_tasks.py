@@ -1,6 +1,6 @@
 """Training recipes of the controllers: C1, R2 (AF-/MPF-learning) and C1+.
 
-Each recipe is an env factory (module-level, so :class:`SubprocVecEnv` can pickle it),
+Each recipe is an env factory (module-level, so worker processes can unpickle it),
 a :class:`~snake.learning.train.TrainConfig` and a call of
 :func:`snake.learning.train.train` (4 parallel envs, seeds, checkpoints, resume,
 tensorboard, progress bar).
