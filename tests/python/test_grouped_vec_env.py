@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from stable_baselines3.common.env_util import make_vec_env
@@ -79,3 +80,20 @@ def test_one_group_needs_no_worker_process() -> None:
     finally:
         venv.close()
         plain.close()
+
+
+class _FailingStep(gym.Wrapper):
+    def step(self, action):
+        raise RuntimeError("env failed")
+
+
+def test_close_after_an_env_in_the_calling_process_failed() -> None:
+    # env 0 (the calling process's group) raises inside step_wait; env 1's worker has a
+    # reply in flight, which close() must read instead of hanging
+    fns = [lambda: _FailingStep(make_c1_env(0)), functools.partial(make_c1_env, 0)]
+    venv = GroupedSubprocVecEnv(fns, n_workers=2)
+    venv.reset()
+    with pytest.raises(RuntimeError, match="env failed"):
+        venv.step(np.stack([venv.action_space.sample() for _ in range(2)]))
+    venv.close()
+    assert venv.closed and not any(p.is_alive() for p in venv.processes)

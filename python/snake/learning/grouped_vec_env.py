@@ -2,12 +2,12 @@
 
 SB3's :class:`~stable_baselines3.common.vec_env.SubprocVecEnv` sends one pipe message per
 env and step. A snake env step takes 0.65-1.7 ms (by host), so that traffic costs about
-as much as the physics. :class:`GroupedSubprocVecEnv`
-runs ``n_envs`` envs in ``n_workers`` processes, each process stepping its envs one after
-another (a :class:`~stable_baselines3.common.vec_env.DummyVecEnv`) and answering once per
-step for all of them. By default the calling process steps the first group itself
-while the workers step theirs, instead of waiting idle (``in_main``). The envs, their
-order, seeds and auto-reset are those of a ``DummyVecEnv`` of the same factories
+as much as the physics. :class:`GroupedSubprocVecEnv` runs ``n_envs`` envs in
+``n_workers`` groups, each process stepping its group's envs one after another (a
+:class:`~stable_baselines3.common.vec_env.DummyVecEnv`) and answering once per step for
+all of them. By default the calling process steps the first group itself while the
+workers step theirs, instead of waiting idle (``in_main``). The envs, their order, seeds
+and auto-reset are those of a ``DummyVecEnv`` of the same factories
 (``tests/python/test_grouped_vec_env.py``).
 """
 
@@ -209,9 +209,10 @@ class GroupedSubprocVecEnv(VecEnv):
     def close(self) -> None:
         if self.closed:
             return
-        if self.waiting:
+        if self.waiting:  # read the workers' replies; the calling process's step is dropped
             for remote in self.remotes:
-                remote.recv()
+                if not isinstance(remote, _InProcessGroup):
+                    remote.recv()
         for remote in self.remotes:
             remote.send(("close", None))
             if isinstance(remote, _InProcessGroup):
