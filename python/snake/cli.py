@@ -148,24 +148,27 @@ def _items(lines: list[str]) -> list[tuple[str, str]]:
 
     Continuation lines join the item before them, so that the text can be wrapped to the
     terminal; a heading (a line over a rule of dashes) and its rule stay lines of their own.
+    In a list of commands (one that starts at the paragraph's top or under a rule) every
+    command line starts an item, also after an example's continuation lines.
     """
-    items: list[list] = []
+    items: list[list] = []  # [text, hang, closed, is a command]
     for i, line in enumerate(lines):
         nxt = lines[i + 1] if i + 1 < len(lines) else ""
         heading = re.fullmatch(r"\s*[-=~]{3,}\s*", nxt) is not None
         prev = lines[i - 1] if i else ""
-        command = _COMMAND.match(line) and (not i or _COMMAND.match(prev)
-                                            or re.fullmatch(r"\s*[-=~]{3,}\s*", prev))
+        command = _COMMAND.match(line) is not None and (
+            not i or (bool(items) and items[-1][3])
+            or re.fullmatch(r"\s*[-=~]{3,}\s*", prev) is not None)
         starts = _ITEM_START.match(line) or command or heading or not items or items[-1][2]
         if starts:
             lead = line[: len(line) - len(line.lstrip())]
             bullet = re.match(r"\s*([*-] |\d+[.)] )", line)
-            hang = lead + " " * (len(bullet.group(1)) if bullet else 0)
+            hang = lead + " " * (len(bullet.group(1)) if bullet else 4 if command else 0)
             closed = heading or re.fullmatch(r"\s*[-=~]{3,}\s*", line) is not None
-            items.append([line.rstrip(), hang, closed])
+            items.append([line.rstrip(), hang, closed, command])
         else:
             items[-1][0] += " " + line.strip()
-    return [(text, hang) for text, hang, _ in items]
+    return [(text, hang) for text, hang, _, _ in items]
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter):

@@ -38,6 +38,15 @@ def test_every_help_is_plain_text_with_defaults(monkeypatch):
     # reflowed docstring paragraphs: the train epilogue is one paragraph, not cut mid-line
     help_train = " ".join(sub["train"].format_help().split())
     assert "where snake experiment training looks for it" in help_train
+    # an example list: every command starts its own line, also after an example that
+    # runs over two lines (was: joined into the example before it)
+    lines = sub["train"].format_help().splitlines()
+    for example in ("snake train c1 --seed 0", "snake train r2 --feedback af",
+                    "snake train c1+ --run-dir", "snake train r2 --config my_r2.yml",
+                    "snake train c1 --print-config"):
+        assert any(line.startswith(example) for line in lines), example
+    assert any(line.startswith("snake eval --all --dr")
+               for line in sub["eval"].format_help().splitlines())
 
 
 def test_no_pybullet_banner_in_commands():
