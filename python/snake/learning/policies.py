@@ -88,8 +88,7 @@ def _run(layers: nn.Sequential, x: th.Tensor) -> th.Tensor:
 
 def _gather(x: th.Tensor, idx: th.Tensor) -> th.Tensor:
     """``x[b, idx[b]]`` for x of shape (B, O, ...) and idx of shape (B,)."""
-    index = idx.long().view(-1, *([1] * (x.dim() - 1))).expand(-1, 1, *x.shape[2:])
-    return x.gather(1, index).squeeze(1)
+    return x[th.arange(x.shape[0], device=x.device), idx.long()]
 
 
 class OptionCriticPolicy(BasePolicy):
@@ -268,10 +267,9 @@ class OptionCriticPolicy(BasePolicy):
         # The distributions' formulas written out: torch.distributions objects cost more
         # than the network on the rollout's few rows. Same ops, same random draws.
         h = self.heads(obs)
-        rows = th.arange(h.q.shape[0], device=h.q.device)
         prev = prev_options.long()
         has_prev = ~episode_starts.bool()
-        beta_prev = h.beta[rows, prev] * has_prev
+        beta_prev = _gather(h.beta, prev) * has_prev
         if deterministic:
             terminate = beta_prev > 0.5
         else:
@@ -283,7 +281,7 @@ class OptionCriticPolicy(BasePolicy):
         else:
             new_options = th.multinomial(th.softmax(option_log_probs, dim=-1), 1, True)[:, 0]
         options = th.where(selected, new_options, prev)
-        mean = h.mean[rows, options]
+        mean = _gather(h.mean, options)
         std = th.exp(h.log_std)[options]
         actions = mean if deterministic else th.normal(mean, std)
         log_prob = -((actions - mean) ** 2) / (2 * std**2) - std.log() - _LOG_SQRT_2PI
@@ -292,11 +290,11 @@ class OptionCriticPolicy(BasePolicy):
             options=options,
             selected=selected,
             log_prob=log_prob.sum(dim=-1),
-            q=h.q[rows, options],
+            q=_gather(h.q, options),
             state_value=h.state_value,
-            q_prev=h.q[rows, prev] * has_prev,
+            q_prev=_gather(h.q, prev) * has_prev,
             beta_prev=beta_prev,
-            option_log_prob=option_log_probs[rows, options],
+            option_log_prob=_gather(option_log_probs, options),
         )
 
     def continuation_value(self, obs: PyTorchObs, options: th.Tensor) -> th.Tensor:
