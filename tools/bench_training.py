@@ -97,14 +97,21 @@ def training_rate(workers: int, steps: int, batched: bool, in_main: bool,
 
 
 def main(argv: list[str] | None = None) -> dict[str, float]:
+    from snake.argtypes import positive_float, positive_int
     from snake.learning.grouped_vec_env import GroupedSubprocVecEnv
+    from snake.training.train_tasks import RECIPES
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--workers", type=int, default=2, help="groups of envs (processes)")
-    parser.add_argument("--steps", type=int, default=8192, help="timed env steps per run")
-    parser.add_argument("--rounds", type=int, default=2, help="interleaved rounds")
-    parser.add_argument("--raw-seconds", type=float, default=10.0)
+    parser.add_argument("--workers", type=positive_int, default=2,
+                        help="groups of envs (processes)")
+    parser.add_argument("--steps", type=positive_int, default=8192,
+                        help="timed env steps per run")
+    parser.add_argument("--rounds", type=positive_int, default=2, help="interleaved rounds")
+    parser.add_argument("--raw-seconds", type=positive_float, default=10.0)
     args = parser.parse_args(argv)
+    n_envs = RECIPES["r2"]["n_envs"]
+    if args.workers > n_envs:
+        parser.error(f"--workers: at most the r2 recipe's {n_envs} envs, got {args.workers}")
     logging.basicConfig(level=logging.WARNING)
     default_poll = inspect.signature(GroupedSubprocVecEnv).parameters["poll_seconds"].default
     runs = {"C1 in every env, a worker per group": (False, False, 0.0),
