@@ -59,3 +59,36 @@ def test_batched_c1_vec_env_reproduces_the_per_worker_c1(n: int, steps: int,
         np.testing.assert_array_equal(done_b, done_p)
     plain.close()
     batched.close()
+
+
+def test_batched_option_policy_acts_as_the_learner_deterministically() -> None:
+    """The frozen policy's option bookkeeping (numpy) is the learner's ``act`` (torch).
+
+    Chained over steps with terminations and re-selections, and with a reset robot;
+    both pick by comparisons and indexing only, so they agree bit for bit.
+    """
+    import torch as th
+
+    n = 4
+    batch = BatchedOptionPolicy(C1, n=n)
+    rng = np.random.default_rng(0)
+    prev = th.zeros(n, dtype=th.long)
+    starts = th.ones(n, dtype=th.bool)
+    switches = 0
+    for k in range(200):
+        if k == 100:
+            batch.reset(2)
+            starts[2] = True
+        # wide observations, so options end and are re-selected (C1 has 5)
+        obs = (2.0 * rng.normal(size=(n, batch.obs_dim))).astype(np.float32)
+        actions, options, beta = batch(obs)
+        with th.no_grad():
+            step = batch.net.act(th.as_tensor(obs), prev, starts, deterministic=True)
+            heads = batch.net.heads(th.as_tensor(obs))
+        low, high = batch.net.primitive_space.low, batch.net.primitive_space.high
+        np.testing.assert_array_equal(actions, np.clip(step.actions.numpy(), low, high))
+        np.testing.assert_array_equal(options, step.options.numpy())
+        np.testing.assert_array_equal(beta, heads.beta[th.arange(n), step.options].numpy())
+        switches += int((step.options != prev)[~starts].sum())
+        prev, starts = step.options, th.zeros(n, dtype=th.bool)
+    assert switches > 20  # the comparison covered many option switches

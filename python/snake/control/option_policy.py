@@ -65,7 +65,7 @@ class BatchedOptionPolicy:
         self.options = np.full(self.n, -1, dtype=np.int64)
         self.beta = np.zeros(self.n)
         self._generator = th.Generator().manual_seed(0)
-        self._rows = th.arange(self.n)
+        self._rows = np.arange(self.n)
 
     def reset(self, index: int | None = None, seed: int | None = None) -> None:
         """Forget the active option of robot ``index`` (all if None); reseed if ``seed``."""
@@ -94,36 +94,36 @@ class BatchedOptionPolicy:
         beta : numpy.ndarray, shape (n,)
             ``beta(s, option)``.
         """
+        # Only the network and the random draws run in torch: on a few rows, each small
+        # torch op costs more than its numpy twin. The picks are exact either way.
         th = self._th
         x = th.as_tensor(np.asarray(obs, dtype=np.float32).reshape(self.n, self.obs_dim))
-        rows = self._rows
+        rows, generator = self._rows, self._generator
         with th.no_grad():
-            h = self.net.heads(x)
-            current = th.as_tensor(self.options)
-            fresh = current < 0
-            beta_now = h.beta[rows, current.clamp(min=0)]
+            means, logits, betas = self.net.actor_heads(x)
+            means, betas = means.numpy(), betas.numpy()
+            current = self.options
+            beta_now = betas[rows, np.maximum(current, 0)]
             if self.deterministic:
                 ends = beta_now > 0.5
             else:
-                ends = th.bernoulli(beta_now, generator=self._generator).bool()
-            select = fresh | ends
-            if bool(select.any()):
+                ends = th.bernoulli(th.from_numpy(beta_now), generator=generator).numpy() > 0
+            select = (current < 0) | ends
+            if select.any():
                 if self.deterministic:
-                    chosen = h.option_logits.argmax(dim=-1)
+                    chosen = logits.numpy().argmax(axis=-1)
                 else:
-                    probs = th.softmax(h.option_logits, dim=-1)
-                    chosen = th.multinomial(probs, 1, generator=self._generator)[:, 0]
-                current = th.where(select, chosen, current)
-            mean = h.mean[rows, current]
-            if self.deterministic:
-                action = mean
-            else:
-                std = th.exp(h.log_std[current])
-                action = mean + std * th.randn(mean.shape, generator=self._generator)
-            beta = h.beta[rows, current]
-        self.options = current.numpy().astype(np.int64)
-        self.beta = beta.numpy().astype(float)
-        return np.clip(action.numpy(), self._low, self._high), self.options.copy(), self.beta.copy()
+                    probs = th.softmax(logits, dim=-1)
+                    chosen = th.multinomial(probs, 1, generator=generator)[:, 0].numpy()
+                current = np.where(select, chosen, current)
+            action = means[rows, current]
+            if not self.deterministic:
+                std = th.exp(self.net.log_std[th.from_numpy(current)])
+                noise = th.randn(action.shape, generator=generator)
+                action = (th.from_numpy(action) + std * noise).numpy()
+        self.options = current.astype(np.int64)
+        self.beta = betas[rows, current].astype(float)
+        return np.clip(action, self._low, self._high), self.options.copy(), self.beta.copy()
 
 
 class OptionPolicy:

@@ -225,15 +225,37 @@ class OptionCriticPolicy(BasePolicy):
         OptionHeads
         """
         features = self.extract_features(obs, self.features_extractor)
-        mean = self.mean_head.forward(_run(self.pi_net, features))
-        latent_opt = _run(self.opt_net, features)
+        mean, option_logits, beta = self._actor(features)
         return OptionHeads(
-            mean=mean.view(-1, self.n_options, self.primitive_dim),
+            mean=mean,
             log_std=self.log_std,
             q=self.q_head.forward(_run(self.vf_net, features)),
-            option_logits=self.option_head.forward(latent_opt),
-            beta=th.sigmoid(self.termination_head.forward(latent_opt)),
+            option_logits=option_logits,
+            beta=beta,
         )
+
+    def actor_heads(self, obs: PyTorchObs) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        """The heads a robot acting with a frozen policy needs: no critic.
+
+        Parameters
+        ----------
+        obs : torch.Tensor, shape (B, *obs_shape)
+
+        Returns
+        -------
+        mean : torch.Tensor, shape (B, O, A)
+        option_logits : torch.Tensor, shape (B, O)
+        beta : torch.Tensor, shape (B, O)
+            The same numbers as :meth:`heads`' fields of those names.
+        """
+        return self._actor(self.extract_features(obs, self.features_extractor))
+
+    def _actor(self, features: th.Tensor) -> tuple[th.Tensor, th.Tensor, th.Tensor]:
+        mean = self.mean_head.forward(_run(self.pi_net, features))
+        latent_opt = _run(self.opt_net, features)
+        return (mean.view(-1, self.n_options, self.primitive_dim),
+                self.option_head.forward(latent_opt),
+                th.sigmoid(self.termination_head.forward(latent_opt)))
 
     def forward(self, obs: PyTorchObs, deterministic: bool = False) -> OptionStep:
         """Act from scratch (every env re-selects its option); see :meth:`act`."""
