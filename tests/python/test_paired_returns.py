@@ -1,0 +1,51 @@
+"""tools/paired_returns.py: two checkpoints of a run on the same training episodes."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+# on sys.path, not loaded from its file: the tool's spawned workers import it by name
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+import paired_returns
+from snake.experiments.training import quick_train
+
+
+def test_paired_summary_numbers() -> None:
+    start = np.array([10.0, 10.0, 10.0, 10.0])
+    end = np.array([11.0, 12.0, 13.0, 8.0])
+    s = paired_returns.paired_summary(start, end)
+    assert (s["start_mean"], s["end_mean"], s["diff_mean"]) == (10.0, 11.0, 1.0)
+    assert (s["diff_median"], s["worse"], s["episodes"]) == (1.5, 1, 4)
+    # a bootstrap mean of the differences lies between their extremes, around their mean
+    assert -2.0 <= s["diff_low"] < 1.0 < s["diff_high"] <= 3.0
+    assert s == paired_returns.paired_summary(start, end)  # seeded: repeats
+
+
+def test_one_checkpoint_against_itself_differs_by_nothing(tmp_path: Path, capsys) -> None:
+    """Same episodes and same draws: the pairing is exact, in both modes."""
+    run = quick_train("af-learning", tmp_path / "run", seed=0)
+    (run / "recipe.json").write_text(json.dumps(
+        {"task": "r2", "c1_path": "snake/policies/c1.safetensors", "feedback": "af"}))
+    csv = tmp_path / "returns.csv"
+    result = paired_returns.main([str(run), "--episodes", "2", "--max-steps", "40",
+                                  "--workers", "2", "--csv", str(csv)])
+    for mode in ("sto", "det"):
+        s = result[mode]
+        assert s["episodes"] == 2 and s["start_mean"] == s["end_mean"] != 0.0
+        assert s["diff_low"] == s["diff_high"] == s["worse"] == 0
+    rows = csv.read_text().splitlines()
+    assert rows[0] == ",".join(paired_returns.COLUMNS) and len(rows) == 1 + 2 * 2 * 2
+    sto = {r.split(",")[3]: float(r.split(",")[4]) for r in rows[1:] if ",sto," in r}
+    assert sto["200"] != sto["201"]  # the two episodes are different episodes
+    assert "worse in 0/2" in capsys.readouterr().out
+
+
+def test_refuses_a_directory_without_checkpoints(tmp_path: Path) -> None:
+    with pytest.raises(SystemExit) as err:
+        paired_returns.main([str(tmp_path)])
+    assert err.value.code == 2
