@@ -32,28 +32,29 @@ log = logging.getLogger("paired_returns")
 COLUMNS = ("role", "checkpoint", "mode", "seed", "return", "goals", "failures")
 
 
-def make_training_env(run_dir: Path):
-    """The run's training env, from its ``recipe.json`` (tasks r2 and c1+)."""
+#: Tasks whose training env this tool builds.
+TASKS = ("r2", "c1+")
+
+
+def make_training_env(recipe: dict):
+    """The training env of a run's ``recipe.json`` (a task of :data:`TASKS`)."""
     from snake.control.registry import policy_path
     from snake.training.train_tasks import make_maze_agent_env, make_r2_env
 
-    recipe = json.loads((run_dir / "recipe.json").read_text())
-    if recipe["task"] == "r2":
-        c1 = str(recipe["c1_path"])
-        if c1.startswith("snake/policies/"):  # recorded package-relative
-            c1 = str(policy_path(Path(c1).stem))
-        return make_r2_env(c1, recipe["feedback"])
     if recipe["task"] == "c1+":
         return make_maze_agent_env()
-    raise SystemExit(f"{run_dir}: task {recipe['task']!r}; this tool compares r2 and c1+ runs")
+    c1 = str(recipe["c1_path"])
+    if c1.startswith("snake/policies/"):  # recorded package-relative
+        c1 = str(policy_path(Path(c1).stem))
+    return make_r2_env(c1, recipe["feedback"])
 
 
-def episode_returns(job: tuple[Path, str, Path, str, list[int], int | None]) -> list[dict]:
+def episode_returns(job: tuple[dict, str, Path, str, list[int], int | None]) -> list[dict]:
     """Training episodes of one checkpoint in one mode (a worker's job)."""
     from snake.control.option_policy import BatchedOptionPolicy
 
-    run_dir, role, checkpoint, mode, seeds, max_steps = job
-    env = make_training_env(run_dir)
+    recipe, role, checkpoint, mode, seeds, max_steps = job
+    env = make_training_env(recipe)
     policy = BatchedOptionPolicy(checkpoint, 1, deterministic=mode == "det")
     rows = []
     try:
@@ -118,6 +119,18 @@ def main(argv: list[str] | None = None) -> dict:
     found = [p for _, p in list_checkpoints(args.run_dir / "checkpoints")]
     if not (args.run_dir / "recipe.json").is_file() or not found:
         parser.error(f"{args.run_dir}: not a run directory with checkpoints")
+    try:
+        recipe = json.loads((args.run_dir / "recipe.json").read_text())
+    except ValueError as err:
+        parser.error(f"{args.run_dir}/recipe.json: not JSON ({err})")
+    task = recipe.get("task") if isinstance(recipe, dict) else None
+    if task not in TASKS:
+        parser.error(f"{args.run_dir}: task {task!r}; this tool compares {' and '.join(TASKS)} "
+                     "runs")
+    # what make_training_env reads, checked before the workers start
+    missing = [key for key in ("c1_path", "feedback") if task == "r2" and key not in recipe]
+    if missing:
+        parser.error(f"{args.run_dir}/recipe.json: no {', '.join(missing)}")
     checkpoints = [args.run_dir / "checkpoints" / name if name else default
                    for name, default in ((args.start, found[0]), (args.end, found[-1]))]
     for path in checkpoints:
@@ -125,7 +138,7 @@ def main(argv: list[str] | None = None) -> dict:
             parser.error(f"no checkpoint {path}")
     seeds = list(range(args.seed, args.seed + args.episodes))
     chunks = [c.tolist() for c in np.array_split(seeds, args.workers) if c.size]
-    jobs = [(args.run_dir, role, ck, mode, chunk, args.max_steps) for mode in args.modes
+    jobs = [(recipe, role, ck, mode, chunk, args.max_steps) for mode in args.modes
             for role, ck in zip(("start", "end"), checkpoints, strict=True) for chunk in chunks]
     with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
         rows = [row for part in pool.map(episode_returns, jobs) for row in part]

@@ -49,3 +49,19 @@ def test_refuses_a_directory_without_checkpoints(tmp_path: Path) -> None:
     with pytest.raises(SystemExit) as err:
         paired_returns.main([str(tmp_path)])
     assert err.value.code == 2
+
+
+@pytest.mark.parametrize(("recipe", "message"), [
+    ('{"task": "c1"}', "task 'c1'; this tool compares r2 and c1+ runs"),
+    ('{"task": "r2"}', "recipe.json: no c1_path, feedback"),
+    ("not json", "recipe.json: not JSON"),
+])
+def test_refuses_a_recipe_it_cannot_build_before_starting_workers(
+        tmp_path: Path, capsys, recipe: str, message: str) -> None:
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "ckpt_000000000000.zip").write_bytes(b"")
+    (tmp_path / "recipe.json").write_text(recipe)
+    with pytest.raises(SystemExit) as err:
+        paired_returns.main([str(tmp_path), "--episodes", "1"])
+    assert err.value.code == 2
+    assert message in capsys.readouterr().err
