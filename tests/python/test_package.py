@@ -325,7 +325,8 @@ def test_shipped_configs_are_the_recipes(tmp_path):
     for task in ("c1", "r2", "c1+"):
         recipe = load_recipe(task)
         assert recipe == RECIPES[task]
-        assert recipe["n_envs"] == 4
+        # 8 envs x 256 steps: the rollout of 2048 transitions the recipes were tuned at
+        assert recipe["n_envs"] == 8 and recipe["ppoc"]["n_steps"] * recipe["n_envs"] == 2048
         assert recipe["env_id"] in ENV_SPECS
         # the printed YAML reads back as the same recipe
         path = tmp_path / f"{task}.yml"

@@ -7,12 +7,12 @@ c1:
   env_id: snake/GoalTracking-v0
   algo: ppoc
   policy: MlpPolicy
-  n_envs: 4                # simulated robots in parallel (the paper trains 4)
+  n_envs: 8                # simulated robots in parallel, 4 per process on 2 cores (docs/controllers.md, Throughput)
   n_timesteps: 1000000     # final env-step count; 0 = the behaviour clone only
   checkpoint_every: 20480  # env steps between checkpoints
   max_level: 12            # last curriculum level (12: goals at any bearing)
   warm_start: steering     # behaviour clone of the steering teacher ("none": random weights)
-  n_steps: 512
+  n_steps: 256             # per env: a rollout of 8 x 256 = 2048 transitions
   batch_size: 256
   n_epochs: 5
   learning_rate: 3.0e-5

@@ -5,11 +5,11 @@ r2:
   env_id: snake/ContactMaze-v0
   algo: ppoc
   policy: MlpPolicy
-  n_envs: 4
+  n_envs: 8                # simulated robots in parallel, 4 per process on 2 cores (docs/controllers.md, Throughput)
   n_timesteps: 1000000
   checkpoint_every: 20480
   warm_start: reflex       # behaviour clone of the local reflex ("none": random weights)
-  n_steps: 512
+  n_steps: 256             # per env: a rollout of 8 x 256 = 2048 transitions
   batch_size: 256
   n_epochs: 5
   learning_rate: 3.0e-5

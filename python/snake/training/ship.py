@@ -88,7 +88,7 @@ def write_training_curve(run_dir: str | Path, png: str | Path, title: str,
         ax3.set_ylabel("level", color="tab:red")
         ax2.legend(loc="upper left", fontsize=8)
         ax2.grid(alpha=0.3)
-    axes[-1, 0].set_xlabel("env steps (4 robots)")
+    axes[-1, 0].set_xlabel("env steps (all robots)")
     fig.tight_layout()
     fig.savefig(png)
     plt.close(fig)

@@ -2,7 +2,7 @@
 
 Each recipe is an env factory (module-level, so worker processes can unpickle it),
 a :class:`~snake.learning.train.TrainConfig` and a call of
-:func:`snake.learning.train.train` (4 parallel envs, seeds, checkpoints, resume,
+:func:`snake.learning.train.train` (the recipe's parallel envs, seeds, checkpoints, resume,
 tensorboard, progress bar).
 
 * **C1** -- ``snake/GoalTracking-v0`` with the goal curriculum of
@@ -395,7 +395,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         Final env-step count (recipe default if None).
     seed : int
     n_envs : int, optional
-        Parallel robots (default: the recipe's; the paper trains 4).
+        Parallel robots (default: the recipe's).
     c1_path : str, optional
         Frozen C1 policy file for "r2" and the warm start of "c1+" (default: the shipped C1).
     feedback : {"af", "mpf"}
