@@ -100,6 +100,7 @@ def paired_summary(start: np.ndarray, end: np.ndarray, resamples: int = 10000) -
 
 def main(argv: list[str] | None = None) -> dict:
     from snake.argtypes import output_file, positive_int
+    from snake.control.option_policy import BatchedOptionPolicy
     from snake.learning.train import list_checkpoints
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -131,11 +132,18 @@ def main(argv: list[str] | None = None) -> dict:
     missing = [key for key in ("c1_path", "feedback") if task == "r2" and key not in recipe]
     if missing:
         parser.error(f"{args.run_dir}/recipe.json: no {', '.join(missing)}")
-    checkpoints = [args.run_dir / "checkpoints" / name if name else default
+    by_name = {path.name: path for path in found}
+    for name in (args.start, args.end):
+        if name is not None and name not in by_name:
+            parser.error(f"{name!r} is not a checkpoint of {args.run_dir / 'checkpoints'} "
+                         f"(it has {found[0].name} .. {found[-1].name})")
+    checkpoints = [by_name[name] if name else default
                    for name, default in ((args.start, found[0]), (args.end, found[-1]))]
-    for path in checkpoints:
-        if not path.is_file():
-            parser.error(f"no checkpoint {path}")
+    for path in checkpoints:  # a worker's failure would end in a pool traceback
+        try:
+            BatchedOptionPolicy(path, 1)
+        except ValueError as err:
+            parser.error(f"{path}: cannot load ({err})")
     seeds = list(range(args.seed, args.seed + args.episodes))
     chunks = [c.tolist() for c in np.array_split(seeds, args.workers) if c.size]
     jobs = [(recipe, role, ck, mode, chunk, args.max_steps) for mode in args.modes

@@ -65,3 +65,26 @@ def test_refuses_a_recipe_it_cannot_build_before_starting_workers(
         paired_returns.main([str(tmp_path), "--episodes", "1"])
     assert err.value.code == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["../recipe.json", "ckpt_000000099999.zip"])
+def test_refuses_a_start_that_is_not_one_of_the_run_checkpoints(tmp_path: Path, capsys,
+                                                                name: str) -> None:
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "ckpt_000000000000.zip").write_bytes(b"")
+    (tmp_path / "recipe.json").write_text('{"task": "c1+"}')
+    with pytest.raises(SystemExit) as err:
+        paired_returns.main([str(tmp_path), "--start", name, "--episodes", "1"])
+    assert err.value.code == 2
+    assert f"{name!r} is not a checkpoint of" in capsys.readouterr().err
+
+
+def test_refuses_a_checkpoint_it_cannot_load_before_starting_workers(tmp_path: Path,
+                                                                     capsys) -> None:
+    (tmp_path / "checkpoints").mkdir()
+    (tmp_path / "checkpoints" / "ckpt_000000000000.zip").write_bytes(b"not a zip")
+    (tmp_path / "recipe.json").write_text('{"task": "c1+"}')
+    with pytest.raises(SystemExit) as err:
+        paired_returns.main([str(tmp_path), "--episodes", "1"])
+    assert err.value.code == 2
+    assert "ckpt_000000000000.zip: cannot load" in capsys.readouterr().err
