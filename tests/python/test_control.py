@@ -22,6 +22,7 @@ from snake.control.adapters import (
 from snake.control.controllers import METHODS, load_controller
 from snake.control.registry import available_policies, policy_metadata, policy_path
 from snake.control.settings import ControllerSettings, policy_settings
+from snake.training.configs import load_recipe
 from snake.training.train_tasks import C1_OPTIONS, TRAINING_SETTINGS, make_c1_env, run_recipe
 
 SHIPPED = available_policies()
@@ -253,8 +254,11 @@ def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
     monkeypatch.setattr(train_tasks, "R2_CLONE_STEPS", 1500)  # the recipe: 24 000
     run = tmp_path / "r2"
     m = run_recipe("r2", run, total_timesteps=1024, n_envs=2, vec_env="dummy",
-                   progress=False, feedback="mpf")
+                   progress=False, feedback="mpf",
+                   recipe=load_recipe("r2", None, ["failure=terminate"]))
     assert m.num_timesteps == 1024
+    # the PPOC envs end an episode at a failure; the reflex demonstrations kept the default
+    assert [e.config.failure for e in m.get_env().get_attr("unwrapped")] == ["terminate"] * 2
     # R2 acts on the 19 maze observations with 4 actions and a single option
     assert m.observation_space.shape == (19,)
     assert m.action_space.shape == (5,) and m.n_options == 1

@@ -351,9 +351,15 @@ def test_config_file_and_set_override_in_order(tmp_path):
     for sets, match in ((["gamma=1.5"], "gamma must be"), (["lr=1"], "unknown keys"),
                         (["n_envs=0"], "n_envs must be"), (["max_level=3"], "unknown keys"),
                         (["policy_kwargs.activation_fn=os.system"], "policy_kwargs must"),
-                        (["env_id=CartPole-v1"], "env_id must be"), (["gamma"], "key=value")):
+                        (["env_id=CartPole-v1"], "env_id must be"), (["gamma"], "key=value"),
+                        (["failure=stop"], "failure must be")):
         with pytest.raises(ValueError, match=match):
             load_recipe("r2", None, sets)
+    # the failure rule is a key of the maze recipes; the paper's resampling by default
+    assert RECIPES["r2"]["failure"] == RECIPES["c1+"]["failure"] == "resample"
+    assert load_recipe("c1+", None, ["failure=terminate"])["failure"] == "terminate"
+    with pytest.raises(ValueError, match="unknown keys"):
+        load_recipe("c1", None, ["failure=terminate"])
     cfg.write_text("c1:\n  n_epochs: 2\n")
     with pytest.raises(ValueError, match="expected a mapping with the entry 'r2'"):
         load_recipe("r2", cfg)
@@ -424,6 +430,18 @@ def test_run_recipe_saves_its_config_once_and_records_the_resume(tmp_path):
     assert history[1]["changes"]["ppoc.learning_rate"] == [
         load_recipe("c1")["ppoc"]["learning_rate"], 1e-4]
     assert history[1]["num_timesteps"] >= 64
+
+
+@pytest.mark.slow
+def test_run_recipe_trains_in_an_env_with_the_recipes_failure_rule(tmp_path):
+    from snake.training.train_tasks import run_recipe
+
+    run = tmp_path / "c1plus"
+    small = ["n_steps=64", "batch_size=64", "n_epochs=1", "failure=terminate"]
+    model = run_recipe("c1+", run, total_timesteps=64, n_envs=1, vec_env="dummy",
+                       progress=False, recipe=load_recipe("c1+", None, small))
+    assert model.get_env().envs[0].unwrapped.config.failure == "terminate"
+    assert json.loads((run / "recipe.json").read_text())["failure"] == "terminate"
 
 
 # ------------------------------------------------------------------ 9. file modes

@@ -8,6 +8,7 @@ c1+:
   n_envs: 8                # simulated robots in parallel, 4 per process on 2 cores (docs/controllers.md, Throughput)
   n_timesteps: 1000000
   checkpoint_every: 20480
+  failure: resample        # the paper: a jam / moving-away failure resamples the goal ("terminate": it ends the episode, docs/configs.md)
   n_steps: 256             # per env: a rollout of 8 x 256 = 2048 transitions
   batch_size: 256
   n_epochs: 5

@@ -9,6 +9,7 @@ r2:
   n_timesteps: 1000000
   checkpoint_every: 20480
   warm_start: reflex       # behaviour clone of the local reflex ("none": random weights)
+  failure: resample        # the paper: a jam / moving-away failure resamples the goal ("terminate": it ends the episode, docs/configs.md)
   n_steps: 256             # per env: a rollout of 8 x 256 = 2048 transitions
   batch_size: 256
   n_epochs: 5

@@ -3,7 +3,7 @@
 Each recipe of :mod:`snake.training.train_tasks` has one YAML file in :mod:`snake.configs`
 (``c1.yml``, ``r2.yml``, ``c1plus.yml``), rl-baselines3-zoo style: a top-level entry named
 after the recipe holding the run keys (``env_id``, ``algo``, ``policy``, ``n_envs``,
-``n_timesteps``, ``checkpoint_every``, ``max_level``, ``warm_start``) and the PPOC
+``n_timesteps``, ``checkpoint_every``, ``max_level``, ``warm_start``, ``failure``) and the PPOC
 hyperparameters (keyword arguments of :class:`snake.learning.ppoc.PPOC`,
 ``policy_kwargs`` as a mapping). :func:`load_recipe` reads the shipped file, then a user
 file (``--config``: the same layout, any subset of keys), then ``--set`` assignments
@@ -50,7 +50,8 @@ CONFIG_FILES = {"c1": "c1.yml", "r2": "r2.yml", "c1+": "c1plus.yml"}
 IDENTITY_KEYS = ("task", "feedback", "c1_path", "settings")
 #: Run keys of each recipe besides ``env_id, algo, policy, n_envs, n_timesteps,
 #: checkpoint_every``.
-_TASK_KEYS = {"c1": ("max_level", "warm_start"), "r2": ("warm_start",), "c1+": ()}
+_TASK_KEYS = {"c1": ("max_level", "warm_start"), "r2": ("warm_start", "failure"),
+              "c1+": ("failure",)}
 _RUN_KEYS = ("env_id", "algo", "policy", "n_envs", "n_timesteps", "checkpoint_every")
 _FLOAT = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
@@ -208,6 +209,8 @@ def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
                 out[key] = {k: _POLICY_KWARGS[k](v) for k, v in value.items()}
             elif key == "warm_start":
                 out[key] = _choice("steering", "reflex", "none")(value)
+            elif key == "failure":
+                out[key] = _choice("resample", "terminate")(value)
             else:
                 out[key] = value
         except ValueError as err:
@@ -236,7 +239,7 @@ def load_recipe(task: str, config: str | os.PathLike | None = None,
     -------
     dict
         ``env_id``, ``n_envs``, ``total_timesteps``, ``checkpoint_every``, ``ppoc`` (PPOC
-        keyword arguments) and, per recipe, ``max_level`` and ``warm_start``.
+        keyword arguments) and, per recipe, ``max_level``, ``warm_start`` and ``failure``.
 
     Raises
     ------

@@ -446,6 +446,9 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     if allowed and warm_start not in allowed:
         raise ValueError(f"warm_start of {task!r} must be one of {allowed}, got {warm_start!r}")
     last_level = recipe.get("max_level") if max_level is None else max_level
+    # the failure rule of the PPOC env only: R2's reflex demonstrations keep the default
+    failure_rule = recipe.get("failure")
+    failure = {"failure": failure_rule} if failure_rule else {}
     if task != "c1" and c1_path is None:
         c1_path = str(policy_path("c1"))
     if task != "c1":  # refuse an untrusted zip before anything is written or spawned
@@ -475,7 +478,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         if feedback not in ("af", "mpf"):
             raise ValueError(f"feedback must be 'af' or 'mpf', got {feedback!r}")
         # the frozen C1 runs once per step for all envs in this process (batched_c1)
-        env_fn = functools.partial(make_r2_env, str(c1_path), feedback, True, trust)
+        env_fn = functools.partial(make_r2_env, str(c1_path), feedback, True, trust, **failure)
         vec_wrapper = functools.partial(BatchedC1VecEnv, c1_path=str(c1_path),
                                         scale=task_settings(task, c1_path).obs_scale(13),
                                         trust=trust)
@@ -491,7 +494,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
             config = TrainConfig(PPOC, "MlpPolicy", ppoc_kwargs)
     else:
         env_fn = functools.partial(make_maze_agent_env, "none", "none",
-                                   **task_env_overrides(task_settings(task, c1_path)))
+                                   **task_env_overrides(task_settings(task, c1_path)), **failure)
         config = _WarmStartFromC1(str(c1_path), ppoc_kwargs, trust)
     # the controller settings travel with the run's checkpoints (snake.control.settings)
     record = {"task": task, "total_timesteps": total, "seed": seed, "n_envs": n_envs,
@@ -499,7 +502,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
               "feedback": feedback if task == "r2" else None,
               "checkpoint_every": every, "settings": task_settings(task, c1_path).to_dict(),
               "env_overrides": TRAINING_ENV_EXTRAS, "ppoc": ppoc_kwargs,
-              "warm_start": warm_start, "max_level": last_level}
+              "warm_start": warm_start, "max_level": last_level, "failure": failure_rule}
     record_run(root, record, restart=restart)  # once per run; resumes go to history.jsonl
     log.info("training %s for %d env steps in %s", task, total, root)
     return train(config, env_fn, total, n_envs=n_envs, seed=seed, log_dir=root,
