@@ -34,19 +34,23 @@ COLUMNS = ("role", "checkpoint", "mode", "seed", "return", "goals", "failures")
 
 #: Tasks whose training env this tool builds.
 TASKS = ("r2", "c1+")
+#: Failure rules a run may record (None: recorded before it was a recipe key).
+FAILURE_RULES = (None, "resample", "terminate")
 
 
 def make_training_env(recipe: dict):
-    """The training env of a run's ``recipe.json`` (a task of :data:`TASKS`)."""
+    """The training env of a run's ``recipe.json`` (a task of :data:`TASKS`), with its
+    failure rule (runs recorded before the rule was a recipe key resampled)."""
     from snake.control.registry import policy_path
     from snake.training.train_tasks import make_maze_agent_env, make_r2_env
 
+    failure = recipe.get("failure") or "resample"
     if recipe["task"] == "c1+":
-        return make_maze_agent_env()
+        return make_maze_agent_env(failure=failure)
     c1 = str(recipe["c1_path"])
     if c1.startswith("snake/policies/"):  # recorded package-relative
         c1 = str(policy_path(Path(c1).stem))
-    return make_r2_env(c1, recipe["feedback"])
+    return make_r2_env(c1, recipe["feedback"], failure=failure)
 
 
 def episode_returns(job: tuple[dict, str, Path, str, list[int], int | None]) -> list[dict]:
@@ -132,6 +136,9 @@ def main(argv: list[str] | None = None) -> dict:
     missing = [key for key in ("c1_path", "feedback") if task == "r2" and key not in recipe]
     if missing:
         parser.error(f"{args.run_dir}/recipe.json: no {', '.join(missing)}")
+    if recipe.get("failure") not in FAILURE_RULES:
+        parser.error(f"{args.run_dir}/recipe.json: failure {recipe['failure']!r}, expected "
+                     "'resample' or 'terminate'")
     by_name = {path.name: path for path in found}
     for name in (args.start, args.end):
         if name is not None and name not in by_name:

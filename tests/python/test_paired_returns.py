@@ -55,6 +55,7 @@ def test_refuses_a_directory_without_checkpoints(tmp_path: Path) -> None:
     ('{"task": "c1"}', "task 'c1'; this tool compares r2 and c1+ runs"),
     ('{"task": "r2"}', "recipe.json: no c1_path, feedback"),
     ("not json", "recipe.json: not JSON"),
+    ('{"task": "c1+", "failure": "stop"}', "recipe.json: failure 'stop', expected"),
 ])
 def test_refuses_a_recipe_it_cannot_build_before_starting_workers(
         tmp_path: Path, capsys, recipe: str, message: str) -> None:
@@ -65,6 +66,16 @@ def test_refuses_a_recipe_it_cannot_build_before_starting_workers(
         paired_returns.main([str(tmp_path), "--episodes", "1"])
     assert err.value.code == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("recorded", "rule"), [
+    ({}, "resample"), ({"failure": None}, "resample"), ({"failure": "terminate"}, "terminate")])
+def test_episodes_follow_the_runs_failure_rule(recorded: dict, rule: str) -> None:
+    env = paired_returns.make_training_env({"task": "c1+", **recorded})
+    try:
+        assert env.unwrapped.config.failure == rule
+    finally:
+        env.close()
 
 
 @pytest.mark.parametrize("name", ["../recipe.json", "ckpt_000000099999.zip"])
