@@ -4,11 +4,11 @@ SB3's ``rollout/ep_rew_mean`` compares different episodes (goals, mazes and draw
 between windows), and the maze's returns are heavy-tailed: a robot that circles a goal
 it cannot reach collects ~0 for the rest of the 100 s episode. This tool removes the
 episode sampling from the comparison: each checkpoint runs the run's training env
-(``recipe.json``: R2 with its frozen C1 and feedback form, or C1+) on episodes seeded
-``seed .. seed + episodes - 1``, and the policy's own draws are seeded by the episode seed
-too. Per mode (stochastic = as in training, deterministic = as evaluated) it prints both
-means and the paired difference ``end - start``: mean with a 95 % bootstrap interval,
-median, and how many episodes got worse.
+(``recipe.json``: R2 with its frozen C1 and feedback form, or C1+; its failure rule) on
+episodes seeded ``seed .. seed + episodes - 1``, and the policy's own draws are seeded by
+the episode seed too. Per mode (stochastic = as in training, deterministic = as
+evaluated) it prints both means and the paired difference ``end - start``: mean with a
+95 % bootstrap interval, median, and how many episodes got worse.
 
 Usage::
 

@@ -442,6 +442,19 @@ def test_run_recipe_trains_in_an_env_with_the_recipes_failure_rule(tmp_path):
                        progress=False, recipe=load_recipe("c1+", None, small))
     assert model.get_env().envs[0].unwrapped.config.failure == "terminate"
     assert json.loads((run / "recipe.json").read_text())["failure"] == "terminate"
+    # checkpoint 0 is C1+ before any update: C1's weights on the 13 inputs they share
+    from snake.control.registry import policy_path
+    from snake.learning.policy_file import load_policy
+    from snake.learning.ppoc import PPOC
+
+    start = PPOC.load(run / "checkpoints" / "ckpt_000000000000.zip", device="cpu")
+    assert start.num_timesteps == 0
+    c1 = load_policy(policy_path("c1")).state_dict()
+    widened = {k: v for k, v in start.policy.state_dict().items()
+               if k in c1 and v.shape != c1[k].shape}
+    assert widened  # the first layers, 13 -> 19 inputs
+    for name, weight in widened.items():
+        assert (weight[:, :13] == c1[name]).all() and not weight[:, 13:].any()
 
 
 # ------------------------------------------------------------------ 9. file modes

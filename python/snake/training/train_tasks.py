@@ -346,20 +346,26 @@ class _WarmStartFromC1:
 
     The first layer of each trunk gets C1's weights for the 13 shared inputs and zeros
     for the 6 new ones (termination probability, contact vector N), so C1+ starts out
-    acting as C1.
+    acting as C1. A fresh run saves that start as ``ckpt_000000000000.zip`` in
+    ``checkpoint_dir``, as the R2 and C1 warm starts do.
     """
 
-    def __init__(self, c1_path: str, kwargs: dict[str, Any], trust: bool = False) -> None:
+    def __init__(self, c1_path: str, kwargs: dict[str, Any], trust: bool = False,
+                 checkpoint_dir: str | os.PathLike | None = None) -> None:
         self.c1_path = c1_path
         self.kwargs = kwargs
         self.trust = trust
+        self.checkpoint_dir = Path(checkpoint_dir) if checkpoint_dir else None
 
     def __call__(self, venv, seed: int | None = None):
         import torch as th
 
         from snake.learning.ppoc import PPOC
+        from snake.learning.train import _atomic_save, find_latest_checkpoint
 
         model = PPOC("MlpPolicy", venv, seed=seed, **self.kwargs)
+        ckpt = self.checkpoint_dir
+        fresh = ckpt is not None and find_latest_checkpoint(ckpt) is None
         src = load_policy(self.c1_path, trust=self.trust).state_dict()
         dst = model.policy.state_dict()
         for name, value in src.items():
@@ -374,6 +380,8 @@ class _WarmStartFromC1:
                 raise ValueError(f"cannot warm-start {name}: {tuple(value.shape)} -> "
                                  f"{tuple(target.shape)}")
         model.policy.load_state_dict(dst)
+        if fresh:
+            _atomic_save(model, ckpt / "ckpt_000000000000.zip")
         return model
 
 
@@ -495,7 +503,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     else:
         env_fn = functools.partial(make_maze_agent_env, "none", "none",
                                    **task_env_overrides(task_settings(task, c1_path)), **failure)
-        config = _WarmStartFromC1(str(c1_path), ppoc_kwargs, trust)
+        config = _WarmStartFromC1(str(c1_path), ppoc_kwargs, trust,
+                                  checkpoint_dir=root / "checkpoints")
     # the controller settings travel with the run's checkpoints (snake.control.settings)
     record = {"task": task, "total_timesteps": total, "seed": seed, "n_envs": n_envs,
               "c1_path": _recorded_path(c1_path),
