@@ -34,8 +34,6 @@ COLUMNS = ("role", "checkpoint", "mode", "seed", "return", "goals", "failures")
 
 #: Tasks whose training env this tool builds.
 TASKS = ("r2", "c1+")
-#: Failure rules a run may record (None: recorded before it was a recipe key).
-FAILURE_RULES = (None, "resample", "terminate")
 
 
 def make_training_env(recipe: dict):
@@ -105,6 +103,7 @@ def paired_summary(start: np.ndarray, end: np.ndarray, resamples: int = 10000) -
 def main(argv: list[str] | None = None) -> dict:
     from snake.argtypes import output_file, positive_int
     from snake.control.option_policy import BatchedOptionPolicy
+    from snake.envs.base import FAILURE_RULES
     from snake.learning.train import list_checkpoints
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -136,7 +135,7 @@ def main(argv: list[str] | None = None) -> dict:
     missing = [key for key in ("c1_path", "feedback") if task == "r2" and key not in recipe]
     if missing:
         parser.error(f"{args.run_dir}/recipe.json: no {', '.join(missing)}")
-    if recipe.get("failure") not in FAILURE_RULES:
+    if recipe.get("failure") not in (None, *FAILURE_RULES):  # None: recorded before the key
         parser.error(f"{args.run_dir}/recipe.json: failure {recipe['failure']!r}, expected "
                      "'resample' or 'terminate'")
     by_name = {path.name: path for path in found}

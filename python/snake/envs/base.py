@@ -45,6 +45,8 @@ log = logging.getLogger(__name__)
 
 #: Values of ``EnvConfig.regulator_trigger`` (see :func:`snake.regulator_feedback`).
 REGULATOR_TRIGGERS = ("global", "link")
+#: What a jam or moving-away failure does: a new goal, or the end of the episode.
+FAILURE_RULES = ("resample", "terminate")
 
 
 @dataclass
@@ -131,7 +133,7 @@ class EnvConfig:
     def __post_init__(self) -> None:
         if self.coupling not in COUPLINGS:
             raise ValueError(f"coupling must be one of {COUPLINGS}, got {self.coupling!r}")
-        if self.failure not in ("resample", "terminate"):
+        if self.failure not in FAILURE_RULES:
             raise ValueError(f"failure must be 'resample' or 'terminate', got {self.failure!r}")
         if not self.options:
             raise ValueError("at least one K_f option is needed")

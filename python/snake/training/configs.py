@@ -33,6 +33,7 @@ from typing import Any
 
 import yaml
 
+from snake.envs.base import FAILURE_RULES
 from snake.learning.train import list_checkpoints
 
 __all__ = [
@@ -210,7 +211,7 @@ def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
             elif key == "warm_start":
                 out[key] = _choice("steering", "reflex", "none")(value)
             elif key == "failure":
-                out[key] = _choice("resample", "terminate")(value)
+                out[key] = _choice(*FAILURE_RULES)(value)
             else:
                 out[key] = value
         except ValueError as err:
