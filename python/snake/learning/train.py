@@ -44,6 +44,7 @@ __all__ = [
     "LoggingProgressCallback",
     "TrainConfig",
     "available_cpus",
+    "checkpoint_path",
     "find_latest_checkpoint",
     "has_progress_bar",
     "has_tensorboard",
@@ -118,6 +119,11 @@ def list_checkpoints(checkpoint_dir: str | os.PathLike) -> list[tuple[int, Path]
     return sorted(found)
 
 
+def checkpoint_path(checkpoint_dir: str | os.PathLike, num_timesteps: int) -> Path:
+    """``<checkpoint_dir>/ckpt_<num_timesteps, 12 digits>.zip``, the name the run lists."""
+    return Path(checkpoint_dir) / f"ckpt_{int(num_timesteps):012d}.zip"
+
+
 def find_latest_checkpoint(checkpoint_dir: str | os.PathLike) -> Path | None:
     """Newest checkpoint file by timestep count, or None."""
     ckpts = list_checkpoints(checkpoint_dir)
@@ -156,7 +162,7 @@ class AtomicCheckpointCallback(BaseCallback):
     def save_now(self) -> Path:
         """Write a checkpoint for the current ``num_timesteps`` and prune old ones."""
         n = self.model.num_timesteps
-        path = self.checkpoint_dir / f"ckpt_{n:012d}.zip"
+        path = checkpoint_path(self.checkpoint_dir, n)
         _atomic_save(self.model, path)
         self._last_saved = n
         logger.info("checkpoint %s", path)

@@ -361,7 +361,7 @@ class _WarmStartFromC1:
         import torch as th
 
         from snake.learning.ppoc import PPOC
-        from snake.learning.train import _atomic_save, find_latest_checkpoint
+        from snake.learning.train import _atomic_save, checkpoint_path, find_latest_checkpoint
 
         model = PPOC("MlpPolicy", venv, seed=seed, **self.kwargs)
         ckpt = self.checkpoint_dir
@@ -381,7 +381,7 @@ class _WarmStartFromC1:
                                  f"{tuple(target.shape)}")
         model.policy.load_state_dict(dst)
         if fresh:
-            _atomic_save(model, ckpt / "ckpt_000000000000.zip")
+            _atomic_save(model, checkpoint_path(ckpt, 0))
         return model
 
 

@@ -339,7 +339,7 @@ class CloneWarmStart:
 
     def __call__(self, venv, seed: int | None = None):
         from snake.learning.ppoc import PPOC
-        from snake.learning.train import _atomic_save, find_latest_checkpoint
+        from snake.learning.train import _atomic_save, checkpoint_path, find_latest_checkpoint
 
         model = PPOC("MlpPolicy", venv, seed=seed, **self.kwargs)
         ckpt = self.checkpoint_dir
@@ -359,7 +359,7 @@ class CloneWarmStart:
                         history=history)
         wall = time.perf_counter() - start
         if ckpt is not None:
-            _atomic_save(model, ckpt / "ckpt_000000000000.zip")
+            _atomic_save(model, checkpoint_path(ckpt, 0))
             log_file = ckpt.parent / "warm_start.json"
             log_file.write_text(json.dumps({
                 "teacher": self.describe_teacher(),
