@@ -255,8 +255,12 @@ def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
     run = tmp_path / "r2"
     m = run_recipe("r2", run, total_timesteps=1024, n_envs=2, vec_env="dummy",
                    progress=False, feedback="mpf",
-                   recipe=load_recipe("r2", None, ["failure=terminate"]))
+                   recipe=load_recipe("r2", None,
+                                      ["failure=terminate", "mask_unused_actions=true"]))
     assert m.num_timesteps == 1024
+    # the trigger's discarded actions were masked: some of the rollout's, not all
+    used = m.rollout_buffer.action_masks
+    assert m.mask_unused_actions and 0.0 < used.mean() < 1.0
     # the PPOC envs end an episode at a failure; the reflex demonstrations kept the default
     assert [e.config.failure for e in m.get_env().get_attr("unwrapped")] == ["terminate"] * 2
     # R2 acts on the 19 maze observations with 4 actions and a single option
@@ -264,6 +268,7 @@ def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
     assert m.action_space.shape == (5,) and m.n_options == 1
     recipe = json.loads((run / "recipe.json").read_text())
     assert recipe["feedback"] == "mpf" and recipe["warm_start"] == "reflex"
+    assert recipe["ppoc"]["mask_unused_actions"] is True
     assert recipe["c1_path"] == "snake/policies/c1.safetensors"  # shipped C1, package-relative
     # the run's settings travel with its checkpoints: the frozen C1's, R2's own trigger
     c1_settings = policy_settings(policy_path("c1"))

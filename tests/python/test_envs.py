@@ -239,6 +239,7 @@ def test_feedback_gain_scales_what_the_cpg_receives():
         u_e = 2.0 / (1.0 + np.exp(-0.5 * a))
         z = net.step(0.02, np.full(4, u_e), np.full(4, 2.0 - u_e), gain * p_e, gain * p_f, 0.35)
         np.testing.assert_allclose(info["cpg_output"], z, atol=1e-12)
+        assert "action_used" not in info  # every action of a tonic owner acts
     env.close()
     assert fired > 10  # the reflex acted, so the gain was exercised
 
@@ -251,7 +252,8 @@ def test_feedback_gain_is_validated():
 @pytest.mark.parametrize("trigger", ["global", "link"])
 def test_regulator_trigger_decides_which_links_get_r2(trigger):
     """R2's p is its decoded action on all links at any contact (global) or on the links
-    whose own sensors touch (link); checked against the readings of every step."""
+    whose own sensors touch (link), and info["action_used"] says which; checked against
+    the readings of every step."""
     from snake.training.train_tasks import C1_ENV_OVERRIDES, c1_teacher
 
     # the learned controllers' settings and C1's teacher (the steering law along the CPG's
@@ -275,6 +277,7 @@ def test_regulator_trigger_decides_which_links_get_r2(trigger):
             fired = snake.link_contact_triggered(sigma_left, sigma_right, eps)
         np.testing.assert_allclose(info["feedback_p_e"], np.where(fired, d_e, 0.0))
         np.testing.assert_allclose(info["feedback_p_f"], np.where(fired, d_f, 0.0))
+        np.testing.assert_array_equal(info["action_used"], fired)  # what PPOC may mask
         touched += bool(fired.any())
         partial += bool(fired.any() and not fired.all())
     env.close()

@@ -360,6 +360,13 @@ def test_config_file_and_set_override_in_order(tmp_path):
     assert load_recipe("c1+", None, ["failure=terminate"])["failure"] == "terminate"
     with pytest.raises(ValueError, match="unknown keys"):
         load_recipe("c1", None, ["failure=terminate"])
+    # masking the actions the event trigger discarded: R2's key (off by default); C1 and
+    # C1+ own every action they take
+    assert RECIPES["r2"]["ppoc"]["mask_unused_actions"] is False
+    assert load_recipe("r2", None, ["mask_unused_actions=true"])["ppoc"]["mask_unused_actions"]
+    for task in ("c1", "c1+"):
+        with pytest.raises(ValueError, match="mask_unused_actions is for r2 only"):
+            load_recipe(task, None, ["mask_unused_actions=true"])
     cfg.write_text("c1:\n  n_epochs: 2\n")
     with pytest.raises(ValueError, match="expected a mapping with the entry 'r2'"):
         load_recipe("r2", cfg)

@@ -9,9 +9,15 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("stable_baselines3")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
+from stable_baselines3.common.callbacks import CallbackList  # noqa: E402
 from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv  # noqa: E402
-from support.toy_envs import RegimeGearEnv, make_regime_gear_env, run_episodes  # noqa: E402
+from support.toy_envs import (  # noqa: E402
+    RegimeGearEnv,
+    TriggeredActionEnv,
+    make_regime_gear_env,
+    run_episodes,
+)
 
 from snake.learning.interface import (  # noqa: E402
     n_options_of,
@@ -203,6 +209,7 @@ def _reference_act(policy, obs, prev, starts, deterministic):
     actions = dist.mean if deterministic else dist.sample()
     return {"actions": actions, "options": options, "selected": selected,
             "log_prob": dist.log_prob(actions).sum(-1), "q": h.q[rows, options],
+            "action_log_probs": dist.log_prob(actions),
             "state_value": h.state_value, "q_prev": h.q[rows, prev] * has_prev,
             "beta_prev": beta_prev, "option_log_prob": dist_omega.log_prob(options)}
 
@@ -242,3 +249,65 @@ def test_heads_equal_the_modules_called_as_usual(trained: tuple[PPOC, dict, dict
                     "beta": torch.sigmoid(policy.termination_head(latent_opt))}
     for name, value in expected.items():
         np.testing.assert_array_equal(getattr(h, name).numpy(), value.numpy(), err_msg=name)
+
+
+def _train_triggered(mask: bool, steps: int = 4096) -> tuple[PPOC, torch.Tensor, torch.Tensor]:
+    venv = make_vec_env(TriggeredActionEnv, n_envs=4, seed=SEED, vec_env_cls=DummyVecEnv,
+                        env_kwargs={"reward_noise": 0.3, "trigger_prob": 0.2})
+    model = PPOC("MlpPolicy", venv, seed=SEED, mask_unused_actions=mask, option_ent_coef=0.0,
+                 deliberation_cost=0.0, **TOY_KWARGS)
+    start_row = model.policy.mean_head.weight[1].detach().clone()
+    start_std = model.policy.log_std[:, 1].detach().clone()
+    model.learn(steps)
+    venv.close()
+    return model, start_row, start_std
+
+
+def test_masked_actions_leave_the_unused_component_alone() -> None:
+    # Component 1 of TriggeredActionEnv never acts: with the mask its mean row and its
+    # log-std get exactly zero gradient (Adam's step from zero moments is 0), while
+    # component 0 learns its target 0.5 (from 0; within 0.15, a quarter of its std of about
+    # 0.6 after training; four seeds of a trial ended 0.01-0.2 away with noise 1.0).
+    model, row, std = _train_triggered(mask=True)
+    policy = model.policy
+    np.testing.assert_array_equal(policy.mean_head.weight[1].detach().numpy(), row.numpy())
+    np.testing.assert_array_equal(policy.log_std[:, 1].detach().numpy(), std.numpy())
+    with torch.no_grad():
+        mean = policy.heads(torch.tensor([[1.0]])).mean[0, 0]
+    assert abs(float(mean[0]) - 0.5) < 0.15
+    assert float(policy.log_std[0, 0].detach()) < -0.1  # the used one sharpens (from 0)
+    rows = model.rollout_buffer.action_masks.reshape(-1, 2)
+    assert rows[:, 1].max() == 0.0 and 0.1 < rows[:, 0].mean() < 0.3  # trigger_prob 0.2
+
+
+def test_unmasked_actions_move_the_unused_component() -> None:
+    # the contrast: without the mask the discarded component's row follows the noise
+    model, row, std = _train_triggered(mask=False, steps=1024)
+    assert np.abs(model.policy.mean_head.weight[1].detach().numpy() - row.numpy()).max() > 1e-4
+    assert not np.array_equal(model.policy.log_std[:, 1].detach().numpy(), std.numpy())
+
+
+def test_masked_old_log_prob_is_the_used_components_sum() -> None:
+    # a fresh rollout of the trained policy: the stored log-probability is the sum over the
+    # used components, the same as the update computes, so the first ratio is exactly 1
+    model, _, _ = _train_triggered(mask=True, steps=512)
+    callback = CallbackList([])
+    callback.init_callback(model)
+    model.collect_rollouts(model.env, callback, model.rollout_buffer, model.n_steps)
+    data = next(model.rollout_buffer.get(None))
+    with torch.no_grad():
+        ev = model.policy.evaluate(data.observations, data.actions, data.options,
+                                   data.prev_options, data.action_masks)
+    # float32 log-densities near 1 in size: 1e-5 is a few ulps
+    np.testing.assert_allclose(ev["log_prob"].numpy(), data.old_log_prob.numpy(), atol=1e-5)
+    unused = (data.action_masks[:, 0] == 0).numpy()
+    assert 0 < unused.sum() < len(unused)
+    assert np.all(data.old_log_prob.numpy()[unused] == 0.0)
+
+
+def test_mask_needs_the_env_to_report_used_actions() -> None:
+    venv = make_vec_env(RegimeGearEnv, n_envs=2, seed=SEED, vec_env_cls=DummyVecEnv)
+    model = PPOC("MlpPolicy", venv, seed=SEED, mask_unused_actions=True, **TOY_KWARGS)
+    with pytest.raises(ValueError, match="action_used"):
+        model.learn(256)
+    venv.close()

@@ -18,6 +18,7 @@ r2:
   gae_lambda: 0.95
   ent_coef: 0.0
   deliberation_cost: 0.0
+  mask_unused_actions: false  # true: leave the actions the event trigger discarded out of the policy gradient (docs/configs.md)
   policy_kwargs:
     log_std_init: -1.5
     net_arch: [64, 64]

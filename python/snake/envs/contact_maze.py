@@ -17,7 +17,8 @@ left contact).
   ``a = regulator_scale * action`` is decoded by :func:`snake.regulator_feedback` and
   applied only where the event trigger fires (``regulator_trigger``: every link while any
   sensor touches, the paper's rule, or per link; else p = 0); the tonic inputs come from
-  ``tonic_policy`` (a frozen C1; default :class:`HeadingTonicPolicy`).
+  ``tonic_policy`` (a frozen C1; default :class:`HeadingTonicPolicy`). ``info["action_used"]``
+  (4, bool) says which of the step's 4 actions the trigger applied.
 * ``"local"`` (AF-/MPF-local): p from :func:`snake.local_reflex` of N; the agent owns
   the tonic inputs (action as GoalTracking plus ``"termination"``).
 * ``"none"`` (C1+): p = 0; the agent owns the tonic inputs.
@@ -114,6 +115,7 @@ class ContactMazeEnv(SnakeEnv):
         self.maze = maze or MazeSpec()
         super().__init__(config, render_mode, gui, **overrides)
         self.feedback_p = (np.zeros(4), np.zeros(4))
+        self.action_used = np.zeros(4, dtype=bool)
 
     @classmethod
     def default_config(cls) -> EnvConfig:
@@ -212,6 +214,8 @@ class ContactMazeEnv(SnakeEnv):
             a = cfg.regulator_scale * np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
             p_e, p_f = snake.regulator_feedback(a, self.sigma_left, self.sigma_right,
                                                 cfg.contact_eps, cfg.regulator_trigger)
+            # the decoder's p_e + p_f is 1 where the trigger fires and 0 elsewhere
+            self.action_used = (p_e + p_f) > 0.5
         else:
             tonic = np.clip(np.asarray(action["tonic"], dtype=float), -1.0, 1.0)
             option = action["option"]
@@ -243,6 +247,8 @@ class ContactMazeEnv(SnakeEnv):
             info["waypoint_index"] = self.waypoint_index
         info["feedback_p_e"] = self.feedback_p[0].copy()
         info["feedback_p_f"] = self.feedback_p[1].copy()
+        if self.feedback_owner == "regulator":
+            info["action_used"] = self.action_used.copy()
         return info
 
 

@@ -8,7 +8,9 @@ Extends SB3's ``RolloutBuffer`` (arrays of shape ``(n_steps, n_envs)``) with, pe
 * ``selected`` -- the option was (re-)selected by the policy over options this step,
   i.e. the previous option terminated or an episode started;
 * ``option_log_probs`` -- ``log pi_Omega(o_t | s_t)`` at collection time;
-* ``state_values`` -- ``V(s_t)``; ``q_prev`` -- ``Q(s_t, o_{t-1})`` at collection time.
+* ``state_values`` -- ``V(s_t)``; ``q_prev`` -- ``Q(s_t, o_{t-1})`` at collection time;
+* ``action_masks`` -- shape ``(n_steps, n_envs, A)``: 1 where an action component acted on
+  the env (all 1 unless the algorithm masks unused actions).
 
 ``values`` holds ``Q(s_t, o_t)``, so the inherited GAE computes option-value advantages
 ``A_t`` and returns ``G_t = A_t + Q(s_t, o_t)``; the policy over options uses
@@ -45,6 +47,7 @@ class OptionRolloutBufferSamples(NamedTuple):
     old_option_log_prob: th.Tensor
     option_advantages: th.Tensor
     termination_advantages: th.Tensor
+    action_masks: th.Tensor
 
 
 _EXTRA = (
@@ -78,6 +81,7 @@ class OptionRolloutBuffer(RolloutBuffer):
     state_values: np.ndarray
     q_prev: np.ndarray
     option_advantages: np.ndarray
+    action_masks: np.ndarray
 
     def __init__(
         self,
@@ -100,6 +104,7 @@ class OptionRolloutBuffer(RolloutBuffer):
         shape = (self.buffer_size, self.n_envs)
         for name in _EXTRA:
             self.__dict__[name] = np.zeros(shape, dtype=np.float32)
+        self.action_masks = np.ones((*shape, self.action_dim), dtype=np.float32)
         super().reset()
 
     def add_option_step(
@@ -117,6 +122,7 @@ class OptionRolloutBuffer(RolloutBuffer):
         option_log_prob: th.Tensor,
         state_value: th.Tensor,
         q_prev: th.Tensor,
+        action_mask: np.ndarray | None = None,
     ) -> None:
         """Store one vectorized step.
 
@@ -130,6 +136,8 @@ class OptionRolloutBuffer(RolloutBuffer):
             ``Q(s, o)``, ``log pi_o(a|s)``, ``log pi_Omega(o|s)``, ``V(s)``, ``Q(s, o_prev)``.
         options, prev_options : numpy.ndarray, shape (n_envs,), int
         selected : numpy.ndarray, shape (n_envs,), bool
+        action_mask : numpy.ndarray, shape (n_envs, A), optional
+            1 where an action component acted on the env (default: all).
         """
         pos = self.pos
         self.options[pos] = options
@@ -139,6 +147,7 @@ class OptionRolloutBuffer(RolloutBuffer):
         self.option_log_probs[pos] = option_log_prob.cpu().numpy()
         self.state_values[pos] = state_value.cpu().numpy()
         self.q_prev[pos] = q_prev.cpu().numpy()
+        self.action_masks[pos] = 1.0 if action_mask is None else action_mask
         self.add(obs, action, reward, episode_start, value, log_prob)
 
     def compute_returns_and_advantage(self, last_values: th.Tensor, dones: np.ndarray) -> None:
@@ -167,7 +176,7 @@ class OptionRolloutBuffer(RolloutBuffer):
         indices = np.random.permutation(self.buffer_size * self.n_envs)  # noqa: NPY002
         if not self.generator_ready:
             names = ["observations", "actions", "values", "log_probs", "advantages", "returns"]
-            for name in (*names, *_EXTRA):
+            for name in (*names, *_EXTRA, "action_masks"):
                 self.__dict__[name] = self.swap_and_flatten(self.__dict__[name])
             self.generator_ready = True
         if batch_size is None:
@@ -195,5 +204,6 @@ class OptionRolloutBuffer(RolloutBuffer):
             self.option_log_probs[batch_inds].flatten(),
             self.option_advantages[batch_inds].flatten(),
             termination_adv[batch_inds].flatten(),
+            self.action_masks[batch_inds],
         )
         return OptionRolloutBufferSamples(*tuple(map(self.to_torch, data)))

@@ -73,6 +73,7 @@ class OptionStep(NamedTuple):
     q_prev: th.Tensor  # (B,) Q(s, o_prev) (0 where there is no previous option)
     beta_prev: th.Tensor  # (B,) beta(s, o_prev) (0 where there is no previous option)
     option_log_prob: th.Tensor  # (B,) log pi_Omega(o | s)
+    action_log_probs: th.Tensor  # (B, A) log-density of each action component
 
 
 def _run(layers: nn.Sequential, x: th.Tensor) -> th.Tensor:
@@ -317,6 +318,7 @@ class OptionCriticPolicy(BasePolicy):
             q_prev=_gather(h.q, prev) * has_prev,
             beta_prev=beta_prev,
             option_log_prob=_gather(option_log_probs, options),
+            action_log_probs=log_prob,
         )
 
     def continuation_value(self, obs: PyTorchObs, options: th.Tensor) -> th.Tensor:
@@ -334,6 +336,7 @@ class OptionCriticPolicy(BasePolicy):
         actions: th.Tensor,
         options: th.Tensor,
         prev_options: th.Tensor,
+        action_mask: th.Tensor | None = None,
     ) -> dict[str, th.Tensor]:
         """Quantities for the PPOC losses on a minibatch.
 
@@ -346,6 +349,10 @@ class OptionCriticPolicy(BasePolicy):
             Active options.
         prev_options : torch.Tensor, shape (B,)
             Options active at the previous step (any value where there was none).
+        action_mask : torch.Tensor, shape (B, A), optional
+            1 where an action component acted on the env, 0 where it was discarded; the
+            log-probability and entropy then sum over the used components only (default:
+            all).
 
         Returns
         -------
@@ -360,9 +367,12 @@ class OptionCriticPolicy(BasePolicy):
         std = th.exp(h.log_std)[options]
         dist = th.distributions.Normal(mean, std)
         dist_omega = th.distributions.Categorical(logits=h.option_logits)
+        log_prob, entropy = dist.log_prob(actions), dist.entropy()
+        if action_mask is not None:
+            log_prob, entropy = log_prob * action_mask, entropy * action_mask
         return {
-            "log_prob": dist.log_prob(actions).sum(dim=-1),
-            "entropy": dist.entropy().sum(dim=-1),
+            "log_prob": log_prob.sum(dim=-1),
+            "entropy": entropy.sum(dim=-1),
             "q": _gather(h.q, options),
             "option_log_prob": dist_omega.log_prob(options),
             "option_entropy": dist_omega.entropy(),

@@ -103,6 +103,13 @@ class PPOC(OnPolicyAlgorithm):
     max_grad_norm : float, default 0.5
     target_kl : float or None, default None
         Early stop of the epochs when the intra-option KL exceeds ``1.5 * target_kl``.
+    mask_unused_actions : bool, default False
+        Leave out of the intra-option policy gradient the action components the env did
+        not apply, as its step's ``info["action_used"]`` (A,) bool reports them (R2's
+        event trigger: a link's action acts only while its sensors touch). Their
+        likelihood ratio carries no information about the return, only variance: an
+        unbiased estimate of the same gradient with less noise. The env must report the
+        key at every step.
     stats_window_size, tensorboard_log, policy_kwargs, verbose, seed, device,
     _init_setup_model :
         As in SB3's ``PPO``.
@@ -134,6 +141,7 @@ class PPOC(OnPolicyAlgorithm):
         deliberation_cost: float = 0.01,
         max_grad_norm: float = 0.5,
         target_kl: float | None = None,
+        mask_unused_actions: bool = False,
         stats_window_size: int = 100,
         tensorboard_log: str | None = None,
         policy_kwargs: dict[str, Any] | None = None,
@@ -190,6 +198,7 @@ class PPOC(OnPolicyAlgorithm):
         self.option_critic_coef = option_critic_coef
         self.deliberation_cost = deliberation_cost
         self.target_kl = target_kl
+        self.mask_unused_actions = bool(mask_unused_actions)
         self._last_options: np.ndarray | None = None
         if _init_setup_model:
             self._setup_model()
@@ -245,6 +254,7 @@ class PPOC(OnPolicyAlgorithm):
         n_steps = 0
         n_term = n_switch = n_cont = 0
         option_counts = np.zeros(self.n_options, dtype=np.int64)
+        n_used = 0.0
         low, high = self.primitive_space.low, self.primitive_space.high
         while n_steps < n_rollout_steps:
             starts = np.asarray(self._last_episode_starts, dtype=bool)
@@ -276,6 +286,11 @@ class PPOC(OnPolicyAlgorithm):
             n_term += int((selected & has_prev).sum())
             n_switch += int((has_prev & (options != prev)).sum())
             option_counts += np.bincount(options, minlength=self.n_options)
+            log_prob, action_mask = step.log_prob, None
+            if self.mask_unused_actions:
+                action_mask = _used_actions(infos, actions.shape)
+                log_prob = (step.action_log_probs * th.as_tensor(action_mask)).sum(dim=-1)
+                n_used += float(action_mask.sum())
 
             for idx, done in enumerate(dones):
                 if (
@@ -297,13 +312,14 @@ class PPOC(OnPolicyAlgorithm):
                 rewards,
                 starts,
                 step.q,
-                step.log_prob,
+                log_prob,
                 options=options,
                 prev_options=prev,
                 selected=selected,
                 option_log_prob=step.option_log_prob,
                 state_value=step.state_value,
                 q_prev=step.q_prev,
+                action_mask=action_mask,
             )
             self._last_obs = new_obs  # type: ignore[assignment]
             self._last_episode_starts = dones
@@ -321,6 +337,8 @@ class PPOC(OnPolicyAlgorithm):
         self.logger.record("rollout/switch_rate", n_switch / max(n_cont, 1))
         for k in range(self.n_options):
             self.logger.record(f"rollout/option_{k}_frac", option_counts[k] / total)
+        if self.mask_unused_actions:
+            self.logger.record("rollout/used_action_frac", n_used / (total * actions.shape[1]))
 
         callback.update_locals(locals())
         callback.on_rollout_end()
@@ -356,7 +374,11 @@ class PPOC(OnPolicyAlgorithm):
             approx_kl_divs: list[float] = []
             for data in self.rollout_buffer.get(self.batch_size):
                 ev = self.policy.evaluate(
-                    data.observations, data.actions, data.options, data.prev_options
+                    data.observations,
+                    data.actions,
+                    data.options,
+                    data.prev_options,
+                    data.action_masks if self.mask_unused_actions else None,
                 )
                 # intra-option policies
                 advantages = data.advantages
@@ -508,3 +530,18 @@ class PPOC(OnPolicyAlgorithm):
         with th.no_grad():
             heads = self.policy.heads(obs_tensor)
         return heads.beta.cpu().numpy()
+
+
+def _used_actions(infos: list[dict], shape: tuple[int, int]) -> np.ndarray:
+    """``(n_envs, A)`` float mask from each env's ``info["action_used"]``."""
+    mask = np.empty(shape, dtype=np.float32)
+    for idx, info in enumerate(infos):
+        used = info.get("action_used")
+        if used is None:
+            raise ValueError("mask_unused_actions needs an env that reports info['action_used'] "
+                             "at every step (the maze with feedback_owner='regulator')")
+        used = np.asarray(used)
+        if used.shape != shape[1:]:
+            raise ValueError(f"info['action_used'] must have shape {shape[1:]}, got {used.shape}")
+        mask[idx] = used
+    return mask

@@ -134,6 +134,7 @@ _PPOC_KEYS = {
     "deliberation_cost": _num(0.0),
     "max_grad_norm": _num(0.0, lo_open=True),
     "target_kl": _num(0.0, lo_open=True, none=True),
+    "mask_unused_actions": _bool,
     "stats_window_size": _int(1, 100_000),
     "device": _choice("cpu", "cuda", "auto"),
 }
@@ -216,6 +217,9 @@ def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
                 out[key] = value
         except ValueError as err:
             raise ValueError(f"{source}: {key} {err}, got {value!r}") from err
+    if out.get("mask_unused_actions") and task != "r2":
+        raise ValueError(f"{source}: mask_unused_actions is for r2 only (its event trigger "
+                         f"discards actions; every action of {task} acts)")
     return out
 
 

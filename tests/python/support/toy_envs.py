@@ -22,7 +22,7 @@ from gymnasium import spaces
 
 from snake.learning.interface import option_action_space, split_option_action
 
-__all__ = ["RegimeGearEnv", "make_regime_gear_env", "run_episodes"]
+__all__ = ["RegimeGearEnv", "TriggeredActionEnv", "make_regime_gear_env", "run_episodes"]
 
 
 class RegimeGearEnv(gym.Env):
@@ -119,6 +119,60 @@ class RegimeGearEnv(gym.Env):
             self._regime = 1 - self._regime
         truncated = self._t >= self.episode_length
         return self._obs(), float(reward), False, truncated, info
+
+
+class TriggeredActionEnv(gym.Env):
+    """An event-triggered actuator at toy scale (R2's case): most actions are discarded.
+
+    One option, two action components. Component 0 acts only on trigger steps (an
+    observed flag, drawn with probability ``trigger_prob`` per step), where the reward is
+    ``-(a_0 - target) ** 2``; component 1 never acts. Every step adds N(0, reward_noise²)
+    to the reward, the part of the return no action changes (C1's goal tracking in the
+    maze). ``info["action_used"]`` reports which components acted.
+
+    Parameters
+    ----------
+    episode_length : int, default 16
+    trigger_prob : float, default 0.1
+    target : float, default 0.5
+    reward_noise : float, default 1.0
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012
+
+    def __init__(self, episode_length: int = 16, trigger_prob: float = 0.1,
+                 target: float = 0.5, reward_noise: float = 1.0) -> None:
+        super().__init__()
+        self.episode_length = int(episode_length)
+        self.trigger_prob = float(trigger_prob)
+        self.target = float(target)
+        self.reward_noise = float(reward_noise)
+        self.observation_space = spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32)
+        # wide bounds: clipping would move the best mean of a wide Gaussian off the target
+        self.action_space = option_action_space([-3.0, -3.0], [3.0, 3.0], 1)
+        self._t = 0
+        self._trigger = False
+
+    def _draw(self) -> np.ndarray:
+        self._trigger = bool(self.np_random.random() < self.trigger_prob)
+        return np.array([float(self._trigger)], dtype=np.float32)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """New episode; the first step's trigger is drawn."""
+        super().reset(seed=seed)
+        self._t = 0
+        return self._draw(), {}
+
+    def step(self, action: np.ndarray):
+        """Reward of ``action``'s used component plus the noise."""
+        primitive, _ = split_option_action(action, 1)
+        a = np.clip(np.asarray(primitive, dtype=float), -3.0, 3.0)
+        reward = self.reward_noise * float(self.np_random.standard_normal())
+        if self._trigger:
+            reward -= (a[0] - self.target) ** 2
+        info = {"action_used": np.array([self._trigger, False])}
+        self._t += 1
+        return self._draw(), reward, False, self._t >= self.episode_length, info
 
 
 def make_regime_gear_env(**kwargs: Any) -> RegimeGearEnv:
