@@ -1,5 +1,5 @@
 # snake experiment maze: effective settings of this run
-# argv: /work/venvs/main/bin/snake experiment maze --seed 2000 --goals 100 --workers 2 --methods c1+ --run c1+=runs/c1plus_res_seed0/checkpoints/ckpt_000000200704.zip --run c1+=runs/c1plus_res_seed1/checkpoints/ckpt_000000200704.zip --run c1+=runs/c1plus_res_seed2/checkpoints/ckpt_000000200704.zip --out maze_c1plus_res
+# argv: snake experiment maze --seed 2000 --goals 100 --workers 2 --methods c1+ --run c1+=runs/c1plus_res_seed0/checkpoints/ckpt_000000200704.zip --run c1+=runs/c1plus_res_seed1/checkpoints/ckpt_000000200704.zip --run c1+=runs/c1plus_res_seed2/checkpoints/ckpt_000000200704.zip --out maze_c1plus_res
 maze:
   seed: 2000
   methods: [c1+]

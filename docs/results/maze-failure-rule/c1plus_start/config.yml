@@ -1,5 +1,5 @@
 # snake experiment maze: effective settings of this run
-# argv: /work/venvs/main/bin/snake experiment maze --seed 2000 --goals 100 --workers 2 --methods c1+ c1 --run c1+=runs/c1plus_start_seed0/checkpoints/ckpt_000000000000.zip --out maze_c1plus_start
+# argv: snake experiment maze --seed 2000 --goals 100 --workers 2 --methods c1+ c1 --run c1+=runs/c1plus_start_seed0/checkpoints/ckpt_000000000000.zip --out maze_c1plus_start
 maze:
   seed: 2000
   methods: [c1+, c1]

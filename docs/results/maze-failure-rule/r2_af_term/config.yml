@@ -1,5 +1,5 @@
 # snake experiment maze: effective settings of this run
-# argv: /work/venvs/main/bin/snake experiment maze --seed 2000 --goals 100 --workers 2 --methods af-learning --run af-learning=runs/r2_af_term_seed0/checkpoints/ckpt_000000200704.zip --run af-learning=runs/r2_af_term_seed1/checkpoints/ckpt_000000200704.zip --run af-learning=runs/r2_af_term_seed2/checkpoints/ckpt_000000200704.zip --out maze_r2_af_term
+# argv: snake experiment maze --seed 2000 --goals 100 --workers 2 --methods af-learning --run af-learning=runs/r2_af_term_seed0/checkpoints/ckpt_000000200704.zip --run af-learning=runs/r2_af_term_seed1/checkpoints/ckpt_000000200704.zip --run af-learning=runs/r2_af_term_seed2/checkpoints/ckpt_000000200704.zip --out maze_r2_af_term
 maze:
   seed: 2000
   methods: [af-learning]
