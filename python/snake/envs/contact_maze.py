@@ -115,7 +115,6 @@ class ContactMazeEnv(SnakeEnv):
         self.maze = maze or MazeSpec()
         super().__init__(config, render_mode, gui, **overrides)
         self.feedback_p = (np.zeros(4), np.zeros(4))
-        self.action_used = np.zeros(4, dtype=bool)
 
     @classmethod
     def default_config(cls) -> EnvConfig:
@@ -214,8 +213,6 @@ class ContactMazeEnv(SnakeEnv):
             a = cfg.regulator_scale * np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
             p_e, p_f = snake.regulator_feedback(a, self.sigma_left, self.sigma_right,
                                                 cfg.contact_eps, cfg.regulator_trigger)
-            # the decoder's p_e + p_f is 1 where the trigger fires and 0 elsewhere
-            self.action_used = (p_e + p_f) > 0.5
         else:
             tonic = np.clip(np.asarray(action["tonic"], dtype=float), -1.0, 1.0)
             option = action["option"]
@@ -248,7 +245,8 @@ class ContactMazeEnv(SnakeEnv):
         info["feedback_p_e"] = self.feedback_p[0].copy()
         info["feedback_p_f"] = self.feedback_p[1].copy()
         if self.feedback_owner == "regulator":
-            info["action_used"] = self.action_used.copy()
+            # the decoder's p_e + p_f is 1 where the trigger fired and 0 elsewhere
+            info["action_used"] = (self.feedback_p[0] + self.feedback_p[1]) > 0.5
         return info
 
 
