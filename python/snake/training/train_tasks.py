@@ -50,6 +50,14 @@ from snake.envs.goal_tracking import make_config
 from snake.envs.tonic import GivenTonic, HeadingTonicPolicy
 from snake.learning.interface import option_action_space
 from snake.learning.policy_file import load_policy
+from snake.learning.ppoc import PPOC
+from snake.learning.train import (
+    TrainConfig,
+    _atomic_save,
+    checkpoint_path,
+    find_latest_checkpoint,
+    train,
+)
 from snake.training.batched_c1 import BatchedC1VecEnv, ExternalTonicChannel
 from snake.training.configs import CONFIG_FILES, load_recipe, record_run
 from snake.training.warm_start import ReflexWarmStart, SteeringWarmStart
@@ -360,9 +368,6 @@ class _WarmStartFromC1:
     def __call__(self, venv, seed: int | None = None):
         import torch as th
 
-        from snake.learning.ppoc import PPOC
-        from snake.learning.train import _atomic_save, checkpoint_path, find_latest_checkpoint
-
         model = PPOC("MlpPolicy", venv, seed=seed, **self.kwargs)
         ckpt = self.checkpoint_dir
         fresh = ckpt is not None and find_latest_checkpoint(ckpt) is None
@@ -434,9 +439,6 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     PPOC
         The trained model.
     """
-    from snake.learning.ppoc import PPOC
-    from snake.learning.train import TrainConfig, train
-
     _single_thread_torch()
     if task not in RECIPES:
         raise ValueError(f"task must be one of {sorted(RECIPES)}, got {task!r}")

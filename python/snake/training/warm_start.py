@@ -48,6 +48,8 @@ import numpy as np
 
 import snake
 from snake.envs.tonic import HeadingTonicPolicy
+from snake.learning.ppoc import PPOC
+from snake.learning.train import _atomic_save, checkpoint_path, find_latest_checkpoint
 
 log = logging.getLogger(__name__)
 
@@ -338,9 +340,6 @@ class CloneWarmStart:
         return describe() if callable(describe) else {"teacher": type(self.teacher).__name__}
 
     def __call__(self, venv, seed: int | None = None):
-        from snake.learning.ppoc import PPOC
-        from snake.learning.train import _atomic_save, checkpoint_path, find_latest_checkpoint
-
         model = PPOC("MlpPolicy", venv, seed=seed, **self.kwargs)
         ckpt = self.checkpoint_dir
         if ckpt is not None and find_latest_checkpoint(ckpt) is not None:
