@@ -242,9 +242,9 @@ def format_summary(summary: dict) -> str:
 
 
 #: Maze of the default ``snake demo``: one the shipped AF-local controller gets through on
-#: every host tried, also with 1e-6 relative noise on its observations (6 of 6 runs; seed 0,
-#: the first default: 4 of 6, and it jams on one host). Outcomes of other seeds hinge on
-#: last-bit differences between CPUs (docs/controllers.md).
+#: every host tried, also with 1e-6 relative noise on its observations (6 of 6 runs, with
+#: the K_f 0.5 C1 and with the K_f 0.35 one). Outcomes of other seeds hinge on last-bit
+#: differences between CPUs (docs/controllers.md).
 MAZE_DEMO_SEED = 9
 
 

@@ -72,13 +72,13 @@ def test_summary_and_table():
 
 def test_shipped_c1_reaches_obstacle_free_goals():
     # Level 6 (1.0-1.5 m, +-45 deg, radius 0.15 m), nominal physics, seeds 0-5. Measured
-    # for the shipped C1: 50 of 50 trials (seeds 0-49) in 9.9 s mean, all of seeds 0-5.
+    # for the shipped C1: 40 of 40 trials (seeds 1000-1039) in 7.0 s mean, seeds 0-5 all in
+    # 6.3-8.6 s.
     # >= 5 of 6 leaves room for platform-level physics differences; a 90 % policy passes
     # with P = 0.89, a broken one (a steering P-controller at K_f = 0.5 reaches 20 %) fails.
     res = evaluate("c1", episodes=6, seed=0, task="free", env_kwargs={"level": 6})
     assert res.count("success") >= 5, res.summary()
-    # measured times of seeds 0-5: 8.8-11.7 s; a 1.0-1.5 m goal cannot be reached in < 3 s at the
-    # robot's < 0.2 m/s
+    # a 1.0-1.5 m goal cannot be reached in < 3 s at the C1 gait's 0.21 m/s free speed
     assert 3.0 < res.mean_time_to_goal < 20.0
 
 

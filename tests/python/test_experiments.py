@@ -162,6 +162,17 @@ def test_waypoints(tmp_path):
         assert 0.0 < float(r["path_length_m"]) < 1.7  # < 0.33 m/s for 5 s
 
 
+def test_waypoints_in_free_space(tmp_path):
+    # --cans none: the env's own obstacle-free figure (C1's free-space square runs)
+    _run("waypoints", "--quick", "--seed", "1", "--methods", "c1", "--tasks", "square",
+         "--cans", "none", "--out", str(tmp_path))
+    _, (row,) = _read(tmp_path / "waypoints.csv")
+    assert (row["task"], row["method"], row["targets"]) == ("square", "c1", "4")
+    assert row["n_obstacles"] == "0" and float(row["contact_fraction"]) == 0.0
+    assert float(row["time_s"]) == pytest.approx(QUICK_SECONDS)
+    assert "cans: none" in (tmp_path / "config.yml").read_text()
+
+
 def test_training_quick(tmp_path):
     _run("training", "--quick", "--out", str(tmp_path))
     assert (tmp_path / "training_scores.png").is_file()
@@ -233,8 +244,8 @@ def test_maze_quick_pools_policies_with_wilson_intervals(tmp_path):
             shutil.copy(f, tmp_path / name / f.name)
         copies.append(str(tmp_path / name / shipped.name))
     _run("maze", "--quick", "--seed", "5", "--methods", "c1", "af-local",
-         "--run", f"c1={copies[0]}", "--run", f"c1={copies[1]}", "--workers", "2",
-         "--out", str(tmp_path))
+         "--run", f"c1={copies[0]}", "--run", f"c1={copies[1]}",
+         "--run", f"af-local={copies[0]}", "--workers", "2", "--out", str(tmp_path))
     _, trials = _read(tmp_path / "maze_trials.csv")
     _, rows = _read(tmp_path / "maze_summary.csv")
     summary = {r["method"]: r for r in rows}
@@ -244,6 +255,8 @@ def test_maze_quick_pools_policies_with_wilson_intervals(tmp_path):
     assert len(c1_trials) == 6 and int(summary["c1"]["policies"]) == 2
     assert [t["outcome"] for t in c1_trials[:3]] == [t["outcome"] for t in c1_trials[3:]]
     assert float(summary["c1"]["policy_std"]) == 0.0
+    # AF-local's policy is its C1: the given copy runs, not the shipped file
+    assert {t["policy"] for t in trials if t["method"] == "af-local"} == {copies[0]}
     for row in summary.values():
         k, n = int(row["successes"]), int(row["goals"])
         low, high = wilson_interval(k, n)

@@ -208,7 +208,7 @@ def test_run_with_a_learned_regulator(tmp_path: Path, method: str):
     # The sim behind `snake run` has no cans, so this checks the wiring end to end: the
     # frozen C1 drives the valves from the sim's ground-truth observation, and R2's p stays
     # off because only sensor noise reaches the trigger (the trigger itself is tested below).
-    # 3 s: from rest the shipped C1 (K_f 0.5) needs ~2 s to get its wave going
+    # 3 s: from rest the shipped C1 needs ~2 s to get its wave going
     st = run_cli(tmp_path, "--robot", "sim", "--duration", "3", "--method", method)
     assert st["steps"] == 90 and st["obs_steps"] == {"sim": 90}  # 30 Hz, its training rate
     assert st["duty_rms"] > 100

@@ -38,6 +38,7 @@ from snake.training.registered_envs import PAPER_SETTINGS, preset_overrides
 from snake.training.ship import convert_policy
 from snake.training.train_tasks import (
     C1_ENV_OVERRIDES,
+    C1_TEACHER_KF,
     RECIPES,
     TRAINING_SETTINGS,
     c1_teacher,
@@ -367,6 +368,14 @@ def test_config_file_and_set_override_in_order(tmp_path):
     for task in ("c1", "c1+"):
         with pytest.raises(ValueError, match="mask_unused_actions is for r2 only"):
             load_recipe(task, None, ["mask_unused_actions=true"])
+    # C1's teacher K_f: a key of the c1 recipe, one of the options C1 can select
+    assert RECIPES["c1"]["teacher_kf"] == C1_TEACHER_KF
+    assert load_recipe("c1", None, ["teacher_kf=0.35"])["teacher_kf"] == 0.35
+    with pytest.raises(ValueError, match="teacher_kf must be one of C1's K_f options"):
+        load_recipe("c1", None, ["teacher_kf=0.3"])
+    for task in ("r2", "c1+"):
+        with pytest.raises(ValueError, match="unknown keys"):
+            load_recipe(task, None, ["teacher_kf=0.35"])
     cfg.write_text("c1:\n  n_epochs: 2\n")
     with pytest.raises(ValueError, match="expected a mapping with the entry 'r2'"):
         load_recipe("r2", cfg)

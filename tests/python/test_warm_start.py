@@ -15,6 +15,7 @@ from snake.training.train_tasks import (
     C1_OPTIONS,
     C1_TEACHER_KF,
     RECIPES,
+    c1_teacher,
     make_c1_env,
     make_r2_env,
 )
@@ -31,6 +32,19 @@ TEACHER = HeadingTonicPolicy(gain=2.0, option=C1_OPTIONS.index(C1_TEACHER_KF))
 
 def test_discounted_returns():
     np.testing.assert_allclose(_discounted([1.0, 0.0, 2.0], 0.5), [1.5, 1.0, 2.0])
+
+
+def test_c1_teacher_runs_at_the_given_k_f():
+    # the option is the K_f's index; the pattern is the steering map measured at that K_f
+    # (its ratios move by < 1 % over the options, snake.analysis.steering)
+    for kf in C1_OPTIONS:
+        teacher = c1_teacher(kf)
+        assert teacher.option == C1_OPTIONS.index(kf)
+        assert teacher.pattern[0] == pytest.approx(1.0)
+        np.testing.assert_allclose(teacher.pattern, c1_teacher().pattern, atol=0.01)
+    assert c1_teacher() == c1_teacher(C1_TEACHER_KF)
+    with pytest.raises(ValueError, match="not one of C1's options"):
+        c1_teacher(0.3)
 
 
 def test_demonstrations_hold_the_teacher_actions():

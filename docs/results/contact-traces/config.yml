@@ -1,5 +1,5 @@
 # snake experiment contact-traces: effective settings of this run
-# argv: /work/venvs/main/bin/snake experiment contact-traces --out /work/results/contact-traces
+# argv: snake experiment contact-traces --out docs/results/contact-traces
 contact-traces:
   seed: 0
   methods: [af-local, mpf-local, af-learning, mpf-learning, c1+, c1]

@@ -1,5 +1,5 @@
 # snake experiment escape: effective settings of this run
-# argv: /work/venvs/main/bin/snake experiment escape --out /work/results/escape
+# argv: snake experiment escape --out docs/results/escape
 escape:
   seed: 0
   methods: [af-local, mpf-local, af-learning, mpf-learning, c1+, c1]

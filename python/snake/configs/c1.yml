@@ -12,6 +12,7 @@ c1:
   checkpoint_every: 20480  # env steps between checkpoints
   max_level: 12            # last curriculum level (12: goals at any bearing)
   warm_start: steering     # behaviour clone of the steering teacher ("none": random weights)
+  teacher_kf: 0.35         # the teacher's K_f, one of the K_f options (docs/controllers.md)
   n_steps: 256             # per env: a rollout of 8 x 256 = 2048 transitions
   batch_size: 256
   n_epochs: 5

@@ -6,7 +6,8 @@ goal per trial, the paper's 900 ms jam rule and 360-step moving-away rule, seeds
 given several policies (``--run METHOD=POLICY``, repeated: e.g. one checkpoint per
 training seed); each policy runs the same goals, and the summary reports the pooled
 success rate with its Wilson 95 % interval and the mean and standard deviation over the
-policies. Without ``--run`` a method uses its shipped policy.
+policies. Without ``--run`` a method uses its shipped policy; the policy of AF-local and
+MPF-local is their C1 (the reflex has no weights).
 
 Outputs in ``--out``: ``maze_trials.csv`` (method, policy, seed, outcome, time),
 ``maze_summary.csv`` and ``maze_success.png``.
@@ -40,8 +41,8 @@ TRIAL_COLUMNS = ("method", "policy", "seed", "outcome", "time_s")
 SUMMARY_COLUMNS = ("method", "policies", "goals", "successes", "success_rate", "wilson_low",
                    "wilson_high", "policy_mean", "policy_std", "mean_time_to_goal_s",
                    "jammed", "backward", "timeout", "diverged")
-#: Methods whose own policy ``--run`` may replace (C1, the R2s, C1+).
-RUN_METHODS = ("c1", "af-learning", "mpf-learning", "c1+")
+#: Methods whose own policy ``--run`` may replace (C1, the local reflexes' C1, the R2s, C1+).
+RUN_METHODS = ("c1", "af-local", "mpf-local", "af-learning", "mpf-learning", "c1+")
 
 
 def summarize(rows: list[dict]) -> list[dict]:
@@ -184,7 +185,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--goals", type=positive_int, help="goals per policy")
     p.add_argument("--run", type=_run_arg, action="append", dest="runs",
                    metavar="METHOD=POLICY",
-                   help="evaluate this policy file for METHOD (repeat for several seeds)")
+                   help="evaluate this policy file for METHOD (repeat for several seeds; "
+                        "for af-local and mpf-local it is their C1)")
     p.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
     p.add_argument("--max-steps", type=positive_int, help="control steps per goal")

@@ -8,6 +8,9 @@ the next corner on every success, the episode ends after the last) but no obstac
 clearances U(gap) as the training maze, the cans kept off the targets' accepting
 circles and off the robot's start pose).
 
+``--cans none`` runs the env's own obstacle-free figures instead (the free-space square
+and triangle runs of C1's targets).
+
 Outputs in ``--out``: ``waypoints.csv`` (per task and method: targets reached, time,
 failures, path length), ``waypoints_paths.png`` (head paths coloured by the link-1
 reactive command ``p_1 = p_1^e - p_1^f``).
@@ -46,11 +49,13 @@ from snake.sim.world import OBSTACLE_DIAMETER, clipped_noise
 
 log = logging.getLogger(__name__)
 
-__all__ = ["COLUMNS", "DenseWaypointEnv", "add_parser", "dense_obstacles", "run_waypoints"]
+__all__ = ["CANS", "COLUMNS", "DenseWaypointEnv", "add_parser", "dense_obstacles", "run_waypoints"]
 
 COLUMNS = ("task", "method", "seed", "status", "targets", "targets_reached", "completed",
            "time_s", "n_failures", "path_length_m", "contact_fraction", "n_obstacles")
 TASKS = ("square", "triangle")
+#: ``cans`` settings: the dense grid of the paper's figure, or none (free space).
+CANS = ("dense", "none")
 
 
 def dense_obstacles(rng: np.random.Generator, points: np.ndarray, heading: float,
@@ -132,7 +137,7 @@ class DenseWaypointEnv(ContactMazeEnv):
 def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
                   methods: Sequence[str] | None = None, tasks: Sequence[str] | None = None,
                   size: float | None = None, c: float | None = None,
-                  max_steps: int | None = None) -> dict:
+                  max_steps: int | None = None, cans: str | None = None) -> dict:
     """Run each method on each waypoint task (seed ``seed``) and write CSV and figure.
 
     Parameters
@@ -142,7 +147,8 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
         Settings; ``None`` takes the shipped value (``snake/configs/experiments/
         waypoints.yml``): ``seed`` of the figure's orientation, the can grid and the
         controller; ``size`` the side of the square / triangle [m]; ``c`` the CPG's
-        free-response input; ``max_steps`` null is the task's 120 s.
+        free-response input; ``max_steps`` null is the task's 120 s; ``cans``
+        ``"dense"`` (:class:`DenseWaypointEnv`) or ``"none"`` (the obstacle-free figure).
     quick : bool
         The config's ``quick`` values (150 control steps per run).
 
@@ -153,9 +159,13 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
     """
     out = Path(out)
     settings = settle("waypoints", quick, {"seed": seed, "methods": methods, "tasks": tasks,
-                                            "size": size, "c": c, "max_steps": max_steps}, out)
+                                            "size": size, "c": c, "max_steps": max_steps,
+                                            "cans": cans}, out)
     seed, methods, tasks, size, c = (settings[k] for k in
                                      ("seed", "methods", "tasks", "size", "c"))
+    if settings["cans"] not in CANS:
+        raise ValueError(f"cans must be one of {CANS}, got {settings['cans']!r}")
+    env_cls = DenseWaypointEnv if settings["cans"] == "dense" else ContactMazeEnv
     max_steps = settings["max_steps"] or task_step_limit("square")
     rows, runs = [], {}
     for method in methods:
@@ -165,12 +175,12 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
                 rows.append({"task": task, "method": method, "seed": seed,
                              "status": NOT_TRAINED})
                 continue
-            env = make_task_env(ctrl, task, env_cls=DenseWaypointEnv, waypoint_size=size,
-                                c=float(c))
+            env = make_task_env(ctrl, task, env_cls=env_cls, waypoint_size=size, c=float(c))
             try:
                 ep = run_episode(ctrl, env, seed, max_steps, record=True,
                                  stop_on_success=False)
-                pts, obstacles = env.waypoints.copy(), env.obstacles.copy()
+                pts = env.waypoints.copy()
+                obstacles = np.asarray(env.sim.obstacles.centers, float).reshape(-1, 2)
             finally:
                 env.close()
             targets = len(pts) - 1
@@ -260,5 +270,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--size", type=positive_float, help="side of the figure [m]")
     p.add_argument("--c", type=finite_float, help="free-response input c of the CPG")
     p.add_argument("--max-steps", type=positive_int, help="control steps per run")
+    p.add_argument("--cans", choices=CANS,
+                   help="dense: the can grid of the paper's figure; none: free space")
     add_config_arguments(p, "waypoints")
     p.set_defaults(func=config_command(p, "waypoints", _run))

@@ -3,12 +3,12 @@
 Each recipe of :mod:`snake.training.train_tasks` has one YAML file in :mod:`snake.configs`
 (``c1.yml``, ``r2.yml``, ``c1plus.yml``), rl-baselines3-zoo style: a top-level entry named
 after the recipe holding the run keys (``env_id``, ``algo``, ``policy``, ``n_envs``,
-``n_timesteps``, ``checkpoint_every``, ``max_level``, ``warm_start``, ``failure``) and the PPOC
-hyperparameters (keyword arguments of :class:`snake.learning.ppoc.PPOC`,
-``policy_kwargs`` as a mapping). :func:`load_recipe` reads the shipped file, then a user
-file (``--config``: the same layout, any subset of keys), then ``--set`` assignments
-(``learning_rate=1e-4``, ``policy_kwargs.net_arch=[128,128]``; values are YAML), and checks
-every key and value.
+``n_timesteps``, ``checkpoint_every``, ``max_level``, ``warm_start``, ``teacher_kf``,
+``failure``) and the PPOC hyperparameters (keyword arguments of
+:class:`snake.learning.ppoc.PPOC`, ``policy_kwargs`` as a mapping). :func:`load_recipe`
+reads the shipped file, then a user file (``--config``: the same layout, any subset of
+keys), then ``--set`` assignments (``learning_rate=1e-4``,
+``policy_kwargs.net_arch=[128,128]``; values are YAML), and checks every key and value.
 
 A run records its effective recipe once, in ``<run>/recipe.json``, when it starts; a
 resume leaves it alone and appends a line to ``<run>/history.jsonl`` (time, command line,
@@ -33,6 +33,7 @@ from typing import Any
 
 import yaml
 
+from snake.control.settings import ControllerSettings
 from snake.envs.base import FAILURE_RULES
 from snake.learning.train import list_checkpoints
 
@@ -51,8 +52,8 @@ CONFIG_FILES = {"c1": "c1.yml", "r2": "r2.yml", "c1+": "c1plus.yml"}
 IDENTITY_KEYS = ("task", "feedback", "c1_path", "settings")
 #: Run keys of each recipe besides ``env_id, algo, policy, n_envs, n_timesteps,
 #: checkpoint_every``.
-_TASK_KEYS = {"c1": ("max_level", "warm_start"), "r2": ("warm_start", "failure"),
-              "c1+": ("failure",)}
+_TASK_KEYS = {"c1": ("max_level", "warm_start", "teacher_kf"),
+              "r2": ("warm_start", "failure"), "c1+": ("failure",)}
 _RUN_KEYS = ("env_id", "algo", "policy", "n_envs", "n_timesteps", "checkpoint_every")
 _FLOAT = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
@@ -88,6 +89,13 @@ def _bool(v: Any) -> bool:
     if not isinstance(v, bool):
         raise ValueError("must be true or false")
     return v
+
+
+def _kf_option(v: Any) -> float:
+    options = ControllerSettings().kf_options
+    if not (_is_number(v) and float(v) in options):
+        raise ValueError(f"must be one of C1's K_f options {list(options)}")
+    return float(v)
 
 
 def _choice(*values: str):
@@ -213,6 +221,8 @@ def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
                 out[key] = _choice("steering", "reflex", "none")(value)
             elif key == "failure":
                 out[key] = _choice(*FAILURE_RULES)(value)
+            elif key == "teacher_kf":
+                out[key] = _kf_option(value)
             else:
                 out[key] = value
         except ValueError as err:
@@ -244,7 +254,8 @@ def load_recipe(task: str, config: str | os.PathLike | None = None,
     -------
     dict
         ``env_id``, ``n_envs``, ``total_timesteps``, ``checkpoint_every``, ``ppoc`` (PPOC
-        keyword arguments) and, per recipe, ``max_level``, ``warm_start`` and ``failure``.
+        keyword arguments) and, per recipe, ``max_level``, ``warm_start``, ``teacher_kf`` and
+        ``failure``.
 
     Raises
     ------

@@ -106,10 +106,12 @@ JAM_GRACE_S = TRAINING_SETTINGS.jam_grace
 FEEDBACK_GAIN = TRAINING_SETTINGS.feedback_gain
 #: Teacher of C1's behaviour-cloning warm start (:mod:`snake.training.warm_start`): the
 #: steering law ``clip(-C1_TEACHER_GAIN * theta_g, -1, 1)`` along the CPG's steering pattern
-#: (:func:`snake.analysis.steering.steering_pattern`) at this K_f. Measured on the identified
-#: model, 20 goals each (seeds 0-19): level 6 20/20, level 11 16/20; the same law with one
-#: bias on every link (alpha_scale 0.5, K_f 0.35, the previous teacher): 18/20 and 0/20.
-C1_TEACHER_KF = 0.5
+#: (:func:`snake.analysis.steering.steering_pattern`) at this K_f (the c1 recipe's
+#: ``teacher_kf``). The slowest option whose teacher reaches >= 95 % / 90 % of level-11 / 12
+#: goals (100 goals each, free-space seeds 7100-7199): K_f 0.25 97 / 95, 0.35 97 / 95,
+#: 0.5 91 / 90, 0.6 78 / 74, 0.75 70 / 85; the head weaves 9 cm peak to peak at 0.35 and
+#: 14 cm at 0.5, against the 10 cm accepting circle (docs/controllers.md).
+C1_TEACHER_KF = 0.35
 #: Steering gain of the teacher [1/rad].
 C1_TEACHER_GAIN = 2.0
 #: EnvConfig fields of the training envs that are not controller settings: nominal
@@ -138,12 +140,25 @@ def _recorded_path(path) -> str | None:
     return f"snake/policies/{p.name}" if p.parent == shipped else str(path)
 
 
-def c1_teacher() -> HeadingTonicPolicy:
-    """C1's teacher: the steering law along the CPG's steering pattern at ``C1_TEACHER_KF``."""
+def c1_teacher(kf: float = C1_TEACHER_KF) -> HeadingTonicPolicy:
+    """C1's teacher: the steering law along the CPG's steering pattern at one K_f.
+
+    Parameters
+    ----------
+    kf : float, default :data:`C1_TEACHER_KF`
+        The teacher's K_f, one of :data:`C1_OPTIONS` (its option index is the teacher's).
+
+    Raises
+    ------
+    ValueError
+        If ``kf`` is not one of C1's options.
+    """
+    if kf not in C1_OPTIONS:
+        raise ValueError(f"teacher K_f {kf} is not one of C1's options {list(C1_OPTIONS)}")
     pattern = steering_pattern(
         coupling_matrix(TRAINING_SETTINGS.coupling, MatsuokaParams(c=TRAINING_SETTINGS.c)),
-        c=TRAINING_SETTINGS.c, u_max=TRAINING_SETTINGS.u_max, kf=C1_TEACHER_KF)
-    return HeadingTonicPolicy(gain=C1_TEACHER_GAIN, option=C1_OPTIONS.index(C1_TEACHER_KF),
+        c=TRAINING_SETTINGS.c, u_max=TRAINING_SETTINGS.u_max, kf=kf)
+    return HeadingTonicPolicy(gain=C1_TEACHER_GAIN, option=C1_OPTIONS.index(kf),
                               pattern=tuple(float(v) for v in pattern))
 
 
@@ -420,10 +435,11 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         C1 curriculum: start level of a fresh run and the last level.
     warm_start : {"steering", "reflex", "none"}, optional
         Start of a fresh run (default: the recipe's). C1: ``"steering"``, a behaviour clone
-        of the steering teacher at K_f = :data:`C1_TEACHER_KF`
-        (:class:`snake.training.warm_start.SteeringWarmStart`); R2: ``"reflex"``, a clone
-        of the local reflex (:class:`~snake.training.warm_start.ReflexWarmStart`);
-        ``"none"``: random weights. Not an option of C1+ (it starts from C1).
+        of the steering teacher at the recipe's ``teacher_kf`` (default
+        :data:`C1_TEACHER_KF`; :class:`snake.training.warm_start.SteeringWarmStart`);
+        R2: ``"reflex"``, a clone of the local reflex
+        (:class:`~snake.training.warm_start.ReflexWarmStart`); ``"none"``: random weights.
+        Not an option of C1+ (it starts from C1).
     learning_rate : float, optional
         PPOC's learning rate (default: the recipe's), > 0.
     restart : bool
@@ -475,7 +491,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
             state.write_text(json.dumps({"level": int(level), "num_timesteps": 0}))
         env_fn = functools.partial(make_c1_env, 0)
         if warm_start == "steering":
-            teacher = c1_teacher()
+            teacher = c1_teacher(recipe.get("teacher_kf", C1_TEACHER_KF))
             config = SteeringWarmStart(env_fn, C1_OBS_SCALE, ppoc_kwargs,
                                        option=teacher.option, gain=teacher.gain,
                                        max_level=last_level,
@@ -513,7 +529,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
               "feedback": feedback if task == "r2" else None,
               "checkpoint_every": every, "settings": task_settings(task, c1_path).to_dict(),
               "env_overrides": TRAINING_ENV_EXTRAS, "ppoc": ppoc_kwargs,
-              "warm_start": warm_start, "max_level": last_level, "failure": failure_rule}
+              "warm_start": warm_start, "max_level": last_level, "failure": failure_rule,
+              "teacher_kf": recipe.get("teacher_kf") if task == "c1" else None}
     record_run(root, record, restart=restart)  # once per run; resumes go to history.jsonl
     log.info("training %s for %d env steps in %s", task, total, root)
     return train(config, env_fn, total, n_envs=n_envs, seed=seed, log_dir=root,

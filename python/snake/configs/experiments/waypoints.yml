@@ -6,5 +6,6 @@ waypoints:
   size: 1.0                # side of the figure [m]
   c: 0.5                   # free-response input c of the CPG
   max_steps: null          # control steps per run; null = the task's 120 s
+  cans: dense              # dense: the can grid of the paper's figure; none: free space
   quick:
     max_steps: 150
