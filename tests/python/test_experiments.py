@@ -171,6 +171,10 @@ def test_waypoints_in_free_space(tmp_path):
     assert row["n_obstacles"] == "0" and float(row["contact_fraction"]) == 0.0
     assert float(row["time_s"]) == pytest.approx(QUICK_SECONDS)
     assert "cans: none" in (tmp_path / "config.yml").read_text()
+    # a bad value from the Python API is refused before anything is written
+    with pytest.raises(ValueError, match="cans must be one of"):
+        waypoints.run_waypoints(tmp_path / "bad", quick=True, cans="sparse")
+    assert not (tmp_path / "bad").exists()
 
 
 def test_training_quick(tmp_path):

@@ -123,15 +123,14 @@ class DenseWaypointEnv(ContactMazeEnv):
 
     def __init__(self, obstacle_gap: tuple[float, float] = (0.12, 0.18), **kwargs) -> None:
         self.obstacle_gap = tuple(obstacle_gap)
-        self.obstacles = np.zeros((0, 2))
         super().__init__(**kwargs)
         if self.task not in TASKS:
             raise ValueError(f"DenseWaypointEnv needs task in {TASKS}, got {self.task!r}")
 
     def _build_task(self, rng):
         _, start, heading, joints, goal = super()._build_task(rng)
-        self.obstacles = dense_obstacles(rng, self.waypoints, heading, self.obstacle_gap)
-        return self.obstacles, start, heading, joints, goal
+        obstacles = dense_obstacles(rng, self.waypoints, heading, self.obstacle_gap)
+        return obstacles, start, heading, joints, goal
 
 
 def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
@@ -158,13 +157,13 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
         ``{"rows": [row, ...], "files": [path, ...]}``.
     """
     out = Path(out)
+    if cans is not None and cans not in CANS:  # before settle writes <out>/config.yml
+        raise ValueError(f"cans must be one of {CANS}, got {cans!r}")
     settings = settle("waypoints", quick, {"seed": seed, "methods": methods, "tasks": tasks,
                                             "size": size, "c": c, "max_steps": max_steps,
                                             "cans": cans}, out)
     seed, methods, tasks, size, c = (settings[k] for k in
                                      ("seed", "methods", "tasks", "size", "c"))
-    if settings["cans"] not in CANS:
-        raise ValueError(f"cans must be one of {CANS}, got {settings['cans']!r}")
     env_cls = DenseWaypointEnv if settings["cans"] == "dense" else ContactMazeEnv
     max_steps = settings["max_steps"] or task_step_limit("square")
     rows, runs = [], {}
