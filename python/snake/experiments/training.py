@@ -33,10 +33,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from gymnasium.wrappers import TimeLimit
 from matplotlib.figure import Figure
 
 from snake.argtypes import positive_int
 from snake.control.episodes import run_episode
+from snake.control.registry import policy_path
 from snake.envs import ENV_SPECS
 from snake.experiments.config import add_config_arguments, config_command, settle
 from snake.experiments.runner import (
@@ -48,6 +50,10 @@ from snake.experiments.runner import (
     save_figure,
     write_csv,
 )
+from snake.learning.ppoc import PPOC
+from snake.learning.train import TrainConfig, train
+from snake.training.ship import read_progress
+from snake.training.train_tasks import RECIPES, make_maze_agent_env, make_r2_env
 
 log = logging.getLogger(__name__)
 
@@ -102,8 +108,6 @@ def find_runs(runs_root: str | Path, explicit: list[str] | None = None) -> dict[
 def read_curve(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """``(env steps, episode return)`` of one run, in step order (rows without a return
     are skipped)."""
-    from snake.training.ship import read_progress
-
     rows = [r for r in read_progress(run_dir) if "rollout/ep_rew_mean" in r]
     steps = np.array([r["time/total_timesteps"] for r in rows], float)
     score = np.array([r["rollout/ep_rew_mean"] for r in rows], float)
@@ -112,10 +116,6 @@ def read_curve(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
 def _quick_env(method: str, c1_path: str, episode_steps: int):
     """Short-episode version of ``method``'s training env (module level: picklable)."""
-    from gymnasium.wrappers import TimeLimit
-
-    from snake.training.train_tasks import make_maze_agent_env, make_r2_env
-
     if method == "c1+":
         env = make_maze_agent_env("none", "none")
     else:
@@ -139,11 +139,6 @@ def quick_train(method: str, run_dir: Path, seed: int, steps: int = 128) -> Path
     pathlib.Path
         ``run_dir``.
     """
-    from snake.control.registry import policy_path
-    from snake.learning.ppoc import PPOC
-    from snake.learning.train import TrainConfig, train
-    from snake.training.train_tasks import RECIPES
-
     recipe = "c1+" if method == "c1+" else "r2"
     kwargs = {**RECIPES[recipe]["ppoc"], "n_steps": 64, "batch_size": 64, "n_epochs": 1}
     env_fn = functools.partial(_quick_env, method, str(policy_path("c1")), QUICK_EPISODE)

@@ -1,0 +1,94 @@
+"""tools/reflex_outcomes.py: paired maze outcomes of C1, the AF reflex and its mirror."""
+
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from snake.control.registry import policy_path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+import reflex_outcomes
+
+
+def test_contact_events_merge_short_gaps_only() -> None:
+    touch = np.zeros(30, bool)
+    touch[[1, 2, 10, 12, 19, 26]] = True
+    # 10 and 12: one untouched step between -> one event; 12 -> 19: 6 untouched steps,
+    # still the same event (EVENT_GAP 6); 19 -> 26 likewise; 2 -> 10: 7 -> a new event
+    assert reflex_outcomes.contact_events(touch) == [(1, 2), (10, 26)]
+    assert reflex_outcomes.contact_events(touch, gap=0) == [(1, 2), (10, 10), (12, 12),
+                                                            (19, 19), (26, 26)]
+    assert reflex_outcomes.contact_events(np.zeros(5, bool)) == []
+
+
+def test_the_mirrored_reflex_swaps_the_sides_of_the_same_contact() -> None:
+    # maze seed 2000 with the shipped C1: the first sensor contact comes at step 52
+    # (1.73 s on the 2026-12-23 host); until then the reflex is silent, so both envs run
+    # the same steps and measure the same N. The next step's p is the reflex of that N
+    # (info's p is what the step applied, computed from the N measured before it)
+    runs = {}
+    for variant in ("af-local", "af-mirrored"):
+        controller, env = reflex_outcomes.make_variant(variant, str(policy_path("c1")))
+        obs, info = env.reset(seed=2000)
+        controller.reset(2000)
+        for _ in range(300):
+            obs, _, terminated, truncated, info = env.step(controller.act(obs, info))
+            if np.any(info["contact"] != 0):
+                break
+        contact, time = np.array(info["contact"]), float(info["time"])
+        obs, _, terminated, truncated, info = env.step(controller.act(obs, info))
+        assert not (terminated or truncated)
+        runs[variant] = (contact, info["feedback_p_e"].copy(), info["feedback_p_f"].copy(),
+                         time)
+        env.close()
+    n_plain, pe_plain, pf_plain, t_plain = runs["af-local"]
+    n_mirror, pe_mirror, pf_mirror, t_mirror = runs["af-mirrored"]
+    assert t_plain == t_mirror and np.array_equal(n_plain, n_mirror)
+    assert np.any(pe_plain + pf_plain > 0)  # the reflex fired on this step
+    np.testing.assert_array_equal(pe_mirror, pf_plain)
+    np.testing.assert_array_equal(pf_mirror, pe_plain)
+
+
+def test_summary_pairs_each_variant_with_c1_on_the_same_goals() -> None:
+    def row(variant, seed, outcome, events):
+        return {"c1": "new", "variant": variant, "seed": seed, "outcome": outcome,
+                "contact_events": events}
+
+    rows = [row("c1", 0, "success", 2), row("c1", 1, "jammed", 4), row("c1", 2, "jammed", 4),
+            row("af-local", 0, "jammed", 5), row("af-local", 1, "success", 3),
+            row("af-local", 2, "jammed", 2)]
+    by_variant = {s["variant"]: s for s in reflex_outcomes.summarize(rows)}
+    assert by_variant["c1"]["jams_per_event"] == pytest.approx(2 / 10)
+    af = by_variant["af-local"]
+    assert (af["successes"], af["jammed"], af["rescued"], af["lost"]) == (1, 2, 1, 1)
+    assert (af["c1_failures"], af["c1_successes"]) == (2, 1)
+
+
+def test_cli_writes_one_row_per_trial(tmp_path) -> None:
+    out = tmp_path / "trials.csv"
+    # 2 goals of at most 60 steps (2 s): the first contact of seed 2000 comes at 1.73 s
+    assert reflex_outcomes.main(["--c1", f"new={policy_path('c1')}", "--variants", "c1",
+                                 "af-local", "--goals", "2", "--max-steps", "60",
+                                 "--csv", str(out)]) == 0
+    with out.open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["variant"], r["seed"]) for r in rows] == [
+        ("c1", "2000"), ("c1", "2001"), ("af-local", "2000"), ("af-local", "2001")]
+    assert all(r["outcome"] == "timeout" and float(r["time_s"]) == pytest.approx(2.0)
+               for r in rows)
+    # no feedback without the reflex; with it, a step applies the reflex of the N measured
+    # before it, so feedback steps trail contact steps by at most one (the trial's last)
+    assert all(int(r["feedback_steps"]) == 0 for r in rows if r["variant"] == "c1")
+    assert all(int(r["feedback_steps"]) <= int(r["contact_steps"]) for r in rows)
+    assert any(int(r["feedback_steps"]) > 0 for r in rows if r["variant"] == "af-local")
+
+
+def test_a_bad_c1_spec_is_refused(capsys) -> None:
+    with pytest.raises(SystemExit):
+        reflex_outcomes.main(["--c1", "no-equals-sign"])
+    assert "LABEL=FILE" in capsys.readouterr().err
