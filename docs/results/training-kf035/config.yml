@@ -1,0 +1,7 @@
+# snake experiment training: effective settings of this run
+# argv: snake experiment training --runs-root runs --out docs/results/training-kf035
+training:
+  seed: 0
+  runs_root: runs
+  runs: []
+  eval_episodes: 3
