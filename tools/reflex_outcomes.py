@@ -35,6 +35,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from snake.argtypes import input_file, output_file, positive_int
 from snake.control.controllers import load_controller
 from snake.envs.contact_maze import ContactMazeEnv
 from snake.experiments.runner import make_task_env
@@ -140,9 +141,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="a C1 policy file (repeat for several)")
     parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
     parser.add_argument("--seed", type=int, default=2000)
-    parser.add_argument("--goals", type=int, default=200)
-    parser.add_argument("--max-steps", type=int, default=None)
-    parser.add_argument("--csv", default=None, help="per-trial rows")
+    parser.add_argument("--goals", type=positive_int, default=200)
+    parser.add_argument("--max-steps", type=positive_int, default=None)
+    parser.add_argument("--csv", type=output_file, default=None, help="per-trial rows")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     specs = []
@@ -150,6 +151,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         label, sep, path = item.partition("=")
         if not sep or not label or not path:
             parser.error(f"--c1 takes LABEL=FILE, got {item!r}")
+        try:  # a missing or malformed policy: one line before any trial runs
+            load_controller("c1", model_path=input_file(path))
+        except (argparse.ArgumentTypeError, OSError, ValueError) as err:
+            parser.error(f"--c1 {item}: {err}")
         specs.append((label, path))
     rows: list[dict] = []
     for label, path in specs:

@@ -92,3 +92,25 @@ def test_a_bad_c1_spec_is_refused(capsys) -> None:
     with pytest.raises(SystemExit):
         reflex_outcomes.main(["--c1", "no-equals-sign"])
     assert "LABEL=FILE" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--c1", "x=missing.safetensors"], "does not exist"),
+    (["--c1", f"x={Path(__file__).resolve().parents[2] / 'README.md'}"], "a policy file is"),
+    (["--goals", "0"], "--goals"),
+])
+def test_bad_input_is_one_error_line_before_any_trial(argv, message, capsys, tmp_path) -> None:
+    out = tmp_path / "trials.csv"
+    argv = argv if argv[0] == "--c1" else ["--c1", f"new={policy_path('c1')}", *argv]
+    with pytest.raises(SystemExit) as exc:
+        reflex_outcomes.main([*argv, "--csv", str(out)])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()  # nothing written
+
+
+def test_an_unwritable_csv_is_refused_before_any_trial(capsys, tmp_path) -> None:
+    with pytest.raises(SystemExit):
+        reflex_outcomes.main(["--c1", f"new={policy_path('c1')}",
+                              "--csv", str(tmp_path / "no-such-dir" / "trials.csv")])
+    assert "does not exist" in capsys.readouterr().err
