@@ -11,6 +11,19 @@ with a per-step hook that records the contact vector N and the feedback p. Varia
   link towards the touched side instead of away from it. A control: if it changes the
   outcomes as often and as much as the reflex, the reflex acts as a perturbation and its
   direction does not matter.
+* ``af-persistent``: the reflex on link i only once the sensors of its reflex set D_i have
+  touched for ``--hold-steps`` control steps in a row (one variant per value,
+  ``af-persistent-<steps>``): does a contact that lasts mark a jam?
+* ``af-stalled``: the reflex on link i only once its sensors touch while the robot's
+  centre of mass has moved less than DIST [m] in the last WINDOW steps (``--stall
+  WINDOW:DIST``, one variant each, ``af-stalled-<window>-<dist>``), and from then until
+  that link's contact ends: does a stop mark a jam?
+* ``c1-nudged``: C1 with p_e = ``--nudge`` on every link for the one step after the
+  first sensor contact, nothing else. A control for chaos: how many outcomes a
+  perturbation far too small to push the robot flips.
+
+The gates are diagnostics, written here on top of :func:`snake.local_reflex` and
+:func:`snake.link_contact_triggered`; none is a shipped controller.
 
 Per trial (``--csv``): outcome, time, path length, contact events (runs of steps with
 N != 0, merged over gaps of at most :data:`EVENT_GAP` steps), contact and feedback steps,
@@ -21,21 +34,25 @@ pairs every variant with ``c1`` of the same C1 file on the same goals: goals it 
 Usage::
 
     python tools/reflex_outcomes.py --c1 new=python/snake/policies/c1.safetensors
-        [--c1 old=OLD.safetensors] [--variants c1 af-local af-mirrored]
+        [--c1 old=OLD.safetensors] [--variants c1 af-local af-mirrored ...]
+        [--hold-steps 9 ...] [--stall 9:0.01 ...] [--nudge 0.01]
         [--seed 2000] [--goals 200] [--max-steps N] [--csv FILE]
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import csv
+import functools
 import logging
 import math
 from collections.abc import Sequence
 
 import numpy as np
 
-from snake.argtypes import input_file, output_file, positive_int
+import snake
+from snake.argtypes import input_file, output_file, positive_float, positive_int
 from snake.control.controllers import load_controller
 from snake.envs.contact_maze import ContactMazeEnv
 from snake.experiments.runner import make_task_env
@@ -43,7 +60,7 @@ from snake.training.evaluate import run_trial
 
 log = logging.getLogger("reflex_outcomes")
 
-VARIANTS = ("c1", "af-local", "af-mirrored")
+VARIANTS = ("c1", "af-local", "af-mirrored", "af-persistent", "af-stalled", "c1-nudged")
 #: Steps (0.2 s at 30 Hz) without contact that still belong to one contact event.
 EVENT_GAP = 6
 #: A trial "ends in contact" if N was nonzero within this many final steps (1 s).
@@ -61,6 +78,132 @@ class MirroredReflexMazeEnv(ContactMazeEnv):
         return tonic, option, p_f, p_e
 
 
+class PersistentReflexMazeEnv(ContactMazeEnv):
+    """The maze with the local reflex on link i only after D_i touched ``hold_steps`` in a row.
+
+    Parameters
+    ----------
+    hold_steps : int
+        Consecutive control steps (>= 1) with a nonzero reading among the sensors of link
+        i's reflex set (:func:`snake.link_contact_triggered` at eps 0) before link i is fed.
+    """
+
+    def __init__(self, *args, hold_steps: int = 9, **kwargs) -> None:
+        if hold_steps < 1:
+            raise ValueError(f"hold_steps must be >= 1, got {hold_steps}")
+        self.hold_steps = int(hold_steps)
+        self.touch_steps = np.zeros(4, int)
+        super().__init__(*args, **kwargs)
+
+    def reset(self, *args, **kwargs):
+        self.touch_steps = np.zeros(4, int)
+        return super().reset(*args, **kwargs)
+
+    def _preprocess_action(self, action):
+        tonic, option, p_e, p_f = super()._preprocess_action(action)
+        touched = np.asarray(snake.link_contact_triggered(self.sigma_left, self.sigma_right,
+                                                          0.0), bool)
+        self.touch_steps = np.where(touched, self.touch_steps + 1, 0)
+        return _gated(self, tonic, option, p_e, p_f, self.touch_steps >= self.hold_steps)
+
+
+class StalledReflexMazeEnv(ContactMazeEnv):
+    """The maze with the local reflex on link i from a contact during a stall to its end.
+
+    Parameters
+    ----------
+    window : int
+        Control steps (>= 1) over which the stall is measured.
+    distance : float
+        Stalled = the centre of mass moved less than this over the last ``window`` steps [m].
+    """
+
+    def __init__(self, *args, window: int = 9, distance: float = 0.01, **kwargs) -> None:
+        if window < 1 or not distance > 0:
+            raise ValueError(f"need window >= 1 and distance > 0, got {window}, {distance}")
+        self.window, self.distance = int(window), float(distance)
+        self.engaged = np.zeros(4, bool)
+        self.com_history: collections.deque = collections.deque(maxlen=self.window + 1)
+        super().__init__(*args, **kwargs)
+
+    def reset(self, *args, **kwargs):
+        out = super().reset(*args, **kwargs)
+        self.engaged = np.zeros(4, bool)
+        self.com_history.clear()
+        self.com_history.append(self.com_pos.copy())
+        return out
+
+    def step(self, action):
+        out = super().step(action)
+        self.com_history.append(self.com_pos.copy())
+        return out
+
+    def stalled(self) -> bool:
+        """Whether the centre of mass moved less than ``distance`` in the last ``window`` steps."""
+        h = self.com_history
+        return len(h) == h.maxlen and float(np.hypot(*(h[-1] - h[0]))) < self.distance
+
+    def _preprocess_action(self, action):
+        tonic, option, p_e, p_f = super()._preprocess_action(action)
+        touched = np.asarray(snake.link_contact_triggered(self.sigma_left, self.sigma_right,
+                                                          0.0), bool)
+        self.engaged = touched & (self.engaged | self.stalled())
+        return _gated(self, tonic, option, p_e, p_f, self.engaged)
+
+
+class NudgedMazeEnv(ContactMazeEnv):
+    """C1's maze (no feedback) with p_e = ``nudge`` on every link for one step, the step
+    after the first sensor contact of the trial."""
+
+    def __init__(self, *args, nudge: float = 0.01, **kwargs) -> None:
+        if not nudge > 0:
+            raise ValueError(f"nudge must be > 0, got {nudge}")
+        self.nudge = float(nudge)
+        self.nudged = False
+        super().__init__(*args, **kwargs)
+
+    def reset(self, *args, **kwargs):
+        self.nudged = False
+        return super().reset(*args, **kwargs)
+
+    def _preprocess_action(self, action):
+        tonic, option, p_e, p_f = super()._preprocess_action(action)
+        if not self.nudged and np.any(self.contact != 0):
+            self.nudged = True
+            p_e = np.full(4, self.nudge)
+            self.feedback_p = (p_e, p_f)
+        return tonic, option, p_e, p_f
+
+
+def _gated(env: ContactMazeEnv, tonic, option, p_e, p_f, on: np.ndarray):
+    """The step's action with the feedback kept only on the links where ``on`` (4,)."""
+    p_e, p_f = np.where(on, p_e, 0.0), np.where(on, p_f, 0.0)
+    env.feedback_p = (p_e, p_f)
+    return tonic, option, p_e, p_f
+
+
+def stall_spec(text: str) -> tuple[int, float]:
+    """``WINDOW:DIST`` -> ``(window steps >= 1, distance > 0 m)`` (argparse type)."""
+    window, sep, dist = text.partition(":")
+    try:
+        spec = (int(window), float(dist))
+    except ValueError:
+        spec = None
+    if not sep or spec is None or spec[0] < 1 or not (math.isfinite(spec[1]) and spec[1] > 0):
+        raise argparse.ArgumentTypeError(f"expected WINDOW:DIST with WINDOW >= 1 steps and "
+                                         f"DIST > 0 m, got {text!r}")
+    return spec
+
+
+def variant_label(variant: str, param=None) -> str:
+    """The CSV name of a variant: the gated ones carry their parameters."""
+    if variant == "af-persistent":
+        return f"af-persistent-{param}"
+    if variant == "af-stalled":
+        return f"af-stalled-{param[0]}-{param[1]:g}"
+    return variant
+
+
 def contact_events(touch: np.ndarray, gap: int = EVENT_GAP) -> list[tuple[int, int]]:
     """``(first, last)`` step of each contact event of a per-step touch flag (n,).
 
@@ -75,13 +218,26 @@ def contact_events(touch: np.ndarray, gap: int = EVENT_GAP) -> list[tuple[int, i
     return [(int(a), int(b)) for a, b in zip(firsts, lasts, strict=True)]
 
 
-def make_variant(variant: str, c1_file: str):
-    """``(controller, env)`` of ``variant`` driven by the C1 policy ``c1_file``."""
+def make_variant(variant: str, c1_file: str, param=None):
+    """``(controller, env)`` of ``variant`` driven by the C1 policy ``c1_file``.
+
+    ``param``: the hold steps of ``af-persistent``, ``(window, distance)`` of
+    ``af-stalled``, the nudge of ``c1-nudged`` (default: the class's).
+    """
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
-    method = "c1" if variant == "c1" else "af-local"
+    method = "c1" if variant in ("c1", "c1-nudged") else "af-local"
     controller = load_controller(method, model_path=c1_file)
-    env_cls = MirroredReflexMazeEnv if variant == "af-mirrored" else None
+    env_cls = {"af-mirrored": MirroredReflexMazeEnv}.get(variant)
+    if variant == "af-persistent":
+        env_cls = functools.partial(PersistentReflexMazeEnv,
+                                    **({} if param is None else {"hold_steps": param}))
+    elif variant == "af-stalled":
+        env_cls = functools.partial(StalledReflexMazeEnv, **(
+            {} if param is None else {"window": param[0], "distance": param[1]}))
+    elif variant == "c1-nudged":
+        env_cls = functools.partial(NudgedMazeEnv,
+                                    **({} if param is None else {"nudge": param}))
     return controller, make_task_env(controller, "maze", env_cls=env_cls)
 
 
@@ -139,7 +295,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--c1", action="append", required=True, metavar="LABEL=FILE",
                         help="a C1 policy file (repeat for several)")
-    parser.add_argument("--variants", nargs="+", choices=VARIANTS, default=list(VARIANTS))
+    parser.add_argument("--variants", nargs="+", choices=VARIANTS,
+                        default=["c1", "af-local", "af-mirrored"])
+    parser.add_argument("--hold-steps", nargs="+", type=positive_int, default=[9],
+                        help="af-persistent: contact steps in a row before a link is fed "
+                             "(one variant per value)")
+    parser.add_argument("--stall", nargs="+", type=stall_spec, default=[(9, 0.01)],
+                        metavar="WINDOW:DIST",
+                        help="af-stalled: the stall test, COM moved < DIST m in WINDOW steps "
+                             "(one variant per value)")
+    parser.add_argument("--nudge", type=positive_float, default=0.01,
+                        help="c1-nudged: p_e on every link for one step after the first "
+                             "contact")
     parser.add_argument("--seed", type=int, default=2000)
     parser.add_argument("--goals", type=positive_int, default=200)
     parser.add_argument("--max-steps", type=positive_int, default=None)
@@ -156,18 +323,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (argparse.ArgumentTypeError, OSError, ValueError) as err:
             parser.error(f"--c1 {item}: {err}")
         specs.append((label, path))
+    params = {"af-persistent": args.hold_steps, "af-stalled": args.stall,
+              "c1-nudged": [args.nudge]}
     rows: list[dict] = []
     for label, path in specs:
         for variant in args.variants:
-            controller, env = make_variant(variant, path)
-            try:
-                for seed in range(args.seed, args.seed + args.goals):
-                    rows.append({"c1": label, "variant": variant,
-                                 **trial_row(env, controller, seed, args.max_steps)})
-            finally:
-                env.close()
-            log.info("%s %s: %d / %d goals", label, variant,
-                     sum(r["outcome"] == "success" for r in rows[-args.goals:]), args.goals)
+            for param in params.get(variant, [None]):
+                name = variant_label(variant, param)
+                controller, env = make_variant(variant, path, param)
+                try:
+                    for seed in range(args.seed, args.seed + args.goals):
+                        rows.append({"c1": label, "variant": name,
+                                     **trial_row(env, controller, seed, args.max_steps)})
+                finally:
+                    env.close()
+                log.info("%s %s: %d / %d goals", label, name,
+                         sum(r["outcome"] == "success" for r in rows[-args.goals:]),
+                         args.goals)
     if args.csv:
         with open(args.csv, "w", newline="") as fh:
             writer = csv.DictWriter(fh, COLUMNS)

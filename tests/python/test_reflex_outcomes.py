@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import csv
 import sys
 from pathlib import Path
@@ -9,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import snake
 from snake.control.registry import policy_path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
@@ -114,3 +116,86 @@ def test_an_unwritable_csv_is_refused_before_any_trial(capsys, tmp_path) -> None
         reflex_outcomes.main(["--c1", f"new={policy_path('c1')}",
                               "--csv", str(tmp_path / "no-such-dir" / "trials.csv")])
     assert "does not exist" in capsys.readouterr().err
+
+
+def _trace(variant: str, param, steps: int = 300):
+    """Per step of maze seed 2000: the state before the step and the feedback it applied."""
+    controller, env = reflex_outcomes.make_variant(variant, str(policy_path("c1")), param)
+    obs, info = env.reset(seed=2000)
+    controller.reset(2000)
+    rows = []
+    try:
+        for _ in range(steps):
+            before = {"contact": np.array(env.contact),
+                      "links": np.asarray(snake.link_contact_triggered(
+                          env.sigma_left, env.sigma_right, 0.0), bool),
+                      "reflex": snake.local_reflex(env.contact),
+                      "stalled": env.stalled() if variant == "af-stalled" else None}
+            obs, _, terminated, truncated, info = env.step(controller.act(obs, info))
+            rows.append({**before, "p_e": info["feedback_p_e"].copy(),
+                         "p_f": info["feedback_p_f"].copy()})
+            if terminated or truncated:
+                break
+    finally:
+        env.close()
+    return rows
+
+
+def test_the_persistent_reflex_feeds_a_link_only_after_hold_steps_of_its_contact() -> None:
+    hold = 3
+    rows = _trace("af-persistent", hold)
+    links = np.array([r["links"] for r in rows])
+    fed = np.array([(r["p_e"] + r["p_f"]) > 0 for r in rows])
+    assert fed.any() and not fed.all()  # seed 2000 touches the cans in its first 10 s
+    for t in np.argwhere(fed):
+        step, link = t
+        assert step >= hold - 1 and links[step - hold + 1:step + 1, link].all()
+        # where it feeds, it is the paper's reflex of the same N
+        assert rows[step]["p_e"][link] == rows[step]["reflex"][0][link]
+        assert rows[step]["p_f"][link] == rows[step]["reflex"][1][link]
+    # and it holds back where the plain reflex would have fed: contacts shorter than hold
+    reflex_fed = np.array([(r["reflex"][0] + r["reflex"][1]) > 0 for r in rows])
+    assert (reflex_fed & ~fed).any()
+
+
+def test_the_stalled_reflex_engages_only_in_a_stall_and_holds_to_the_contact_end() -> None:
+    rows = _trace("af-stalled", (9, 0.01))
+    fed = np.array([(r["p_e"] + r["p_f"]) > 0 for r in rows])
+    links = np.array([r["links"] for r in rows])
+    # seed 2000 stalls against a can in its first 10 s (35 fed steps on the 2026-12-23 host)
+    assert fed.any()
+    assert not (fed & ~links).any()  # never without the link's own contact
+    # and it holds back on contacts outside a stall
+    assert (links & ~fed).any()
+    for step, link in np.argwhere(fed):
+        # a link's feeding starts in a stall; it continues while its contact lasts
+        if step == 0 or not fed[step - 1, link]:
+            assert rows[step]["stalled"]
+        assert rows[step]["p_e"][link] == rows[step]["reflex"][0][link]
+
+
+def test_the_nudge_is_one_small_step_after_the_first_contact() -> None:
+    rows = _trace("c1-nudged", 0.01)
+    fed = [k for k, r in enumerate(rows) if np.any(r["p_e"]) or np.any(r["p_f"])]
+    first_contact = next(k for k, r in enumerate(rows) if np.any(r["contact"] != 0))
+    assert fed == [first_contact]
+    np.testing.assert_array_equal(rows[first_contact]["p_e"], np.full(4, 0.01))
+    np.testing.assert_array_equal(rows[first_contact]["p_f"], np.zeros(4))
+
+
+@pytest.mark.parametrize("text", ["9", "0:0.01", "9:0", "9:x", "9:nan"])
+def test_a_bad_stall_spec_is_refused(text) -> None:
+    with pytest.raises(argparse.ArgumentTypeError):
+        reflex_outcomes.stall_spec(text)
+    assert reflex_outcomes.stall_spec("15:0.02") == (15, 0.02)
+
+
+def test_gated_variants_are_named_by_their_parameters(tmp_path) -> None:
+    out = tmp_path / "trials.csv"
+    assert reflex_outcomes.main(["--c1", f"new={policy_path('c1')}", "--variants",
+                                 "af-persistent", "af-stalled", "--hold-steps", "3", "6",
+                                 "--stall", "9:0.01", "--goals", "1", "--max-steps", "10",
+                                 "--csv", str(out)]) == 0
+    with out.open() as fh:
+        assert [r["variant"] for r in csv.DictReader(fh)] == [
+            "af-persistent-3", "af-persistent-6", "af-stalled-9-0.01"]
