@@ -263,6 +263,22 @@ def trial_row(env, controller, seed: int, max_steps: int | None = None) -> dict:
             "contact_at_end": bool(events) and len(t) - 1 - events[-1][1] < END_WINDOW}
 
 
+def redrawn_share(rescued: int, lost: int, c1_failures: int, c1_successes: int,
+                  rate: float) -> dict:
+    """Share of trials whose outcome the variant re-draws, estimated two ways.
+
+    If a share s of the trials were re-drawn at the variant's success rate q, independently
+    of C1's outcome on the goal, the variant would rescue s q of C1's failures and lose
+    s (1 - q) of its successes. Two estimates of s that agree are what re-draws give;
+    a reflex that freed the stuck robot more than chance would rescue more than s q.
+    """
+    def share(count: int, of: int, p: float) -> float:
+        return round(count / of / p, 3) if of and p > 0 else math.nan
+
+    return {"redrawn_from_rescues": share(rescued, c1_failures, rate),
+            "redrawn_from_losses": share(lost, c1_successes, 1.0 - rate)}
+
+
 def summarize(rows: Sequence[dict]) -> list[dict]:
     """Per (C1 file, variant): success, jams, jams per contact event, and against ``c1``
     on the same goals the goals rescued and lost."""
@@ -278,7 +294,8 @@ def summarize(rows: Sequence[dict]) -> list[dict]:
                "successes": sum(ok.values()), "jammed": jams,
                "contact_events": events,
                "jams_per_event": round(jams / events, 4) if events else math.nan,
-               "rescued": "", "lost": "", "c1_failures": "", "c1_successes": ""}
+               "rescued": "", "lost": "", "c1_failures": "", "c1_successes": "",
+               "redrawn_from_rescues": "", "redrawn_from_losses": ""}
         base = by_key.get((c1, "c1"))
         if variant != "c1" and base is not None:
             common = sorted(set(trials) & set(base))
@@ -287,6 +304,8 @@ def summarize(rows: Sequence[dict]) -> list[dict]:
                        lost=sum(base_ok[s] and not ok[s] for s in common),
                        c1_failures=sum(not base_ok[s] for s in common),
                        c1_successes=sum(base_ok[s] for s in common))
+            row.update(redrawn_share(row["rescued"], row["lost"], row["c1_failures"],
+                                     row["c1_successes"], row["successes"] / len(trials)))
         out.append(row)
     return out
 
@@ -351,7 +370,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                  s["jams_per_event"],
                  "" if s["rescued"] == "" else
                  f", rescues {s['rescued']} of C1's {s['c1_failures']} failures, "
-                 f"loses {s['lost']} of its {s['c1_successes']} successes")
+                 f"loses {s['lost']} of its {s['c1_successes']} successes (re-drawn share "
+                 f"{s['redrawn_from_rescues']} / {s['redrawn_from_losses']})")
     return 0
 
 

@@ -69,6 +69,10 @@ def test_summary_pairs_each_variant_with_c1_on_the_same_goals() -> None:
     af = by_variant["af-local"]
     assert (af["successes"], af["jammed"], af["rescued"], af["lost"]) == (1, 2, 1, 1)
     assert (af["c1_failures"], af["c1_successes"]) == (2, 1)
+    # q = 1/3: rescuing 1 of 2 failures is a share 0.5 / q = 1.5 re-drawn, losing 1 of 1
+    # success 1 / (1 - q) = 1.5 -- the same estimate, as re-draws give
+    assert af["redrawn_from_rescues"] == pytest.approx(1.5)
+    assert af["redrawn_from_losses"] == pytest.approx(1.5)
 
 
 def test_cli_writes_one_row_per_trial(tmp_path) -> None:
