@@ -19,8 +19,8 @@ with a per-step hook that records the contact vector N and the feedback p. Varia
   WINDOW:DIST``, one variant each, ``af-stalled-<window>-<dist>``), and from then until
   that link's contact ends: does a stop mark a jam?
 * ``c1-nudged``: C1 with p_e = ``--nudge`` on every link for the one step after the
-  first sensor contact, nothing else. A control for chaos: how many outcomes a
-  perturbation far too small to push the robot flips.
+  first sensor contact, nothing else (1 % of the reflex's full scale, once). A control:
+  what a perturbation with no meaning does to the trajectories and the outcomes.
 
 The gates are diagnostics, written here on top of :func:`snake.local_reflex` and
 :func:`snake.link_contact_triggered`; none is a shipped controller.
@@ -263,25 +263,15 @@ def trial_row(env, controller, seed: int, max_steps: int | None = None) -> dict:
             "contact_at_end": bool(events) and len(t) - 1 - events[-1][1] < END_WINDOW}
 
 
-def redrawn_share(rescued: int, lost: int, c1_failures: int, c1_successes: int,
-                  rate: float) -> dict:
-    """Share of trials whose outcome the variant re-draws, estimated two ways.
-
-    If a share s of the trials were re-drawn at the variant's success rate q, independently
-    of C1's outcome on the goal, the variant would rescue s q of C1's failures and lose
-    s (1 - q) of its successes. Two estimates of s that agree are what re-draws give;
-    a reflex that freed the stuck robot more than chance would rescue more than s q.
-    """
-    def share(count: int, of: int, p: float) -> float:
-        return round(count / of / p, 3) if of and p > 0 else math.nan
-
-    return {"redrawn_from_rescues": share(rescued, c1_failures, rate),
-            "redrawn_from_losses": share(lost, c1_successes, 1.0 - rate)}
+def _path_key(row: dict) -> tuple:
+    """What tells two trials of one goal apart: outcome, end time and path length."""
+    return row["outcome"], float(row["time_s"]), float(row["path_m"])
 
 
 def summarize(rows: Sequence[dict]) -> list[dict]:
     """Per (C1 file, variant): success, jams, jams per contact event, and against ``c1``
-    on the same goals the goals rescued and lost."""
+    on the same goals the goals rescued and lost and the trials that diverged (another
+    outcome, end time or path length: the feedback changed the run)."""
     by_key: dict[tuple[str, str], dict[int, dict]] = {}
     for r in rows:
         by_key.setdefault((r["c1"], r["variant"]), {})[int(r["seed"])] = r
@@ -295,7 +285,7 @@ def summarize(rows: Sequence[dict]) -> list[dict]:
                "contact_events": events,
                "jams_per_event": round(jams / events, 4) if events else math.nan,
                "rescued": "", "lost": "", "c1_failures": "", "c1_successes": "",
-               "redrawn_from_rescues": "", "redrawn_from_losses": ""}
+               "diverged": ""}
         base = by_key.get((c1, "c1"))
         if variant != "c1" and base is not None:
             common = sorted(set(trials) & set(base))
@@ -304,8 +294,7 @@ def summarize(rows: Sequence[dict]) -> list[dict]:
                        lost=sum(base_ok[s] and not ok[s] for s in common),
                        c1_failures=sum(not base_ok[s] for s in common),
                        c1_successes=sum(base_ok[s] for s in common))
-            row.update(redrawn_share(row["rescued"], row["lost"], row["c1_failures"],
-                                     row["c1_successes"], row["successes"] / len(trials)))
+            row["diverged"] = sum(_path_key(trials[s]) != _path_key(base[s]) for s in common)
         out.append(row)
     return out
 
@@ -370,8 +359,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                  s["jams_per_event"],
                  "" if s["rescued"] == "" else
                  f", rescues {s['rescued']} of C1's {s['c1_failures']} failures, "
-                 f"loses {s['lost']} of its {s['c1_successes']} successes (re-drawn share "
-                 f"{s['redrawn_from_rescues']} / {s['redrawn_from_losses']})")
+                 f"loses {s['lost']} of its {s['c1_successes']} successes, "
+                 f"{s['diverged']} trials diverged from C1's")
     return 0
 
 

@@ -57,22 +57,22 @@ def test_the_mirrored_reflex_swaps_the_sides_of_the_same_contact() -> None:
 
 
 def test_summary_pairs_each_variant_with_c1_on_the_same_goals() -> None:
-    def row(variant, seed, outcome, events):
+    def row(variant, seed, outcome, events, time=10.0):
         return {"c1": "new", "variant": variant, "seed": seed, "outcome": outcome,
-                "contact_events": events}
+                "contact_events": events, "time_s": time, "path_m": 1.5}
 
     rows = [row("c1", 0, "success", 2), row("c1", 1, "jammed", 4), row("c1", 2, "jammed", 4),
+            row("c1", 3, "success", 1),
             row("af-local", 0, "jammed", 5), row("af-local", 1, "success", 3),
-            row("af-local", 2, "jammed", 2)]
+            row("af-local", 2, "jammed", 2), row("af-local", 3, "success", 1, time=10.5)]
     by_variant = {s["variant"]: s for s in reflex_outcomes.summarize(rows)}
-    assert by_variant["c1"]["jams_per_event"] == pytest.approx(2 / 10)
+    assert by_variant["c1"]["jams_per_event"] == round(2 / 11, 4)  # rounded for the log
     af = by_variant["af-local"]
-    assert (af["successes"], af["jammed"], af["rescued"], af["lost"]) == (1, 2, 1, 1)
-    assert (af["c1_failures"], af["c1_successes"]) == (2, 1)
-    # q = 1/3: rescuing 1 of 2 failures is a share 0.5 / q = 1.5 re-drawn, losing 1 of 1
-    # success 1 / (1 - q) = 1.5 -- the same estimate, as re-draws give
-    assert af["redrawn_from_rescues"] == pytest.approx(1.5)
-    assert af["redrawn_from_losses"] == pytest.approx(1.5)
+    assert (af["successes"], af["jammed"], af["rescued"], af["lost"]) == (2, 2, 1, 1)
+    assert (af["c1_failures"], af["c1_successes"]) == (2, 2)
+    # goals 0, 1 (other outcome) and 3 (same outcome, other end time) diverged; goal 2 ran
+    # C1's trial (same outcome, time and path)
+    assert af["diverged"] == 3
 
 
 def test_cli_writes_one_row_per_trial(tmp_path) -> None:
@@ -122,27 +122,41 @@ def test_an_unwritable_csv_is_refused_before_any_trial(capsys, tmp_path) -> None
     assert "does not exist" in capsys.readouterr().err
 
 
-def _trace(variant: str, param, steps: int = 300):
-    """Per step of maze seed 2000: the state before the step and the feedback it applied."""
-    controller, env = reflex_outcomes.make_variant(variant, str(policy_path("c1")), param)
-    obs, info = env.reset(seed=2000)
-    controller.reset(2000)
+def _run(env, controller, seed: int, steps: int, stall: bool = False) -> list[dict]:
+    """Per step of one maze trial: the state before the step and the feedback it applied."""
+    obs, info = env.reset(seed=seed)
+    controller.reset(seed)
     rows = []
+    for _ in range(steps):
+        before = {"contact": np.array(env.contact),
+                  "links": np.asarray(snake.link_contact_triggered(
+                      env.sigma_left, env.sigma_right, 0.0), bool),
+                  "reflex": snake.local_reflex(env.contact),
+                  "stalled": env.stalled() if stall else None}
+        obs, _, terminated, truncated, info = env.step(controller.act(obs, info))
+        rows.append({**before, "p_e": info["feedback_p_e"].copy(),
+                     "p_f": info["feedback_p_f"].copy(),
+                     "engaged": env.engaged.copy() if stall else None})
+        if terminated or truncated:
+            break
+    return rows
+
+
+def _trace(variant: str, param, steps: int = 300, seed: int = 2000) -> list[dict]:
+    """:func:`_run` of maze seed ``seed`` in a fresh env of ``variant``."""
+    controller, env = reflex_outcomes.make_variant(variant, str(policy_path("c1")), param)
     try:
-        for _ in range(steps):
-            before = {"contact": np.array(env.contact),
-                      "links": np.asarray(snake.link_contact_triggered(
-                          env.sigma_left, env.sigma_right, 0.0), bool),
-                      "reflex": snake.local_reflex(env.contact),
-                      "stalled": env.stalled() if variant == "af-stalled" else None}
-            obs, _, terminated, truncated, info = env.step(controller.act(obs, info))
-            rows.append({**before, "p_e": info["feedback_p_e"].copy(),
-                         "p_f": info["feedback_p_f"].copy()})
-            if terminated or truncated:
-                break
+        return _run(env, controller, seed, steps, stall=variant == "af-stalled")
     finally:
         env.close()
-    return rows
+
+
+def _run_lengths(flags: np.ndarray) -> np.ndarray:
+    """Per column of a (steps, k) bool array: consecutive True steps up to each step."""
+    runs = np.zeros(flags.shape, int)
+    for t in range(len(flags)):
+        runs[t] = np.where(flags[t], (runs[t - 1] if t else 0) + 1, 0)
+    return runs
 
 
 def test_the_persistent_reflex_feeds_a_link_only_after_hold_steps_of_its_contact() -> None:
@@ -150,32 +164,49 @@ def test_the_persistent_reflex_feeds_a_link_only_after_hold_steps_of_its_contact
     rows = _trace("af-persistent", hold)
     links = np.array([r["links"] for r in rows])
     fed = np.array([(r["p_e"] + r["p_f"]) > 0 for r in rows])
-    assert fed.any() and not fed.all()  # seed 2000 touches the cans in its first 10 s
-    for t in np.argwhere(fed):
-        step, link = t
-        assert step >= hold - 1 and links[step - hold + 1:step + 1, link].all()
-        # where it feeds, it is the paper's reflex of the same N
+    reflex_fed = np.array([(r["reflex"][0] + r["reflex"][1]) > 0 for r in rows])
+    assert fed.any()  # seed 2000 touches the cans in its first 10 s
+    # fed exactly where the plain reflex feeds and the link's contact has lasted hold steps
+    # (from the hold-th touching step on: a wait of hold - 1 steps)
+    np.testing.assert_array_equal(fed, reflex_fed & (_run_lengths(links) >= hold))
+    assert (reflex_fed & ~fed).any()  # it does hold back: contacts shorter than hold
+    for step, link in np.argwhere(fed):  # and where it feeds, it is the paper's reflex
         assert rows[step]["p_e"][link] == rows[step]["reflex"][0][link]
         assert rows[step]["p_f"][link] == rows[step]["reflex"][1][link]
-    # and it holds back where the plain reflex would have fed: contacts shorter than hold
-    reflex_fed = np.array([(r["reflex"][0] + r["reflex"][1]) > 0 for r in rows])
-    assert (reflex_fed & ~fed).any()
 
 
 def test_the_stalled_reflex_engages_only_in_a_stall_and_holds_to_the_contact_end() -> None:
     rows = _trace("af-stalled", (9, 0.01))
-    fed = np.array([(r["p_e"] + r["p_f"]) > 0 for r in rows])
     links = np.array([r["links"] for r in rows])
+    engaged = np.array([r["engaged"] for r in rows])
+    stalled = np.array([r["stalled"] for r in rows])
     # seed 2000 stalls against a can in its first 10 s (35 fed steps on the 2026-12-23 host)
-    assert fed.any()
-    assert not (fed & ~links).any()  # never without the link's own contact
-    # and it holds back on contacts outside a stall
-    assert (links & ~fed).any()
-    for step, link in np.argwhere(fed):
-        # a link's feeding starts in a stall; it continues while its contact lasts
-        if step == 0 or not fed[step - 1, link]:
-            assert rows[step]["stalled"]
-        assert rows[step]["p_e"][link] == rows[step]["reflex"][0][link]
+    assert engaged.any() and (links & ~engaged).any()  # and holds back outside a stall
+    # a link engages on its contact in a stall and stays engaged while that contact lasts
+    previous = np.vstack([np.zeros((1, 4), bool), engaged[:-1]])
+    np.testing.assert_array_equal(engaged, links & (previous | stalled[:, None]))
+    assert (engaged & previous & ~stalled[:, None]).any()  # the latch was used
+    for r, on in zip(rows, engaged, strict=True):  # fed: the reflex where engaged, else 0
+        np.testing.assert_array_equal(r["p_e"], np.where(on, r["reflex"][0], 0.0))
+        np.testing.assert_array_equal(r["p_f"], np.where(on, r["reflex"][1], 0.0))
+
+
+@pytest.mark.parametrize("variant, param", [("af-persistent", 3), ("af-stalled", (9, 0.01)),
+                                            ("c1-nudged", 0.01)])
+def test_a_reset_clears_the_gate(variant, param) -> None:
+    # seed 2001 run first in the same env must leave no state behind for seed 2000
+    controller, env = reflex_outcomes.make_variant(variant, str(policy_path("c1")), param)
+    try:
+        _run(env, controller, 2001, 200, stall=variant == "af-stalled")
+        reused = _run(env, controller, 2000, 150, stall=variant == "af-stalled")
+    finally:
+        env.close()
+    fresh = _trace(variant, param, 150)
+    assert len(reused) == len(fresh)
+    assert any(np.any(r["p_e"]) for r in fresh)  # the gate acted within the compared steps
+    for a, b in zip(reused, fresh, strict=True):
+        np.testing.assert_array_equal(a["p_e"], b["p_e"])
+        np.testing.assert_array_equal(a["p_f"], b["p_f"])
 
 
 def test_the_nudge_is_one_small_step_after_the_first_contact() -> None:
