@@ -18,6 +18,7 @@ with a per-step hook that records the contact vector N and the feedback p. Varia
   centre of mass has moved less than DIST [m] in the last WINDOW steps (``--stall
   WINDOW:DIST``, one variant each, ``af-stalled-<window>-<dist>``), and from then until
   that link's contact ends: does a stop mark a jam?
+* ``mpf-local``: the shipped MPF reflex (the same map into the membrane potential).
 * ``c1-nudged``: C1 with p_e = ``--nudge`` on every link for the one step after the
   first sensor contact, nothing else (1 % of the reflex's full scale, once). A control:
   what a perturbation with no meaning does to the trajectories and the outcomes.
@@ -60,7 +61,8 @@ from snake.training.evaluate import run_trial
 
 log = logging.getLogger("reflex_outcomes")
 
-VARIANTS = ("c1", "af-local", "af-mirrored", "af-persistent", "af-stalled", "c1-nudged")
+VARIANTS = ("c1", "af-local", "af-mirrored", "af-persistent", "af-stalled", "c1-nudged",
+            "mpf-local")
 #: Steps (0.2 s at 30 Hz) without contact that still belong to one contact event.
 EVENT_GAP = 6
 #: A trial "ends in contact" if N was nonzero within this many final steps (1 s).
@@ -226,7 +228,7 @@ def make_variant(variant: str, c1_file: str, param=None):
     """
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
-    method = "c1" if variant in ("c1", "c1-nudged") else "af-local"
+    method = {"c1-nudged": "c1", "mpf-local": "mpf-local", "c1": "c1"}.get(variant, "af-local")
     controller = load_controller(method, model_path=c1_file)
     env_cls = {"af-mirrored": MirroredReflexMazeEnv}.get(variant)
     if variant == "af-persistent":

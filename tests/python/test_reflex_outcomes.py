@@ -225,6 +225,15 @@ def test_a_bad_stall_spec_is_refused(text) -> None:
     assert reflex_outcomes.stall_spec("15:0.02") == (15, 0.02)
 
 
+def test_the_mpf_variant_is_the_mpf_reflex() -> None:
+    controller, env = reflex_outcomes.make_variant("mpf-local", str(policy_path("c1")))
+    try:
+        assert (controller.method, env.config.feedback, env.feedback_owner) == (
+            "mpf-local", "mpf", "local")
+    finally:
+        env.close()
+
+
 def test_gated_variants_are_named_by_their_parameters(tmp_path) -> None:
     out = tmp_path / "trials.csv"
     assert reflex_outcomes.main(["--c1", f"new={policy_path('c1')}", "--variants",
