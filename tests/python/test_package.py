@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import contextlib
+import dataclasses
 import json
 import os
 import pickle
@@ -361,6 +362,16 @@ def test_config_file_and_set_override_in_order(tmp_path):
     assert load_recipe("c1+", None, ["failure=terminate"])["failure"] == "terminate"
     with pytest.raises(ValueError, match="unknown keys"):
         load_recipe("c1", None, ["failure=terminate"])
+    # C1+'s weight of the shaping term R_att: the env's own by default, >= 0, C1+ only
+    from snake.envs.contact_maze import ContactMazeEnv
+
+    assert RECIPES["c1+"]["attract_weight"] == ContactMazeEnv.default_config().reward.w_att
+    assert load_recipe("c1+", None, ["attract_weight=0"])["attract_weight"] == 0.0
+    with pytest.raises(ValueError, match="attract_weight must be a number >= 0"):
+        load_recipe("c1+", None, ["attract_weight=-1"])
+    for task in ("c1", "r2"):
+        with pytest.raises(ValueError, match="unknown keys"):
+            load_recipe(task, None, ["attract_weight=0"])
     # masking the actions the event trigger discarded: R2's key (off by default); C1 and
     # C1+ own every action they take
     assert RECIPES["r2"]["ppoc"]["mask_unused_actions"] is False
@@ -450,14 +461,21 @@ def test_run_recipe_saves_its_config_once_and_records_the_resume(tmp_path):
 
 @pytest.mark.slow
 def test_run_recipe_trains_in_an_env_with_the_recipes_failure_rule(tmp_path):
+    from snake.envs.contact_maze import ContactMazeEnv
     from snake.training.train_tasks import run_recipe
 
     run = tmp_path / "c1plus"
-    small = ["n_steps=64", "batch_size=64", "n_epochs=1", "failure=terminate"]
+    small = ["n_steps=64", "batch_size=64", "n_epochs=1", "failure=terminate",
+             "attract_weight=0.5"]
     model = run_recipe("c1+", run, total_timesteps=64, n_envs=1, vec_env="dummy",
                        progress=False, recipe=load_recipe("c1+", None, small))
-    assert model.get_env().envs[0].unwrapped.config.failure == "terminate"
-    assert json.loads((run / "recipe.json").read_text())["failure"] == "terminate"
+    config = model.get_env().envs[0].unwrapped.config
+    assert config.failure == "terminate"
+    # the reward's shaping weight from the recipe, the rest of the maze's reward kept
+    default_reward = ContactMazeEnv.default_config().reward
+    assert config.reward == dataclasses.replace(default_reward, w_att=0.5)
+    recorded = json.loads((run / "recipe.json").read_text())
+    assert recorded["failure"] == "terminate" and recorded["attract_weight"] == 0.5
     # checkpoint 0 is C1+ before any update: C1's weights on the 13 inputs they share
     from snake.control.registry import policy_path
     from snake.learning.policy_file import load_policy

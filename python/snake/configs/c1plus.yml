@@ -9,6 +9,7 @@ c1+:
   n_timesteps: 1000000
   checkpoint_every: 20480
   failure: resample        # the paper: a jam / moving-away failure resamples the goal ("terminate": it ends the episode, docs/configs.md)
+  attract_weight: 5.0      # w2 of the reward R = w1 R_goal + w2 R_att (the maze env's RewardConfig.w_att; 0 = success bonus only)
   n_steps: 256             # per env: a rollout of 8 x 256 = 2048 transitions
   batch_size: 256
   n_epochs: 5

@@ -53,7 +53,7 @@ IDENTITY_KEYS = ("task", "feedback", "c1_path", "settings")
 #: Run keys of each recipe besides ``env_id, algo, policy, n_envs, n_timesteps,
 #: checkpoint_every``.
 _TASK_KEYS = {"c1": ("max_level", "warm_start", "teacher_kf"),
-              "r2": ("warm_start", "failure"), "c1+": ("failure",)}
+              "r2": ("warm_start", "failure"), "c1+": ("failure", "attract_weight")}
 _RUN_KEYS = ("env_id", "algo", "policy", "n_envs", "n_timesteps", "checkpoint_every")
 _FLOAT = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
@@ -223,6 +223,8 @@ def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
                 out[key] = _choice(*FAILURE_RULES)(value)
             elif key == "teacher_kf":
                 out[key] = _kf_option(value)
+            elif key == "attract_weight":
+                out[key] = _num(0.0)(value)
             else:
                 out[key] = value
         except ValueError as err:
@@ -254,8 +256,8 @@ def load_recipe(task: str, config: str | os.PathLike | None = None,
     -------
     dict
         ``env_id``, ``n_envs``, ``total_timesteps``, ``checkpoint_every``, ``ppoc`` (PPOC
-        keyword arguments) and, per recipe, ``max_level``, ``warm_start``, ``teacher_kf`` and
-        ``failure``.
+        keyword arguments) and, per recipe, ``max_level``, ``warm_start``, ``teacher_kf``,
+        ``failure`` and ``attract_weight``.
 
     Raises
     ------

@@ -46,6 +46,7 @@ from snake.control.adapters import C1_OBS_SCALE, MAZE_OBS_SCALE, FlatOptionActio
 from snake.control.frozen_c1 import FrozenC1Tonic
 from snake.control.registry import policy_path
 from snake.control.settings import ControllerSettings, policy_settings
+from snake.envs.contact_maze import ContactMazeEnv
 from snake.envs.goal_tracking import make_config
 from snake.envs.tonic import GivenTonic, HeadingTonicPolicy
 from snake.learning.interface import option_action_space
@@ -475,6 +476,10 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     # the failure rule of the PPOC env only: R2's reflex demonstrations keep the default
     failure_rule = recipe.get("failure")
     failure = {"failure": failure_rule} if failure_rule else {}
+    # C1+'s weight w2 of the shaping term R_att (the maze env's reward otherwise)
+    attract_weight = recipe.get("attract_weight") if task == "c1+" else None
+    reward = {} if attract_weight is None else {"reward": dataclasses.replace(
+        ContactMazeEnv.default_config().reward, w_att=float(attract_weight))}
     if task != "c1" and c1_path is None:
         c1_path = str(policy_path("c1"))
     if task != "c1":  # refuse an untrusted zip before anything is written or spawned
@@ -520,7 +525,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
             config = TrainConfig(PPOC, "MlpPolicy", ppoc_kwargs)
     else:
         env_fn = functools.partial(make_maze_agent_env, "none", "none",
-                                   **task_env_overrides(task_settings(task, c1_path)), **failure)
+                                   **task_env_overrides(task_settings(task, c1_path)), **failure,
+                                   **reward)
         config = _WarmStartFromC1(str(c1_path), ppoc_kwargs, trust,
                                   checkpoint_dir=root / "checkpoints")
     # the controller settings travel with the run's checkpoints (snake.control.settings)
@@ -530,7 +536,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
               "checkpoint_every": every, "settings": task_settings(task, c1_path).to_dict(),
               "env_overrides": TRAINING_ENV_EXTRAS, "ppoc": ppoc_kwargs,
               "warm_start": warm_start, "max_level": last_level, "failure": failure_rule,
-              "teacher_kf": recipe.get("teacher_kf") if task == "c1" else None}
+              "teacher_kf": recipe.get("teacher_kf") if task == "c1" else None,
+              "attract_weight": attract_weight}
     record_run(root, record, restart=restart)  # once per run; resumes go to history.jsonl
     log.info("training %s for %d env steps in %s", task, total, root)
     return train(config, env_fn, total, n_envs=n_envs, seed=seed, log_dir=root,
