@@ -61,8 +61,6 @@ from snake.training.evaluate import run_trial
 
 log = logging.getLogger("reflex_outcomes")
 
-VARIANTS = ("c1", "af-local", "af-mirrored", "af-persistent", "af-stalled", "c1-nudged",
-            "mpf-local")
 #: Steps (0.2 s at 30 Hz) without contact that still belong to one contact event.
 EVENT_GAP = 6
 #: A trial "ends in contact" if N was nonzero within this many final steps (1 s).
@@ -80,7 +78,25 @@ class MirroredReflexMazeEnv(ContactMazeEnv):
         return tonic, option, p_f, p_e
 
 
-class PersistentReflexMazeEnv(ContactMazeEnv):
+class _GatedReflexMazeEnv(ContactMazeEnv):
+    """The maze with the local reflex kept only on the links :meth:`gate` opens."""
+
+    def gate(self, touched: np.ndarray) -> np.ndarray:
+        """Links (4,) bool to feed this step, from the links whose sensors touch (4,) bool."""
+        raise NotImplementedError
+
+    def _preprocess_action(self, action):
+        tonic, option, p_e, p_f = super()._preprocess_action(action)
+        # a link touches: a nonzero reading among the sensors of its reflex set D_i
+        touched = np.asarray(snake.link_contact_triggered(self.sigma_left, self.sigma_right,
+                                                          0.0), bool)
+        on = self.gate(touched)
+        p_e, p_f = np.where(on, p_e, 0.0), np.where(on, p_f, 0.0)
+        self.feedback_p = (p_e, p_f)
+        return tonic, option, p_e, p_f
+
+
+class PersistentReflexMazeEnv(_GatedReflexMazeEnv):
     """The maze with the local reflex on link i only after D_i touched ``hold_steps`` in a row.
 
     Parameters
@@ -101,15 +117,12 @@ class PersistentReflexMazeEnv(ContactMazeEnv):
         self.touch_steps = np.zeros(4, int)
         return super().reset(*args, **kwargs)
 
-    def _preprocess_action(self, action):
-        tonic, option, p_e, p_f = super()._preprocess_action(action)
-        touched = np.asarray(snake.link_contact_triggered(self.sigma_left, self.sigma_right,
-                                                          0.0), bool)
+    def gate(self, touched: np.ndarray) -> np.ndarray:
         self.touch_steps = np.where(touched, self.touch_steps + 1, 0)
-        return _gated(self, tonic, option, p_e, p_f, self.touch_steps >= self.hold_steps)
+        return self.touch_steps >= self.hold_steps
 
 
-class StalledReflexMazeEnv(ContactMazeEnv):
+class StalledReflexMazeEnv(_GatedReflexMazeEnv):
     """The maze with the local reflex on link i from a contact during a stall to its end.
 
     Parameters
@@ -145,12 +158,9 @@ class StalledReflexMazeEnv(ContactMazeEnv):
         h = self.com_history
         return len(h) == h.maxlen and float(np.hypot(*(h[-1] - h[0]))) < self.distance
 
-    def _preprocess_action(self, action):
-        tonic, option, p_e, p_f = super()._preprocess_action(action)
-        touched = np.asarray(snake.link_contact_triggered(self.sigma_left, self.sigma_right,
-                                                          0.0), bool)
+    def gate(self, touched: np.ndarray) -> np.ndarray:
         self.engaged = touched & (self.engaged | self.stalled())
-        return _gated(self, tonic, option, p_e, p_f, self.engaged)
+        return self.engaged
 
 
 class NudgedMazeEnv(ContactMazeEnv):
@@ -175,13 +185,6 @@ class NudgedMazeEnv(ContactMazeEnv):
             p_e = np.full(4, self.nudge)
             self.feedback_p = (p_e, p_f)
         return tonic, option, p_e, p_f
-
-
-def _gated(env: ContactMazeEnv, tonic, option, p_e, p_f, on: np.ndarray):
-    """The step's action with the feedback kept only on the links where ``on`` (4,)."""
-    p_e, p_f = np.where(on, p_e, 0.0), np.where(on, p_f, 0.0)
-    env.feedback_p = (p_e, p_f)
-    return tonic, option, p_e, p_f
 
 
 def stall_spec(text: str) -> tuple[int, float]:
@@ -220,26 +223,33 @@ def contact_events(touch: np.ndarray, gap: int = EVENT_GAP) -> list[tuple[int, i
     return [(int(a), int(b)) for a, b in zip(firsts, lasts, strict=True)]
 
 
+#: Per variant: the controller's method, the env class, and the names of the env's
+#: keyword arguments its parameter sets (a tuple parameter gives one value per name).
+VARIANT_SETUP = {
+    "c1": ("c1", None, ()),
+    "af-local": ("af-local", None, ()),
+    "af-mirrored": ("af-local", MirroredReflexMazeEnv, ()),
+    "af-persistent": ("af-local", PersistentReflexMazeEnv, ("hold_steps",)),
+    "af-stalled": ("af-local", StalledReflexMazeEnv, ("window", "distance")),
+    "c1-nudged": ("c1", NudgedMazeEnv, ("nudge",)),
+    "mpf-local": ("mpf-local", None, ()),
+}
+VARIANTS = tuple(VARIANT_SETUP)
+
+
 def make_variant(variant: str, c1_file: str, param=None):
     """``(controller, env)`` of ``variant`` driven by the C1 policy ``c1_file``.
 
     ``param``: the hold steps of ``af-persistent``, ``(window, distance)`` of
     ``af-stalled``, the nudge of ``c1-nudged`` (default: the class's).
     """
-    if variant not in VARIANTS:
+    if variant not in VARIANT_SETUP:
         raise ValueError(f"variant must be one of {VARIANTS}, got {variant!r}")
-    method = {"c1-nudged": "c1", "mpf-local": "mpf-local", "c1": "c1"}.get(variant, "af-local")
+    method, env_cls, names = VARIANT_SETUP[variant]
     controller = load_controller(method, model_path=c1_file)
-    env_cls = {"af-mirrored": MirroredReflexMazeEnv}.get(variant)
-    if variant == "af-persistent":
-        env_cls = functools.partial(PersistentReflexMazeEnv,
-                                    **({} if param is None else {"hold_steps": param}))
-    elif variant == "af-stalled":
-        env_cls = functools.partial(StalledReflexMazeEnv, **(
-            {} if param is None else {"window": param[0], "distance": param[1]}))
-    elif variant == "c1-nudged":
-        env_cls = functools.partial(NudgedMazeEnv,
-                                    **({} if param is None else {"nudge": param}))
+    if param is not None and names:
+        values = param if isinstance(param, tuple) else (param,)
+        env_cls = functools.partial(env_cls, **dict(zip(names, values, strict=True)))
     return controller, make_task_env(controller, "maze", env_cls=env_cls)
 
 
