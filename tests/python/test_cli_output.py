@@ -53,8 +53,11 @@ def test_no_pybullet_banner_in_commands():
     """``snake eval`` connects PyBullet (import banner on stderr, "argv[0]=" on stdout)."""
     cmd = [sys.executable, "-m", "snake.cli", "eval", "--method", "c1", "--task", "free",
            "--episodes", "2", "--max-steps", "3", "--workers", "2", "--no-progress"]
+    # buffered, as for a user piping the output: unbuffered C stdio (PYTHONUNBUFFERED) hid
+    # a banner that sat in C's stdout buffer until exit
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=300,
-                         env={**os.environ, "OMP_NUM_THREADS": "1"})
+                         env={**env, "OMP_NUM_THREADS": "1"})
     assert res.returncode == 0, res.stderr
     assert "c1" in res.stdout  # the table is still printed
     for banner in ("pybullet build time", "argv[0]"):

@@ -11,26 +11,39 @@ circles and off the robot's start pose).
 ``--cans none`` runs the env's own obstacle-free figures instead (the free-space square
 and triangle runs of C1's targets).
 
-Outputs in ``--out``: ``waypoints.csv`` (per task and method: targets reached, time,
-failures, path length), ``waypoints_paths.png`` (head paths coloured by the link-1
-reactive command ``p_1 = p_1^e - p_1^f``).
+``--trials N`` runs every method on the seeds ``seed .. seed + N - 1`` of each figure (a
+seed draws the figure's orientation, the can grid and the controller, the same for every
+method), so the methods are compared on the same scenes.
+
+Outputs in ``--out``: ``waypoints.csv`` (per task, method and seed: targets reached, time,
+failures, path length), ``waypoints_summary.csv`` (per task and method: figures completed
+with their Wilson 95 % interval, and paired against C1 on the same seeds: the seeds only
+the method resp. only C1 completed, exact McNemar p), ``waypoints_paths.png`` (head paths
+of seed ``seed`` coloured by the link-1 reactive command ``p_1 = p_1^e - p_1^f``) and,
+with more than one trial, ``waypoints_completed.png`` (the summary's rates).
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures as cf
 import logging
+import multiprocessing
+from collections import defaultdict
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import torch
 from matplotlib.collections import LineCollection
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
+from snake.analysis.stats import mcnemar_exact, wilson_interval
 from snake.argtypes import finite_float, positive_float, positive_int
-from snake.control.controllers import METHODS
+from snake.control.controllers import METHODS, load_controller
 from snake.envs.contact_maze import ContactMazeEnv
 from snake.experiments.config import add_config_arguments, config_command, settle
 from snake.experiments.runner import (
@@ -45,14 +58,20 @@ from snake.experiments.runner import (
     task_step_limit,
     write_csv,
 )
+from snake.progress import progress_bar
+from snake.sim.randomization import DomainRandomization
 from snake.sim.world import OBSTACLE_DIAMETER, clipped_noise
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CANS", "COLUMNS", "DenseWaypointEnv", "add_parser", "dense_obstacles", "run_waypoints"]
+__all__ = ["CANS", "COLUMNS", "SUMMARY_COLUMNS", "DenseWaypointEnv", "WaypointSetup",
+           "add_parser", "dense_obstacles", "run_one", "run_waypoints", "summarize"]
 
 COLUMNS = ("task", "method", "seed", "status", "targets", "targets_reached", "completed",
            "time_s", "n_failures", "path_length_m", "contact_fraction", "n_obstacles")
+SUMMARY_COLUMNS = ("task", "method", "trials", "completed", "completion_rate", "wilson_low",
+                   "wilson_high", "mean_targets_reached", "mean_time_s", "mean_failures",
+                   "only_method", "only_c1", "mcnemar_p")
 TASKS = ("square", "triangle")
 #: ``cans`` settings: the dense grid of the paper's figure, or none (free space).
 CANS = ("dense", "none")
@@ -133,71 +152,240 @@ class DenseWaypointEnv(ContactMazeEnv):
         return obstacles, start, heading, joints, goal
 
 
+@dataclass(frozen=True)
+class WaypointSetup:
+    """Settings shared by every run of one ``run_waypoints`` call.
+
+    Attributes
+    ----------
+    size : float
+        Side of the square / triangle [m].
+    c : float
+        Free-response input of the CPG.
+    max_steps : int
+        Control steps per run.
+    cans : {"dense", "none"}
+    dr : bool
+        Table II randomization (else nominal physics).
+    """
+
+    size: float
+    c: float
+    max_steps: int
+    cans: str
+    dr: bool
+
+
+#: Per process: method -> controller, loaded on the method's first run.
+_CONTROLLERS: dict = {}
+
+
+def run_one(method: str, task: str, seed: int, setup: WaypointSetup,
+            record: bool = False) -> tuple[dict, tuple | None]:
+    """One waypoint run of ``method`` on ``task`` (figure, cans and controller seeded ``seed``).
+
+    Parameters
+    ----------
+    method : str
+        A trained method of :data:`snake.control.controllers.METHODS`.
+    task : {"square", "triangle"}
+    seed : int
+    setup : WaypointSetup
+    record : bool
+        Also return the episode and the scene for the paths figure.
+
+    Returns
+    -------
+    row : dict
+        The :data:`COLUMNS` of the run.
+    run : tuple or None
+        ``(Episode, waypoints (n, 2), obstacles (M, 2))`` if ``record``.
+    """
+    if method not in _CONTROLLERS:
+        _CONTROLLERS[method] = load_controller(method)
+    ctrl = _CONTROLLERS[method]
+    env_cls = DenseWaypointEnv if setup.cans == "dense" else ContactMazeEnv
+    extra = {"randomization": DomainRandomization()} if setup.dr else {}
+    env = make_task_env(ctrl, task, env_cls=env_cls, waypoint_size=setup.size,
+                        c=float(setup.c), **extra)
+    try:
+        # always recorded: the path length is measured on the head's trace
+        ep = run_episode(ctrl, env, seed, setup.max_steps, record=True, stop_on_success=False)
+        pts = env.waypoints.copy()
+        obstacles = np.asarray(env.sim.obstacles.centers, float).reshape(-1, 2)
+    finally:
+        env.close()
+    targets = len(pts) - 1
+    reached = min(ep.n_success, targets)
+    head = ep.trace["head"]
+    row = {"task": task, "method": method, "seed": seed, "status": "ok",
+           "targets": targets, "targets_reached": reached, "completed": reached == targets,
+           "time_s": ep.time, "n_failures": ep.n_failure,
+           "path_length_m": float(np.linalg.norm(np.diff(head, axis=0), axis=1).sum()),
+           "contact_fraction": ep.contact_fraction, "n_obstacles": len(obstacles)}
+    return row, ((ep, pts, obstacles) if record else None)
+
+
+def _init_worker() -> None:
+    torch.set_num_threads(1)  # one core per worker: the pool's size is the parallelism
+
+
+def _run_jobs(jobs: list[tuple], setup: WaypointSetup, workers: int) -> list[tuple]:
+    """:func:`run_one` of every ``(method, task, seed, record)``, in the order of ``jobs``."""
+    with progress_bar(len(jobs), "waypoints", unit="runs") as bar:
+        if workers <= 1:  # run_episode ticks the open bar once per run
+            return [run_one(*job[:3], setup, record=job[3]) for job in jobs]
+        ctx = multiprocessing.get_context("spawn")
+        results: list = [None] * len(jobs)
+        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+                                      initializer=_init_worker)
+        try:
+            futures = {pool.submit(run_one, *job[:3], setup, job[3]): i
+                       for i, job in enumerate(jobs)}
+            for fut in cf.as_completed(futures):
+                results[futures[fut]] = fut.result()
+                bar.advance(1)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        return results
+
+
+def summarize(rows: Sequence[dict]) -> list[dict]:
+    """Per task and method: completed figures with their Wilson interval, paired against C1.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        :data:`COLUMNS` rows; rows whose ``status`` is not ``"ok"`` are left out.
+
+    Returns
+    -------
+    list of dict
+        :data:`SUMMARY_COLUMNS` rows. ``only_method`` / ``only_c1`` count the seeds that
+        only the method resp. only C1 completed, ``mcnemar_p`` is their exact McNemar
+        p-value (empty for C1 itself or without C1's runs).
+    """
+    done: dict[tuple, dict[int, dict]] = defaultdict(dict)
+    for r in rows:
+        if r["status"] == "ok":
+            done[(r["task"], r["method"])][r["seed"]] = r
+    out = []
+    for task in TASKS:
+        for method in (m for m in METHODS if (task, m) in done):
+            runs = done[(task, method)]
+            k = sum(bool(r["completed"]) for r in runs.values())
+            low, high = wilson_interval(k, len(runs))
+            times = [r["time_s"] for r in runs.values() if r["completed"]]
+            row = {"task": task, "method": method, "trials": len(runs), "completed": k,
+                   "completion_rate": round(k / len(runs), 4), "wilson_low": round(low, 4),
+                   "wilson_high": round(high, 4),
+                   "mean_targets_reached": round(float(np.mean(
+                       [r["targets_reached"] for r in runs.values()])), 3),
+                   "mean_time_s": round(float(np.mean(times)), 2) if times else "",
+                   "mean_failures": round(float(np.mean(
+                       [r["n_failures"] for r in runs.values()])), 2),
+                   "only_method": "", "only_c1": "", "mcnemar_p": ""}
+            ref = done.get((task, "c1"))
+            if method != "c1" and ref:
+                shared = sorted(set(runs) & set(ref))
+                a = sum(bool(runs[s]["completed"]) and not ref[s]["completed"] for s in shared)
+                b = sum(bool(ref[s]["completed"]) and not runs[s]["completed"] for s in shared)
+                row.update(only_method=a, only_c1=b, mcnemar_p=round(mcnemar_exact(a, b), 4))
+            out.append(row)
+    return out
+
+
 def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
                   methods: Sequence[str] | None = None, tasks: Sequence[str] | None = None,
                   size: float | None = None, c: float | None = None,
-                  max_steps: int | None = None, cans: str | None = None) -> dict:
-    """Run each method on each waypoint task (seed ``seed``) and write CSV and figure.
+                  max_steps: int | None = None, cans: str | None = None,
+                  trials: int | None = None, workers: int | None = None,
+                  dr: bool | None = None) -> dict:
+    """Run each method on each waypoint task, ``trials`` seeds each, and write CSVs and figures.
 
     Parameters
     ----------
     out : str or pathlib.Path
-    seed, methods, tasks, size, c, max_steps : optional
+    seed, methods, tasks, size, c, max_steps, cans, trials, workers, dr : optional
         Settings; ``None`` takes the shipped value (``snake/configs/experiments/
-        waypoints.yml``): ``seed`` of the figure's orientation, the can grid and the
-        controller; ``size`` the side of the square / triangle [m]; ``c`` the CPG's
-        free-response input; ``max_steps`` null is the task's 120 s; ``cans``
-        ``"dense"`` (:class:`DenseWaypointEnv`) or ``"none"`` (the obstacle-free figure).
+        waypoints.yml``): run ``k`` of a method and task is seeded ``seed + k``
+        (``k < trials``: the figure's orientation, the can grid and the controller, the
+        same for every method); ``size`` the side of the square / triangle [m]; ``c`` the
+        CPG's free-response input; ``max_steps`` null is the task's 120 s; ``cans``
+        ``"dense"`` (:class:`DenseWaypointEnv`) or ``"none"`` (the obstacle-free figure);
+        ``workers`` processes; ``dr`` turns Table II randomization on.
     quick : bool
         The config's ``quick`` values (150 control steps per run).
 
     Returns
     -------
     dict
-        ``{"rows": [row, ...], "files": [path, ...]}``.
+        ``{"rows": [row, ...], "summary": [row, ...], "files": [path, ...]}``; the paths
+        figure shows the runs of seed ``seed``.
     """
     out = Path(out)
     if cans is not None and cans not in CANS:  # before settle writes <out>/config.yml
         raise ValueError(f"cans must be one of {CANS}, got {cans!r}")
     settings = settle("waypoints", quick, {"seed": seed, "methods": methods, "tasks": tasks,
                                             "size": size, "c": c, "max_steps": max_steps,
-                                            "cans": cans}, out)
-    seed, methods, tasks, size, c = (settings[k] for k in
-                                     ("seed", "methods", "tasks", "size", "c"))
-    env_cls = DenseWaypointEnv if settings["cans"] == "dense" else ContactMazeEnv
-    max_steps = settings["max_steps"] or task_step_limit("square")
+                                            "cans": cans, "trials": trials,
+                                            "workers": workers, "dr": dr}, out)
+    seed, methods, tasks, trials = (settings[k] for k in ("seed", "methods", "tasks", "trials"))
+    setup = WaypointSetup(size=float(settings["size"]), c=float(settings["c"]),
+                          max_steps=settings["max_steps"] or task_step_limit("square"),
+                          cans=settings["cans"], dr=bool(settings["dr"]))
+    trained = [m for m in methods if load_method(m) is not None]
+    jobs = [(m, task, seed + k, k == 0) for m in trained for task in tasks for k in range(trials)]
+    results = _run_jobs(jobs, setup, int(settings["workers"]))
     rows, runs = [], {}
-    for method in methods:
-        ctrl = load_method(method)
-        for task in tasks:
-            if ctrl is None:
-                rows.append({"task": task, "method": method, "seed": seed,
-                             "status": NOT_TRAINED})
-                continue
-            env = make_task_env(ctrl, task, env_cls=env_cls, waypoint_size=size, c=float(c))
-            try:
-                ep = run_episode(ctrl, env, seed, max_steps, record=True,
-                                 stop_on_success=False)
-                pts = env.waypoints.copy()
-                obstacles = np.asarray(env.sim.obstacles.centers, float).reshape(-1, 2)
-            finally:
-                env.close()
-            targets = len(pts) - 1
-            reached = min(ep.n_success, targets)
-            head = ep.trace["head"]
-            row = {"task": task, "method": method, "seed": seed, "status": "ok",
-                   "targets": targets, "targets_reached": reached,
-                   "completed": reached == targets, "time_s": ep.time,
-                   "n_failures": ep.n_failure,
-                   "path_length_m": float(np.linalg.norm(np.diff(head, axis=0), axis=1).sum()),
-                   "contact_fraction": ep.contact_fraction, "n_obstacles": len(obstacles)}
-            rows.append(row)
-            runs[(method, task)] = (ep, pts, obstacles)
-            log.info("waypoints %s %s: %d/%d targets in %.1f s (%d failures, %d cans)",
-                     task, method, reached, targets, ep.time, ep.n_failure, len(obstacles))
+    for (method, task, _, record), (row, run) in zip(jobs, results, strict=True):
+        rows.append(row)
+        if record:
+            runs[(method, task)] = run
+        log.info("waypoints %s %s seed %d: %d/%d targets in %.1f s (%d failures, %d cans)",
+                 task, method, row["seed"], row["targets_reached"], row["targets"],
+                 row["time_s"], row["n_failures"], row["n_obstacles"])
+    rows.extend({"task": task, "method": m, "seed": seed, "status": NOT_TRAINED}
+                for m in methods if m not in trained for task in tasks)
+    order = {m: i for i, m in enumerate(methods)}
+    rows.sort(key=lambda r: (order[r["method"]], TASKS.index(r["task"]), r["seed"]))
+    summary = summarize(rows)
     files = [write_csv(out / "waypoints.csv", rows, COLUMNS),
+             write_csv(out / "waypoints_summary.csv", summary, SUMMARY_COLUMNS),
              write_paths_figure(runs, methods, tasks, out / "waypoints_paths.png")]
-    return {"rows": rows, "files": files}
+    if trials > 1 and summary:
+        title = (f"waypoints, {trials} seeds per task ({seed}-{seed + trials - 1}), "
+                 + ("Table II randomization" if setup.dr else "nominal physics"))
+        files.append(save_figure(_completion_figure(summary, tasks, title),
+                                 out / "waypoints_completed.png"))
+    for s in summary:
+        log.info("%-8s %-13s %d / %d completed (%.0f %% [%.0f, %.0f])", s["task"], s["method"],
+                 s["completed"], s["trials"], 100 * s["completion_rate"],
+                 100 * s["wilson_low"], 100 * s["wilson_high"])
+    return {"rows": rows, "summary": summary, "files": files}
+
+
+def _completion_figure(summary: list[dict], tasks, title: str) -> Figure:
+    """Completed figures per method (bars per task) with their Wilson 95 % intervals."""
+    methods = [m for m in METHODS if any(s["method"] == m for s in summary)]
+    fig = Figure(figsize=(1.3 * len(methods) + 2.5, 3.6), layout="constrained")
+    ax = fig.subplots()
+    width = 0.8 / len(tasks)
+    for j, task in enumerate(tasks):
+        by = {s["method"]: s for s in summary if s["task"] == task}
+        shift = (j - (len(tasks) - 1) / 2) * width
+        x = np.array([i for i, m in enumerate(methods) if m in by]) + shift
+        rate = np.array([by[m]["completion_rate"] for m in methods if m in by])
+        err = np.array([[by[m]["completion_rate"] - by[m]["wilson_low"],
+                         by[m]["wilson_high"] - by[m]["completion_rate"]]
+                        for m in methods if m in by]).T
+        ax.bar(x, 100 * rate, width, yerr=100 * err, capsize=3, label=task, alpha=0.85)
+    ax.set_xticks(np.arange(len(methods)), [method_label(m) for m in methods], rotation=20)
+    ax.set_ylabel("figures completed [%]")
+    ax.set_ylim(0, 105)
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="lower right", fontsize=8)
+    return fig
 
 
 def write_paths_figure(runs: dict, methods, tasks, path: str | Path) -> Path:
@@ -254,7 +442,8 @@ def write_paths_figure(runs: dict, methods, tasks, path: str | Path) -> Path:
 
 def _run(args: argparse.Namespace, settings: dict) -> int:
     res = run_waypoints(args.out, quick=args.quick, **settings)
-    print(format_rows(res["rows"]))
+    # one seed: the runs themselves; more: the per-method summary
+    print(format_rows(res["rows"] if settings["trials"] == 1 else res["summary"]))
     return 0
 
 
@@ -271,5 +460,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-steps", type=positive_int, help="control steps per run")
     p.add_argument("--cans", choices=CANS,
                    help="dense: the can grid of the paper's figure; none: free space")
+    p.add_argument("--trials", type=positive_int,
+                   help="seeds per method and task (seed .. seed + trials - 1)")
+    p.add_argument("--workers", type=positive_int, help="parallel worker processes")
+    p.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
     add_config_arguments(p, "waypoints")
     p.set_defaults(func=config_command(p, "waypoints", _run))

@@ -12,6 +12,7 @@ three PyBullet calls. It knows nothing about CPGs or rewards.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import functools
 import logging
 import os
@@ -55,6 +56,12 @@ class SimConfig:
         return self.control_dt / self.physics_substeps
 
 
+def _flush_c_stdio() -> None:
+    """``fflush(NULL)``: write out every C stdio buffer of this process."""
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).fflush(None)
+
+
 @contextlib.contextmanager
 def _silenced(*fds: int):
     """Send the C-level output on file descriptors ``fds`` to /dev/null meanwhile.
@@ -62,7 +69,9 @@ def _silenced(*fds: int):
     PyBullet's C code prints a banner on import ("pybullet build time: ...", stderr) and on
     every connect ("argv[0]=", stdout), past Python's ``sys.stdout``: only the descriptors
     themselves can be redirected. Python's buffers are flushed first so that nothing of ours
-    is lost.
+    is lost, and C's own before the descriptors are restored: on a pipe C's stdout is fully
+    buffered (unless Python runs unbuffered), and a banner still in its buffer would reach
+    the restored descriptor at the next flush.
     """
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(AttributeError, ValueError, OSError):
@@ -78,6 +87,7 @@ def _silenced(*fds: int):
                 os.dup2(null.fileno(), fd)
             yield
     finally:
+        _flush_c_stdio()
         for fd, copy in saved:
             os.dup2(copy, fd)
             os.close(copy)

@@ -7,5 +7,8 @@ waypoints:
   c: 0.5                   # free-response input c of the CPG
   max_steps: null          # control steps per run; null = the task's 120 s
   cans: dense              # dense: the can grid of the paper's figure; none: free space
+  trials: 1                # seeds per method and task: seed .. seed + trials - 1
+  workers: 1               # parallel worker processes
+  dr: false                # Table II domain randomization
   quick:
     max_steps: 150
