@@ -225,6 +225,32 @@ def test_waypoints_trials_in_workers_match_serial_runs(tmp_path):
     assert "trials: 2" in (tmp_path / "pool" / "config.yml").read_text()
 
 
+def test_waypoints_run_several_policies_of_a_method(tmp_path):
+    if not _trained("c1"):
+        pytest.skip("C1 not shipped")
+    files = []
+    for copy in ("a", "b"):  # the shipped C1 (weights and metadata) as two policy files
+        (tmp_path / copy).mkdir()
+        for part in (policy_path("c1"), policy_path("c1").with_suffix(".json")):
+            shutil.copy(part, tmp_path / copy / part.name)
+        files.append(str(tmp_path / copy / policy_path("c1").name))
+    base = ("waypoints", "--quick", "--seed", "2", "--tasks", "triangle", "--methods", "c1")
+    _run(*base, "--out", str(tmp_path / "shipped"))
+    _run(*base, *(f"--run=c1={f}" for f in files), "--out", str(tmp_path / "runs"))
+    _, (shipped,) = _read(tmp_path / "shipped" / "waypoints.csv")
+    _, rows = _read(tmp_path / "runs" / "waypoints.csv")
+    assert shipped["policy"] == "shipped" and [r["policy"] for r in rows] == files
+    # two copies of the shipped file: two policies, each the shipped run value for value
+    for r in rows:
+        assert {k: v for k, v in r.items() if k != "policy"} == {
+            k: v for k, v in shipped.items() if k != "policy"}
+    _, (summary,) = _read(tmp_path / "runs" / "waypoints_summary.csv")
+    assert (summary["policies"], summary["trials"], float(summary["policy_std"])) == ("2", "2", 0.0)
+    with pytest.raises(SystemExit):  # not METHOD=POLICY: argparse's one-line error
+        main(["experiment", *base, "--run", "c1", "--out", str(tmp_path / "bad")])
+    assert not (tmp_path / "bad").exists()
+
+
 def test_training_quick(tmp_path):
     _run("training", "--quick", "--out", str(tmp_path))
     assert (tmp_path / "training_scores.png").is_file()

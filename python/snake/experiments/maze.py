@@ -28,7 +28,14 @@ from snake.analysis.stats import wilson_interval
 from snake.argtypes import positive_int
 from snake.control.controllers import METHODS
 from snake.experiments.config import add_config_arguments, config_command, settle
-from snake.experiments.runner import add_common_args, method_label, save_figure, write_csv
+from snake.experiments.runner import (
+    add_common_args,
+    method_label,
+    policy_run_arg,
+    policy_run_spec,
+    save_figure,
+    write_csv,
+)
 from snake.progress import progress_bar
 from snake.sim.randomization import DomainRandomization
 from snake.training.parallel import EvalJob, evaluate_jobs
@@ -41,8 +48,6 @@ TRIAL_COLUMNS = ("method", "policy", "seed", "outcome", "time_s")
 SUMMARY_COLUMNS = ("method", "policies", "goals", "successes", "success_rate", "wilson_low",
                    "wilson_high", "policy_mean", "policy_std", "mean_time_to_goal_s",
                    "jammed", "backward", "timeout", "diverged")
-#: Methods whose own policy ``--run`` may replace (C1, the local reflexes' C1, the R2s, C1+).
-RUN_METHODS = ("c1", "af-local", "mpf-local", "af-learning", "mpf-learning", "c1+")
 
 
 def summarize(rows: list[dict]) -> list[dict]:
@@ -124,7 +129,7 @@ def run_maze(out: str | Path, seed: int | None = None, quick: bool = False,
     seed, goals = settings["seed"], settings["goals"]
     policies: dict[str, list[str]] = defaultdict(list)
     for spec in settings["runs"]:
-        method, path = _run_spec(spec)
+        method, path = policy_run_spec(spec)
         policies[method].append(path)
     env_kwargs = {"randomization": DomainRandomization()} if settings["dr"] else {}
     pairs = [(m, p) for m in settings["methods"] for p in (policies.get(m) or [None])]
@@ -156,20 +161,6 @@ def run_maze(out: str | Path, seed: int | None = None, quick: bool = False,
     return summary
 
 
-def _run_spec(text: str) -> tuple[str, str]:
-    """``"METHOD=POLICY"`` -> ``(method, policy)``, with METHOD one of :data:`RUN_METHODS`."""
-    method, sep, path = text.partition("=")
-    if not sep or method not in RUN_METHODS or not path:
-        raise argparse.ArgumentTypeError(
-            f"expected METHOD=POLICY with METHOD one of {', '.join(RUN_METHODS)}, got {text!r}")
-    return method, path  # a missing file: one error before any trial (evaluate_jobs)
-
-
-def _run_arg(text: str) -> str:
-    _run_spec(text)
-    return text
-
-
 def _run(args: argparse.Namespace, settings: dict) -> int:
     run_maze(args.out, quick=args.quick, **settings)
     return 0
@@ -183,7 +174,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
                    help=f"methods to run: {', '.join(METHODS)}")
     p.add_argument("--goals", type=positive_int, help="goals per policy")
-    p.add_argument("--run", type=_run_arg, action="append", dest="runs",
+    p.add_argument("--run", type=policy_run_arg, action="append", dest="runs",
                    metavar="METHOD=POLICY",
                    help="evaluate this policy file for METHOD (repeat for several seeds; "
                         "for af-local and mpf-local it is their C1)")

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from snake.argtypes import nonnegative_int
-from snake.control.controllers import load_controller, maze_env_kwargs
+from snake.control.controllers import METHODS, load_controller, maze_env_kwargs
 from snake.control.episodes import run_episode as run_controller_episode
 from snake.control.registry import policy_path
 from snake.control.settings import policy_settings
@@ -43,6 +43,8 @@ __all__ = [
     "load_method",
     "make_task_env",
     "method_label",
+    "policy_run_arg",
+    "policy_run_spec",
     "run_episode",
     "save_figure",
     "task_step_limit",
@@ -61,6 +63,33 @@ _LABELS = {"c1": "C1 (no feedback)", "af-local": "AF-local", "mpf-local": "MPF-l
 def method_label(method: str) -> str:
     """Display name of ``method`` as the paper writes it (e.g. ``"AF-local"``)."""
     return _LABELS.get(method, method)
+
+
+def policy_run_spec(text: str) -> tuple[str, str]:
+    """``"METHOD=POLICY"`` (an experiment's ``--run``) -> ``(method, policy)``.
+
+    Parameters
+    ----------
+    text : str
+        METHOD one of :data:`snake.control.controllers.METHODS` (for af-local and mpf-local
+        the policy is their C1), POLICY a policy file.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        Not of that form (a missing file is reported when the policy is loaded).
+    """
+    method, sep, path = text.partition("=")
+    if not sep or method not in METHODS or not path:
+        raise argparse.ArgumentTypeError(
+            f"expected METHOD=POLICY with METHOD one of {', '.join(METHODS)}, got {text!r}")
+    return method, path
+
+
+def policy_run_arg(text: str) -> str:
+    """argparse type of ``--run METHOD=POLICY``: checks the form, keeps the text."""
+    policy_run_spec(text)
+    return text
 
 
 def load_method(method: str):

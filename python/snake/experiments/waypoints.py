@@ -53,6 +53,8 @@ from snake.experiments.runner import (
     load_method,
     make_task_env,
     method_label,
+    policy_run_arg,
+    policy_run_spec,
     run_episode,
     save_figure,
     task_step_limit,
@@ -68,10 +70,12 @@ __all__ = ["CANS", "COLUMNS", "SUMMARY_COLUMNS", "DenseWaypointEnv", "WaypointSe
            "add_parser", "dense_obstacles", "run_one", "run_waypoints", "summarize"]
 
 COLUMNS = ("task", "method", "seed", "status", "targets", "targets_reached", "completed",
-           "time_s", "n_failures", "path_length_m", "contact_fraction", "n_obstacles")
-SUMMARY_COLUMNS = ("task", "method", "trials", "completed", "completion_rate", "wilson_low",
-                   "wilson_high", "mean_targets_reached", "mean_time_s", "mean_failures",
-                   "only_method", "only_c1", "mcnemar_p")
+           "time_s", "n_failures", "path_length_m", "contact_fraction", "n_obstacles",
+           "policy")
+SUMMARY_COLUMNS = ("task", "method", "policies", "trials", "completed", "completion_rate",
+                   "wilson_low", "wilson_high", "policy_mean", "policy_std",
+                   "mean_targets_reached", "mean_time_s", "mean_failures", "only_method",
+                   "only_c1", "mcnemar_p")
 TASKS = ("square", "triangle")
 #: ``cans`` settings: the dense grid of the paper's figure, or none (free space).
 CANS = ("dense", "none")
@@ -176,11 +180,11 @@ class WaypointSetup:
     dr: bool
 
 
-#: Per process: method -> controller, loaded on the method's first run.
+#: Per process: (method, policy) -> controller, loaded on its first run.
 _CONTROLLERS: dict = {}
 
 
-def run_one(method: str, task: str, seed: int, setup: WaypointSetup,
+def run_one(method: str, policy: str | None, task: str, seed: int, setup: WaypointSetup,
             record: bool = False) -> tuple[dict, tuple | None]:
     """One waypoint run of ``method`` on ``task`` (figure, cans and controller seeded ``seed``).
 
@@ -188,6 +192,8 @@ def run_one(method: str, task: str, seed: int, setup: WaypointSetup,
     ----------
     method : str
         A trained method of :data:`snake.control.controllers.METHODS`.
+    policy : str or None
+        Its policy file (None: the shipped one; for af-local and mpf-local their C1).
     task : {"square", "triangle"}
     seed : int
     setup : WaypointSetup
@@ -201,9 +207,9 @@ def run_one(method: str, task: str, seed: int, setup: WaypointSetup,
     run : tuple or None
         ``(Episode, waypoints (n, 2), obstacles (M, 2))`` if ``record``.
     """
-    if method not in _CONTROLLERS:
-        _CONTROLLERS[method] = load_controller(method)
-    ctrl = _CONTROLLERS[method]
+    if (method, policy) not in _CONTROLLERS:
+        _CONTROLLERS[(method, policy)] = load_controller(method, model_path=policy)
+    ctrl = _CONTROLLERS[(method, policy)]
     env_cls = DenseWaypointEnv if setup.cans == "dense" else ContactMazeEnv
     extra = {"randomization": DomainRandomization()} if setup.dr else {}
     env = make_task_env(ctrl, task, env_cls=env_cls, waypoint_size=setup.size,
@@ -222,7 +228,8 @@ def run_one(method: str, task: str, seed: int, setup: WaypointSetup,
            "targets": targets, "targets_reached": reached, "completed": reached == targets,
            "time_s": ep.time, "n_failures": ep.n_failure,
            "path_length_m": float(np.linalg.norm(np.diff(head, axis=0), axis=1).sum()),
-           "contact_fraction": ep.contact_fraction, "n_obstacles": len(obstacles)}
+           "contact_fraction": ep.contact_fraction, "n_obstacles": len(obstacles),
+           "policy": policy or "shipped"}
     return row, ((ep, pts, obstacles) if record else None)
 
 
@@ -231,16 +238,16 @@ def _init_worker() -> None:
 
 
 def _run_jobs(jobs: list[tuple], setup: WaypointSetup, workers: int) -> list[tuple]:
-    """:func:`run_one` of every ``(method, task, seed, record)``, in the order of ``jobs``."""
+    """:func:`run_one` of every ``(method, policy, task, seed, record)``, in ``jobs``' order."""
     with progress_bar(len(jobs), "waypoints", unit="runs") as bar:
         if workers <= 1:  # run_episode ticks the open bar once per run
-            return [run_one(*job[:3], setup, record=job[3]) for job in jobs]
+            return [run_one(*job[:4], setup, record=job[4]) for job in jobs]
         ctx = multiprocessing.get_context("spawn")
         results: list = [None] * len(jobs)
         pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
                                       initializer=_init_worker)
         try:
-            futures = {pool.submit(run_one, *job[:3], setup, job[3]): i
+            futures = {pool.submit(run_one, *job[:4], setup, job[4]): i
                        for i, job in enumerate(jobs)}
             for fut in cf.as_completed(futures):
                 results[futures[fut]] = fut.result()
@@ -261,35 +268,42 @@ def summarize(rows: Sequence[dict]) -> list[dict]:
     Returns
     -------
     list of dict
-        :data:`SUMMARY_COLUMNS` rows. ``only_method`` / ``only_c1`` count the seeds that
-        only the method resp. only C1 completed, ``mcnemar_p`` is their exact McNemar
-        p-value (empty for C1 itself or without C1's runs).
+        :data:`SUMMARY_COLUMNS` rows, pooled over the method's policies (``policy_mean``,
+        ``policy_std``: the completion rate's mean and std over them). ``only_method`` /
+        ``only_c1`` count the runs that only the method resp. only C1 (its first policy)
+        completed on the same seed, ``mcnemar_p`` is their exact McNemar p-value (each
+        (policy, seed) one pair; empty for C1 itself or without C1's runs).
     """
-    done: dict[tuple, dict[int, dict]] = defaultdict(dict)
+    done: dict[tuple, dict[str, dict[int, dict]]] = defaultdict(lambda: defaultdict(dict))
     for r in rows:
         if r["status"] == "ok":
-            done[(r["task"], r["method"])][r["seed"]] = r
+            done[(r["task"], r["method"])][r.get("policy", "shipped")][r["seed"]] = r
     out = []
     for task in TASKS:
         for method in (m for m in METHODS if (task, m) in done):
-            runs = done[(task, method)]
-            k = sum(bool(r["completed"]) for r in runs.values())
+            policies = done[(task, method)]
+            runs = [r for by_seed in policies.values() for r in by_seed.values()]
+            k = sum(bool(r["completed"]) for r in runs)
             low, high = wilson_interval(k, len(runs))
-            times = [r["time_s"] for r in runs.values() if r["completed"]]
-            row = {"task": task, "method": method, "trials": len(runs), "completed": k,
+            rates = [np.mean([bool(r["completed"]) for r in by_seed.values()])
+                     for by_seed in policies.values()]
+            times = [r["time_s"] for r in runs if r["completed"]]
+            row = {"task": task, "method": method, "policies": len(policies),
+                   "trials": len(runs), "completed": k,
                    "completion_rate": round(k / len(runs), 4), "wilson_low": round(low, 4),
-                   "wilson_high": round(high, 4),
+                   "wilson_high": round(high, 4), "policy_mean": round(float(np.mean(rates)), 4),
+                   "policy_std": round(float(np.std(rates)), 4) if len(rates) > 1 else "",
                    "mean_targets_reached": round(float(np.mean(
-                       [r["targets_reached"] for r in runs.values()])), 3),
+                       [r["targets_reached"] for r in runs])), 3),
                    "mean_time_s": round(float(np.mean(times)), 2) if times else "",
-                   "mean_failures": round(float(np.mean(
-                       [r["n_failures"] for r in runs.values()])), 2),
+                   "mean_failures": round(float(np.mean([r["n_failures"] for r in runs])), 2),
                    "only_method": "", "only_c1": "", "mcnemar_p": ""}
-            ref = done.get((task, "c1"))
-            if method != "c1" and ref:
-                shared = sorted(set(runs) & set(ref))
-                a = sum(bool(runs[s]["completed"]) and not ref[s]["completed"] for s in shared)
-                b = sum(bool(ref[s]["completed"]) and not runs[s]["completed"] for s in shared)
+            if method != "c1" and (task, "c1") in done:
+                ref = next(iter(done[(task, "c1")].values()))
+                pairs = [(r["completed"], ref[r["seed"]]["completed"]) for r in runs
+                         if r["seed"] in ref]
+                a = sum(bool(x) and not bool(y) for x, y in pairs)
+                b = sum(bool(y) and not bool(x) for x, y in pairs)
                 row.update(only_method=a, only_c1=b, mcnemar_p=round(mcnemar_exact(a, b), 4))
             out.append(row)
     return out
@@ -300,20 +314,22 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
                   size: float | None = None, c: float | None = None,
                   max_steps: int | None = None, cans: str | None = None,
                   trials: int | None = None, workers: int | None = None,
-                  dr: bool | None = None) -> dict:
+                  dr: bool | None = None, runs: Sequence[str] | None = None) -> dict:
     """Run each method on each waypoint task, ``trials`` seeds each, and write CSVs and figures.
 
     Parameters
     ----------
     out : str or pathlib.Path
-    seed, methods, tasks, size, c, max_steps, cans, trials, workers, dr : optional
+    seed, methods, tasks, size, c, max_steps, cans, trials, workers, dr, runs : optional
         Settings; ``None`` takes the shipped value (``snake/configs/experiments/
         waypoints.yml``): run ``k`` of a method and task is seeded ``seed + k``
         (``k < trials``: the figure's orientation, the can grid and the controller, the
         same for every method); ``size`` the side of the square / triangle [m]; ``c`` the
         CPG's free-response input; ``max_steps`` null is the task's 120 s; ``cans``
         ``"dense"`` (:class:`DenseWaypointEnv`) or ``"none"`` (the obstacle-free figure);
-        ``workers`` processes; ``dr`` turns Table II randomization on.
+        ``workers`` processes; ``dr`` turns Table II randomization on; ``runs``
+        ``"METHOD=POLICY"`` files to run instead of a method's shipped policy (repeat a
+        method for several policies, e.g. one per training seed).
     quick : bool
         The config's ``quick`` values (150 control steps per run).
 
@@ -321,7 +337,7 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
     -------
     dict
         ``{"rows": [row, ...], "summary": [row, ...], "files": [path, ...]}``; the paths
-        figure shows the runs of seed ``seed``.
+        figure shows the runs of seed ``seed`` by each method's first policy.
     """
     out = Path(out)
     if cans is not None and cans not in CANS:  # before settle writes <out>/config.yml
@@ -329,30 +345,41 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
     settings = settle("waypoints", quick, {"seed": seed, "methods": methods, "tasks": tasks,
                                             "size": size, "c": c, "max_steps": max_steps,
                                             "cans": cans, "trials": trials,
-                                            "workers": workers, "dr": dr}, out)
+                                            "workers": workers, "dr": dr, "runs": runs},
+                       out)
     seed, methods, tasks, trials = (settings[k] for k in ("seed", "methods", "tasks", "trials"))
     setup = WaypointSetup(size=float(settings["size"]), c=float(settings["c"]),
                           max_steps=settings["max_steps"] or task_step_limit("square"),
                           cans=settings["cans"], dr=bool(settings["dr"]))
-    trained = [m for m in methods if load_method(m) is not None]
-    jobs = [(m, task, seed + k, k == 0) for m in trained for task in tasks for k in range(trials)]
+    policies: dict[str, list[str]] = defaultdict(list)
+    for spec in settings["runs"]:
+        method, path = policy_run_spec(spec)
+        policies[method].append(path)
+    for method, paths in policies.items():  # a missing or unreadable file: one error, now
+        for path in paths:
+            load_controller(method, model_path=path)
+    trained = [m for m in methods if m in policies or load_method(m) is not None]
+    jobs = [(m, p, task, seed + k, k == 0 and i == 0) for m in trained
+            for i, p in enumerate(policies.get(m) or [None]) for task in tasks
+            for k in range(trials)]
     results = _run_jobs(jobs, setup, int(settings["workers"]))
-    rows, runs = [], {}
-    for (method, task, _, record), (row, run) in zip(jobs, results, strict=True):
+    rows, scenes = [], {}
+    for (method, _, task, _, record), (row, scene) in zip(jobs, results, strict=True):
         rows.append(row)
         if record:
-            runs[(method, task)] = run
-        log.info("waypoints %s %s seed %d: %d/%d targets in %.1f s (%d failures, %d cans)",
-                 task, method, row["seed"], row["targets_reached"], row["targets"],
+            scenes[(method, task)] = scene
+        log.info("waypoints %s %s (%s) seed %d: %d/%d targets in %.1f s (%d failures, %d cans)",
+                 task, method, row["policy"], row["seed"], row["targets_reached"], row["targets"],
                  row["time_s"], row["n_failures"], row["n_obstacles"])
     rows.extend({"task": task, "method": m, "seed": seed, "status": NOT_TRAINED}
                 for m in methods if m not in trained for task in tasks)
     order = {m: i for i, m in enumerate(methods)}
-    rows.sort(key=lambda r: (order[r["method"]], TASKS.index(r["task"]), r["seed"]))
+    rows.sort(key=lambda r: (order[r["method"]], TASKS.index(r["task"]),
+                             r.get("policy", ""), r["seed"]))
     summary = summarize(rows)
     files = [write_csv(out / "waypoints.csv", rows, COLUMNS),
              write_csv(out / "waypoints_summary.csv", summary, SUMMARY_COLUMNS),
-             write_paths_figure(runs, methods, tasks, out / "waypoints_paths.png")]
+             write_paths_figure(scenes, methods, tasks, out / "waypoints_paths.png")]
     if trials > 1 and summary:
         title = (f"waypoints, {trials} seeds per task ({seed}-{seed + trials - 1}), "
                  + ("Table II randomization" if setup.dr else "nominal physics"))
@@ -463,6 +490,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--trials", type=positive_int,
                    help="seeds per method and task (seed .. seed + trials - 1)")
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
+    p.add_argument("--run", type=policy_run_arg, action="append", dest="runs",
+                   metavar="METHOD=POLICY",
+                   help="run this policy file for METHOD (repeat for several seeds; "
+                        "for af-local and mpf-local it is their C1)")
     p.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
     add_config_arguments(p, "waypoints")
     p.set_defaults(func=config_command(p, "waypoints", _run))

@@ -10,5 +10,6 @@ waypoints:
   trials: 1                # seeds per method and task: seed .. seed + trials - 1
   workers: 1               # parallel worker processes
   dr: false                # Table II domain randomization
+  runs: []                 # METHOD=POLICY files instead of the shipped policy (one per seed)
   quick:
     max_steps: 150
