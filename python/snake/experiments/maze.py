@@ -30,8 +30,8 @@ from snake.control.controllers import METHODS
 from snake.experiments.config import add_config_arguments, config_command, settle
 from snake.experiments.runner import (
     add_common_args,
+    add_policy_run_argument,
     method_label,
-    policy_run_arg,
     policy_run_spec,
     save_figure,
     write_csv,
@@ -174,10 +174,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
                    help=f"methods to run: {', '.join(METHODS)}")
     p.add_argument("--goals", type=positive_int, help="goals per policy")
-    p.add_argument("--run", type=policy_run_arg, action="append", dest="runs",
-                   metavar="METHOD=POLICY",
-                   help="evaluate this policy file for METHOD (repeat for several seeds; "
-                        "for af-local and mpf-local it is their C1)")
+    add_policy_run_argument(p)
     p.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
     p.add_argument("--max-steps", type=positive_int, help="control steps per goal")

@@ -40,6 +40,7 @@ __all__ = [
     "TASK_SECONDS",
     "Episode",
     "add_common_args",
+    "add_policy_run_argument",
     "load_method",
     "make_task_env",
     "method_label",
@@ -90,6 +91,14 @@ def policy_run_arg(text: str) -> str:
     """argparse type of ``--run METHOD=POLICY``: checks the form, keeps the text."""
     policy_run_spec(text)
     return text
+
+
+def add_policy_run_argument(parser: argparse.ArgumentParser) -> None:
+    """``--run METHOD=POLICY`` (repeatable, into the setting ``runs``)."""
+    parser.add_argument("--run", type=policy_run_arg, action="append", dest="runs",
+                        metavar="METHOD=POLICY",
+                        help="evaluate this policy file for METHOD (repeat for several "
+                             "seeds; for af-local and mpf-local it is their C1)")
 
 
 def load_method(method: str):

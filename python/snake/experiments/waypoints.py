@@ -49,11 +49,11 @@ from snake.experiments.config import add_config_arguments, config_command, settl
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
+    add_policy_run_argument,
     format_rows,
     load_method,
     make_task_env,
     method_label,
-    policy_run_arg,
     policy_run_spec,
     run_episode,
     save_figure,
@@ -490,10 +490,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--trials", type=positive_int,
                    help="seeds per method and task (seed .. seed + trials - 1)")
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
-    p.add_argument("--run", type=policy_run_arg, action="append", dest="runs",
-                   metavar="METHOD=POLICY",
-                   help="run this policy file for METHOD (repeat for several seeds; "
-                        "for af-local and mpf-local it is their C1)")
+    add_policy_run_argument(p)
     p.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
     add_config_arguments(p, "waypoints")
     p.set_defaults(func=config_command(p, "waypoints", _run))
