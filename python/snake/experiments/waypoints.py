@@ -304,7 +304,9 @@ def summarize(rows: Sequence[dict]) -> list[dict]:
                          if r["seed"] in ref]
                 a = sum(bool(x) and not bool(y) for x, y in pairs)
                 b = sum(bool(y) and not bool(x) for x, y in pairs)
-                row.update(only_method=a, only_c1=b, mcnemar_p=round(mcnemar_exact(a, b), 4))
+                # 3 significant digits: a p of 1e-9 must not print as 0
+                row.update(only_method=a, only_c1=b,
+                           mcnemar_p=float(f"{mcnemar_exact(a, b):.3g}"))
             out.append(row)
     return out
 
