@@ -1,5 +1,5 @@
 # snake experiment training: effective settings of this run
-# argv: /work/venvs/main/bin/snake experiment training --runs-root runs --out docs/results/training
+# argv: snake experiment training --runs-root runs --out docs/results/training
 training:
   seed: 0
   runs_root: runs

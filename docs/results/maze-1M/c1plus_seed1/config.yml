@@ -1,5 +1,5 @@
 # snake experiment maze: effective settings of this run
-# argv: /work/venvs/main/bin/snake experiment maze --seed 2000 --goals 200 --workers 1 --methods c1+ --run c1+=c1plus_seed1/checkpoints/ckpt_000001001472.zip --out maze_c1plus_seed1
+# argv: snake experiment maze --seed 2000 --goals 200 --workers 1 --methods c1+ --run c1+=c1plus_seed1/checkpoints/ckpt_000001001472.zip --out maze_c1plus_seed1
 maze:
   seed: 2000
   methods: [c1+]

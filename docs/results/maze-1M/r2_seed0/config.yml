@@ -1,5 +1,5 @@
 # snake experiment maze: effective settings of this run
-# argv: /work/venvs/main/bin/snake experiment maze --seed 2000 --goals 200 --workers 1 --methods af-learning mpf-learning --run af-learning=r2_af_seed0/checkpoints/ckpt_000001001472.zip --run mpf-learning=r2_mpf_seed0/checkpoints/ckpt_000001001472.zip --out maze_r2_seed0
+# argv: snake experiment maze --seed 2000 --goals 200 --workers 1 --methods af-learning mpf-learning --run af-learning=r2_af_seed0/checkpoints/ckpt_000001001472.zip --run mpf-learning=r2_mpf_seed0/checkpoints/ckpt_000001001472.zip --out maze_r2_seed0
 maze:
   seed: 2000
   methods: [af-learning, mpf-learning]
