@@ -249,6 +249,11 @@ def test_waypoints_run_several_policies_of_a_method(tmp_path):
     with pytest.raises(SystemExit):  # not METHOD=POLICY: argparse's one-line error
         main(["experiment", *base, "--run", "c1", "--out", str(tmp_path / "bad")])
     assert not (tmp_path / "bad").exists()
+    # a missing policy file: an error before anything is written to --out
+    with pytest.raises(FileNotFoundError, match="no policy file"):
+        waypoints.run_waypoints(tmp_path / "missing", quick=True, methods=["c1"],
+                                runs=[f"c1={tmp_path / 'none.zip'}"])
+    assert not (tmp_path / "missing").exists()
 
 
 def test_training_quick(tmp_path):

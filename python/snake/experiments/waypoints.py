@@ -45,7 +45,12 @@ from snake.analysis.stats import mcnemar_exact, wilson_interval
 from snake.argtypes import finite_float, positive_float, positive_int
 from snake.control.controllers import METHODS, load_controller
 from snake.envs.contact_maze import ContactMazeEnv
-from snake.experiments.config import add_config_arguments, config_command, settle
+from snake.experiments.config import (
+    add_config_arguments,
+    config_command,
+    settle,
+    write_config,
+)
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
@@ -347,8 +352,7 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
     settings = settle("waypoints", quick, {"seed": seed, "methods": methods, "tasks": tasks,
                                             "size": size, "c": c, "max_steps": max_steps,
                                             "cans": cans, "trials": trials,
-                                            "workers": workers, "dr": dr, "runs": runs},
-                       out)
+                                            "workers": workers, "dr": dr, "runs": runs})
     seed, methods, tasks, trials = (settings[k] for k in ("seed", "methods", "tasks", "trials"))
     setup = WaypointSetup(size=float(settings["size"]), c=float(settings["c"]),
                           max_steps=settings["max_steps"] or task_step_limit("square"),
@@ -360,6 +364,7 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
     for method, paths in policies.items():  # a missing or unreadable file: one error, now
         for path in paths:
             load_controller(method, model_path=path)
+    write_config(out, "waypoints", settings, quick)  # only once the policies load
     trained = [m for m in methods if m in policies or load_method(m) is not None]
     jobs = [(m, p, task, seed + k, k == 0 and i == 0) for m in trained
             for i, p in enumerate(policies.get(m) or [None]) for task in tasks
