@@ -436,9 +436,17 @@ def test_cli_errors_are_one_line_with_nonzero_exit(tmp_path, capsys, caplog, cas
 def _interrupt(argv: list[str], marker: str, after_s: float, cwd: Path):
     """Run ``snake ARGV``, press Ctrl-C (SIGINT to the process group) ``after_s`` s after
     ``marker`` appears on stderr; returns (exit code, stderr)."""
-    proc = subprocess.Popen([sys.executable, "-m", "snake.cli", *argv], cwd=cwd,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    # A shell starts a background job with SIGINT ignored and children inherit that, so
+    # under `cmd &` (CI launched in the background) the Ctrl-C below would be dropped. A
+    # terminal's Ctrl-C reaches a process whose SIGINT is default: a handler installed here
+    # is reset to SIG_DFL in the child by exec.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "snake.cli", *argv], cwd=cwd,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                                start_new_session=True)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     lines: list[str] = []
     seen = threading.Event()
 

@@ -12,7 +12,7 @@ from snake.analysis.stats import wilson_interval
 from snake.cli import main
 from snake.control.registry import available_policies, policy_path
 from snake.control.settings import policy_settings
-from snake.experiments import af_vs_mpf, bias, contact_traces, escape, training, waypoints
+from snake.experiments import af_vs_mpf, bias, contact_traces, escape, maze, training, waypoints
 from snake.experiments.config import shipped_config
 from snake.experiments.runner import NOT_TRAINED
 
@@ -346,6 +346,16 @@ def test_maze_quick_pools_policies_with_wilson_intervals(tmp_path):
         assert float(row["wilson_low"]) == pytest.approx(low, abs=1e-4)
         assert float(row["wilson_high"]) == pytest.approx(high, abs=1e-4)
     assert (tmp_path / "maze_success.png").stat().st_size > 0
+
+
+def test_maze_missing_policy_is_reported_before_anything_is_written(tmp_path):
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "config.yml").write_text("kept\n")  # an earlier run's folder keeps its settings
+    with pytest.raises(FileNotFoundError, match="no policy file"):
+        maze.run_maze(out, quick=True, methods=["c1"], runs=[f"c1={tmp_path / 'none.zip'}"])
+    assert [f.name for f in out.iterdir()] == ["config.yml"]
+    assert (out / "config.yml").read_text() == "kept\n"
 
 
 def test_wilson_interval_matches_the_textbook_values():

@@ -27,12 +27,12 @@ from matplotlib.figure import Figure
 from snake.analysis.stats import wilson_interval
 from snake.argtypes import positive_int
 from snake.control.controllers import METHODS
-from snake.experiments.config import add_config_arguments, config_command, settle
+from snake.experiments.config import add_config_arguments, config_command, settle, write_config
 from snake.experiments.runner import (
     add_common_args,
     add_policy_run_argument,
+    load_policy_runs,
     method_label,
-    policy_run_spec,
     save_figure,
     write_csv,
 )
@@ -125,12 +125,10 @@ def run_maze(out: str | Path, seed: int | None = None, quick: bool = False,
     """
     settings = settle("maze", quick, {"seed": seed, "methods": methods, "goals": goals,
                                        "runs": runs, "dr": dr, "workers": workers,
-                                       "max_steps": max_steps}, out)
+                                       "max_steps": max_steps})
     seed, goals = settings["seed"], settings["goals"]
-    policies: dict[str, list[str]] = defaultdict(list)
-    for spec in settings["runs"]:
-        method, path = policy_run_spec(spec)
-        policies[method].append(path)
+    policies = load_policy_runs(settings["runs"])
+    write_config(out, "maze", settings, quick)  # only once the policies load
     env_kwargs = {"randomization": DomainRandomization()} if settings["dr"] else {}
     pairs = [(m, p) for m in settings["methods"] for p in (policies.get(m) or [None])]
     jobs = [EvalJob(m, goals, seed, "maze", settings["max_steps"], env_kwargs,

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from snake.argtypes import nonnegative_int
-from snake.control.controllers import METHODS, load_controller, maze_env_kwargs
+from snake.control.controllers import METHODS, Controller, load_controller, maze_env_kwargs
 from snake.control.episodes import run_episode as run_controller_episode
 from snake.control.registry import policy_path
 from snake.control.settings import policy_settings
@@ -42,6 +42,7 @@ __all__ = [
     "add_common_args",
     "add_policy_run_argument",
     "load_method",
+    "load_policy_runs",
     "make_task_env",
     "method_label",
     "policy_run_arg",
@@ -99,6 +100,27 @@ def add_policy_run_argument(parser: argparse.ArgumentParser) -> None:
                         metavar="METHOD=POLICY",
                         help="evaluate this policy file for METHOD (repeat for several "
                              "seeds; for af-local and mpf-local it is their C1)")
+
+
+def load_policy_runs(specs: Sequence[str]) -> dict[str, dict[str, Controller]]:
+    """Every ``--run METHOD=POLICY`` of ``specs``, loaded: ``{method: {policy: controller}}``.
+
+    An experiment calls this before it writes ``<out>/config.yml``, so a missing or
+    unreadable policy file stops it with one error and leaves a results folder as it was.
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        A spec not of the form ``METHOD=POLICY``.
+    FileNotFoundError, ValueError
+        A policy file is missing or not a policy of that method.
+    """
+    loaded: dict[str, dict[str, Controller]] = {}
+    for spec in specs:
+        method, path = policy_run_spec(spec)
+        if path not in loaded.setdefault(method, {}):
+            loaded[method][path] = load_controller(method, model_path=path)
+    return loaded
 
 
 def load_method(method: str):

@@ -26,16 +26,13 @@ with more than one trial, ``waypoints_completed.png`` (the summary's rates).
 from __future__ import annotations
 
 import argparse
-import concurrent.futures as cf
 import logging
-import multiprocessing
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
 from matplotlib.collections import LineCollection
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
@@ -57,9 +54,9 @@ from snake.experiments.runner import (
     add_policy_run_argument,
     format_rows,
     load_method,
+    load_policy_runs,
     make_task_env,
     method_label,
-    policy_run_spec,
     run_episode,
     save_figure,
     task_step_limit,
@@ -68,6 +65,7 @@ from snake.experiments.runner import (
 from snake.progress import progress_bar
 from snake.sim.randomization import DomainRandomization
 from snake.sim.world import OBSTACLE_DIAMETER, clipped_noise
+from snake.training.parallel import run_in_processes
 
 log = logging.getLogger(__name__)
 
@@ -238,28 +236,13 @@ def run_one(method: str, policy: str | None, task: str, seed: int, setup: Waypoi
     return row, ((ep, pts, obstacles) if record else None)
 
 
-def _init_worker() -> None:
-    torch.set_num_threads(1)  # one core per worker: the pool's size is the parallelism
-
-
 def _run_jobs(jobs: list[tuple], setup: WaypointSetup, workers: int) -> list[tuple]:
     """:func:`run_one` of every ``(method, policy, task, seed, record)``, in ``jobs``' order."""
     with progress_bar(len(jobs), "waypoints", unit="runs") as bar:
         if workers <= 1:  # run_episode ticks the open bar once per run
             return [run_one(*job[:4], setup, record=job[4]) for job in jobs]
-        ctx = multiprocessing.get_context("spawn")
-        results: list = [None] * len(jobs)
-        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
-                                      initializer=_init_worker)
-        try:
-            futures = {pool.submit(run_one, *job[:4], setup, job[4]): i
-                       for i, job in enumerate(jobs)}
-            for fut in cf.as_completed(futures):
-                results[futures[fut]] = fut.result()
-                bar.advance(1)
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
-        return results
+        return run_in_processes(run_one, [(*job[:4], setup, job[4]) for job in jobs],
+                                workers, lambda _i, _r: bar.advance(1))
 
 
 def summarize(rows: Sequence[dict]) -> list[dict]:
@@ -357,14 +340,10 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
     setup = WaypointSetup(size=float(settings["size"]), c=float(settings["c"]),
                           max_steps=settings["max_steps"] or task_step_limit("square"),
                           cans=settings["cans"], dr=bool(settings["dr"]))
-    policies: dict[str, list[str]] = defaultdict(list)
-    for spec in settings["runs"]:
-        method, path = policy_run_spec(spec)
-        policies[method].append(path)
-    for method, paths in policies.items():  # a missing or unreadable file: one error, now
-        for path in paths:
-            load_controller(method, model_path=path)
+    policies = load_policy_runs(settings["runs"])
     write_config(out, "waypoints", settings, quick)  # only once the policies load
+    _CONTROLLERS.update({(m, p): ctrl for m, by_path in policies.items()
+                         for p, ctrl in by_path.items()})  # the serial runs reuse them
     trained = [m for m in methods if m in policies or load_method(m) is not None]
     jobs = [(m, p, task, seed + k, k == 0 and i == 0) for m in trained
             for i, p in enumerate(policies.get(m) or [None]) for task in tasks
@@ -388,7 +367,7 @@ def run_waypoints(out: str | Path, seed: int | None = None, quick: bool = False,
              write_csv(out / "waypoints_summary.csv", summary, SUMMARY_COLUMNS),
              write_paths_figure(scenes, methods, tasks, out / "waypoints_paths.png")]
     if trials > 1 and summary:
-        title = (f"waypoints, {trials} seeds per task ({seed}-{seed + trials - 1}), "
+        title = (f"waypoints, {trials} seeds per task and policy ({seed}-{seed + trials - 1}), "
                  + ("Table II randomization" if setup.dr else "nominal physics"))
         files.append(save_figure(_completion_figure(summary, tasks, title),
                                  out / "waypoints_completed.png"))

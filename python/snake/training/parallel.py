@@ -8,7 +8,8 @@ after another in this process or spread over worker processes in any order (test
 A worker process loads each method's controller and env once (the first time it gets one
 of its trials) and keeps them for the method's other trials. Workers are started with
 ``spawn`` (no fork of a process that already holds PyTorch's thread pools) and run PyTorch
-single-threaded, so ``workers`` processes use about ``workers`` cores.
+single-threaded, so ``workers`` processes use about ``workers`` cores. That pool is
+:func:`run_in_processes`, which the experiments use for their own runs too.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import logging
 import multiprocessing
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 from snake.control.controllers import METHODS, load_controller
 from snake.learning.train import available_cpus
@@ -26,7 +28,9 @@ from snake.training.evaluate import EvalResult, Trial, evaluate, run_trial
 
 log = logging.getLogger(__name__)
 
-__all__ = ["EvalJob", "default_workers", "evaluate_jobs"]
+__all__ = ["EvalJob", "default_workers", "evaluate_jobs", "run_in_processes"]
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -102,24 +106,56 @@ def evaluate_jobs(jobs: Sequence[EvalJob], workers: int = 1,
         return results
     for job in jobs:  # a missing or unreadable policy: one clear error, before the pool
         load_controller(job.method, **job.controller_kwargs)
-    trials: list[dict[int, Trial]] = [{} for _ in jobs]
-    ctx = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx,
+    calls = [(k, job, job.seed + i) for k, job in enumerate(jobs) for i in range(job.episodes)]
+
+    def done(i: int, trial: Trial) -> None:
+        if on_trial is not None:
+            on_trial(jobs[calls[i][0]].method, trial)
+
+    by_job: list[list[Trial]] = [[] for _ in jobs]
+    for (k, _, _), trial in zip(calls, run_in_processes(_worker_trial, calls, workers, done),
+                                strict=True):
+        by_job[k].append(trial)  # calls are in seed order
+    return [EvalResult(job.method, job.task, trials)
+            for job, trials in zip(jobs, by_job, strict=True)]
+
+
+def run_in_processes(function: Callable[..., T], calls: Sequence[tuple], workers: int,
+                     on_result: Callable[[int, T], None] | None = None) -> list[T]:
+    """``[function(*args) for args in calls]``, spread over ``workers`` spawned processes.
+
+    Parameters
+    ----------
+    function : callable
+        A module-level function (pickled by name into the workers); each worker runs
+        PyTorch single-threaded and may keep state between calls in module globals.
+    calls : sequence of tuple
+        Its positional arguments, one tuple per call (picklable).
+    workers : int
+        Processes (at least 1; a pool is started even for 1).
+    on_result : callable, optional
+        ``on_result(i, result)`` as call ``i`` ends (in completion order).
+
+    Returns
+    -------
+    list
+        The results, in the order of ``calls``. On an error or Ctrl-C the queued calls are
+        dropped and the running ones finish before it propagates.
+    """
+    results: list = [None] * len(calls)
+    pool = cf.ProcessPoolExecutor(max_workers=max(1, int(workers)),
+                                  mp_context=multiprocessing.get_context("spawn"),
                                   initializer=_init_worker)
     try:
-        futures = {pool.submit(_worker_trial, k, job, job.seed + i): k
-                   for k, job in enumerate(jobs) for i in range(job.episodes)}
+        futures = {pool.submit(function, *args): i for i, args in enumerate(calls)}
         for fut in cf.as_completed(futures):
-            k = futures[fut]
-            trial = fut.result()
-            trials[k][trial.seed] = trial
-            if on_trial is not None:
-                on_trial(jobs[k].method, trial)
+            i = futures[fut]
+            results[i] = fut.result()
+            if on_result is not None:
+                on_result(i, results[i])
     finally:
-        # Ctrl-C or an error: drop the queued trials, let the running ones finish
         pool.shutdown(wait=True, cancel_futures=True)
-    return [EvalResult(job.method, job.task, [trials[k][s] for s in sorted(trials[k])])
-            for k, job in enumerate(jobs)]
+    return results
 
 
 #: Per worker process: job index -> (controller, env), built on the job's first trial.
