@@ -201,6 +201,18 @@ def test_waypoints_summary_pairs_methods_with_c1_on_shared_seeds():
     assert s["mean_targets_reached"] == pytest.approx((4 * 4 + 2 * 1) / 6)
     # seeds 1, 2, 4 only AF-local completed, seed 3 only C1: 3 : 1, p = 2 * 5 / 16
     assert (s["only_method"], s["only_c1"], s["mcnemar_p"]) == (3, 1, 0.625)
+    # two policies of one method: counts summed, p the larger of the two pairings
+    # (4 : 0 gives 0.125, 2 : 1 gives 1), not the pooled 6 : 1's 0.125
+    strong = [row("af-local", s, True) for s in range(5)]
+    for r in strong:
+        r["policy"] = "a.zip"
+    even = [row("af-local", s, d) for s, d in enumerate([False, True, False, True, False])]
+    for r in even:
+        r["policy"] = "b.zip"
+    strong_c1 = [row("c1", s, d) for s, d in enumerate([True, False, False, False, False])]
+    two = {s["method"]: s for s in waypoints.summarize([*strong_c1, *strong, *even])}
+    assert (two["af-local"]["policies"], two["af-local"]["only_method"],
+            two["af-local"]["only_c1"], two["af-local"]["mcnemar_p"]) == (2, 6, 1, 1.0)
 
 
 def test_waypoints_trials_in_workers_match_serial_runs(tmp_path):

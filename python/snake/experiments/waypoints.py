@@ -245,6 +245,13 @@ def _run_jobs(jobs: list[tuple], setup: WaypointSetup, workers: int) -> list[tup
                                 workers, lambda _i, _r: bar.advance(1))
 
 
+def _discordant(runs: dict[int, dict], ref: dict[int, dict]) -> tuple[int, int]:
+    """Seeds of both ``{seed: row}`` that only ``runs`` resp. only ``ref`` completed."""
+    pairs = [(bool(r["completed"]), bool(ref[seed]["completed"]))
+             for seed, r in runs.items() if seed in ref]
+    return sum(x and not y for x, y in pairs), sum(y and not x for x, y in pairs)
+
+
 def summarize(rows: Sequence[dict]) -> list[dict]:
     """Per task and method: completed figures with their Wilson interval, paired against C1.
 
@@ -259,8 +266,10 @@ def summarize(rows: Sequence[dict]) -> list[dict]:
         :data:`SUMMARY_COLUMNS` rows, pooled over the method's policies (``policy_mean``,
         ``policy_std``: the completion rate's mean and std over them). ``only_method`` /
         ``only_c1`` count the runs that only the method resp. only C1 (its first policy)
-        completed on the same seed, ``mcnemar_p`` is their exact McNemar p-value (each
-        (policy, seed) one pair; empty for C1 itself or without C1's runs).
+        completed on the same seed, summed over the method's policies; ``mcnemar_p`` is
+        the largest of the policies' exact McNemar p-values, each policy paired with C1 on
+        its seeds (pooling the policies' pairs would count a scene once per policy and
+        overstate the evidence); both empty for C1 itself or without C1's runs.
     """
     done: dict[tuple, dict[str, dict[int, dict]]] = defaultdict(lambda: defaultdict(dict))
     for r in rows:
@@ -288,13 +297,12 @@ def summarize(rows: Sequence[dict]) -> list[dict]:
                    "only_method": "", "only_c1": "", "mcnemar_p": ""}
             if method != "c1" and (task, "c1") in done:
                 ref = next(iter(done[(task, "c1")].values()))
-                pairs = [(r["completed"], ref[r["seed"]]["completed"]) for r in runs
-                         if r["seed"] in ref]
-                a = sum(bool(x) and not bool(y) for x, y in pairs)
-                b = sum(bool(y) and not bool(x) for x, y in pairs)
+                discordant = [_discordant(by_seed, ref) for by_seed in policies.values()]
+                p_max = max(mcnemar_exact(a, b) for a, b in discordant)
                 # 3 significant digits: a p of 1e-9 must not print as 0
-                row.update(only_method=a, only_c1=b,
-                           mcnemar_p=float(f"{mcnemar_exact(a, b):.3g}"))
+                row.update(only_method=sum(a for a, _ in discordant),
+                           only_c1=sum(b for _, b in discordant),
+                           mcnemar_p=float(f"{p_max:.3g}"))
             out.append(row)
     return out
 
