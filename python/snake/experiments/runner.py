@@ -107,6 +107,7 @@ def load_policy_runs(specs: Sequence[str]) -> dict[str, dict[str, Controller]]:
 
     An experiment calls this before it writes ``<out>/config.yml``, so a missing or
     unreadable policy file stops it with one error and leaves a results folder as it was.
+    A file given twice for one method is one policy (it runs once).
 
     Raises
     ------
