@@ -18,6 +18,11 @@ import pytest
 import snake._core
 
 SHIPPED = Path(snake._core.__file__).with_name("_core.pyi")
+#: The stub as maintained in the checkout (what a wheel ships).
+SOURCE = Path(__file__).resolve().parents[2] / "python" / "snake" / "_core.pyi"
+#: ``pip install -e .``: the compiled module sits in site-packages, the Python files and the
+#: stub stay in the checkout, so nothing is installed next to the module.
+EDITABLE = Path(snake.__file__).resolve().parent != Path(snake._core.__file__).resolve().parent
 IGNORED = {"__repr__", "__hash__", "__all__", "__doc__", "_Array"}
 
 
@@ -79,11 +84,14 @@ def generated(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_stub_ships_next_to_the_module() -> None:
+    if EDITABLE:
+        pytest.skip("editable install: the stub stays in the checkout (a wheel ships it)")
     assert SHIPPED.is_file(), "python/snake/_core.pyi is not installed with the package"
+    assert SHIPPED.read_text() == SOURCE.read_text(), "the installed stub is not the checkout's"
 
 
 def test_stub_matches_the_compiled_module(generated: Path) -> None:
-    shipped = _normalize(_members(ast.parse(SHIPPED.read_text()).body))
+    shipped = _normalize(_members(ast.parse(SOURCE.read_text()).body))
     actual = _normalize(_members(ast.parse(generated.read_text()).body))
     assert sorted(shipped) == sorted(actual), "top-level names differ"
     for name, members in actual.items():
