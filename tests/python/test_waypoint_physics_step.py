@@ -1,0 +1,42 @@
+"""tools/waypoint_physics_step.py: which waypoint runs it re-runs."""
+
+from __future__ import annotations
+
+import csv
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
+import waypoint_physics_step
+from snake.experiments.waypoints import COLUMNS
+
+
+def _write(path: Path, rows: list[dict]) -> Path:
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS, restval="")
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
+
+
+def _row(method, seed, completed, time_s, policy="shipped", task="square", status="ok"):
+    return {"task": task, "method": method, "seed": seed, "status": status,
+            "completed": int(completed), "time_s": time_s, "policy": policy}
+
+
+def test_only_runs_that_ended_before_the_limit_without_completing_are_picked(tmp_path):
+    shipped = "python/snake/policies/r2_mpf.safetensors"
+    a = _write(tmp_path / "a.csv", [
+        _row("c1", 1, False, 120.0),            # ran out of time: not a divergence
+        _row("c1", 2, True, 45.0),              # completed early, as every success does
+        _row("mpf-learning", 3, False, 3.03, shipped),  # ended early: picked, as "shipped"
+        _row("mpf-learning", 4, False, 119.95),  # within the last control step: the limit
+        {"task": "square", "method": "mpf-local", "seed": 5, "status": "not trained"},
+    ])
+    b = _write(tmp_path / "b.csv", [
+        _row("mpf-learning", 3, False, 3.03),   # the same run in a second file: once
+        _row("c1+", 3, False, 10.2, "runs/c1plus_seed1/x.zip", task="triangle"),
+    ])
+    assert waypoint_physics_step.ended_early([a, b]) == [
+        ("mpf-learning", "shipped", "square", 3),
+        ("c1+", "runs/c1plus_seed1/x.zip", "triangle", 3)]
