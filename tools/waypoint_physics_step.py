@@ -21,51 +21,45 @@ from __future__ import annotations
 
 import argparse
 import csv
-import dataclasses
 import logging
 from pathlib import Path
 
 from snake.argtypes import nonnegative_int, positive_int
-from snake.control.controllers import METHODS, load_controller
-from snake.experiments.runner import TASK_SECONDS, make_task_env, run_episode, task_step_limit
-from snake.experiments.waypoints import TASKS, DenseWaypointEnv
-from snake.sim.randomization import DomainRandomization
+from snake.control.controllers import METHODS
+from snake.control.settings import ControllerSettings
+from snake.experiments.config import shipped_config
+from snake.experiments.runner import TASK_SECONDS, task_step_limit
+from snake.experiments.waypoints import TASKS, WaypointSetup, run_one
 from snake.training.parallel import run_in_processes
 
 log = logging.getLogger("waypoint_physics_step")
 
+#: The frozen model's physics steps per control step (13 at the policies' 1/30 s).
+DEFAULT_SUBSTEPS = ControllerSettings().sim_config().physics_substeps
+
 COLUMNS = ("method", "policy", "task", "seed", "substeps", "ended_early", "completed",
            "time_s", "n_failures")
 
-#: Per worker process: (method, policy) -> controller.
-_CONTROLLERS: dict = {}
+
+def _ended_early(task: str, completed: bool, time_s: float) -> bool:
+    """Ended before the task's time limit without completing: the env terminated it."""
+    return not completed and time_s < TASK_SECONDS[task] - 0.1
 
 
 def run(method: str, policy: str, task: str, seed: int, substeps: int | None) -> dict:
-    """One randomized waypoint run as ``snake experiment waypoints --dr`` runs it.
-
-    ``substeps`` physics steps per control step (None: the model's own).
-    """
-    if (method, policy) not in _CONTROLLERS:
-        path = None if policy == "shipped" else policy
-        _CONTROLLERS[(method, policy)] = load_controller(method, model_path=path)
-    ctrl = _CONTROLLERS[(method, policy)]
-    sim = ctrl.settings.sim_config()
-    if substeps is not None:
-        sim = dataclasses.replace(sim, physics_substeps=substeps)
-    env = make_task_env(ctrl, task, env_cls=DenseWaypointEnv, waypoint_size=1.0, c=0.5,
-                        randomization=DomainRandomization(), sim=sim)
-    try:
-        ep = run_episode(ctrl, env, seed, task_step_limit(task), stop_on_success=False)
-        targets = len(env.waypoints) - 1
-    finally:
-        env.close()
-    completed = min(ep.n_success, targets) == targets
+    """One randomized waypoint run, :func:`snake.experiments.waypoints.run_one` as
+    ``snake experiment waypoints --dr`` runs it, at ``substeps`` physics steps per control
+    step (None: the model's own)."""
+    shipped, _ = shipped_config("waypoints")  # the experiment's figure size and c
+    setup = WaypointSetup(size=float(shipped["size"]), c=float(shipped["c"]),
+                          max_steps=task_step_limit(task), cans="dense", dr=True,
+                          physics_substeps=substeps)
+    row, _ = run_one(method, None if policy == "shipped" else policy, task, seed, setup)
     return {"method": method, "policy": policy, "task": task, "seed": seed,
-            "substeps": sim.physics_substeps,
-            "ended_early": int(not completed and ep.time < TASK_SECONDS[task] - 0.1),
-            "completed": int(completed), "time_s": round(ep.time, 3),
-            "n_failures": ep.n_failure}
+            "substeps": substeps or DEFAULT_SUBSTEPS,
+            "ended_early": int(_ended_early(task, row["completed"], row["time_s"])),
+            "completed": int(row["completed"]), "time_s": round(row["time_s"], 3),
+            "n_failures": row["n_failures"]}
 
 
 def ended_early(paths: list[Path]) -> list[tuple[str, str, str, int]]:
@@ -75,9 +69,8 @@ def ended_early(paths: list[Path]) -> list[tuple[str, str, str, int]]:
     for path in paths:
         with open(path, newline="") as f:
             for row in csv.DictReader(f):
-                if row["status"] != "ok" or row["completed"] != "0":
-                    continue
-                if float(row["time_s"]) >= TASK_SECONDS[row["task"]] - 0.1:
+                if row["status"] != "ok" or not _ended_early(
+                        row["task"], row["completed"] == "1", float(row["time_s"])):
                     continue
                 policy = row["policy"]
                 if policy.startswith("python/snake/policies/"):

@@ -29,7 +29,7 @@ import argparse
 import logging
 from collections import defaultdict
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -174,6 +174,9 @@ class WaypointSetup:
     cans : {"dense", "none"}
     dr : bool
         Table II randomization (else nominal physics).
+    physics_substeps : int, optional
+        Physics steps per control step; None keeps the policy's own (the frozen model's).
+        Set only by the diagnosis ``tools/waypoint_physics_step.py``.
     """
 
     size: float
@@ -181,6 +184,7 @@ class WaypointSetup:
     max_steps: int
     cans: str
     dr: bool
+    physics_substeps: int | None = None
 
 
 #: Per process: (method, policy) -> controller, loaded on its first run.
@@ -215,6 +219,9 @@ def run_one(method: str, policy: str | None, task: str, seed: int, setup: Waypoi
     ctrl = _CONTROLLERS[(method, policy)]
     env_cls = DenseWaypointEnv if setup.cans == "dense" else ContactMazeEnv
     extra = {"randomization": DomainRandomization()} if setup.dr else {}
+    if setup.physics_substeps is not None:
+        extra["sim"] = replace(ctrl.settings.sim_config(),
+                               physics_substeps=setup.physics_substeps)
     env = make_task_env(ctrl, task, env_cls=env_cls, waypoint_size=setup.size,
                         c=float(setup.c), **extra)
     try:
