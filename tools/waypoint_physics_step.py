@@ -68,7 +68,12 @@ def ended_early(paths: list[Path]) -> list[tuple[str, str, str, int]]:
     found: dict[tuple, None] = {}
     for path in paths:
         with open(path, newline="") as f:
-            for row in csv.DictReader(f):
+            reader = csv.DictReader(f)
+            missing = {"task", "method", "seed", "status", "completed", "time_s",
+                       "policy"} - set(reader.fieldnames or ())
+            if missing:
+                raise ValueError(f"{path}: not a waypoints.csv (no {', '.join(sorted(missing))})")
+            for row in reader:
                 if row["status"] != "ok" or not _ended_early(
                         row["task"], row["completed"] == "1", float(row["time_s"])):
                     continue
@@ -95,7 +100,17 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=positive_int, default=2)
     parser.add_argument("--csv", type=Path, required=True, help="output CSV")
     args = parser.parse_args(argv)
+    if bool(args.method) != bool(args.run):
+        parser.error("--method and --run go together")
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return _main(args)
+    except (OSError, ValueError) as err:  # a missing or foreign file: one line, nothing written
+        log.error("%s", err)
+        return 1
+
+
+def _main(args: argparse.Namespace) -> int:
     early = ended_early(args.csvs)
     calls = [(*k, s) for k in early for s in (None, args.substeps)]
     if args.method:

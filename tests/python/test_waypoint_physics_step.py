@@ -6,6 +6,8 @@ import csv
 import sys
 from pathlib import Path
 
+import pytest
+
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 import waypoint_physics_step
 from snake.experiments.waypoints import COLUMNS
@@ -40,3 +42,18 @@ def test_only_runs_that_ended_before_the_limit_without_completing_are_picked(tmp
     assert waypoint_physics_step.ended_early([a, b]) == [
         ("mpf-learning", "shipped", "square", 3),
         ("c1+", "runs/c1plus_seed1/x.zip", "triangle", 3)]
+
+
+def test_bad_input_is_one_line_and_writes_nothing(tmp_path, caplog):
+    out = tmp_path / "runs.csv"
+    assert waypoint_physics_step.main([str(tmp_path / "none.csv"), "--csv", str(out)]) == 1
+    foreign = tmp_path / "maze_trials.csv"
+    foreign.write_text("method,policy,seed,outcome,time_s\nc1,shipped,1,success,3.0\n")
+    assert waypoint_physics_step.main([str(foreign), "--csv", str(out)]) == 1
+    errors = [r.getMessage() for r in caplog.records if r.levelname == "ERROR"]
+    assert len(errors) == 2 and "none.csv" in errors[0]
+    assert "not a waypoints.csv (no completed, status, task)" in errors[1]
+    assert not out.exists()
+    with pytest.raises(SystemExit) as exit_:  # argparse's one-line error
+        waypoint_physics_step.main([str(foreign), "--method", "c1", "--csv", str(out)])
+    assert exit_.value.code == 2
