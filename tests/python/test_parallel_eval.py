@@ -7,6 +7,9 @@ import json
 import pytest
 
 import snake.cli
+import snake.training.evaluate as serial_module
+import snake.training.parallel as parallel_module
+from snake.control.controllers import load_controller
 from snake.training.evaluate import evaluate
 from snake.training.parallel import EvalJob, evaluate_jobs
 
@@ -51,3 +54,25 @@ def test_eval_command_workers_give_the_same_json(tmp_path):
         outs.append(json.loads(out.read_text()))
     assert outs[0] == outs[1]
     assert [t["seed"] for t in outs[1][0]["trials"]] == [3, 4]
+
+
+def test_given_controllers_are_used_and_not_loaded_again(monkeypatch):
+    # The maze experiment hands over the controllers it loaded for its policy check; the
+    # serial run must evaluate those objects and neither path may load a policy again.
+    ctrl = load_controller("af-local")
+    expected = evaluate("af-local", episodes=2, seed=5, task="maze", max_steps=40)
+
+    def refuse(*_args, **_kwargs):
+        raise AssertionError("a given controller was loaded again")
+
+    monkeypatch.setattr(serial_module, "load_controller", refuse)
+    monkeypatch.setattr(parallel_module, "load_controller", refuse)
+    job = EvalJob("af-local", 2, 5, "maze", 40)
+    (serial,) = evaluate_jobs([job], workers=1, controllers=[ctrl])
+    assert serial.trials == expected.trials
+    # with a pool, the main process's pre-check skips it; the workers (other processes,
+    # not patched) load their own copies and give the same trials
+    (pooled,) = evaluate_jobs([job], workers=2, controllers=[ctrl])
+    assert pooled.trials == expected.trials
+    with pytest.raises(ValueError, match="1 controllers for 2 jobs"):
+        evaluate_jobs([job, job], workers=1, controllers=[ctrl])

@@ -135,7 +135,9 @@ def run_maze(out: str | Path, seed: int | None = None, quick: bool = False,
                     {"model_path": p} if p else {}) for m, p in pairs]
     with progress_bar(len(jobs) * goals, "maze", unit="goals") as bar:
         results = evaluate_jobs(jobs, settings["workers"],
-                                on_trial=lambda _m, _t: bar.advance(1))
+                                on_trial=lambda _m, _t: bar.advance(1),
+                                controllers=[policies[m][p] if p else None
+                                             for m, p in pairs])
     rows: list[dict] = []
     for (method, policy), result in zip(pairs, results, strict=True):
         log.info("%s (%s): %d / %d goals", method, policy or "shipped",

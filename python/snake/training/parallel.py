@@ -22,9 +22,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import TypeVar
 
-from snake.control.controllers import METHODS, load_controller
+from snake.control.controllers import METHODS, Controller, load_controller
 from snake.learning.train import available_cpus
-from snake.training.evaluate import EvalResult, Trial, evaluate, run_trial
+from snake.training.evaluate import EvalResult, Trial, evaluate, evaluate_controller, run_trial
 
 log = logging.getLogger(__name__)
 
@@ -68,7 +68,8 @@ def default_workers() -> int:
 
 
 def evaluate_jobs(jobs: Sequence[EvalJob], workers: int = 1,
-                  on_trial: Callable[[str, Trial], None] | None = None) -> list[EvalResult]:
+                  on_trial: Callable[[str, Trial], None] | None = None,
+                  controllers: Sequence[Controller | None] | None = None) -> list[EvalResult]:
     """The :class:`EvalResult` of each job, its trials in seed order.
 
     Parameters
@@ -79,6 +80,11 @@ def evaluate_jobs(jobs: Sequence[EvalJob], workers: int = 1,
         another. More are capped at the number of trials.
     on_trial : callable, optional
         ``on_trial(method, trial)`` as each trial ends (in completion order).
+    controllers : sequence of Controller or None, optional
+        Per job, its controller if the caller has already loaded it (from the job's
+        ``controller_kwargs``), else None: the serial run uses it instead of loading the
+        policy again, and the pool's check before it starts skips it (each worker still
+        loads its own copy).
 
     Returns
     -------
@@ -93,19 +99,27 @@ def evaluate_jobs(jobs: Sequence[EvalJob], workers: int = 1,
     for job in jobs:
         if job.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {job.method!r}")
+    loaded = list(controllers) if controllers is not None else [None] * len(jobs)
+    if len(loaded) != len(jobs):
+        raise ValueError(f"{len(loaded)} controllers for {len(jobs)} jobs")
     n_trials = sum(job.episodes for job in jobs)
     workers = max(1, min(int(workers), n_trials))
     if workers == 1:
         results = []
-        for job in jobs:
+        for job, ctrl in zip(jobs, loaded, strict=True):
             done = (None if on_trial is None
                     else lambda trial, m=job.method: on_trial(m, trial))
-            results.append(evaluate(job.method, job.episodes, job.seed, job.task,
-                                    job.max_steps, job.env_kwargs, done,
-                                    **job.controller_kwargs))
+            if ctrl is None:
+                results.append(evaluate(job.method, job.episodes, job.seed, job.task,
+                                        job.max_steps, job.env_kwargs, done,
+                                        **job.controller_kwargs))
+            else:
+                results.append(evaluate_controller(ctrl, job.episodes, job.seed, job.task,
+                                                   job.max_steps, job.env_kwargs, done))
         return results
-    for job in jobs:  # a missing or unreadable policy: one clear error, before the pool
-        load_controller(job.method, **job.controller_kwargs)
+    for job, ctrl in zip(jobs, loaded, strict=True):
+        if ctrl is None:  # a missing or unreadable policy: one clear error, before the pool
+            load_controller(job.method, **job.controller_kwargs)
     calls = [(k, job, job.seed + i) for k, job in enumerate(jobs) for i in range(job.episodes)]
 
     def done(i: int, trial: Trial) -> None:
