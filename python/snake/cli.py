@@ -10,9 +10,12 @@ import argparse
 import copy
 import logging
 import re
+import signal
 import sys
 import textwrap
-from collections.abc import Callable, Sequence
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 
 import snake
 
@@ -270,7 +273,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        with _terminate_as_interrupt():
+            return int(args.func(args) or 0)
+    except Terminated:
+        log.error("terminated")
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         # the command's own finally blocks have run (robot vented, envs closed)
         log.error("interrupted")
@@ -282,6 +289,35 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 #: Exit code after Ctrl-C (128 + SIGINT), as shells report it.
 EXIT_INTERRUPTED = 130
+#: Exit code after SIGTERM (128 + SIGTERM), e.g. ``kill`` or a service manager's stop.
+EXIT_TERMINATED = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C raises KeyboardInterrupt.
+
+    A subclass, so every command's Ctrl-C path runs for it too: ``snake run`` vents the
+    robot, ``snake train`` stops its workers and keeps its checkpoints.
+    """
+
+
+def _raise_terminated(signum: int, frame) -> None:
+    # a second SIGTERM must not cut short the safe-state path the first one started
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    raise Terminated()
+
+
+@contextmanager
+def _terminate_as_interrupt() -> Iterator[None]:
+    """SIGTERM raises :class:`Terminated` in the main thread while the command runs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # only the main thread may set handlers (main() called from a thread)
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _one_line(err: BaseException) -> str:

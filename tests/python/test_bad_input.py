@@ -433,9 +433,11 @@ def test_cli_errors_are_one_line_with_nonzero_exit(tmp_path, capsys, caplog, cas
     assert not (tmp_path / "o").exists()
 
 
-def _interrupt(argv: list[str], marker: str, after_s: float, cwd: Path):
+def _interrupt(argv: list[str], marker: str, after_s: float, cwd: Path,
+               sig: signal.Signals = signal.SIGINT):
     """Run ``snake ARGV``, press Ctrl-C (SIGINT to the process group) ``after_s`` s after
-    ``marker`` appears on stderr; returns (exit code, stderr)."""
+    ``marker`` appears on stderr; returns (exit code, stderr). ``sig=SIGTERM`` is ``kill``
+    instead: SIGTERM to the main process only."""
     # A shell starts a background job with SIGINT ignored and children inherit that, so
     # under `cmd &` (CI launched in the background) the Ctrl-C below would be dropped. A
     # terminal's Ctrl-C reaches a process whose SIGINT is default: a handler installed here
@@ -461,7 +463,10 @@ def _interrupt(argv: list[str], marker: str, after_s: float, cwd: Path):
     try:
         assert seen.wait(240), "".join(lines)
         time.sleep(after_s)
-        os.killpg(proc.pid, signal.SIGINT)
+        if sig == signal.SIGINT:
+            os.killpg(proc.pid, signal.SIGINT)
+        else:
+            os.kill(proc.pid, sig)
         code = proc.wait(120)
     finally:
         if proc.poll() is None:
@@ -482,6 +487,17 @@ def test_ctrl_c_in_run_vents_then_exits_130(tmp_path):
     assert err.rstrip().endswith("ERROR snake: interrupted")
 
 
+def test_sigterm_in_run_vents_then_exits_143(tmp_path):
+    # `kill` (or a service manager's stop) takes Ctrl-C's path: the host vents every
+    # chamber itself instead of leaving it to the head's 100 ms watchdog
+    code, err = _interrupt(["run", "--robot", "sim", "--duration", "600"], "fitted", 3.0,
+                           tmp_path, signal.SIGTERM)
+    assert code == 143, err
+    assert "Traceback" not in err
+    assert "interrupted: all chambers vented; the head reports the safe state" in err
+    assert err.rstrip().endswith("ERROR snake: terminated")
+
+
 def test_ctrl_c_in_train_exits_130(tmp_path):
     pytest.importorskip("stable_baselines3")
     run_dir = tmp_path / "run"
@@ -489,6 +505,17 @@ def test_ctrl_c_in_train_exits_130(tmp_path):
                             "--warm-start", "none", "--steps", "1000000", "--no-progress"],
                            "curriculum level", 2.0, tmp_path)
     assert code == 130, err
+    assert "Traceback" not in err and "interrupted at" in err
+
+
+def test_sigterm_in_train_keeps_checkpoints_and_exits_143(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    run_dir = tmp_path / "run"
+    # SIGTERM reaches the main process only; its workers must be stopped by it, not left
+    code, err = _interrupt(["train", "c1", "--run-dir", str(run_dir), "--n-envs", "2",
+                            "--warm-start", "none", "--steps", "1000000", "--no-progress"],
+                           "curriculum level", 2.0, tmp_path, signal.SIGTERM)
+    assert code == 143, err
     assert "Traceback" not in err and "interrupted at" in err
 
 
