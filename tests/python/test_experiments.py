@@ -105,6 +105,21 @@ def test_escape_deterministic(escape_out, tmp_path):
     assert text_a != (c / "escape_trials.csv").read_text()
 
 
+def test_escape_dr_randomizes_each_trial_from_its_seed(tmp_path):
+    # --dr (the targets are judged with it too): Table II's draw changes the run on the
+    # same pocket, and the draw comes from the trial's seed, so a rerun repeats it
+    runs = {}
+    for name, dr in (("nominal", False), ("dr", True), ("dr_again", True)):
+        escape.run_escape(tmp_path / name, seed=3, quick=True, methods=("c1",),
+                          c_values=(0.5,), max_steps=60, dr=dr)
+        _, (row,) = _read(tmp_path / name / "escape_trials.csv")
+        runs[name] = row
+    moved = ("min_distance_m", "final_distance_m", "contact_fraction")
+    assert [runs["dr"][k] for k in moved] != [runs["nominal"][k] for k in moved]
+    assert runs["dr"] == runs["dr_again"]
+    assert "dr: true" in (tmp_path / "dr" / "config.yml").read_text()
+
+
 def test_contact_traces(tmp_path):
     _run("contact-traces", "--quick", "--methods", "c1", "af-local", "mpf-local", "c1+",
          "--out", str(tmp_path))

@@ -6,7 +6,9 @@ The robot starts bent to its left inside a pocket of cans (wall clearances
 and each method, ``trials`` episodes (seeds ``seed .. seed + trials - 1``, the same
 pockets for every method) run until the head reaches the goal or the 120 s limit.
 A failure (jammed 0.9 s, moving away 7.2 s) does not end a trial: the env keeps the
-goal and the controller keeps trying, as the robot in the real experiment.
+goal and the controller keeps trying, as the robot in the real experiment. ``--dr`` draws
+Table II's randomization per trial (from the trial's seed, so every method meets the same
+robot in the same pocket).
 
 Outputs in ``--out``: ``escape_trials.csv`` (one row per trial; ``status`` is
 ``"not trained"`` for a method whose policy is missing; ``pocket_exit_time_s`` is when the
@@ -42,6 +44,7 @@ from snake.experiments.runner import (
     task_step_limit,
     write_csv,
 )
+from snake.sim.randomization import DomainRandomization
 
 log = logging.getLogger(__name__)
 
@@ -57,16 +60,18 @@ SUMMARY_COLUMNS = ("method", "c", "status", "trials", "successes", "success_rate
 
 def run_escape(out: str | Path, seed: int | None = None, quick: bool = False,
                methods: Sequence[str] | None = None, c_values: Sequence[float] | None = None,
-               trials: int | None = None, max_steps: int | None = None) -> dict:
+               trials: int | None = None, max_steps: int | None = None,
+               dr: bool | None = None) -> dict:
     """Run the escaping experiment and write its CSVs and box plot.
 
     Parameters
     ----------
     out : str or pathlib.Path
         Output directory.
-    seed, methods, c_values, trials, max_steps : optional
+    seed, methods, c_values, trials, max_steps, dr : optional
         Settings; ``None`` takes the shipped value (``snake/configs/experiments/escape.yml``:
-        trial ``k`` uses seed ``seed + k``; ``max_steps`` null is the task's 120 s).
+        trial ``k`` uses seed ``seed + k``; ``max_steps`` null is the task's 120 s; ``dr``
+        turns Table II randomization on).
     quick : bool
         The config's ``quick`` values (1 trial of 150 control steps per method and c).
 
@@ -77,10 +82,12 @@ def run_escape(out: str | Path, seed: int | None = None, quick: bool = False,
     """
     out = Path(out)
     settings = settle("escape", quick, {"seed": seed, "methods": methods, "c_values": c_values,
-                                         "trials": trials, "max_steps": max_steps}, out)
+                                         "trials": trials, "max_steps": max_steps,
+                                         "dr": dr}, out)
     seed, methods, c_values, trials = (settings[k] for k in
                                        ("seed", "methods", "c_values", "trials"))
     max_steps = settings["max_steps"] or task_step_limit("escape")
+    extra = {"randomization": DomainRandomization()} if settings["dr"] else {}
     rows, summary = [], []
     for method in methods:
         ctrl = load_method(method)
@@ -89,7 +96,7 @@ def run_escape(out: str | Path, seed: int | None = None, quick: bool = False,
                 rows.append({"method": method, "c": c, "status": NOT_TRAINED})
                 summary.append({"method": method, "c": c, "status": NOT_TRAINED, "trials": 0})
                 continue
-            env = make_task_env(ctrl, "escape", c=float(c))
+            env = make_task_env(ctrl, "escape", c=float(c), **extra)
             eps = []
             try:
                 for k in range(trials):
@@ -190,5 +197,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="free-response inputs c of the CPG")
     p.add_argument("--trials", type=positive_int, help="trials per method and c")
     p.add_argument("--max-steps", type=positive_int, help="control steps per trial")
+    p.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
     add_config_arguments(p, "escape")
     p.set_defaults(func=config_command(p, "escape", _run))

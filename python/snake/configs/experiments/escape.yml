@@ -5,6 +5,7 @@ escape:
   c_values: [0.2, 0.5]     # free-response inputs c of the CPG (the paper's two groups)
   trials: 5                # trials per method and c (the paper: five)
   max_steps: null          # control steps per trial; null = the task's 120 s
+  dr: false                # Table II domain randomization
   quick:
     trials: 1
     max_steps: 150
