@@ -35,6 +35,8 @@ from snake.experiments.config import add_config_arguments, config_command, settl
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
+    add_dr_argument,
+    dr_env_kwargs,
     format_rows,
     load_method,
     make_task_env,
@@ -44,7 +46,6 @@ from snake.experiments.runner import (
     task_step_limit,
     write_csv,
 )
-from snake.sim.randomization import DomainRandomization
 
 log = logging.getLogger(__name__)
 
@@ -87,7 +88,7 @@ def run_escape(out: str | Path, seed: int | None = None, quick: bool = False,
     seed, methods, c_values, trials = (settings[k] for k in
                                        ("seed", "methods", "c_values", "trials"))
     max_steps = settings["max_steps"] or task_step_limit("escape")
-    extra = {"randomization": DomainRandomization()} if settings["dr"] else {}
+    extra = dr_env_kwargs(settings["dr"])
     rows, summary = [], []
     for method in methods:
         ctrl = load_method(method)
@@ -197,6 +198,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="free-response inputs c of the CPG")
     p.add_argument("--trials", type=positive_int, help="trials per method and c")
     p.add_argument("--max-steps", type=positive_int, help="control steps per trial")
-    p.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
+    add_dr_argument(p)
     add_config_arguments(p, "escape")
     p.set_defaults(func=config_command(p, "escape", _run))

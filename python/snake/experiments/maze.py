@@ -30,14 +30,15 @@ from snake.control.controllers import METHODS
 from snake.experiments.config import add_config_arguments, config_command, settle, write_config
 from snake.experiments.runner import (
     add_common_args,
+    add_dr_argument,
     add_policy_run_argument,
+    dr_env_kwargs,
     load_policy_runs,
     method_label,
     save_figure,
     write_csv,
 )
 from snake.progress import progress_bar
-from snake.sim.randomization import DomainRandomization
 from snake.training.parallel import EvalJob, evaluate_jobs
 
 log = logging.getLogger(__name__)
@@ -129,7 +130,7 @@ def run_maze(out: str | Path, seed: int | None = None, quick: bool = False,
     seed, goals = settings["seed"], settings["goals"]
     policies = load_policy_runs(settings["runs"])
     write_config(out, "maze", settings, quick)  # only once the policies load
-    env_kwargs = {"randomization": DomainRandomization()} if settings["dr"] else {}
+    env_kwargs = dr_env_kwargs(settings["dr"])
     pairs = [(m, p) for m in settings["methods"] for p in (policies.get(m) or [None])]
     jobs = [EvalJob(m, goals, seed, "maze", settings["max_steps"], env_kwargs,
                     {"model_path": p} if p else {}) for m, p in pairs]
@@ -175,7 +176,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help=f"methods to run: {', '.join(METHODS)}")
     p.add_argument("--goals", type=positive_int, help="goals per policy")
     add_policy_run_argument(p)
-    p.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
+    add_dr_argument(p)
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
     p.add_argument("--max-steps", type=positive_int, help="control steps per goal")
     add_config_arguments(p, "maze")

@@ -31,6 +31,7 @@ from snake.control.registry import policy_path
 from snake.control.settings import policy_settings
 from snake.envs.contact_maze import ContactMazeEnv
 from snake.progress import tick
+from snake.sim.randomization import DomainRandomization
 
 log = logging.getLogger(__name__)
 
@@ -40,7 +41,9 @@ __all__ = [
     "TASK_SECONDS",
     "Episode",
     "add_common_args",
+    "add_dr_argument",
     "add_policy_run_argument",
+    "dr_env_kwargs",
     "load_method",
     "load_policy_runs",
     "make_task_env",
@@ -92,6 +95,16 @@ def policy_run_arg(text: str) -> str:
     """argparse type of ``--run METHOD=POLICY``: checks the form, keeps the text."""
     policy_run_spec(text)
     return text
+
+
+def add_dr_argument(parser: argparse.ArgumentParser) -> None:
+    """``--dr`` (the setting ``dr``): Table II randomization instead of nominal physics."""
+    parser.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
+
+
+def dr_env_kwargs(dr: bool) -> dict:
+    """The env arguments of the setting ``dr``: a Table II draw per episode, from its seed."""
+    return {"randomization": DomainRandomization()} if dr else {}
 
 
 def add_policy_run_argument(parser: argparse.ArgumentParser) -> None:

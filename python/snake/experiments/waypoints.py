@@ -51,7 +51,9 @@ from snake.experiments.config import (
 from snake.experiments.runner import (
     NOT_TRAINED,
     add_common_args,
+    add_dr_argument,
     add_policy_run_argument,
+    dr_env_kwargs,
     format_rows,
     load_method,
     load_policy_runs,
@@ -63,7 +65,6 @@ from snake.experiments.runner import (
     write_csv,
 )
 from snake.progress import progress_bar
-from snake.sim.randomization import DomainRandomization
 from snake.sim.world import OBSTACLE_DIAMETER, clipped_noise
 from snake.training.parallel import run_in_processes
 
@@ -218,7 +219,7 @@ def run_one(method: str, policy: str | None, task: str, seed: int, setup: Waypoi
         _CONTROLLERS[(method, policy)] = load_controller(method, model_path=policy)
     ctrl = _CONTROLLERS[(method, policy)]
     env_cls = DenseWaypointEnv if setup.cans == "dense" else ContactMazeEnv
-    extra = {"randomization": DomainRandomization()} if setup.dr else {}
+    extra = dr_env_kwargs(setup.dr)
     if setup.physics_substeps is not None:
         extra["sim"] = replace(ctrl.settings.sim_config(),
                                physics_substeps=setup.physics_substeps)
@@ -492,6 +493,6 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="seeds per method and task (seed .. seed + trials - 1)")
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
     add_policy_run_argument(p)
-    p.add_argument("--dr", action="store_true", help="domain randomization (Table II) on")
+    add_dr_argument(p)
     add_config_arguments(p, "waypoints")
     p.set_defaults(func=config_command(p, "waypoints", _run))
