@@ -28,7 +28,7 @@ from snake.argtypes import nonnegative_int, positive_int
 from snake.control.controllers import METHODS
 from snake.control.settings import ControllerSettings
 from snake.experiments.config import shipped_config
-from snake.experiments.runner import TASK_SECONDS, task_step_limit
+from snake.experiments.runner import TASK_SECONDS, load_policy_runs, task_step_limit
 from snake.experiments.waypoints import TASKS, WaypointSetup, run_one
 from snake.training.parallel import run_in_processes
 
@@ -112,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(args: argparse.Namespace) -> int:
     early = ended_early(args.csvs)
+    # a missing or foreign --run file: its error before any run, not from the first worker
+    load_policy_runs([f"{args.method}={p}" for p in args.run if p != "shipped"])
     calls = [(*k, s) for k in early for s in (None, args.substeps)]
     if args.method:
         calls += [(args.method, p, task, args.seed + k, args.substeps) for p in args.run

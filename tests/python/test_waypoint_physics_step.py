@@ -57,3 +57,13 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, caplog):
     with pytest.raises(SystemExit) as exit_:  # argparse's one-line error
         waypoint_physics_step.main([str(foreign), "--method", "c1", "--csv", str(out)])
     assert exit_.value.code == 2
+
+
+def test_missing_run_file_is_reported_before_any_run(tmp_path, caplog):
+    scenes = _write(tmp_path / "waypoints.csv", [_row("c1", 1, True, 40.0)])
+    out = tmp_path / "runs.csv"
+    assert waypoint_physics_step.main([str(scenes), "--method", "mpf-learning", "--run",
+                                       str(tmp_path / "gone.zip"), "--csv", str(out)]) == 1
+    errors = [r.getMessage() for r in caplog.records if r.levelname == "ERROR"]
+    assert errors == [f"no policy file {tmp_path / 'gone.zip'}"]
+    assert not out.exists()
