@@ -1,6 +1,6 @@
 // Bindings of snake/reflex.hpp (force normalization, contact vector, local
-// reflex, R2's action decoder and event trigger) and snake/contact_gate.hpp. Each takes one sample (1-D)
-// or a batch (one sample per row) and answers in the same form.
+// reflex, R2's action decoders, their inverse and event trigger) and snake/contact_gate.hpp.
+// Each takes one sample (1-D) or a batch (one sample per row) and answers in the same form.
 #include <pybind11/stl.h>
 
 #include <string>
@@ -32,6 +32,12 @@ RegulatorTrigger trigger_arg(const std::string& name) {
   if (name == "global") return RegulatorTrigger::kGlobal;
   if (name == "link") return RegulatorTrigger::kPerLink;
   throw py::value_error("trigger must be 'global' or 'link', got '" + name + "'");
+}
+
+RegulatorAction mapping_arg(const std::string& name) {
+  if (name == "paper") return RegulatorAction::kPaper;
+  if (name == "independent") return RegulatorAction::kIndependent;
+  throw py::value_error("mapping must be 'paper' or 'independent', got '" + name + "'");
 }
 
 }  // namespace
@@ -80,14 +86,43 @@ void bind_reflex(py::module_& m) {
       "J=[-1,-1,1,1,-1]). N: (5,) or (B, 5). Returns (p_e, p_f), each (4,) or (B, 4), in [0, 1].");
 
   m.def(
+      "regulator_action_size",
+      [](const std::string& mapping) { return regulator_action_size(mapping_arg(mapping)); },
+      py::arg("mapping"),
+      "Number of R2 action values per sample of a mapping: 4 ('paper'), 8 ('independent').");
+
+  m.def(
       "decode_regulator_action",
-      [](const py::object& action) {
-        auto [a, single] = samples_arg(action, kNumLinks, "a");
-        return pair_result(decode_regulator_action(samples_view(a)), single);
+      [](const py::object& action, const std::string& mapping) {
+        const RegulatorAction m = mapping_arg(mapping);
+        auto [a, single] = samples_arg(action, regulator_action_size(m), "a");
+        return pair_result(decode_regulator_action(samples_view(a), m), single);
       },
-      py::arg("a"),
-      "R2's action decoder: p_e = sigmoid(a), p_f = 1 - p_e. a: (4,) or (B, 4). Returns "
-      "(p_e, p_f) of a's shape.");
+      py::arg("a"), py::arg("mapping") = "paper",
+      "R2's action decoder. mapping 'paper': a (4,) or (B, 4), p_e = sigmoid(a), p_f = 1 - p_e; "
+      "'independent': a (8,) or (B, 8) = [a_e (4), a_f (4)], p_e = clip(a_e, 0, 1), "
+      "p_f = clip(a_f, 0, 1) (no feedback, the reflex and graded bends all in range). "
+      "Returns (p_e, p_f), each (4,) or (B, 4).");
+
+  m.def(
+      "encode_regulator_action",
+      [](const py::object& p_e, const py::object& p_f, const std::string& mapping,
+         double q_min) {
+        auto [e, single_e] = samples_arg(p_e, kNumLinks, "p_e");
+        auto [f, single_f] = samples_arg(p_f, kNumLinks, "p_f");
+        if (single_e != single_f || (!single_e && e.shape(0) != f.shape(0)))
+          throw py::value_error("p_e " + shape_str(e) + " and p_f " + shape_str(f) +
+                                " must have the same shape");
+        return samples_result(
+            encode_regulator_action(samples_view(e), samples_view(f), mapping_arg(mapping),
+                                    q_min),
+            single_e);
+      },
+      py::arg("p_e"), py::arg("p_f"), py::arg("mapping"), py::arg("q_min") = 0.02,
+      "The R2 action (before the action scale) that decode_regulator_action maps to (p_e, p_f): "
+      "'independent' exactly, [p_e, p_f] (8,) or (B, 8); 'paper' (p_e + p_f = 1) the share "
+      "q = p_e / (p_e + p_f) clipped to [q_min, 1 - q_min] as logit(q), 0 where p_e + p_f = 0, "
+      "(4,) or (B, 4). p_e, p_f: (4,) or (B, 4) in [0, 1].");
 
   m.def(
       "contact_triggered",
@@ -122,24 +157,44 @@ void bind_reflex(py::module_& m) {
       "(B, 4) bool.");
 
   m.def(
+      "regulator_gate",
+      [](const py::object& left, const py::object& right, double eps,
+         const std::string& trigger) -> py::object {
+        auto [l, r, single] = sides_arg(left, right);
+        const RowMatrixXd fired =
+            regulator_gate(samples_view(l), samples_view(r), eps, trigger_arg(trigger));
+        py::array_t<bool> out(single ? std::vector<py::ssize_t>{kNumLinks}
+                                     : std::vector<py::ssize_t>{fired.rows(), kNumLinks});
+        for (Eigen::Index k = 0; k < fired.size(); ++k)
+          out.mutable_data()[k] = fired.data()[k] > 0.5;
+        return std::move(out);
+      },
+      py::arg("left"), py::arg("right"), py::arg("eps"), py::arg("trigger") = "global",
+      "Links where R2's feedback reaches the CPG: trigger 'global' all links while "
+      "||[left, right]|| > eps, 'link' as link_contact_triggered. left, right: (6,) or (B, 6). "
+      "Returns (4,) or (B, 4) bool.");
+
+  m.def(
       "regulator_feedback",
       [](const py::object& action, const py::object& left, const py::object& right, double eps,
-         const std::string& trigger) {
-        auto [a, single_a] = samples_arg(action, kNumLinks, "a");
+         const std::string& trigger, const std::string& mapping) {
+        const RegulatorAction m = mapping_arg(mapping);
+        auto [a, single_a] = samples_arg(action, regulator_action_size(m), "a");
         auto [l, r, single] = sides_arg(left, right);
         if (single_a != single)
           throw py::value_error("a " + shape_str(a) + " and the readings " + shape_str(l) +
                                 " must both be single samples or both batches");
         return pair_result(regulator_feedback(samples_view(a), samples_view(l), samples_view(r),
-                                              eps, trigger_arg(trigger)),
+                                              eps, trigger_arg(trigger), m),
                            single);
       },
       py::arg("a"), py::arg("left"), py::arg("right"), py::arg("eps"),
-      py::arg("trigger") = "global",
-      "R2's sensory feedback: decode_regulator_action(a) where the event trigger fires, 0 "
-      "elsewhere. trigger 'global' (the paper): all links while ||[left, right]|| > eps; "
-      "'link': link i while link_contact_triggered fires for it. a: (4,) or (B, 4), already "
-      "scaled; left, right: (6,) or (B, 6). Returns (p_e, p_f), each (4,) or (B, 4).");
+      py::arg("trigger") = "global", py::arg("mapping") = "paper",
+      "R2's sensory feedback: decode_regulator_action(a, mapping) where the event trigger "
+      "fires (regulator_gate), 0 elsewhere. trigger 'global' (the paper): all links while "
+      "||[left, right]|| > eps; 'link': link i while link_contact_triggered fires for it. "
+      "a: (4,) / (B, 4) ('paper') or (8,) / (B, 8) ('independent'), already scaled; left, "
+      "right: (6,) or (B, 6). Returns (p_e, p_f), each (4,) or (B, 4).");
 
   py::class_<ContactGate>(
       m, "ContactGate",

@@ -1,5 +1,6 @@
 #include "snake/reflex.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "snake/validate.hpp"
@@ -105,14 +106,54 @@ FeedbackPair local_reflex(const Eigen::Ref<const RowMatrixXd>& contact, double d
   return p;
 }
 
-FeedbackPair decode_regulator_action(const Eigen::Ref<const RowMatrixXd>& actions) {
-  if (actions.cols() != kNumLinks)
-    fail("regulator action must have ", kNumLinks, " values per sample, got ", actions.cols());
+int regulator_action_size(RegulatorAction mapping) {
+  return mapping == RegulatorAction::kIndependent ? 2 * kNumLinks : kNumLinks;
+}
+
+FeedbackPair decode_regulator_action(const Eigen::Ref<const RowMatrixXd>& actions,
+                                     RegulatorAction mapping) {
+  const int size = regulator_action_size(mapping);
+  if (actions.cols() != size)
+    fail("regulator action must have ", size, " values per sample, got ", actions.cols());
   detail::require_all_finite(actions, "action");
   FeedbackPair p;
+  if (mapping == RegulatorAction::kIndependent) {
+    p.p_e = actions.leftCols(kNumLinks).cwiseMax(0.0).cwiseMin(1.0);
+    p.p_f = actions.rightCols(kNumLinks).cwiseMax(0.0).cwiseMin(1.0);
+    return p;
+  }
   p.p_e = (1.0 + (-actions.array()).exp()).inverse().matrix();
   p.p_f = (1.0 - p.p_e.array()).matrix();
   return p;
+}
+
+RowMatrixXd encode_regulator_action(const Eigen::Ref<const RowMatrixXd>& p_e,
+                                    const Eigen::Ref<const RowMatrixXd>& p_f,
+                                    RegulatorAction mapping, double q_min) {
+  if (p_e.cols() != kNumLinks)
+    fail("p_e must have ", kNumLinks, " values per sample, got ", p_e.cols());
+  detail::require_shape(p_f, p_e.rows(), p_e.cols(), "p_f");
+  detail::require_all_finite(p_e, "p_e");
+  detail::require_all_finite(p_f, "p_f");
+  if ((p_e.array() < 0.0).any() || (p_e.array() > 1.0).any() || (p_f.array() < 0.0).any() ||
+      (p_f.array() > 1.0).any())
+    fail("p_e and p_f must lie in [0, 1]");
+  if (mapping == RegulatorAction::kIndependent) {
+    RowMatrixXd a(p_e.rows(), 2 * kNumLinks);
+    a << p_e, p_f;
+    return a;
+  }
+  if (!(q_min > 0.0 && q_min < 0.5)) fail("q_min must be in (0, 0.5), got ", q_min);
+  RowMatrixXd a = RowMatrixXd::Zero(p_e.rows(), kNumLinks);
+  for (Eigen::Index r = 0; r < p_e.rows(); ++r) {
+    for (int i = 0; i < kNumLinks; ++i) {
+      const double total = p_e(r, i) + p_f(r, i);
+      if (total <= 0.0) continue;
+      const double q = std::min(std::max(p_e(r, i) / total, q_min), 1.0 - q_min);
+      a(r, i) = std::log(q / (1.0 - q));
+    }
+  }
+  return a;
 }
 
 std::vector<bool> contact_triggered(const Eigen::Ref<const RowMatrixXd>& force, double eps) {
@@ -130,26 +171,29 @@ RowMatrixXd link_contact_triggered(const Eigen::Ref<const RowMatrixXd>& left,
   return link_gate(left, right, eps);
 }
 
+RowMatrixXd regulator_gate(const Eigen::Ref<const RowMatrixXd>& left,
+                           const Eigen::Ref<const RowMatrixXd>& right, double eps,
+                           RegulatorTrigger trigger) {
+  check_sides(left, right);
+  check_eps(eps);
+  if (trigger == RegulatorTrigger::kPerLink) return link_gate(left, right, eps);
+  RowMatrixXd both(left.rows(), 2 * kSensorsPerSide);
+  both << left, right;
+  const std::vector<bool> fired = contact_triggered(both, eps);
+  RowMatrixXd gate = RowMatrixXd::Zero(left.rows(), kNumLinks);
+  for (Eigen::Index r = 0; r < left.rows(); ++r)
+    if (fired[static_cast<size_t>(r)]) gate.row(r).setOnes();
+  return gate;
+}
+
 FeedbackPair regulator_feedback(const Eigen::Ref<const RowMatrixXd>& actions,
                                 const Eigen::Ref<const RowMatrixXd>& left,
                                 const Eigen::Ref<const RowMatrixXd>& right, double eps,
-                                RegulatorTrigger trigger) {
-  check_sides(left, right);
-  check_eps(eps);
+                                RegulatorTrigger trigger, RegulatorAction mapping) {
   if (actions.rows() != left.rows())
     fail("actions have ", actions.rows(), " samples but the readings ", left.rows());
-  FeedbackPair p = decode_regulator_action(actions);
-  RowMatrixXd gate;
-  if (trigger == RegulatorTrigger::kPerLink) {
-    gate = link_gate(left, right, eps);
-  } else {
-    RowMatrixXd both(left.rows(), 2 * kSensorsPerSide);
-    both << left, right;
-    const std::vector<bool> fired = contact_triggered(both, eps);
-    gate = RowMatrixXd::Zero(left.rows(), kNumLinks);
-    for (Eigen::Index r = 0; r < left.rows(); ++r)
-      if (fired[static_cast<size_t>(r)]) gate.row(r).setOnes();
-  }
+  const RowMatrixXd gate = regulator_gate(left, right, eps, trigger);
+  FeedbackPair p = decode_regulator_action(actions, mapping);
   p.p_e = p.p_e.cwiseProduct(gate);
   p.p_f = p.p_f.cwiseProduct(gate);
   return p;

@@ -77,6 +77,47 @@ TEST(Decoder, IsALogisticPair) {
   EXPECT_NEAR((p.p_e + p.p_f).array().maxCoeff(), 1.0, 1e-15);
 }
 
+// The independent mapping's range holds "no feedback", the local reflex exactly and graded
+// bends: the three things the paper's p_e + p_f = 1 cannot all give.
+TEST(Decoder, IndependentHoldsNoFeedbackTheReflexAndGradedBends) {
+  using snake::RegulatorAction;
+  EXPECT_EQ(snake::regulator_action_size(RegulatorAction::kPaper), 4);
+  EXPECT_EQ(snake::regulator_action_size(RegulatorAction::kIndependent), 8);
+  const auto none = snake::decode_regulator_action(RowMatrixXd::Constant(1, 8, -0.3),
+                                                   RegulatorAction::kIndependent);
+  EXPECT_EQ(none.p_e.norm() + none.p_f.norm(), 0.0);
+  const auto graded = snake::decode_regulator_action(row({0.25, 1.0, 7.0, 0.0, 0.0, 0.5, -1.0, 0.1}),
+                                                     RegulatorAction::kIndependent);
+  EXPECT_EQ(graded.p_e, row({0.25, 1.0, 1.0, 0.0}));
+  EXPECT_EQ(graded.p_f, row({0.0, 0.5, 0.0, 0.1}));
+  // the reflex of a mixed contact on L2 (Case II) and of a tail contact, encoded then decoded
+  const auto reflex = snake::local_reflex(row({0.7, 0.6, 0.2, 0, -0.6}));
+  const RowMatrixXd a =
+      snake::encode_regulator_action(reflex.p_e, reflex.p_f, RegulatorAction::kIndependent);
+  const auto back = snake::decode_regulator_action(a, RegulatorAction::kIndependent);
+  EXPECT_EQ(back.p_e, reflex.p_e);
+  EXPECT_EQ(back.p_f, reflex.p_f);
+  EXPECT_THROW(snake::decode_regulator_action(row({0, 0, 0, 0}), RegulatorAction::kIndependent),
+               std::invalid_argument);
+  EXPECT_THROW(snake::decode_regulator_action(RowMatrixXd::Zero(1, 8), RegulatorAction::kPaper),
+               std::invalid_argument);
+}
+
+TEST(Decoder, PaperEncodingKeepsTheReflexShare) {
+  using snake::RegulatorAction;
+  const RowMatrixXd p_e = row({0.75, 1.0, 0.0, 0.0}), p_f = row({0.25, 0.0, 1.0, 0.0});
+  const RowMatrixXd a = snake::encode_regulator_action(p_e, p_f, RegulatorAction::kPaper, 0.02);
+  EXPECT_NEAR(a(0, 0), std::log(3.0), 1e-12);
+  EXPECT_NEAR(a(0, 1), std::log(0.98 / 0.02), 1e-12);  // one-sided: clipped share
+  EXPECT_NEAR(a(0, 2), -std::log(0.98 / 0.02), 1e-12);
+  EXPECT_EQ(a(0, 3), 0.0);  // no reflex: the neutral action
+  EXPECT_NEAR(snake::decode_regulator_action(a).p_e(0, 0), 0.75, 1e-12);
+  EXPECT_THROW(snake::encode_regulator_action(row({1.5, 0, 0, 0}), p_f, RegulatorAction::kPaper),
+               std::invalid_argument);
+  EXPECT_THROW(snake::encode_regulator_action(p_e, p_f, RegulatorAction::kPaper, 0.5),
+               std::invalid_argument);
+}
+
 TEST(Trigger, ComparesTheNorm) {
   RowMatrixXd f(2, 2);
   f << 0.3, 0.4, 0.1, 0.1;
@@ -114,6 +155,17 @@ TEST(RegulatorFeedback, GatesTheDecoderByTheTrigger) {
   const auto quiet = snake::regulator_feedback(a, RowMatrixXd::Zero(1, 6), RowMatrixXd::Zero(1, 6),
                                                0.05, snake::RegulatorTrigger::kGlobal);
   EXPECT_EQ(quiet.p_e.cwiseAbs().maxCoeff() + quiet.p_f.cwiseAbs().maxCoeff(), 0.0);
+  // the independent mapping through the same gate: p = 0 is a choice on a triggered link
+  const RowMatrixXd b = row({0.0, 0.4, 0.9, 0.2, 0.0, 0.0, 0.3, 0.0});
+  const auto chosen = snake::regulator_feedback(b, left, right, 0.05,
+                                                snake::RegulatorTrigger::kPerLink,
+                                                snake::RegulatorAction::kIndependent);
+  EXPECT_EQ(chosen.p_e, row({0.0, 0.4, 0.9, 0.0}));
+  EXPECT_EQ(chosen.p_f, row({0.0, 0.0, 0.3, 0.0}));
+  EXPECT_EQ(snake::regulator_gate(left, right, 0.05, snake::RegulatorTrigger::kPerLink),
+            row({0, 1, 1, 0}));
+  EXPECT_EQ(snake::regulator_gate(left, right, 0.05, snake::RegulatorTrigger::kGlobal),
+            row({1, 1, 1, 1}));
   EXPECT_THROW(snake::regulator_feedback(row({0, 0, 0, 0}), RowMatrixXd::Zero(2, 6),
                                          RowMatrixXd::Zero(2, 6), 0.05,
                                          snake::RegulatorTrigger::kGlobal),

@@ -98,7 +98,8 @@ def test_plain_sb3_ppo_trains_on_every_id_in_subprocess_workers(tmp_path):
     assert all(int(r[-1]) >= 256 for r in rows)
     shapes = {r[0]: r[1] for r in rows}
     assert shapes["snake/GoalTracking-v0"] == "(5,)"  # 4 tonic actions + the option
-    assert shapes["snake/ContactMaze-v0"] == "(4,)"  # R2's actions
+    # R2's actions in the training preset's independent mapping: [p_e (4), p_f (4)]
+    assert shapes["snake/ContactMaze-v0"] == "(8,)"
 
 
 # ------------------------------------------------------------------ 2. presets

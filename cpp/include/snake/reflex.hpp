@@ -48,8 +48,32 @@ struct FeedbackPair {
 /// with I^e(N) = max(0, -sgn(J N)), I^f(N) = max(0, sgn(J N)). N: (B, 5); delta > 0.
 FeedbackPair local_reflex(const Eigen::Ref<const RowMatrixXd>& contact, double delta = 1e-6);
 
-/// R2's action decoder: p_e = 1 / (1 + exp(-a)), p_f = 1 - p_e. actions: (B, 4).
-FeedbackPair decode_regulator_action(const Eigen::Ref<const RowMatrixXd>& actions);
+/// How R2's (already scaled) action becomes the feedback pair.
+enum class RegulatorAction {
+  /// The paper: 4 values, p_e = 1 / (1 + exp(-a)), p_f = 1 - p_e. Every triggered link gets
+  /// p_e + p_f = 1: no choice of "no feedback".
+  kPaper,
+  /// 8 values [a_e (4), a_f (4)]: p_e = clip(a_e, 0, 1), p_f = clip(a_f, 0, 1) per link.
+  /// The range holds no feedback (p = 0), the local reflex exactly (its p_e, p_f in [0, 1])
+  /// and every graded bend between.
+  kIndependent,
+};
+
+/// Number of action values per sample of a mapping (4 or 8).
+int regulator_action_size(RegulatorAction mapping);
+
+/// R2's action decoder (see RegulatorAction). actions: (B, regulator_action_size(mapping)).
+/// Returns p_e, p_f, each (B, 4).
+FeedbackPair decode_regulator_action(const Eigen::Ref<const RowMatrixXd>& actions,
+                                     RegulatorAction mapping = RegulatorAction::kPaper);
+
+/// The action (B, regulator_action_size(mapping)), before the action scale, whose decoding
+/// is the pair (p_e, p_f) (each (B, 4), in [0, 1]) -- exactly for kIndependent; for kPaper,
+/// whose p_e + p_f = 1, the pair's share q = p_e / (p_e + p_f) clipped to [q_min, 1 - q_min]
+/// as logit(q) (0 where p_e + p_f = 0). A teacher's feedback as an R2 action.
+RowMatrixXd encode_regulator_action(const Eigen::Ref<const RowMatrixXd>& p_e,
+                                    const Eigen::Ref<const RowMatrixXd>& p_f,
+                                    RegulatorAction mapping, double q_min = 0.02);
 
 /// Event trigger of R2 per row: ||f||_2 > eps. f: (B, k); eps >= 0.
 std::vector<bool> contact_triggered(const Eigen::Ref<const RowMatrixXd>& force, double eps);
@@ -66,11 +90,19 @@ enum class RegulatorTrigger {
   kPerLink,  ///< link i only while its own sensors fire (link_contact_triggered)
 };
 
-/// R2's sensory feedback: decode_regulator_action(actions), zeroed where the trigger
-/// does not fire. actions: (B, 4) (already scaled); left, right: (B, 6) normalized readings.
+/// Where R2's feedback reaches the CPG: (B, 4), 1.0 on the links the trigger fires for,
+/// else 0.0. left, right: (B, 6) normalized readings; eps >= 0.
+RowMatrixXd regulator_gate(const Eigen::Ref<const RowMatrixXd>& left,
+                           const Eigen::Ref<const RowMatrixXd>& right, double eps,
+                           RegulatorTrigger trigger);
+
+/// R2's sensory feedback: decode_regulator_action(actions, mapping), zeroed where the trigger
+/// does not fire (regulator_gate). actions: (B, regulator_action_size(mapping)), already
+/// scaled; left, right: (B, 6) normalized readings.
 FeedbackPair regulator_feedback(const Eigen::Ref<const RowMatrixXd>& actions,
                                 const Eigen::Ref<const RowMatrixXd>& left,
                                 const Eigen::Ref<const RowMatrixXd>& right, double eps,
-                                RegulatorTrigger trigger);
+                                RegulatorTrigger trigger,
+                                RegulatorAction mapping = RegulatorAction::kPaper);
 
 }  // namespace snake

@@ -40,6 +40,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+import snake
 import snake.envs  # noqa: F401  (registers the env ids)
 from snake.control.adapters import scale_observation
 from snake.control.frozen_c1 import FrozenC1Tonic
@@ -230,6 +231,11 @@ class LearnedRegulatorController(Controller):
                         self.c1_path.name, c1_settings.control_dt, self.model_path.name,
                         self.settings.control_dt)
         self.policy = OptionPolicy(self.model_path, deterministic, trust)
+        n_actions = snake.regulator_action_size(self.settings.regulator_action)
+        if self.policy.net.primitive_dim != n_actions:
+            raise ValueError(f"R2 {self.model_path.name} acts with {self.policy.net.primitive_dim} "
+                             f"values, its settings' regulator_action "
+                             f"{self.settings.regulator_action!r} decodes {n_actions}")
         self.tonic = FrozenC1Tonic(self.c1_path, deterministic,
                                    scale=c1_settings.obs_scale(13), trust=trust)
         self.scale = self.settings.obs_scale(19)
@@ -251,7 +257,8 @@ class LearnedRegulatorController(Controller):
         self.tonic.reset(seed)
 
     def act(self, obs: np.ndarray, info: dict | None = None) -> np.ndarray:
-        """R2's 4 actions in [-1, 1] (used by the env only while contact fires)."""
+        """R2's actions in [-1, 1] (4 or 8, ``settings.regulator_action``; used by the env only
+        while contact fires)."""
         action, _, _ = self.policy(scale_observation(obs, self.scale))
         return action.astype(np.float32)
 

@@ -30,6 +30,7 @@ log = logging.getLogger(__name__)
 __all__ = [
     "DEFAULT_C1_OBS_SCALE",
     "LEGACY_CONTROL_DT",
+    "REGULATOR_ACTIONS",
     "TRIGGERS",
     "ControllerSettings",
     "policy_settings",
@@ -37,6 +38,12 @@ __all__ = [
 
 #: Values of ``trigger`` (``EnvConfig.regulator_trigger``, :func:`snake.regulator_feedback`).
 TRIGGERS = ("global", "link")
+#: Values of ``regulator_action`` (``EnvConfig.regulator_action``, ``mapping`` of
+#: :func:`snake.regulator_feedback`).
+REGULATOR_ACTIONS = ("paper", "independent")
+#: R2's action scale of the paper's mapping (every policy recorded before
+#: ``regulator_action`` existed was trained with it).
+PAPER_REGULATOR_SCALE = 6.0
 #: Control period of the policies trained before settings were recorded (50 Hz) [s].
 LEGACY_CONTROL_DT = 0.02
 #: Divisors of C1's 13 observation entries: rho_g [m], v_g [m/s], theta_g [rad],
@@ -86,7 +93,15 @@ class ControllerSettings:
     contact_eps : float
         Event-trigger threshold on the normalized readings.
     regulator_scale : float
-        R2 action scale before the decoder.
+        R2 action scale before the decoder: ``a = regulator_scale * action``. 2 with the
+        independent mapping: ``p = 1`` at action 0.5, inside the squashed Gaussian's range
+        (``atanh(0.5) = 0.55``), ``p = 0`` for every action <= 0. (6 with the paper's
+        mapping, the shipped R2 policies.)
+    regulator_action : {"paper", "independent"}
+        How R2's action becomes p (``EnvConfig.regulator_action``). ``"independent"``: 8
+        actions, ``p_e, p_f = clip(a, 0, 1)`` per link, so R2 can choose no feedback, the
+        reflex or a graded bend; ``"paper"``: 4 actions, ``p_e = sigmoid(a) = 1 - p_f``. A
+        record without the key is the paper's (it predates the choice).
     u_max, c : float
         Tonic input scale and the CPG's free-response input.
     force_gain : float
@@ -104,7 +119,8 @@ class ControllerSettings:
     contact_on_force: float = CONTACT_ON_FORCE
     contact_off_force: float = CONTACT_OFF_FORCE
     contact_eps: float = 0.05
-    regulator_scale: float = 6.0
+    regulator_scale: float = 2.0
+    regulator_action: str = "independent"
     u_max: float = 2.0
     c: float = 0.5
     force_gain: float = 4.0
@@ -133,6 +149,9 @@ class ControllerSettings:
         if len(self.c1_obs_scale) != 13 or not all(math.isfinite(s) and s > 0
                                                    for s in self.c1_obs_scale):
             raise ValueError("settings.c1_obs_scale must be 13 positive divisors")
+        if self.regulator_action not in REGULATOR_ACTIONS:
+            raise ValueError(f"settings.regulator_action must be one of {REGULATOR_ACTIONS}, "
+                             f"got {self.regulator_action!r}")
         if self.trigger not in TRIGGERS:
             raise ValueError(f"settings.trigger must be one of {TRIGGERS}, got {self.trigger!r}")
         if self.coupling not in COUPLINGS:
@@ -173,6 +192,7 @@ class ControllerSettings:
                 "contact_eps": self.contact_eps, "contact_on_force": self.contact_on_force,
                 "contact_off_force": self.contact_off_force,
                 "regulator_scale": self.regulator_scale,
+                "regulator_action": self.regulator_action,
                 "u_max": self.u_max, "c": self.c, "force_gain": self.force_gain,
                 "sim": self.sim_config()}
 
@@ -199,7 +219,9 @@ class ControllerSettings:
         """Strict inverse of :meth:`to_dict`: unknown keys and bad values raise ValueError.
 
         ``control_dt``, ``kf_options``, ``alpha_scale``, ``feedback_gain`` and ``trigger`` are
-        required (a policy's behaviour depends on them); other fields default.
+        required (a policy's behaviour depends on them); other fields default, except that a
+        record without ``regulator_action`` is the paper's mapping (with its action scale 6
+        unless recorded): it was written before the choice existed.
         """
         if not isinstance(data, dict):
             raise ValueError(f"settings must be a JSON object, got {type(data).__name__}")
@@ -216,7 +238,11 @@ class ControllerSettings:
                                     and all(isinstance(v, int | float) and not isinstance(v, bool)
                                             for v in data[key])):
                 raise ValueError(f"settings.{key} must be a list of numbers")
-        for key in names - {"kf_options", "c1_obs_scale", "trigger", "coupling"}:
+        if "regulator_action" not in data:
+            data = {"regulator_scale": PAPER_REGULATOR_SCALE, **data,
+                    "regulator_action": "paper"}
+        for key in names - {"kf_options", "c1_obs_scale", "trigger", "coupling",
+                            "regulator_action"}:
             if key in data and (isinstance(data[key], bool)
                                 or not isinstance(data[key], int | float)):
                 raise ValueError(f"settings.{key} must be a number, got {data[key]!r}")
@@ -240,7 +266,9 @@ class ControllerSettings:
                    coupling=str(overrides.get("coupling", "head_leading")),
                    contact_eps=float(overrides.get("contact_eps", 0.05)),
                    contact_on_force=0.0, contact_off_force=0.0,  # no gate then
-                   regulator_scale=float(overrides.get("regulator_scale", 6.0)),
+                   regulator_scale=float(overrides.get("regulator_scale",
+                                                       PAPER_REGULATOR_SCALE)),
+                   regulator_action=str(overrides.get("regulator_action", "paper")),
                    u_max=float(overrides.get("u_max", 2.0)),
                    c=float(overrides.get("c", 0.5)),
                    force_gain=float(overrides.get("force_gain", 4.0)))

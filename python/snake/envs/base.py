@@ -45,6 +45,8 @@ log = logging.getLogger(__name__)
 
 #: Values of ``EnvConfig.regulator_trigger`` (see :func:`snake.regulator_feedback`).
 REGULATOR_TRIGGERS = ("global", "link")
+#: Values of ``EnvConfig.regulator_action`` (``mapping`` of :func:`snake.regulator_feedback`).
+REGULATOR_ACTIONS = ("paper", "independent")
 #: What a jam or moving-away failure does: a new goal, or the end of the episode.
 FAILURE_RULES = ("resample", "terminate")
 
@@ -83,6 +85,11 @@ class EnvConfig:
         Event-trigger threshold on the norm of the 12 normalized readings.
     regulator_scale : float
         R2 action a = regulator_scale * action before :func:`snake.decode_regulator_action`.
+    regulator_action : {"paper", "independent"}
+        How R2's action becomes p (``mapping`` of :func:`snake.decode_regulator_action`):
+        ``"paper"``, 4 values, ``p_e = sigmoid(a)``, ``p_f = 1 - p_e`` (every triggered link
+        bends); ``"independent"``, 8 values ``[a_e (4), a_f (4)]``, ``p = clip(a, 0, 1)`` per
+        side (no feedback, the reflex and graded bends all in range).
     regulator_trigger : {"global", "link"}
         Where R2's decoded action reaches the CPG (:func:`snake.regulator_feedback`):
         ``"global"`` (the paper) on every link while the 12 readings' norm exceeds
@@ -117,6 +124,7 @@ class EnvConfig:
     contact_eps: float = 0.05
     regulator_scale: float = 6.0
     regulator_trigger: str = "global"
+    regulator_action: str = "paper"
     feedback_gain: float = 1.0
     jam_time: float = 0.9
     jam_distance: float = 0.01
@@ -140,6 +148,9 @@ class EnvConfig:
         if self.regulator_trigger not in REGULATOR_TRIGGERS:
             raise ValueError(f"regulator_trigger must be one of {REGULATOR_TRIGGERS}, "
                              f"got {self.regulator_trigger!r}")
+        if self.regulator_action not in REGULATOR_ACTIONS:
+            raise ValueError(f"regulator_action must be one of {REGULATOR_ACTIONS}, "
+                             f"got {self.regulator_action!r}")
         if not (np.isfinite(self.contact_off_force)
                 and 0 <= self.contact_off_force <= self.contact_on_force < np.inf):
             raise ValueError("need 0 <= contact_off_force <= contact_on_force (finite), got "

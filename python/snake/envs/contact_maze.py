@@ -13,12 +13,14 @@ left contact).
 
 ``feedback_owner`` selects who sets the CPG's sensory feedback p:
 
-* ``"regulator"`` (AF-/MPF-learning): the agent is R2, action ``Box(-1, 1, (4,))``,
+* ``"regulator"`` (AF-/MPF-learning): the agent is R2, action ``Box(-1, 1, (n,))`` with
+  n = 4 (``regulator_action="paper"``) or 8 (``"independent"``: ``[e (4), f (4)]``),
   ``a = regulator_scale * action`` is decoded by :func:`snake.regulator_feedback` and
   applied only where the event trigger fires (``regulator_trigger``: every link while any
   sensor touches, the paper's rule, or per link; else p = 0); the tonic inputs come from
   ``tonic_policy`` (a frozen C1; default :class:`HeadingTonicPolicy`). ``info["action_used"]``
-  (4, bool) says which of the step's 4 actions the trigger applied.
+  (n, bool) says which of the step's actions the trigger applied (:func:`snake.regulator_gate`;
+  both sides of a triggered link for ``"independent"``, p = 0 included).
 * ``"local"`` (AF-/MPF-local): p from :func:`snake.local_reflex` of N; the agent owns
   the tonic inputs (action as GoalTracking plus ``"termination"``).
 * ``"none"`` (C1+): p = 0; the agent owns the tonic inputs.
@@ -115,6 +117,8 @@ class ContactMazeEnv(SnakeEnv):
         self.maze = maze or MazeSpec()
         super().__init__(config, render_mode, gui, **overrides)
         self.feedback_p = (np.zeros(4), np.zeros(4))
+        self.action_used = np.zeros(self.action_space.shape if feedback_owner == "regulator"
+                                    else 0, dtype=bool)
 
     @classmethod
     def default_config(cls) -> EnvConfig:
@@ -123,7 +127,8 @@ class ContactMazeEnv(SnakeEnv):
 
     def _action_space(self) -> gymnasium.Space:
         if self.feedback_owner == "regulator":
-            return spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+            n = snake.regulator_action_size(self.config.regulator_action)
+            return spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
         return spaces.Dict(
             {
                 "tonic": spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32),
@@ -212,7 +217,12 @@ class ContactMazeEnv(SnakeEnv):
             tonic = np.clip(np.asarray(tonic, dtype=float), -1.0, 1.0)
             a = cfg.regulator_scale * np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
             p_e, p_f = snake.regulator_feedback(a, self.sigma_left, self.sigma_right,
-                                                cfg.contact_eps, cfg.regulator_trigger)
+                                                cfg.contact_eps, cfg.regulator_trigger,
+                                                cfg.regulator_action)
+            gate = snake.regulator_gate(self.sigma_left, self.sigma_right, cfg.contact_eps,
+                                        cfg.regulator_trigger)
+            # each side's action of a triggered link acts, its p = 0 as much as any other
+            self.action_used = np.tile(gate, a.size // gate.size)
         else:
             tonic = np.clip(np.asarray(action["tonic"], dtype=float), -1.0, 1.0)
             option = action["option"]
@@ -245,8 +255,7 @@ class ContactMazeEnv(SnakeEnv):
         info["feedback_p_e"] = self.feedback_p[0].copy()
         info["feedback_p_f"] = self.feedback_p[1].copy()
         if self.feedback_owner == "regulator":
-            # the decoder's p_e + p_f is 1 where the trigger fired and 0 elsewhere
-            info["action_used"] = (self.feedback_p[0] + self.feedback_p[1]) > 0.5
+            info["action_used"] = self.action_used.copy()
         return info
 
 

@@ -226,7 +226,7 @@ class LearnedRegulatorPolicy(_LearnedPolicy):
         a = s.regulator_scale * np.clip(self.r2_action, -1.0, 1.0)
         p_e, p_f = snake.regulator_feedback(a, sigma[: p.SENSORS_PER_SIDE],
                                             sigma[p.SENSORS_PER_SIDE:], s.contact_eps,
-                                            s.trigger)
+                                            s.trigger, s.regulator_action)
         return np.asarray(p_e, float), np.asarray(p_f, float)
 
 
