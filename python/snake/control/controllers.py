@@ -41,7 +41,7 @@ import gymnasium as gym
 import numpy as np
 
 import snake
-import snake.envs
+import snake.envs  # (registers the env ids)
 from snake.control.adapters import scale_observation
 from snake.control.frozen_c1 import FrozenC1Tonic
 from snake.control.option_policy import OptionPolicy
