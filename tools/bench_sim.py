@@ -15,6 +15,8 @@ burst of load from other processes on a shared machine hits all parts alike and
 drops out. Rates use this process's CPU time (``time.process_time``; PyBullet
 DIRECT runs in-process), the real-time factors also wall-clock time.
 Target (issue 4): closed loop >= 0.4 x bare physics steps/s, >= 25x real time.
+The maze loop runs twice, with the robot's compliant contact and with PyBullet's rigid
+contact (the model before it); target: compliant >= 0.9 x rigid.
 
     python tools/bench_sim.py [--seconds 4] [--rounds 5]
 """
@@ -86,19 +88,24 @@ class BareMovingPhysics(BarePhysics):
 class ClosedLoop:
     """One environment stepped with a constant action (straight tonic input, K_f = 1)."""
 
-    def __init__(self, env_id: str, **kwargs):
+    def __init__(self, env_id: str, label: str = "", **kwargs):
         import gymnasium
 
         import snake.envs  # noqa: F401
 
-        self.name = env_id.split("/")[1] + (" AF-local" if kwargs else "")
+        self.name = env_id.split("/")[1] + label
         self.env = gymnasium.make(env_id, action_space="dict", **kwargs)
         self.unwrapped = self.env.unwrapped
-        self.env.reset(seed=0)
+        self.rounds = 0
         self.action = {"tonic": np.zeros(4, np.float32), "option": 2}
         if "termination" in self.env.action_space.spaces:
             self.action["termination"] = np.zeros(1, np.float32)
         self.substeps = self.unwrapped.config.sim.physics_substeps
+
+    def prepare(self) -> None:
+        """A fresh episode per round, seeded by the round: every part meets the same starts."""
+        self.env.reset(seed=self.rounds)
+        self.rounds += 1
 
     def run(self, sim_seconds: float) -> int:
         n = round(sim_seconds / self.unwrapped.config.sim.control_dt)
@@ -117,6 +124,8 @@ def measure(parts, sim_seconds: float, rounds: int) -> dict[str, tuple[float, fl
     best = {p.name: (0.0, 0.0) for p in parts}
     for _ in range(rounds):
         for p in parts:
+            if hasattr(p, "prepare"):
+                p.prepare()  # untimed
             c0, w0 = time.process_time(), time.perf_counter()
             n = p.run(sim_seconds)
             cpu, wall = time.process_time() - c0, time.perf_counter() - w0
@@ -130,13 +139,19 @@ def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
     parser.add_argument("--seconds", type=float, default=4.0, help="simulated time per round")
     parser.add_argument("--rounds", type=int, default=5, help="interleaved rounds")
     args = parser.parse_args(argv)
+    from snake.sim import PhysicsParams
+    from snake.sim.robot import RobotParams
+
     rest = BarePhysics()
     bare = BareMovingPhysics()
     parts = [
         rest,
         bare,
         ClosedLoop("snake/GoalTracking-v0"),
-        ClosedLoop("snake/ContactMaze-v0", feedback_owner="local"),
+        ClosedLoop("snake/ContactMaze-v0", " AF-local", feedback_owner="local"),
+        ClosedLoop("snake/ContactMaze-v0", " AF-local rigid", feedback_owner="local",
+                   physics=PhysicsParams(robot=RobotParams(contact_stiffness=None,
+                                                           contact_damping=None))),
     ]
     try:
         best = measure(parts, args.seconds, args.rounds)
@@ -155,6 +170,9 @@ def main(argv: list[str] | None = None) -> dict[str, tuple[float, float]]:
             line += f"  ratio {rate / bare_rate:.3f} (vs at rest {rate / best[rest.name][0]:.3f})"
         print(line)
     print("target: ratio >= 0.4 (vs the moving bare chain) and >= 25x real time")
+    compliant = best["ContactMaze-v0 AF-local"][0]
+    rigid = best["ContactMaze-v0 AF-local rigid"][0]
+    print(f"compliant / rigid robot-can contact: {compliant / rigid:.3f} (target >= 0.9)")
     return best
 
 

@@ -238,3 +238,46 @@ def test_scales_slide_on_cans_with_friction():
     assert normal[0.3] > 1.0  # the fields were pressed throughout
     # between half and twice mu N: the fields' friction plus the rigid contacts'
     assert 0.5 < held / (0.3 * normal[0.3]) < 2.0
+
+
+@pytest.mark.parametrize("compliant", [True, False])
+def test_robot_can_contact_is_compliant(compliant):
+    """L1's middle segment pressed on a can: compliant contact acts as a 3000 N/m spring.
+
+    1 N on B1 and B2 towards a can beside L1 holds the 30 g segment against it. With the
+    robot's compliant contact every contact point carries force = stiffness x depth; with
+    PyBullet's rigid contact the depth stays at the solver's slop (about 10 um).
+    """
+    from snake.sim import SimConfig
+    from snake.sim.world import OBSTACLE_DIAMETER
+
+    robot = RobotParams() if compliant else RobotParams(contact_stiffness=None,
+                                                        contact_damping=None)
+    sim = SnakeSimulator(SimConfig(control_dt=1 / 30, physics_substeps=13))
+    x_l1 = -(robot.head_length + robot.link_length) / 2
+    can = np.array([[x_l1, -(robot.link_width + OBSTACLE_DIAMETER) / 2]])
+    sim.reset(PhysicsParams(robot=robot), can, (0.0, 0.0), 0.0)
+    push = np.zeros((5, 2))
+    push[:2, 1] = -1.0
+    for _ in range(60):  # 2 s: settled
+        sim.step(np.zeros(4), push)
+    points = [p for p in sim.client.getContactPoints(bodyA=sim.robot.body_id)
+              if p[3] == sim.robot.joint_ids[1]]
+    sim.close()
+    assert points
+    depth = np.array([-p[8] for p in points])
+    force = np.array([p[9] for p in points])
+    if compliant:
+        # PyBullet turns (k, c) into ERP/CFM per point: measured 2883 N/m; 10 % allows the
+        # 10-iteration solver's residual
+        np.testing.assert_allclose(force / depth, 3000.0, rtol=0.1)
+    else:
+        assert depth.max() < 5e-5
+    assert force.sum() > 0.3  # the segment really carries part of the 2 N push
+
+
+def test_contact_parameters_go_together():
+    with pytest.raises(ValueError, match="go together"):
+        RobotParams(contact_stiffness=None)
+    with pytest.raises(ValueError, match="contact_damping"):
+        RobotParams(contact_damping=-1.0)

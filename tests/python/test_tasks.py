@@ -94,6 +94,63 @@ def _shortest_way(cans, start, goal, radius, cell=0.005):
     return n * cell if n >= 0 else np.inf
 
 
+@pytest.mark.parametrize("task", ["escape", "maze", "square", "triangle"])
+def test_every_task_starts_at_rest(task):
+    """50 seeds per task: at t = 0 nothing moves and no sensor reads more than 1 N.
+
+    In the escape pocket the four touching sensors (B2, B4 right; B3, B5 left) read the
+    placement force drawn from ``EscapeSpec.touch_force`` exactly (the pose is the settled
+    one, unchanged), so they count as touching (gate 0.03 N) without a push at the start.
+    """
+    from snake.envs.contact_maze import ContactMazeEnv
+    from snake.tactile.contact_signals import CONTACT_ON_FORCE
+
+    env = ContactMazeEnv(task=task, feedback_owner="local")
+    lo, hi = EscapeSpec().touch_force
+    largest = 0.0
+    for seed in range(50):
+        _, info = env.reset(seed=seed)
+        forces = info["sensor_forces"]
+        assert forces.shape == (12,)
+        np.testing.assert_array_equal(forces, env.sim.tactile.readings.reshape(-1))
+        assert np.abs(env.sim.robot.state.vel).max() == 0.0
+        largest = max(largest, float(forces.max()))
+        if task == "escape":
+            touching = forces[[8, 10, 3, 5]]  # right B2, right B4, left B3, left B5
+            assert (touching >= lo - 1e-9).all() and (touching <= hi + 1e-9).all()
+            assert lo > CONTACT_ON_FORCE
+    env.close()
+    assert largest <= 1.0
+
+
+def test_escape_gaps_as_built():
+    """The pocket's clearances as docs/sim.md states them, over 200 seeds.
+
+    Front wall (the can beside the head and two ahead): U(85, 150) mm, each can moved by
+    at most 1.5 mm per coordinate (4.3 mm on a distance). Every pocket can's nearest
+    neighbour: 15-90 mm (touching cans sit against the body on alternating sides, and the
+    outer row closes the right side); the outer row's gaps: at most 30 mm.
+    """
+    from snake.envs.contact_maze import ContactMazeEnv
+    from snake.sim.world import ESCAPE_POCKET_CANS
+
+    env = ContactMazeEnv(task="escape", feedback_owner="local")
+    front, nearest, outer = [], [], []
+    for seed in range(200):
+        env.reset(seed=seed)
+        c = env.sim.obstacles.centers
+        d = np.linalg.norm(c[:, None] - c[None], axis=2) - OBSTACLE_DIAMETER
+        np.fill_diagonal(d, np.inf)
+        front += list(np.linalg.norm(np.diff(c[4:7], axis=0), axis=1) - OBSTACLE_DIAMETER)
+        nearest += list(d[:ESCAPE_POCKET_CANS].min(axis=1))
+        outer += list(np.linalg.norm(np.diff(c[ESCAPE_POCKET_CANS:], axis=0), axis=1)
+                      - OBSTACLE_DIAMETER)
+    env.close()
+    assert 0.085 - 0.0043 <= min(front) and max(front) <= 0.150 + 0.0043
+    assert 0.015 <= min(nearest) and max(nearest) <= 0.090
+    assert max(outer) <= 0.030 + 1e-9
+
+
 def test_escape_episode_stays_in_pocket_without_exit():
     """1 s of AF-local: the robot moves but the cans hold it (readings stay > 0)."""
     env = gymnasium.make("snake/Escape-v0", preset="paper", action_space="dict",

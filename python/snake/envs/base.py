@@ -270,6 +270,7 @@ class SnakeEnv(gymnasium.Env):
             "r_goal": self._r_goal,
             "r_att": self._r_att,
             "contact": self.contact.copy(),
+            "sensor_forces": self.sim.tactile.readings.reshape(-1).copy(),
             "pressure": self.sim.pneumatics.pressure.copy(),
             "cpg_output": self.z.copy(),
         }

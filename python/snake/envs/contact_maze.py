@@ -171,19 +171,25 @@ class ContactMazeEnv(SnakeEnv):
         return obstacles, head, heading, None, goal
 
     def _build_escape(self, rng):
-        """The robot bent to its left inside the escape pocket (:func:`escape_layout`)."""
+        """The robot bent to its left inside the escape pocket (:func:`escape_layout`).
+
+        The bent robot first settles in free space with its valves vented
+        (``escape.settle_s``), then the pocket is built around the settled pose, where the
+        robot starts at rest with each touching sensor pressed by ``escape.touch_force``.
+        """
         heading = rng.uniform(-np.pi, np.pi)
-        head = np.zeros(2)
         robot = self.config.physics.robot
         joints = np.full(
             N_LINKS * (robot.n_segments + 1), self.escape.bend / (robot.n_segments + 1)
         )
-        # the bent pose's body positions (forward kinematics of the same multibody)
-        self.sim.reset(self.config.physics, np.zeros((0, 2)), head, heading, joints)
+        self.sim.reset(self.config.physics, np.zeros((0, 2)), np.zeros(2), heading, joints)
+        self.sim.settle(self.escape.settle_s)
+        q = np.array([s[0] for s in self.sim.robot.get_all_joint_states()])
+        head, heading, joints = q[:2], float(q[2]), q[3:]
         st = self.sim.robot.state
         obstacles, self.escape_exit, goal = escape_layout(
-            rng, st.pos.copy(), st.fwd.copy(), robot.body_width, self.escape
-        )
+            rng, st.pos.copy(), st.fwd.copy(), robot.body_width, self.escape,
+            self.config.tactile)
         pocket = obstacles[:ESCAPE_POCKET_CANS]  # not the outer row that closes its right side
         self.pocket_center = pocket.mean(axis=0)
         self.pocket_radius = float(np.linalg.norm(pocket - self.pocket_center, axis=1).max())

@@ -10,6 +10,7 @@ name                reproduces                                            module
 ``af-vs-mpf``       Remark 1: AF vs MPF response to contact pulses        :mod:`.af_vs_mpf`
 ``bias``            Proposition 1: bias(z) vs bias(u), bias(p)            :mod:`.bias`
 ``contact-traces``  per-link N, p, z of one escape run per method         :mod:`.contact_traces`
+``stability``       blow-up scan: every task, method and physics          :mod:`.stability`
 ==================  ====================================================  =====================
 
 Every experiment takes ``--quick`` (a run of a few seconds), ``--seed`` and ``--out``
@@ -36,6 +37,7 @@ EXPERIMENTS = {
     "af-vs-mpf": "af_vs_mpf",
     "bias": "bias",
     "contact-traces": "contact_traces",
+    "stability": "stability",
 }
 
 

@@ -77,6 +77,14 @@ class RobotParams:
     #: a can with a normal along the robot's axis and pins the head there; the rounded
     #: nose turns the same push into a sideways slide (see docs/sim.md).
     round_nose: bool = True
+    #: Contact stiffness [N/m] and damping [N s/m] of every robot collision shape against
+    #: the cans (PyBullet's compliant contact; ``None`` keeps PyBullet's rigid contact).
+    #: The skin is Ecoflex-type silicone over the sensors' 5 mm hemispheres: its stiffness
+    #: is the hemisphere pad's ``E (1 + 2 S^2) pi a^2 / L`` (3.13 N/mm, the tactile
+    #: model's); the damping gives the lightest collision body (a 30 g link segment) a
+    #: contact damping ratio of 0.5 (docs/sim.md, "Contact").
+    contact_stiffness: float | None = 3000.0
+    contact_damping: float | None = 10.0
 
     def __post_init__(self) -> None:
         if self.n_segments < 3:
@@ -85,8 +93,12 @@ class RobotParams:
             v = getattr(self, f.name)
             if f.name in ("n_segments", "round_nose"):
                 continue
+            if f.name in ("contact_stiffness", "contact_damping") and v is None:
+                continue
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{f.name} must be finite and > 0, got {v}")
+        if (self.contact_stiffness is None) != (self.contact_damping is None):
+            raise ValueError("contact_stiffness and contact_damping go together (both or None)")
         if self.link_height >= self.body_height:
             raise ValueError("soft links must be lower than the rigid bodies (no ground contact)")
 
@@ -301,6 +313,9 @@ class SnakeRobot:
                 angularDamping=0.0,
                 jointDamping=0.0,
             )
+            if pr.contact_stiffness is not None:
+                pb.changeDynamics(self.body_id, link, contactStiffness=pr.contact_stiffness,
+                                  contactDamping=pr.contact_damping)
         # direct pybullet functions bound to this client: BulletClient's __getattr__
         # costs more than the calls themselves in the per-physics-step loop
         cid = pb._client

@@ -269,6 +269,19 @@ class SnakeSimulator:
         kernel.compute_readings()
         self.tactile.readings.reshape(-1)[:] = kernel.readings
 
+    def settle(self, seconds: float) -> None:
+        """Let the robot come to rest for ``seconds`` [s] with every chamber vented.
+
+        The physics runs as in :meth:`step` with zero actuation (the valves vent the
+        chambers); the clock then restarts at 0, so a task starts from the settled pose.
+        """
+        if not (np.isfinite(seconds) and seconds >= 0):
+            raise ValueError(f"settle time must be finite and >= 0 s, got {seconds}")
+        vented = np.zeros(N_LINKS)
+        for _ in range(round(seconds / self.config.control_dt)):
+            self.step(vented)
+        self.time = 0.0
+
     def touching(self) -> bool:
         """Whether the robot touches a can now: a tactile field or any collision shape."""
         if self.tactile.readings.any():

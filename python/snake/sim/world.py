@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from snake.sim.sensors import TactileParams
+
 OBSTACLE_DIAMETER = 0.100
 OBSTACLE_HEIGHT = 0.080
 #: The escape pocket's own cans, first in :func:`escape_layout`'s list (the outer row of
@@ -125,9 +127,14 @@ class EscapeSpec:
     gap : tuple of float
         Edge-to-edge clearance between neighbouring cans of the front wall [m] (85..150 mm),
         before the right side is closed.
-    touch_clearance : float
-        Gap between a touching can and the body side [m]: inside the 6 mm tactile field,
-        so the sensor reads at rest.
+    touch_force : tuple of float
+        Range of the reading [N] of each touching sensor at placement: the can stands where
+        the sensor's two hemisphere fields push it with a force drawn from this range, so
+        the robot starts pressed lightly (well under 1 N) but touching (over the contact
+        gate's 0.03 N).
+    touch_slide : float
+        Clip of the N(0, 1) shift [m] of a touching can along its body (its distance from
+        the body then follows from ``touch_force``).
     pass_clearance : float
         Clearance between the body and every can it must pass [m]: at least the tactile
         field's radius (6 mm), so a sensor can release when the body moves on.
@@ -139,14 +146,19 @@ class EscapeSpec:
         Initial bending angle of every link (to the left, i.e. < 0) [rad].
     goal_from_exit : float
         Distance from the pocket's exit to the goal [m] (540 mm).
+    settle_s : float
+        Time the bent robot settles with its valves vented, in free space, before the
+        pocket is built around the settled pose [s].
     """
 
     gap: tuple[float, float] = (0.085, 0.150)
-    touch_clearance: float = 0.003
+    touch_force: tuple[float, float] = (0.2, 0.8)
+    touch_slide: float = 0.0015
     pass_clearance: float = 0.010
     wall_gap: float = 0.030
     bend: float = -0.35
     goal_from_exit: float = 0.540
+    settle_s: float = 0.5
 
 
 def _row(path: np.ndarray, max_gap: float) -> np.ndarray:
@@ -161,12 +173,43 @@ def _row(path: np.ndarray, max_gap: float) -> np.ndarray:
     return np.stack([np.interp(at, s, path[:, 0]), np.interp(at, s, path[:, 1])], axis=1)
 
 
+def touch_distance(force: float, along: float, field_radius: float, field_spacing: float,
+                   field_stiffness: float) -> float:
+    """Distance [m] from a body's side to a can's centre at which its sensor reads ``force``.
+
+    The sensor's two hemisphere fields (radius ``field_radius``, ``field_spacing`` apart,
+    ``field_stiffness`` each, as :class:`snake.sim.sensors.TactileParams`) sit on the side
+    surface; the can's centre is ``along`` [m] ahead of the sensor's middle. Each field
+    pushes with ``stiffness * (radius - distance to the can's surface)`` where positive.
+
+    Raises
+    ------
+    ValueError
+        ``force`` is not in (0, the force of a can touching the side surface).
+    """
+    r = OBSTACLE_DIAMETER / 2
+    xs = np.array([along - field_spacing / 2, along + field_spacing / 2])
+
+    def reading(d: float) -> float:
+        gap = np.hypot(d, xs) - r
+        return float(field_stiffness * np.clip(field_radius - gap, 0.0, None).sum())
+
+    lo, hi = r, r + field_radius  # touching the side surface, and just out of both fields
+    if not 0.0 < force < reading(lo):
+        raise ValueError(f"touch force must be in (0, {reading(lo):.3g}) N, got {force}")
+    for _ in range(60):  # bisection: the reading falls monotonically with the distance
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if reading(mid) > force else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
 def escape_layout(
     rng: np.random.Generator,
     body_xy: np.ndarray,
     body_fwd: np.ndarray,
     body_width: float,
     spec: EscapeSpec | None = None,
+    tactile=None,
 ):
     """Cans around a bent robot pose, with the only exit ahead on the robot's left.
 
@@ -180,6 +223,8 @@ def escape_layout(
     body_width : float
         Width of the rigid bodies [m].
     spec : EscapeSpec, optional
+    tactile : snake.sim.sensors.TactileParams, optional
+        The sensors' fields, which set where a touching can stands (default the nominal).
 
     Returns
     -------
@@ -192,13 +237,22 @@ def escape_layout(
         Goal position [m].
     """
     spec = spec or EscapeSpec()
+    tactile = tactile or TactileParams()
     r = OBSTACLE_DIAMETER / 2
-    touch = body_width / 2 + spec.touch_clearance + r
     passing = body_width / 2 + spec.pass_clearance + r
     left = np.stack([-body_fwd[:, 1], body_fwd[:, 0]], axis=1)
-    # the four touching cans, alternating sides
-    centers = [body_xy[1] - touch * left[1], body_xy[2] + touch * left[2],
-               body_xy[3] - touch * left[3], body_xy[4] + touch * left[4]]
+    # the four touching cans, alternating sides (B2, B4 right; B3, B5 left), each where its
+    # sensor (at the body's middle) reads a force drawn from touch_force
+    centers = []
+    for body, side in ((1, -1.0), (2, 1.0), (3, -1.0), (4, 1.0)):
+        along = float(clipped_noise(rng, (), spec.touch_slide))
+        d = touch_distance(rng.uniform(*spec.touch_force), along, tactile.radius,
+                           tactile.spacing, tactile.stiffness)
+        centers.append(body_xy[body] + along * body_fwd[body]
+                       + side * (body_width / 2 + d) * left[body])
+    touch = float(np.mean([np.dot(side * (c - body_xy[b]), left[b])
+                           for b, side, c in zip((1, 2, 3, 4), (-1, 1, -1, 1), centers,
+                                                 strict=True)]))
     # right wall ahead: beside the head, then on along its heading, spaced by the gap
     p = body_xy[0] - passing * left[0]
     centers.append(p.copy())
@@ -208,8 +262,8 @@ def escape_layout(
     # back wall behind the tail
     centers.append(body_xy[4] - (0.03 + spec.pass_clearance + r) * body_fwd[4])
     centers = np.asarray(centers)
-    # placement noise well inside the touching gap, so that no can starts inside a body
-    centers += clipped_noise(rng, centers.shape, 0.5 * spec.touch_clearance)
+    # placement noise of the passing cans, well inside their clearance
+    centers[4:] += clipped_noise(rng, centers[4:].shape, 0.0015)
     # close the right side: an outer row of cans wall_gap behind the right-hand ones (edge
     # gaps of at most wall_gap along it), from behind the tail to the front wall's end, so
     # no opening of the inner side leads out

@@ -1,0 +1,211 @@
+"""``snake experiment stability``: does the simulation ever blow up? A scan over tasks and methods.
+
+Every method runs ``trials`` seeded trials (seeds ``seed .. seed + trials - 1``) of every
+task (``maze``: one goal of the random maze; ``escape``: the escape pocket at c = 0.5;
+``square`` / ``triangle``: the waypoint figures in the dense can grid of
+``snake experiment waypoints``), with nominal physics and with Table II randomization,
+and records each trial's largest rigid-body speed, read after every control step. A trial
+whose speed ever exceeds ``speed_limit`` (2 m/s, ten times the gait's) counts as a blow-up.
+
+``seconds`` caps a trial's simulated time (null: the task's own limit, 120 s for escape and
+waypoints); a maze trial also ends at its goal's outcome (reached, jammed, moving away), an
+escape trial at its success. ``contact: rigid`` runs the model with PyBullet's rigid
+contact instead of the compliant one (:class:`snake.sim.robot.RobotParams`), for a
+before/after count in one command.
+
+Outputs in ``--out``: ``stability_trials.csv`` (one row per trial), ``stability_summary.csv``
+(blow-ups per task, physics and method) and ``config.yml``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from snake.analysis.stats import wilson_interval
+from snake.argtypes import positive_float, positive_int
+from snake.control.controllers import METHODS, load_controller
+from snake.control.episodes import run_episode
+from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.runner import (
+    TASK_SECONDS,
+    add_common_args,
+    dr_env_kwargs,
+    format_rows,
+    make_task_env,
+    write_csv,
+)
+from snake.experiments.waypoints import DenseWaypointEnv
+from snake.progress import progress_bar
+from snake.sim.randomization import PhysicsParams
+from snake.sim.robot import RobotParams
+from snake.training.parallel import run_in_processes
+
+log = logging.getLogger(__name__)
+
+__all__ = ["CONTACTS", "PHYSICS", "SUMMARY_COLUMNS", "TASKS", "TRIAL_COLUMNS", "add_parser",
+           "run_stability", "stability_trial", "summarize"]
+
+#: Tasks of the scan.
+TASKS = ("maze", "escape", "square", "triangle")
+#: Physics settings: nominal constants, or a Table II draw per trial.
+PHYSICS = ("nominal", "dr")
+#: Contact models: the shipped compliant contact, or PyBullet's rigid contact.
+CONTACTS = ("compliant", "rigid")
+TRIAL_COLUMNS = ("task", "physics", "method", "seed", "max_body_speed_mps", "blew_up",
+                 "outcome", "sim_time_s", "steps")
+SUMMARY_COLUMNS = ("task", "physics", "method", "trials", "blow_ups", "blow_up_rate",
+                   "wilson_high", "max_body_speed_mps", "median_max_body_speed_mps")
+_STOP = {"maze": "goal", "escape": "success", "square": "end", "triangle": "end"}
+#: A task's own time limit [s]: the maze env's 3000 steps of the paper's 20 ms, and
+#: :data:`snake.experiments.runner.TASK_SECONDS` for the others.
+_LIMIT_S = {"maze": 60.0, **TASK_SECONDS}
+#: Free-response input c of the escape trials (the paper's larger one).
+ESCAPE_C = 0.5
+
+
+def _robot(contact: str) -> RobotParams:
+    if contact == "rigid":
+        return RobotParams(contact_stiffness=None, contact_damping=None)
+    return RobotParams()
+
+
+#: Per worker process: (method, task, physics, contact) -> (controller, env).
+_WORKER_ENVS: dict[tuple, tuple] = {}
+
+
+def stability_trial(method: str, task: str, physics: str, contact: str, seed: int,
+                    seconds: float | None, speed_limit: float) -> dict:
+    """One trial of the scan: a row of :data:`TRIAL_COLUMNS`.
+
+    The controller and env of each (method, task, physics, contact) are built once per
+    process and kept; every trial resets both from its seed.
+    """
+    key = (method, task, physics, contact)
+    if key not in _WORKER_ENVS:
+        ctrl = load_controller(method)
+        extra = {**dr_env_kwargs(physics == "dr"),
+                 "physics": PhysicsParams(robot=_robot(contact))}
+        if task == "escape":
+            extra["c"] = ESCAPE_C
+        env_cls = DenseWaypointEnv if task in ("square", "triangle") else None
+        _WORKER_ENVS[key] = (ctrl, make_task_env(ctrl, task, env_cls=env_cls, **extra))
+    ctrl, env = _WORKER_ENVS[key]
+    dt = env.config.sim.control_dt
+    limit = _LIMIT_S[task] if seconds is None else min(seconds, _LIMIT_S[task])
+    top = 0.0
+
+    def on_step(_info: dict, _reward: float) -> None:
+        nonlocal top
+        vel = env.sim.robot.state.vel
+        speed = float(np.sqrt((vel * vel).sum(axis=1)).max())
+        top = max(top, speed if math.isfinite(speed) else math.inf)
+
+    res = run_episode(env, ctrl, seed, round(limit / dt), until=_STOP[task], on_step=on_step)
+    return {"task": task, "physics": physics, "method": method, "seed": seed,
+            "max_body_speed_mps": round(top, 4), "blew_up": top > speed_limit,
+            "outcome": res.outcome, "sim_time_s": round(res.time, 3), "steps": res.steps}
+
+
+def summarize(rows: Sequence[dict]) -> list[dict]:
+    """Blow-ups per (task, physics, method), in the rows' order of first appearance."""
+    cells: dict[tuple, list[dict]] = {}
+    for row in rows:
+        cells.setdefault((row["task"], row["physics"], row["method"]), []).append(row)
+    out = []
+    for (task, physics, method), group in cells.items():
+        n, k = len(group), sum(r["blew_up"] for r in group)
+        speeds = np.array([r["max_body_speed_mps"] for r in group], float)
+        out.append({"task": task, "physics": physics, "method": method, "trials": n,
+                    "blow_ups": k, "blow_up_rate": k / n,
+                    "wilson_high": wilson_interval(k, n)[1],
+                    "max_body_speed_mps": float(speeds.max()),
+                    "median_max_body_speed_mps": float(np.median(speeds))})
+    return out
+
+
+def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
+                  methods: Sequence[str] | None = None, tasks: Sequence[str] | None = None,
+                  physics: Sequence[str] | None = None, trials: int | None = None,
+                  seconds: float | None = None, speed_limit: float | None = None,
+                  contact: str | None = None, workers: int | None = None) -> dict:
+    """Run the scan and write its CSVs.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+        Output directory.
+    seed, methods, tasks, physics, trials, seconds, speed_limit, contact, workers : optional
+        Settings; ``None`` takes the shipped value (``snake/configs/experiments/stability.yml``).
+    quick : bool
+        The config's ``quick`` values (a smoke test: one short trial per cell).
+
+    Returns
+    -------
+    dict
+        ``{"trials": [row, ...], "summary": [row, ...], "blow_ups": int}``.
+    """
+    given = {"seed": seed, "methods": methods, "tasks": tasks, "physics": physics,
+             "trials": trials, "seconds": seconds, "speed_limit": speed_limit,
+             "contact": contact, "workers": workers}
+    settings = settle("stability", quick, given)
+    for method in settings["methods"]:
+        load_controller(method)  # a missing policy: one error before anything is written
+    write_config(out, "stability", settings, quick)
+    calls = [(m, t, p, settings["contact"], settings["seed"] + k, settings["seconds"],
+              float(settings["speed_limit"]))
+             for t in settings["tasks"] for p in settings["physics"]
+             for m in settings["methods"] for k in range(settings["trials"])]
+    with progress_bar(len(calls), "stability", unit="trials") as bar:
+        if settings["workers"] > 1:
+            rows = run_in_processes(stability_trial, calls, settings["workers"],
+                                    lambda _i, _r: bar.advance(1))
+        else:
+            rows = []
+            for call in calls:
+                rows.append(stability_trial(*call))
+                bar.advance(1)
+    summary = summarize(rows)
+    out = Path(out)
+    write_csv(out / "stability_trials.csv", rows, TRIAL_COLUMNS)
+    write_csv(out / "stability_summary.csv", summary, SUMMARY_COLUMNS)
+    blow_ups = sum(r["blew_up"] for r in rows)
+    print(format_rows([{k: s[k] for k in ("task", "physics", "method", "trials", "blow_ups",
+                                          "max_body_speed_mps")} for s in summary]))
+    print(f"{blow_ups} of {len(rows)} trials exceeded {settings['speed_limit']:g} m/s "
+          f"({settings['contact']} contact)")
+    print(f"wrote {out}/{{stability_trials.csv,stability_summary.csv,config.yml}}")
+    return {"trials": rows, "summary": summary, "blow_ups": blow_ups}
+
+
+def _run(args: argparse.Namespace, settings: dict) -> int:
+    run_stability(args.out, quick=args.quick, **settings)
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``snake experiment stability``."""
+    p = sub.add_parser("stability", help="blow-up scan: every task, method and physics",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_common_args(p, "stability")
+    p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
+                   help=f"methods to run: {', '.join(METHODS)}")
+    p.add_argument("--tasks", nargs="+", choices=TASKS, metavar="TASK",
+                   help=f"tasks: {', '.join(TASKS)}")
+    p.add_argument("--physics", nargs="+", choices=PHYSICS, metavar="PHYSICS",
+                   help="nominal and/or dr (a Table II draw per trial)")
+    p.add_argument("--trials", type=positive_int, help="trials per task, physics and method")
+    p.add_argument("--seconds", type=positive_float,
+                   help="cap on a trial's simulated time [s]")
+    p.add_argument("--speed-limit", type=positive_float,
+                   help="a body faster than this [m/s] is a blow-up")
+    p.add_argument("--contact", choices=CONTACTS, help="robot-can contact model")
+    p.add_argument("--workers", type=positive_int, help="parallel worker processes")
+    add_config_arguments(p, "stability")
+    p.set_defaults(func=config_command(p, "stability", _run))
+

@@ -1,0 +1,56 @@
+"""``snake experiment stability``: the blow-up scan's trials, counts and files."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+import yaml
+
+pytest.importorskip("pybullet")
+
+from snake.cli import main
+from snake.experiments import stability
+
+
+def _read(path):
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return rows
+
+
+def test_scan_counts_every_trial_faster_than_the_limit(tmp_path):
+    """A 0.1 m/s limit (half the gait's speed) is a blow-up in every moving trial."""
+    out = tmp_path / "scan"
+    res = stability.run_stability(out, quick=True, methods=["c1", "af-local"],
+                                  tasks=["maze", "escape"], seconds=1.5, speed_limit=0.1)
+    rows = _read(out / "stability_trials.csv")
+    assert tuple(rows[0]) == stability.TRIAL_COLUMNS
+    assert len(rows) == 2 * 2 * 2  # tasks x physics x methods, one trial each
+    speeds = [float(r["max_body_speed_mps"]) for r in rows]
+    # the gait's bodies swing at 0.2-0.9 m/s within 1.5 s (measured), far under 2 m/s
+    assert all(0.1 < v < 2.0 for v in speeds)
+    assert res["blow_ups"] == sum(v > 0.1 for v in speeds) == len(rows)
+    summary = _read(out / "stability_summary.csv")
+    assert {(s["task"], s["physics"]) for s in summary} == {
+        (t, p) for t in ("maze", "escape") for p in ("nominal", "dr")}
+    assert all(int(s["blow_ups"]) == int(s["trials"]) == 1 for s in summary)
+    config = yaml.safe_load((out / "config.yml").read_text())["stability"]
+    assert config["speed_limit"] == 0.1 and config["contact"] == "compliant"
+
+
+def test_rigid_contact_is_the_other_model():
+    """``contact: rigid`` builds the robot without PyBullet contact stiffness."""
+    row = stability.stability_trial("c1", "escape", "nominal", "rigid", 3, 0.2, 2.0)
+    env = stability._WORKER_ENVS[("c1", "escape", "nominal", "rigid")][1]
+    robot = env.sim.robot
+    dyn = env.sim.client.getDynamicsInfo(robot.body_id, robot.joint_ids[0])
+    assert dyn[9] < 0  # PyBullet reports -1: no contact stiffness set
+    assert row["steps"] == 6 and not row["blew_up"]
+
+
+def test_cli_rejects_unknown_task(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["experiment", "stability", "--tasks", "pond"])
+    assert exc.value.code == 2
+    assert "invalid choice" in capsys.readouterr().err
