@@ -18,7 +18,8 @@ Task rules (paper Sec. "Simulated Training and Evaluation"): the goal is
 resampled when the head enters the accepting circle; the task fails and the
 goal is resampled (or, with ``failure="terminate"``, the episode ends) when the
 robot is jammed among the cans for 900 ms (moved < 1 cm while touching one) or when
-its velocity towards the goal stays negative for 360 control steps.
+its velocity towards the goal stays negative for 7.2 s (the paper's 360 control steps of
+20 ms; both rules are times, whatever the control rate).
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ import numpy as np
 
 import snake
 from snake.actuation import COUPLINGS, ActuationConfig, Actuator
-from snake.envs.reward import RewardConfig, total_reward
+from snake.envs.reward import RewardConfig, potential, shaping, total_reward
 from snake.observation import C1_HIGH, C1_LOW, HeadingErrorRate, c1_vector, chain_goal_state
 from snake.sim.randomization import DomainRandomization, PhysicsParams
 from snake.sim.sensors import TactileParams
@@ -107,8 +108,17 @@ class EnvConfig:
     jam_grace : float
         No jam failure before this simulated time after ``reset`` [s] (the robot starting
         from rest moves < 1 cm per 0.9 s for ~2-3 s); 0 = checked from the start.
-    backward_steps : int
-        Failure after this many consecutive steps with negative velocity towards the goal.
+    backward_time : float
+        Failure after this long [s] with negative velocity towards the goal in every
+        control step (7.2 s: the paper's 360 steps of 20 ms); counted as
+        ``round(backward_time / sim.control_dt)`` consecutive steps.
+    backward_steps : int, optional
+        Records written before the rule was a time (old ``env_overrides``): the same rule in
+        control steps of ``sim.control_dt``, converted to ``backward_time`` on construction
+        (then None). Give either, not both.
+    goal_timeout : float
+        Failure ``"timeout"`` when a goal is still open after this long [s]; ``inf``
+        (default): no such rule (the episode's step limit ends it instead).
     failure : {"resample", "terminate"}
     """
 
@@ -129,7 +139,9 @@ class EnvConfig:
     jam_time: float = 0.9
     jam_distance: float = 0.01
     jam_grace: float = 0.0  # hook for snake.learning (controllers issue)
-    backward_steps: int = 360
+    backward_time: float = 7.2
+    backward_steps: int | None = None
+    goal_timeout: float = math.inf
     failure: str = "resample"
     reward: RewardConfig = field(default_factory=RewardConfig)
     sim: SimConfig = field(default_factory=SimConfig)
@@ -157,6 +169,17 @@ class EnvConfig:
                              f"{self.contact_off_force}, {self.contact_on_force}")
         if not (np.isfinite(self.feedback_gain) and self.feedback_gain >= 0):
             raise ValueError(f"feedback_gain must be finite and >= 0, got {self.feedback_gain}")
+        if self.backward_steps is not None:
+            if self.backward_time != EnvConfig.backward_time:
+                raise ValueError("give backward_time [s] or the old backward_steps, not both")
+            if not self.backward_steps >= 1:
+                raise ValueError(f"backward_steps must be >= 1, got {self.backward_steps}")
+            self.backward_time = float(self.backward_steps) * self.sim.control_dt
+            self.backward_steps = None
+        if not self.backward_time > 0:
+            raise ValueError(f"backward_time must be > 0 s, got {self.backward_time}")
+        if not self.goal_timeout > 0:
+            raise ValueError(f"goal_timeout must be > 0 s (inf: none), got {self.goal_timeout}")
 
 
 def observation_box(extra_low, extra_high) -> gymnasium.spaces.Box:
@@ -243,11 +266,36 @@ class SnakeEnv(gymnasium.Env):
         raise NotImplementedError
 
     def _compute_reward(self) -> float:
+        """The step's reward before the task rules run (the goal is still this step's).
+
+        ``"paper"``: ``w1 R_goal + w2 R_att``. ``"task"``: the shaping term
+        ``gamma Phi(s') - Phi(s)``; :meth:`_terminal_reward` adds the rest once the rules ran.
+        """
         cfg = self.config.reward
+        if cfg.kind == "task":
+            phi_next = potential(self.rho_g, self._rho_start)
+            self._r_att = shaping(self._phi, phi_next, cfg.gamma)
+            self._r_goal = 0.0
+            self._phi = phi_next
+            return self._r_att
         r, self._r_goal, self._r_att = total_reward(
             self.theta_g, self.rho_g, self.com_vel, self.head, self.goal, cfg
         )
         return r
+
+    def _terminal_reward(self, goal_ended: bool) -> float:
+        """Task reward of a goal that ended this step (success, failure or divergence).
+
+        The goal's end is the shaping's absorbing state (Phi = 0): the step's shaping
+        ``gamma Phi(s')`` is taken back, so the step pays ``-Phi(s) + terminal``.
+        """
+        cfg = self.config.reward
+        if cfg.kind != "task" or not goal_ended:
+            return 0.0
+        terminal = cfg.success_reward if self._success else cfg.failure_reward
+        self._r_goal = terminal
+        self._r_att -= cfg.gamma * self._phi_end
+        return terminal - cfg.gamma * self._phi_end
 
     def _compute_terminated(self) -> bool:
         return self._diverged or (self.config.failure == "terminate" and self._failure is not None)
@@ -311,8 +359,11 @@ class SnakeEnv(gymnasium.Env):
         self.sim.step(psi)
         self._update_kinematics()
         reward = self._compute_reward()
+        self._phi_end = self._phi
         self._update_task()
         terminated = self._compute_terminated()
+        reward += self._terminal_reward(self._success or self._failure is not None
+                                        or self._diverged)
         truncated = self._compute_truncated()
         obs = self._compute_obs()
         info = self._compute_info()
@@ -372,6 +423,10 @@ class SnakeEnv(gymnasium.Env):
         # control steps since the robot last touched a can (inf: not in this goal's window)
         self._since_touch = 0 if self.sim.touching() else math.inf
         self._backward = 0
+        self._goal_start = self.sim.time
+        # the task reward's potential: 0 at the goal's start (Phi = covered fraction)
+        self._rho_start = self.rho_g
+        self._phi = 0.0
 
     def _update_task(self) -> None:
         cfg = self.config
@@ -384,8 +439,10 @@ class SnakeEnv(gymnasium.Env):
                 and self.sim.time >= cfg.jam_grace and self._since_touch < hist.maxlen):
             self._failure = "jammed"
         self._backward = self._backward + 1 if self.v_g < 0 else 0
-        if self._backward >= cfg.backward_steps:
+        if self._backward >= max(1, round(cfg.backward_time / cfg.sim.control_dt)):
             self._failure = "backward"
+        if not self._success and self.sim.time - self._goal_start >= cfg.goal_timeout - 1e-9:
+            self._failure = self._failure or "timeout"
         if self._success:
             self.n_success += 1
         elif self._failure is not None:

@@ -53,6 +53,8 @@ from snake.sim.world import (
 )
 
 FEEDBACK_OWNERS = ("regulator", "local", "none")
+#: Fixed feedback behaviours of ``feedback_owner="local"`` (``feedback_rule``).
+FEEDBACK_RULES = ("reflex", "mirrored", "hold")
 WAYPOINT_TASKS = ("square", "triangle")
 TASKS = ("maze", "escape", *WAYPOINT_TASKS)
 
@@ -81,6 +83,18 @@ class ContactMazeEnv(SnakeEnv):
     escape : EscapeSpec, optional
     waypoint_size : float
         Side of the waypoint figure [m].
+    one_goal : bool
+        An episode is one goal (the evaluation's trial): it ends at the goal's success or
+        failure, and every reset draws a fresh obstacle field (R2's and C1+'s training
+        episodes). False: goals are resampled from the current pose in the same maze.
+    pocket_share : float
+        Task ``"maze"``: the probability that a reset builds the escape pocket of
+        :func:`snake.sim.world.escape_layout` (robot bent inside it, goal beyond its exit)
+        instead of the maze; 0 draws no extra random number, so the mazes of a seed stay.
+    feedback_rule : {"reflex", "mirrored", "hold"}
+        ``feedback_owner="local"``: p of :func:`snake.local_reflex`; the same with p_e and
+        p_f swapped (bending towards the touch); or the reflex's p of each link latched
+        when its touch begins and held until it ends.
     **overrides
         Fields of :class:`EnvConfig`.
     """
@@ -96,6 +110,9 @@ class ContactMazeEnv(SnakeEnv):
         task: str = "maze",
         escape: EscapeSpec | None = None,
         waypoint_size: float = 1.0,
+        one_goal: bool = False,
+        pocket_share: float = 0.0,
+        feedback_rule: str = "reflex",
         **overrides,
     ):
         if feedback_owner not in FEEDBACK_OWNERS:
@@ -104,6 +121,15 @@ class ContactMazeEnv(SnakeEnv):
             raise ValueError(f"task must be one of {TASKS}, got {task!r}")
         if not waypoint_size > 0:
             raise ValueError(f"waypoint_size must be > 0 m, got {waypoint_size}")
+        if not 0.0 <= pocket_share <= 1.0:
+            raise ValueError(f"pocket_share must be in [0, 1], got {pocket_share}")
+        if feedback_rule not in FEEDBACK_RULES:
+            raise ValueError(f"feedback_rule must be one of {FEEDBACK_RULES}, "
+                             f"got {feedback_rule!r}")
+        self.one_goal = bool(one_goal)
+        self.pocket_share = float(pocket_share)
+        self.feedback_rule = feedback_rule
+        self._held_p = (np.zeros(4), np.zeros(4))
         self.task = task
         self.escape = escape or EscapeSpec()
         self.waypoint_size = float(waypoint_size)
@@ -164,6 +190,8 @@ class ContactMazeEnv(SnakeEnv):
             start, nxt = self.waypoints[0], self.waypoints[1]
             head_heading = float(np.arctan2(*(nxt - start)[::-1]))
             return np.zeros((0, 2)), start, head_heading, None, nxt
+        if self.pocket_share > 0 and rng.uniform() < self.pocket_share:
+            return self._build_escape(rng)
         heading = rng.uniform(-np.pi, np.pi)
         head = np.zeros(2)
         goal = self._goal_from(rng, head, heading)
@@ -196,7 +224,7 @@ class ContactMazeEnv(SnakeEnv):
         return obstacles, head, heading, joints, goal
 
     def _sample_goal(self, rng) -> np.ndarray:
-        if self.task == "escape":
+        if self.task == "escape" or self.one_goal:
             return self.goal  # one goal: success ends the episode, a failure retries
         if self.task in WAYPOINT_TASKS:
             if self._success:
@@ -206,6 +234,8 @@ class ContactMazeEnv(SnakeEnv):
 
     def _compute_terminated(self) -> bool:
         done = super()._compute_terminated()
+        if self.one_goal:
+            return done or self._success or self._failure is not None
         if self.task == "escape":
             return done or self.n_success > 0
         if self.task in WAYPOINT_TASKS:
@@ -234,7 +264,7 @@ class ContactMazeEnv(SnakeEnv):
             option = action["option"]
             term = float(np.asarray(action["termination"]).reshape(-1)[0])
             if self.feedback_owner == "local":
-                p_e, p_f = snake.local_reflex(self.contact)
+                p_e, p_f = self._local_feedback()
             else:
                 p_e, p_f = np.zeros(4), np.zeros(4)
         self.prev_alpha = tonic
@@ -242,6 +272,25 @@ class ContactMazeEnv(SnakeEnv):
         self.prev_termination = _termination(term)
         self.feedback_p = (np.asarray(p_e), np.asarray(p_f))
         return tonic, self.prev_option, self.feedback_p[0], self.feedback_p[1]
+
+    def _local_feedback(self) -> tuple[np.ndarray, np.ndarray]:
+        """p of ``feedback_rule`` from the contact vector N (``feedback_owner="local"``)."""
+        p_e, p_f = (np.asarray(p, float) for p in snake.local_reflex(self.contact))
+        if self.feedback_rule == "mirrored":
+            return p_f, p_e
+        if self.feedback_rule == "hold":
+            touching = (p_e + p_f) > 0
+            held_e, held_f = self._held_p
+            start = touching & ((held_e + held_f) == 0)  # a link's touch begins: latch
+            held_e = np.where(touching, np.where(start, p_e, held_e), 0.0)
+            held_f = np.where(touching, np.where(start, p_f, held_f), 0.0)
+            self._held_p = (held_e, held_f)
+            return held_e.copy(), held_f.copy()
+        return p_e, p_f
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self._held_p = (np.zeros(4), np.zeros(4))
+        return super().reset(seed=seed, options=options)
 
     def _compute_obs(self) -> np.ndarray:
         prev = np.concatenate([self.prev_alpha, [self.prev_option, self.prev_termination]])

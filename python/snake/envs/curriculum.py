@@ -7,6 +7,9 @@ relative to the robot's heading [deg] and the accepting radius [m].
 Level 12 is ours: goals at any bearing (-180..180 deg, straight behind included) at the
 distances and radius of level 11. The paper's table stops at +-80 deg, but a robot
 driven towards waypoints or back to a goal it overshot must also turn around.
+
+:data:`OBSTACLE_CURRICULUM` is the obstacle-density curriculum of the maze's one-goal
+training episodes (R2, C1+).
 """
 
 from __future__ import annotations
@@ -39,3 +42,26 @@ CURRICULUM: tuple[Level, ...] = (
 )
 #: Levels of the paper's table (0-11); level 12 is :data:`CURRICULUM`'s last.
 PAPER_LEVELS = 12
+
+
+class ObstacleLevel(NamedTuple):
+    """One level of the obstacle curriculum of R2's and C1+'s one-goal episodes.
+
+    ``gap`` is the maze's edge-to-edge clearance range [m] (:class:`snake.sim.world.MazeSpec`),
+    ``pocket_share`` the probability of an escape pocket instead of the maze
+    (``ContactMazeEnv(pocket_share=...)``).
+    """
+
+    gap: tuple[float, float]
+    pocket_share: float
+
+
+#: From the paper's training maze (clearances 120-180 mm) to the escape experiment's gaps
+#: (85-150 mm) and escape-like pockets: denser fields, where C1 alone fails more often.
+OBSTACLE_CURRICULUM: tuple[ObstacleLevel, ...] = (
+    ObstacleLevel((0.120, 0.180), 0.0),
+    ObstacleLevel((0.100, 0.165), 0.0),
+    ObstacleLevel((0.085, 0.150), 0.0),
+    ObstacleLevel((0.085, 0.150), 0.25),
+    ObstacleLevel((0.085, 0.150), 0.5),
+)
