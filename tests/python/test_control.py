@@ -391,7 +391,8 @@ def test_shipped_policies_record_their_training_settings():
 
 def test_c1plus_warm_start_acts_like_c1():
     """C1+ starts from C1: zero weights on the 6 new inputs, C1's weights elsewhere, so the
-    two give the same action means, option logits and betas on any observation."""
+    two give the same action means, option logits and betas on any observation; its log std
+    is the recipe's."""
     import torch as th
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -409,5 +410,10 @@ def test_c1plus_warm_start_acts_like_c1():
     with th.no_grad():
         h_plus = plus.policy.heads(x19)
         h_c1 = c1.heads(x19[:, :13])
-    for a, b in zip(h_plus, h_c1, strict=True):
-        th.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
+    for name in h_plus._fields:
+        if name == "log_std":  # exploration is the recipe's (test_training_episodes.py)
+            continue
+        th.testing.assert_close(getattr(h_plus, name), getattr(h_c1, name), rtol=1e-5,
+                                atol=1e-6)
+    log_std = RECIPES["c1+"]["ppoc"]["policy_kwargs"]["log_std_init"]
+    assert th.allclose(h_plus.log_std, th.full_like(h_plus.log_std, log_std))

@@ -472,9 +472,11 @@ def test_run_recipe_trains_in_an_env_with_the_recipes_failure_rule(tmp_path):
                        progress=False, recipe=load_recipe("c1+", None, small))
     config = model.get_env().envs[0].unwrapped.config
     assert config.failure == "terminate"
-    # the reward's shaping weight from the recipe, the rest of the maze's reward kept
+    # the reward's kind, discount and shaping weight from the recipe, the rest of the maze's
+    # reward kept
     default_reward = ContactMazeEnv.default_config().reward
-    assert config.reward == dataclasses.replace(default_reward, w_att=0.5)
+    assert config.reward == dataclasses.replace(default_reward, w_att=0.5, kind="task",
+                                                gamma=load_recipe("c1+")["ppoc"]["gamma"])
     recorded = json.loads((run / "recipe.json").read_text())
     assert recorded["failure"] == "terminate" and recorded["attract_weight"] == 0.5
     # checkpoint 0 is C1+ before any update: C1's weights on the 13 inputs they share

@@ -9,6 +9,8 @@ to fine-tune it with PPOC, ``--warm-start none`` for PPOC from scratch)
 ``snake train c1+ --run-dir runs/c1plus_lr1e-4 --learning-rate 1e-4`` (a variant elsewhere)
 ``snake train r2 --config my_r2.yml --set n_epochs=10 --set policy_kwargs.net_arch=[128,128]``
 ``snake train c1 --print-config`` (the effective YAML config, then exit)
+``snake train r2 --eval-every 20480 --eval-goals 100`` (validation success during training
+into ``<run-dir>/evaluations.csv``; the best checkpoint in ``best_checkpoint.json``)
 
 Hyperparameters come from the recipe's YAML file shipped in ``snake/configs``
 (rl-baselines3-zoo layout), then ``--config FILE``, then each ``--set key=value``, then the
@@ -70,7 +72,8 @@ def run_from_args(args: argparse.Namespace) -> int:
                        progress=not args.no_progress, level=args.level,
                        max_level=args.max_level, warm_start=args.warm_start,
                        learning_rate=args.learning_rate, restart=args.restart,
-                       recipe=recipe, trust=args.trust)
+                       recipe=recipe, trust=args.trust, eval_every=args.eval_every,
+                       eval_goals=args.eval_goals)
     print(f"trained {args.task} to {model.num_timesteps} env steps; run dir {run_dir}")
     return 0
 
@@ -117,5 +120,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "'steering', of r2: 'reflex') or start from random weights ('none')")
     p.add_argument("--learning-rate", type=number(0.0, 1.0, lo_open=True), default=None,
                    help="PPOC learning rate (default: the recipe's)")
+    p.add_argument("--eval-every", type=nonnegative_int, default=None, metavar="STEPS",
+                   help="evaluate deterministic success on the validation goals every STEPS "
+                        "env steps into <run-dir>/evaluations.csv and keep the best "
+                        "checkpoint (0: never; default: the recipe's eval_every)")
+    p.add_argument("--eval-goals", type=positive_int, default=None, metavar="N",
+                   help="validation goals per evaluation (seeds 1e9 .. 1e9 + N - 1; "
+                        "default: the recipe's eval_goals)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_from_args)

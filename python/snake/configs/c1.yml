@@ -10,6 +10,8 @@ c1:
   n_envs: 8                # simulated robots in parallel, 4 per process on 2 cores (docs/controllers.md, Throughput)
   n_timesteps: 1000000     # final env-step count; 0 = the behaviour clone only
   checkpoint_every: 20480  # env steps between checkpoints
+  eval_every: 0            # env steps between validation evaluations on free goals (0: none)
+  eval_goals: 50           # validation goals per evaluation (seeds 1e9 + i)
   max_level: 12            # last curriculum level (12: goals at any bearing)
   warm_start: steering     # behaviour clone of the steering teacher ("none": random weights)
   teacher_kf: 0.35         # the teacher's K_f, one of the K_f options (docs/controllers.md)

@@ -3,8 +3,9 @@
 Each recipe of :mod:`snake.training.train_tasks` has one YAML file in :mod:`snake.configs`
 (``c1.yml``, ``r2.yml``, ``c1plus.yml``), rl-baselines3-zoo style: a top-level entry named
 after the recipe holding the run keys (``env_id``, ``algo``, ``policy``, ``n_envs``,
-``n_timesteps``, ``checkpoint_every``, ``max_level``, ``warm_start``, ``teacher_kf``,
-``failure``) and the PPOC hyperparameters (keyword arguments of
+``n_timesteps``, ``checkpoint_every``, ``eval_every``, ``eval_goals``, ``max_level``,
+``warm_start``, ``teacher_kf``, ``failure``, ``episode``, ``reward``, ``goal_timeout``,
+``max_obstacle_level``) and the PPOC hyperparameters (keyword arguments of
 :class:`snake.learning.ppoc.PPOC`, ``policy_kwargs`` as a mapping). :func:`load_recipe`
 reads the shipped file, then a user file (``--config``: the same layout, any subset of
 keys), then ``--set`` assignments (``learning_rate=1e-4``,
@@ -35,10 +36,13 @@ import yaml
 
 from snake.control.settings import ControllerSettings
 from snake.envs.base import FAILURE_RULES
+from snake.envs.curriculum import OBSTACLE_CURRICULUM
+from snake.envs.reward import REWARD_KINDS
 from snake.learning.train import list_checkpoints
 
 __all__ = [
     "CONFIG_FILES",
+    "EPISODES",
     "IDENTITY_KEYS",
     "dump_config",
     "load_recipe",
@@ -52,9 +56,15 @@ CONFIG_FILES = {"c1": "c1.yml", "r2": "r2.yml", "c1+": "c1plus.yml"}
 IDENTITY_KEYS = ("task", "feedback", "c1_path", "settings")
 #: Run keys of each recipe besides ``env_id, algo, policy, n_envs, n_timesteps,
 #: checkpoint_every``.
+_MAZE_KEYS = ("episode", "reward", "goal_timeout", "max_obstacle_level")
 _TASK_KEYS = {"c1": ("max_level", "warm_start", "teacher_kf"),
-              "r2": ("warm_start", "failure"), "c1+": ("failure", "attract_weight")}
-_RUN_KEYS = ("env_id", "algo", "policy", "n_envs", "n_timesteps", "checkpoint_every")
+              "r2": ("warm_start", "failure", *_MAZE_KEYS),
+              "c1+": ("failure", "attract_weight", *_MAZE_KEYS)}
+_RUN_KEYS = ("env_id", "algo", "policy", "n_envs", "n_timesteps", "checkpoint_every",
+             "eval_every", "eval_goals")
+#: Values of the maze recipes' ``episode``: one goal in a fresh obstacle field of the
+#: obstacle curriculum, or the paper's episode (goals resampled in one maze).
+EPISODES = ("goal", "paper")
 _FLOAT = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
 
@@ -206,7 +216,9 @@ def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
         raise ValueError(f"{source}: unknown keys {sorted(unknown)} for recipe {task!r} "
                          f"(allowed: {sorted(allowed)})")
     checks = {"n_envs": _int(1, 256), "n_timesteps": _int(0), "checkpoint_every": _int(1),
-              "max_level": _int(0, 1000), **_PPOC_KEYS}
+              "eval_every": _int(0), "eval_goals": _int(1, 100_000),
+              "max_level": _int(0, 1000), "goal_timeout": _num(0.0, lo_open=True),
+              "max_obstacle_level": _int(0, len(OBSTACLE_CURRICULUM) - 1), **_PPOC_KEYS}
     out: dict[str, Any] = {}
     for key, value in entry.items():
         try:
@@ -225,6 +237,10 @@ def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
                 out[key] = _kf_option(value)
             elif key == "attract_weight":
                 out[key] = _num(0.0)(value)
+            elif key == "episode":
+                out[key] = _choice(*EPISODES)(value)
+            elif key == "reward":
+                out[key] = _choice(*REWARD_KINDS)(value)
             else:
                 out[key] = value
         except ValueError as err:
@@ -255,9 +271,11 @@ def load_recipe(task: str, config: str | os.PathLike | None = None,
     Returns
     -------
     dict
-        ``env_id``, ``n_envs``, ``total_timesteps``, ``checkpoint_every``, ``ppoc`` (PPOC
-        keyword arguments) and, per recipe, ``max_level``, ``warm_start``, ``teacher_kf``,
-        ``failure`` and ``attract_weight``.
+        ``env_id``, ``n_envs``, ``total_timesteps``, ``checkpoint_every``, ``eval_every``
+        (0: no evaluation during training), ``eval_goals``, ``ppoc`` (PPOC keyword
+        arguments) and, per recipe, ``max_level``, ``warm_start``, ``teacher_kf``,
+        ``failure``, ``attract_weight``, ``episode``, ``reward``, ``goal_timeout`` and
+        ``max_obstacle_level``.
 
     Raises
     ------
@@ -292,6 +310,8 @@ def load_recipe(task: str, config: str | os.PathLike | None = None,
     recipe = {"env_id": entry["env_id"], "n_envs": entry["n_envs"],
               "total_timesteps": entry["n_timesteps"],
               "checkpoint_every": entry["checkpoint_every"],
+              "eval_every": entry.get("eval_every", 0),
+              "eval_goals": entry.get("eval_goals", 50),
               "ppoc": {k: v for k, v in entry.items()
                        if k in _PPOC_KEYS or k == "policy_kwargs"}}
     for key in _TASK_KEYS[task]:
@@ -304,7 +324,8 @@ def dump_config(task: str, recipe: dict[str, Any]) -> str:
     """The YAML text of ``recipe`` in the shipped layout (``snake train --print-config``)."""
     entry = {"env_id": recipe["env_id"], "algo": "ppoc", "policy": "MlpPolicy",
              "n_envs": recipe["n_envs"], "n_timesteps": recipe["total_timesteps"],
-             "checkpoint_every": recipe["checkpoint_every"]}
+             "checkpoint_every": recipe["checkpoint_every"],
+             "eval_every": recipe["eval_every"], "eval_goals": recipe["eval_goals"]}
     entry.update({k: recipe[k] for k in _TASK_KEYS[task] if k in recipe})
     entry.update(recipe["ppoc"])
     return yaml.safe_dump({task: entry}, sort_keys=False)

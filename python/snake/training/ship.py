@@ -1,7 +1,9 @@
 """Ship a trained checkpoint into the package (:mod:`snake.policies`) with its provenance.
 
 ``python -m snake.training.ship c1 --run-dir runs/c1 --checkpoint ckpt_X.zip
---command "snake train c1 ..." [--eval results.json]`` writes
+--command "snake train c1 ..." [--eval results.json]`` writes (``--checkpoint best``: the
+run's validation-best checkpoint, :func:`snake.training.validation.best_checkpoint`, of a
+run trained with ``--eval-every``)
 
 * ``snake/policies/<stem>.safetensors`` -- the checkpoint's policy weights
   (:mod:`snake.learning.policy_file`: loaded without unpickling),
@@ -9,6 +11,8 @@
   the controller ``settings`` the policy
   runs with (:mod:`snake.control.settings`), the run's ``recipe.json`` (env and PPOC
   settings), checkpoint name and step count, training wall time, evaluation results,
+  ``validation`` (the validation seeds, how the checkpoint was chosen and its validation
+  score, when the run has ``evaluations.csv``),
 * ``snake/policies/<stem>_curve.png`` -- the training curve of the run up to that
   checkpoint (episode return; C1 also the curriculum level and goal success rate; for a
   behaviour clone shipped before any PPOC step, its loss per cloning epoch).
@@ -31,6 +35,7 @@ from pathlib import Path
 from snake.control.registry import POLICY_NAMES
 from snake.control.settings import policy_settings
 from snake.learning.policy_file import POLICY_SUFFIX, load_policy, save_policy
+from snake.training.validation import best_checkpoint, read_evaluations
 
 log = logging.getLogger(__name__)
 
@@ -53,7 +58,7 @@ def read_progress(run_dir: str | Path) -> list[dict[str, float]]:
 
 def write_training_curve(run_dir: str | Path, png: str | Path, title: str,
                          until_steps: int | None = None) -> Path:
-    """Plot episode return (and C1's curriculum columns) against env steps."""
+    """Plot episode return (C1's curriculum columns, validation success) against env steps."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -64,10 +69,13 @@ def write_training_curve(run_dir: str | Path, png: str | Path, title: str,
     steps = [r["time/total_timesteps"] for r in rows if "rollout/ep_rew_mean" in r]
     ret = [r["rollout/ep_rew_mean"] for r in rows if "rollout/ep_rew_mean" in r]
     has_cur = any("curriculum/success_rate" in r for r in rows)
+    evals = [r for r in read_evaluations(run_dir)
+             if until_steps is None or r["timesteps"] <= until_steps]
     warm = read_warm_start(run_dir)
     if warm is not None and not steps:  # the behaviour clone itself: its loss curve
         return _write_clone_curve(warm, png, title)
-    fig, axes = plt.subplots(2 if has_cur else 1, 1, figsize=(6.5, 5.5 if has_cur else 3.2),
+    n_axes = 1 + has_cur + bool(evals)
+    fig, axes = plt.subplots(n_axes, 1, figsize=(6.5, 1.0 + 2.3 * n_axes),
                              dpi=100, sharex=True, squeeze=False)
     ax = axes[0, 0]
     ax.plot(steps, ret, color="tab:blue")
@@ -88,6 +96,17 @@ def write_training_curve(run_dir: str | Path, png: str | Path, title: str,
         ax3.set_ylabel("level", color="tab:red")
         ax2.legend(loc="upper left", fontsize=8)
         ax2.grid(alpha=0.3)
+    if evals:
+        ax4 = axes[-1, 0]
+        x = [r["timesteps"] for r in evals]
+        ax4.plot(x, [r["success_rate"] for r in evals], "o-", color="tab:green",
+                 label=f"validation success ({int(evals[-1]['goals'])} goals)")
+        ax4.fill_between(x, [r["wilson_low"] for r in evals], [r["wilson_high"] for r in evals],
+                         color="tab:green", alpha=0.2, lw=0, label="Wilson 95 %")
+        ax4.set_ylabel("success rate")
+        ax4.set_ylim(0, 1)
+        ax4.legend(loc="lower right", fontsize=8)
+        ax4.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("env steps (all robots)")
     fig.tight_layout()
     fig.savefig(png)
@@ -133,7 +152,7 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
         Key of :data:`snake.control.registry.POLICY_NAMES`.
     run_dir : str or Path
     checkpoint : str
-        File name in ``run_dir/checkpoints``.
+        File name in ``run_dir/checkpoints``, or ``"best"``: the validation-best one.
     command : str
         The exact training command of the run.
     eval_results : list, optional
@@ -148,6 +167,9 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
         The shipped weights (``<stem>.safetensors``).
     """
     run_dir = Path(run_dir)
+    chosen = "given"
+    if checkpoint == "best":
+        checkpoint, chosen = best_checkpoint(run_dir)["checkpoint"], "validation-best"
     src = run_dir / "checkpoints" / checkpoint
     if not src.is_file():
         raise FileNotFoundError(src)
@@ -180,6 +202,7 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
         "warm_start": ({k: v for k, v in warm.items() if k != "losses"}
                        | {"final_losses": warm["losses"][-1]}) if warm else None,
         "evaluation": eval_results or [],
+        "validation": _validation_record(run_dir, checkpoint, chosen),
         "notes": notes,
         "files": {"policy": f"{stem}{POLICY_SUFFIX}", "curve": f"{stem}_curve.png"},
     }
@@ -191,6 +214,22 @@ def ship_policy(name: str, run_dir: str | Path, checkpoint: str, command: str,
                          f"{name}: {command.split(' --run-dir')[0]}", until_steps=steps)
     log.info("shipped %s (%d steps) to %s", name, steps, weights)
     return weights
+
+
+def _validation_record(run_dir: Path, checkpoint: str, chosen: str) -> dict | None:
+    """How the checkpoint was chosen and its score on the validation goals (None: no record)."""
+    rows = read_evaluations(run_dir)
+    if not rows:
+        return None
+    mine = [r for r in rows if r["checkpoint"] == checkpoint]
+    best = best_checkpoint(run_dir) if (run_dir / "best_checkpoint.json").is_file() else None
+    return {"chosen": chosen, "checkpoint": checkpoint,
+            "score": mine[-1] if mine else None,
+            "validation_seeds": best["validation_seeds"] if best else None,
+            "task": best["task"] if best else None,
+            "best": {k: best[k] for k in ("checkpoint", "success_rate", "wilson_low",
+                                          "wilson_high")} if best else None,
+            "evaluations": len(rows)}
 
 
 def _drop_stale_zip(path: Path) -> None:
@@ -261,7 +300,8 @@ def main(argv: list[str] | None = None) -> int:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("name", choices=sorted(POLICY_NAMES))
     p.add_argument("--run-dir", required=True)
-    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--checkpoint", required=True,
+                   help="file name in <run-dir>/checkpoints, or 'best' (validation-best)")
     p.add_argument("--command", required=True)
     p.add_argument("--eval", default=None, help="snake eval --json output")
     p.add_argument("--notes", default="")

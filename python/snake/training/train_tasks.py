@@ -47,6 +47,7 @@ from snake.control.frozen_c1 import FrozenC1Tonic
 from snake.control.registry import policy_path
 from snake.control.settings import ControllerSettings, policy_settings
 from snake.envs.contact_maze import ContactMazeEnv
+from snake.envs.curriculum import OBSTACLE_CURRICULUM
 from snake.envs.goal_tracking import make_config
 from snake.envs.tonic import GivenTonic, HeadingTonicPolicy
 from snake.learning.interface import option_action_space
@@ -59,8 +60,11 @@ from snake.learning.train import (
     find_latest_checkpoint,
     train,
 )
+from snake.sim.world import MazeSpec
 from snake.training.batched_c1 import BatchedC1VecEnv, ExternalTonicChannel
 from snake.training.configs import CONFIG_FILES, load_recipe, record_run
+from snake.training.goal_stats import GoalStatsCallback
+from snake.training.validation import VALIDATION_SEED, ValidationCallback
 from snake.training.warm_start import ReflexWarmStart, SteeringWarmStart
 
 log = logging.getLogger(__name__)
@@ -74,6 +78,7 @@ __all__ = [
     "C1_TEACHER_KF",
     "FEEDBACK_GAIN",
     "JAM_GRACE_S",
+    "OBSTACLE_THRESHOLD",
     "R2_CLONE_NOISE",
     "R2_CLONE_STEPS",
     "RECIPES",
@@ -81,6 +86,7 @@ __all__ = [
     "TRAINING_SETTINGS",
     "WARM_STARTS",
     "CurriculumCallback",
+    "MazeLevel",
     "SingleOptionAction",
     "TaskLevel",
     "TonicPolicyReset",
@@ -88,6 +94,7 @@ __all__ = [
     "make_c1_env",
     "make_maze_agent_env",
     "make_r2_env",
+    "obstacle_level_kwargs",
     "run_recipe",
     "task_env_overrides",
     "task_settings",
@@ -190,6 +197,34 @@ class TaskLevel(gym.Wrapper):
         return int(self.env.unwrapped.config.reward.level)
 
 
+class MazeLevel(gym.Wrapper):
+    """Lets a training callback change the obstacle level of the inner maze env.
+
+    ``set_level(k)`` gives the unwrapped :class:`~snake.envs.contact_maze.ContactMazeEnv`
+    the maze clearances and pocket share of :data:`snake.envs.curriculum.OBSTACLE_CURRICULUM`
+    level ``k``; it takes effect at the next reset (every goal of a one-goal episode).
+    """
+
+    def set_level(self, level: int) -> None:
+        """Use obstacle level ``level`` from the next reset on."""
+        base = self.env.unwrapped
+        spec = OBSTACLE_CURRICULUM[int(level)]
+        base.maze = dataclasses.replace(base.maze, gap=tuple(spec.gap))
+        base.pocket_share = float(spec.pocket_share)
+        self._level = int(level)
+
+    def get_level(self) -> int:
+        """Current obstacle level."""
+        return getattr(self, "_level", 0)
+
+
+def obstacle_level_kwargs(level: int) -> dict[str, Any]:
+    """``ContactMazeEnv`` arguments (``maze``, ``pocket_share``) of an obstacle level."""
+    spec = OBSTACLE_CURRICULUM[int(level)]
+    return {"maze": dataclasses.replace(MazeSpec(), gap=tuple(spec.gap)),
+            "pocket_share": float(spec.pocket_share)}
+
+
 class SingleOptionAction(gym.ActionWrapper):
     """Give a Box-action env the PPOC interface with one option: ``[a..., 0]``."""
 
@@ -252,7 +287,7 @@ def task_env_overrides(settings: ControllerSettings) -> dict[str, Any]:
 
 
 def make_r2_env(c1_path: str, feedback: str = "af", batched_c1: bool = False,
-                trust: bool = False,
+                trust: bool = False, obstacle_levels: bool = False,
                 **overrides: Any) -> gym.Env:
     """R2's training env: the maze with a frozen C1 on the tonic inputs.
 
@@ -268,8 +303,11 @@ def make_r2_env(c1_path: str, feedback: str = "af", batched_c1: bool = False,
         wrap the vector env in :class:`~snake.training.batched_c1.BatchedC1VecEnv`.
     trust : bool
         Allow a C1 zip outside a run directory.
+    obstacle_levels : bool
+        Wrap in :class:`MazeLevel` (the obstacle curriculum's ``set_level``).
     **overrides
-        :class:`snake.envs.base.EnvConfig` fields (defaults: :func:`task_settings` of R2).
+        :class:`snake.envs.base.EnvConfig` fields (defaults: :func:`task_settings` of R2)
+        and ``ContactMazeEnv`` arguments (``one_goal``, ``maze``, ...).
     """
     _single_thread_torch()
     settings = task_settings("r2", c1_path)
@@ -279,28 +317,34 @@ def make_r2_env(c1_path: str, feedback: str = "af", batched_c1: bool = False,
     env = gym.make("snake/ContactMaze-v0", feedback=feedback, feedback_owner="regulator",
                    tonic_policy=tonic, **overrides)
     env = SingleOptionAction(ScaledObservation(TonicPolicyReset(env), MAZE_OBS_SCALE))
+    env = MazeLevel(env) if obstacle_levels else env
     return ExternalTonicChannel(env) if batched_c1 else env
 
 
 def make_maze_agent_env(feedback: str = "none", feedback_owner: str = "none",
-                        **overrides: Any) -> gym.Env:
-    """Maze env where the agent owns the tonic inputs (C1+ training; local-reflex eval)."""
+                        obstacle_levels: bool = False, **overrides: Any) -> gym.Env:
+    """Maze env where the agent owns the tonic inputs (C1+ training; local-reflex eval).
+
+    ``obstacle_levels`` wraps it in :class:`MazeLevel`; ``overrides`` are EnvConfig fields
+    and ``ContactMazeEnv`` arguments.
+    """
     _single_thread_torch()
     overrides = {**C1_ENV_OVERRIDES, **overrides}
     env = gym.make("snake/ContactMaze-v0", feedback=feedback, feedback_owner=feedback_owner,
                    action_space="dict", **overrides)
-    return ScaledObservation(FlatOptionAction(env), MAZE_OBS_SCALE)
+    env = ScaledObservation(FlatOptionAction(env), MAZE_OBS_SCALE)
+    return MazeLevel(env) if obstacle_levels else env
 
 
 class CurriculumCallback(BaseCallback):
-    """Advance the goal curriculum when the recent goal success rate is high enough.
+    """Advance a curriculum (C1's goals, the maze's obstacles) when recent success is high.
 
     Every goal ends in a success (head in the accepting circle) or a failure (jammed,
     moving away for 360 steps); the last ``window`` outcomes over all envs are kept.
     When the success fraction reaches ``threshold`` the level goes up by one (up to
     ``max_level``) in every env and the window is cleared. The level is stored in
     ``state_file`` so a resumed run continues at its level. Logged:
-    ``curriculum/level`` and ``curriculum/success_rate``.
+    ``<prefix>/level`` and ``<prefix>/success_rate``.
 
     Parameters
     ----------
@@ -308,11 +352,14 @@ class CurriculumCallback(BaseCallback):
     max_level : int
     threshold : float
     window : int
+    prefix : str
+        Logger key prefix (``"curriculum"``: C1's goals, ``"obstacles"``: the maze's).
     """
 
     def __init__(self, state_file: str | os.PathLike, max_level: int, threshold: float = 0.75,
-                 window: int = 200) -> None:
+                 window: int = 200, prefix: str = "curriculum") -> None:
         super().__init__()
+        self.prefix = prefix
         self.state_file = Path(state_file)
         self.max_level = int(max_level)
         self.threshold = float(threshold)
@@ -323,7 +370,7 @@ class CurriculumCallback(BaseCallback):
         if self.state_file.exists():
             self.level = int(json.loads(self.state_file.read_text())["level"])
         self.training_env.env_method("set_level", self.level)
-        log.info("curriculum level %d", self.level)
+        log.info("%s level %d", self.prefix, self.level)
 
     def _on_step(self) -> bool:
         for info in self.locals["infos"]:
@@ -337,21 +384,35 @@ class CurriculumCallback(BaseCallback):
                 self.level += 1
                 self.training_env.env_method("set_level", self.level)
                 self.outcomes.clear()
-                log.info("curriculum -> level %d at %d steps (success %.2f)", self.level,
-                         self.num_timesteps, rate)
+                log.info("%s -> level %d at %d steps (success %.2f)", self.prefix,
+                         self.level, self.num_timesteps, rate)
                 self._save()
         return True
 
     def _on_rollout_end(self) -> None:
-        self.logger.record("curriculum/level", self.level)
+        self.logger.record(f"{self.prefix}/level", self.level)
         if self.outcomes:
-            self.logger.record("curriculum/success_rate", float(np.mean(self.outcomes)))
+            self.logger.record(f"{self.prefix}/success_rate", float(np.mean(self.outcomes)))
         self._save()
 
     def _save(self) -> None:
         tmp = self.state_file.with_suffix(".tmp")
         tmp.write_text(json.dumps({"level": self.level, "num_timesteps": self.num_timesteps}))
         os.replace(tmp, self.state_file)
+
+
+#: Success rate of the last 200 goals at which the obstacle curriculum goes one level denser.
+OBSTACLE_THRESHOLD = 0.7
+
+
+def _validation(task: str, root: Path, every: int, goals: int, feedback: str,
+                c1_path: str | None, last_level: int | None) -> ValidationCallback:
+    """The run's :class:`ValidationCallback`: C1 on free goals, R2 and C1+ in the maze."""
+    if task == "c1":
+        return ValidationCallback(root, every, goals, "c1", task="free",
+                                  env_kwargs={"level": int(last_level or 0)})
+    method = f"{feedback}-learning" if task == "r2" else "c1+"
+    return ValidationCallback(root, every, goals, method, c1_path=c1_path)
 
 
 #: Recipe defaults from the shipped YAML configs (:mod:`snake.configs`, read by
@@ -370,8 +431,10 @@ class _WarmStartFromC1:
 
     The first layer of each trunk gets C1's weights for the 13 shared inputs and zeros
     for the 6 new ones (termination probability, contact vector N), so C1+ starts out
-    acting as C1. A fresh run saves that start as ``ckpt_000000000000.zip`` in
-    ``checkpoint_dir``, as the R2 and C1 warm starts do.
+    acting as C1. The exploration noise is the recipe's: ``log_std`` starts at its
+    ``policy_kwargs.log_std_init`` (the value the run records), not at C1's. A fresh run
+    saves that start as ``ckpt_000000000000.zip`` in ``checkpoint_dir``, as the R2 and C1
+    warm starts do.
     """
 
     def __init__(self, c1_path: str, kwargs: dict[str, Any], trust: bool = False,
@@ -400,6 +463,9 @@ class _WarmStartFromC1:
             else:
                 raise ValueError(f"cannot warm-start {name}: {tuple(value.shape)} -> "
                                  f"{tuple(target.shape)}")
+        log_std_init = self.kwargs.get("policy_kwargs", {}).get("log_std_init")
+        if log_std_init is not None:  # the recipe's exploration, not C1's
+            dst["log_std"] = th.full_like(dst["log_std"], float(log_std_init))
         model.policy.load_state_dict(dst)
         if fresh:
             _atomic_save(model, checkpoint_path(ckpt, 0))
@@ -412,7 +478,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
                vec_env: str = "subproc", progress: bool = True, level: int | None = None,
                max_level: int | None = None, warm_start: str | None = None,
                learning_rate: float | None = None, restart: bool = False,
-               recipe: dict[str, Any] | None = None, trust: bool = False):
+               recipe: dict[str, Any] | None = None, trust: bool = False,
+               eval_every: int | None = None, eval_goals: int | None = None):
     """Train (or resume) one controller.
 
     Parameters
@@ -450,6 +517,11 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         ``--set``); default :data:`RECIPES` ``[task]``. The arguments above override it.
     trust : bool
         Allow a ``c1_path`` zip outside a run directory (it is unpickled).
+    eval_every, eval_goals : int, optional
+        Validation during training (:class:`snake.training.validation.ValidationCallback`):
+        env steps between evaluations (0: none) and goals per evaluation (default: the
+        recipe's). C1 is validated on free goals of its last curriculum level, R2 and C1+
+        on the paper's maze.
 
     Returns
     -------
@@ -478,8 +550,25 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     failure = {"failure": failure_rule} if failure_rule else {}
     # C1+'s weight w2 of the shaping term R_att (the maze env's reward otherwise)
     attract_weight = recipe.get("attract_weight") if task == "c1+" else None
-    reward = {} if attract_weight is None else {"reward": dataclasses.replace(
-        ContactMazeEnv.default_config().reward, w_att=float(attract_weight))}
+    episode = recipe.get("episode", "paper") if task != "c1" else None
+    reward_kind = recipe.get("reward", "paper") if task != "c1" else "paper"
+    goal_timeout = recipe.get("goal_timeout") if episode == "goal" else None
+    last_obstacles = int(recipe.get("max_obstacle_level", 0)) if episode == "goal" else None
+    # the maze env of the PPOC run: reward, and one goal per episode in a fresh obstacle field
+    maze: dict[str, Any] = {}
+    if task != "c1":
+        reward_cfg = dataclasses.replace(ContactMazeEnv.default_config().reward,
+                                         kind=reward_kind,
+                                         gamma=float(ppoc_kwargs.get("gamma", 0.99)))
+        if attract_weight is not None:
+            reward_cfg = dataclasses.replace(reward_cfg, w_att=float(attract_weight))
+        maze["reward"] = reward_cfg
+    if episode == "goal":
+        maze.update(one_goal=True, obstacle_levels=True)
+        if goal_timeout is not None:
+            maze["goal_timeout"] = float(goal_timeout)
+    eval_every = int(recipe.get("eval_every", 0) if eval_every is None else eval_every)
+    eval_goals = int(recipe.get("eval_goals", 50) if eval_goals is None else eval_goals)
     if task != "c1" and c1_path is None:
         c1_path = str(policy_path("c1"))
     if task != "c1":  # refuse an untrusted zip before anything is written or spawned
@@ -509,7 +598,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         if feedback not in ("af", "mpf"):
             raise ValueError(f"feedback must be 'af' or 'mpf', got {feedback!r}")
         # the frozen C1 runs once per step for all envs in this process (batched_c1)
-        env_fn = functools.partial(make_r2_env, str(c1_path), feedback, True, trust, **failure)
+        env_fn = functools.partial(make_r2_env, str(c1_path), feedback, True, trust,
+                                   **failure, **maze)
         vec_wrapper = functools.partial(BatchedC1VecEnv, c1_path=str(c1_path),
                                         scale=task_settings(task, c1_path).obs_scale(13),
                                         trust=trust)
@@ -526,7 +616,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     else:
         env_fn = functools.partial(make_maze_agent_env, "none", "none",
                                    **task_env_overrides(task_settings(task, c1_path)), **failure,
-                                   **reward)
+                                   **maze)
         config = _WarmStartFromC1(str(c1_path), ppoc_kwargs, trust,
                                   checkpoint_dir=root / "checkpoints")
     # the controller settings travel with the run's checkpoints (snake.control.settings)
@@ -537,8 +627,19 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
               "env_overrides": TRAINING_ENV_EXTRAS, "ppoc": ppoc_kwargs,
               "warm_start": warm_start, "max_level": last_level, "failure": failure_rule,
               "teacher_kf": recipe.get("teacher_kf") if task == "c1" else None,
-              "attract_weight": attract_weight}
+              "attract_weight": attract_weight, "episode": episode, "reward": reward_kind,
+              "gamma_shaping": maze["reward"].gamma if "reward" in maze else None,
+              "goal_timeout": goal_timeout, "max_obstacle_level": last_obstacles,
+              "eval": {"every": eval_every, "goals": eval_goals, "seed": VALIDATION_SEED}
+              if eval_every else None}
     record_run(root, record, restart=restart)  # once per run; resumes go to history.jsonl
+    if episode == "goal":
+        callbacks.append(CurriculumCallback(root / "obstacles.json", last_obstacles,
+                                            threshold=OBSTACLE_THRESHOLD, prefix="obstacles"))
+    callbacks.append(GoalStatsCallback(root))
+    if eval_every:
+        callbacks.append(_validation(task, root, eval_every, eval_goals, feedback, c1_path,
+                                     last_level))
     log.info("training %s for %d env steps in %s", task, total, root)
     return train(config, env_fn, total, n_envs=n_envs, seed=seed, log_dir=root,
                  checkpoint_every=every, resume=True, vec_env=vec_env, progress=progress,
