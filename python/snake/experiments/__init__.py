@@ -10,6 +10,7 @@ name                reproduces                                            module
 ``af-vs-mpf``       Remark 1: AF vs MPF response to contact pulses        :mod:`.af_vs_mpf`
 ``bias``            Proposition 1: bias(z) vs bias(u), bias(p)            :mod:`.bias`
 ``contact-traces``  per-link N, p, z of one escape run per method         :mod:`.contact_traces`
+``headroom``        C1 alone, fixed feedback rules, their per-goal oracle  :mod:`.headroom`
 ``stability``       blow-up scan: every task, method and physics          :mod:`.stability`
 ==================  ====================================================  =====================
 
@@ -37,6 +38,7 @@ EXPERIMENTS = {
     "af-vs-mpf": "af_vs_mpf",
     "bias": "bias",
     "contact-traces": "contact_traces",
+    "headroom": "headroom",
     "stability": "stability",
 }
 

@@ -18,14 +18,25 @@ the same driver and envs for 128 steps (2 seeds, 64-step episodes, 64-step
 rollouts, 1 epoch; C1+ without its warm start from C1) into ``<out>/runs`` and plots those, and
 evaluates AF-/MPF-local on 64-step episodes. It checks the pipeline, not the result.
 
+Beside the return, the figure plots the **validation success** against env steps (mean and
+band of +- one std over the seeds' runs) from each run's ``evaluations.csv`` (``snake train
+--eval-every``, :mod:`snake.training.validation`): training is judged by held-out success.
+The summary also reports, from each run's ``goals.csv`` (:mod:`snake.training.goal_stats`),
+the **correlation of goal return with success** over all of the run's training goals (the
+policies of all its checkpoints), the share of training steps with contact and with R2's
+action reaching the robot.
+
 Outputs in ``--out``: ``training_curves.csv`` (method, run, steps, score),
+``training_success.csv`` (method, run, steps, success_rate, wilson_low, wilson_high),
 ``training_summary.csv`` and ``training_scores.png``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
+import json
 import logging
 import math
 import re
@@ -40,6 +51,7 @@ from snake.argtypes import positive_int
 from snake.control.episodes import run_episode
 from snake.control.registry import policy_path
 from snake.envs import ENV_SPECS
+from snake.envs.contact_maze import ContactMazeEnv
 from snake.experiments.config import add_config_arguments, config_command, settle
 from snake.experiments.runner import (
     NOT_TRAINED,
@@ -52,21 +64,27 @@ from snake.experiments.runner import (
 )
 from snake.learning.ppoc import PPOC
 from snake.learning.train import TrainConfig, train
+from snake.training.goal_stats import read_goals, return_success_correlation
 from snake.training.ship import read_progress
 from snake.training.train_tasks import RECIPES, make_maze_agent_env, make_r2_env
+from snake.training.validation import read_evaluations
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CURVE_COLUMNS", "SUMMARY_COLUMNS", "add_parser", "find_runs", "read_curve",
-           "run_training"]
+__all__ = ["CURVE_COLUMNS", "SUCCESS_COLUMNS", "SUMMARY_COLUMNS", "add_parser", "find_runs",
+           "goal_statistics", "read_curve", "read_success", "run_training"]
 
 LEARNED = ("af-learning", "mpf-learning", "c1+")
 LOCAL = ("af-local", "mpf-local")
 #: Run directory stem of each learned method (the shipped policy names).
 RUN_STEMS = {"af-learning": "r2_af", "mpf-learning": "r2_mpf", "c1+": "c1plus"}
 CURVE_COLUMNS = ("method", "run", "steps", "score")
+SUCCESS_COLUMNS = ("method", "run", "steps", "success_rate", "wilson_low", "wilson_high")
 SUMMARY_COLUMNS = ("method", "kind", "status", "n_runs", "final_steps", "initial_score_mean",
-                   "final_score_mean", "final_score_std", "best_score_mean", "runs")
+                   "final_score_mean", "final_score_std", "best_score_mean",
+                   "final_success_mean", "final_success_std", "best_success_mean",
+                   "training_goals", "return_success_corr", "contact_share", "action_share",
+                   "runs")
 _COLOURS = {"af-learning": "tab:blue", "mpf-learning": "tab:red", "c1+": "tab:purple",
             "af-local": "tab:cyan", "mpf-local": "tab:orange"}
 QUICK_EPISODE = 64
@@ -114,6 +132,26 @@ def read_curve(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return steps, score
 
 
+def read_success(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """``(env steps, validation success rate)`` of one run (empty without evaluations)."""
+    rows = read_evaluations(run_dir)
+    return (np.array([r["timesteps"] for r in rows], float),
+            np.array([r["success_rate"] for r in rows], float))
+
+
+def goal_statistics(run_dirs: Sequence[str | Path]) -> dict[str, float]:
+    """Training goals of runs pooled: count, return-success correlation, contact shares."""
+    goals = [g for d in run_dirs for g in read_goals(d)]
+    if not goals:
+        return {}
+    steps = sum(g["steps"] for g in goals)
+    return {"training_goals": len(goals),
+            "return_success_corr": round(return_success_correlation(
+                [g["return"] for g in goals], [g["success"] for g in goals]), 4),
+            "contact_share": round(sum(g["contact_steps"] for g in goals) / steps, 4),
+            "action_share": round(sum(g["action_steps"] for g in goals) / steps, 4)}
+
+
 def _quick_env(method: str, c1_path: str, episode_steps: int):
     """Short-episode version of ``method``'s training env (module level: picklable)."""
     if method == "c1+":
@@ -148,7 +186,38 @@ def quick_train(method: str, run_dir: Path, seed: int, steps: int = 128) -> Path
     return run_dir
 
 
-def evaluate_scores(method: str, seed: int, episodes: int, max_steps: int) -> list[float] | None:
+def training_task_kwargs(run_dirs: Sequence[str | Path]) -> dict:
+    """Env arguments of the runs' training task (its reward and episodes) from ``recipe.json``.
+
+    Runs of the task reward with one-goal episodes (``reward: task``, ``episode: goal``) give
+    ``reward`` and ``one_goal``; the paper's recipe gives ``{}``. The local methods' scores
+    are measured in that task, so that they share the learned curves' units.
+    """
+    kinds = set()
+    for d in run_dirs:
+        path = Path(d) / "recipe.json"
+        record = json.loads(path.read_text()) if path.is_file() else {}
+        kinds.add((record.get("reward") or "paper", record.get("episode") or "paper",
+                   record.get("gamma_shaping"), record.get("goal_timeout")))
+    if len(kinds) > 1:
+        log.warning("training: the runs were trained on different tasks %s; the local "
+                    "methods are scored on the first", sorted(kinds, key=str))
+    if not kinds:
+        return {}
+    reward, episode, gamma, timeout = sorted(kinds, key=str)[0]
+    kwargs: dict = {}
+    if reward == "task":
+        kwargs["reward"] = dataclasses.replace(ContactMazeEnv.default_config().reward,
+                                               kind="task", gamma=float(gamma or 0.99))
+    if episode == "goal":
+        kwargs["one_goal"] = True
+        if timeout:
+            kwargs["goal_timeout"] = float(timeout)
+    return kwargs
+
+
+def evaluate_scores(method: str, seed: int, episodes: int, max_steps: int,
+                    env_kwargs: dict | None = None) -> list[float] | None:
     """Episode returns of ``method`` in the training maze (``None`` if not trained).
 
     Parameters
@@ -159,6 +228,8 @@ def evaluate_scores(method: str, seed: int, episodes: int, max_steps: int) -> li
     episodes : int
     max_steps : int
         Episode length (control steps).
+    env_kwargs : dict, optional
+        The training task's env arguments (:func:`training_task_kwargs`).
 
     Returns
     -------
@@ -167,7 +238,7 @@ def evaluate_scores(method: str, seed: int, episodes: int, max_steps: int) -> li
     ctrl = load_method(method)
     if ctrl is None:
         return None
-    env = make_task_env(ctrl, "maze")
+    env = make_task_env(ctrl, "maze", **(env_kwargs or {}))
     scores = []
     try:
         for k in range(episodes):
@@ -227,10 +298,16 @@ def run_training(out: str | Path, seed: int | None = None, quick: bool = False,
         runs = find_runs(settings["runs_root"], settings["runs"])
     # the training envs' episodes: the registered maze's step limit
     ep_steps = QUICK_EPISODE if quick else ENV_SPECS["snake/ContactMaze-v0"][1]
-    curve_rows, summary, plotted = [], [], {}
+    curve_rows, success_rows, summary, plotted, success_plotted = [], [], [], {}, {}
     for method in LEARNED:
-        curves = []
+        curves, successes = [], []
         for d in runs[method]:
+            s_steps, rate = read_success(d)
+            if s_steps.size:
+                successes.append((s_steps, rate))
+                success_rows += [{"method": method, "run": d.name, **{
+                    k: r[k] for k in ("success_rate", "wilson_low", "wilson_high")},
+                    "steps": int(r["timesteps"])} for r in read_evaluations(d)]
             steps, score = read_curve(d)
             if steps.size == 0:
                 log.warning("training: %s run %s has no episode returns yet", method, d)
@@ -245,16 +322,25 @@ def run_training(out: str | Path, seed: int | None = None, quick: bool = False,
             continue
         grid, mean, std = _aggregate(curves)
         plotted[method] = (grid, mean, std)
+        validated = {}
+        if successes:
+            s_grid, s_mean, s_std = _aggregate(successes)
+            success_plotted[method] = (s_grid, s_mean, s_std, len(successes))
+            validated = {"final_success_mean": float(s_mean[-1]),
+                         "final_success_std": float(s_std[-1]),
+                         "best_success_mean": float(s_mean.max())}
         summary.append({"method": method, "kind": "training", "status": "ok",
                         "n_runs": len(curves), "final_steps": int(grid[-1]),
                         "initial_score_mean": float(np.mean([v[0] for _, v in curves])),
                         "final_score_mean": float(mean[-1]), "final_score_std": float(std[-1]),
-                        "best_score_mean": float(mean.max()),
+                        "best_score_mean": float(mean.max()), **validated,
+                        **goal_statistics(runs[method]),
                         "runs": " ".join(d.name for d in runs[method])})
         log.info("training: %s %d runs, final score %.2f +- %.2f at %d steps", method,
                  len(curves), mean[-1], std[-1], grid[-1])
+    task_kwargs = training_task_kwargs([d for m in LEARNED for d in runs[m]])
     for method in LOCAL:
-        scores = evaluate_scores(method, seed, episodes, ep_steps)
+        scores = evaluate_scores(method, seed, episodes, ep_steps, task_kwargs)
         if scores is None:
             summary.append({"method": method, "kind": "evaluation", "status": NOT_TRAINED,
                             "n_runs": 0})
@@ -268,14 +354,16 @@ def run_training(out: str | Path, seed: int | None = None, quick: bool = False,
                         "best_score_mean": float(np.max(scores)),
                         "runs": f"{len(scores)} episodes of {ep_steps} steps"})
     files = [write_csv(out / "training_curves.csv", curve_rows, CURVE_COLUMNS),
+             write_csv(out / "training_success.csv", success_rows, SUCCESS_COLUMNS),
              write_csv(out / "training_summary.csv", summary, SUMMARY_COLUMNS),
-             write_training_figure(plotted, summary, out / "training_scores.png", quick)]
-    return {"curves": curve_rows, "summary": summary, "files": files}
+             write_training_figure(plotted, summary, out / "training_scores.png", quick,
+                                   success_plotted)]
+    return {"curves": curve_rows, "success": success_rows, "summary": summary, "files": files}
 
 
 def write_training_figure(plotted: dict, summary: list[dict], path: str | Path,
-                          quick: bool = False) -> Path:
-    """Score curves (mean +- std over runs) and local evaluation bands on one axis.
+                          quick: bool = False, success: dict | None = None) -> Path:
+    """Score curves (mean +- std over runs) and local evaluation bands; validation success.
 
     Parameters
     ----------
@@ -286,13 +374,19 @@ def write_training_figure(plotted: dict, summary: list[dict], path: str | Path,
     path : str or pathlib.Path
     quick : bool
         Marks the title as a pipeline check.
+    success : dict, optional
+        ``method -> (steps, mean, std, n_runs)`` of the validation success: a second panel.
 
     Returns
     -------
     pathlib.Path
     """
-    fig = Figure(figsize=(7.5, 4.2), layout="constrained")
-    ax = fig.subplots()
+    fig = Figure(figsize=(13.0 if success else 7.5, 4.2), layout="constrained")
+    if success:
+        ax, ax_s = fig.subplots(1, 2)
+        _success_panel(ax_s, success)
+    else:
+        ax = fig.subplots()
     x_end = max([g[-1] for g, _, _ in plotted.values() if g is not None], default=1.0)
     n_runs = {r["method"]: r.get("n_runs", 0) for r in summary}
     for method, (grid, mean, std) in plotted.items():
@@ -319,6 +413,22 @@ def write_training_figure(plotted: dict, summary: list[dict], path: str | Path,
     if plotted:
         ax.legend(fontsize=8)
     return save_figure(fig, path)
+
+
+def _success_panel(ax, success: dict) -> None:
+    """Validation success against env steps, mean +- std over the runs of each method."""
+    for method, (grid, mean, std, n) in success.items():
+        colour = _COLOURS.get(method, "k")
+        ax.plot(grid, 100 * mean, "o-", ms=3, color=colour,
+                label=f"{method_label(method)} ({n} seed{'s' if n != 1 else ''})")
+        ax.fill_between(grid, 100 * (mean - std), 100 * (mean + std), color=colour, alpha=0.2,
+                        lw=0)
+    ax.set_ylim(0, 100)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("validation goals reached [%]")
+    ax.set_title("held-out success (deterministic, validation seeds)", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
 
 
 def _run(args: argparse.Namespace, settings: dict) -> int:
