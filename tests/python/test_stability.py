@@ -31,6 +31,9 @@ def test_scan_counts_every_trial_faster_than_the_limit(tmp_path):
     # the gait's bodies swing at 0.2-0.9 m/s within 1.5 s (measured), far under 2 m/s
     assert all(0.1 < v < 2.0 for v in speeds)
     assert res["blow_ups"] == sum(v > 0.1 for v in speeds) == len(rows)
+    # the undulating chain's sub-joints turn at a few rad/s, far from PyBullet's 100 rad/s clamp
+    assert all(0.1 < float(r["max_joint_rate_rad_s"]) < 100.0 for r in rows)
+    assert not (out / "stability_trials.partial.csv").exists()
     summary = _read(out / "stability_summary.csv")
     assert {(s["task"], s["physics"]) for s in summary} == {
         (t, p) for t in ("maze", "escape") for p in ("nominal", "dr")}

@@ -20,6 +20,7 @@ Outputs in ``--out``: ``stability_trials.csv`` (one row per trial), ``stability_
 from __future__ import annotations
 
 import argparse
+import csv
 import logging
 import math
 from collections.abc import Sequence
@@ -58,7 +59,7 @@ PHYSICS = ("nominal", "dr")
 #: Contact models: the shipped compliant contact, or PyBullet's rigid contact.
 CONTACTS = ("compliant", "rigid")
 TRIAL_COLUMNS = ("task", "physics", "method", "seed", "max_body_speed_mps", "blew_up",
-                 "outcome", "sim_time_s", "steps")
+                 "max_joint_rate_rad_s", "outcome", "sim_time_s", "steps")
 SUMMARY_COLUMNS = ("task", "physics", "method", "trials", "blow_ups", "blow_up_rate",
                    "wilson_high", "max_body_speed_mps", "median_max_body_speed_mps")
 _STOP = {"maze": "goal", "escape": "success", "square": "end", "triangle": "end"}
@@ -98,17 +99,20 @@ def stability_trial(method: str, task: str, physics: str, contact: str, seed: in
     ctrl, env = _WORKER_ENVS[key]
     dt = env.config.sim.control_dt
     limit = _LIMIT_S[task] if seconds is None else min(seconds, _LIMIT_S[task])
-    top = 0.0
+    top = rate = 0.0
 
     def on_step(_info: dict, _reward: float) -> None:
-        nonlocal top
+        nonlocal top, rate
         vel = env.sim.robot.state.vel
         speed = float(np.sqrt((vel * vel).sum(axis=1)).max())
         top = max(top, speed if math.isfinite(speed) else math.inf)
+        # PyBullet clamps joint rates at 100 rad/s: a diverging chain sits there
+        rate = max(rate, float(np.abs(env.sim.robot.joint_rates).max()))
 
     res = run_episode(env, ctrl, seed, round(limit / dt), until=_STOP[task], on_step=on_step)
     return {"task": task, "physics": physics, "method": method, "seed": seed,
             "max_body_speed_mps": round(top, 4), "blew_up": top > speed_limit,
+            "max_joint_rate_rad_s": round(rate, 2),
             "outcome": res.outcome, "sim_time_s": round(res.time, 3), "steps": res.steps}
 
 
@@ -161,17 +165,27 @@ def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
               float(settings["speed_limit"]))
              for t in settings["tasks"] for p in settings["physics"]
              for m in settings["methods"] for k in range(settings["trials"])]
-    with progress_bar(len(calls), "stability", unit="trials") as bar:
+    out = Path(out)
+    # rows as they finish, so that a stopped scan keeps what it measured
+    partial = out / "stability_trials.partial.csv"
+    with partial.open("w", newline="") as fh, \
+            progress_bar(len(calls), "stability", unit="trials") as bar:
+        writer = csv.DictWriter(fh, TRIAL_COLUMNS)
+        writer.writeheader()
+
+        def done(_i: int, row: dict) -> None:
+            writer.writerow(row)
+            fh.flush()
+            bar.advance(1)
+
         if settings["workers"] > 1:
-            rows = run_in_processes(stability_trial, calls, settings["workers"],
-                                    lambda _i, _r: bar.advance(1))
+            rows = run_in_processes(stability_trial, calls, settings["workers"], done)
         else:
             rows = []
-            for call in calls:
+            for i, call in enumerate(calls):
                 rows.append(stability_trial(*call))
-                bar.advance(1)
+                done(i, rows[-1])
     summary = summarize(rows)
-    out = Path(out)
     write_csv(out / "stability_trials.csv", rows, TRIAL_COLUMNS)
     write_csv(out / "stability_summary.csv", summary, SUMMARY_COLUMNS)
     blow_ups = sum(r["blew_up"] for r in rows)
@@ -179,6 +193,7 @@ def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
                                           "max_body_speed_mps")} for s in summary]))
     print(f"{blow_ups} of {len(rows)} trials exceeded {settings['speed_limit']:g} m/s "
           f"({settings['contact']} contact)")
+    partial.unlink()
     print(f"wrote {out}/{{stability_trials.csv,stability_summary.csv,config.yml}}")
     return {"trials": rows, "summary": summary, "blow_ups": blow_ups}
 

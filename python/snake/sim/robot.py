@@ -401,6 +401,11 @@ class SnakeRobot:
         self._q[:] = kernel.q[3:]
         self._qd[:] = kernel.qd[3:]
 
+    @property
+    def joint_rates(self) -> np.ndarray:
+        """Sub-joint rates [rad/s], shape (n_joints,), from the last state read."""
+        return self._qd
+
     def link_angles(self) -> np.ndarray:
         """Total bending angle of L1..L4 [rad], shape (4,), from the last :meth:`read_joints`."""
         return self._q.reshape(N_LINKS, self.joints_per_link).sum(axis=1)

@@ -6,7 +6,7 @@ stability:
   tasks: [maze, escape, square, triangle]
   physics: [nominal, dr]   # nominal constants and a Table II draw per trial
   trials: 210              # per task, physics and method: 4 x 2 x 6 x 210 = 10,080 trials
-  seconds: 20.0            # cap on a trial's simulated time [s]; null = the task's limit
+  seconds: 10.0            # cap on a trial's simulated time [s]; null = the task's limit
   speed_limit: 2.0         # a rigid body faster than this [m/s] is a blow-up
   contact: compliant       # compliant: the model; rigid: PyBullet's rigid contact (before)
   workers: 2               # parallel worker processes
