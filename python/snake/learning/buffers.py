@@ -10,7 +10,9 @@ Extends SB3's ``RolloutBuffer`` (arrays of shape ``(n_steps, n_envs)``) with, pe
 * ``option_log_probs`` -- ``log pi_Omega(o_t | s_t)`` at collection time;
 * ``state_values`` -- ``V(s_t)``; ``q_prev`` -- ``Q(s_t, o_{t-1})`` at collection time;
 * ``action_masks`` -- shape ``(n_steps, n_envs, A)``: 1 where an action component acted on
-  the env (all 1 unless the algorithm masks unused actions).
+  the env (all 1 unless the algorithm masks unused actions);
+* ``termination_advantages`` -- ``Q(s_t, o_{t-1}) - V(s_t)``, optionally divided by their
+  standard deviation over the rollout's steps that have a previous option.
 
 ``values`` holds ``Q(s_t, o_t)``, so the inherited GAE computes option-value advantages
 ``A_t`` and returns ``G_t = A_t + Q(s_t, o_t)``; the policy over options uses
@@ -29,6 +31,10 @@ from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.vec_env import VecNormalize
 
 __all__ = ["OptionRolloutBuffer", "OptionRolloutBufferSamples"]
+
+
+def _numpy(x: th.Tensor | np.ndarray) -> np.ndarray:
+    return x.cpu().numpy() if isinstance(x, th.Tensor) else np.asarray(x)
 
 
 class OptionRolloutBufferSamples(NamedTuple):
@@ -59,6 +65,7 @@ _EXTRA = (
     "state_values",
     "q_prev",
     "option_advantages",
+    "termination_advantages",
 )
 
 
@@ -71,6 +78,9 @@ class OptionRolloutBuffer(RolloutBuffer):
     ----------
     normalize_option_advantage : bool, default True
         Standardize ``A^Omega`` over the selection steps of the whole rollout.
+    normalize_termination_advantage : bool, default False
+        Divide ``Q(s, o_prev) - V(s)`` by its standard deviation over the rollout's steps with
+        a previous option (not centred: its sign says whether to terminate).
     """
 
     options: np.ndarray
@@ -93,8 +103,10 @@ class OptionRolloutBuffer(RolloutBuffer):
         gamma: float = 0.99,
         n_envs: int = 1,
         normalize_option_advantage: bool = True,
+        normalize_termination_advantage: bool = False,
     ) -> None:
         self.normalize_option_advantage = normalize_option_advantage
+        self.normalize_termination_advantage = normalize_termination_advantage
         super().__init__(
             buffer_size, observation_space, action_space, device, gae_lambda, gamma, n_envs
         )
@@ -132,8 +144,9 @@ class OptionRolloutBuffer(RolloutBuffer):
         action : numpy.ndarray, shape (n_envs, A)
             Primitive actions (unclipped samples, for the log-probability ratio).
         reward, episode_start : numpy.ndarray, shape (n_envs,)
-        value, log_prob, option_log_prob, state_value, q_prev : torch.Tensor, shape (n_envs,)
-            ``Q(s, o)``, ``log pi_o(a|s)``, ``log pi_Omega(o|s)``, ``V(s)``, ``Q(s, o_prev)``.
+        value, log_prob, option_log_prob, state_value, q_prev : torch.Tensor or numpy.ndarray
+            Shape (n_envs,): ``Q(s, o)``, ``log pi_o(a|s)``, ``log pi_Omega(o|s)``, ``V(s)``,
+            ``Q(s, o_prev)``.
         options, prev_options : numpy.ndarray, shape (n_envs,), int
         selected : numpy.ndarray, shape (n_envs,), bool
         action_mask : numpy.ndarray, shape (n_envs, A), optional
@@ -144,11 +157,11 @@ class OptionRolloutBuffer(RolloutBuffer):
         self.prev_options[pos] = prev_options
         self.has_prev[pos] = 1.0 - np.asarray(episode_start, dtype=np.float32)
         self.selected[pos] = selected
-        self.option_log_probs[pos] = option_log_prob.cpu().numpy()
-        self.state_values[pos] = state_value.cpu().numpy()
-        self.q_prev[pos] = q_prev.cpu().numpy()
+        self.option_log_probs[pos] = _numpy(option_log_prob)
+        self.state_values[pos] = _numpy(state_value)
+        self.q_prev[pos] = _numpy(q_prev)
         self.action_masks[pos] = 1.0 if action_mask is None else action_mask
-        self.add(obs, action, reward, episode_start, value, log_prob)
+        self.add(obs, action, reward, episode_start, th.as_tensor(value), th.as_tensor(log_prob))
 
     def compute_returns_and_advantage(self, last_values: th.Tensor, dones: np.ndarray) -> None:
         """GAE on ``Q(s_t, o_t)`` (SB3), then ``A^Omega_t = G_t - V(s_t)``.
@@ -166,6 +179,11 @@ class OptionRolloutBuffer(RolloutBuffer):
             sel = adv[mask]
             adv = (adv - sel.mean()) / (sel.std() + 1e-8)
         self.option_advantages = (adv * mask).astype(np.float32)
+        term = self.q_prev - self.state_values
+        prev = self.has_prev > 0.5
+        if self.normalize_termination_advantage and prev.sum() > 1:
+            term = term / (term[prev].std() + 1e-8)
+        self.termination_advantages = (term * prev).astype(np.float32)
 
     def get(
         self, batch_size: int | None = None
@@ -189,7 +207,6 @@ class OptionRolloutBuffer(RolloutBuffer):
     def _get_samples(
         self, batch_inds: np.ndarray, env: VecNormalize | None = None
     ) -> OptionRolloutBufferSamples:
-        termination_adv = self.q_prev - self.state_values
         data = (
             self.observations[batch_inds],
             self.actions[batch_inds].astype(np.float32, copy=False),
@@ -203,7 +220,7 @@ class OptionRolloutBuffer(RolloutBuffer):
             self.selected[batch_inds].flatten(),
             self.option_log_probs[batch_inds].flatten(),
             self.option_advantages[batch_inds].flatten(),
-            termination_adv[batch_inds].flatten(),
+            self.termination_advantages[batch_inds].flatten(),
             self.action_masks[batch_inds],
         )
         return OptionRolloutBufferSamples(*tuple(map(self.to_torch, data)))

@@ -3,7 +3,10 @@
 Heads (``B`` = batch, ``O`` = number of options, ``A`` = primitive action dimension):
 
 * intra-option Gaussian policies ``pi_o(a | s)``: means ``(B, O, A)`` from the ``pi``
-  trunk, state-independent log-std parameter ``(O, A)``;
+  trunk, state-independent log-std parameter ``(O, A)``; the env receives the sample clipped
+  to the action bounds, and ``action_distribution`` says which log-probability PPO uses
+  (``"clipped"``: that of the clipped sample, Fujita and Maeda 2018; ``"gaussian"``: that of
+  the unclipped sample, as SB3's PPO);
 * option-value critic ``Q(s, o)``: ``(B, O)`` from the ``vf`` trunk;
 * policy over options ``pi_Omega(o | s)``: logits ``(B, O)`` and termination functions
   ``beta(s, o) = sigmoid(.)``: ``(B, O)``, both from the ``opt`` trunk.
@@ -14,6 +17,9 @@ Heads (``B`` = batch, ``O`` = number of options, ``A`` = primitive action dimens
 The option is the recurrent state of the policy: :meth:`OptionCriticPolicy.predict`
 takes and returns ``state = (options,)`` (int64, shape ``(n_envs,)``), like SB3's
 recurrent policies, and re-selects the option at ``episode_start``.
+
+:class:`NumpyOptionActor` is a numpy copy of the networks for rollouts: on the few
+rows of a rollout step, torch's per-op overhead costs more than the matrix products.
 """
 
 from __future__ import annotations
@@ -36,9 +42,15 @@ from torch import nn
 
 from snake.learning.interface import n_options_of, primitive_space_of
 
-__all__ = ["OptionCriticPolicy", "OptionHeads", "OptionStep"]
+__all__ = ["ACTION_DISTRIBUTIONS", "NumpyOptionActor", "OptionCriticPolicy", "OptionHeads",
+           "OptionStep"]
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))  # as torch.distributions.Normal.log_prob
+#: Values of ``action_distribution``: the log-probability of the clipped sample the env
+#: receives (``"clipped"``), or of the Gaussian sample before the clip (``"gaussian"``).
+ACTION_DISTRIBUTIONS = ("clipped", "gaussian")
+#: Activations :class:`NumpyOptionActor` reproduces.
+_NUMPY_ACTIVATIONS = {nn.Tanh: np.tanh, nn.ReLU: lambda x: np.maximum(x, 0.0)}
 
 
 class OptionHeads(NamedTuple):
@@ -92,6 +104,23 @@ def _gather(x: th.Tensor, idx: th.Tensor) -> th.Tensor:
     return x[th.arange(x.shape[0], device=x.device), idx.long()]
 
 
+def action_log_prob(actions: th.Tensor, mean: th.Tensor, std: th.Tensor, low: th.Tensor,
+                    high: th.Tensor, clipped: bool) -> th.Tensor:
+    """Per-component log-probability (B, A) of Gaussian samples ``actions`` (before the clip).
+
+    With ``clipped``, a sample at or beyond a bound is the clipped action the env received:
+    its probability is the Gaussian's tail mass beyond that bound (the censored Gaussian of
+    clipped-action policy gradients, Fujita and Maeda 2018). Otherwise the Gaussian density of
+    the sample itself.
+    """
+    log_prob = -((actions - mean) ** 2) / (2 * std**2) - std.log() - _LOG_SQRT_2PI
+    if not clipped:
+        return log_prob
+    above = th.special.log_ndtr((mean - high) / std)  # log P(sample >= high)
+    below = th.special.log_ndtr((low - mean) / std)  # log P(sample <= low)
+    return th.where(actions >= high, above, th.where(actions <= low, below, log_prob))
+
+
 class OptionCriticPolicy(BasePolicy):
     """Actor-critic policy with options, intra-option Gaussians and terminations.
 
@@ -115,6 +144,13 @@ class OptionCriticPolicy(BasePolicy):
         Orthogonal initialization as in SB3's ``ActorCriticPolicy``.
     use_sde : bool, default False
         Must be False (gSDE is not supported); accepted for SB3 compatibility.
+    action_distribution : {"clipped", "gaussian"}, default "clipped"
+        Log-probability of an action (see :func:`action_log_prob`): ``"clipped"`` is that of
+        the clipped action the env received (its Gaussian tail mass at a bound), so a policy
+        whose mean sits at a bound is not pushed by samples the clip discarded;
+        ``"gaussian"`` the density of the unclipped sample (SB3's PPO; the policies shipped
+        before this choice). Acting is the same for both. The entropy bonus uses the
+        Gaussian's entropy for both.
     features_extractor_class, features_extractor_kwargs, normalize_images,
     optimizer_class, optimizer_kwargs :
         As in SB3's ``ActorCriticPolicy``.
@@ -130,6 +166,7 @@ class OptionCriticPolicy(BasePolicy):
         log_std_init: float = 0.0,
         ortho_init: bool = True,
         use_sde: bool = False,
+        action_distribution: str = "clipped",
         features_extractor_class: type[BaseFeaturesExtractor] = FlattenExtractor,
         features_extractor_kwargs: dict[str, Any] | None = None,
         normalize_images: bool = True,
@@ -138,6 +175,9 @@ class OptionCriticPolicy(BasePolicy):
     ) -> None:
         if use_sde:
             raise ValueError("OptionCriticPolicy does not support gSDE")
+        if action_distribution not in ACTION_DISTRIBUTIONS:
+            raise ValueError(f"action_distribution must be one of {ACTION_DISTRIBUTIONS}, "
+                             f"got {action_distribution!r}")
         if optimizer_kwargs is None:
             optimizer_kwargs = {}
             if optimizer_class == th.optim.Adam:
@@ -155,6 +195,10 @@ class OptionCriticPolicy(BasePolicy):
         self.n_options = n_options_of(action_space)
         self.primitive_space = primitive_space_of(action_space)
         self.primitive_dim = int(self.primitive_space.shape[0])
+        self.action_distribution = action_distribution
+        # plain tensors, not buffers: the state dict (the policy files) holds the weights only
+        self._low = th.as_tensor(self.primitive_space.low, dtype=th.float32)
+        self._high = th.as_tensor(self.primitive_space.high, dtype=th.float32)
         if net_arch is None:
             net_arch = [64, 64]
         if isinstance(net_arch, dict):
@@ -208,6 +252,7 @@ class OptionCriticPolicy(BasePolicy):
                 "activation_fn": self.activation_fn,
                 "log_std_init": self.log_std_init,
                 "ortho_init": self.ortho_init,
+                "action_distribution": self.action_distribution,
                 "lr_schedule": self._dummy_schedule,
             }
         )
@@ -307,7 +352,7 @@ class OptionCriticPolicy(BasePolicy):
         mean = _gather(h.mean, options)
         std = th.exp(h.log_std)[options]
         actions = mean if deterministic else th.normal(mean, std)
-        log_prob = -((actions - mean) ** 2) / (2 * std**2) - std.log() - _LOG_SQRT_2PI
+        log_prob = self._log_prob(actions, mean, std)
         return OptionStep(
             actions=actions,
             options=options,
@@ -320,6 +365,18 @@ class OptionCriticPolicy(BasePolicy):
             option_log_prob=_gather(option_log_probs, options),
             action_log_probs=log_prob,
         )
+
+    def _log_prob(self, actions: th.Tensor, mean: th.Tensor, std: th.Tensor) -> th.Tensor:
+        """Per-component log-probabilities (B, A) of this policy's action distribution."""
+        return action_log_prob(actions, mean, std, self._low.to(mean.device),
+                               self._high.to(mean.device), self.action_distribution == "clipped")
+
+    @property
+    def supports_numpy(self) -> bool:
+        """Whether :class:`NumpyOptionActor` reproduces this policy (flatten features,
+        tanh or ReLU trunks)."""
+        return (isinstance(self.features_extractor, FlattenExtractor)
+                and self.activation_fn in _NUMPY_ACTIVATIONS)
 
     def continuation_value(self, obs: PyTorchObs, options: th.Tensor) -> th.Tensor:
         """``U(s, o) = (1 - beta(s, o)) Q(s, o) + beta(s, o) V(s)``, shape (B,).
@@ -344,7 +401,7 @@ class OptionCriticPolicy(BasePolicy):
         ----------
         obs : torch.Tensor, shape (B, *obs_shape)
         actions : torch.Tensor, shape (B, A)
-            Primitive actions that were executed (before clipping).
+            Primitive actions that were sampled (the Gaussian samples, before the clip).
         options : torch.Tensor, shape (B,)
             Active options.
         prev_options : torch.Tensor, shape (B,)
@@ -357,7 +414,8 @@ class OptionCriticPolicy(BasePolicy):
         Returns
         -------
         dict of torch.Tensor, each shape (B,)
-            ``log_prob``, ``entropy`` (intra-option), ``q`` (Q(s, o)),
+            ``log_prob`` (:func:`action_log_prob`), ``entropy`` (intra-option, the
+            Gaussian's), ``q`` (Q(s, o)),
             ``option_log_prob``, ``option_entropy``, ``beta_prev`` (beta(s, o_prev));
             and of shape (B, O): ``option_probs`` (pi_Omega(. | s)), ``q_all`` (Q(s, .)).
         """
@@ -365,9 +423,9 @@ class OptionCriticPolicy(BasePolicy):
         options = options.long()
         mean = _gather(h.mean, options)
         std = th.exp(h.log_std)[options]
-        dist = th.distributions.Normal(mean, std)
         dist_omega = th.distributions.Categorical(logits=h.option_logits)
-        log_prob, entropy = dist.log_prob(actions), dist.entropy()
+        log_prob = self._log_prob(actions, mean, std)
+        entropy = (0.5 + _LOG_SQRT_2PI + std.log()).expand_as(log_prob)  # Gaussian entropy
         if action_mask is not None:
             log_prob, entropy = log_prob * action_mask, entropy * action_mask
         return {
@@ -440,3 +498,170 @@ class OptionCriticPolicy(BasePolicy):
         if not vectorized:
             action = action.squeeze(axis=0)
         return action, (options,)
+
+
+def _log_ndtr(z: np.ndarray) -> np.ndarray:
+    """``log Phi(z)`` elementwise (float64), as ``torch.special.log_ndtr``.
+
+    ``erfc`` down to z = -30 (where float64 still holds it), the asymptotic series
+    ``-z^2/2 - log(-z) - log sqrt(2 pi) + log(1 - 1/z^2 + 3/z^4 - 15/z^6 + 105/z^8)`` below
+    (its next term is < 1e-12 there).
+    """
+    z = np.asarray(z, dtype=np.float64)
+    out = np.empty_like(z)
+    far = z < -30.0
+    near = ~far
+    out[near] = np.log(0.5 * np.array([math.erfc(-v / math.sqrt(2.0)) for v in z[near]]))
+    if far.any():
+        zf = z[far]
+        r = 1.0 / zf**2
+        out[far] = (-0.5 * zf**2 - np.log(-zf) - _LOG_SQRT_2PI
+                    + np.log1p(-r + 3 * r**2 - 15 * r**3 + 105 * r**4))
+    return out
+
+
+class NumpyOptionActor:
+    """Numpy copy of an :class:`OptionCriticPolicy` acting as its :meth:`act`.
+
+    For rollouts: a snapshot of the weights (take a new one after every update), the same
+    formulas in float64, numpy's random generator instead of torch's. The outputs are those
+    of the torch policy run in float64 (to 1e-6, tests/python/test_policies_numpy.py; the
+    float32 torch policy differs from both by its own rounding, ~1e-7 relative).
+
+    Parameters
+    ----------
+    policy : OptionCriticPolicy
+        A policy with :attr:`~OptionCriticPolicy.supports_numpy`.
+    """
+
+    def __init__(self, policy: OptionCriticPolicy) -> None:
+        if not policy.supports_numpy:
+            raise ValueError("NumpyOptionActor needs a FlattenExtractor and tanh or ReLU trunks")
+
+        def _linear(layer: nn.Linear) -> tuple[np.ndarray, np.ndarray]:
+            return (layer.weight.detach().cpu().double().numpy().T.copy(),
+                    layer.bias.detach().cpu().double().numpy().copy())
+
+        def weights(layers) -> list[tuple[np.ndarray, np.ndarray] | None]:
+            # None marks an activation
+            return [_linear(layer) if isinstance(layer, nn.Linear) else None for layer in layers]
+
+        self._act_fn = _NUMPY_ACTIVATIONS[policy.activation_fn]
+        self._pi, self._vf, self._opt = (weights(policy.pi_net), weights(policy.vf_net),
+                                         weights(policy.opt_net))
+        self._mean, self._q = _linear(policy.mean_head), _linear(policy.q_head)
+        self._option, self._termination = (_linear(policy.option_head),
+                                           _linear(policy.termination_head))
+        self.log_std = policy.log_std.detach().cpu().double().numpy().copy()
+        self.std = np.exp(self.log_std)
+        self.n_options, self.primitive_dim = policy.n_options, policy.primitive_dim
+        self.low = policy.primitive_space.low.astype(np.float64)
+        self.high = policy.primitive_space.high.astype(np.float64)
+        self.clipped = policy.action_distribution == "clipped"
+
+    def _trunk(self, layers, x: np.ndarray) -> np.ndarray:
+        for layer in layers:
+            x = self._act_fn(x) if layer is None else x @ layer[0] + layer[1]
+        return x
+
+    def heads(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        """``mean`` (B, O, A), ``q``, ``option_logits``, ``beta`` (B, O), float64.
+
+        Parameters
+        ----------
+        obs : numpy.ndarray, shape (B, *obs_shape)
+        """
+        # the float32 observation torch would see, then float64 arithmetic
+        x = np.asarray(obs, dtype=np.float32).astype(np.float64).reshape(len(obs), -1)
+        w, b = self._mean
+        mean = (self._trunk(self._pi, x) @ w + b).reshape(-1, self.n_options, self.primitive_dim)
+        w, b = self._q
+        q = self._trunk(self._vf, x) @ w + b
+        latent = self._trunk(self._opt, x)
+        w, b = self._option
+        logits = latent @ w + b
+        w, b = self._termination
+        beta = 0.5 * (1.0 + np.tanh(0.5 * (latent @ w + b)))  # sigmoid without overflow
+        return {"mean": mean, "q": q, "option_logits": logits, "beta": beta}
+
+    @staticmethod
+    def _state_value(q: np.ndarray, logits: np.ndarray) -> np.ndarray:
+        z = logits - logits.max(axis=-1, keepdims=True)
+        probs = np.exp(z) / np.exp(z).sum(axis=-1, keepdims=True)
+        return (probs * q).sum(axis=-1)
+
+    def log_prob(self, actions: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
+        """Per-component log-probabilities (B, A), as :func:`action_log_prob`."""
+        log_prob = -((actions - mean) ** 2) / (2 * std**2) - np.log(std) - _LOG_SQRT_2PI
+        if self.clipped:
+            above, below = actions >= self.high, actions <= self.low
+            if above.any():
+                log_prob[above] = _log_ndtr(((mean - self.high) / std)[above])
+            if below.any():
+                log_prob[below] = _log_ndtr(((self.low - mean) / std)[below])
+        return log_prob
+
+    def act(self, obs: np.ndarray, prev_options: np.ndarray, episode_starts: np.ndarray,
+            rng: np.random.Generator, deterministic: bool = False) -> dict[str, np.ndarray]:
+        """One call-and-return step, as :meth:`OptionCriticPolicy.act`, in numpy.
+
+        Parameters
+        ----------
+        obs : numpy.ndarray, shape (B, *obs_shape)
+        prev_options : numpy.ndarray, shape (B,), int
+        episode_starts : numpy.ndarray, shape (B,), bool
+        rng : numpy.random.Generator
+            Source of the termination, option and action draws.
+        deterministic : bool, default False
+
+        Returns
+        -------
+        dict of numpy.ndarray
+            The fields of :class:`OptionStep`.
+        """
+        h = self.heads(obs)
+        n = len(prev_options)
+        rows = np.arange(n)
+        prev = np.asarray(prev_options, dtype=np.int64)
+        has_prev = ~np.asarray(episode_starts, dtype=bool)
+        beta_prev = h["beta"][rows, prev] * has_prev
+        terminate = beta_prev > 0.5 if deterministic else rng.random(n) < beta_prev
+        selected = terminate | ~has_prev
+        logits = h["option_logits"]
+        z = logits - logits.max(axis=-1, keepdims=True)
+        option_log_probs = z - np.log(np.exp(z).sum(axis=-1, keepdims=True))
+        if deterministic:
+            new_options = logits.argmax(axis=-1)
+        else:
+            cdf = np.cumsum(np.exp(option_log_probs), axis=-1)
+            new_options = np.minimum((rng.random(n)[:, None] * cdf[:, -1:] > cdf).sum(axis=-1),
+                                     self.n_options - 1)
+        options = np.where(selected, new_options, prev)
+        mean = h["mean"][rows, options]
+        std = self.std[options]
+        actions = mean if deterministic else (
+            mean + std * rng.standard_normal(mean.shape))
+        # the float32 action the buffer stores, so that its log-prob is the stored one's
+        actions = actions.astype(np.float32).astype(np.float64)
+        log_prob = self.log_prob(actions, mean, std)
+        q = h["q"]
+        return {
+            "actions": actions,
+            "options": options,
+            "selected": selected,
+            "log_prob": log_prob.sum(axis=-1),
+            "q": q[rows, options],
+            "state_value": self._state_value(q, logits),
+            "q_prev": q[rows, prev] * has_prev,
+            "beta_prev": beta_prev,
+            "option_log_prob": option_log_probs[rows, options],
+            "action_log_probs": log_prob,
+        }
+
+    def continuation_value(self, obs: np.ndarray, options: np.ndarray) -> np.ndarray:
+        """``U(s, o) = (1 - beta(s, o)) Q(s, o) + beta(s, o) V(s)``, shape (B,)."""
+        h = self.heads(obs)
+        rows = np.arange(len(options))
+        beta = h["beta"][rows, options]
+        return ((1.0 - beta) * h["q"][rows, options]
+                + beta * self._state_value(h["q"], h["option_logits"]))

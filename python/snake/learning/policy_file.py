@@ -6,9 +6,10 @@ A shipped or exported policy is two files with one stem:
   (``state_dict``), float32, read by :func:`safetensors.torch.load_file` (no code runs);
 * ``<stem>.json`` -- metadata; its ``"network"`` object (:func:`network_spec`) says how to
   build the policy the tensors belong to: observation and option-action bounds, hidden
-  layer sizes, activation and the initial log std. Every field is checked
-  (:func:`parse_network_spec`) and the tensors must match the built policy's names, shapes
-  and dtypes exactly.
+  layer sizes, activation, the initial log std and the action distribution (absent in the
+  files written before it existed: ``"gaussian"``, what they were trained with). Every field
+  is checked (:func:`parse_network_spec`) and the tensors must match the built policy's names,
+  shapes and dtypes exactly.
 
 SB3 zips (:meth:`PPOC.load`) unpickle their contents, so a crafted zip runs code. They
 remain the training checkpoints of a run directory (``<run>/checkpoints/*.zip`` next to
@@ -32,7 +33,7 @@ from gymnasium import spaces
 from safetensors.torch import load_file, save_file
 
 from snake.fileio import follow_umask
-from snake.learning.policies import OptionCriticPolicy
+from snake.learning.policies import ACTION_DISTRIBUTIONS, OptionCriticPolicy
 from snake.learning.ppoc import PPOC
 
 __all__ = [
@@ -82,6 +83,7 @@ def network_spec(policy: OptionCriticPolicy) -> dict[str, Any]:
                      if isinstance(net_arch, dict) else list(map(int, net_arch))),
         "activation": activation,
         "log_std_init": float(policy.log_std_init),
+        "action_distribution": policy.action_distribution,
     }
 
 
@@ -111,7 +113,7 @@ def parse_network_spec(data: Any) -> dict[str, Any]:
     -------
     dict
         ``observation_space``, ``action_space`` (Box), ``net_arch``, ``activation_fn``,
-        ``log_std_init``.
+        ``log_std_init``, ``action_distribution`` (``"gaussian"`` when the spec predates it).
 
     Raises
     ------
@@ -122,8 +124,12 @@ def parse_network_spec(data: Any) -> dict[str, Any]:
         raise ValueError("network must be a JSON object")
     keys = {"format", "observation_low", "observation_high", "action_low", "action_high",
             "net_arch", "activation", "log_std_init"}
-    if set(data) != keys:
-        raise ValueError(f"network keys must be {sorted(keys)}, got {sorted(data)}")
+    if not keys <= set(data) <= keys | {"action_distribution"}:
+        raise ValueError(f"network keys must be {sorted(keys)} and optionally "
+                         f"'action_distribution', got {sorted(data)}")
+    distribution = data.get("action_distribution", "gaussian")
+    if distribution not in ACTION_DISTRIBUTIONS:
+        raise ValueError(f"network.action_distribution must be one of {ACTION_DISTRIBUTIONS}")
     if data["format"] != NETWORK_FORMAT:
         raise ValueError(f"network.format must be {NETWORK_FORMAT!r}, got {data['format']!r}")
     obs_low = _numbers(data, "observation_low", finite=False)
@@ -153,7 +159,8 @@ def parse_network_spec(data: Any) -> dict[str, Any]:
     act_space = spaces.Box(np.array(act_low, np.float32), np.array(act_high, np.float32),
                            dtype=np.float32)
     return {"observation_space": obs_space, "action_space": act_space, "net_arch": arch,
-            "activation_fn": _ACTIVATIONS[data["activation"]], "log_std_init": float(log_std)}
+            "activation_fn": _ACTIVATIONS[data["activation"]], "log_std_init": float(log_std),
+            "action_distribution": distribution}
 
 
 def save_policy(policy: OptionCriticPolicy, stem: str | os.PathLike,

@@ -23,16 +23,29 @@ Learning from a rollout of ``n_steps x n_envs`` transitions:
   (standardized over the rollout), weight ``option_coef``, entropy bonus
   ``option_ent_coef``.
 * terminations (option-critic termination gradient with deliberation cost ``xi``):
-  ``termination_coef * mean_t[ beta(s_t, o_{t-1}) * (Q(s_t, o_{t-1}) - V(s_t) + xi) ]``
-  over steps that have a previous option, with ``Q`` and ``V`` from collection time
-  (constants). ``xi > 0`` (reward units) makes terminating costlier, so options last longer.
+  ``termination_coef * mean_t[ beta(s_t, o_{t-1}) * (A^beta_t + xi) ]`` over steps that have
+  a previous option, ``A^beta_t = Q(s_t, o_{t-1}) - V(s_t)`` from collection time
+  (constants), divided by its rollout standard deviation with
+  ``normalize_termination_advantage`` (then ``xi`` is in those units, the scale on which
+  Harb et al. 2018 say it matters; else in reward units). ``xi > 0`` makes terminating
+  costlier, so options last longer.
+
+Training hygiene (each a hyperparameter, see the class): rewards scaled by a running
+standard deviation of the discounted return (``normalize_reward``, as SB3's ``VecNormalize``
+``norm_reward``); gradient norms clipped per head (``clip_grad_per_head``: policy, value,
+option and termination losses each to ``max_grad_norm``); the first ``value_warmup_steps``
+env steps fit the critic alone, the policy frozen; rollouts act with a numpy copy of the
+networks (``numpy_rollouts``).
 
 Rollout data recorded per step (see :class:`snake.learning.buffers.OptionRolloutBuffer`):
 the active option, the previous option, whether it (re-)selected (terminated), the
 log-probabilities under both policies and ``Q``/``V`` values.
 
 Logged extras: ``rollout/termination_rate`` (previous option terminated, per step),
-``rollout/switch_rate`` (active option changed, per step), ``rollout/option_<k>_frac``.
+``rollout/switch_rate`` (active option changed, per step), ``rollout/option_<k>_frac``,
+``train/grad_norm_{policy,value,option,termination}`` (before clipping, mean over the
+minibatches; ``train/grad_norm_total``, the norm of their sum, with one global clip),
+``train/log_std`` (mean), ``rollout/reward_scale`` (with ``normalize_reward``).
 """
 
 from __future__ import annotations
@@ -46,13 +59,14 @@ from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.running_mean_std import RunningMeanStd
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import FloatSchedule, explained_variance, obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnv
 
 from snake.learning.buffers import OptionRolloutBuffer
 from snake.learning.interface import n_options_of, primitive_space_of
-from snake.learning.policies import OptionCriticPolicy
+from snake.learning.policies import NumpyOptionActor, OptionCriticPolicy
 
 __all__ = ["PPOC"]
 
@@ -99,7 +113,32 @@ class PPOC(OnPolicyAlgorithm):
         default: on the toy env it made ``pi_Omega`` greedy with respect to the early,
         poor ``Q`` estimates and locked in a single option.
     deliberation_cost : float, default 0.01
-        Termination regularizer ``xi`` (reward units), ``>= 0``.
+        Termination regularizer ``xi``, ``>= 0``: in units of the termination advantage's
+        standard deviation with ``normalize_termination_advantage``, else reward units.
+    normalize_termination_advantage : bool, default True
+        Divide ``Q(s, o_prev) - V(s)`` by its standard deviation over the rollout before the
+        termination loss, so ``termination_coef`` and ``xi`` do not depend on the return's
+        scale (on the shipped R2, Q is 52-80 and xi = 0.01 in reward units did nothing).
+    normalize_reward : bool, default True
+        Divide each reward by the running standard deviation of the discounted return
+        (per env, reset at episode ends; SB3 ``VecNormalize(norm_reward=True)``) and clip it
+        to ``+-reward_clip``: the critic then fits returns of order 1, not of the task's
+        reward units. The episode returns logged stay the env's.
+    reward_clip : float, default 10.0
+        Bound of the scaled rewards.
+    clip_grad_per_head : bool, default True
+        Clip the gradient of each loss (policy, value, option, termination) to
+        ``max_grad_norm`` on its own, instead of one clip of their sum: a large critic
+        gradient then no longer scales the policy's step down (one global clip scaled
+        everything by 0.0057 on the shipped R2).
+    value_warmup_steps : int, default 0
+        Env steps (from the start of training, rounded up to whole rollouts) during which
+        only the critic learns, the policies and terminations frozen: a from-scratch critic
+        first fits the returns of the behaviour it starts from.
+    numpy_rollouts : bool, default True
+        Act during rollouts with :class:`~snake.learning.policies.NumpyOptionActor` (a numpy
+        copy of the networks taken after each update; the same numbers, numpy's random
+        draws) where the policy allows it, instead of torch.
     max_grad_norm : float, default 0.5
     target_kl : float or None, default None
         Early stop of the epochs when the intra-option KL exceeds ``1.5 * target_kl``.
@@ -139,6 +178,12 @@ class PPOC(OnPolicyAlgorithm):
         termination_coef: float = 1.0,
         option_critic_coef: float = 0.0,
         deliberation_cost: float = 0.01,
+        normalize_termination_advantage: bool = True,
+        normalize_reward: bool = True,
+        reward_clip: float = 10.0,
+        clip_grad_per_head: bool = True,
+        value_warmup_steps: int = 0,
+        numpy_rollouts: bool = True,
         max_grad_norm: float = 0.5,
         target_kl: float | None = None,
         mask_unused_actions: bool = False,
@@ -173,6 +218,10 @@ class PPOC(OnPolicyAlgorithm):
         )
         if deliberation_cost < 0:
             raise ValueError(f"deliberation_cost must be >= 0, got {deliberation_cost}")
+        if not reward_clip > 0:
+            raise ValueError(f"reward_clip must be > 0, got {reward_clip}")
+        if value_warmup_steps < 0:
+            raise ValueError(f"value_warmup_steps must be >= 0, got {value_warmup_steps}")
         if batch_size < 2 and normalize_advantage:
             raise ValueError("batch_size must be > 1 when normalize_advantage=True")
         if env is not None:
@@ -197,6 +246,12 @@ class PPOC(OnPolicyAlgorithm):
         self.termination_coef = termination_coef
         self.option_critic_coef = option_critic_coef
         self.deliberation_cost = deliberation_cost
+        self.normalize_termination_advantage = bool(normalize_termination_advantage)
+        self.normalize_reward = bool(normalize_reward)
+        self.reward_clip = float(reward_clip)
+        self.clip_grad_per_head = bool(clip_grad_per_head)
+        self.value_warmup_steps = int(value_warmup_steps)
+        self.numpy_rollouts = bool(numpy_rollouts)
         self.target_kl = target_kl
         self.mask_unused_actions = bool(mask_unused_actions)
         self._last_options: np.ndarray | None = None
@@ -218,11 +273,19 @@ class PPOC(OnPolicyAlgorithm):
             gae_lambda=self.gae_lambda,
             n_envs=self.n_envs,
             normalize_option_advantage=self.normalize_advantage,
+            normalize_termination_advantage=self.normalize_termination_advantage,
         )
         self.policy = self.policy_class(  # type: ignore[assignment]
             self.observation_space, self.action_space, self.lr_schedule, **self.policy_kwargs
         )
         self.policy = self.policy.to(self.device)
+        # running std of the discounted return (normalize_reward); a loaded model keeps its own
+        if getattr(self, "return_rms", None) is None:
+            self.return_rms = RunningMeanStd(shape=())
+        self._discounted_returns = np.zeros(self.n_envs)
+        # the rollouts' random draws with numpy_rollouts (SB3 seeds torch and numpy's global)
+        if getattr(self, "_rollout_rng", None) is None:
+            self._rollout_rng = np.random.default_rng(self.seed)
         self.clip_range = FloatSchedule(self.clip_range)
         if self.clip_range_vf is not None:
             if isinstance(self.clip_range_vf, (float, int)) and self.clip_range_vf <= 0:
@@ -256,19 +319,26 @@ class PPOC(OnPolicyAlgorithm):
         option_counts = np.zeros(self.n_options, dtype=np.int64)
         n_used = 0.0
         low, high = self.primitive_space.low, self.primitive_space.high
+        actor = (NumpyOptionActor(self.policy)
+                 if self.numpy_rollouts and self.policy.supports_numpy else None)
+        if self._discounted_returns.shape != (env.num_envs,):
+            self._discounted_returns = np.zeros(env.num_envs)
         while n_steps < n_rollout_steps:
             starts = np.asarray(self._last_episode_starts, dtype=bool)
             prev = self._last_options
-            with th.no_grad():
-                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
-                step = self.policy.act(
-                    obs_tensor,
-                    th.as_tensor(prev, device=self.device),
-                    th.as_tensor(starts, device=self.device),
-                )
-            actions = step.actions.cpu().numpy()
-            options = step.options.cpu().numpy().astype(np.int64)
-            selected = step.selected.cpu().numpy()
+            if actor is not None:
+                step = _NumpyStep(**actor.act(np.asarray(self._last_obs), prev, starts,
+                                              self._rollout_rng))
+            else:
+                with th.no_grad():
+                    obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
+                    step = _NumpyStep.of(self.policy.act(
+                        obs_tensor,
+                        th.as_tensor(prev, device=self.device),
+                        th.as_tensor(starts, device=self.device),
+                    ))
+            actions, selected = step.actions, step.selected
+            options = step.options.astype(np.int64)
             env_actions = np.concatenate(
                 [np.clip(actions, low, high), options[:, None].astype(actions.dtype)], axis=1
             )
@@ -289,8 +359,9 @@ class PPOC(OnPolicyAlgorithm):
             log_prob, action_mask = step.log_prob, None
             if self.mask_unused_actions:
                 action_mask = _used_actions(infos, actions.shape)
-                log_prob = (step.action_log_probs * th.as_tensor(action_mask)).sum(dim=-1)
+                log_prob = (step.action_log_probs * action_mask).sum(axis=-1)
                 n_used += float(action_mask.sum())
+            rewards = self._scale_rewards(np.asarray(rewards, dtype=np.float64), dones)
 
             for idx, done in enumerate(dones):
                 if (
@@ -298,13 +369,9 @@ class PPOC(OnPolicyAlgorithm):
                     and infos[idx].get("terminal_observation") is not None
                     and infos[idx].get("TimeLimit.truncated", False)
                 ):
-                    terminal_obs = self.policy.obs_to_tensor(infos[idx]["terminal_observation"])[0]
-                    with th.no_grad():
-                        terminal_value = self.policy.continuation_value(
-                            terminal_obs,  # type: ignore[arg-type]
-                            th.as_tensor(options[idx : idx + 1], device=self.device),
-                        )[0]
-                    rewards[idx] += self.gamma * float(terminal_value)
+                    terminal_value = self._continuation_value(
+                        actor, infos[idx]["terminal_observation"], options[idx : idx + 1])
+                    rewards[idx] += self.gamma * float(terminal_value[0])
 
             rollout_buffer.add_option_step(
                 self._last_obs,  # type: ignore[arg-type]
@@ -325,11 +392,8 @@ class PPOC(OnPolicyAlgorithm):
             self._last_episode_starts = dones
             self._last_options = options
 
-        with th.no_grad():
-            last_values = self.policy.continuation_value(
-                obs_as_tensor(new_obs, self.device),  # type: ignore[arg-type]
-                th.as_tensor(self._last_options, device=self.device),
-            )
+        last_values = th.as_tensor(
+            self._continuation_value(actor, new_obs, self._last_options), dtype=th.float32)
         rollout_buffer.compute_returns_and_advantage(last_values=last_values, dones=dones)
 
         total = max(n_steps * env.num_envs, 1)
@@ -339,10 +403,36 @@ class PPOC(OnPolicyAlgorithm):
             self.logger.record(f"rollout/option_{k}_frac", option_counts[k] / total)
         if self.mask_unused_actions:
             self.logger.record("rollout/used_action_frac", n_used / (total * actions.shape[1]))
+        if self.normalize_reward:
+            self.logger.record("rollout/reward_scale", float(self._reward_scale()))
 
         callback.update_locals(locals())
         callback.on_rollout_end()
         return True
+
+    def _continuation_value(self, actor: NumpyOptionActor | None, obs: np.ndarray,
+                            options: np.ndarray) -> np.ndarray:
+        """``U(s, o)`` (B,) of observations ``obs`` (B, *obs_shape), numpy or torch."""
+        if actor is not None:
+            return actor.continuation_value(np.asarray(obs).reshape(len(options), -1), options)
+        obs_tensor = self.policy.obs_to_tensor(obs)[0]
+        with th.no_grad():
+            return self.policy.continuation_value(
+                obs_tensor,  # type: ignore[arg-type]
+                th.as_tensor(options, device=self.device),
+            ).cpu().numpy()
+
+    def _reward_scale(self) -> float:
+        return float(np.sqrt(self.return_rms.var + 1e-8))
+
+    def _scale_rewards(self, rewards: np.ndarray, dones: np.ndarray) -> np.ndarray:
+        """``rewards`` (n_envs,) over the running return std, clipped (``normalize_reward``)."""
+        if not self.normalize_reward:
+            return rewards
+        self._discounted_returns = self._discounted_returns * self.gamma + rewards
+        self.return_rms.update(self._discounted_returns)
+        self._discounted_returns[np.asarray(dones, dtype=bool)] = 0.0
+        return np.clip(rewards / self._reward_scale(), -self.reward_clip, self.reward_clip)
 
     # -------------------------------------------------------------- training
     def train(self) -> None:
@@ -366,8 +456,11 @@ class PPOC(OnPolicyAlgorithm):
                 "beta_prev",
                 "clip_fraction",
                 "approx_kl",
+                *(f"grad_norm_{head}" for head in _HEADS),
             )
         }
+        # the first value_warmup_steps env steps: the critic alone (the policy frozen)
+        warmup = self.num_timesteps <= self.value_warmup_steps
         continue_training = True
         loss = th.zeros(())
         for epoch in range(self.n_epochs):
@@ -434,14 +527,16 @@ class PPOC(OnPolicyAlgorithm):
                     * has_prev
                 ).sum() / n_prev
 
-                loss = (
-                    policy_loss
-                    + self.ent_coef * entropy_loss
-                    + self.vf_coef * value_loss
-                    + self.option_coef * option_loss
-                    - self.option_ent_coef * option_entropy
-                    + self.termination_coef * termination_loss
-                )
+                head_losses = {
+                    "policy": policy_loss + self.ent_coef * entropy_loss,
+                    "value": self.vf_coef * value_loss,
+                    "option": self.option_coef * option_loss
+                    - self.option_ent_coef * option_entropy,
+                    "termination": self.termination_coef * termination_loss,
+                }
+                if warmup:
+                    head_losses = {"value": head_losses["value"]}
+                loss = th.stack(list(head_losses.values())).sum()
 
                 with th.no_grad():
                     log_ratio = ev["log_prob"] - data.old_log_prob
@@ -453,9 +548,10 @@ class PPOC(OnPolicyAlgorithm):
                     break
 
                 self.policy.optimizer.zero_grad()
-                loss.backward()
-                th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+                norms = self._backward(head_losses)
                 self.policy.optimizer.step()
+                for head, norm in norms.items():
+                    stats.setdefault(f"grad_norm_{head}", []).append(norm)
 
                 stats["policy_gradient_loss"].append(policy_loss.item())
                 stats["value_loss"].append(value_loss.item())
@@ -483,10 +579,54 @@ class PPOC(OnPolicyAlgorithm):
         self.logger.record("train/loss", float(loss.item()))
         self.logger.record("train/explained_variance", float(explained_var))
         self.logger.record("train/std", float(th.exp(self.policy.log_std).mean().item()))
+        self.logger.record("train/log_std", float(self.policy.log_std.mean().item()))
+        if self.value_warmup_steps:
+            self.logger.record("train/value_warmup", float(warmup))
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
         self.logger.record("train/clip_range", clip_range)
         if clip_range_vf is not None:
             self.logger.record("train/clip_range_vf", clip_range_vf)
+
+    def _head_parameters(self) -> dict[str, list[th.nn.Parameter]]:
+        """Parameters each head's loss reaches: ``policy``, ``value``, ``option`` (the ``opt``
+        trunk and the option logits), ``termination`` (the ``opt`` trunk and beta's head);
+        ``shared``: the features extractor's."""
+        p = self.policy
+        trunk = list(p.opt_net.parameters())
+        return {
+            "policy": [*p.pi_net.parameters(), *p.mean_head.parameters(), p.log_std],
+            "value": [*p.vf_net.parameters(), *p.q_head.parameters()],
+            "option": trunk + list(p.option_head.parameters()),
+            "termination": trunk + list(p.termination_head.parameters()),
+            "shared": list(p.features_extractor.parameters()),
+        }
+
+    def _backward(self, head_losses: dict[str, th.Tensor]) -> dict[str, float]:
+        """Gradients of the summed head losses into ``.grad``, clipped per head
+        (``clip_grad_per_head``) or as one vector; returns each head's norm before clipping."""
+        params = self._head_parameters()
+        names = list(head_losses)
+        grads: dict[str, list[th.Tensor]] = {}
+        for k, head in enumerate(names):
+            # the heads' parameter sets overlap only in the opt trunk and the features
+            targets = params[head] + params["shared"]
+            g = th.autograd.grad(head_losses[head], targets, retain_graph=k < len(names) - 1,
+                                 allow_unused=True)
+            grads[head] = [th.zeros_like(t) if gi is None else gi
+                           for t, gi in zip(targets, g, strict=True)]
+        norms = {head: float(th.linalg.vector_norm(th.stack(
+            [th.linalg.vector_norm(gi) for gi in grads[head]]))) for head in names}
+        if self.clip_grad_per_head:
+            for head in names:
+                scale = min(1.0, self.max_grad_norm / (norms[head] + 1e-6))
+                grads[head] = [gi * scale for gi in grads[head]]
+        for head in names:
+            for t, gi in zip(params[head] + params["shared"], grads[head], strict=True):
+                t.grad = gi.clone() if t.grad is None else t.grad + gi
+        if not self.clip_grad_per_head:
+            total = th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)
+            norms["total"] = float(total)
+        return norms
 
     def learn(
         self: SelfPPOC,
@@ -532,6 +672,10 @@ class PPOC(OnPolicyAlgorithm):
         return heads.beta.cpu().numpy()
 
 
+#: Heads whose losses :meth:`PPOC._backward` clips apart.
+_HEADS = ("policy", "value", "option", "termination")
+
+
 def _used_actions(infos: list[dict], shape: tuple[int, int]) -> np.ndarray:
     """``(n_envs, A)`` float mask from each env's ``info["action_used"]``."""
     mask = np.empty(shape, dtype=np.float32)
@@ -545,3 +689,19 @@ def _used_actions(infos: list[dict], shape: tuple[int, int]) -> np.ndarray:
             raise ValueError(f"info['action_used'] must have shape {shape[1:]}, got {used.shape}")
         mask[idx] = used
     return mask
+
+
+class _NumpyStep:
+    """One acting step's fields (:class:`~snake.learning.policies.OptionStep`) as numpy arrays."""
+
+    __slots__ = ("action_log_probs", "actions", "beta_prev", "log_prob", "option_log_prob",
+                 "options", "q", "q_prev", "selected", "state_value")
+
+    def __init__(self, **fields: np.ndarray) -> None:
+        for name in self.__slots__:
+            setattr(self, name, fields[name])
+
+    @classmethod
+    def of(cls, step) -> _NumpyStep:
+        """From a torch :class:`~snake.learning.policies.OptionStep`."""
+        return cls(**{name: getattr(step, name).cpu().numpy() for name in cls.__slots__})
