@@ -293,7 +293,11 @@ def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
     x = th.as_tensor(np.array([o for o, _ in rows]))
     target = np.array([a for _, a in rows])
     with th.no_grad():
-        mean = clone.policy.heads(x).mean[:, 0].numpy()
+        heads = clone.policy.heads(x)
+        mean = heads.mean[:, 0].numpy()
+    # the clone's critic is fitted to the run's task-reward returns (terminal +-1, shaping
+    # summing to 0 over a goal), not to the paper's (about 70 at gamma 0.99)
+    assert float(heads.q.abs().max()) < 3.0
     err = float(((mean - target) ** 2).mean())
     # a zero action scores mean(target^2) (the reflex's +-0.65 on the touched links);
     # < 0.5x of it on these unseen states shows the reflex was learnt, with room for the

@@ -605,8 +605,10 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
                                         trust=trust)
         if warm_start == "reflex":
             scale = task_settings(task, c1_path).regulator_scale
-            # demonstrations in one env that runs its own C1
-            demo_env_fn = functools.partial(make_r2_env, str(c1_path), feedback, trust=trust)
+            # demonstrations in one env that runs its own C1, with the run's reward and
+            # episodes (the clone's critic is fitted to their returns)
+            demo_env_fn = functools.partial(make_r2_env, str(c1_path), feedback, trust=trust,
+                                            **maze)
             config = ReflexWarmStart(demo_env_fn, MAZE_OBS_SCALE, ppoc_kwargs,
                                      regulator_scale=scale, steps=R2_CLONE_STEPS,
                                      action_noise=R2_CLONE_NOISE,
