@@ -1,7 +1,7 @@
 """``snake experiment maze``: maze success of every method, with intervals (paper Sec. VI).
 
 Each method runs ``--goals`` trials on the training maze (``snake eval``'s trials: one
-goal per trial, the paper's 900 ms jam rule and 360-step moving-away rule, seeds
+goal per trial, the paper's 900 ms jam rule and 7.2 s moving-away rule, seeds
 ``seed .. seed + goals - 1``, the same layouts for every method). A learned method can be
 given several policies (``--run METHOD=POLICY``, repeated: e.g. one checkpoint per
 training seed); each policy runs the same goals, and the summary reports the pooled

@@ -3,8 +3,8 @@
 One **trial** is one goal: the episode runs from ``reset(seed)`` until the first of
 
 * success -- the head enters the accepting circle (``info["success"]``),
-* failure -- jammed for 900 ms (``"jammed"``) or moving away from the goal for 360
-  steps (``"backward"``), as the env's task rules define,
+* failure -- jammed for 900 ms (``"jammed"``) or moving away from the goal for 7.2 s
+  (``"backward"``), as the env's task rules define,
 * ``"diverged"`` -- the env terminated (simulation diverged),
 * ``"timeout"`` -- ``max_steps`` control steps (default: the env's time limit).
 

@@ -340,7 +340,7 @@ class CurriculumCallback(BaseCallback):
     """Advance a curriculum (C1's goals, the maze's obstacles) when recent success is high.
 
     Every goal ends in a success (head in the accepting circle) or a failure (jammed,
-    moving away for 360 steps); the last ``window`` outcomes over all envs are kept.
+    moving away for 7.2 s, a timeout); the last ``window`` outcomes over all envs are kept.
     When the success fraction reaches ``threshold`` the level goes up by one (up to
     ``max_level``) in every env and the window is cleared. The level is stored in
     ``state_file`` so a resumed run continues at its level. Logged:
