@@ -106,7 +106,7 @@ def test_training_experiment_plots_validation_success_and_goal_statistics(c1plus
     plus = summary["c1+"]
     assert plus["final_success_mean"] == rows[-1]["success_rate"]
     goals = read_goals(c1plus_run)
-    assert plus["training_goals"] == len(goals)
+    assert plus["training_goals"] == sum(g["outcome"] != "truncated" for g in goals)
     steps = sum(g["steps"] for g in goals)
     assert plus["contact_share"] == pytest.approx(
         sum(g["contact_steps"] for g in goals) / steps, abs=1e-4)

@@ -140,14 +140,19 @@ def read_success(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
 
 def goal_statistics(run_dirs: Sequence[str | Path]) -> dict[str, float]:
-    """Training goals of runs pooled: count, return-success correlation, contact shares."""
+    """Training goals of runs pooled: count, return-success correlation, contact shares.
+
+    The count and the correlation are over the goals that ended (success or failure), not
+    those cut by the episode's step limit; the shares are over all training steps.
+    """
     goals = [g for d in run_dirs for g in read_goals(d)]
     if not goals:
         return {}
     steps = sum(g["steps"] for g in goals)
-    return {"training_goals": len(goals),
+    ended = [g for g in goals if g["outcome"] != "truncated"]  # not cut by the step limit
+    return {"training_goals": len(ended),
             "return_success_corr": round(return_success_correlation(
-                [g["return"] for g in goals], [g["success"] for g in goals]), 4),
+                [g["return"] for g in ended], [g["success"] for g in ended]), 4),
             "contact_share": round(sum(g["contact_steps"] for g in goals) / steps, 4),
             "action_share": round(sum(g["action_steps"] for g in goals) / steps, 4)}
 

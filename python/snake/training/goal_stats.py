@@ -10,7 +10,8 @@ row when the goal ends (success, a failure, or the episode's end). It writes
   without R2);
 * ``train/goal_success_rate`` and ``train/return_success_corr`` -- the success rate of the
   last ``window`` goals and the Pearson correlation of their returns with their success
-  (point-biserial: does the return measure the task?).
+  (point-biserial: does the return measure the task?). A goal cut by the episode's step
+  limit (``"truncated"``, the paper's 60 s episodes) is neither and is left out of both.
 
 :func:`return_success_correlation` and :func:`read_goals` compute the same from the CSV.
 """
@@ -115,7 +116,8 @@ class GoalStatsCallback(BaseCallback):
                                "outcome": outcome, "steps": int(self._steps[i]),
                                "contact_steps": int(self._contact[i]),
                                "action_steps": int(self._action[i])})
-        self.recent.append((float(self._ret[i]), success))
+        if outcome != "truncated":
+            self.recent.append((float(self._ret[i]), success))
         self._ret[i] = 0.0
         self._steps[i] = self._contact[i] = self._action[i] = 0
 
