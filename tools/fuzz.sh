@@ -64,7 +64,7 @@ out = Path(sys.argv[1])
 for i, line in enumerate(Path("firmware/common/golden_secoc.txt").read_text().splitlines()):
     parts = line.split()
     if parts[:1] == ["ok"]:
-        (out / f"dgram{i:02d}").write_bytes(bytes.fromhex(parts[5])[:-16])
+        (out / f"dgram{i:02d}").write_bytes(bytes.fromhex(parts[8])[:-16])
 PY
 echo "== libFuzzer (C authenticated decoder), $RUNS_SECOC runs =="
 "$CLANG" -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \

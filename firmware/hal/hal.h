@@ -82,15 +82,36 @@ typedef struct {
  * queued, or another negative value on a socket error; `cap` bytes at most
  * (longer datagrams are truncated: the unpacker rejects them by length).
  * keep_sender makes the sender of the datagram just read the reply address
- * (called only for well-formed ones); send transmits to that address and
- * returns 0 or negative (also when no sender is known yet). */
+ * (called only for authentic ones that advance the session); send transmits
+ * to that address and returns 0 or negative (also when no sender is known
+ * yet); reply transmits to the sender of the datagram just read without
+ * keeping it (the answer to a session HELLO), 0 or negative. */
 #define SNK_DGRAM_NONE (-1)
 typedef struct {
   void *ctx;
   int (*recv)(void *ctx, uint8_t *buf, size_t cap);
   void (*keep_sender)(void *ctx);
   int (*send)(void *ctx, const uint8_t *buf, size_t n);
+  int (*reply)(void *ctx, const uint8_t *buf, size_t n);
 } snk_dgram_t;
+
+/* A random source for the robot's session epoch (the ESP32's hardware RNG with
+ * the radio on; the OS's in fwsim): fill `n` bytes, 0 or negative. */
+typedef struct {
+  void *ctx;
+  int (*fill)(void *ctx, uint8_t *buf, size_t n);
+} snk_rng_t;
+
+/* One byte that survives a reboot (NVS on the ESP32, a state file in fwsim).
+ * load: SNK_OK with *value, SNK_STORE_EMPTY when never written, another
+ * negative value on a read error; store: write it durably (committed), 0 or
+ * negative. */
+#define SNK_STORE_EMPTY (-20)
+typedef struct {
+  void *ctx;
+  int (*load)(void *ctx, uint8_t *value);
+  int (*store)(void *ctx, uint8_t value);
+} snk_store_t;
 
 /* One-shot timer, independent of the control loop (on the ESP32 an esp_timer
  * whose callback runs in the esp_timer task): arm (re)starts it to fire once

@@ -91,6 +91,47 @@ void snk_head_init(snk_head_node_t *h, const snk_head_config_t *cfg, const snk_i
 
 void snk_head_attach_failsafe(snk_head_node_t *h, snk_failsafe_t *fs) { h->failsafe = fs; }
 
+int snk_head_attach_estop_store(snk_head_node_t *h, const snk_store_t *store) {
+  h->estop_store = store;
+  uint8_t v = 0;
+  int rc = store->load(store->ctx, &v);
+  if (rc == SNK_STORE_EMPTY) return rc;
+  if (rc != SNK_OK) ++h->store_errors;
+  if (rc != SNK_OK || v != 0) { /* latched, or unknown: stay stopped */
+    h->estop = 1;
+    h->estop_seq_known = 0;
+    enter_safe(h);
+  }
+  return rc;
+}
+
+static void engage_estop(snk_head_node_t *h, uint8_t seq) {
+  /* engaging is always safe, whatever its sequence number */
+  int was = h->estop;
+  h->estop = 1;
+  h->estop_seq = seq;
+  h->estop_seq_known = 1;
+  enter_safe(h);
+  if (!was && h->estop_store && h->estop_store->store(h->estop_store->ctx, 1) != 0)
+    ++h->store_errors;
+}
+
+static void release_estop(snk_head_node_t *h, uint8_t seq) {
+  /* only a release newer than the engage that latched it: a delayed,
+   * duplicated or replayed release is refused (protocol.h sequence rule) */
+  if (h->estop_seq_known && !snk_seq_advances(h->estop_seq, seq)) {
+    ++h->estop_rejects;
+    return;
+  }
+  if (h->estop_store && h->estop_store->store(h->estop_store->ctx, 0) != 0) {
+    ++h->store_errors; /* the latch would come back at the next boot: keep it now too */
+    ++h->estop_rejects;
+    return;
+  }
+  h->estop = 0;
+  h->synced = 0;
+}
+
 static void handle_valve(snk_head_node_t *h, const snk_valve_t *v) {
   if (!h->synced) {
     h->synced = 1;
@@ -120,21 +161,8 @@ void snk_head_handle(snk_head_node_t *h, const snk_frame_t *f) {
   switch (m.type) {
     case SNK_MSG_VALVE_CMD: handle_valve(h, &m.u.valve); break;
     case SNK_MSG_ESTOP:
-      if (m.u.estop.engage) {
-        /* engaging is always safe, whatever its sequence number */
-        h->estop = 1;
-        h->estop_seq = m.u.estop.seq;
-        enter_safe(h);
-      } else if (h->estop) {
-        /* only a release newer than the engage that latched it: a delayed,
-         * duplicated or replayed release is refused (protocol.h sequence rule) */
-        if (snk_seq_advances(h->estop_seq, m.u.estop.seq)) {
-          h->estop = 0;
-          h->synced = 0;
-        } else {
-          ++h->estop_rejects;
-        }
-      }
+      if (m.u.estop.engage) engage_estop(h, m.u.estop.seq);
+      else if (h->estop) release_estop(h, m.u.estop.seq);
       h->reply_due = 1;
       break;
     case SNK_MSG_SENSOR_CONFIG:

@@ -9,6 +9,11 @@
  *     received while the bus is down are counted but actuate nothing;
  *   - ESTOP engage (any seq) -> safe state latched until an ESTOP release whose
  *     seq advances past the engage's (a stale or replayed release is refused);
+ *     with a store attached (snk_head_attach_estop_store: NVS on the ESP32, a
+ *     state file in fwsim) the latch survives a reboot: it is written before
+ *     a release takes effect (a release that cannot be written is refused),
+ *     and a latch read back at boot (or an unreadable store) is released only
+ *     by an ESTOP release received after the boot;
  *   - a PWM write that fails -> every chamber vented, safe state;
  *   - with a fail-safe attached (snk_head_attach_failsafe, the ESP32 build
  *     always does), each accepted command first re-arms the independent
@@ -72,6 +77,8 @@ typedef struct {
   uint8_t wdt_tripped;
   uint8_t estop;
   uint8_t estop_seq; /* seq of the ESTOP engage that latched the stop */
+  uint8_t estop_seq_known; /* 0: latched before this boot, any release may end it */
+  const snk_store_t *estop_store; /* NULL: the latch is lost at reboot (host tests) */
   uint8_t bus_off_seen;
   uint8_t reply_due;
   uint8_t status_seq;
@@ -87,6 +94,7 @@ typedef struct {
   uint32_t reports_sent;
   uint32_t pwm_errors;     /* failed set_duty calls */
   uint32_t failsafe_trips; /* expiries of the independent vent timer */
+  uint32_t store_errors;   /* failed loads/stores of the ESTOP latch */
 } snk_head_node_t;
 
 /* `uplink` may equal `bus` (CAN-only robot). Starts in the safe state. */
@@ -96,6 +104,10 @@ void snk_head_init(snk_head_node_t *h, const snk_head_config_t *cfg, const snk_i
 
 /* Attach the independent vent timer (initialised by the caller on the same PWM). */
 void snk_head_attach_failsafe(snk_head_node_t *h, snk_failsafe_t *fs);
+
+/* Attach the non-volatile ESTOP latch and read it: a stored engage (or a read
+ * error: fail safe) latches the stop at once. Returns the load's result. */
+int snk_head_attach_estop_store(snk_head_node_t *h, const snk_store_t *store);
 
 /* One scheduler pass: bus state, fail-safe expiry, drain links, local
  * sampling, watchdog, reports. Returns the SNK_CAN_EV_* events of the pass.

@@ -210,6 +210,12 @@ void snk_sim_head_counters(const snk_sim_t *s, uint32_t out[8]) {
   out[7] = h->synced;
 }
 
+int snk_sim_attach_estop_store(snk_sim_t *s, const snk_store_t *store) {
+  return snk_head_attach_estop_store(&s->head, store);
+}
+
+int snk_sim_head_estop(const snk_sim_t *s) { return s->head.estop; }
+
 void snk_sim_set_bus_state(snk_sim_t *s, int state) { s->bus_state = state; }
 
 void snk_sim_inject_i2c_failures(snk_sim_t *s, int body, int k, uint32_t n) {

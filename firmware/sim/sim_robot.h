@@ -14,6 +14,7 @@
 
 #include <stdint.h>
 
+#include "hal.h"
 #include "protocol.h"
 
 #ifdef __cplusplus
@@ -36,6 +37,11 @@ void snk_sim_pwm(const snk_sim_t *s, uint16_t out[8]);
 /* head counters: [accepted, seq_rejects, bad_frames, wdt_trips, bus_off_events,
  * reports_sent, safe, synced] */
 void snk_sim_head_counters(const snk_sim_t *s, uint32_t out[8]);
+/* Attach the head's non-volatile ESTOP latch (hal.h snk_store_t; must outlive
+ * the simulator) and read it; returns the load's result. */
+int snk_sim_attach_estop_store(snk_sim_t *s, const snk_store_t *store);
+/* 1 while the head's emergency stop is latched. */
+int snk_sim_head_estop(const snk_sim_t *s);
 /* Force the CAN bus state seen by the head (0 active, 2 bus-off). */
 void snk_sim_set_bus_state(snk_sim_t *s, int state);
 /* Make sensor `k` of body `body` NACK the next `n` transfers. */

@@ -219,19 +219,28 @@ struct FakeOneshot {
   }
 };
 
-// Datagram socket: `queued` datagrams are received in order; sent ones collected.
+// Datagram socket: `queued` datagrams are received in order (from sender
+// `from[i]` when given, else 0); sent ones collected, with the peer they went
+// to; HELLO answers (reply) go to the sender of the datagram just read.
 struct FakeDgram {
   std::deque<std::vector<uint8_t>> queued;
-  std::vector<std::vector<uint8_t>> sent;
-  int kept = 0, recv_calls = 0;
+  std::deque<int> from;
+  std::vector<std::vector<uint8_t>> sent, replied;
+  std::vector<int> sent_to, replied_to;
+  int kept = 0, recv_calls = 0, last = -1, peer = -1;
   bool have_sender = false;
-  snk_dgram_t hal{this, &FakeDgram::recv, &FakeDgram::keep, &FakeDgram::send};
+  snk_dgram_t hal{this, &FakeDgram::recv, &FakeDgram::keep, &FakeDgram::send, &FakeDgram::reply};
   static int recv(void *ctx, uint8_t *buf, size_t cap) {
     auto *d = static_cast<FakeDgram *>(ctx);
     ++d->recv_calls;
     if (d->queued.empty()) return SNK_DGRAM_NONE;
     std::vector<uint8_t> g = d->queued.front();
     d->queued.pop_front();
+    d->last = 0;
+    if (!d->from.empty()) {
+      d->last = d->from.front();
+      d->from.pop_front();
+    }
     size_t n = g.size() < cap ? g.size() : cap;
     if (n) std::memcpy(buf, g.data(), n);
     return static_cast<int>(n);
@@ -240,11 +249,19 @@ struct FakeDgram {
     auto *d = static_cast<FakeDgram *>(ctx);
     ++d->kept;
     d->have_sender = true;
+    d->peer = d->last;
   }
   static int send(void *ctx, const uint8_t *buf, size_t n) {
     auto *d = static_cast<FakeDgram *>(ctx);
     if (!d->have_sender) return -1;
     d->sent.emplace_back(buf, buf + n);
+    d->sent_to.push_back(d->peer);
+    return 0;
+  }
+  static int reply(void *ctx, const uint8_t *buf, size_t n) {
+    auto *d = static_cast<FakeDgram *>(ctx);
+    d->replied.emplace_back(buf, buf + n);
+    d->replied_to.push_back(d->last);
     return 0;
   }
   void push_frames(const std::vector<snk_frame_t> &frames) {
@@ -252,6 +269,42 @@ struct FakeDgram {
     int n = snk_udp_pack(frames.data(), frames.size(), buf.data(), buf.size());
     buf.resize(n < 0 ? 0 : static_cast<size_t>(n));
     queued.push_back(buf);
+  }
+};
+
+// Deterministic "random" source: hands out the queued words (0 = fail when empty).
+struct FakeRng {
+  std::deque<uint64_t> words;
+  snk_rng_t hal{this, &FakeRng::fill};
+  static int fill(void *ctx, uint8_t *buf, size_t n) {
+    auto *r = static_cast<FakeRng *>(ctx);
+    if (r->words.empty() || n != 8) return -1;
+    uint64_t w = r->words.front();
+    r->words.pop_front();
+    for (size_t i = 0; i < 8; ++i) buf[i] = uint8_t(w >> (8 * i));
+    return 0;
+  }
+};
+
+// ESTOP latch store (hal.h snk_store_t) that survives a "reboot" of the head.
+struct FakeStore {
+  int value = -1;  // -1: never written
+  bool fail_load = false, fail_store = false;
+  int stores = 0;
+  snk_store_t hal{this, &FakeStore::load, &FakeStore::store};
+  static int load(void *ctx, uint8_t *v) {
+    auto *s = static_cast<FakeStore *>(ctx);
+    if (s->fail_load) return -1;
+    if (s->value < 0) return SNK_STORE_EMPTY;
+    *v = uint8_t(s->value);
+    return SNK_OK;
+  }
+  static int store(void *ctx, uint8_t v) {
+    auto *s = static_cast<FakeStore *>(ctx);
+    if (s->fail_store) return -1;
+    s->value = v;
+    ++s->stores;
+    return 0;
   }
 };
 

@@ -214,6 +214,54 @@ TEST_F(Head, EstopReleaseMustBeNewerThanTheEngage) {
   EXPECT_GE(st.back().u.status.bad_frames, 4u);
 }
 
+TEST_F(Head, TheEstopLatchSurvivesARebootUntilAReleaseAfterIt) {
+  FakeStore nv;
+  EXPECT_EQ(snk_head_attach_estop_store(&h, &nv.hal), SNK_STORE_EMPTY);
+  EXPECT_EQ(h.estop, 0);
+  push_estop(uplink, 1, 40);
+  push_estop(uplink, 1, 41);  // engaged again: no second flash write
+  run_ms(1);
+  EXPECT_EQ(nv.value, 1);
+  EXPECT_EQ(nv.stores, 1);
+  // reboot: a new head, the same store
+  snk_head_init(&h, &cfg, &i2c.hal, &clock.hal, &bus.hal, &uplink.hal, &pwm.hal);
+  EXPECT_EQ(h.estop, 0);
+  EXPECT_EQ(snk_head_attach_estop_store(&h, &nv.hal), SNK_OK);
+  EXPECT_EQ(h.estop, 1);
+  cmd(0, 0, 0, 0);
+  cmd(700, 0, 0, 0);
+  run_ms(1);
+  EXPECT_TRUE(pwm.all_vented());
+  auto st = sent_of(SNK_MSG_STATUS);
+  ASSERT_FALSE(st.empty());
+  EXPECT_TRUE(st.back().u.status.flags & SNK_STATUS_ESTOP);
+  // the engage's seq is gone with the reboot: the first release after it ends the latch
+  push_estop(uplink, 0, 3);
+  cmd(0, 0, 0, 0);
+  cmd(700, 0, 0, 0);
+  run_ms(1);
+  EXPECT_EQ(h.estop, 0);
+  EXPECT_EQ(nv.value, 0);
+  EXPECT_EQ(pwm.duty[0], 700);
+}
+
+TEST_F(Head, AnUnreadableOrUnwritableLatchKeepsTheStop) {
+  FakeStore nv;
+  nv.fail_load = true;
+  EXPECT_NE(snk_head_attach_estop_store(&h, &nv.hal), SNK_OK);
+  EXPECT_EQ(h.estop, 1);  // unknown: fail safe
+  EXPECT_EQ(h.store_errors, 1u);
+  nv.fail_store = true;
+  push_estop(uplink, 0, 1);  // would come back at the next boot: refused now too
+  run_ms(1);
+  EXPECT_EQ(h.estop, 1);
+  nv.fail_store = false;
+  push_estop(uplink, 0, 2);
+  run_ms(1);
+  EXPECT_EQ(h.estop, 0);
+  EXPECT_EQ(nv.value, 0);
+}
+
 TEST_F(Head, ForwardsAllTwelveSensorsWithStaleFlags) {
   // body nodes' frames arrive on the bus; the head's own 4 come from I2C
   for (uint8_t i : {2, 3, 4, 5, 8, 9, 10, 11}) {
@@ -282,18 +330,30 @@ struct HeadRig : ::testing::Test {
   uint8_t seq = 0;
   uint64_t fresh = 1000;
   uint8_t key[SNK_AUTH_KEY_LEN] = {0xA5, 1, 2, 3};  // the rest zero: any fixed key will do
+  FakeRng rng;
+  static constexpr uint64_t kEpoch = 0xE90C, kSession = 0x5E55;
 
   void SetUp() override {
     snk_head_config_t cfg;
     snk_head_default_config(&cfg);
-    snk_udp_link_init(&udp, &sock.hal, key, 0);  // as on the ESP32: authenticated
+    snk_udp_link_init(&udp, &sock.hal, key, &clock.hal, cfg.watchdog_ms);  // as on the ESP32
+    rng.words = {kEpoch};
+    ASSERT_EQ(snk_udp_link_begin(&udp, &rng.hal), 0);
     for (auto &d : pwm.inner.duty) d = 999;  // garbage before boot
     ASSERT_EQ(snk_failsafe_init(&fs, &pwm.hal, &timer.hal, cfg.watchdog_ms), 0u);
     EXPECT_TRUE(pwm.inner.all_vented());  // vented on boot, before anything else
     timer.on_expire = [this] { snk_failsafe_expire(&fs); };
     snk_head_init(&h, &cfg, &i2c.hal, &clock.hal, &twai.hal, &udp.link, &pwm.hal);
     snk_head_attach_failsafe(&h, &fs);
+    // the host's HELLO: its answer gives the robot freshness the commands echo
+    snk_auth_hdr_t hello = {SNK_SENDER_HOST, SNK_AUTH_FLAG_HELLO, 0, kSession, ++fresh, 0};
+    std::vector<uint8_t> buf(SNK_AUTH_MAX_LEN);
+    buf.resize(size_t(snk_auth_pack(key, &hello, nullptr, 0, buf.data(), buf.size())));
+    sock.queued.push_back(buf);
+    snk_head_poll(&h);
+    ASSERT_EQ(sock.replied.size(), 1u);
   }
+  snk_auth_hdr_t hdr() { return {SNK_SENDER_HOST, 0, kEpoch, kSession, ++fresh, udp.tx_freshness}; }
   snk_frame_t valve(int16_t d0, uint8_t s) {
     snk_valve_t v = {{d0, d0, d0, d0}, s};
     snk_frame_t f;
@@ -303,7 +363,8 @@ struct HeadRig : ::testing::Test {
   void cmd(int16_t d0) {
     snk_frame_t f = valve(d0, seq++);
     std::vector<uint8_t> buf(SNK_AUTH_MAX_LEN);
-    int n = snk_auth_pack(key, SNK_SENDER_HOST, ++fresh, 0, &f, 1, buf.data(), buf.size());
+    snk_auth_hdr_t hh = hdr();
+    int n = snk_auth_pack(key, &hh, &f, 1, buf.data(), buf.size());
     buf.resize(size_t(n));
     sock.queued.push_back(buf);
   }
@@ -325,9 +386,8 @@ struct HeadRig : ::testing::Test {
     std::vector<snk_msg_t> v;
     for (auto &g : sock.sent) {
       snk_frame_t fr[SNK_UDP_MAX_FRAMES];
-      uint64_t f_robot = 0, echo = 0;
-      int n = snk_auth_unpack(key, SNK_SENDER_ROBOT, g.data(), g.size(), fr, SNK_UDP_MAX_FRAMES,
-                              &f_robot, &echo);
+      snk_auth_hdr_t rh{};
+      int n = snk_auth_unpack(key, SNK_SENDER_ROBOT, g.data(), g.size(), fr, SNK_UDP_MAX_FRAMES, &rh);
       for (int i = 0; i < n; ++i) {
         snk_msg_t m;
         if (snk_decode(&fr[i], &m) == SNK_OK && m.type == SNK_MSG_STATUS) v.push_back(m);
@@ -493,13 +553,22 @@ TEST_F(HeadRig, ForgedAndReplayedCommandDatagramsNeverDrive) {
   uint8_t wrong[SNK_AUTH_KEY_LEN] = {0x5A};
   snk_frame_t f = valve(900, seq);
   std::vector<uint8_t> buf(SNK_AUTH_MAX_LEN);
-  buf.resize(size_t(snk_auth_pack(wrong, SNK_SENDER_HOST, fresh + 1, 0, &f, 1, buf.data(), buf.size())));
+  snk_auth_hdr_t forged = hdr();
+  buf.resize(size_t(snk_auth_pack(wrong, &forged, &f, 1, buf.data(), buf.size())));
   sock.queued.push_back(buf);
   // plain (unauthenticated) datagram
   sock.push_frames({valve(900, seq)});
   run_ms(1);
   EXPECT_EQ(pwm.inner.duty[0], 300);
   EXPECT_EQ(h.cmds_accepted, accepted);
-  EXPECT_EQ(udp.replayed, 1u);
+  EXPECT_EQ(udp.stale, 1u);  // recorded 200 ms ago: its echo expired
   EXPECT_EQ(udp.unauthenticated, 2u);
+  // replayed at once (its echo still current): the window refuses it
+  cmd(310);
+  captured = sock.queued.back();
+  run_ms(1);
+  sock.queued.push_back(captured);
+  run_ms(1);
+  EXPECT_EQ(pwm.inner.duty[0], 310);
+  EXPECT_EQ(udp.replayed, 1u);
 }

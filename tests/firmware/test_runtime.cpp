@@ -258,8 +258,9 @@ TEST(Failsafe, VentsOnInitAndOnExpiry) {
 
 struct Udp : ::testing::Test {
   FakeDgram sock;
+  FakeClock clock;
   snk_udp_link_t u{};
-  void SetUp() override { snk_udp_link_init(&u, &sock.hal, nullptr, 0); }
+  void SetUp() override { snk_udp_link_init(&u, &sock.hal, nullptr, &clock.hal, 100); }
   std::vector<snk_frame_t> pass(unsigned max = SNK_DRAIN_MAX_FRAMES) {
     std::vector<snk_frame_t> got;
     snk_link_drain(&u.link, max, collect, &got, nullptr);
@@ -341,53 +342,250 @@ TEST_F(Udp, SendNeedsAKnownSenderAndBatchesFramesUntilFlush) {
 namespace {
 const uint8_t kKey[SNK_AUTH_KEY_LEN] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16,
                                         17, 18, 19, 20, 21, 22, 23, 24, 25, 26, 27, 28, 29, 30, 31, 32};
-std::vector<uint8_t> auth_dgram(const uint8_t *key, uint8_t sender, uint64_t fresh,
+constexpr uint64_t kHostA = 0xA1A1A1A1A1A1A1A1ull, kHostB = 0xB2B2B2B2B2B2B2B2ull;
+
+std::vector<uint8_t> auth_dgram(const uint8_t *key, const snk_auth_hdr_t &h,
                                 const std::vector<snk_frame_t> &frames) {
   std::vector<uint8_t> buf(SNK_AUTH_MAX_LEN);
-  int n = snk_auth_pack(key, sender, fresh, 0, frames.data(), frames.size(), buf.data(), buf.size());
+  int n = snk_auth_pack(key, &h, frames.data(), frames.size(), buf.data(), buf.size());
   buf.resize(n < 0 ? 0 : size_t(n));
   return buf;
 }
+
 }  // namespace
 
 struct AuthUdp : ::testing::Test {
   FakeDgram sock;
+  FakeClock clock;
+  FakeRng rng;
   snk_udp_link_t u{};
-  void SetUp() override { snk_udp_link_init(&u, &sock.hal, kKey, 0); }
+  static constexpr uint64_t kEpoch = 0x5EED5EED12345678ull;
+  void SetUp() override {
+    clock.now = 5000;
+    snk_udp_link_init(&u, &sock.hal, kKey, &clock.hal, 100);
+    rng.words = {kEpoch};
+    ASSERT_EQ(snk_udp_link_begin(&u, &rng.hal), 0);
+  }
   std::vector<snk_frame_t> pass() {
     std::vector<snk_frame_t> got;
     snk_link_drain(&u.link, SNK_DRAIN_MAX_FRAMES, collect, &got, nullptr);
     return got;
   }
-  void host(uint64_t fresh, uint8_t seq) {
-    sock.queued.push_back(auth_dgram(kKey, SNK_SENDER_HOST, fresh, {valve_frame(10, seq)}));
+  // the robot's answer to a HELLO: its freshness is what the host echoes
+  uint64_t hello(uint64_t session = kHostA, int from = 0) {
+    clock.now += SNK_AUTH_HELLO_MIN_MS;  // past the answer rate limit
+    snk_auth_hdr_t h = {SNK_SENDER_HOST, SNK_AUTH_FLAG_HELLO, 0, session, 1, 0};
+    sock.queued.push_back(auth_dgram(kKey, h, {}));
+    sock.from.push_back(from);
+    pass();
+    return u.tx_freshness;
+  }
+  snk_auth_hdr_t hdr(uint64_t fresh, uint64_t echo, uint64_t session = kHostA, uint8_t flags = 0,
+                     uint64_t epoch = kEpoch) {
+    return {SNK_SENDER_HOST, flags, epoch, session, fresh, echo};
+  }
+  void host(const snk_auth_hdr_t &h, uint8_t seq, int from = 0) {
+    sock.queued.push_back(auth_dgram(kKey, h, {valve_frame(10, seq)}));
+    sock.from.push_back(from);
+  }
+  snk_auth_hdr_t robot_reply() {
+    snk_frame_t f = valve_frame(7, 7);
+    u.link.send(u.link.ctx, &f);
+    EXPECT_EQ(u.link.flush(u.link.ctx), 0);
+    snk_frame_t back[2];
+    snk_auth_hdr_t h{};
+    EXPECT_EQ(snk_auth_unpack(kKey, SNK_SENDER_ROBOT, sock.sent.back().data(), sock.sent.back().size(),
+                              back, 2, &h), 1);
+    return h;
   }
 };
 
 TEST_F(AuthUdp, OnlyAuthenticFreshHostDatagramsAreAcceptedAndSetTheReplyAddress) {
+  uint64_t echo = hello();
   uint8_t other[SNK_AUTH_KEY_LEN];
   std::memcpy(other, kKey, sizeof(other));
   other[31] ^= 1;
-  sock.queued.push_back(auth_dgram(other, SNK_SENDER_HOST, 5, {valve_frame(1, 1)}));  // forged
-  sock.push_frames({valve_frame(1, 1)});                                            // plain
-  sock.queued.push_back(auth_dgram(kKey, SNK_SENDER_ROBOT, 6, {valve_frame(1, 1)}));  // reflected
+  sock.queued.push_back(auth_dgram(other, hdr(5, echo), {valve_frame(1, 1)}));  // forged
+  sock.push_frames({valve_frame(1, 1)});                                       // plain
+  snk_auth_hdr_t refl = hdr(6, echo);
+  refl.sender = SNK_SENDER_ROBOT;
+  sock.queued.push_back(auth_dgram(kKey, refl, {valve_frame(1, 1)}));  // reflected
   EXPECT_TRUE(pass().empty());
   EXPECT_EQ(u.unauthenticated, 3u);
   EXPECT_EQ(sock.kept, 0);  // no reply address learned from any of them
-  host(100, 1);
+  host(hdr(100, echo), 1);
   ASSERT_EQ(pass().size(), 1u);
   EXPECT_EQ(sock.kept, 1);
-  host(100, 1);  // duplicate
-  host(90, 2);   // reordered, inside the window, not seen: accepted once
-  host(90, 2);
-  host(100 - SNK_AUTH_WINDOW, 3);  // older than the window
+  host(hdr(100, echo), 1);  // duplicate
+  host(hdr(90, echo), 2);   // reordered, inside the window, not seen: accepted once
+  host(hdr(90, echo), 2);
+  host(hdr(100 - SNK_AUTH_WINDOW, echo), 3);  // older than the window
   EXPECT_EQ(pass().size(), 1u);
   EXPECT_EQ(u.replayed, 3u);
-  EXPECT_EQ(sock.kept, 2);
+  EXPECT_EQ(sock.kept, 1);  // the reordered one did not raise the high-water mark
+}
+
+TEST_F(AuthUdp, NothingIsAcceptedBeforeTheEpochIsDrawn) {
+  snk_udp_link_t fresh_boot;
+  snk_udp_link_init(&fresh_boot, &sock.hal, kKey, &clock.hal, 100);
+  sock.queued.push_back(auth_dgram(kKey, hdr(1, 1, kHostA, 0, 0), {valve_frame(1, 1)}));
+  sock.queued.push_back(auth_dgram(kKey, {SNK_SENDER_HOST, SNK_AUTH_FLAG_HELLO, 0, kHostA, 2, 0}, {}));
+  std::vector<snk_frame_t> got;
+  snk_link_drain(&fresh_boot.link, SNK_DRAIN_MAX_FRAMES, collect, &got, nullptr);
+  EXPECT_TRUE(got.empty());
+  EXPECT_EQ(fresh_boot.stale, 2u);
+  EXPECT_TRUE(sock.replied.empty());
+  // the epoch is never 0: a zero draw is drawn again, a failing source is an error
+  FakeRng r;
+  r.words = {0, 77};
+  ASSERT_EQ(snk_udp_link_begin(&fresh_boot, &r.hal), 0);
+  EXPECT_EQ(fresh_boot.epoch, 77u);
+  EXPECT_NE(snk_udp_link_begin(&fresh_boot, &r.hal), 0);
+}
+
+TEST_F(AuthUdp, AHelloIsAnsweredToItsSenderWithTheEpochAndMovesNothing) {
+  snk_auth_hdr_t h = {SNK_SENDER_HOST, SNK_AUTH_FLAG_HELLO, 0, kHostA, 4242, 0};
+  sock.queued.push_back(auth_dgram(kKey, h, {}));
+  sock.from.push_back(7);
+  EXPECT_TRUE(pass().empty());
+  ASSERT_EQ(sock.replied.size(), 1u);
+  EXPECT_EQ(sock.replied_to[0], 7);
+  EXPECT_EQ(sock.kept, 0);  // not the reply address
+  snk_frame_t none[1];
+  snk_auth_hdr_t r{};
+  ASSERT_EQ(snk_auth_unpack(kKey, SNK_SENDER_ROBOT, sock.replied[0].data(), sock.replied[0].size(), none,
+                            1, &r), 0);
+  EXPECT_EQ(r.flags, SNK_AUTH_FLAG_HELLO);
+  EXPECT_EQ(r.epoch, kEpoch);
+  EXPECT_EQ(r.session, 0u);  // nobody served yet
+  EXPECT_EQ(r.echo, 4242u);
+  EXPECT_EQ(r.freshness >> SNK_AUTH_TIME_SHIFT, u.uptime_ms);  // says when it was sent
+  // a flood of (replayed) HELLOs gets at most one answer per SNK_AUTH_HELLO_MIN_MS
+  for (int i = 0; i < 50; ++i) sock.queued.push_back(auth_dgram(kKey, h, {}));
+  for (int i = 0; i < 10; ++i) pass();
+  EXPECT_EQ(sock.replied.size(), 1u);
+  EXPECT_EQ(u.hellos_limited, 50u);
+  clock.now += SNK_AUTH_HELLO_MIN_MS;
+  sock.queued.push_back(auth_dgram(kKey, h, {}));
+  pass();
+  EXPECT_EQ(sock.replied.size(), 2u);
+  // a HELLO with records or without a session id is malformed
+  h.session = 0;
+  sock.queued.push_back(auth_dgram(kKey, h, {}));
+  pass();
+  EXPECT_EQ(u.malformed, 1u);
+}
+
+TEST_F(AuthUdp, HeldBackCommandsExpireAfterTheAgeLimit) {
+  uint64_t echo = hello();
+  clock.now += 100;  // exactly the limit: still accepted
+  host(hdr(1, echo), 1);
+  EXPECT_EQ(pass().size(), 1u);
+  clock.now += 1;  // one ms more: expired
+  host(hdr(2, echo), 2);
+  EXPECT_TRUE(pass().empty());
+  EXPECT_EQ(u.stale, 1u);
+  EXPECT_EQ(robot_reply().flags, SNK_AUTH_FLAG_STALE);  // the host is told
+  EXPECT_EQ(robot_reply().flags, 0);                    // once per refusal burst
+  // a host whose commands all expire may get no report at all: a HELLO answer says it too
+  host(hdr(6, echo), 6);
+  pass();
+  hello();
+  snk_frame_t none[1];
+  snk_auth_hdr_t r{};
+  ASSERT_EQ(snk_auth_unpack(kKey, SNK_SENDER_ROBOT, sock.replied.back().data(),
+                            sock.replied.back().size(), none, 1, &r), 0);
+  EXPECT_EQ(r.flags, SNK_AUTH_FLAG_HELLO | SNK_AUTH_FLAG_STALE);
+  EXPECT_EQ(u.stale, 2u);
+  // an echo of a freshness the robot never sent, or of 0, is refused too
+  host(hdr(3, u.tx_freshness + 1), 3);
+  host(hdr(4, 0), 4);
+  EXPECT_TRUE(pass().empty());
+  EXPECT_EQ(u.stale, 4u);
+  // a current echo works again
+  host(hdr(5, u.tx_freshness), 5);
+  EXPECT_EQ(pass().size(), 1u);
+}
+
+TEST_F(AuthUdp, AnotherEpochIsRefusedEvenWithAFreshEcho) {
+  uint64_t echo = hello();
+  host(hdr(1, echo, kHostA, 0, kEpoch ^ 1), 1);  // a previous boot's datagram
+  EXPECT_TRUE(pass().empty());
+  EXPECT_EQ(u.stale, 1u);
+  EXPECT_EQ(u.datagrams, 0u);
+}
+
+TEST_F(AuthUdp, TheReplyAddressMovesOnlyOnADatagramThatRaisesTheHighWaterMark) {
+  uint64_t echo = hello();
+  host(hdr(10, echo), 1, /*from=*/1);
+  host(hdr(8, echo), 2, /*from=*/2);  // delayed, new to the window, from elsewhere
+  EXPECT_EQ(pass().size(), 2u);
+  EXPECT_EQ(sock.peer, 1);
+  EXPECT_EQ(robot_reply().echo, 10u);
+  EXPECT_EQ(sock.sent_to.back(), 1);
+  host(hdr(11, echo), 3, /*from=*/2);  // the host moved: the newest one says so
+  EXPECT_EQ(pass().size(), 1u);
+  EXPECT_EQ(sock.peer, 2);
+  EXPECT_EQ(u.addr_moves, 2u);
+}
+
+TEST_F(AuthUdp, ASecondHostSessionIsRefusedUnlessItTakesOverOrTheFirstIsGone) {
+  uint64_t echo = hello();
+  host(hdr(1, echo, kHostA), 1, 1);
+  EXPECT_EQ(pass().size(), 1u);
+  // B asks: the answer names the session being served
+  hello(kHostB, 2);
+  snk_frame_t none[1];
+  snk_auth_hdr_t r{};
+  ASSERT_EQ(snk_auth_unpack(kKey, SNK_SENDER_ROBOT, sock.replied.back().data(),
+                            sock.replied.back().size(), none, 1, &r), 0);
+  EXPECT_EQ(r.session, kHostA);
+  host(hdr(500, echo, kHostB), 2, 2);  // B without TAKEOVER: refused, A keeps the robot
+  EXPECT_TRUE(pass().empty());
+  EXPECT_EQ(u.busy, 1u);
+  EXPECT_EQ(robot_reply().flags, SNK_AUTH_FLAG_BUSY);
+  EXPECT_EQ(sock.peer, 1);
+  host(hdr(2, echo, kHostA), 3, 1);
+  EXPECT_EQ(pass().size(), 1u);
+  // B takes over explicitly: served from now on, A is refused
+  host(hdr(501, echo, kHostB, SNK_AUTH_FLAG_TAKEOVER), 4, 2);
+  EXPECT_EQ(pass().size(), 1u);
+  EXPECT_EQ(u.takeovers, 1u);
+  EXPECT_EQ(sock.peer, 2);
+  EXPECT_EQ(robot_reply().session, kHostB);
+  host(hdr(3, u.tx_freshness, kHostA), 5, 1);
+  EXPECT_TRUE(pass().empty());
+  EXPECT_EQ(u.busy, 2u);
+  // B goes silent for longer than SNK_AUTH_SESSION_IDLE_MS: A may come back
+  clock.now += SNK_AUTH_SESSION_IDLE_MS + 1;
+  uint64_t echo2 = hello(kHostA, 1);
+  host(hdr(4, echo2, kHostA), 6, 1);
+  EXPECT_EQ(pass().size(), 1u);
+  EXPECT_EQ(u.takeovers, 2u);
+}
+
+TEST_F(AuthUdp, RepliesCarryTheEpochTheSessionAndATimeCodedFreshness) {
+  uint64_t echo = hello();
+  host(hdr(1234, echo), 1);
+  pass();
+  snk_auth_hdr_t a = robot_reply();
+  snk_auth_hdr_t b = robot_reply();  // same ms: one more
+  EXPECT_EQ(a.epoch, kEpoch);
+  EXPECT_EQ(a.session, kHostA);
+  EXPECT_EQ(a.echo, 1234u);
+  EXPECT_EQ(b.freshness, a.freshness + 1);
+  clock.now += 3;
+  EXPECT_EQ(robot_reply().freshness >> SNK_AUTH_TIME_SHIFT, (a.freshness >> SNK_AUTH_TIME_SHIFT) + 3);
+  // the 32-bit HAL clock wraps; robot time does not
+  clock.now = 0xFFFFFFF0u;
+  uint64_t before = robot_reply().freshness;
+  clock.now = 0x10u;
+  EXPECT_GT(robot_reply().freshness, before);
 }
 
 TEST_F(AuthUdp, EverySingleBitFlipIsRejected) {
-  auto good = auth_dgram(kKey, SNK_SENDER_HOST, 7, {valve_frame(300, 3), valve_frame(-5, 4)});
+  uint64_t echo = hello();
+  auto good = auth_dgram(kKey, hdr(7, echo), {valve_frame(300, 3), valve_frame(-5, 4)});
   for (size_t bit = 0; bit < good.size() * 8; ++bit) {
     auto bad = good;
     bad[bit / 8] ^= uint8_t(1u << (bit % 8));
@@ -398,25 +596,6 @@ TEST_F(AuthUdp, EverySingleBitFlipIsRejected) {
   EXPECT_EQ(got, 0);
   EXPECT_EQ(u.unauthenticated + u.malformed, good.size() * 8);
   EXPECT_EQ(sock.kept, 0);
-}
-
-TEST_F(AuthUdp, RepliesAreAuthenticatedAndEchoTheHostFreshness) {
-  host(1234, 1);
-  pass();
-  snk_frame_t f = valve_frame(7, 7);
-  u.link.send(u.link.ctx, &f);
-  ASSERT_EQ(u.link.flush(u.link.ctx), 0);
-  u.link.send(u.link.ctx, &f);
-  ASSERT_EQ(u.link.flush(u.link.ctx), 0);
-  ASSERT_EQ(sock.sent.size(), 2u);
-  snk_frame_t back[2];
-  uint64_t fresh = 0, echo = 0;
-  ASSERT_EQ(snk_auth_unpack(kKey, SNK_SENDER_ROBOT, sock.sent[1].data(), sock.sent[1].size(), back, 2,
-                            &fresh, &echo), 1);
-  EXPECT_EQ(fresh, 2u);  // one per datagram
-  EXPECT_EQ(echo, 1234u);
-  EXPECT_EQ(snk_auth_unpack(kKey, SNK_SENDER_HOST, sock.sent[1].data(), sock.sent[1].size(), back, 2,
-                            &fresh, &echo), SNK_ERR_MAC);
 }
 
 TEST(Replay, WindowAcceptsEachValueOnceAndNothingBelowIt) {

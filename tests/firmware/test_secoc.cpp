@@ -23,7 +23,8 @@ struct Line {
   std::string kind;
   std::vector<uint8_t> key, dgram;
   int sender = 0, code = 0;
-  uint64_t fresh = 0, echo = 0;
+  snk_auth_hdr_t hdr{};
+  bool key_ok = false;
 };
 
 std::vector<Line> load() {
@@ -35,9 +36,24 @@ std::vector<Line> load() {
     std::istringstream ss(text);
     Line l;
     std::string key, dgram;
-    ss >> l.kind >> key >> l.sender;
-    if (l.kind == "ok") ss >> l.fresh >> l.echo >> dgram;
-    else ss >> dgram >> l.code;
+    ss >> l.kind;
+    if (l.kind == "keyfile") {
+      ss >> dgram >> key;  // the file's bytes, then the key or "refused"
+      l.dgram = dgram == "-" ? std::vector<uint8_t>{} : unhex(dgram);
+      l.key_ok = key != "refused";
+      if (l.key_ok) l.key = unhex(key);
+      out.push_back(l);
+      continue;
+    }
+    ss >> key >> l.sender;
+    if (l.kind == "ok") {
+      unsigned flags = 0;
+      ss >> flags >> l.hdr.epoch >> l.hdr.session >> l.hdr.freshness >> l.hdr.echo >> dgram;
+      l.hdr.sender = uint8_t(l.sender);
+      l.hdr.flags = uint8_t(flags);
+    } else {
+      ss >> dgram >> l.code;
+    }
     l.key = unhex(key);
     l.dgram = unhex(dgram);
     out.push_back(l);
@@ -55,20 +71,22 @@ TEST(SecocGolden, EveryVectorVerifiesAndRepacksBitExactly) {
     ++ok;
     ASSERT_EQ(l.key.size(), size_t(SNK_AUTH_KEY_LEN));
     snk_frame_t frames[SNK_UDP_MAX_FRAMES];
-    uint64_t fresh = 0, echo = 0;
+    snk_auth_hdr_t h{};
     int n = snk_auth_unpack(l.key.data(), uint8_t(l.sender), l.dgram.data(), l.dgram.size(), frames,
-                            SNK_UDP_MAX_FRAMES, &fresh, &echo);
+                            SNK_UDP_MAX_FRAMES, &h);
     ASSERT_GE(n, 0);
-    EXPECT_EQ(fresh, l.fresh);
-    EXPECT_EQ(echo, l.echo);
+    EXPECT_EQ(h.flags, l.hdr.flags);
+    EXPECT_EQ(h.epoch, l.hdr.epoch);
+    EXPECT_EQ(h.session, l.hdr.session);
+    EXPECT_EQ(h.freshness, l.hdr.freshness);
+    EXPECT_EQ(h.echo, l.hdr.echo);
     std::vector<uint8_t> re(SNK_AUTH_MAX_LEN);
-    int m = snk_auth_pack(l.key.data(), uint8_t(l.sender), fresh, echo, frames, size_t(n), re.data(),
-                          re.size());
+    int m = snk_auth_pack(l.key.data(), &h, frames, size_t(n), re.data(), re.size());
     ASSERT_EQ(m, int(l.dgram.size()));
     re.resize(size_t(m));
     EXPECT_EQ(re, l.dgram);
   }
-  EXPECT_EQ(ok, 5);
+  EXPECT_EQ(ok, 6);
 }
 
 TEST(SecocGolden, EveryRejectGivesTheDocumentedCode) {
@@ -77,27 +95,49 @@ TEST(SecocGolden, EveryRejectGivesTheDocumentedCode) {
     if (l.kind != "reject") continue;
     ++rejects;
     snk_frame_t frames[SNK_UDP_MAX_FRAMES];
-    uint64_t fresh = 0, echo = 0;
+    snk_auth_hdr_t h{};
     EXPECT_EQ(snk_auth_unpack(l.key.data(), uint8_t(l.sender), l.dgram.data(), l.dgram.size(), frames,
-                              SNK_UDP_MAX_FRAMES, &fresh, &echo),
+                              SNK_UDP_MAX_FRAMES, &h),
               l.code);
   }
-  EXPECT_EQ(rejects, 9);
+  EXPECT_EQ(rejects, 14);
 }
 
-TEST(Secoc, PackRefusesZeroFreshnessTooManyFramesAndSmallBuffers) {
+TEST(SecocGolden, KeyFilesParseAsInPython) {
+  int n = 0, accepted = 0;
+  for (auto &l : load()) {
+    if (l.kind != "keyfile") continue;
+    ++n;
+    uint8_t key[SNK_AUTH_KEY_LEN] = {};
+    int rc = snk_auth_key_file_parse(reinterpret_cast<const char *>(l.dgram.data()), l.dgram.size(), key);
+    if (l.key_ok) {
+      ++accepted;
+      ASSERT_EQ(rc, SNK_OK) << n;
+      EXPECT_EQ(std::vector<uint8_t>(key, key + SNK_AUTH_KEY_LEN), l.key) << n;
+    } else {
+      EXPECT_EQ(rc, SNK_ERR_ARG) << n;
+    }
+  }
+  EXPECT_EQ(n, 18);
+  EXPECT_EQ(accepted, 5);
+}
+
+TEST(Secoc, PackRefusesZeroFreshnessForeignFlagsTooManyFramesAndSmallBuffers) {
   uint8_t key[SNK_AUTH_KEY_LEN] = {};
   snk_frame_t f{};
   f.id = 0x10;
   f.len = 8;
   uint8_t buf[SNK_AUTH_MAX_LEN];
-  EXPECT_EQ(snk_auth_pack(key, SNK_SENDER_HOST, 0, 0, &f, 1, buf, sizeof(buf)), SNK_ERR_ARG);
-  EXPECT_EQ(snk_auth_pack(key, SNK_SENDER_HOST, 1, 0, &f, 1, buf, 40), SNK_ERR_ARG);
+  snk_auth_hdr_t h = {SNK_SENDER_HOST, 0, 1, 1, 0, 0};
+  EXPECT_EQ(snk_auth_pack(key, &h, &f, 1, buf, sizeof(buf)), SNK_ERR_ARG);  // freshness 0
+  h.freshness = 1;
+  EXPECT_EQ(snk_auth_pack(key, &h, &f, 1, buf, 40), SNK_ERR_ARG);
+  h.flags = SNK_AUTH_FLAG_STALE;  // a robot-only flag
+  EXPECT_EQ(snk_auth_pack(key, &h, &f, 1, buf, sizeof(buf)), SNK_ERR_ARG);
+  h.flags = 0;
   std::vector<snk_frame_t> many(SNK_UDP_MAX_FRAMES + 1, f);
-  EXPECT_EQ(snk_auth_pack(key, SNK_SENDER_HOST, 1, 0, many.data(), many.size(), buf, sizeof(buf)),
-            SNK_ERR_ARG);
-  EXPECT_EQ(snk_auth_pack(key, SNK_SENDER_HOST, 1, 0, many.data(), SNK_UDP_MAX_FRAMES, buf, sizeof(buf)),
-            SNK_AUTH_MAX_LEN);
+  EXPECT_EQ(snk_auth_pack(key, &h, many.data(), many.size(), buf, sizeof(buf)), SNK_ERR_ARG);
+  EXPECT_EQ(snk_auth_pack(key, &h, many.data(), SNK_UDP_MAX_FRAMES, buf, sizeof(buf)), SNK_AUTH_MAX_LEN);
 }
 
 TEST(Secoc, KeyFromHexTakesExactly64HexDigits) {

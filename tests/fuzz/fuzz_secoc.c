@@ -17,13 +17,13 @@ static const uint8_t kKey[SNK_AUTH_KEY_LEN] = {7, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10,
 
 static void check(const uint8_t *buf, size_t n) {
   snk_frame_t frames[SNK_UDP_MAX_FRAMES];
-  uint64_t fresh = 0, echo = 0;
-  int count = snk_auth_unpack(kKey, SNK_SENDER_HOST, buf, n, frames, SNK_UDP_MAX_FRAMES, &fresh, &echo);
+  snk_auth_hdr_t hdr;
+  int count = snk_auth_unpack(kKey, SNK_SENDER_HOST, buf, n, frames, SNK_UDP_MAX_FRAMES, &hdr);
   if (count < 0) return;
   uint8_t re[SNK_AUTH_MAX_LEN];
-  int m = snk_auth_pack(kKey, SNK_SENDER_HOST, fresh, echo, frames, (size_t)count, re, sizeof(re));
+  int m = snk_auth_pack(kKey, &hdr, frames, (size_t)count, re, sizeof(re));
   /* freshness 0 is refused by the packer: such a datagram is never accepted by the window */
-  if (fresh == 0) {
+  if (hdr.freshness == 0) {
     if (m != SNK_ERR_ARG) abort();
     return;
   }

@@ -20,12 +20,12 @@ KEY = bytes([7, *range(1, 32)])
 
 def _check(buf: bytes) -> None:
     try:
-        frames, fresh, echo = s.unpack(KEY, s.SENDER_HOST, buf)
+        frames, hdr = s.unpack(KEY, s.SENDER_HOST, buf)
     except p.FrameError:
         return
-    if fresh == 0:
+    if hdr.freshness == 0:
         return  # the packer refuses it; the robot's window never accepts it
-    if s.pack(KEY, s.SENDER_HOST, fresh, echo, frames) != buf:
+    if s.pack(KEY, hdr, frames) != buf:
         raise AssertionError("authenticated datagram round trip")
 
 

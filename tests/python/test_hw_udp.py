@@ -7,6 +7,7 @@ Every socket here is on 127.0.0.1 or ::1; the firmware simulator is the C firmwa
 
 from __future__ import annotations
 
+import re
 import socket
 import time
 from pathlib import Path
@@ -34,6 +35,11 @@ def key_file(tmp_path: Path) -> tuple[Path, bytes]:
     path = tmp_path / "link.key"
     secoc.write_key(path, key)
     return path, key
+
+
+def _counter(log: str, name: str) -> int:
+    """A counter from snk_fw_sim's final stderr line."""
+    return int(re.search(rf"\b{name} (\d+)", log).group(1))
 
 
 def _drive(link: RobotLink, n: int, duty0: int = 300) -> None:
@@ -110,12 +116,14 @@ def test_forged_and_unauthenticated_commands_are_never_applied(fw_build: Path, k
         attacker.bind(("127.0.0.1", 0))
         attacker.settimeout(0.05)
         wrong = secoc.new_key()
-        start = time.time_ns() // 1000 + 10**9  # far ahead of the host's freshness
+        session = link.transport.session
+        start = session.tx + 10**9  # far ahead of the host's freshness
         for k in range(45):
             cmd = p.encode(p.ValveCommand((900, 900, 900, 900), (link._seq + k) & 0xFF))
             attacker.sendto(p.udp_pack([cmd]), ("127.0.0.1", sim.port))
-            attacker.sendto(secoc.pack(wrong, secoc.SENDER_HOST, start + k, 0, [cmd]),
-                            ("127.0.0.1", sim.port))
+            hdr = secoc.Header(secoc.SENDER_HOST, 0, session.epoch, session.id, start + k,
+                               session._robot_fresh)
+            attacker.sendto(secoc.pack(wrong, hdr, [cmd]), ("127.0.0.1", sim.port))
         time.sleep(0.05)
         _drive(link, 5, 250)
         assert link.state.applied_duty[0] == 250
@@ -140,7 +148,8 @@ def test_replayed_command_datagrams_are_refused(fw_build: Path, key_file):
         _drive(link, 3, 100)
         _drive(link, 3, 400)
         replay = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        for buf in sent[:3]:  # the 100 per-mille ones, again
+        commands = [b for b in sent if not secoc.unpack(key, secoc.SENDER_HOST, b)[1].flags]
+        for buf in commands[:3]:  # the 100 per-mille ones, again
             replay.sendto(buf, ("127.0.0.1", sim.port))
         replay.close()
         time.sleep(0.03)
@@ -148,7 +157,8 @@ def test_replayed_command_datagrams_are_refused(fw_build: Path, key_file):
         assert link.state.applied_duty[0] == 400
         link.close()
         log = sim.stop()
-    assert "replayed 3" in log
+    # refused by the window, or (on a slow machine, > 100 ms later) as expired
+    assert _counter(log, "replayed") + _counter(log, "stale") == 3
 
 
 def test_the_host_takes_robot_data_only_from_the_authenticated_robot(key_file):
@@ -157,25 +167,42 @@ def test_the_host_takes_robot_data_only_from_the_authenticated_robot(key_file):
     robot.bind(("127.0.0.1", 0))
     t = UdpTransport("127.0.0.1", robot.getsockname()[1], key=key, bind="127.0.0.1")
     link = RobotLink(t)
+    # the robot's answer to the session HELLO (this fake robot is not a thread)
+    epoch = 0x1234_5678_9ABC_DEF0
+    _, hello = secoc.unpack(key, secoc.SENDER_HOST, t.session.hello())
+    t.session.open(secoc.pack(key, secoc.Header(secoc.SENDER_ROBOT, secoc.AUTH_FLAG_HELLO, epoch,
+                                                0, 5, hello.freshness), []))
     link.send_command([0, 0, 0, 0])
-    host_dgram, host_addr = robot.recvfrom(4096)
-    _, host_fresh, _ = secoc.unpack(key, secoc.SENDER_HOST, host_dgram)
+    hh = secoc.Header(0, secoc.AUTH_FLAG_HELLO, 0, 0, 0, 0)
+    while hh.flags & secoc.AUTH_FLAG_HELLO:  # nothing heard from this robot yet: a HELLO too
+        host_dgram, host_addr = robot.recvfrom(4096)
+        _, hh = secoc.unpack(key, secoc.SENDER_HOST, host_dgram)
+    assert (hh.epoch, hh.session, hh.echo) == (epoch, t.session.id, 5)  # bound to the robot's
     touch = [p.encode(p.SensorData(i, 0, 0, 30000, 1, 0)) for i in range(12)]
+
+    def robot_dgram(fresh, echo=hh.freshness, k=key, epoch=epoch, session=hh.session):
+        hdr = secoc.Header(secoc.SENDER_ROBOT, 0, epoch, session, fresh, echo)
+        return secoc.pack(k, hdr, touch)
+
     # forged: plain, wrong key, reflected (host's own datagram), from another socket
     other = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     other.bind(("127.0.0.1", 0))
-    good = secoc.pack(key, secoc.SENDER_ROBOT, 1, host_fresh, touch)
+    good = robot_dgram(10)
     other.sendto(good, host_addr)  # right key, wrong sender address
     robot.sendto(p.udp_pack(touch), host_addr)
-    robot.sendto(secoc.pack(secoc.new_key(), secoc.SENDER_ROBOT, 2, host_fresh, touch), host_addr)
+    robot.sendto(robot_dgram(11, k=secoc.new_key()), host_addr)
     robot.sendto(host_dgram, host_addr)
-    robot.sendto(secoc.pack(key, secoc.SENDER_ROBOT, 3, host_fresh - 1, touch), host_addr)  # old
+    robot.sendto(robot_dgram(4), host_addr)  # older than the HELLO answer
+    robot.sendto(robot_dgram(12, epoch=epoch + 1), host_addr)  # another robot session
+    robot.sendto(robot_dgram(13, session=hh.session + 1), host_addr)  # serves another host
     time.sleep(0.02)
     link.poll(0.02)
     assert np.all(link.state.counts == 0)
     assert link.stats.bad["foreign_sender"] == 1
     assert link.stats.bad["unauthenticated"] == 3
     assert link.stats.bad["replayed"] == 1
+    assert link.stats.bad["other_session"] == 1
+    assert link.stats.bad["other_host_session"] == 1
     # the real robot's fresh answer is taken, once
     robot.sendto(good, host_addr)
     robot.sendto(good, host_addr)
@@ -221,4 +248,4 @@ def test_estop_release_needs_a_fresh_authentic_newer_frame(fw_build: Path, key_f
         assert link.state.applied_duty[0] == 500
         link.close()
         log = sim.stop()
-    assert "replayed 1" in log
+    assert _counter(log, "replayed") + _counter(log, "stale") == 1

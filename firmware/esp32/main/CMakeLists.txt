@@ -16,5 +16,7 @@ idf_component_register(
   # LEDC and GPIO; esp_system: esp_task_wdt.h; esp_rom: esp_rom_delay_us;
   # mbedtls: HMAC-SHA256 of common/secoc.c (mbedtls/md.h). espressif/mdns comes
   # from idf_component.yml (the component manager adds it to the requirements).
+  # esp_hw_support: esp_random.h (the session epoch).
   REQUIRES driver esp_driver_i2c esp_driver_ledc esp_driver_gpio esp_timer esp_system esp_rom
+           esp_hw_support
            esp_wifi esp_netif esp_event nvs_flash lwip freertos log mbedtls)

@@ -12,6 +12,11 @@
  *             socket; the control task runs, vented, meanwhile.
  *   esp_timer CPU0 (ESP-IDF): runs the fail-safe one-shot that vents all
  *             valves 100 ms after the last fresh command, stalled loop or not.
+ * Head sessions: the ESTOP latch comes back from NVS before the first pass; the
+ * random epoch of this boot (esp_fill_random, components/esp_hw_support/include/
+ * esp_random.h: true random once the radio is on) is drawn by the control task
+ * once app_main reports the socket open, after Wi-Fi; until then nothing is
+ * accepted (common/secoc.h).
  * API: freertos/task.h (xTaskCreatePinnedToCore, xTaskDelayUntil),
  * components/esp_system/include/esp_task_wdt.h (esp_task_wdt_add/reset).
  */
@@ -66,7 +71,9 @@ static snk_oneshot_t s_oneshot;
 static snk_failsafe_t s_failsafe;
 static snk_dgram_t s_dgram;
 static snk_udp_link_t s_uplink;
-static volatile int s_key_ok; /* set by the control task once the link key is loaded */
+static snk_store_t s_estop_store;
+static volatile int s_key_ok;   /* set by the control task once the link key is loaded */
+static volatile int s_udp_open; /* set by app_main once Wi-Fi is up and the socket bound */
 static snk_head_node_t s_head;
 #else
 static snk_body_node_t s_body;
@@ -117,7 +124,8 @@ static void control_task(void *arg) {
     uint8_t key[SNK_AUTH_KEY_LEN];
     if (snk_esp32_load_link_key(key) != ESP_OK) halt("no link key provisioned (docs/robot.md)");
     snk_esp32_init_dgram(&s_dgram);
-    snk_udp_link_init(&s_uplink, &s_dgram, key, 0);
+    /* commands expire after the vent timeout; nothing is accepted before the epoch */
+    snk_udp_link_init(&s_uplink, &s_dgram, key, &s_clk, CONFIG_SNAKE_VALVE_TIMEOUT_MS);
     memset(key, 0, sizeof(key));
     s_key_ok = 1;
   }
@@ -126,6 +134,11 @@ static void control_task(void *arg) {
   cfg.watchdog_ms = CONFIG_SNAKE_VALVE_TIMEOUT_MS;
   snk_head_init(&s_head, &cfg, &s_i2c, &s_clk, &s_bus, &s_uplink.link, &s_pwm);
   snk_head_attach_failsafe(&s_head, &s_failsafe);
+  /* the ESTOP latch of the last boot (an unreadable one keeps the stop latched) */
+  snk_esp32_init_estop_store(&s_estop_store);
+  int latch = snk_head_attach_estop_store(&s_head, &s_estop_store);
+  if (s_head.estop) ESP_LOGW(TAG, "ESTOP latched from before this boot (load %d): release it", latch);
+  int session_begun = 0;
   const snk_can_monitor_t *can = &s_head.can;
 #else
   snk_body_init(&s_body, SNK_BODY, &s_i2c, &s_clk, &s_bus, SNK_NODE_DEFAULT_PERIOD_MS);
@@ -140,6 +153,19 @@ static void control_task(void *arg) {
   uint32_t overruns = 0, stats_at = s_clk.now_ms(NULL);
   for (;;) {
 #if SNK_BODY == 1
+    if (!session_begun && s_udp_open) {
+      /* this boot's epoch, from the hardware RNG now that the radio is on; drawn in
+       * this task, the only one that touches s_uplink */
+      snk_rng_t rng;
+      snk_esp32_init_rng(&rng);
+      /* a failed draw leaves the link refusing everything (vented) and is retried */
+      session_begun = snk_udp_link_begin(&s_uplink, &rng) == 0;
+      if (session_begun)
+        ESP_LOGI(TAG, "robot session %08" PRIx32 "%08" PRIx32, (uint32_t)(s_uplink.epoch >> 32),
+                 (uint32_t)s_uplink.epoch);
+      else
+        ESP_LOGE(TAG, "no session epoch from the RNG: retrying");
+    }
     unsigned ev = snk_head_poll(&s_head);
 #else
     unsigned ev = snk_body_poll(&s_body);
@@ -152,10 +178,12 @@ static void control_task(void *arg) {
 #if SNK_BODY == 1
       ESP_LOGI(TAG, "cmds %" PRIu32 " wdt %" PRIu32 " failsafe %" PRIu32 " bad %" PRIu32 " lost %" PRIu32
                     " pwm_err %" PRIu32 " udp junk %" PRIu32 " forged %" PRIu32 " replayed %" PRIu32
+                    " expired %" PRIu32 " busy %" PRIu32 " takeovers %" PRIu32 " nvs_err %" PRIu32
                     " overruns %" PRIu32,
                s_head.cmds_accepted, s_head.wdt_trips, s_head.failsafe_trips, s_head.bad_frames,
                can->rx_lost, s_head.pwm_errors, s_uplink.malformed + s_uplink.empty,
-               s_uplink.unauthenticated, s_uplink.replayed, overruns);
+               s_uplink.unauthenticated, s_uplink.replayed, s_uplink.stale, s_uplink.busy,
+               s_uplink.takeovers, s_head.store_errors, overruns);
 #else
       ESP_LOGI(TAG, "samples %" PRIu32 " i2c err %" PRIu32 " held %" PRIu32 " lost %" PRIu32
                     " overruns %" PRIu32,
@@ -184,6 +212,7 @@ void app_main(void) {
   snk_wifi_connect_blocking();
   while (!s_key_ok) vTaskDelay(pdMS_TO_TICKS(100)); /* no key: the control task halted */
   while (snk_esp32_open_udp(CONFIG_SNAKE_UDP_PORT) != ESP_OK) vTaskDelay(pdMS_TO_TICKS(1000));
+  s_udp_open = 1; /* the control task draws the session epoch now (radio on: true random) */
   ESP_LOGI(TAG, "UDP port %d open", CONFIG_SNAKE_UDP_PORT);
 #endif
 }

@@ -13,6 +13,7 @@
 #include "driver/ledc.h"       /* components/esp_driver_ledc/include/driver/ledc.h */
 #include "driver/twai.h"       /* components/driver/twai/include/driver/twai.h (legacy, v5.x) */
 #include "esp_log.h"
+#include "esp_random.h"        /* components/esp_hw_support/include/esp_random.h */
 #include "esp_rom_sys.h"       /* components/esp_rom/include/esp_rom_sys.h: esp_rom_delay_us */
 #include "esp_timer.h"         /* components/esp_timer/include/esp_timer.h */
 #include "freertos/FreeRTOS.h"
@@ -356,11 +357,35 @@ static int dgram_send(void *ctx, const uint8_t *buf, size_t n) {
   return sent == (int)n ? 0 : -1;
 }
 
+/* a session HELLO's answer: to its sender, which does not become the peer */
+static int dgram_reply(void *ctx, const uint8_t *buf, size_t n) {
+  (void)ctx;
+  int sock = s_udp.sock;
+  if (sock < 0) return -1;
+  int sent = sendto(sock, buf, n, 0, (const struct sockaddr *)&s_udp.from, sizeof(s_udp.from));
+  return sent == (int)n ? 0 : -1;
+}
+
 void snk_esp32_init_dgram(snk_dgram_t *out) {
   out->ctx = NULL;
   out->recv = dgram_recv;
   out->keep_sender = dgram_keep_sender;
   out->send = dgram_send;
+  out->reply = dgram_reply;
+}
+
+/* ---- hardware RNG (components/esp_hw_support/include/esp_random.h): true random
+ * with the radio on, which the caller waits for (the epoch is drawn after Wi-Fi
+ * is up); esp_fill_random returns nothing, so this cannot fail. ---- */
+static int rng_fill(void *ctx, uint8_t *buf, size_t n) {
+  (void)ctx;
+  esp_fill_random(buf, n);
+  return 0;
+}
+
+void snk_esp32_init_rng(snk_rng_t *out) {
+  out->ctx = NULL;
+  out->fill = rng_fill;
 }
 
 esp_err_t snk_esp32_open_udp(int port) {

@@ -29,6 +29,12 @@ void snk_esp32_init_dgram(snk_dgram_t *out);
 /* Bind UDP `port` on all interfaces (Wi-Fi must be up). */
 esp_err_t snk_esp32_open_udp(int port);
 
+/* The hardware RNG (esp_fill_random) for the session epoch: call after Wi-Fi is up. */
+void snk_esp32_init_rng(snk_rng_t *out);
+
+/* The ESTOP latch in NVS (link_key_esp32.c): namespace "snake", u8 "estop". */
+void snk_esp32_init_estop_store(snk_store_t *out);
+
 /* NVS flash init (erased and re-initialised when full / from a newer IDF). */
 esp_err_t snk_esp32_init_nvs(void);
 /* The link key (link_key_esp32.c): NVS snake/psk, else CONFIG_SNAKE_LINK_KEY. */

@@ -1,4 +1,13 @@
-/* The head's link key (ESP-IDF; not built on the host): NVS first, then Kconfig.
+/* The head's link key and ESTOP latch in NVS (ESP-IDF; not built on the host).
+ *
+ * ESTOP latch: namespace "snake", u8 "estop" (1 latched, 0 released), written and
+ * committed by the head node on every latch change (head_node.h); a missing
+ * namespace or key reads as never written (SNK_STORE_EMPTY), any other error as
+ * an error (the head then keeps the stop latched).
+ * API: nvs.h (v5.3-v5.5): nvs_get_u8 returns ESP_ERR_NVS_NOT_FOUND for a missing
+ * key; nvs_set_u8 changes storage only with nvs_commit; nvs_close does not commit.
+ *
+ * Link key: NVS first, then Kconfig.
  *
  * NVS: namespace "snake", key "psk", a 32-byte blob (nvs_partition_gen.py CSV
  * line `psk,data,hex2bin,<64 hex>` as printed by `snake keygen`). Kconfig:
@@ -18,6 +27,8 @@
 #include "nvs.h"
 #include "nvs_flash.h"
 #include "sdkconfig.h"
+#include "hal.h"
+#include "hal_esp32.h"
 #include "secoc.h"
 
 static const char *TAG = "snk_key";
@@ -60,5 +71,47 @@ esp_err_t snk_esp32_load_link_key(uint8_t key[SNK_AUTH_KEY_LEN]) {
   }
   ESP_LOGE(TAG, "no link key: run `snake keygen -o link.key` and provision it (docs/robot.md)");
   return ESP_ERR_NOT_FOUND;
+}
+static int estop_load(void *ctx, uint8_t *value) {
+  (void)ctx;
+  nvs_handle_t h;
+  esp_err_t err = nvs_open("snake", NVS_READONLY, &h);
+  if (err == ESP_ERR_NVS_NOT_FOUND) return SNK_STORE_EMPTY;
+  if (err != ESP_OK) {
+    ESP_LOGE(TAG, "nvs_open(snake): %s", esp_err_to_name(err));
+    return -1;
+  }
+  err = nvs_get_u8(h, "estop", value);
+  nvs_close(h);
+  if (err == ESP_ERR_NVS_NOT_FOUND) return SNK_STORE_EMPTY;
+  if (err != ESP_OK) {
+    ESP_LOGE(TAG, "nvs_get_u8(snake/estop): %s", esp_err_to_name(err));
+    return -1;
+  }
+  return SNK_OK;
+}
+
+static int estop_store(void *ctx, uint8_t value) {
+  (void)ctx;
+  nvs_handle_t h;
+  esp_err_t err = nvs_open("snake", NVS_READWRITE, &h);
+  if (err != ESP_OK) {
+    ESP_LOGE(TAG, "nvs_open(snake, rw): %s", esp_err_to_name(err));
+    return -1;
+  }
+  err = nvs_set_u8(h, "estop", value);
+  if (err == ESP_OK) err = nvs_commit(h);
+  nvs_close(h);
+  if (err != ESP_OK) {
+    ESP_LOGE(TAG, "storing the ESTOP latch: %s", esp_err_to_name(err));
+    return -1;
+  }
+  return 0;
+}
+
+void snk_esp32_init_estop_store(snk_store_t *out) {
+  out->ctx = NULL;
+  out->load = estop_load;
+  out->store = estop_store;
 }
 #endif /* CONFIG_SNAKE_ROLE_HEAD */

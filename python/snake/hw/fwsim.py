@@ -19,6 +19,7 @@ import ctypes
 import logging
 import os
 import subprocess
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -101,6 +102,9 @@ def build_firmware(
 class UdpFirmwareSim:
     """The ``snk_fw_sim`` process on a UDP port (loopback by default).
 
+    Every start is a new boot of the robot: a new random session epoch (``epoch``).
+    The ESTOP latch is kept in ``state_file`` across :meth:`restart` (NVS on the ESP32).
+
     Parameters
     ----------
     build_dir : path, optional
@@ -112,16 +116,32 @@ class UdpFirmwareSim:
         Without it the simulator runs insecure (plain datagrams, local tests only).
     listen : str
         ``HOST:PORT`` to bind (``[::1]:0`` for IPv6; port 0 = a free one).
+    state_file : path, optional
+        Where the head keeps its ESTOP latch; default: a file in a private temporary
+        directory that lives as long as this object.
     """
 
     def __init__(
         self, build_dir: str | os.PathLike | None = None, max_seconds: float = 60.0,
         key_file: str | os.PathLike | None = None, listen: str = "127.0.0.1:0",
+        state_file: str | os.PathLike | None = None,
     ) -> None:
-        exe = build_firmware(build_dir) / "snk_fw_sim"
-        auth = ["--key", str(key_file)] if key_file is not None else ["--insecure"]
+        self._exe = build_firmware(build_dir) / "snk_fw_sim"
+        self._auth = ["--key", str(key_file)] if key_file is not None else ["--insecure"]
+        self._tmp = None
+        if state_file is None:
+            self._tmp = tempfile.TemporaryDirectory(prefix="snk-fwsim-")
+            state_file = Path(self._tmp.name) / "estop.state"
+        self.state_file = Path(state_file)
+        self.max_seconds = float(max_seconds)
+        self.log = ""
+        self.boots = 0
+        self._start(listen)
+
+    def _start(self, listen: str) -> None:
         self.proc = subprocess.Popen(
-            [str(exe), "--listen", listen, *auth, "--max-seconds", str(max_seconds)],
+            [str(self._exe), "--listen", listen, *self._auth, "--state", str(self.state_file),
+             "--max-seconds", str(self.max_seconds)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )
         line = self.proc.stdout.readline() if self.proc.stdout else ""
@@ -129,19 +149,30 @@ class UdpFirmwareSim:
             err = self.stop().strip()
             raise ChildProcessError(f"snk_fw_sim did not start: {err or line!r}")
         self.port = int(line.split()[1])
+        epoch = self.proc.stdout.readline().split() if self.proc.stdout else []
+        self.epoch = int(epoch[1], 16) if len(epoch) == 2 and epoch[0] == "epoch" else 0
         host = listen.rpartition(":")[0]
+        self._listen_host = host
         self.host = host if host not in ("", "0.0.0.0") else "127.0.0.1"
         if host == "[::]":
             self.host = "[::1]"
-        self.log = ""
+        self.boots += 1
+
+    def restart(self) -> str:
+        """Reboot the robot: stop the process, start it again on the same port.
+
+        Returns the stopped run's stderr (its final counters).
+        """
+        log_text = self._terminate(5.0)
+        self._start(f"{self._listen_host}:{self.port}")
+        return log_text
 
     @property
     def url(self) -> str:
         """``udp://HOST:PORT`` for :func:`snake.hw.link.open_link`."""
         return f"udp://{self.host}:{self.port}"
 
-    def stop(self, timeout: float = 5.0) -> str:
-        """Terminate the process; returns its stderr (final counters)."""
+    def _terminate(self, timeout: float) -> str:
         if self.proc.poll() is None:
             self.proc.terminate()
         try:
@@ -151,6 +182,14 @@ class UdpFirmwareSim:
             _, err = self.proc.communicate()
         self.log = err or ""
         return self.log
+
+    def stop(self, timeout: float = 5.0) -> str:
+        """Terminate the process (and drop a default state file); returns its stderr."""
+        log_text = self._terminate(timeout)
+        if self._tmp is not None:
+            self._tmp.cleanup()
+            self._tmp = None
+        return log_text
 
     def __enter__(self) -> UdpFirmwareSim:
         return self

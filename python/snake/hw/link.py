@@ -133,14 +133,34 @@ class UdpTransport:
         A send that fails (``OSError``: no route, buffer full, ...) is retried this
         many times, 5 ms apart, then :class:`LinkError` is raised.
 
+    takeover : bool
+        With a key: take the robot over from another host session that uses the same
+        key (logged); without it such a session is refused with :class:`LinkError`.
+    handshake_s : float
+        How long the session handshake may take [s] before :class:`LinkError`.
+
     Only datagrams from the robot's address are read; with a key, only authentic
-    fresh ones (forged and replayed ones are counted in ``bad``).
+    fresh ones of the bound robot session (forged, replayed and other sessions' ones
+    are counted in ``bad``). The first :meth:`send` opens the session (:meth:`connect`:
+    HELLOs with backoff until the robot answers with its epoch). Each command echoes
+    the newest robot freshness, and the robot refuses one whose echo is older than its
+    vent timeout: when the robot has been silent for ``REFRESH_S``, a send first asks
+    again with a HELLO (waiting at most ``REFRESH_WAIT_S`` for the answer, backing off
+    while unanswered), which also finds a robot that rebooted in its new session.
     """
 
     RETRY_WAIT_S = 0.005
+    #: First wait for a HELLO answer in :meth:`connect` [s]; doubled up to ``HELLO_WAIT_MAX_S``.
+    HELLO_WAIT_S = 0.05
+    HELLO_WAIT_MAX_S = 0.8
+    #: Robot silence [s] after which a send refreshes its echo with a HELLO first (below
+    #: the head's 100 ms vent timeout, SNK_WATCHDOG_MS).
+    REFRESH_S = 0.06
+    REFRESH_WAIT_S = 0.03
 
     def __init__(self, host: str, port: int, bind: str | tuple[str, int] | None = None,
-                 key: bytes | None = None, send_retries: int = 3) -> None:
+                 key: bytes | None = None, send_retries: int = 3, takeover: bool = False,
+                 handshake_s: float = 2.0) -> None:
         try:
             infos = socket.getaddrinfo(host, int(port), type=socket.SOCK_DGRAM)
         except socket.gaierror as err:
@@ -161,10 +181,111 @@ class UdpTransport:
             raise LinkError(f"cannot bind {bind[0]}:{bind[1]} for {host}: "
                             f"{err.strerror or err}") from None
         self.sock.setblocking(False)
-        self.session = secoc.HostSession(key) if key is not None else None
+        self.session = secoc.HostSession(key, takeover) if key is not None else None
         self.send_retries = int(send_retries)
+        self.handshake_s = float(handshake_s)
         self.bad: Counter[str] = Counter()
         self.datagrams_sent = 0
+        #: authentic robot datagrams accepted, and ``time.monotonic()`` of the last one
+        self.robot_datagrams = 0
+        self.last_robot_s = float("nan")
+        self._epoch_seen = 0
+        self._connected = False
+        self._inbox: list[p.Frame] = []  # frames read while a send waited for a HELLO answer
+        self._next_refresh_s = 0.0
+        self._refresh_backoff_s = self.REFRESH_S
+
+    @property
+    def refused_stale(self) -> int:
+        """Robot datagrams saying it refused our datagrams as expired (0 without a key)."""
+        return self.session.robot_stale if self.session else 0
+
+    def connect(self) -> None:
+        """Open the authenticated session: HELLO with backoff until the robot answers.
+
+        While the robot serves another host session with the same key, the HELLOs go
+        on (that session may just have ended: the robot frees it after 1 s of silence)
+        until ``handshake_s``. Raises :class:`LinkError` saying which it was: no reply
+        at all, replies that are not authentic with this key, or a robot serving
+        another host session (unless ``takeover``: then it is taken over, and logged).
+        """
+        if self.session is None or self._connected:
+            return
+        s = self.session
+        if s.bound and not s.other_session:  # bound by the caller (a HELLO answered)
+            self._connected, self._epoch_seen = True, s.epoch
+            return
+        t0 = time.monotonic()
+        wait, hellos, other = self.HELLO_WAIT_S, 0, 0
+        bad0 = dict(self.bad)
+        while True:
+            now = time.monotonic()
+            if now - t0 >= self.handshake_s:
+                break
+            s.other_session = 0
+            self._sendto(s.hello())
+            hellos += 1
+            end = min(now + wait, t0 + self.handshake_s)
+            answers = s.hello_answers
+            while s.hello_answers == answers and (left := end - time.monotonic()) > 0:
+                self.recv(left)
+            if s.hello_answers > answers:  # an answer to this or an earlier (slow) HELLO
+                other = s.other_session
+                if not other or s.takeover:
+                    break
+            wait = min(2 * wait, self.HELLO_WAIT_MAX_S)
+        self._inbox.clear()  # nothing of the session can have arrived yet
+        if s.hello_answers and (not other or s.takeover):
+            self._connected = True
+            self._epoch_seen = s.epoch
+            s.other_session = 0
+            if other:
+                log.warning("taking the robot over from host session %016x", other)
+            return
+        where = f"the robot at {self.addr[0]} port {self.addr[1]}"
+        if other:
+            raise LinkError(f"{where} is driven by another host session ({other:016x}) "
+                            "with this link key: stop that one, or take over explicitly "
+                            "(takeover=True, snake run --takeover)")
+        refused = {k: v - bad0.get(k, 0) for k, v in self.bad.items() if v - bad0.get(k, 0) > 0}
+        if refused.get("unauthenticated"):
+            raise LinkError(f"{where} replies, but not with this link key "
+                            f"({refused['unauthenticated']} datagrams failed the MAC): "
+                            "check --key")
+        if refused:
+            raise LinkError(f"{where} replies but never answered the session request "
+                            f"(refused: {refused})")
+        raise LinkError(f"no reply from {where}: {hellos} session requests in "
+                        f"{time.monotonic() - t0:.1f} s went unanswered (is it on and "
+                        "reachable?)")
+
+    def _check_session(self) -> None:
+        s = self.session
+        if s.epoch != self._epoch_seen:
+            log.warning("the robot restarted: new robot session %016x (was %016x); its "
+                        "state was reset, an ESTOP latch is kept", s.epoch, self._epoch_seen)
+            self._epoch_seen = s.epoch
+        if s.other_session and not s.takeover:
+            other, s.other_session = s.other_session, 0
+            raise LinkError(f"the robot now serves another host session ({other:016x}) with "
+                            "this link key: taken over")
+
+    def _refresh(self) -> None:
+        """A HELLO round trip when the robot has been silent (so the echo is current)."""
+        now = time.monotonic()
+        if now - self.last_robot_s <= self.REFRESH_S or now < self._next_refresh_s:
+            return
+        s = self.session
+        self._sendto(s.hello())
+        end = now + self.REFRESH_WAIT_S
+        answers = s.hello_answers
+        while s.hello_answers == answers and (left := end - time.monotonic()) > 0:
+            self._inbox.extend(self.recv(left))
+        if s.hello_answers == answers:  # unanswered: ask less often while the robot is away
+            self._next_refresh_s = time.monotonic() + self._refresh_backoff_s
+            self._refresh_backoff_s = min(2 * self._refresh_backoff_s, 1.0)
+        else:
+            self._refresh_backoff_s = self.REFRESH_S
 
     def _sendto(self, buf: bytes) -> None:
         for attempt in range(self.send_retries + 1):
@@ -183,6 +304,9 @@ class UdpTransport:
 
     def send(self, frames: Sequence[p.Frame]) -> None:
         """Send all frames in as few datagrams as possible (32 frames each)."""
+        if self.session is not None:
+            self.connect()
+            self._refresh()
         for i in range(0, len(frames), p.UDP_MAX_FRAMES):
             chunk = frames[i : i + p.UDP_MAX_FRAMES]
             buf = self.session.seal(chunk) if self.session else p.udp_pack(chunk)
@@ -190,8 +314,8 @@ class UdpTransport:
 
     def recv(self, timeout: float) -> list[p.Frame]:
         """Frames of the datagrams received within ``timeout`` seconds."""
-        out: list[p.Frame] = []
-        ready, _, _ = select.select([self.sock], [], [], max(timeout, 0.0))
+        out, self._inbox = self._inbox, []
+        ready, _, _ = select.select([self.sock], [], [], 0.0 if out else max(timeout, 0.0))
         if not ready:
             return out
         for _ in range(64):  # bounded drain
@@ -211,6 +335,13 @@ class UdpTransport:
             except p.FrameError as err:
                 self.bad[p.ERROR_NAMES[err.code]] += 1
                 log.debug("bad datagram (%d bytes): %s", len(buf), err)
+                continue
+            if self.session:
+                self.robot_datagrams += 1
+                self.last_robot_s = time.monotonic()
+        if self._connected and (self.session.epoch != self._epoch_seen
+                                or self.session.other_session):
+            self._check_session()
         return out
 
     def close(self) -> None:
@@ -266,9 +397,13 @@ class LinkStats:
     Attributes
     ----------
     commands_sent, replies : int
-        Valve commands sent and VALVE_STATE echoes matched to one of them.
+        Valve commands sent and VALVE_STATE echoes matched to one of them (echoes are
+        matched up to ``RobotLink.ECHO_LATE_S`` = 0.5 s after the send).
     reply_timeouts : int
-        Commands whose echo did not arrive before the next command (drops).
+        Commands whose echo did not arrive within 0.5 s (drops), split by what the
+        robot did meanwhile into ``no_reply`` (nothing valid arrived), ``stale`` (the
+        robot reported refusing our datagrams as expired) and ``no_echo`` (it sent
+        frames, but not this echo).
     frames_received : int
         Valid frames decoded.
     bad : Counter
@@ -284,6 +419,9 @@ class LinkStats:
     commands_sent: int = 0
     replies: int = 0
     reply_timeouts: int = 0
+    no_reply: int = 0
+    no_echo: int = 0
+    stale: int = 0
     frames_received: int = 0
     bad: Counter = field(default_factory=Counter)
     status_seq_gaps: int = 0
@@ -325,7 +463,9 @@ class RobotLink:
         self.state = RobotState()
         self.stats = LinkStats()
         self._seq = first_seq & 0xFF
-        self._pending: dict[int, float] = {}
+        # seq -> (send time, valid frames and robot "stale" reports counted at the send)
+        self._pending: dict[int, tuple[float, int, int]] = {}
+        self._frames_seen = 0
         self._last_status_seq: int | None = None
         self._aux_seq = 0
         self._closed = False
@@ -348,6 +488,41 @@ class RobotLink:
         """Commands sent whose ``VALVE_STATE`` echo has not arrived (yet)."""
         return len(self._pending)
 
+    #: Echoes are matched to their command up to this long after the send [s].
+    ECHO_LATE_S = 0.5
+
+    def _refused_stale(self) -> int:
+        return int(getattr(self.transport, "refused_stale", 0))
+
+    def _heard(self) -> int:
+        """Valid frames plus authentic robot datagrams (a HELLO answer has no frames)."""
+        return self._frames_seen + int(getattr(self.transport, "robot_datagrams", 0))
+
+    def _why(self, frames0: int, stale0: int) -> str:
+        if self._heard() == frames0:
+            return "no_reply"
+        return "stale" if self._refused_stale() > stale0 else "no_echo"
+
+    def _expire(self, now: float, seq: int | None = None) -> None:
+        """Count commands whose echo is later than ECHO_LATE_S (and a reused ``seq``)."""
+        for s, (sent, frames0, stale0) in list(self._pending.items()):
+            if now - sent > self.ECHO_LATE_S or s == seq:
+                del self._pending[s]
+                self.stats.reply_timeouts += 1
+                why = self._why(frames0, stale0)
+                setattr(self.stats, why, getattr(self.stats, why) + 1)
+
+    def silence(self) -> str:
+        """Why commands wait for their echo: ``no reply`` (nothing valid arrived since the
+        oldest one still waiting was sent), ``stale`` (the robot reports refusing our
+        commands as expired: the round trip exceeds its vent timeout) or ``replies but no
+        echo``; "" when every command sent was answered."""
+        if not self._pending:
+            return ""
+        _, frames0, stale0 = min(self._pending.values())
+        return {"no_reply": "no reply", "stale": "stale",
+                "no_echo": "replies but no echo"}[self._why(frames0, stale0)]
+
     def send_command(self, duty: Sequence[int] | np.ndarray) -> int:
         """Send one valve command.
 
@@ -368,10 +543,9 @@ class RobotLink:
         seq = self._seq
         self._seq = (self._seq + 1) & 0xFF
         frame = p.encode(p.ValveCommand(tuple(int(x) for x in d), seq))
-        if self._pending:
-            self.stats.reply_timeouts += len(self._pending)
-            self._pending.clear()
-        self._pending[seq] = time.monotonic()
+        now = time.monotonic()
+        self._expire(now, seq)
+        self._pending[seq] = (now, self._heard(), self._refused_stale())
         self._send([frame])
         self.stats.commands_sent += 1
         return seq
@@ -386,6 +560,9 @@ class RobotLink:
         cfg = p.SensorConfig(**{**config.__dict__, "seq": self._aux_seq})
         self._aux_seq = (self._aux_seq + 1) & 0xFF
         self._send([p.encode(cfg)])
+
+    #: First resend of an unconfirmed sensor configuration [s] (doubled each time).
+    CONFIG_RETRY_S = 0.1
 
     def apply_sensor_config(self, chip, timeout: float = 2.0) -> None:
         """Send the sensor configuration to every node and check each node took it.
@@ -404,17 +581,29 @@ class RobotLink:
             p.CONFIG_TARGET_ALL, chip.gain_sel, chip.hallconf, chip.res_x, chip.res_y,
             chip.res_z, chip.osr, chip.osr2, chip.dig_filt, chip.burst_data_rate, 0)
         expected = p.sensor_config_fingerprint(msg)
-        self.configure_sensors(msg)
         # A STATUS already in flight when the configuration went out may still show
-        # the old state: a body is confirmed by any STATUS after the send that
-        # matches, and judged by its latest one at the timeout.
+        # the old state: a body is confirmed by any STATUS after the first send that
+        # matches, and judged by its latest one at the timeout. The configuration is
+        # sent again with backoff (a lost or corrupted datagram is not the end).
         before = {b: st.seq for b, st in self.state.body_status.items()}
-        deadline = time.monotonic() + timeout
+        frames0 = self._frames_seen
+        self.configure_sensors(msg)
+        start = time.monotonic()
+        deadline = start + timeout
+        resend_wait = self.CONFIG_RETRY_S
+        next_send = start + resend_wait
+        sends = 1
         confirmed: set[int] = set()
         latest: dict[int, p.Status] = {}
         bodies = set(range(1, p.NUM_BODIES + 1))
         while confirmed != bodies:
-            left = deadline - time.monotonic()
+            now = time.monotonic()
+            left = deadline - now
+            if left > 0 and now >= next_send:
+                self.configure_sensors(msg)
+                sends += 1
+                resend_wait *= 2
+                next_send = now + resend_wait
             if left <= 0:
                 problems = []
                 for b in sorted(bodies - confirmed):
@@ -425,11 +614,16 @@ class RobotLink:
                         problems.append(f"body {b}: rejected it")
                     else:
                         problems.append(f"body {b}: runs configuration 0x{st.last_cmd_seq:02x}")
-                if not latest and not self.state.body_status:
-                    raise LinkError(f"the robot never answered (no STATUS within {timeout} s)")
+                if self._frames_seen == frames0:
+                    raise LinkError(f"the robot never answered (no reply: {sends} sensor "
+                                    f"configurations sent in {timeout} s, no valid frame "
+                                    "came back)")
+                if not latest:
+                    raise LinkError(f"the robot replies but sent no STATUS after the sensor "
+                                    f"configuration ({sends} sent in {timeout} s)")
                 raise SensorConfigError(f"sensor configuration {chip!r} (0x{expected:02x}) not "
                                         f"confirmed within {timeout} s: " + "; ".join(problems))
-            self.poll(min(left, 0.02))
+            self.poll(min(left, next_send - time.monotonic(), 0.02))
             for b, st in self.state.body_status.items():
                 if b in confirmed or before.get(b) == st.seq:
                     continue
@@ -454,6 +648,7 @@ class RobotLink:
                 log.debug("rejected frame id=0x%03x data=%s: %s", f.can_id, f.data.hex(), err)
                 continue
             valid += 1
+            self._frames_seen += 1
             if self.recorder is not None:
                 self.recorder.frame("rx", f, now)
             self._apply(msg, now)
@@ -483,7 +678,7 @@ class RobotLink:
             sent = self._pending.pop(msg.seq, None)
             if sent is not None:
                 self.stats.replies += 1
-                self.stats.latency_s.append(now - sent)
+                self.stats.latency_s.append(now - sent[0])
                 st.echo_stamp = now
         elif isinstance(msg, p.Status):
             if msg.body == 1:
@@ -558,21 +753,24 @@ class RobotLink:
 
 
 def open_link(url: str, rate_hz: float = 30.0, key: bytes | None = None,
-              bind: str | None = None, insecure: bool = False) -> RobotLink:
+              bind: str | None = None, insecure: bool = False,
+              takeover: bool = False) -> RobotLink:
     """Open a :class:`RobotLink` from a URL.
 
     ``udp://HOST[:PORT]`` (head node over Wi-Fi / firmware simulator; IPv4, IPv6 as
     ``udp://[::1]:9750``, or a name such as ``udp://snake-head.local``; the port
     defaults to 9750) or ``can://INTERFACE/CHANNEL`` (any python-can interface, e.g.
     ``can://socketcan/can0`` or ``can://virtual/snake``; the CAN bus is trusted).
-    UDP needs the link ``key`` unless ``insecure`` (plain datagrams: local simulators).
+    UDP needs the link ``key`` unless ``insecure`` (plain datagrams: local simulators);
+    ``takeover`` replaces another host session driving the robot with the same key.
     """
     if url.startswith("udp://"):
         host, port = split_host_port(url[len("udp://") :], p.UDP_PORT)
         if key is None and not insecure:
             raise ValueError("a UDP robot link needs --key FILE (snake keygen), or --insecure "
                              "for a local simulator")
-        return RobotLink(UdpTransport(host, port, bind=bind, key=key), rate_hz)
+        return RobotLink(UdpTransport(host, port, bind=bind, key=key, takeover=takeover),
+                         rate_hz)
     if url.startswith("can://"):
         import can
 
