@@ -51,22 +51,45 @@ def _rollout(model: PPOC) -> None:
 
 @pytest.mark.parametrize("normalize", [True, False])
 def test_scaled_rewards_do_not_depend_on_the_reward_units(normalize):
-    # same seed, same actions (RegimeGear's observations do not depend on the reward): the
-    # stored rewards of the task in units x1 and x1000 are the same numbers once scaled
-    small, large = (_model(s, normalize_reward=normalize) for s in (1.0, 1000.0))
-    _rollout(small)
-    _rollout(large)
-    np.testing.assert_array_equal(small.rollout_buffer.actions, large.rollout_buffer.actions)
-    # RegimeGear's 32-step episodes end by truncation, where the critic's bootstrap (in the
-    # critic's units, the same for both at the start) is added: compare the other steps
-    inner = (np.arange(small.n_steps) + 1) % RegimeGearEnv().episode_length != 0
-    assert inner.sum() == 62  # of 64
-    ratio = large.rollout_buffer.rewards[inner] / small.rollout_buffer.rewards[inner]
+    # the same reward stream in units x1 and x1000: once the first rollout has given the
+    # return's scale, the scaled rewards are the same numbers
+    rng = np.random.default_rng(0)
+    rewards = rng.normal(-0.5, 1.0, (2, 64, 4))
+    dones = rng.random((2, 64, 4)) < 1 / 32
+    scaled = {}
+    for units in (1.0, 1000.0):
+        model = _model(normalize_reward=normalize)
+        out = []
+        for rollout in range(2):
+            if normalize:
+                model._rescale_critic()  # what collect_rollouts does first
+            out.append([model._scale_rewards(units * r, d)
+                        for r, d in zip(rewards[rollout], dones[rollout], strict=True)])
+        scaled[units] = np.array(out)
+    ratio = scaled[1000.0] / scaled[1.0]
+    np.testing.assert_allclose(ratio[0], 1000.0, rtol=1e-9)  # the first rollout: as given
     if normalize:
-        np.testing.assert_allclose(ratio, 1.0, rtol=1e-4)  # the 1e-8 in the variance
-        assert small.return_rms.count > 1
+        np.testing.assert_allclose(ratio[1], 1.0, rtol=1e-6)  # the 1e-8 in the variance
+        assert np.abs(scaled[1.0][1]).std() < 1.0  # rewards of a return of std 1
     else:
-        np.testing.assert_allclose(ratio, 1000.0, rtol=1e-4)
+        np.testing.assert_allclose(ratio[1], 1000.0, rtol=1e-9)
+
+
+def test_rescaling_keeps_the_critics_values_in_reward_units():
+    model = _model(1000.0)
+    model.learn(2 * 64 * 4)  # two rollouts: the divisor is set before the second
+    scale = model.reward_scale
+    assert scale > 10.0  # the x1000 task's returns
+    obs = torch.as_tensor(np.array([[1.0, 0.2], [-1.0, 0.7]], dtype=np.float32))
+    with torch.no_grad():
+        before = model.policy.heads(obs).q * model.reward_scale
+    model.return_rms.var = model.return_rms.var * 4.0  # the return's std doubles
+    model._rescale_critic()
+    assert model.reward_scale == pytest.approx(np.sqrt(model.return_rms.var), rel=1e-6)
+    assert model.reward_scale > 1.5 * scale
+    with torch.no_grad():
+        after = model.policy.heads(obs).q * model.reward_scale
+    np.testing.assert_allclose(after.numpy(), before.numpy(), rtol=1e-5)
 
 
 @pytest.mark.parametrize("normalize", [True, False])

@@ -121,9 +121,13 @@ class PPOC(OnPolicyAlgorithm):
         scale (on the shipped R2, Q is 52-80 and xi = 0.01 in reward units did nothing).
     normalize_reward : bool, default True
         Divide each reward by the running standard deviation of the discounted return
-        (per env, reset at episode ends; SB3 ``VecNormalize(norm_reward=True)``) and clip it
-        to ``+-reward_clip``: the critic then fits returns of order 1, not of the task's
-        reward units. The episode returns logged stay the env's.
+        (per env, reset at episode ends; SB3 ``VecNormalize(norm_reward=True)``), taken
+        at the start of each rollout (the first rollout keeps its rewards), and clip it to
+        ``+-reward_clip``: the critic then fits
+        returns of order 1, not of the task's reward units. When the divisor changes the
+        critic's output layer is rescaled so that its values in reward units are kept
+        (PopArt's "preserving outputs", van Hasselt et al. 2016): a critic fitted in reward
+        units (a warm start) stays fitted. The episode returns logged stay the env's.
     reward_clip : float, default 10.0
         Bound of the scaled rewards.
     clip_grad_per_head : bool, default True
@@ -282,6 +286,8 @@ class PPOC(OnPolicyAlgorithm):
         # running std of the discounted return (normalize_reward); a loaded model keeps its own
         if getattr(self, "return_rms", None) is None:
             self.return_rms = RunningMeanStd(shape=())
+            self.reward_scale = 1.0  # the divisor of the current rollout's rewards
+            self._reward_scale_set = False
         self._discounted_returns = np.zeros(self.n_envs)
         # the rollouts' random draws with numpy_rollouts (SB3 seeds torch and numpy's global)
         if getattr(self, "_rollout_rng", None) is None:
@@ -319,6 +325,8 @@ class PPOC(OnPolicyAlgorithm):
         option_counts = np.zeros(self.n_options, dtype=np.int64)
         n_used = 0.0
         low, high = self.primitive_space.low, self.primitive_space.high
+        if self.normalize_reward:
+            self._rescale_critic()
         actor = (NumpyOptionActor(self.policy)
                  if self.numpy_rollouts and self.policy.supports_numpy else None)
         if self._discounted_returns.shape != (env.num_envs,):
@@ -404,7 +412,7 @@ class PPOC(OnPolicyAlgorithm):
         if self.mask_unused_actions:
             self.logger.record("rollout/used_action_frac", n_used / (total * actions.shape[1]))
         if self.normalize_reward:
-            self.logger.record("rollout/reward_scale", float(self._reward_scale()))
+            self.logger.record("rollout/reward_scale", self.reward_scale)
 
         callback.update_locals(locals())
         callback.on_rollout_end()
@@ -422,8 +430,19 @@ class PPOC(OnPolicyAlgorithm):
                 th.as_tensor(options, device=self.device),
             ).cpu().numpy()
 
-    def _reward_scale(self) -> float:
-        return float(np.sqrt(self.return_rms.var + 1e-8))
+    def _rescale_critic(self) -> None:
+        """Take the running return std as this rollout's reward divisor and rescale the
+        critic's output layer by old / new divisor, so that its values in reward units stay
+        the same (the "preserving outputs" half of PopArt, van Hasselt et al. 2016): a critic
+        fitted before, in reward units (a warm start's), is not thrown off."""
+        if self.return_rms.count < 2:
+            return  # no return seen yet: the first rollout keeps the divisor
+        new = float(np.sqrt(self.return_rms.var + 1e-8))
+        with th.no_grad():
+            self.policy.q_head.weight.mul_(self.reward_scale / new)
+            self.policy.q_head.bias.mul_(self.reward_scale / new)
+        self.reward_scale = new
+        self._reward_scale_set = True
 
     def _scale_rewards(self, rewards: np.ndarray, dones: np.ndarray) -> np.ndarray:
         """``rewards`` (n_envs,) over the running return std, clipped (``normalize_reward``)."""
@@ -432,7 +451,9 @@ class PPOC(OnPolicyAlgorithm):
         self._discounted_returns = self._discounted_returns * self.gamma + rewards
         self.return_rms.update(self._discounted_returns)
         self._discounted_returns[np.asarray(dones, dtype=bool)] = 0.0
-        return np.clip(rewards / self._reward_scale(), -self.reward_clip, self.reward_clip)
+        if not self._reward_scale_set:
+            return rewards  # the first rollout: no scale yet, nothing to clip against
+        return np.clip(rewards / self.reward_scale, -self.reward_clip, self.reward_clip)
 
     # -------------------------------------------------------------- training
     def train(self) -> None:
