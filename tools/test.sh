@@ -11,7 +11,11 @@ if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
   # clang + libclang-rt-14-dev: libFuzzer for the protocol decoder (tools/fuzz.sh)
   # xvfb: a virtual display for the PyBullet GUI test of --gui (tests/python/test_viewer.py)
   # libmbedtls-dev: HMAC-SHA256 of the authenticated UDP link (firmware/common/secoc.c)
-  for pkg in libgtest-dev libeigen3-dev clang libclang-rt-14-dev xvfb libmbedtls-dev; do
+  # i386 + armhf toolchains: the firmware's portable C on other ABIs (tools/check_firmware_ports.sh)
+  dpkg --print-foreign-architectures | grep -qx i386 || dpkg --add-architecture i386
+  for pkg in libgtest-dev libeigen3-dev clang libclang-rt-14-dev xvfb libmbedtls-dev \
+             libc6-dev-i386 lib32gcc-12-dev lib32stdc++-12-dev linux-libc-dev:i386 \
+             libmbedtls-dev:i386 gcc-arm-linux-gnueabihf; do
     dpkg -s "$pkg" >/dev/null 2>&1 || missing+=("$pkg")
   done
   if [ ${#missing[@]} -gt 0 ]; then
@@ -41,6 +45,9 @@ echo "== ctest =="
 cmake -S . -B build/ctest -DSNAKE_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build/ctest -j "$(nproc)"
 ctest --test-dir build/ctest --output-on-failure --no-tests=error
+
+echo "== firmware on i386 (-m32) and armhf (-Wcast-align=strict) =="
+bash tools/check_firmware_ports.sh build/ports
 
 echo "== ruff =="
 "$PYTHON" -m ruff check python tests tools
