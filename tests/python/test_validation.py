@@ -114,3 +114,22 @@ def test_training_experiment_plots_validation_success_and_goal_statistics(c1plus
     assert abs(summary["af-local"]["final_score_mean"]) < 3
     assert (tmp_path / "training_success.csv").is_file()
     assert (tmp_path / "training_scores.png").stat().st_size > 0
+
+
+def test_snake_train_takes_the_eval_flags(monkeypatch, tmp_path):
+    from snake.cli import main
+    from snake.training import train_tasks
+
+    seen = {}
+
+    class _Model:
+        num_timesteps = 0
+
+    def fake_run_recipe(task, run_dir, **kwargs):  # records the call, trains nothing
+        seen.update(kwargs, task=task)
+        return _Model()
+
+    monkeypatch.setattr(train_tasks, "run_recipe", fake_run_recipe)
+    assert main(["train", "r2", "--run-dir", str(tmp_path / "r"), "--eval-every", "4096",
+                 "--eval-goals", "7"]) == 0
+    assert seen["task"] == "r2" and seen["eval_every"] == 4096 and seen["eval_goals"] == 7
