@@ -161,10 +161,11 @@ def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
     for method in settings["methods"]:
         load_controller(method)  # a missing policy: one error before anything is written
     write_config(out, "stability", settings, quick)
+    # seed-major order: a scan stopped early has covered every cell alike
     calls = [(m, t, p, settings["contact"], settings["seed"] + k, settings["seconds"],
               float(settings["speed_limit"]))
-             for t in settings["tasks"] for p in settings["physics"]
-             for m in settings["methods"] for k in range(settings["trials"])]
+             for k in range(settings["trials"]) for t in settings["tasks"]
+             for p in settings["physics"] for m in settings["methods"]]
     out = Path(out)
     # rows as they finish, so that a stopped scan keeps what it measured
     partial = out / "stability_trials.partial.csv"
@@ -185,6 +186,9 @@ def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
             for i, call in enumerate(calls):
                 rows.append(stability_trial(*call))
                 done(i, rows[-1])
+    rows.sort(key=lambda r: (settings["tasks"].index(r["task"]),
+                             settings["physics"].index(r["physics"]),
+                             settings["methods"].index(r["method"]), r["seed"]))
     summary = summarize(rows)
     write_csv(out / "stability_trials.csv", rows, TRIAL_COLUMNS)
     write_csv(out / "stability_summary.csv", summary, SUMMARY_COLUMNS)
