@@ -29,8 +29,11 @@
  *
  * UDP transport (the paper's WiFi link)
  * -------------------------------------
- * Port SNK_UDP_PORT. On the robot every datagram is authenticated (secoc.h);
- * the plain layout below is the insecure one of local simulators.
+ * Port SNK_UDP_PORT. On the robot every datagram is authenticated (secoc.h,
+ * layout SNK_UDP_VERSION_AUTH 4: per-boot epoch, host session, freshness and an
+ * echo that makes commands expire after the vent timeout); the frames inside
+ * are the ones below, unchanged. The plain layout below is the insecure one of
+ * local simulators.
  * A datagram is a 4-byte header 'S' 'K' SNK_UDP_VERSION count, followed by
  * `count` records  id_lo id_hi len data[len]  (the same frames as on CAN).
  *

@@ -246,7 +246,7 @@ class UdpTransport:
         if other:
             raise LinkError(f"{where} is driven by another host session ({other:016x}) "
                             "with this link key: stop that one, or take over explicitly "
-                            "(takeover=True, snake run --takeover)")
+                            "(open_link(..., takeover=True))")
         refused = {k: v - bad0.get(k, 0) for k, v in self.bad.items() if v - bad0.get(k, 0) > 0}
         if refused.get("unauthenticated"):
             raise LinkError(f"{where} replies, but not with this link key "

@@ -146,15 +146,17 @@ class LinkRobot(Robot):
         ``udp://HOST[:PORT]`` or ``can://INTERFACE/CHANNEL``.
     rate_hz : float
         Control rate [Hz].
-    key, bind, insecure
+    key, bind, insecure, takeover
         Passed to :func:`snake.hw.link.open_link` (UDP: link key, local address,
-        plain datagrams for local simulators).
+        plain datagrams for local simulators, replace another host session).
     """
 
     def __init__(self, url: str, rate_hz: float = 30.0, key: bytes | None = None,
-                 bind: str | None = None, insecure: bool = False) -> None:
+                 bind: str | None = None, insecure: bool = False,
+                 takeover: bool = False) -> None:
         self.url = url
-        self.link = open_link(url, rate_hz, key=key, bind=bind, insecure=insecure)
+        self.link = open_link(url, rate_hz, key=key, bind=bind, insecure=insecure,
+                              takeover=takeover)
 
     def describe(self) -> str:
         return self.url
@@ -532,7 +534,8 @@ class FirmwareSimRobot(LinkRobot):
 
 
 def open_robot(url: str, rate_hz: float = 30.0, key: bytes | None = None,
-               bind: str | None = None, insecure: bool = False, **sim_kwargs) -> Robot:
+               bind: str | None = None, insecure: bool = False, takeover: bool = False,
+               **sim_kwargs) -> Robot:
     """Open a robot from a URL.
 
     Parameters
@@ -542,8 +545,9 @@ def open_robot(url: str, rate_hz: float = 30.0, key: bytes | None = None,
         loopback, started here), ``udp://HOST[:PORT]`` or ``can://INTERFACE/CHANNEL``.
     rate_hz : float
         Control rate [Hz].
-    key, bind, insecure
-        UDP link key (bytes), local address, plain datagrams (local simulators only).
+    key, bind, insecure, takeover
+        UDP link key (bytes), local address, plain datagrams (local simulators only),
+        replace another host session driving the robot with the same key.
     **sim_kwargs
         For ``sim``: passed to :class:`SimRobotNode`.
     """
@@ -552,4 +556,4 @@ def open_robot(url: str, rate_hz: float = 30.0, key: bytes | None = None,
         return SimRobot(rate_hz, mode=mode, **sim_kwargs)
     if url == "fwsim":
         return FirmwareSimRobot(rate_hz)
-    return LinkRobot(url, rate_hz, key=key, bind=bind, insecure=insecure)
+    return LinkRobot(url, rate_hz, key=key, bind=bind, insecure=insecure, takeover=takeover)
