@@ -26,6 +26,9 @@ import pytest
 from snake.hw import fwsim, secoc
 from snake.hw import protocol as p
 from snake.hw.link import LinkError, RobotLink, UdpTransport
+from snake.hw.loop import CpgDriver, HostLoop
+from snake.hw.policies import make_policy
+from snake.hw.robot import LinkRobot
 
 LOCAL = "127.0.0.1"
 
@@ -432,6 +435,28 @@ def test_a_missing_echo_says_why(fw_build, keyed, fault):
         link.transport.close()
     assert counts[fault] >= 15
     assert sum(counts.values()) - counts[fault] <= 2
+
+
+@pytest.mark.parametrize("fault", ["no reply", "stale"])
+def test_a_run_that_never_got_an_echo_says_why(fw_build, keyed, fault):
+    path, key = keyed
+    with fwsim.UdpFirmwareSim(fw_build, max_seconds=20, key_file=path) as sim:
+        proxy = Proxy(sim.port)
+        try:
+            robot = LinkRobot(f"udp://{LOCAL}:{proxy.port}", 30.0, key=key)
+            robot.link.transport.connect()  # the session opens; then the fault starts
+            if fault == "no reply":
+                proxy.drop_down = lambda buf: True
+            else:
+                proxy.delay_up = 0.15
+            stats = HostLoop(robot, make_policy("open_loop"), CpgDriver()).run(5.0)
+            robot.close()
+        finally:
+            proxy.close()
+    assert stats.stopped == f"the robot never answered within 1 s ({fault})"
+    key_name = {"no reply": "no_reply", "stale": "stale"}[fault]
+    assert stats.drop_reasons[key_name] >= 10
+    assert f"'{key_name}': {stats.drop_reasons[key_name]}" in "\n".join(stats.lines())
 
 
 @pytest.mark.parametrize("text,why", [

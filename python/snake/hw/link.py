@@ -371,6 +371,8 @@ class RobotState:
     echo_stamp, status_stamp : float
         ``time.monotonic()`` [s] of the last VALVE_STATE echo of a command sent, and of
         the head's last STATUS (nan = never).
+    silence : str
+        Why commands wait for their echo (:meth:`RobotLink.silence`; "" = none waits).
     """
 
     counts: np.ndarray = field(default_factory=lambda: np.zeros((p.NUM_SENSORS, 3), np.int32))
@@ -383,6 +385,7 @@ class RobotState:
     body_status: dict[int, p.Status] = field(default_factory=dict)
     echo_stamp: float = float("nan")
     status_stamp: float = float("nan")
+    silence: str = ""
 
     @property
     def safe(self) -> bool:
@@ -657,6 +660,7 @@ class RobotLink:
                 self.stats.bad[reason] += n
         self.transport.bad.clear()
         self.stats.frames_received += valid
+        self.state.silence = self.silence()
         return valid
 
     def _apply(self, msg: p.Message, now: float) -> None:

@@ -136,6 +136,7 @@ class RunStats:
     latency_p99_ms: float = float("nan")
     replies: int = 0
     drops: int = 0
+    drop_reasons: dict = field(default_factory=dict)  # no_reply / no_echo / stale (LinkStats)
     bad_frames: int = 0
     bad_by_reason: dict = field(default_factory=dict)
     deadline_misses: int = 0
@@ -159,7 +160,8 @@ class RunStats:
             f"robot {self.robot}: {self.steps} steps in {self.elapsed_s:.2f} s "
             f"= {self.rate_hz:.2f} Hz, deadline misses {self.deadline_misses}",
             f"latency p50 {self.latency_p50_ms:.3f} ms, p99 {self.latency_p99_ms:.3f} ms; "
-            f"replies {self.replies}, drops {self.drops}, bad frames {self.bad_frames} "
+            f"replies {self.replies}, drops {self.drops} {self.drop_reasons or ''}, "
+            f"bad frames {self.bad_frames} "
             f"{self.bad_by_reason or ''}",
             f"observation per step {self.obs_steps}; mean alpha {self.mean_alpha:+.3f}; "
             f"duty rms {self.duty_rms:.0f} per-mille; contact steps {self.contact_steps}, "
@@ -366,6 +368,7 @@ class HostLoop:
         stats.latency_p50_ms, stats.latency_p99_ms = lat[50], lat[99]
         stats.replies = ls.replies
         stats.drops = ls.reply_timeouts + robot.link.unanswered
+        stats.drop_reasons = {k: getattr(ls, k) for k in ("no_reply", "no_echo", "stale")}
         stats.bad_frames = ls.bad_total
         stats.bad_by_reason = dict(ls.bad)
         stats.obs_steps = sources

@@ -111,6 +111,7 @@ class LinkSupervisor:
             if now - self._t0 > self.first_reply_s:
                 st.never_answered = True
                 st.stopped = f"the robot never answered within {self.first_reply_s:g} s"
+                st.stopped += f" ({state.silence})" if getattr(state, "silence", "") else ""
             return not problems and not st.stopped
         if not problems:
             if self._lost_since is not None:
