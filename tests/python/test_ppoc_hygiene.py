@@ -160,3 +160,14 @@ def test_value_warmup_fits_the_critic_with_the_policy_frozen():
     model.learn(64 * 4, reset_num_timesteps=False)  # past it: the policy learns
     assert not all(torch.equal(a, b) for a, b in zip(actor(), before, strict=True))
     assert model.logger.name_to_value["train/value_warmup"] == 0.0
+
+
+def test_value_warmup_has_its_own_learning_rate():
+    moved = {}
+    for lr in (None, 1e-1):
+        model = _model(value_warmup_steps=64 * 4, value_warmup_learning_rate=lr)
+        start = model.policy.q_head.weight.detach().clone()
+        model.learn(64 * 4)
+        moved[lr] = float((model.policy.q_head.weight.detach() - start).norm())
+    # Adam's steps scale with the rate: 1e-1 against the schedule's 1e-3
+    assert moved[1e-1] > 20 * moved[None] > 0

@@ -139,6 +139,9 @@ class PPOC(OnPolicyAlgorithm):
         Env steps (from the start of training, rounded up to whole rollouts) during which
         only the critic learns, the policies and terminations frozen: a from-scratch critic
         first fits the returns of the behaviour it starts from.
+    value_warmup_learning_rate : float or None, default None
+        Learning rate of the warm-up's critic updates (None: the schedule's). Only the
+        critic moves then, so a rate well above the policy's is safe.
     numpy_rollouts : bool, default True
         Act during rollouts with :class:`~snake.learning.policies.NumpyOptionActor` (a numpy
         copy of the networks taken after each update; the same numbers, numpy's random
@@ -187,6 +190,7 @@ class PPOC(OnPolicyAlgorithm):
         reward_clip: float = 10.0,
         clip_grad_per_head: bool = True,
         value_warmup_steps: int = 0,
+        value_warmup_learning_rate: float | None = None,
         numpy_rollouts: bool = True,
         max_grad_norm: float = 0.5,
         target_kl: float | None = None,
@@ -226,6 +230,9 @@ class PPOC(OnPolicyAlgorithm):
             raise ValueError(f"reward_clip must be > 0, got {reward_clip}")
         if value_warmup_steps < 0:
             raise ValueError(f"value_warmup_steps must be >= 0, got {value_warmup_steps}")
+        if value_warmup_learning_rate is not None and not value_warmup_learning_rate > 0:
+            raise ValueError("value_warmup_learning_rate must be > 0 or None, got "
+                             f"{value_warmup_learning_rate}")
         if batch_size < 2 and normalize_advantage:
             raise ValueError("batch_size must be > 1 when normalize_advantage=True")
         if env is not None:
@@ -255,6 +262,7 @@ class PPOC(OnPolicyAlgorithm):
         self.reward_clip = float(reward_clip)
         self.clip_grad_per_head = bool(clip_grad_per_head)
         self.value_warmup_steps = int(value_warmup_steps)
+        self.value_warmup_learning_rate = value_warmup_learning_rate
         self.numpy_rollouts = bool(numpy_rollouts)
         self.target_kl = target_kl
         self.mask_unused_actions = bool(mask_unused_actions)
@@ -482,6 +490,9 @@ class PPOC(OnPolicyAlgorithm):
         }
         # the first value_warmup_steps env steps: the critic alone (the policy frozen)
         warmup = self.num_timesteps <= self.value_warmup_steps
+        if warmup and self.value_warmup_learning_rate is not None:
+            for group in self.policy.optimizer.param_groups:
+                group["lr"] = self.value_warmup_learning_rate
         continue_training = True
         loss = th.zeros(())
         for epoch in range(self.n_epochs):
