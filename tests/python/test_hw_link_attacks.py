@@ -13,6 +13,7 @@ from __future__ import annotations
 import heapq
 import re
 import select
+import signal
 import socket
 import subprocess
 import threading
@@ -435,6 +436,42 @@ def test_a_missing_echo_says_why(fw_build, keyed, fault):
         link.transport.close()
     assert counts[fault] >= 15
     assert sum(counts.values()) - counts[fault] <= 2
+
+
+def test_snake_fwsim_keeps_the_estop_latch_in_its_state_file(fw_build, keyed, tmp_path):
+    import os
+    import sys
+
+    path, key = keyed
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:  # a free loopback port
+        s.bind((LOCAL, 0))
+        port = s.getsockname()[1]
+    state = tmp_path / "estop.state"
+    cmd = [sys.executable, "-m", "snake.cli", "fwsim", "--key", str(path), "--listen",
+           f"{LOCAL}:{port}", "--state", str(state), "--max-seconds", "15"]
+    env = {**os.environ, "SNAKE_FW_BUILD_DIR": str(fw_build)}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        link = _link(port, key, handshake_s=10.0)  # the command starts in a few s
+        _drive(link, 3, 100)
+        link.estop(True)
+        link.poll(0.05)
+        assert link.state.head_flags & p.STATUS_ESTOP
+        link.transport.close()
+    finally:
+        proc.send_signal(signal.SIGINT)  # Ctrl-C: the command stops its simulator
+        proc.wait(timeout=20)
+    assert state.read_text() == "1"
+    # the next start (here without the command) reads it back
+    with fwsim.UdpFirmwareSim(fw_build, max_seconds=20, key_file=path, state_file=state) as sim:
+        link = _link(sim.port, key)
+        _drive(link, 3, 100)
+        assert link.state.head_flags & p.STATUS_ESTOP and link.state.applied_duty[0] == 0
+        link.estop(False)
+        _drive(link, 3, 100)
+        assert link.state.applied_duty[0] == 100
+        link.close()
+    assert state.read_text() == "0"
 
 
 @pytest.mark.parametrize("fault", ["no reply", "stale"])
