@@ -194,3 +194,41 @@ def test_a_key_file_of_another_user_is_refused(tmp_path: Path):
     os.chown(path, 12345, -1)
     with pytest.raises(ValueError, match="owned by another user"):
         s.load_key(path)
+
+
+def test_c_and_python_key_file_parsers_agree_on_mutated_files(fw_build: Path):
+    """Differential check of snk_auth_key_file_parse (C, via the simulator library) and
+    secoc.parse_key_text on 20 000 byte-level mutations of the golden key files."""
+    import ctypes
+    import random
+
+    lib = ctypes.CDLL(str(fw_build / "libsnake_fwsim.so"))
+    parse = lib.snk_auth_key_file_parse
+    parse.argtypes = [ctypes.c_char_p, ctypes.c_size_t, ctypes.c_char_p]
+    parse.restype = ctypes.c_int
+    _, _, keyfiles = _golden()
+    seeds = [data for data, _ in keyfiles if len(data) < 200]
+    alphabet = b"0123456789abcdefABCDEFgG# \t\r\n\x00\x7f\xff"
+    rng = random.Random(42)
+    accepted = 0
+    for _ in range(20_000):
+        data = bytearray(rng.choice(seeds))
+        for _ in range(rng.randint(1, 3)):
+            op, pos = rng.randrange(3), rng.randrange(len(data) + 1)
+            if op == 0:
+                data.insert(pos, rng.choice(alphabet))
+            elif op == 1 and data:
+                del data[min(pos, len(data) - 1)]
+            elif data:
+                data[min(pos, len(data) - 1)] = rng.choice(alphabet)
+        out = ctypes.create_string_buffer(32)
+        rc = parse(bytes(data), len(data), out)
+        try:
+            py = s.parse_key_text(bytes(data))
+        except ValueError:
+            py = None
+        assert (rc == 0) == (py is not None), bytes(data)
+        if py is not None:
+            assert out.raw == py
+            accepted += 1
+    assert 1000 < accepted < 19_000  # both outcomes were exercised
