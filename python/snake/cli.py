@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import copy
 import logging
+import os
 import re
 import signal
 import sys
@@ -18,6 +19,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 
 import snake
+from snake.reproducibility import portable_math_active, portable_math_env
 
 log = logging.getLogger("snake")
 
@@ -250,6 +252,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"snake {snake.__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    parser.add_argument("--portable-math", action="store_true",
+                        help="restart under the x86-64-v2 baseline maths kernels, so that a "
+                             "run gives the same trajectories on any x86-64 host "
+                             "(docs/sim.md, Reproducibility)")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     for register in _COMMANDS:
         register(subparsers)
@@ -269,6 +275,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         level=logging.DEBUG if args.verbose else logging.INFO,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    if args.portable_math and not portable_math_active():
+        if argv is not None:
+            log.error("--portable-math restarts the process: give it on the command line")
+            return 2
+        # glibc and numpy choose their kernels at start-up: only a new process can change it
+        rest = [a for a in sys.argv[1:] if a != "--portable-math"]
+        os.execve(sys.executable, [sys.executable, "-m", "snake.cli", "--portable-math",
+                                   *rest], portable_math_env())
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

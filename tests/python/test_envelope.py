@@ -115,14 +115,53 @@ def test_envelope_of_the_frozen_model(quick_envelope):
 
 
 def test_recording_round_trip_gives_the_same_metrics(quick_envelope, tmp_path):
+    """One scorer: the sim's envelope is its own recording's score, key by key."""
     env, records = quick_envelope
     path = envelope.write_recording(tmp_path / "rec.csv", records)
     again = envelope.read_recording(path)
     assert set(again) == set(records)
     scored = envelope.envelope_from_recording(again, settle_s=4.0)
-    # the file holds 5 decimals [m]; the period comes from the heading instead of L1's angle
-    assert scored["free_speed_mps"] == pytest.approx(env["free_speed_mps"], rel=0.05)
-    assert scored["uturn_width_m"] == pytest.approx(env["uturn_width_m"], abs=1e-3)
+    for key in envelope.ENVELOPE_KEYS:
+        # the file holds 5 decimals (10 um, 1e-5 rad): metrics move by < 0.1 %
+        assert scored[key] == pytest.approx(env[key], rel=1e-3, abs=1e-4), key
+    assert scored["turn_vs_bias"][0]["usable"] == env["turn_vs_bias"][0]["usable"]
+
+
+def test_recording_without_headings_cannot_call_a_turn_usable(quick_envelope):
+    """Positions alone do not show the CPG's oscillation: no usable turn, no Case I bend."""
+    _, records = quick_envelope
+    plain = {k: Trajectory(v.t, v.body_xy) for k, v in records.items()}
+    scored = envelope.envelope_from_recording(plain, settle_s=4.0)
+    assert all(r["oscillating"] is None and not r["usable"] for r in scored["turn_vs_bias"])
+    assert "min_turn_radius_m" not in scored and "case1_l1_mean_deg" not in scored
+    assert scored["free_speed_mps"] > 0.1  # positions still give the speeds
+
+
+def test_turn_sweep_goes_on_until_a_command_is_not_usable():
+    """From s = 2 in steps of 2: each command is run until one fails the usable rule."""
+    settings = envelope.EnvelopeSettings(
+        kf_values=(), steer_values=(2.0,), steer_step=2.0, steer_limit=12.0, duration_s=14.0,
+        settle_s=4.0, uturn_limit_s=1.0, case1_scales=(1.0,))
+    env, _ = envelope.measure_envelope(settings=settings)
+    rows = env["turn_vs_bias"]
+    stop = env["turn_sweep_stop"]
+    assert [r["steer"] for r in rows] == [2.0 * (k + 1) for k in range(len(rows))]
+    assert all(r["usable"] for r in rows[:-1]) and not rows[-1]["usable"]
+    assert stop["steer"] == rows[-1]["steer"] < 12.0
+    assert stop["reason"].startswith(("speed", "CPG"))
+    # the tightest usable turn is the last usable command's, not a capped sweep end
+    assert env["min_turn_radius_m"] == min(r["radius_m"] for r in rows[:-1])
+
+
+def test_band_verdicts_name_each_quantity_outside_its_band():
+    inside = {"free_speed_mps": 0.13, "min_turn_radius_m": 0.2, "turn_speed_mps": 0.06,
+              "uturn_width_m": 0.5, "case1_speed_ratio": 0.6}
+    assert envelope.band_verdicts(inside) == []
+    lines = envelope.band_verdicts({**inside, "free_speed_mps": 0.155,
+                                    "uturn_width_m": math.inf})
+    assert len(lines) == 2
+    assert lines[0].startswith("free_speed_mps = 0.155: outside robot 0.12-0.14")
+    assert lines[1].startswith("uturn_width_m = inf")
 
 
 @pytest.mark.parametrize(("text", "match"), [

@@ -2,7 +2,8 @@
 
 The same functions score a simulated trial and a robot run recorded by an overhead
 camera (:mod:`snake.experiments.envelope`), so that simulator and robot sit in one
-table. Input is a :class:`Trajectory`: body positions over time, nothing else.
+table. Input is a :class:`Trajectory`: body positions over time and, where the recording
+has them (a camera's markers, the simulator), the bodies' headings.
 """
 
 from __future__ import annotations
@@ -25,10 +26,13 @@ class Trajectory:
         Sample times [s], strictly increasing.
     body_xy : ndarray, shape (T, 5, 2)
         Positions of B1 (head) .. B5 (tail) [m].
+    body_yaw : ndarray, shape (T, 5), optional
+        Headings of B1..B5 (forward axis, CCW from +x) [rad], if recorded.
     """
 
     t: np.ndarray
     body_xy: np.ndarray
+    body_yaw: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=float)
@@ -43,6 +47,13 @@ class Trajectory:
             raise ValueError("t must be strictly increasing")
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "body_xy", xy)
+        if self.body_yaw is not None:
+            yaw = np.asarray(self.body_yaw, dtype=float)
+            if yaw.shape != (len(t), N_BODIES):
+                raise ValueError(f"body_yaw must have shape ({len(t)}, 5), got {yaw.shape}")
+            if not np.isfinite(yaw).all():
+                raise ValueError("trajectory holds NaN or inf")
+            object.__setattr__(self, "body_yaw", yaw)
 
     @property
     def com(self) -> np.ndarray:
@@ -55,12 +66,24 @@ class Trajectory:
         d = self.body_xy[:, 0] - self.com
         return np.unwrap(np.arctan2(d[:, 1], d[:, 0]))
 
+    @property
+    def link_angles(self) -> np.ndarray:
+        """Bend of L1..L4 from the bodies' headings [rad], shape (T, 4).
+
+        ``wrap(yaw_{i+1} - yaw_i)``, the sum of the link's sub-joint angles in the simulator
+        (positive: the left chamber inflated). Needs :attr:`body_yaw`.
+        """
+        if self.body_yaw is None:
+            raise ValueError("the trajectory has no body headings")
+        return np.angle(np.exp(1j * np.diff(self.body_yaw, axis=1)))
+
     def after(self, t0: float) -> Trajectory:
         """The part at and after time ``t0`` [s] (settling transients cut off)."""
         keep = self.t >= t0
         if keep.sum() < 3:
             raise ValueError(f"fewer than 3 samples after t = {t0} s")
-        return Trajectory(self.t[keep], self.body_xy[keep])
+        yaw = None if self.body_yaw is None else self.body_yaw[keep]
+        return Trajectory(self.t[keep], self.body_xy[keep], yaw)
 
 
 def _window(traj: Trajectory, period: float) -> int:

@@ -34,6 +34,7 @@ from typing import Any
 
 import yaml
 
+from snake.reproducibility import host_facts
 from snake.training.configs import parse_assignment
 
 log = logging.getLogger(__name__)
@@ -41,6 +42,8 @@ log = logging.getLogger(__name__)
 __all__ = ["CONFIG_DIR", "add_config_arguments", "config_command", "dump_config",
            "load_config", "settle", "shipped_config", "write_config"]
 
+#: Key of the host facts in a results folder's ``config.yml``.
+HOST_KEY = "host"
 #: Where the shipped experiment configs live inside the package.
 CONFIG_DIR = "snake/configs/experiments"
 #: Options of an experiment's parser that are not settings (never read from or written to a
@@ -58,7 +61,9 @@ def _read(path: str, text: str, name: str) -> tuple[dict[str, Any], dict[str, An
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
         raise ValueError(f"{path}: not valid YAML: {err}") from err
-    if not isinstance(data, dict) or set(data) != {name} or not isinstance(data[name], dict):
+    # a results folder's config.yml also holds the run's host facts (not settings)
+    if (not isinstance(data, dict) or set(data) - {HOST_KEY} != {name}
+            or not isinstance(data[name], dict)):
         raise ValueError(f"{path}: expected one mapping entry {name!r} "
                          "(rl-baselines3-zoo layout, docs/configs.md)")
     entry = dict(data[name])
@@ -218,12 +223,17 @@ def dump_config(name: str, settings: dict[str, Any]) -> str:
 
 def write_config(out: str | os.PathLike, name: str, settings: dict[str, Any],
                  quick: bool) -> Path:
-    """Write the effective settings to ``<out>/config.yml`` (with the command line)."""
+    """Write the effective settings to ``<out>/config.yml`` (with the command line).
+
+    The file also holds the host's facts under ``host``
+    (:func:`snake.reproducibility.host_facts`): what decides the results' last bits.
+    """
     path = Path(out) / "config.yml"
     path.parent.mkdir(parents=True, exist_ok=True)
     head = (f"# snake experiment {name}: effective settings of this run"
             f"{' (--quick)' if quick else ''}\n# argv: {' '.join(sys.argv)}\n")
-    path.write_text(head + dump_config(name, settings))
+    host = yaml.safe_dump({HOST_KEY: host_facts()}, sort_keys=False)
+    path.write_text(head + dump_config(name, settings) + host)
     return path
 
 

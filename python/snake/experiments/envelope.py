@@ -14,10 +14,14 @@ scored by :mod:`snake.analysis.locomotion`:
 * ``pegs`` / ``free_weak`` / ``pegs_weak``: open loop through a staggered peg row, on the
   nominal floor and on a weakly anisotropic one (within Table II): peg-row / free speed.
 
-"Usable" turn: the CPG still oscillates (every link's angle std >= half its free value)
-and the speed is >= 0.05 m/s. Each trial is also written as a recording
-(``envelope_recording.csv``: trial, t, B1..B5 x/y); ``--from-recording FILE`` scores a file
-of that format, e.g. a camera-tracked robot run of the same trials, with the same code.
+Every trial is recorded (``envelope_recording.csv``: trial, t, B1..B5 x/y and headings) and
+the recording is what is scored: ``--from-recording FILE`` scores a file of that format, e.g.
+a camera-tracked robot run of the same trials, with the same rules. "Usable" turn: the CPG
+still oscillates (every link's bend, from the headings, has a std >= half its free value)
+and the speed is >= 0.05 m/s; the turn sweep goes on past its listed commands until a command is not
+usable, and the JSON says where it stopped. The gait period is the free trial's heading
+period. The figure draws the robot's band of each quantity that has one, with a line of
+text for a model value outside it.
 """
 
 from __future__ import annotations
@@ -51,6 +55,7 @@ from snake.envs.open_loop import OpenLoopEnv
 from snake.progress import tick
 from snake.sim.friction import FrictionParams
 from snake.sim.randomization import DomainRandomization, PhysicsParams
+from snake.sim.robot import RobotParams
 from snake.sim.sensors import TactileParams
 from snake.sim.world import OBSTACLE_DIAMETER
 
@@ -68,6 +73,21 @@ ENVELOPE_KEYS = ("free_speed_mps", "min_turn_radius_m", "turn_speed_mps", "uturn
 #: (1 : 1.33 : 1.33, the order of real snakes' ratios, Hu et al. 2009).
 WEAK_FLOOR = FrictionParams(ground_mu=0.1, wheel_mu=0.075, backward_mu=0.1)
 RECORDING_COLUMNS = ("trial", "t", *(f"b{k}_{a}" for k in range(1, 6) for a in "xy"))
+#: Optional columns after them: the bodies' headings [rad] (a camera's markers give them).
+HEADING_COLUMNS = tuple(f"b{k}_yaw" for k in range(1, 6))
+#: A turn is usable at this speed or more [m/s].
+USABLE_SPEED_MPS = 0.05
+#: Below this reference speed [m/s] a speed ratio is undefined (null).
+MIN_SPEED_MPS = 1e-4
+#: The robot's reported numbers and the task's targets, per envelope key:
+#: (low, high, text); None is an open side.
+ROBOT_BANDS = {
+    "free_speed_mps": (0.12, 0.14, "robot 0.12-0.14 m/s (T-RO 2023)"),
+    "min_turn_radius_m": (None, 0.35, "turn radius <= 0.35 m (goal tracking, U-turn)"),
+    "turn_speed_mps": (USABLE_SPEED_MPS, None, "turning at >= 0.05 m/s"),
+    "uturn_width_m": (None, 0.6, "U-turn inside a 0.6 m strip"),
+    "case1_speed_ratio": (0.5, None, "Case I keeps >= 0.5 of the free speed"),
+}
 #: A plain decimal number (no "1_0", "0x1", "nan" or "inf", which float() would take).
 _NUMBER = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
 
@@ -83,7 +103,11 @@ class EnvelopeSettings:
     kf_values : tuple of float
         K_f values of the speed sweep.
     steer_values : tuple of float
-        Steering commands (peak |alpha|) of the turn sweep.
+        Steering commands (peak |alpha|) the turn sweep starts with; it goes on in steps of
+        ``steer_step`` until a command is not usable, at most to ``steer_limit``.
+    steer_step, steer_limit : float
+        Step and largest command of the sweep's continuation (the tonic map is flat past
+        |alpha| = 12).
     duration_s, settle_s : float
         Length of a trial and the start cut off before scoring [s].
     uturn_limit_s : float
@@ -94,7 +118,9 @@ class EnvelopeSettings:
 
     gait_kf: float = 0.5
     kf_values: tuple[float, ...] = (0.25, 0.35, 0.5, 0.75, 1.0)
-    steer_values: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0, 3.0, 4.0)
+    steer_values: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0, 4.0)
+    steer_step: float = 1.0
+    steer_limit: float = 12.0
     duration_s: float = 24.0
     settle_s: float = 6.0
     uturn_limit_s: float = 40.0
@@ -103,8 +129,8 @@ class EnvelopeSettings:
     @classmethod
     def quick(cls) -> EnvelopeSettings:
         """A few-second version for tests (fewer points, shorter trials)."""
-        return cls(kf_values=(0.5,), steer_values=(0.0, 3.0), duration_s=12.0, settle_s=4.0,
-                   uturn_limit_s=25.0, case1_scales=(1.0,))
+        return cls(kf_values=(0.5,), steer_values=(3.0,), steer_limit=3.0, duration_s=12.0,
+                   settle_s=4.0, uturn_limit_s=25.0, case1_scales=(1.0,))
 
 
 def _peg_row(wavelength: float, amplitude: float, body_width: float, length: float = 3.0):
@@ -137,8 +163,8 @@ class _Trials:
 
     def run(self, name: str, alpha, kf: float, seconds: float, p_e=None, p_f=None,
             obstacles=None, friction: FrictionParams | None = None, stop_turned=None,
-            straight_s: float = 0.0):
-        """One trial; returns its :class:`Trajectory` and link angles (T, 4) [rad].
+            straight_s: float = 0.0) -> Trajectory:
+        """One trial, recorded as :attr:`records` ``[name]`` (positions and headings).
 
         ``straight_s``: first run the unbiased gait for this long [s]; the trial (and its
         trajectory) starts when the command switches on. ``stop_turned``: end once the
@@ -157,13 +183,14 @@ class _Trials:
             straight = np.r_[np.zeros(4), kf, np.zeros(8)]
             for _ in range(round(straight_s / dt)):
                 env.step(straight)
-            t, xy, ang = [], [], []
+            t, xy, yaw = [], [], []
             turned, h_prev = 0.0, None
             for k in range(round(seconds / dt)):
                 obs, *_ = env.step(action)
                 t.append((k + 1) * dt)
                 xy.append(obs[:10].reshape(5, 2))
-                ang.append(obs[10:])
+                fwd = env.sim.robot.state.fwd
+                yaw.append(np.arctan2(fwd[:, 1], fwd[:, 0]))
                 if stop_turned is not None:
                     d = xy[-1][0] - xy[-1].mean(axis=0)
                     h = math.atan2(d[1], d[0])
@@ -174,167 +201,263 @@ class _Trials:
                         break
         finally:
             env.close()
-        traj = Trajectory(np.asarray(t), np.asarray(xy))
+        traj = Trajectory(np.asarray(t), np.asarray(xy), np.asarray(yaw))
         self.records[name] = traj
         tick(text=f"envelope {name}")  # the command's progress bar, if open
-        return traj, np.asarray(ang)
+        return traj
 
 
-def _settle(traj: Trajectory, angles: np.ndarray, settle: float, dt: float):
-    """The trial after ``settle`` [s], its link angles (T', 4) and gait period from L1 [s]."""
-    part = traj.after(settle)
-    settled = angles[len(traj.t) - len(part.t):]
-    return part, settled, gait_period(settled[:, 0], dt)
+# ------------------------------------------------------------------ scoring
+def _robot_params(contact: str) -> RobotParams:
+    """The nominal robot with the compliant contact, or with PyBullet's rigid contact."""
+    if contact == "rigid":
+        return RobotParams(contact_stiffness=None, contact_damping=None)
+    return RobotParams()
+
+
+def _ratio(value: float, reference: float) -> float:
+    """``value / reference``; nan (JSON null) when the reference speed is below 0.1 mm/s."""
+    return value / reference if reference > MIN_SPEED_MPS else math.nan
+
+
+class _Scorer:
+    """The one set of rules that scores recorded trials (simulated or tracked on the robot).
+
+    The gait period comes from the free trial's heading (COM -> head), shared by every
+    trial scored against it; a turn is usable when the CPG still oscillates (every link's
+    bend, from the bodies' headings, has a std >= half the free trial's) and the speed is
+    >= 0.05 m/s. A recording without headings cannot show the oscillation: its turns are
+    not usable (``oscillating`` null).
+    """
+
+    def __init__(self, records: dict[str, Trajectory], settle_s: float):
+        if "free" not in records:
+            raise ValueError("the recording needs a 'free' trial (straight gait)")
+        self.records = records
+        self.settle_s = settle_s
+        self.free = records["free"].after(settle_s)
+        self.dt = float(np.median(np.diff(self.free.t)))
+        self.period = gait_period(self.free.heading, self.dt)
+        self.free_speed = mean_speed(self.free, self.period)
+        self.free_link_std = (None if self.free.body_yaw is None
+                              else self.free.link_angles.std(axis=0))
+
+    def part(self, name: str) -> Trajectory:
+        return self.records[name].after(self.settle_s)
+
+    def turn(self, name: str, steer: float) -> dict:
+        """A ``turn_vs_bias`` row: radius, speed, whether it oscillates and is usable."""
+        part = self.part(name)
+        osc = None
+        if self.free_link_std is not None and part.body_yaw is not None:
+            osc = bool((part.link_angles.std(axis=0) >= 0.5 * self.free_link_std).all())
+        speed = mean_speed(part, self.period)
+        return {"steer": steer, "radius_m": turn_radius(part, self.period),
+                "speed_mps": speed, "oscillating": osc,
+                "usable": bool(osc) and speed >= USABLE_SPEED_MPS}
+
+    def speed_ratio(self, name: str) -> float:
+        return _ratio(mean_speed(self.part(name), self.period), self.free_speed)
+
+    def l1_mean_deg(self, name: str) -> float | None:
+        part = self.part(name)
+        if part.body_yaw is None:
+            return None
+        return float(np.degrees(part.link_angles[:, 0].mean()))
+
+
+def _trial_value(name: str, prefix: str) -> float:
+    return float(name[len(prefix):])
+
+
+def envelope_from_recording(records: dict[str, Trajectory], body_width: float = 0.05,
+                            settle_s: float = 6.0) -> dict:
+    """Score recorded trials: every envelope key and sweep the trials allow.
+
+    Uses the trial names of :func:`measure_envelope`: ``free``, ``free_kf<K>``,
+    ``turn_s<S>``, ``uturn``, ``case1``, ``case1_p<P>``, ``case2``, ``pegs``,
+    ``free_weak``, ``pegs_weak``. Missing trials give no key; keys that need the bodies'
+    headings (``case1_l1_mean_deg``) need a recording that has them.
+    """
+    sc = _Scorer(records, settle_s)
+    out: dict = {"free_speed_mps": sc.free_speed, "gait_period_s": sc.period}
+    out["body_wave_amplitude_m"], out["body_wave_length_m"] = body_wave(sc.free, sc.period)
+    kf_names = sorted((n for n in records if n.startswith("free_kf")),
+                      key=lambda n: _trial_value(n, "free_kf"))
+    if kf_names:
+        out["speed_vs_kf"] = []
+        for name in kf_names:
+            part = sc.part(name)
+            period = gait_period(part.heading, sc.dt)
+            out["speed_vs_kf"].append({"kf": _trial_value(name, "free_kf"),
+                                       "speed_mps": mean_speed(part, period),
+                                       "period_s": period})
+    turn_names = sorted((n for n in records if n.startswith("turn_s")),
+                        key=lambda n: _trial_value(n, "turn_s"))
+    turns = [sc.turn(n, _trial_value(n, "turn_s")) for n in turn_names]
+    if turns:
+        out["turn_vs_bias"] = turns
+        usable = [r for r in turns if r["usable"]]
+        if usable:
+            best = min(usable, key=lambda r: r["radius_m"])
+            out["min_turn_radius_m"], out["turn_speed_mps"] = best["radius_m"], best["speed_mps"]
+    if "uturn" in records:
+        out["uturn_width_m"], out["uturn_time_s"] = uturn_width(records["uturn"], body_width)
+    if "case1" in records:
+        out["case1_speed_ratio"] = sc.speed_ratio("case1")
+        l1 = sc.l1_mean_deg("case1")
+        if l1 is not None:
+            out["case1_l1_mean_deg"] = l1
+        scales = sorted((n for n in records if n.startswith("case1_p")),
+                        key=lambda n: _trial_value(n, "case1_p"))
+        rows = [{"scale": _trial_value(n, "case1_p"), "speed_ratio": sc.speed_ratio(n),
+                 "l1_mean_deg": sc.l1_mean_deg(n)} for n in scales]
+        out["case1_vs_scale"] = [*rows, {"scale": 1.0, "speed_ratio": out["case1_speed_ratio"],
+                                         "l1_mean_deg": l1}]
+    if "case2" in records:
+        out["case2_speed_ratio"] = sc.speed_ratio("case2")
+    if "pegs" in records:
+        out["peg_row_speed_ratio"] = sc.speed_ratio("pegs")
+    if "pegs_weak" in records and "free_weak" in records:
+        out["peg_row_speed_ratio_weak_floor"] = _ratio(
+            mean_speed(sc.part("pegs_weak"), sc.period),
+            mean_speed(sc.part("free_weak"), sc.period))
+    return out
 
 
 def measure_envelope(physics: PhysicsParams | None = None,
                      settings: EnvelopeSettings | None = None,
                      tactile: TactileParams | None = None) -> tuple[dict, dict]:
-    """Run every envelope trial on one physics parameter set.
+    """Run every envelope trial on one physics parameter set and score its recording.
 
-    ``tactile``: the tactile fields (default :class:`TactileParams`); they matter only in
-    the peg trials.
+    The trials are recorded (:attr:`Trajectory.body_xy`, :attr:`Trajectory.body_yaw`) and
+    scored by :func:`envelope_from_recording`, the scorer of a robot's recording. The
+    turn sweep runs ``settings.steer_values``, then goes on in steps of
+    ``settings.steer_step`` until a command is no longer usable (or ``steer_limit``);
+    ``turn_sweep_stop`` says where and why it stopped. ``tactile``: the tactile fields
+    (default :class:`TactileParams`); they matter only in the peg trials.
 
     Returns
     -------
     envelope : dict
         :data:`ENVELOPE_KEYS` plus the sweeps (``speed_vs_kf``, ``turn_vs_bias``,
-        ``steering_pattern``).
+        ``case1_vs_scale``, ``steering_pattern``) and ``turn_sweep_stop``.
     recordings : dict
         Trial name -> :class:`Trajectory` (what :func:`write_recording` writes).
     """
     physics = physics or PhysicsParams()
     s = settings or EnvelopeSettings()
     trials = _Trials(physics, s.gait_kf, tactile)
-    dt = trials.config.sim.control_dt
     width = physics.robot.body_width
     coupling = np.asarray(snake.head_leading_coupling(4))  # the envs' and the host's chain
     pattern = steering_pattern(coupling, kf=s.gait_kf)
 
-    speed_vs_kf = []
     for kf in s.kf_values:
-        part, _, period = _settle(*trials.run(f"free_kf{kf:g}", 0.0, kf, s.duration_s),
-                                  s.settle_s, dt)
-        speed_vs_kf.append({"kf": kf, "speed_mps": mean_speed(part, period),
-                            "period_s": period})
-    free, free_ang, period = _settle(*trials.run("free", 0.0, s.gait_kf, s.duration_s),
-                                     s.settle_s, dt)
-    free_speed = mean_speed(free, period)
-    amplitude, wavelength = body_wave(free, period)
-    free_std = free_ang.std(axis=0)
+        trials.run(f"free_kf{kf:g}", 0.0, kf, s.duration_s)
+    trials.run("free", 0.0, s.gait_kf, s.duration_s)
+    scorer = _Scorer(trials.records, s.settle_s)
 
-    turn_vs_bias, usable = [], []
-    for steer in s.steer_values:
-        if steer == 0.0:
-            continue
-        part, part_ang, per = _settle(
-            *trials.run(f"turn_s{steer:g}", steer * pattern, s.gait_kf, s.duration_s),
-            s.settle_s, dt)
-        std = part_ang.std(axis=0)
-        row = {"steer": steer, "radius_m": turn_radius(part, per),
-               "speed_mps": mean_speed(part, per),
-               "oscillating": bool((std >= 0.5 * free_std).all())}
-        turn_vs_bias.append(row)
-        if row["oscillating"] and row["speed_mps"] >= 0.05:
+    usable, stop = [], None
+    steer_values = [v for v in s.steer_values if v > 0]
+    steer = steer_values[0] if steer_values else s.steer_step
+    while stop is None:
+        name = f"turn_s{steer:g}"
+        trials.run(name, steer * pattern, s.gait_kf, s.duration_s)
+        row = scorer.turn(name, steer)
+        if row["usable"]:
             usable.append(row)
-    best = min(usable, key=lambda r: r["radius_m"]) if usable else None
+        else:
+            reason = "CPG not oscillating" if not row["oscillating"] else (
+                f"speed {row['speed_mps']:.3f} < {USABLE_SPEED_MPS} m/s")
+            stop = {"steer": steer, "reason": reason}
+            break
+        later = [v for v in steer_values if v > steer]
+        steer = later[0] if later else steer + s.steer_step
+        if steer > s.steer_limit + 1e-9:
+            stop = {"steer": steer - s.steer_step if not later else steer,
+                    "reason": f"steer limit {s.steer_limit:g}"}
     # the narrowest U-turn over every usable command (a tighter circle is slower and the
     # start transient differs, so the tightest turn need not give the narrowest strip)
-    u_width = u_time = math.inf
+    best_width = math.inf
     for row in usable:
         name = f"uturn_s{row['steer']:g}"
-        traj, _ = trials.run(name, row["steer"] * pattern, s.gait_kf, s.uturn_limit_s,
-                             stop_turned=np.pi, straight_s=s.settle_s)
+        traj = trials.run(name, row["steer"] * pattern, s.gait_kf, s.uturn_limit_s,
+                          stop_turned=np.pi, straight_s=s.settle_s)
         row["uturn_width_m"], row["uturn_time_s"] = uturn_width(traj, width)
-        if row["uturn_width_m"] < u_width:
-            u_width, u_time = row["uturn_width_m"], row["uturn_time_s"]
+        if row["uturn_width_m"] < best_width:
+            best_width = row["uturn_width_m"]
             trials.records["uturn"] = trials.records.pop(name)
         else:
             del trials.records[name]
 
     p_one = np.r_[1.0, 0.0, 0.0, 0.0]
-    traj, ang = trials.run("case1", 0.0, s.gait_kf, s.duration_s, p_e=p_one)
-    part = traj.after(s.settle_s)  # scored with the free gait's period (L1 is held)
-    case1 = mean_speed(part, period) / free_speed if free_speed > 0 else 0.0
-    case1_l1 = float(np.degrees(ang[len(traj.t) - len(part.t):, 0].mean()))
-    case1_vs_scale = []
+    trials.run("case1", 0.0, s.gait_kf, s.duration_s, p_e=p_one)
     for scale in s.case1_scales:
-        if scale == 1.0:
-            continue
-        traj, ang = trials.run(f"case1_p{scale:g}", 0.0, s.gait_kf, s.duration_s,
-                               p_e=scale * p_one)
-        part = traj.after(s.settle_s)
-        case1_vs_scale.append({
-            "scale": scale, "speed_ratio": mean_speed(part, period) / free_speed,
-            "l1_mean_deg": float(np.degrees(ang[len(traj.t) - len(part.t):, 0].mean()))})
-        del trials.records[f"case1_p{scale:g}"]
-    case1_vs_scale.append({"scale": 1.0, "speed_ratio": case1, "l1_mean_deg": case1_l1})
-    traj, _ = trials.run("case2", 0.0, s.gait_kf, s.duration_s, p_e=p_one, p_f=p_one)
-    part = traj.after(s.settle_s)
-    case2 = mean_speed(part, period) / free_speed if free_speed > 0 else 0.0
-
+        if scale != 1.0:
+            trials.run(f"case1_p{scale:g}", 0.0, s.gait_kf, s.duration_s, p_e=scale * p_one)
+    trials.run("case2", 0.0, s.gait_kf, s.duration_s, p_e=p_one, p_f=p_one)
+    amplitude, wavelength = body_wave(scorer.free, scorer.period)
     pegs = _peg_row(wavelength, amplitude, width)
-    ratios, peg_speeds = [], {}
-    for suffix, floor in (("", None), ("_weak", WEAK_FLOOR)):
-        free_traj, _ = (trials.run(f"free{suffix}", 0.0, s.gait_kf, s.duration_s,
-                                   friction=floor) if floor is not None
-                        else (trials.records["free"], None))
-        peg_traj, _ = trials.run(f"pegs{suffix}", 0.0, s.gait_kf, s.duration_s,
-                                 obstacles=pegs, friction=floor)
-        v_free = mean_speed(free_traj.after(s.settle_s), period)
-        v_peg = mean_speed(peg_traj.after(s.settle_s), period)
-        ratios.append(v_peg / v_free if v_free > 1e-4 else math.inf)
-        peg_speeds[f"free{suffix}_mps"], peg_speeds[f"pegs{suffix}_mps"] = v_free, v_peg
+    trials.run("pegs", 0.0, s.gait_kf, s.duration_s, obstacles=pegs)
+    trials.run("free_weak", 0.0, s.gait_kf, s.duration_s, friction=WEAK_FLOOR)
+    trials.run("pegs_weak", 0.0, s.gait_kf, s.duration_s, obstacles=pegs, friction=WEAK_FLOOR)
 
-    envelope = {
-        "free_speed_mps": free_speed,
-        "min_turn_radius_m": best["radius_m"] if best else math.inf,
-        "turn_speed_mps": best["speed_mps"] if best else 0.0,
-        "uturn_width_m": u_width,
-        "uturn_time_s": u_time,
-        "case1_speed_ratio": case1,
-        "case1_l1_mean_deg": case1_l1,
-        "case2_speed_ratio": case2,
-        "peg_row_speed_ratio": ratios[0],
-        "peg_row_speed_ratio_weak_floor": ratios[1],
-        "body_wave_amplitude_m": amplitude,
-        "body_wave_length_m": wavelength,
-        "gait_period_s": period,
-        "gait_kf": s.gait_kf,
-        "steering_pattern": pattern.tolist(),
-        "speed_vs_kf": speed_vs_kf,
-        "turn_vs_bias": turn_vs_bias,
-        "peg_row_speeds": peg_speeds,
-        "case1_vs_scale": case1_vs_scale,
-    }
+    envelope = envelope_from_recording(trials.records, width, s.settle_s)
+    envelope.setdefault("min_turn_radius_m", math.inf)
+    envelope.setdefault("turn_speed_mps", 0.0)
+    envelope.setdefault("uturn_width_m", math.inf)
+    envelope.setdefault("uturn_time_s", math.inf)
+    for row in envelope.get("turn_vs_bias", []):
+        match = next((u for u in usable if u["steer"] == row["steer"]), None)
+        if match is not None:
+            row["uturn_width_m"], row["uturn_time_s"] = (match["uturn_width_m"],
+                                                         match["uturn_time_s"])
+    envelope.update({"gait_kf": s.gait_kf, "steering_pattern": pattern.tolist(),
+                     "turn_sweep_stop": stop,
+                     "peg_row_speeds": {
+                         "free_mps": envelope["free_speed_mps"],
+                         "pegs_mps": mean_speed(scorer.part("pegs"), scorer.period),
+                         "free_weak_mps": mean_speed(scorer.part("free_weak"), scorer.period),
+                         "pegs_weak_mps": mean_speed(scorer.part("pegs_weak"), scorer.period)}})
     return envelope, trials.records
 
 
 # ------------------------------------------------------------------ recordings
 def write_recording(path: str | Path, records: dict[str, Trajectory]) -> Path:
-    """Write trials as one CSV (:data:`RECORDING_COLUMNS`, one row per sample)."""
+    """Write trials as one CSV, one row per sample.
+
+    Columns :data:`RECORDING_COLUMNS`, plus :data:`HEADING_COLUMNS` when every trial has
+    its bodies' headings.
+    """
     path = Path(path)
+    with_yaw = bool(records) and all(r.body_yaw is not None for r in records.values())
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(RECORDING_COLUMNS)
+        w.writerow(RECORDING_COLUMNS + (HEADING_COLUMNS if with_yaw else ()))
         for name, traj in records.items():
-            for t, xy in zip(traj.t, traj.body_xy, strict=True):
-                w.writerow([name, f"{t:.4f}", *(f"{v:.5f}" for v in xy.reshape(-1))])
+            for k, (t, xy) in enumerate(zip(traj.t, traj.body_xy, strict=True)):
+                yaw = [f"{v:.5f}" for v in traj.body_yaw[k]] if with_yaw else []
+                w.writerow([name, f"{t:.6f}", *(f"{v:.5f}" for v in xy.reshape(-1)), *yaw])
     return path
 
 
 def read_recording(path: str | Path) -> dict[str, Trajectory]:
-    """Read a recording CSV strictly: exact header, finite numbers, increasing time per trial."""
+    """Read a recording CSV strictly: exact header, finite numbers, increasing time per trial.
+
+    The header is :data:`RECORDING_COLUMNS`, optionally followed by :data:`HEADING_COLUMNS`.
+    """
     path = Path(path)
     rows: dict[str, list[list[float]]] = {}
     with path.open(newline="", encoding="utf-8-sig") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
-        if header is None or tuple(h.strip() for h in header) != RECORDING_COLUMNS:
-            raise ValueError(f"{path}: header must be {','.join(RECORDING_COLUMNS)}")
+        header = tuple(h.strip() for h in header) if header is not None else None
+        if header not in (RECORDING_COLUMNS, RECORDING_COLUMNS + HEADING_COLUMNS):
+            raise ValueError(f"{path}: header must be {','.join(RECORDING_COLUMNS)}"
+                             f"[,{','.join(HEADING_COLUMNS)}]")
         for line, row in enumerate(reader, start=2):
-            if len(row) != len(RECORDING_COLUMNS):
-                raise ValueError(f"{path}:{line}: expected {len(RECORDING_COLUMNS)} fields")
+            if len(row) != len(header):
+                raise ValueError(f"{path}:{line}: expected {len(header)} fields")
             bad = [v for v in row[1:] if not _NUMBER.match(v.strip())]
             if bad:
                 if any(v.strip().lower() in ("nan", "inf", "-inf", "+inf") for v in bad):
@@ -347,47 +470,11 @@ def read_recording(path: str | Path) -> dict[str, Trajectory]:
     out = {}
     for name, values in rows.items():
         arr = np.asarray(values)
+        yaw = arr[:, 11:] if arr.shape[1] > 11 else None
         try:
-            out[name] = Trajectory(arr[:, 0], arr[:, 1:].reshape(-1, 5, 2))
+            out[name] = Trajectory(arr[:, 0], arr[:, 1:11].reshape(-1, 5, 2), yaw)
         except ValueError as exc:
             raise ValueError(f"{path}: trial {name!r}: {exc}") from None
-    return out
-
-
-def envelope_from_recording(records: dict[str, Trajectory], body_width: float = 0.05,
-                            settle_s: float = 6.0) -> dict:
-    """The envelope keys that the recorded trials allow (missing trials give no key).
-
-    Uses the trial names of :func:`measure_envelope`: ``free``, ``turn_s<S>``, ``uturn``,
-    ``case1``, ``case2``, ``pegs``, ``free_weak``, ``pegs_weak``.
-    """
-    out: dict = {}
-    if "free" not in records:
-        raise ValueError("the recording needs a 'free' trial (straight gait)")
-    free = records["free"].after(settle_s)
-    dt = float(np.median(np.diff(free.t)))
-    period = gait_period(free.heading, dt)
-    v_free = mean_speed(free, period)
-    out["free_speed_mps"] = v_free
-    out["gait_period_s"] = period
-    out["body_wave_amplitude_m"], out["body_wave_length_m"] = body_wave(free, period)
-    turns = [(name, records[name].after(settle_s)) for name in records
-             if name.startswith("turn_s")]
-    usable = [(turn_radius(t, period), mean_speed(t, period)) for _, t in turns]
-    usable = [u for u in usable if u[1] >= 0.05]
-    if usable:
-        out["min_turn_radius_m"], out["turn_speed_mps"] = min(usable)
-    if "uturn" in records:
-        out["uturn_width_m"], out["uturn_time_s"] = uturn_width(records["uturn"], body_width)
-    for key, name in (("case1_speed_ratio", "case1"), ("case2_speed_ratio", "case2")):
-        if name in records:
-            out[key] = mean_speed(records[name].after(settle_s), period) / v_free
-    if "pegs" in records:
-        out["peg_row_speed_ratio"] = mean_speed(records["pegs"].after(settle_s), period) / v_free
-    if "pegs_weak" in records and "free_weak" in records:
-        out["peg_row_speed_ratio_weak_floor"] = (
-            mean_speed(records["pegs_weak"].after(settle_s), period)
-            / mean_speed(records["free_weak"].after(settle_s), period))
     return out
 
 
@@ -402,26 +489,43 @@ def _json_safe(value):
     return value
 
 
+def band_verdicts(envelope: dict) -> list[str]:
+    """One line per quantity of :data:`ROBOT_BANDS` whose model value lies outside its band."""
+    lines = []
+    for key, (lo, hi, text) in ROBOT_BANDS.items():
+        v = envelope.get(key)
+        if v is None:
+            continue
+        if not math.isfinite(v) or (lo is not None and v < lo) or (hi is not None and v > hi):
+            lines.append(f"{key} = {v:.3g}: outside {text}")
+    return lines
+
+
 def plot_envelope(envelope: dict, records: dict[str, Trajectory], path: str | Path) -> Path:
-    """Four panels: speed vs K_f, radius and speed vs steering, head paths, peg trials."""
-    fig = Figure(figsize=(11, 8))
-    ax = fig.subplots(2, 2)
-    kf = [r["kf"] for r in envelope["speed_vs_kf"]]
-    ax[0, 0].plot(kf, [r["speed_mps"] for r in envelope["speed_vs_kf"]], "o-")
+    """Speed vs K_f, radius and speed vs steering, head paths, peg trials, robot bands."""
+    fig = Figure(figsize=(11, 11))
+    grid = fig.add_gridspec(3, 2, height_ratios=[1, 1, 0.8])
+    ax = np.array([[fig.add_subplot(grid[r, c]) for c in range(2)] for r in range(2)])
+    kf = [r["kf"] for r in envelope.get("speed_vs_kf", [])]
+    ax[0, 0].plot(kf, [r["speed_mps"] for r in envelope.get("speed_vs_kf", [])], "o-")
     ax[0, 0].axhspan(0.12, 0.14, color="g", alpha=0.15, label="robot 0.12-0.14 m/s")
     ax[0, 0].set(xlabel="K_f", ylabel="free speed [m/s]", title="speed vs K_f")
     ax[0, 0].legend()
-    turns = envelope["turn_vs_bias"]
+    turns = envelope.get("turn_vs_bias", [])
     if turns:
         steer = [r["steer"] for r in turns]
         ax[0, 1].plot(steer, [min(r["radius_m"], 3.0) for r in turns], "o-", label="radius")
         ax[0, 1].axhline(0.35, color="g", ls="--", label="target <= 0.35 m")
+        unusable = [r for r in turns if not r["usable"]]
+        ax[0, 1].plot([r["steer"] for r in unusable],
+                      [min(r["radius_m"], 3.0) for r in unusable], "rx", ms=10,
+                      label="not usable (sweep stops)")
         twin = ax[0, 1].twinx()
         twin.plot(steer, [r["speed_mps"] for r in turns], "s--", color="C1", label="speed")
         twin.set_ylabel("speed [m/s]", color="C1")
         ax[0, 1].set(xlabel="steering command (peak |alpha|)", ylabel="turn radius [m]",
                      title="turning vs bias")
-        ax[0, 1].legend(loc="upper right")
+        ax[0, 1].legend(loc="upper right", fontsize=8)
     for name in ("free", "case1", "uturn", *(n for n in records if n.startswith("turn_s"))):
         if name in records:
             head = records[name].body_xy[:, 0]
@@ -434,10 +538,34 @@ def plot_envelope(envelope: dict, records: dict[str, Trajectory], path: str | Pa
             ax[1, 1].plot(com[:, 0], com[:, 1], lw=0.8, label=name)
     ax[1, 1].set(xlabel="x [m]", ylabel="y [m]", title="peg row vs free (COM)")
     ax[1, 1].legend(fontsize=7)
+    _plot_bands(fig.add_subplot(grid[2, :]), envelope)
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=90)
     return path
+
+
+def _plot_bands(ax, envelope: dict) -> None:
+    """Each banded quantity on its own row, scaled to its band; the verdicts as text."""
+    keys = [k for k in ROBOT_BANDS if envelope.get(k) is not None]
+    for row, key in enumerate(keys):
+        lo, hi, text = ROBOT_BANDS[key]
+        v = float(envelope[key])
+        edge = hi if hi is not None else lo
+        lo_x = 0.0 if lo is None else lo / edge
+        hi_x = 2.0 if hi is None else hi / edge
+        ax.barh(row, hi_x - lo_x, left=lo_x, height=0.5, color="g", alpha=0.2)
+        x = min(v / edge, 2.0) if math.isfinite(v) else 2.0
+        inside = (lo is None or v >= lo) and (hi is None or v <= hi) and math.isfinite(v)
+        ax.plot(x, row, "o", color="k" if inside else "r")
+        ax.text(2.05, row, f"{v:.3g}  ({text})", va="center", fontsize=8,
+                color="k" if inside else "r")
+    ax.set_yticks(range(len(keys)), keys, fontsize=8)
+    ax.set_xlim(0, 3.6)
+    ax.set_xlabel("model value / band edge (green: the robot's band or target)")
+    verdicts = band_verdicts(envelope)
+    ax.set_title("; ".join(verdicts) if verdicts else "every quantity inside its band",
+                 fontsize=9, color="r" if verdicts else "k")
 
 
 def _summary_lines(envelope: dict) -> list[str]:
@@ -458,6 +586,8 @@ def _command_line(args: argparse.Namespace) -> str:
         parts.append("--quick")
     if args.dr:
         parts += ["--dr", "--samples", str(args.samples), "--seed", str(args.seed)]
+    if not args.from_recording and args.contact != "compliant":
+        parts += ["--contact", args.contact]
     parts += ["--out", str(args.out)]
     return " ".join(parts)
 
@@ -476,9 +606,10 @@ def run_command(args: argparse.Namespace) -> int:
         result = {"source": str(args.from_recording), **envelope}
     else:
         settings = EnvelopeSettings.quick() if args.quick else EnvelopeSettings()
+        nominal = PhysicsParams(robot=_robot_params(args.contact))
         if args.dr:
             rng = np.random.default_rng(args.seed)
-            draws = [measure_envelope(DomainRandomization().sample(rng), settings)[0]
+            draws = [measure_envelope(DomainRandomization().sample(rng, nominal), settings)[0]
                      for _ in range(args.samples)]
             stats = {}
             for key in ENVELOPE_KEYS:
@@ -492,12 +623,15 @@ def run_command(args: argparse.Namespace) -> int:
             envelope = {k: v["mean"] for k, v in stats.items()}
             records = {}
         else:
-            envelope, records = measure_envelope(settings=settings)
+            envelope, records = measure_envelope(nominal, settings=settings)
             result = {"source": "sim", "randomization": None, **envelope}
             write_recording(out / "envelope_recording.csv", records)
             plot_envelope(envelope, records, out / "envelope.png")
+    if not args.from_recording:
+        result["contact"] = args.contact
     result["command"] = _command_line(args)
-    for line in _summary_lines(envelope):
+    result["outside_robot_band"] = band_verdicts(envelope)
+    for line in _summary_lines(envelope) + result["outside_robot_band"]:
         log.info("%s", line)
     json_path = Path(args.json) if args.json else out / "envelope.json"
     json_path.write_text(json.dumps(_json_safe(result), indent=2, allow_nan=False) + "\n")
@@ -521,6 +655,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--from-recording", metavar="FILE", type=input_file,
                         help="score a recorded run (envelope_recording.csv format) instead")
     parser.add_argument("--quick", action="store_true", help="short trials (seconds)")
+    parser.add_argument("--contact", choices=("compliant", "rigid"), default="compliant",
+                        help="robot-can contact: the model's compliant one, or PyBullet's "
+                             "rigid contact (the model before it) (default: compliant)")
     parser.add_argument("--out", type=output_dir, default=Path("out/envelope"),
                         help="output directory (default out/envelope)")
     parser.set_defaults(func=run_command)
