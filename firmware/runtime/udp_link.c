@@ -143,7 +143,6 @@ int snk_udp_link_flush(snk_udp_link_t *u) {
     snk_auth_hdr_t h = {SNK_SENDER_ROBOT, u->tx_flags, u->epoch, u->session, next_freshness(u),
                         u->replay.high};
     n = u->epoch ? snk_auth_pack(u->key, &h, u->tx, u->tx_n, buf, sizeof(buf)) : SNK_ERR_ARG;
-    u->tx_flags = 0;
   } else {
     n = snk_udp_pack(u->tx, u->tx_n, buf, sizeof(buf));
   }
@@ -153,6 +152,7 @@ int snk_udp_link_flush(snk_udp_link_t *u) {
     ++u->sock_errors;
     return -1;
   }
+  u->tx_flags = 0; /* reported (a report with no reply address yet reports nothing) */
   ++u->sent;
   return 0;
 }

@@ -487,9 +487,14 @@ TEST_F(AuthUdp, HeldBackCommandsExpireAfterTheAgeLimit) {
   EXPECT_EQ(u.stale, 1u);
   EXPECT_EQ(robot_reply().flags, SNK_AUTH_FLAG_STALE);  // the host is told
   EXPECT_EQ(robot_reply().flags, 0);                    // once per refusal burst
-  // a host whose commands all expire may get no report at all: a HELLO answer says it too
+  // a host whose commands all expire may get no report at all: a HELLO answer says it too,
+  // even when reports to no reply address went nowhere in between
   host(hdr(6, echo), 6);
   pass();
+  sock.have_sender = false;
+  snk_frame_t f = valve_frame(1, 1);
+  u.link.send(u.link.ctx, &f);
+  EXPECT_NE(u.link.flush(u.link.ctx), 0);
   hello();
   snk_frame_t none[1];
   snk_auth_hdr_t r{};

@@ -8,8 +8,10 @@ runs the result.
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
+import time
 from pathlib import Path
 
 import pytest
@@ -56,3 +58,28 @@ def test_the_default_build_dir_is_the_checkout_or_the_user_cache(monkeypatch, tm
     import snake
 
     assert fwsim.default_build_dir() == tmp_path / "cache" / "snake" / f"fwsim-{snake.__version__}"
+
+
+def test_a_simulator_built_before_sessions_is_refused_not_waited_for(tmp_path: Path):
+    # stands in for an snk_fw_sim built from older sources: "port N", then nothing
+    exe = tmp_path / "snk_fw_sim"
+    exe.write_text("#!/bin/sh\necho 'port 9'\nexec sleep 30\n")
+    exe.chmod(0o755)
+    (tmp_path / "libsnake_fwsim.so").write_bytes(b"")
+    t0 = time.monotonic()
+    with pytest.raises(ChildProcessError, match="no session epoch"):
+        fwsim.UdpFirmwareSim(tmp_path, max_seconds=30)
+    assert time.monotonic() - t0 < 10.0
+
+
+def test_the_own_build_is_stale_once_a_firmware_source_is_newer(tmp_path: Path):
+    src, build = tmp_path / "src", tmp_path / "build"
+    (src / "common").mkdir(parents=True)
+    build.mkdir()
+    (build / "snk_fw_sim").write_bytes(b"")
+    (src / "common" / "a.c").write_text("")
+    os.utime(src / "common" / "a.c", (1e9, 1e9))
+    os.utime(build / "snk_fw_sim", (2e9, 2e9))
+    assert not fwsim._older_than_sources(build, src)
+    os.utime(src / "common" / "a.c", (3e9, 3e9))
+    assert fwsim._older_than_sources(build, src)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import ctypes
 import logging
 import os
+import select
 import subprocess
 import tempfile
 import threading
@@ -53,6 +54,11 @@ def _has_artifacts(d: Path) -> bool:
     return (d / "snk_fw_sim").is_file() and (d / "libsnake_fwsim.so").is_file()
 
 
+def _older_than_sources(build: Path, src: Path) -> bool:
+    built = (build / "snk_fw_sim").stat().st_mtime
+    return any(f.stat().st_mtime > built for f in src.rglob("*") if f.suffix in (".c", ".h"))
+
+
 def build_firmware(
     build_dir: str | os.PathLike | None = None,
     source_dir: str | os.PathLike | None = None,
@@ -73,11 +79,15 @@ def build_firmware(
     if os.environ.get("SNAKE_FW_BUILD_DIR"):
         candidates.append(Path(os.environ["SNAKE_FW_BUILD_DIR"]))
     candidates += [REPO_ROOT / "build" / name / "firmware" for name in ("ctest", "hw-ctest")]
-    candidates.append(default_build_dir())
+    src = Path(source_dir) if source_dir is not None else FIRMWARE_DIR
+    own = default_build_dir()
+    if _has_artifacts(own) and _older_than_sources(own, src):
+        log.info("the firmware sources changed since %s was built: rebuilding", own)
+    else:
+        candidates.append(own)
     for c in candidates:
         if _has_artifacts(c):
             return c
-    src = Path(source_dir) if source_dir is not None else FIRMWARE_DIR
     if not (src / "CMakeLists.txt").is_file():
         raise FileNotFoundError(f"firmware sources not found at {src}")
     out = Path(build_dir) if build_dir is not None else default_build_dir()
@@ -142,15 +152,22 @@ class UdpFirmwareSim:
         self.proc = subprocess.Popen(
             [str(self._exe), "--listen", listen, *self._auth, "--state", str(self.state_file),
              "--max-seconds", str(self.max_seconds)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, bufsize=0,  # unbuffered: select
         )
-        line = self.proc.stdout.readline() if self.proc.stdout else ""
+        line = self.proc.stdout.readline().decode(errors="replace")
         if not line.startswith("port "):
             err = self.stop().strip()
             raise ChildProcessError(f"snk_fw_sim did not start: {err or line!r}")
         self.port = int(line.split()[1])
-        epoch = self.proc.stdout.readline().split() if self.proc.stdout else []
-        self.epoch = int(epoch[1], 16) if len(epoch) == 2 and epoch[0] == "epoch" else 0
+        # the session epoch follows at once; a simulator built before sessions prints
+        # nothing more (and would not understand this host): refuse it
+        ready, _, _ = select.select([self.proc.stdout], [], [], 5.0)
+        epoch = self.proc.stdout.readline().decode(errors="replace").split() if ready else []
+        if len(epoch) != 2 or epoch[0] != "epoch":
+            self.stop()
+            raise ChildProcessError(f"{self._exe} prints no session epoch: built from older "
+                                    "firmware sources; delete its build directory to rebuild")
+        self.epoch = int(epoch[1], 16)
         host = listen.rpartition(":")[0]
         self._listen_host = host
         self.host = host if host not in ("", "0.0.0.0") else "127.0.0.1"
@@ -180,7 +197,7 @@ class UdpFirmwareSim:
         except subprocess.TimeoutExpired:
             self.proc.kill()
             _, err = self.proc.communicate()
-        self.log = err or ""
+        self.log = (err or b"").decode(errors="replace")
         return self.log
 
     def stop(self, timeout: float = 5.0) -> str:
