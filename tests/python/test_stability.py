@@ -57,3 +57,40 @@ def test_cli_rejects_unknown_task(capsys):
         main(["experiment", "stability", "--tasks", "pond"])
     assert exc.value.code == 2
     assert "invalid choice" in capsys.readouterr().err
+
+
+def test_a_stopped_scan_resumes_where_it_stopped(tmp_path, monkeypatch):
+    """Ctrl-C after 3 of 4 trials keeps them; --resume runs only the fourth."""
+    out = tmp_path / "scan"
+    kwargs = dict(quick=True, methods=["c1"], tasks=["maze"], trials=2, seconds=0.3)
+    real = stability.stability_trial
+    ran = []
+
+    def stop_after_three(*call):
+        if len(ran) == 3:
+            raise KeyboardInterrupt
+        ran.append(call)
+        return real(*call)
+
+    monkeypatch.setattr(stability, "stability_trial", stop_after_three)
+    with pytest.raises(KeyboardInterrupt):
+        stability.run_stability(out, **kwargs)
+    assert len(_read(out / "stability_trials.partial.csv")) == 3
+    with pytest.raises(ValueError, match="settings differ"):
+        stability.run_stability(out, resume=True, **{**kwargs, "seconds": 0.5})
+    ran.clear()
+    monkeypatch.setattr(stability, "stability_trial", lambda *c: ran.append(c) or real(*c))
+    res = stability.run_stability(out, resume=True, **kwargs)
+    assert len(ran) == 1 and len(res["trials"]) == 4
+    assert sorted((r["physics"], r["seed"]) for r in res["trials"]) == [
+        ("dr", 50000), ("dr", 50001), ("nominal", 50000), ("nominal", 50001)]
+
+
+def test_resume_refuses_a_foreign_partial_file(tmp_path):
+    out = tmp_path / "scan"
+    stability.run_stability(out, quick=True, methods=["c1"], tasks=["maze"], seconds=0.3)
+    (out / "stability_trials.partial.csv").write_text(
+        ",".join(stability.TRIAL_COLUMNS) + "\nmaze,nominal,c1,7,0.1,False,1.0,goal,1.0,3\n")
+    with pytest.raises(ValueError, match="do not run"):
+        stability.run_stability(out, quick=True, methods=["c1"], tasks=["maze"],
+                                seconds=0.3, resume=True)

@@ -48,7 +48,7 @@ HOST_KEY = "host"
 CONFIG_DIR = "snake/configs/experiments"
 #: Options of an experiment's parser that are not settings (never read from or written to a
 #: config).
-_NOT_SETTINGS = {"help", "quick", "out", "config", "set", "print_config"}
+_NOT_SETTINGS = {"help", "quick", "out", "config", "set", "print_config", "resume"}
 
 
 def _file_name(name: str) -> str:

@@ -27,6 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from snake.analysis.stats import wilson_interval
 from snake.argtypes import positive_float, positive_int
@@ -133,11 +134,42 @@ def summarize(rows: Sequence[dict]) -> list[dict]:
     return out
 
 
+def _read_partial(path: Path, calls: list[tuple]) -> list[dict]:
+    """The rows of a stopped scan's ``stability_trials.partial.csv``, checked strictly."""
+    wanted = {(c[0], c[1], c[2], c[4]) for c in calls}
+    rows = []
+    with path.open(newline="") as fh:
+        reader = csv.reader(fh)
+        if tuple(next(reader, ())) != TRIAL_COLUMNS:
+            raise ValueError(f"{path}: not a stability scan's trials (header)")
+        for line, values in enumerate(reader, start=2):
+            if len(values) != len(TRIAL_COLUMNS):
+                if line > 2 and not any(values):
+                    continue
+                raise ValueError(f"{path}:{line}: expected {len(TRIAL_COLUMNS)} fields")
+            r = dict(zip(TRIAL_COLUMNS, values, strict=True))
+            try:
+                row = {"task": r["task"], "physics": r["physics"], "method": r["method"],
+                       "seed": int(r["seed"]),
+                       "max_body_speed_mps": float(r["max_body_speed_mps"]),
+                       "blew_up": {"True": True, "False": False}[r["blew_up"]],
+                       "max_joint_rate_rad_s": float(r["max_joint_rate_rad_s"]),
+                       "outcome": r["outcome"], "sim_time_s": float(r["sim_time_s"]),
+                       "steps": int(r["steps"])}
+            except (KeyError, ValueError):
+                raise ValueError(f"{path}:{line}: not a trial row") from None
+            if (row["method"], row["task"], row["physics"], row["seed"]) not in wanted:
+                raise ValueError(f"{path}:{line}: a trial this scan's settings do not run")
+            rows.append(row)
+    return rows
+
+
 def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
                   methods: Sequence[str] | None = None, tasks: Sequence[str] | None = None,
                   physics: Sequence[str] | None = None, trials: int | None = None,
                   seconds: float | None = None, speed_limit: float | None = None,
-                  contact: str | None = None, workers: int | None = None) -> dict:
+                  contact: str | None = None, workers: int | None = None,
+                  resume: bool = False) -> dict:
     """Run the scan and write its CSVs.
 
     Parameters
@@ -148,6 +180,9 @@ def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
         Settings; ``None`` takes the shipped value (``snake/configs/experiments/stability.yml``).
     quick : bool
         The config's ``quick`` values (a smoke test: one short trial per cell).
+    resume : bool
+        Go on with the stopped scan in ``out`` (its ``stability_trials.partial.csv``): the
+        settings must be its ``config.yml``'s; the trials it has are not run again.
 
     Returns
     -------
@@ -158,21 +193,34 @@ def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
              "trials": trials, "seconds": seconds, "speed_limit": speed_limit,
              "contact": contact, "workers": workers}
     settings = settle("stability", quick, given)
-    for method in settings["methods"]:
-        load_controller(method)  # a missing policy: one error before anything is written
-    write_config(out, "stability", settings, quick)
+    out = Path(out)
+    partial = out / "stability_trials.partial.csv"
     # seed-major order: a scan stopped early has covered every cell alike
     calls = [(m, t, p, settings["contact"], settings["seed"] + k, settings["seconds"],
               float(settings["speed_limit"]))
              for k in range(settings["trials"]) for t in settings["tasks"]
              for p in settings["physics"] for m in settings["methods"]]
-    out = Path(out)
+    done_rows: list[dict] = []
+    if resume:
+        if not partial.exists():
+            raise ValueError(f"nothing to resume: no {partial}")
+        stored = yaml.safe_load((out / "config.yml").read_text())
+        if not isinstance(stored, dict) or stored.get("stability") != settings:
+            raise ValueError(f"the settings differ from the stopped scan's {out / 'config.yml'}")
+        done_rows = _read_partial(partial, calls)
+        have = {(r["method"], r["task"], r["physics"], r["seed"]) for r in done_rows}
+        calls = [c for c in calls if (c[0], c[1], c[2], c[4]) not in have]
+        log.info("resuming: %d trials done, %d to run", len(done_rows), len(calls))
+    for method in settings["methods"]:
+        load_controller(method)  # a missing policy: one error before anything is written
+    if not resume:
+        write_config(out, "stability", settings, quick)
     # rows as they finish, so that a stopped scan keeps what it measured
-    partial = out / "stability_trials.partial.csv"
-    with partial.open("w", newline="") as fh, \
+    with partial.open("a" if resume else "w", newline="") as fh, \
             progress_bar(len(calls), "stability", unit="trials") as bar:
         writer = csv.DictWriter(fh, TRIAL_COLUMNS)
-        writer.writeheader()
+        if not resume:
+            writer.writeheader()
 
         def done(_i: int, row: dict) -> None:
             writer.writerow(row)
@@ -186,6 +234,7 @@ def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
             for i, call in enumerate(calls):
                 rows.append(stability_trial(*call))
                 done(i, rows[-1])
+    rows = done_rows + rows
     rows.sort(key=lambda r: (settings["tasks"].index(r["task"]),
                              settings["physics"].index(r["physics"]),
                              settings["methods"].index(r["method"]), r["seed"]))
@@ -203,7 +252,7 @@ def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
 
 
 def _run(args: argparse.Namespace, settings: dict) -> int:
-    run_stability(args.out, quick=args.quick, **settings)
+    run_stability(args.out, quick=args.quick, resume=args.resume, **settings)
     return 0
 
 
@@ -225,6 +274,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="a body faster than this [m/s] is a blow-up")
     p.add_argument("--contact", choices=CONTACTS, help="robot-can contact model")
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
+    p.add_argument("--resume", action="store_true",
+                   help="go on with the stopped scan in --out (same settings)")
     add_config_arguments(p, "stability")
     p.set_defaults(func=config_command(p, "stability", _run))
 
