@@ -63,6 +63,14 @@ def test_validation_scores_reach_the_logger(c1plus_run):
     assert logged, "eval/success_rate is in progress.csv (and TensorBoard when installed)"
     rates = {round(float(r["success_rate"]), 6) for r in read_evaluations(c1plus_run)}
     assert {round(float(r["eval/success_rate"]), 6) for r in logged} <= rates
+    from snake.learning.train import has_tensorboard
+
+    if has_tensorboard():
+        from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+        events = EventAccumulator(str(c1plus_run / "logs" / "run_0")).Reload()
+        assert "eval/success_rate" in events.Tags()["scalars"]
+        assert "train/contact_share" in events.Tags()["scalars"]
 
 
 def test_goal_statistics_and_contact_share(c1plus_run):
