@@ -37,11 +37,11 @@ static void answer_hello(snk_udp_link_t *u, const snk_auth_hdr_t *h) {
   if (n < 0) return;
   u->hello_answered = 1;
   u->hello_ms = now;
-  u->tx_flags = 0;
   if (u->sock->reply(u->sock->ctx, buf, (size_t)n) != 0) {
     ++u->sock_errors;
     return;
   }
+  u->tx_flags = 0;
   ++u->hellos;
   ++u->sent;
 }

@@ -132,7 +132,6 @@ class UdpTransport:
     send_retries : int
         A send that fails (``OSError``: no route, buffer full, ...) is retried this
         many times, 5 ms apart, then :class:`LinkError` is raised.
-
     takeover : bool
         With a key: take the robot over from another host session that uses the same
         key (logged); without it such a session is refused with :class:`LinkError`.
