@@ -141,3 +141,24 @@ def test_snake_train_takes_the_eval_flags(monkeypatch, tmp_path):
     assert main(["train", "r2", "--run-dir", str(tmp_path / "r"), "--eval-every", "4096",
                  "--eval-goals", "7"]) == 0
     assert seen["task"] == "r2" and seen["eval_every"] == 4096 and seen["eval_goals"] == 7
+
+
+def test_validation_in_worker_processes_gives_the_same_scores(c1plus_run, tmp_path):
+    import shutil
+
+    from stable_baselines3.common.logger import Logger
+
+    from snake.learning.ppoc import PPOC
+    from snake.training.validation import ValidationCallback
+
+    run = tmp_path / "run"
+    shutil.copytree(c1plus_run, run)
+    serial = read_evaluations(run)[-1]
+    model = PPOC.load(run / "checkpoints" / serial["checkpoint"], device="cpu")
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    callback = ValidationCallback(run, 1, 3, "c1+", workers=2)
+    callback.init_callback(model)
+    row = callback.evaluate()
+    assert row["timesteps"] == serial["timesteps"]
+    for key in ("successes", "jammed", "backward", "timeout", "mean_time_to_goal_s"):
+        assert row[key] == pytest.approx(serial[key]), key

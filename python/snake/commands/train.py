@@ -73,7 +73,7 @@ def run_from_args(args: argparse.Namespace) -> int:
                        max_level=args.max_level, warm_start=args.warm_start,
                        learning_rate=args.learning_rate, restart=args.restart,
                        recipe=recipe, trust=args.trust, eval_every=args.eval_every,
-                       eval_goals=args.eval_goals)
+                       eval_goals=args.eval_goals, eval_workers=args.eval_workers)
     print(f"trained {args.task} to {model.num_timesteps} env steps; run dir {run_dir}")
     return 0
 
@@ -127,5 +127,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--eval-goals", type=positive_int, default=None, metavar="N",
                    help="validation goals per evaluation (seeds 1e9 .. 1e9 + N - 1; "
                         "default: the recipe's eval_goals)")
+    p.add_argument("--eval-workers", type=positive_int, default=1, metavar="N",
+                   help="processes running the validation trials (same scores; default 1: "
+                        "in the training process)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_from_args)

@@ -406,13 +406,14 @@ OBSTACLE_THRESHOLD = 0.7
 
 
 def _validation(task: str, root: Path, every: int, goals: int, feedback: str,
-                c1_path: str | None, last_level: int | None) -> ValidationCallback:
+                c1_path: str | None, last_level: int | None,
+                workers: int = 1) -> ValidationCallback:
     """The run's :class:`ValidationCallback`: C1 on free goals, R2 and C1+ in the maze."""
     if task == "c1":
         return ValidationCallback(root, every, goals, "c1", task="free",
-                                  env_kwargs={"level": int(last_level or 0)})
+                                  env_kwargs={"level": int(last_level or 0)}, workers=workers)
     method = f"{feedback}-learning" if task == "r2" else "c1+"
-    return ValidationCallback(root, every, goals, method, c1_path=c1_path)
+    return ValidationCallback(root, every, goals, method, c1_path=c1_path, workers=workers)
 
 
 #: Recipe defaults from the shipped YAML configs (:mod:`snake.configs`, read by
@@ -479,7 +480,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
                max_level: int | None = None, warm_start: str | None = None,
                learning_rate: float | None = None, restart: bool = False,
                recipe: dict[str, Any] | None = None, trust: bool = False,
-               eval_every: int | None = None, eval_goals: int | None = None):
+               eval_every: int | None = None, eval_goals: int | None = None,
+               eval_workers: int = 1):
     """Train (or resume) one controller.
 
     Parameters
@@ -522,6 +524,8 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         env steps between evaluations (0: none) and goals per evaluation (default: the
         recipe's). C1 is validated on free goals of its last curriculum level, R2 and C1+
         on the paper's maze.
+    eval_workers : int
+        Processes running the validation trials (same scores, less wall time).
 
     Returns
     -------
@@ -641,7 +645,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     callbacks.append(GoalStatsCallback(root))
     if eval_every:
         callbacks.append(_validation(task, root, eval_every, eval_goals, feedback, c1_path,
-                                     last_level))
+                                     last_level, eval_workers))
     log.info("training %s for %d env steps in %s", task, total, root)
     return train(config, env_fn, total, n_envs=n_envs, seed=seed, log_dir=root,
                  checkpoint_every=every, resume=True, vec_env=vec_env, progress=progress,

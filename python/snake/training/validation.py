@@ -40,6 +40,7 @@ from snake.analysis.stats import wilson_interval
 from snake.control.controllers import load_controller
 from snake.learning.train import _atomic_save, checkpoint_path
 from snake.training.evaluate import EvalResult, evaluate_controller
+from snake.training.parallel import EvalJob, evaluate_jobs
 
 log = logging.getLogger(__name__)
 
@@ -122,11 +123,15 @@ class ValidationCallback(BaseCallback):
         Arguments of the controller's ``make_env`` (e.g. ``level`` of the free task, ``maze``).
     seed : int
         First validation seed.
+    workers : int
+        Processes running the trials (1: in the training process); the training envs'
+        workers idle meanwhile. The trials, and so the scores, are the same either way.
     """
 
     def __init__(self, run_dir: str | os.PathLike, every: int, goals: int, method: str,
                  c1_path: str | None = None, task: str = "maze",
-                 env_kwargs: dict[str, Any] | None = None, seed: int = VALIDATION_SEED) -> None:
+                 env_kwargs: dict[str, Any] | None = None, seed: int = VALIDATION_SEED,
+                 workers: int = 1) -> None:
         super().__init__()
         if every <= 0 or goals <= 0:
             raise ValueError(f"need eval every > 0 steps and goals > 0, got {every}, {goals}")
@@ -138,6 +143,7 @@ class ValidationCallback(BaseCallback):
         self.task = task
         self.env_kwargs = dict(env_kwargs or {})
         self.seed = int(seed)
+        self.workers = max(1, int(workers))
         self.best: dict[str, Any] | None = None
         self._last = -1
 
@@ -171,9 +177,14 @@ class ValidationCallback(BaseCallback):
         extra = {}
         if self.method in ("af-learning", "mpf-learning"):
             extra["c1_path"] = self.c1_path
-        ctrl = load_controller(self.method, model_path=ckpt, deterministic=True, **extra)
-        result = evaluate_controller(ctrl, self.goals, self.seed, self.task,
-                                     env_kwargs=self.env_kwargs)
+        if self.workers > 1:
+            job = EvalJob(self.method, self.goals, self.seed, self.task, None,
+                          self.env_kwargs, {"model_path": ckpt, **extra})
+            result = evaluate_jobs([job], self.workers)[0]
+        else:
+            ctrl = load_controller(self.method, model_path=ckpt, deterministic=True, **extra)
+            result = evaluate_controller(ctrl, self.goals, self.seed, self.task,
+                                         env_kwargs=self.env_kwargs)
         row = evaluation_row(result, n, ckpt.name, self.seed, time.perf_counter() - start)
         path = self.run_dir / EVALUATIONS_FILE
         new = not path.is_file()
