@@ -265,6 +265,23 @@ def test_the_estop_latch_survives_a_restart_until_released(fw_build, keyed):
         link.close()
 
 
+def test_a_run_rebinds_to_the_new_session_when_the_robot_restarts_mid_run(fw_build, keyed,
+                                                                          caplog):
+    path, key = keyed
+    with fwsim.UdpFirmwareSim(fw_build, max_seconds=20, key_file=path) as sim:
+        robot = LinkRobot(sim.url, 30.0, key=key)
+        restart = threading.Timer(1.5, sim.restart)
+        restart.start()
+        stats = HostLoop(robot, make_policy("open_loop"), CpgDriver()).run(3.0)
+        restart.join()
+        robot.close()
+        assert sim.boots == 2
+    assert stats.stopped == ""  # the run went on in the robot's new session
+    assert robot.link.transport.session.rebinds == 1
+    assert "the robot restarted: new robot session" in caplog.text
+    assert stats.replies >= 0.8 * stats.steps
+
+
 def test_commands_of_a_host_whose_wall_clock_is_behind_still_drive(fw_build, keyed, monkeypatch):
     path, key = keyed
     with fwsim.UdpFirmwareSim(fw_build, max_seconds=20, key_file=path) as sim:
