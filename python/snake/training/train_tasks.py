@@ -18,6 +18,13 @@ tensorboard, progress bar).
   zero weights for the 6 new inputs, so training starts from C1's behaviour) and is
   trained further.
 
+R2 and C1+ train on one-goal episodes in a fresh obstacle field (``episode: goal``; the
+obstacle curriculum of :data:`snake.envs.curriculum.OBSTACLE_CURRICULUM` through
+:class:`MazeLevel`) with the task reward (``reward: task``, :mod:`snake.envs.reward`); the
+paper's episodes and reward stay available (``paper``). Every run logs its training goals
+(:class:`snake.training.goal_stats.GoalStatsCallback`) and, with ``eval_every``, its
+validation success (:class:`snake.training.validation.ValidationCallback`).
+
 Every recipe trains with :func:`task_settings` (C1: :data:`TRAINING_SETTINGS`, R2 and C1+:
 the settings of their C1) and records them in the run's ``recipe.json``; the measurements
 behind the values are in docs/controllers.md ("Controller settings").
