@@ -639,13 +639,26 @@ class PPOC(OnPolicyAlgorithm):
         params = self._head_parameters()
         names = list(head_losses)
         grads: dict[str, list[th.Tensor]] = {}
-        for k, head in enumerate(names):
-            # the heads' parameter sets overlap only in the opt trunk and the features
+        # The heads' parameter sets overlap only in the opt trunk (option, termination) and
+        # the features extractor's (none for a flat Box). Without shared features, one
+        # backward pass of the losses but the termination's gives the other three heads'
+        # gradients apart, and a second pass the termination's.
+        apart = names if params["shared"] else [h for h in names if h == "termination"]
+        together = [h for h in names if h not in apart]
+        for k, head in enumerate(apart):
             targets = params[head] + params["shared"]
-            g = th.autograd.grad(head_losses[head], targets, retain_graph=k < len(names) - 1,
+            g = th.autograd.grad(head_losses[head], targets,
+                                 retain_graph=bool(together) or k < len(apart) - 1,
                                  allow_unused=True)
             grads[head] = [th.zeros_like(t) if gi is None else gi
                            for t, gi in zip(targets, g, strict=True)]
+        if together:
+            targets = [t for h in together for t in params[h]]
+            g = th.autograd.grad(th.stack([head_losses[h] for h in together]).sum(), targets,
+                                 allow_unused=True)
+            g = [th.zeros_like(t) if gi is None else gi for t, gi in zip(targets, g, strict=True)]
+            for h in together:
+                grads[h], g = g[: len(params[h])], g[len(params[h]):]
         norms = {head: float(th.linalg.vector_norm(th.stack(
             [th.linalg.vector_norm(gi) for gi in grads[head]]))) for head in names}
         if self.clip_grad_per_head:
