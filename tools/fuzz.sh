@@ -78,3 +78,16 @@ echo "== atheris (Python authenticated decoder), $RUNS_SECOC runs =="
   -print_final_stats=1 "$OUT/corpus_secoc" 2>"$OUT/atheris_secoc.log" \
   || { tail -40 "$OUT/atheris_secoc.log"; exit 1; }
 grep -E "stat::number_of_executed_units|Done" "$OUT/atheris_secoc.log" | tail -2
+
+# The robot's session rules (runtime/udp_link.c): sequences of raw and sealed datagrams
+# against the epoch / age / session / window / reply-address invariants.
+echo "== libFuzzer (C session rules of the UDP link), $RUNS_SECOC runs =="
+"$CLANG" -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
+  -I firmware/common -I firmware/hal -I firmware/runtime firmware/common/protocol.c \
+  firmware/common/secoc.c firmware/runtime/udp_link.c tests/fuzz/fuzz_udp_link.c \
+  -lmbedcrypto -o "$OUT/fuzz_udp_link"
+mkdir -p "$OUT/corpus_udp_link"
+"$OUT/fuzz_udp_link" -runs="$RUNS_SECOC" -max_len=600 -seed=1 -print_final_stats=1 \
+  "$OUT/corpus_udp_link" 2>"$OUT/libfuzzer_udp_link.log" \
+  || { tail -40 "$OUT/libfuzzer_udp_link.log"; exit 1; }
+grep -E "stat::number_of_executed_units|Done" "$OUT/libfuzzer_udp_link.log" | tail -2
