@@ -225,7 +225,9 @@ def test_regulator_feedback_follows_the_trigger():
     class FakeRegulator:  # stands in for the policy files: fixed R2 action and C1 output
         def __init__(self):
             self.seen = []
-            self.settings = ControllerSettings(control_dt=0.02, trigger="global")
+            # the paper's mapping, as the shipped R2 policies record it
+            self.settings = ControllerSettings(control_dt=0.02, trigger="global",
+                                               regulator_action="paper", regulator_scale=6.0)
 
         def reset(self, seed=None):
             pass

@@ -129,3 +129,51 @@ def test_shipped_r2_policies_run_with_the_paper_mapping(name):
             obs, *_ = env.step(controller.act(obs, info))
     finally:
         env.close()
+
+
+def test_the_robot_host_decodes_the_mapping_of_the_policys_settings():
+    # the host (snake.hw.policies) runs the env's decoder with R2's recorded mapping
+    from snake.hw.policies import LearnedRegulatorPolicy, Observation
+
+    action = np.array([0.5, 0.1, -0.3, 0.2, 0.0, 0.4, 0.3, -1.0])
+
+    class FakeRegulator:  # a fixed R2 action and C1 output in place of the policy files
+        settings = ControllerSettings(control_dt=0.02, trigger="link")  # independent, 2
+
+        def reset(self, seed=None):
+            pass
+
+        def act(self, obs):
+            return action
+
+        def tonic(self, c1_obs):
+            return np.zeros(4), 0, 0.0
+
+    policy = LearnedRegulatorPolicy(FakeRegulator())
+    policy(Observation(np.zeros(8), np.zeros(5), "sim"))
+    sigma = np.r_[0.0, 0.0, 0.0, 0.3, np.zeros(8)]  # B3's left sensor: links 2 and 3 fire
+    p_e, p_f = policy.feedback(sigma)
+    np.testing.assert_allclose(p_e, [0.0, 0.2, 0.0, 0.0])
+    np.testing.assert_allclose(p_f, [0.0, 0.8, 0.6, 0.0])
+
+
+def test_ppoc_trains_r2_with_the_independent_mapping_and_masks_per_side():
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from snake.learning.ppoc import PPOC
+    from snake.training.train_tasks import make_r2_env
+
+    c1 = str(policy_path("c1"))
+    # the escape start: the robot bent and touching inside the pocket, so the trigger fires
+    venv = DummyVecEnv([lambda: make_r2_env(c1, "af", regulator_action="independent",
+                                            regulator_scale=2.0, regulator_trigger="link",
+                                            task="escape")])
+    assert venv.action_space.shape == (9,)  # 8 actions and the option
+    model = PPOC("MlpPolicy", venv, seed=0, n_steps=96, batch_size=32, n_epochs=1,
+                 mask_unused_actions=True, device="cpu")
+    model.learn(96)
+    masks = model.rollout_buffer.action_masks.reshape(-1, 8)
+    # a link's two sides act together (both 1 or both 0)
+    np.testing.assert_array_equal(masks[:, :4], masks[:, 4:])
+    assert 0 < masks.mean() < 1  # touching links acted, the others did not
+    venv.close()
