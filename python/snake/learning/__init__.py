@@ -9,7 +9,8 @@ interface
     Flat ``[primitive..., option]`` Box action interface envs implement (torch-free).
 policies, buffers, ppoc
     :class:`~snake.learning.ppoc.PPOC` and its policy/buffer (need torch and
-    stable-baselines3).
+    stable-baselines3); :class:`~snake.learning.policies.NumpyOptionActor`, the policy's
+    numpy twin for rollouts.
 train
     :func:`~snake.learning.train.train` with checkpoints, resume and progress reporting.
 
@@ -27,6 +28,7 @@ _EXPORTS = {
     "option_action_space": "interface",
     "primitive_space_of": "interface",
     "split_option_action": "interface",
+    "NumpyOptionActor": "policies",
     "OptionCriticPolicy": "policies",
     "OptionRolloutBuffer": "buffers",
     "PPOC": "ppoc",
