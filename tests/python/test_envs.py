@@ -249,22 +249,25 @@ def test_feedback_gain_is_validated():
         gymnasium.make("snake/ContactMaze-v0", feedback_gain=-1.0)
 
 
-@pytest.mark.parametrize("trigger", ["global", "link"])
-def test_regulator_trigger_decides_which_links_get_r2(trigger):
+@pytest.mark.parametrize(("trigger", "mapping"), [("global", "paper"), ("link", "paper"),
+                                                  ("link", "independent")])
+def test_regulator_trigger_decides_which_links_get_r2(trigger, mapping):
     """R2's p is its decoded action on all links at any contact (global) or on the links
-    whose own sensors touch (link), and info["action_used"] says which; checked against
-    the readings of every step."""
+    whose own sensors touch (link), and info["action_used"] says which (both sides of a link
+    with the independent mapping); checked against the readings of every step."""
     from snake.training.train_tasks import C1_ENV_OVERRIDES, c1_teacher
 
     # the learned controllers' settings and C1's teacher (the steering law along the CPG's
     # steering pattern), which walks into the cans
     env = gymnasium.make("snake/ContactMaze-v0", feedback_owner="regulator",
                          tonic_policy=c1_teacher(),
-                         **{**C1_ENV_OVERRIDES, "regulator_trigger": trigger})
+                         **{**C1_ENV_OVERRIDES, "regulator_trigger": trigger,
+                            "regulator_action": mapping})
     env.reset(seed=2)
     base = env.unwrapped
-    action = np.array([0.5, -0.5, 0.25, -1.0], np.float32)
-    d_e, d_f = snake.decode_regulator_action(base.config.regulator_scale * action)
+    action = np.array([0.5, -0.5, 0.25, -1.0] * (2 if mapping == "independent" else 1),
+                      np.float32)[::-1 if mapping == "independent" else 1].copy()
+    d_e, d_f = snake.decode_regulator_action(base.config.regulator_scale * action, mapping)
     eps = base.config.contact_eps
     touched = partial = 0
     for _ in range(900):
@@ -277,7 +280,9 @@ def test_regulator_trigger_decides_which_links_get_r2(trigger):
             fired = snake.link_contact_triggered(sigma_left, sigma_right, eps)
         np.testing.assert_allclose(info["feedback_p_e"], np.where(fired, d_e, 0.0))
         np.testing.assert_allclose(info["feedback_p_f"], np.where(fired, d_f, 0.0))
-        np.testing.assert_array_equal(info["action_used"], fired)  # what PPOC may mask
+        # what PPOC may mask: every action of a triggered link
+        np.testing.assert_array_equal(info["action_used"],
+                                      np.tile(fired, action.size // 4))
         touched += bool(fired.any())
         partial += bool(fired.any() and not fired.all())
     env.close()
