@@ -239,6 +239,38 @@ def test_replays_after_a_robot_restart_drive_nothing(fw_build, keyed):
                for h, msgs in robot_reports(key, answers))
 
 
+def test_replays_of_an_earlier_boot_drive_nothing_while_the_host_runs(fw_build, keyed):
+    path, key = keyed
+    with fwsim.UdpFirmwareSim(fw_build, max_seconds=20, key_file=path) as sim:
+        proxy = Proxy(sim.port)
+        spy = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        spy.bind((LOCAL, 0))
+        spy.settimeout(0.05)
+        try:
+            link = _link(proxy.port, key)
+            _drive(link, 30, 800)
+            recorded = [b for b in proxy.up if host_frames(key, b)]
+            log0 = sim.restart()
+            sent0 = link.stats.commands_sent
+            for buf in recorded:  # the earlier boot's commands, between two host periods
+                spy.sendto(buf, (LOCAL, sim.port))
+            _drive(link, 10, 300)  # the host goes on, in the robot's new session
+            time.sleep(0.15)  # a watchdog trip too: the next command only re-syncs
+            _drive(link, 5, 300)
+            assert link.state.applied_duty[0] == 300
+            host_commands = link.stats.commands_sent - sent0
+            with pytest.raises(TimeoutError):
+                spy.recvfrom(4096)  # nothing was sent to the replayer
+            link.close()
+        finally:
+            spy.close()
+            proxy.close()
+        log = sim.stop()
+    assert _counter(log0, "accepted") >= 25
+    assert _counter(log, "accepted") <= host_commands  # only the host's own
+    assert _counter(log, "stale") >= len(recorded)
+
+
 def test_the_estop_latch_survives_a_restart_until_released(fw_build, keyed):
     path, key = keyed
     with fwsim.UdpFirmwareSim(fw_build, max_seconds=20, key_file=path) as sim:
