@@ -13,7 +13,8 @@ from snake.experiments.config import dump_config, load_config, settle, shipped_c
 
 RUNNERS = {"maze": "run_maze", "escape": "run_escape", "waypoints": "run_waypoints",
            "training": "run_training", "af-vs-mpf": "run_af_vs_mpf", "bias": "run_bias",
-           "contact-traces": "run_contact_traces", "headroom": "run_headroom"}
+           "contact-traces": "run_contact_traces", "headroom": "run_headroom",
+           "stability": "run_stability"}
 
 
 def _sub(name):
@@ -36,7 +37,7 @@ def test_yaml_keys_are_the_run_function_arguments_with_no_second_default(name):
     fn = getattr(importlib.import_module(f"snake.experiments.{EXPERIMENTS[name]}"), RUNNERS[name])
     params = inspect.signature(fn).parameters
     base, quick = shipped_config(name)
-    assert set(base) == set(params) - {"out", "quick"}
+    assert set(base) == set(params) - {"out", "quick", "resume"}  # resume: not a setting
     assert set(quick) <= set(base)
     # every setting defaults to None in Python: the YAML file holds the value
     assert all(params[k].default is None for k in base)
