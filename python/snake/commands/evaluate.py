@@ -252,6 +252,6 @@ def add_view_arguments(p: argparse.ArgumentParser, scope: str = "") -> None:
                    help=f"{scope}--gui: simulated seconds per wall-clock second")
     p.add_argument("--rerun", nargs="?", const="live", default=None, metavar="FILE.rrd",
                    help=f"{scope}log robot, contacts, p, z and tonic inputs to Rerun: the live "
-                        'viewer, or an .rrd file (pip install "soft-snake-cpg[rerun]")')
+                        'viewer, or an .rrd file (the rerun extra: pip install ".[rerun]")')
     p.add_argument("--mp4", type=output_file, default=None, metavar="FILE.mp4",
                    help=f"{scope}write a video, frames labelled with time, method and outcome")

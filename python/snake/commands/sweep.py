@@ -22,8 +22,8 @@ Ray runs locally by default (``--num-cpus`` CPUs); ``--address`` joins a running
 (``auto``, ``HOST:PORT`` or ``ray://HOST:10001``), whose nodes need snake installed and, for
 ``train``, ``OUT`` on a shared file system. Written: ``OUT/summary.csv`` (one row per task),
 ``OUT/summary.json`` (with every trial) and ``OUT/summary.png`` (success rate per method
-and DR setting, one dot per seed). Needs the optional extra: ``pip install
-"soft-snake-cpg[ray]"``.
+and DR setting, one dot per seed). Needs the optional extra ``ray``: ``pip install ".[ray]"``
+in the checkout (the error message names this installation's own command).
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ import math
 from pathlib import Path
 
 from snake.argtypes import nonnegative_int, number, output_dir, positive_int
+from snake.install_hint import missing_extra_message
 
 log = logging.getLogger(__name__)
 
@@ -265,7 +266,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     try:
         import ray  # noqa: F401
     except ImportError:
-        raise ValueError('snake sweep needs Ray: pip install "soft-snake-cpg[ray]"') from None
+        raise ValueError(missing_extra_message("snake sweep", "Ray", "ray")) from None
     if args.level is not None and args.task != "free":
         raise ValueError("--level is an option of --task free")
     rows = run_sweep(args.kind, args.method, args.seeds, DR_SETTINGS[args.dr], args.episodes,

@@ -8,7 +8,7 @@ An :class:`EpisodeViewer` hooks into :func:`snake.control.episodes.run_episode` 
 * ``rerun``: log the robot (body centres and outline), the cans, the goal, the touched
   sensors, the contact ``N`` per body and per link the feedback ``p_e, p_f``, the CPG
   output ``z`` and the tonic inputs ``u_e, u_f`` on the ``sim_time`` timeline, to a live
-  Rerun viewer (``"live"``) or an ``.rrd`` file (``pip install "soft-snake-cpg[rerun]"``);
+  Rerun viewer (``"live"``) or an ``.rrd`` file (the ``rerun`` extra: ``pip install ".[rerun]"``);
 * ``video``: collect top-down frames, each labelled with the time, the method, the seed
   and the outcome so far; a trial's last frame shows its goal (not the next one the env
   has drawn) and its outcome, and is held for ``hold_s``; :meth:`save` writes GIF or MP4.
@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from snake.envs.rendering import label_frame, save_animation
+from snake.install_hint import missing_extra_message
 
 log = logging.getLogger(__name__)
 
@@ -236,7 +237,7 @@ def _open_rerun(target: str | Path, method: str):
     try:
         import rerun as rr
     except ImportError:
-        raise ValueError('--rerun needs rerun-sdk: pip install "soft-snake-cpg[rerun]"') from None
+        raise ValueError(missing_extra_message("--rerun", "rerun-sdk", "rerun")) from None
     rec = rr.RecordingStream("snake", make_default=False)
     if str(target) == "live":
         rec.spawn()
