@@ -171,3 +171,15 @@ def test_value_warmup_has_its_own_learning_rate():
         moved[lr] = float((model.policy.q_head.weight.detach() - start).norm())
     # Adam's steps scale with the rate: 1e-1 against the schedule's 1e-3
     assert moved[1e-1] > 20 * moved[None] > 0
+
+
+def test_the_reward_scale_travels_with_a_saved_model(tmp_path):
+    # a resumed run keeps scaling rewards (and its critic) as it did
+    model = _model(1000.0)
+    model.learn(2 * 64 * 4)
+    model.save(tmp_path / "m.zip")
+    loaded = PPOC.load(tmp_path / "m.zip", env=model.env, device="cpu")
+    assert loaded.reward_scale == model.reward_scale > 10.0
+    assert loaded._reward_scale_set
+    assert loaded.return_rms.var == model.return_rms.var
+    assert loaded.policy.action_distribution == "clipped"
