@@ -20,8 +20,8 @@ class _Dist:
 
 @pytest.mark.parametrize(("record", "expected"), [
     # pip install -e . / pip install . from a checkout (PEP 610 dir_info)
-    ({"url": "file:///work/snake%20src", "dir_info": {"editable": True}},
-     'pip install "/work/snake src[ray]"'),
+    ({"url": "file:///srv/snake%20src", "dir_info": {"editable": True}},
+     'pip install "/srv/snake src[ray]"'),
     ({"url": "file:///home/me/snake", "dir_info": {}}, 'pip install "/home/me/snake[ray]"'),
     # a wheel or sdist URL, a VCS URL, no record at all (an index install)
     ({"url": "https://example.org/soft_snake_cpg-0.1.0.whl", "archive_info": {}},
