@@ -263,16 +263,18 @@ def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
     assert m.mask_unused_actions and 0.0 < used.mean() < 1.0
     # the PPOC envs end an episode at a failure; the reflex demonstrations kept the default
     assert [e.config.failure for e in m.get_env().get_attr("unwrapped")] == ["terminate"] * 2
-    # R2 acts on the 19 maze observations with 4 actions and a single option
+    # R2 acts on the 19 maze observations with 8 actions (independent mapping), one option
     assert m.observation_space.shape == (19,)
-    assert m.action_space.shape == (5,) and m.n_options == 1
+    assert m.action_space.shape == (9,) and m.n_options == 1
     recipe = json.loads((run / "recipe.json").read_text())
     assert recipe["feedback"] == "mpf" and recipe["warm_start"] == "reflex"
     assert recipe["ppoc"]["mask_unused_actions"] is True
     assert recipe["c1_path"] == "snake/policies/c1.safetensors"  # shipped C1, package-relative
-    # the run's settings travel with its checkpoints: the frozen C1's, R2's own trigger
+    # the run's settings travel with its checkpoints: the frozen C1's, R2's own trigger,
+    # action mapping and scale
     c1_settings = policy_settings(policy_path("c1"))
-    expected = dataclasses.replace(c1_settings, trigger="link")
+    expected = dataclasses.replace(c1_settings, trigger="link",
+                                   regulator_action="independent", regulator_scale=2.0)
     assert recipe["settings"] == expected.to_dict()
     assert policy_settings(run / "checkpoints" / "ckpt_000000000000.zip") == expected
     warm = json.loads((run / "warm_start.json").read_text())
@@ -299,7 +301,7 @@ def test_r2_smoke_training_starts_from_the_reflex_clone(tmp_path, monkeypatch):
     # summing to 0 over a goal), not to the paper's (about 70 at gamma 0.99)
     assert float(heads.q.abs().max()) < 3.0
     err = float(((mean - target) ** 2).mean())
-    # a zero action scores mean(target^2) (the reflex's +-0.65 on the touched links);
+    # a zero action scores mean(target^2) (the reflex's p / 2 on the touched links);
     # < 0.5x of it on these unseen states shows the reflex was learnt, with room for the
     # small training set (1 500 samples)
     assert err < 0.5 * float((target ** 2).mean()), (err, float((target ** 2).mean()))

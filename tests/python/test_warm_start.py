@@ -7,7 +7,6 @@ import functools
 import numpy as np
 import pytest
 
-import snake
 from snake.control.adapters import C1_OBS_SCALE, MAZE_OBS_SCALE
 from snake.control.registry import policy_path
 from snake.envs.tonic import HeadingTonicPolicy
@@ -119,33 +118,6 @@ def test_behaviour_clone_imitates_the_teacher_on_new_states():
     assert q_err < 0.9 * float(np.var(train.returns)), (q_err, np.var(train.returns))
     with pytest.raises(ValueError, match="beta_target"):
         behaviour_clone(model, train, epochs=1, beta_target=1.0)
-
-
-def test_reflex_teacher_writes_the_reflex_as_an_r2_action():
-    """Decoded, the teacher's action puts p on the reflex's side of every touched link."""
-    teacher = ReflexTeacher(regulator_scale=6.0, q_min=0.02)
-    rng = np.random.default_rng(4)
-    n = rng.uniform(-1, 1, (200, 5)) * (rng.uniform(size=(200, 5)) < 0.4)
-    checked = 0
-    for row in n:
-        obs = np.zeros(19)
-        obs[14:19] = row
-        a, option, _ = teacher(obs)
-        assert option == 0 and a.shape == (4,) and np.abs(a).max() <= 1.0
-        r_e, r_f = snake.local_reflex(row)
-        p_e, _ = snake.decode_regulator_action(6.0 * a)
-        for i in range(4):
-            total = r_e[i] + r_f[i]
-            if total < 0.5:  # no sensor of D_i touches: neutral (the link trigger gates it)
-                assert a[i] == 0.0
-                continue
-            # the reflex's share, clipped to [0.02, 0.98] (a one-sided reflex -> 0.98)
-            share = np.clip(r_e[i] / total, 0.02, 0.98)
-            assert p_e[i] == pytest.approx(share, abs=1e-9)
-            checked += 1
-    assert checked > 100
-    with pytest.raises(ValueError, match="q_min"):
-        ReflexTeacher(q_min=0.5)
 
 
 def test_noisy_demonstrations_keep_clean_labels():

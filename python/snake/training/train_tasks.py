@@ -10,7 +10,8 @@ tensorboard, progress bar).
   goal success rate is high. Actions: 4 tonic values and the K_f option.
 * **R2** -- ``snake/ContactMaze-v0`` with ``feedback_owner="regulator"``; the tonic
   inputs come from the frozen C1 (:class:`snake.control.frozen_c1.FrozenC1Tonic`), R2's
-  4 actions act only where the contact event fires (per link, ``regulator_trigger``).
+  actions (8 with the training settings' independent mapping: ``p_e, p_f`` per link; 4
+  with the paper's) act only where the contact event fires (per link, ``regulator_trigger``).
   One option (PPOC = PPO here: R2 has no frequency to choose). A fresh run starts from a
   behaviour clone of the local reflex (:class:`snake.training.warm_start.ReflexWarmStart`).
 * **C1+** -- ``snake/ContactMaze-v0`` with ``feedback_owner="none"`` and
@@ -26,8 +27,9 @@ paper's episodes and reward stay available (``paper``). Every run logs its train
 validation success (:class:`snake.training.validation.ValidationCallback`).
 
 Every recipe trains with :func:`task_settings` (C1: :data:`TRAINING_SETTINGS`, R2 and C1+:
-the settings of their C1) and records them in the run's ``recipe.json``; the measurements
-behind the values are in docs/controllers.md ("Controller settings").
+the settings of their C1 with R2's own from :data:`TRAINING_SETTINGS`) and records them in
+the run's ``recipe.json``; the measurements behind the values are in docs/controllers.md
+("Controller settings").
 """
 
 from __future__ import annotations
@@ -88,6 +90,7 @@ __all__ = [
     "OBSTACLE_THRESHOLD",
     "R2_CLONE_NOISE",
     "R2_CLONE_STEPS",
+    "R2_SETTING_FIELDS",
     "RECIPES",
     "TRAINING_ENV_EXTRAS",
     "TRAINING_SETTINGS",
@@ -144,6 +147,9 @@ C1_CLONE_NOISE = 0.3
 R2_CLONE_NOISE = 0.22
 #: R2 demonstration steps (one maze env; contact fires on a part of them).
 R2_CLONE_STEPS = 24_000
+#: Settings of R2 alone (C1 does not read them): R2 and C1+ runs take these from
+#: :data:`TRAINING_SETTINGS`, the rest from their C1 (:func:`task_settings`).
+R2_SETTING_FIELDS = ("trigger", "regulator_action", "regulator_scale")
 
 
 def _recorded_path(path) -> str | None:
@@ -279,13 +285,17 @@ def task_settings(task: str, c1_path: str | os.PathLike | None = None) -> Contro
 
     C1 trains with :data:`TRAINING_SETTINGS`. R2 and C1+ keep C1 acting in their envs (R2's
     frozen C1, C1+'s initial weights), so they inherit the settings of that C1 (its K_f
-    options, tonic map, period, ...); R2 uses the recipe's event trigger.
+    options, tonic map, period, ...). R2's own settings, which C1 never used, are the
+    training defaults (:data:`R2_SETTING_FIELDS`: the event trigger, the action mapping and
+    its scale), not whatever the C1's record carries: the shipped C1 records the paper's
+    mapping, new R2 policies train with the independent one.
     """
     if task == "c1":
         return TRAINING_SETTINGS
     if c1_path is None:
         raise ValueError(f"task {task!r} needs the C1 it starts from (c1_path)")
-    return dataclasses.replace(policy_settings(c1_path), trigger=TRAINING_SETTINGS.trigger)
+    own = {name: getattr(TRAINING_SETTINGS, name) for name in R2_SETTING_FIELDS}
+    return dataclasses.replace(policy_settings(c1_path), **own)
 
 
 def task_env_overrides(settings: ControllerSettings) -> dict[str, Any]:
@@ -615,13 +625,15 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
                                         scale=task_settings(task, c1_path).obs_scale(13),
                                         trust=trust)
         if warm_start == "reflex":
-            scale = task_settings(task, c1_path).regulator_scale
+            settings = task_settings(task, c1_path)
             # demonstrations in one env that runs its own C1, with the run's reward and
             # episodes (the clone's critic is fitted to their returns)
             demo_env_fn = functools.partial(make_r2_env, str(c1_path), feedback, trust=trust,
                                             **maze)
             config = ReflexWarmStart(demo_env_fn, MAZE_OBS_SCALE, ppoc_kwargs,
-                                     regulator_scale=scale, steps=R2_CLONE_STEPS,
+                                     regulator_scale=settings.regulator_scale,
+                                     regulator_action=settings.regulator_action,
+                                     steps=R2_CLONE_STEPS,
                                      action_noise=R2_CLONE_NOISE,
                                      checkpoint_dir=root / "checkpoints")
         else:

@@ -13,7 +13,8 @@ while fine-tuning on the curriculum's reward.
 Why (R2): PPO from random weights starts R2 at the decoder's neutral output
 (``p_e = p_f = 0.5`` on the triggered links), which costs the AF network maze goals, and
 has not found a better map in 0.66 M steps. :class:`ReflexTeacher` is the paper's local
-reflex written as an R2 action (the reflex's side through the decoder); cloned, it gives
+reflex written as an R2 action of the env's mapping (:func:`snake.encode_regulator_action`,
+exact with the independent mapping); cloned, it gives
 PPO a start at the reflex's success rate (with the per-link trigger, see
 :func:`snake.regulator_feedback`).
 
@@ -47,11 +48,14 @@ import gymnasium as gym
 import numpy as np
 
 import snake
+from snake.control.settings import REGULATOR_ACTIONS, ControllerSettings
 from snake.envs.tonic import HeadingTonicPolicy
 from snake.learning.ppoc import PPOC
 from snake.learning.train import _atomic_save, checkpoint_path, find_latest_checkpoint
 
 log = logging.getLogger(__name__)
+#: The settings new policies train with: the R2 teacher's default mapping and scale.
+_TRAINING_SETTINGS = ControllerSettings()
 
 __all__ = [
     "CloneWarmStart",
@@ -72,8 +76,9 @@ class Demonstrations:
     ----------
     obs : numpy.ndarray, shape (N, obs_dim), float32
         Scaled observations the learner sees.
-    actions : numpy.ndarray, shape (N, 4), float32
-        Teacher's actions in [-1, 1] (C1: tonic inputs; R2: regulator actions).
+    actions : numpy.ndarray, shape (N, A), float32
+        Teacher's actions in [-1, 1] (C1: 4 tonic inputs; R2: its mapping's regulator
+        actions, 8 or 4).
     option : int
         Teacher's (constant) option index.
     returns : numpy.ndarray, shape (N,), float32
@@ -102,11 +107,11 @@ def collect_demonstrations(env_fn: Callable[[], gym.Env], teacher: Callable,
     Parameters
     ----------
     env_fn : callable
-        Makes the learner's env: scaled observations, flat ``[a_1..a_4, option]`` actions
+        Makes the learner's env: scaled observations, flat ``[a_1..a_A, option]`` actions
         and, if ``levels`` is given, ``set_level`` (:func:`snake.training.train_tasks.make_c1_env`,
         :func:`~snake.training.train_tasks.make_r2_env`).
     teacher : callable
-        ``teacher(raw_obs) -> (action (4,) in [-1, 1], option index, termination)``, on the
+        ``teacher(raw_obs) -> (action (A,) in [-1, 1], option index, termination)``, on the
         raw observation (``obs * obs_scale``), with an ``option`` attribute.
     obs_scale : numpy.ndarray, shape (obs_dim,)
         Divisors the env applied to its raw observation.
@@ -244,53 +249,63 @@ def behaviour_clone(model, demos: Demonstrations, epochs: int = 30, batch_size: 
 
 
 class ReflexTeacher:
-    """The local reflex as an R2 action: the reflex's side of each link through the decoder.
+    """The local reflex as an R2 action of the env's mapping (:func:`snake.local_reflex`).
 
     For link i the reflex gives ``(p_e, p_f)`` with ``p_e + p_f`` about 1 where a sensor of
-    its set D_i touches (:func:`snake.local_reflex`, the paper's rule) and 0 elsewhere.
-    The decoder (:func:`snake.decode_regulator_action`) forces ``p_e + p_f = 1``, so the
-    action keeps the reflex's share ``q = p_e / (p_e + p_f)``, clipped to
-    ``[q_min, 1 - q_min]``: ``a_i = logit(q) / regulator_scale`` (a one-sided reflex, q = 1,
-    becomes ``p_e`` = 0.98 at the default ``q_min``); links without contact get 0 (the
-    per-link trigger leaves their p at 0 anyway). The reflex sees contact through N (left
-    minus right), the trigger through the readings' norm: a body pressed equally on both
-    sides (N = 0) fires the trigger while the reflex gives p = 0, and the teacher's 0 then
-    becomes ``p_e = p_f = 0.5``.
+    its set D_i touches (the paper's rule) and 0 elsewhere. The action is its encoding
+    :func:`snake.encode_regulator_action` over the env's action scale,
+    ``a = encode(p_e, p_f, regulator_action, q_min) / regulator_scale``:
+
+    * ``"independent"`` (8 actions): ``[p_e, p_f] / regulator_scale``, which the decoder
+      maps back to the reflex's p exactly, zero on links no sensor of D_i touches;
+    * ``"paper"`` (4 actions, ``p_e + p_f = 1``): the reflex's share
+      ``q = p_e / (p_e + p_f)``, clipped to ``[q_min, 1 - q_min]``, as ``logit(q)`` (a
+      one-sided reflex becomes ``p_e`` = 0.98 at the default ``q_min``); 0 on links without
+      contact, which the decoder makes ``p_e = p_f = 0.5`` where the trigger fires (a body
+      pressed equally on both sides: N = 0, the trigger's readings' norm > 0).
 
     Parameters
     ----------
-    regulator_scale : float
-        The env's ``EnvConfig.regulator_scale``.
+    regulator_scale : float, optional
+        The env's ``EnvConfig.regulator_scale`` (default: the training settings').
     q_min : float
-        Share clip, in (0, 0.5).
+        Share clip of the paper's mapping, in (0, 0.5).
     contact_slice : slice
         Where N (5,) sits in the raw maze observation (``zeta_15:19``).
+    regulator_action : {"paper", "independent"}, optional
+        The env's ``EnvConfig.regulator_action`` (default: the training settings').
     """
 
     option = 0  #: R2 has one option
 
-    def __init__(self, regulator_scale: float = 6.0, q_min: float = 0.02,
-                 contact_slice: slice = slice(14, 19)) -> None:
+    def __init__(self, regulator_scale: float = _TRAINING_SETTINGS.regulator_scale,
+                 q_min: float = 0.02, contact_slice: slice = slice(14, 19),
+                 regulator_action: str = _TRAINING_SETTINGS.regulator_action) -> None:
         if not regulator_scale > 0:
             raise ValueError(f"regulator_scale must be > 0, got {regulator_scale}")
         if not 0.0 < q_min < 0.5:
             raise ValueError(f"q_min must be in (0, 0.5), got {q_min}")
+        if regulator_action not in REGULATOR_ACTIONS:
+            raise ValueError(f"regulator_action must be one of {REGULATOR_ACTIONS}, "
+                             f"got {regulator_action!r}")
         self.regulator_scale = float(regulator_scale)
         self.q_min = float(q_min)
         self.contact_slice = contact_slice
+        self.regulator_action = regulator_action
 
     def __call__(self, maze_obs: np.ndarray) -> tuple[np.ndarray, int, float]:
-        """``(action (4,) in [-1, 1], 0, 0.0)`` for the raw maze observation (19,)."""
+        """``(action (A,) in [-1, 1], 0, 0.0)`` for the raw maze observation (19,).
+
+        A = ``snake.regulator_action_size(regulator_action)`` (8 or 4).
+        """
         p_e, p_f = snake.local_reflex(np.asarray(maze_obs, float)[self.contact_slice])
-        total = p_e + p_f
-        q = np.clip(p_e / np.maximum(total, 1e-12), self.q_min, 1.0 - self.q_min)
-        a = np.where(total > 0.5, np.log(q / (1.0 - q)) / self.regulator_scale, 0.0)
-        return np.clip(a, -1.0, 1.0), self.option, 0.0
+        a = snake.encode_regulator_action(p_e, p_f, self.regulator_action, self.q_min)
+        return np.clip(a / self.regulator_scale, -1.0, 1.0), self.option, 0.0
 
     def describe(self) -> dict[str, Any]:
         """Settings for the warm-start log."""
-        return {"teacher": "local_reflex", "regulator_scale": self.regulator_scale,
-                "q_min": self.q_min}
+        return {"teacher": "local_reflex", "regulator_action": self.regulator_action,
+                "regulator_scale": self.regulator_scale, "q_min": self.q_min}
 
 
 class CloneWarmStart:
@@ -410,15 +425,20 @@ class ReflexWarmStart(CloneWarmStart):
     ----------
     env_fn, obs_scale, kwargs, epochs, action_noise, checkpoint_dir
         See :class:`CloneWarmStart`.
-    regulator_scale : float
-        The env's ``EnvConfig.regulator_scale``.
+    regulator_scale : float, optional
+        The env's ``EnvConfig.regulator_scale`` (default: the training settings').
     steps : int
         Demonstration steps (one env, goals resampled as in training).
+    regulator_action : {"paper", "independent"}, optional
+        The env's ``EnvConfig.regulator_action`` (default: the training settings').
     """
 
     def __init__(self, env_fn: Callable[[], gym.Env], obs_scale: np.ndarray,
-                 kwargs: dict[str, Any], regulator_scale: float = 6.0, steps: int = 24_000,
-                 epochs: int = 30, action_noise: float = 0.0,
-                 checkpoint_dir: str | Path | None = None) -> None:
-        super().__init__(env_fn, obs_scale, kwargs, ReflexTeacher(regulator_scale), None,
-                         steps, epochs, action_noise, checkpoint_dir)
+                 kwargs: dict[str, Any],
+                 regulator_scale: float = _TRAINING_SETTINGS.regulator_scale,
+                 steps: int = 24_000, epochs: int = 30, action_noise: float = 0.0,
+                 checkpoint_dir: str | Path | None = None,
+                 regulator_action: str = _TRAINING_SETTINGS.regulator_action) -> None:
+        teacher = ReflexTeacher(regulator_scale, regulator_action=regulator_action)
+        super().__init__(env_fn, obs_scale, kwargs, teacher, None, steps, epochs,
+                         action_noise, checkpoint_dir)
