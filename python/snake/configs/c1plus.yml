@@ -24,6 +24,13 @@ c1+:
   gae_lambda: 0.95
   ent_coef: 0.0
   deliberation_cost: 0.01
+  normalize_termination_advantage: true  # termination advantages over their rollout std (xi in those units)
+  normalize_reward: true   # rewards over the running std of the discounted return (SB3 VecNormalize norm_reward)
+  reward_clip: 10.0        # bound of the scaled rewards
+  clip_grad_per_head: true # each loss's gradient (policy, value, option, termination) clipped to max_grad_norm alone
+  value_warmup_steps: 0    # env steps at the start in which only the critic learns (0: none)
+  value_warmup_learning_rate: null  # the critic's rate during the warm-up (null: the schedule's)
+  numpy_rollouts: true     # act in rollouts with the numpy copy of the networks (same numbers as torch)
   policy_kwargs:
     log_std_init: -0.5
     net_arch: [64, 64]

@@ -6,7 +6,11 @@ after the recipe holding the run keys (``env_id``, ``algo``, ``policy``, ``n_env
 ``n_timesteps``, ``checkpoint_every``, ``eval_every``, ``eval_goals``, ``max_level``,
 ``warm_start``, ``teacher_kf``, ``failure``, ``episode``, ``reward``, ``goal_timeout``,
 ``max_obstacle_level``) and the PPOC hyperparameters (keyword arguments of
-:class:`snake.learning.ppoc.PPOC`, ``policy_kwargs`` as a mapping). :func:`load_recipe`
+:class:`snake.learning.ppoc.PPOC`, among them the hygiene switches ``normalize_reward``,
+``reward_clip``, ``clip_grad_per_head``, ``normalize_termination_advantage``,
+``value_warmup_steps``, ``value_warmup_learning_rate`` and ``numpy_rollouts``;
+``policy_kwargs`` as a mapping with ``net_arch``, ``log_std_init``, ``ortho_init`` and
+``action_distribution``). :func:`load_recipe`
 reads the shipped file, then a user file (``--config``: the same layout, any subset of
 keys), then ``--set`` assignments (``learning_rate=1e-4``,
 ``policy_kwargs.net_arch=[128,128]``; values are YAML), and checks every key and value.
@@ -38,6 +42,7 @@ from snake.control.settings import ControllerSettings
 from snake.envs.base import FAILURE_RULES
 from snake.envs.curriculum import OBSTACLE_CURRICULUM
 from snake.envs.reward import REWARD_KINDS
+from snake.learning.policies import ACTION_DISTRIBUTIONS
 from snake.learning.train import list_checkpoints
 
 __all__ = [
@@ -150,6 +155,13 @@ _PPOC_KEYS = {
     "termination_coef": _num(0.0),
     "option_critic_coef": _num(0.0),
     "deliberation_cost": _num(0.0),
+    "normalize_termination_advantage": _bool,
+    "normalize_reward": _bool,
+    "reward_clip": _num(0.0, lo_open=True),
+    "clip_grad_per_head": _bool,
+    "value_warmup_steps": _int(0),
+    "value_warmup_learning_rate": _num(0.0, 1.0, lo_open=True, none=True),
+    "numpy_rollouts": _bool,
     "max_grad_norm": _num(0.0, lo_open=True),
     "target_kl": _num(0.0, lo_open=True, none=True),
     "mask_unused_actions": _bool,
@@ -157,7 +169,7 @@ _PPOC_KEYS = {
     "device": _choice("cpu", "cuda", "auto"),
 }
 _POLICY_KWARGS = {"log_std_init": _num(-20.0, 2.0), "net_arch": _net_arch,
-                  "ortho_init": _bool}
+                  "ortho_init": _bool, "action_distribution": _choice(*ACTION_DISTRIBUTIONS)}
 
 
 def _read_yaml(path: Path | str, text: str, task: str) -> dict[str, Any]:
@@ -221,6 +233,7 @@ def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
               "max_obstacle_level": _int(0, len(OBSTACLE_CURRICULUM) - 1), **_PPOC_KEYS}
     out: dict[str, Any] = {}
     for key, value in entry.items():
+        label, shown = key, value  # the (dotted) key and value an error names
         try:
             if key in checks:
                 out[key] = checks[key](value)
@@ -228,7 +241,10 @@ def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
                 if not isinstance(value, dict) or set(value) - set(_POLICY_KWARGS):
                     raise ValueError(f"must be a mapping with keys among "
                                      f"{sorted(_POLICY_KWARGS)}")
-                out[key] = {k: _POLICY_KWARGS[k](v) for k, v in value.items()}
+                out[key] = {}
+                for name, v in value.items():
+                    label, shown = f"{key}.{name}", v
+                    out[key][name] = _POLICY_KWARGS[name](v)
             elif key == "warm_start":
                 out[key] = _choice("steering", "reflex", "none")(value)
             elif key == "failure":
@@ -244,7 +260,7 @@ def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
             else:
                 out[key] = value
         except ValueError as err:
-            raise ValueError(f"{source}: {key} {err}, got {value!r}") from err
+            raise ValueError(f"{source}: {label} {err}, got {shown!r}") from err
     if out.get("mask_unused_actions") and task != "r2":
         raise ValueError(f"{source}: mask_unused_actions is for r2 only (its event trigger "
                          f"discards actions; every action of {task} acts)")
