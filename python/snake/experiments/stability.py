@@ -20,6 +20,7 @@ Outputs in ``--out``: ``stability_trials.csv`` (one row per trial), ``stability_
 from __future__ import annotations
 
 import argparse
+import atexit
 import csv
 import logging
 import math
@@ -81,6 +82,12 @@ def _robot(contact: str) -> RobotParams:
 _WORKER_ENVS: dict[tuple, tuple] = {}
 
 
+def _close_worker_envs() -> None:
+    for _, env in _WORKER_ENVS.values():
+        env.close()
+    _WORKER_ENVS.clear()
+
+
 def stability_trial(method: str, task: str, physics: str, contact: str, seed: int,
                     seconds: float | None, speed_limit: float) -> dict:
     """One trial of the scan: a row of :data:`TRIAL_COLUMNS`.
@@ -90,6 +97,8 @@ def stability_trial(method: str, task: str, physics: str, contact: str, seed: in
     """
     key = (method, task, physics, contact)
     if key not in _WORKER_ENVS:
+        if not _WORKER_ENVS:
+            atexit.register(_close_worker_envs)  # PyBullet clients closed before shutdown
         ctrl = load_controller(method)
         extra = {**dr_env_kwargs(physics == "dr"),
                  "physics": PhysicsParams(robot=_robot(contact))}
