@@ -45,7 +45,9 @@ def test_scan_counts_every_trial_faster_than_the_limit(tmp_path):
 def test_rigid_contact_is_the_other_model():
     """``contact: rigid`` builds the robot without PyBullet contact stiffness."""
     row = stability.stability_trial("c1", "escape", "nominal", "rigid", 3, 0.2, 2.0)
-    env = stability._WORKER_ENVS[("c1", "escape", "nominal", "rigid")][1]
+    from snake.training import parallel
+
+    env = parallel._WORKER_STATE[("stability", "c1", "escape", "nominal", "rigid")][1]
     robot = env.sim.robot
     dyn = env.sim.client.getDynamicsInfo(robot.body_id, robot.joint_ids[0])
     assert dyn[9] < 0  # PyBullet reports -1: no contact stiffness set

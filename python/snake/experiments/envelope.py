@@ -55,7 +55,7 @@ from snake.envs.open_loop import OpenLoopEnv
 from snake.progress import tick
 from snake.sim.friction import FrictionParams
 from snake.sim.randomization import DomainRandomization, PhysicsParams
-from snake.sim.robot import RobotParams
+from snake.sim.robot import CONTACT_MODELS, robot_with_contact
 from snake.sim.sensors import TactileParams
 from snake.sim.world import OBSTACLE_DIAMETER
 
@@ -208,13 +208,6 @@ class _Trials:
 
 
 # ------------------------------------------------------------------ scoring
-def _robot_params(contact: str) -> RobotParams:
-    """The nominal robot with the compliant contact, or with PyBullet's rigid contact."""
-    if contact == "rigid":
-        return RobotParams(contact_stiffness=None, contact_damping=None)
-    return RobotParams()
-
-
 def _ratio(value: float, reference: float) -> float:
     """``value / reference``; nan (JSON null) when the reference speed is below 0.1 mm/s."""
     return value / reference if reference > MIN_SPEED_MPS else math.nan
@@ -606,7 +599,7 @@ def run_command(args: argparse.Namespace) -> int:
         result = {"source": str(args.from_recording), **envelope}
     else:
         settings = EnvelopeSettings.quick() if args.quick else EnvelopeSettings()
-        nominal = PhysicsParams(robot=_robot_params(args.contact))
+        nominal = PhysicsParams(robot=robot_with_contact(args.contact))
         if args.dr:
             rng = np.random.default_rng(args.seed)
             draws = [measure_envelope(DomainRandomization().sample(rng, nominal), settings)[0]
@@ -655,7 +648,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--from-recording", metavar="FILE", type=input_file,
                         help="score a recorded run (envelope_recording.csv format) instead")
     parser.add_argument("--quick", action="store_true", help="short trials (seconds)")
-    parser.add_argument("--contact", choices=("compliant", "rigid"), default="compliant",
+    parser.add_argument("--contact", choices=CONTACT_MODELS, default="compliant",
                         help="robot-can contact: the model's compliant one, or PyBullet's "
                              "rigid contact (the model before it) (default: compliant)")
     parser.add_argument("--out", type=output_dir, default=Path("out/envelope"),

@@ -20,7 +20,6 @@ Outputs in ``--out``: ``stability_trials.csv`` (one row per trial), ``stability_
 from __future__ import annotations
 
 import argparse
-import atexit
 import csv
 import logging
 import math
@@ -46,20 +45,18 @@ from snake.experiments.runner import (
 from snake.experiments.waypoints import DenseWaypointEnv
 from snake.progress import progress_bar
 from snake.sim.randomization import PhysicsParams
-from snake.sim.robot import RobotParams
-from snake.training.parallel import run_in_processes
+from snake.sim.robot import CONTACT_MODELS, robot_with_contact
+from snake.training.parallel import run_in_processes, worker_env
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CONTACTS", "PHYSICS", "SUMMARY_COLUMNS", "TASKS", "TRIAL_COLUMNS", "add_parser",
+__all__ = ["PHYSICS", "SUMMARY_COLUMNS", "TASKS", "TRIAL_COLUMNS", "add_parser",
            "run_stability", "stability_trial", "summarize"]
 
 #: Tasks of the scan.
 TASKS = ("maze", "escape", "square", "triangle")
 #: Physics settings: nominal constants, or a Table II draw per trial.
 PHYSICS = ("nominal", "dr")
-#: Contact models: the shipped compliant contact, or PyBullet's rigid contact.
-CONTACTS = ("compliant", "rigid")
 TRIAL_COLUMNS = ("task", "physics", "method", "seed", "max_body_speed_mps", "blew_up",
                  "max_joint_rate_rad_s", "outcome", "sim_time_s", "steps")
 SUMMARY_COLUMNS = ("task", "physics", "method", "trials", "blow_ups", "blow_up_rate",
@@ -72,41 +69,24 @@ _LIMIT_S = {"maze": 60.0, **TASK_SECONDS}
 ESCAPE_C = 0.5
 
 
-def _robot(contact: str) -> RobotParams:
-    if contact == "rigid":
-        return RobotParams(contact_stiffness=None, contact_damping=None)
-    return RobotParams()
-
-
-#: Per worker process: (method, task, physics, contact) -> (controller, env).
-_WORKER_ENVS: dict[tuple, tuple] = {}
-
-
-def _close_worker_envs() -> None:
-    for _, env in _WORKER_ENVS.values():
-        env.close()
-    _WORKER_ENVS.clear()
-
-
 def stability_trial(method: str, task: str, physics: str, contact: str, seed: int,
                     seconds: float | None, speed_limit: float) -> dict:
     """One trial of the scan: a row of :data:`TRIAL_COLUMNS`.
 
     The controller and env of each (method, task, physics, contact) are built once per
-    process and kept; every trial resets both from its seed.
+    process and kept (:func:`snake.training.parallel.worker_env`); every trial resets both
+    from its seed.
     """
-    key = (method, task, physics, contact)
-    if key not in _WORKER_ENVS:
-        if not _WORKER_ENVS:
-            atexit.register(_close_worker_envs)  # PyBullet clients closed before shutdown
+    def build() -> tuple:
         ctrl = load_controller(method)
         extra = {**dr_env_kwargs(physics == "dr"),
-                 "physics": PhysicsParams(robot=_robot(contact))}
+                 "physics": PhysicsParams(robot=robot_with_contact(contact))}
         if task == "escape":
             extra["c"] = ESCAPE_C
         env_cls = DenseWaypointEnv if task in ("square", "triangle") else None
-        _WORKER_ENVS[key] = (ctrl, make_task_env(ctrl, task, env_cls=env_cls, **extra))
-    ctrl, env = _WORKER_ENVS[key]
+        return ctrl, make_task_env(ctrl, task, env_cls=env_cls, **extra)
+
+    ctrl, env = worker_env(("stability", method, task, physics, contact), build)
     dt = env.config.sim.control_dt
     limit = _LIMIT_S[task] if seconds is None else min(seconds, _LIMIT_S[task])
     top = rate = 0.0
@@ -281,7 +261,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="cap on a trial's simulated time [s]")
     p.add_argument("--speed-limit", type=positive_float,
                    help="a body faster than this [m/s] is a blow-up")
-    p.add_argument("--contact", choices=CONTACTS, help="robot-can contact model")
+    p.add_argument("--contact", choices=CONTACT_MODELS, help="robot-can contact model")
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
     p.add_argument("--resume", action="store_true",
                    help="go on with the stopped scan in --out (same settings)")

@@ -145,6 +145,19 @@ class RobotParams:
         return m
 
 
+#: Robot-can contact models: the model's compliant contact, or PyBullet's rigid contact.
+CONTACT_MODELS = ("compliant", "rigid")
+
+
+def robot_with_contact(contact: str) -> RobotParams:
+    """The nominal robot with the given contact model (one of :data:`CONTACT_MODELS`)."""
+    if contact not in CONTACT_MODELS:
+        raise ValueError(f"contact must be one of {CONTACT_MODELS}, got {contact!r}")
+    if contact == "rigid":
+        return RobotParams(contact_stiffness=None, contact_damping=None)
+    return RobotParams()
+
+
 @dataclass
 class RobotState:
     """Planar state of the rigid bodies, read once per physics step.

@@ -28,7 +28,7 @@ from snake.training.evaluate import EvalResult, Trial, evaluate, evaluate_contro
 
 log = logging.getLogger(__name__)
 
-__all__ = ["EvalJob", "default_workers", "evaluate_jobs", "run_in_processes"]
+__all__ = ["EvalJob", "default_workers", "evaluate_jobs", "run_in_processes", "worker_env"]
 
 T = TypeVar("T")
 
@@ -172,8 +172,8 @@ def run_in_processes(function: Callable[..., T], calls: Sequence[tuple], workers
     return results
 
 
-#: Per worker process: job index -> (controller, env), built on the job's first trial.
-_WORKER_STATE: dict[int, tuple] = {}
+#: Per process: key -> (controller, env), built on first use and closed at exit.
+_WORKER_STATE: dict[object, tuple] = {}
 
 
 def _init_worker() -> None:
@@ -181,7 +181,6 @@ def _init_worker() -> None:
 
     # one core per worker: the pool's size is the parallelism
     torch.set_num_threads(1)
-    atexit.register(_close_worker_envs)
 
 
 def _close_worker_envs() -> None:
@@ -190,9 +189,23 @@ def _close_worker_envs() -> None:
     _WORKER_STATE.clear()
 
 
+def worker_env(key: object, build: Callable[[], tuple]) -> tuple:
+    """The ``(controller, env)`` of ``key`` in this process, from ``build()`` the first time.
+
+    A worker of :func:`run_in_processes` (or the main process) keeps them for the key's
+    later calls; their PyBullet clients are closed when the process exits.
+    """
+    if key not in _WORKER_STATE:
+        if not _WORKER_STATE:
+            atexit.register(_close_worker_envs)
+        _WORKER_STATE[key] = build()
+    return _WORKER_STATE[key]
+
+
 def _worker_trial(k: int, job: EvalJob, seed: int) -> Trial:
-    if k not in _WORKER_STATE:
+    def build() -> tuple:
         ctrl = load_controller(job.method, **job.controller_kwargs)
-        _WORKER_STATE[k] = (ctrl, ctrl.make_env(job.task, **job.env_kwargs))
-    ctrl, env = _WORKER_STATE[k]
+        return ctrl, ctrl.make_env(job.task, **job.env_kwargs)
+
+    ctrl, env = worker_env(("eval", k), build)
     return run_trial(env, ctrl, seed, job.max_steps)
