@@ -14,12 +14,14 @@ c1:
   eval_goals: 50           # validation goals per evaluation (seeds 1e9 + i)
   max_level: 12            # last curriculum level (12: goals at any bearing)
   warm_start: steering     # behaviour clone of the steering teacher ("none": random weights)
-  teacher_kf: 0.35         # the teacher's K_f, one of the K_f options (docs/controllers.md)
+  reward: task             # terminal success/failure reward + potential shaping ("paper": w1 R_goal + w2 R_att)
+  goal_timeout: 30.0       # a goal still open after this long [s] fails ("timeout")
+  teacher_kf: 0.5          # the teacher's K_f, one of the K_f options (docs/controllers.md)
   n_steps: 256             # per env: a rollout of 8 x 256 = 2048 transitions
   batch_size: 256
   n_epochs: 5
   learning_rate: 3.0e-5
-  gamma: 0.99
+  gamma: 0.997            # horizon 1 / (1 - gamma) = 333 steps = 11 s, a level-12 goal's time at 0.15 m/s
   gae_lambda: 0.95
   ent_coef: 0.0
   deliberation_cost: 0.01

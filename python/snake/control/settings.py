@@ -66,7 +66,10 @@ class ControllerSettings:
         Control period [s]: the env step and the host loop period (1/30 s: the robot's
         30 Hz link).
     kf_options : tuple of float
-        K_f value of each option (``EnvConfig.options``).
+        K_f value of each option (``EnvConfig.options``). 0.5, 0.6 and 0.75: the K_f at
+        which the model's free gait lies in the robot's reported speed band 0.12-0.14 m/s
+        +-15 % (0.10-0.16 m/s; ``snake envelope`` speed_vs_kf, docs/controllers.md "C1's
+        options"). (0.25-0.75, five options, for the C1 shipped before.)
     alpha_scale : float
         Tonic map ``alpha = alpha_scale * action`` (FOC bound ``u_max tanh(alpha_scale/2)``).
         2: along the steering pattern the CPG still oscillates at alpha 4 (``snake
@@ -109,7 +112,7 @@ class ControllerSettings:
     """
 
     control_dt: float = 1.0 / 30.0
-    kf_options: tuple[float, ...] = (0.25, 0.35, 0.5, 0.6, 0.75)
+    kf_options: tuple[float, ...] = (0.5, 0.6, 0.75)
     alpha_scale: float = 2.0
     feedback_gain: float = 0.2
     trigger: str = "link"

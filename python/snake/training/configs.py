@@ -62,7 +62,7 @@ IDENTITY_KEYS = ("task", "feedback", "c1_path", "settings")
 #: Run keys of each recipe besides ``env_id, algo, policy, n_envs, n_timesteps,
 #: checkpoint_every``.
 _MAZE_KEYS = ("episode", "reward", "goal_timeout", "max_obstacle_level")
-_TASK_KEYS = {"c1": ("max_level", "warm_start", "teacher_kf"),
+_TASK_KEYS = {"c1": ("max_level", "warm_start", "teacher_kf", "reward", "goal_timeout"),
               "r2": ("warm_start", "failure", *_MAZE_KEYS),
               "c1+": ("failure", "attract_weight", *_MAZE_KEYS)}
 _RUN_KEYS = ("env_id", "algo", "policy", "n_envs", "n_timesteps", "checkpoint_every",

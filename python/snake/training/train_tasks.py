@@ -57,7 +57,7 @@ from snake.control.registry import policy_path
 from snake.control.settings import ControllerSettings, policy_settings
 from snake.envs.contact_maze import ContactMazeEnv
 from snake.envs.curriculum import OBSTACLE_CURRICULUM
-from snake.envs.goal_tracking import make_config
+from snake.envs.goal_tracking import GoalTrackingEnv, make_config
 from snake.envs.tonic import GivenTonic, HeadingTonicPolicy
 from snake.learning.interface import option_action_space
 from snake.learning.policy_file import load_policy
@@ -125,11 +125,8 @@ FEEDBACK_GAIN = TRAINING_SETTINGS.feedback_gain
 #: Teacher of C1's behaviour-cloning warm start (:mod:`snake.training.warm_start`): the
 #: steering law ``clip(-C1_TEACHER_GAIN * theta_g, -1, 1)`` along the CPG's steering pattern
 #: (:func:`snake.analysis.steering.steering_pattern`) at this K_f (the c1 recipe's
-#: ``teacher_kf``). The slowest option whose teacher reaches >= 95 % / 90 % of level-11 / 12
-#: goals (100 goals each, free-space seeds 7100-7199): K_f 0.25 97 / 95, 0.35 97 / 95,
-#: 0.5 91 / 90, 0.6 78 / 74, 0.75 70 / 85; the head weaves 9 cm peak to peak at 0.35 and
-#: 14 cm at 0.5, against the 10 cm accepting circle (docs/controllers.md).
-C1_TEACHER_KF = 0.35
+#: ``teacher_kf``): the fastest of C1's options, all of which lie in the robot's speed band.
+C1_TEACHER_KF = 0.5
 #: Steering gain of the teacher [1/rad].
 C1_TEACHER_GAIN = 2.0
 #: EnvConfig fields of the training envs that are not controller settings: nominal
@@ -572,22 +569,22 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     # C1+'s weight w2 of the shaping term R_att (the maze env's reward otherwise)
     attract_weight = recipe.get("attract_weight") if task == "c1+" else None
     episode = recipe.get("episode", "paper") if task != "c1" else None
-    reward_kind = recipe.get("reward", "paper") if task != "c1" else "paper"
-    goal_timeout = recipe.get("goal_timeout") if episode == "goal" else None
+    reward_kind = recipe.get("reward", "paper")
+    goal_timeout = recipe.get("goal_timeout") if episode == "goal" or task == "c1" else None
     last_obstacles = int(recipe.get("max_obstacle_level", 0)) if episode == "goal" else None
-    # the maze env of the PPOC run: reward, and one goal per episode in a fresh obstacle field
+    # the env of the PPOC run: reward, goal timeout and (maze) one goal per episode in a
+    # fresh obstacle field
     maze: dict[str, Any] = {}
-    if task != "c1":
-        reward_cfg = dataclasses.replace(ContactMazeEnv.default_config().reward,
-                                         kind=reward_kind,
-                                         gamma=float(ppoc_kwargs.get("gamma", 0.99)))
-        if attract_weight is not None:
-            reward_cfg = dataclasses.replace(reward_cfg, w_att=float(attract_weight))
-        maze["reward"] = reward_cfg
+    default_reward = (GoalTrackingEnv if task == "c1" else ContactMazeEnv).default_config().reward
+    reward_cfg = dataclasses.replace(default_reward, kind=reward_kind,
+                                     gamma=float(ppoc_kwargs.get("gamma", 0.99)))
+    if attract_weight is not None:
+        reward_cfg = dataclasses.replace(reward_cfg, w_att=float(attract_weight))
+    maze["reward"] = reward_cfg
+    if goal_timeout is not None:
+        maze["goal_timeout"] = float(goal_timeout)
     if episode == "goal":
         maze.update(one_goal=True, obstacle_levels=True)
-        if goal_timeout is not None:
-            maze["goal_timeout"] = float(goal_timeout)
     eval_every = int(recipe.get("eval_every", 0) if eval_every is None else eval_every)
     eval_goals = int(recipe.get("eval_goals", 50) if eval_goals is None else eval_goals)
     if task != "c1" and c1_path is None:
@@ -604,7 +601,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         state = root / "curriculum.json"
         if level is not None and not state.exists():
             state.write_text(json.dumps({"level": int(level), "num_timesteps": 0}))
-        env_fn = functools.partial(make_c1_env, 0)
+        env_fn = functools.partial(make_c1_env, 0, **maze)
         if warm_start == "steering":
             teacher = c1_teacher(recipe.get("teacher_kf", C1_TEACHER_KF))
             config = SteeringWarmStart(env_fn, C1_OBS_SCALE, ppoc_kwargs,
