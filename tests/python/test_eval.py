@@ -92,6 +92,34 @@ def test_eval_command_prints_table_and_json(tmp_path, capsys):
     data = json.loads(out.read_text())
     assert data[0]["method"] == "af-local" and data[0]["episodes"] == 2
     assert [t["seed"] for t in data[0]["trials"]] == [3, 4]
+    for t in data[0]["trials"]:
+        # 150 steps = 5 s from rest: the COM moves (> 5 cm) but no faster than the model's
+        # fastest free gait (0.33 m/s at K_f 0.25, docs/controllers.md)
+        assert 0.05 < t["path_length_m"] < 0.33 * t["time"]
+        assert t["mean_speed_mps"] == pytest.approx(t["path_length_m"] / t["time"])
+    assert data[0]["mean_speed_mps"] == pytest.approx(
+        np.mean([t["mean_speed_mps"] for t in data[0]["trials"]]))
+
+
+def test_trial_path_length_is_the_com_path():
+    """The path length sums the COM's step displacements: at least the COM's net
+    displacement (triangle inequality) and within 5 % of it on a goal straight ahead, where
+    the COM sways only a few mm across its path."""
+    from snake.control.controllers import load_controller
+    from snake.training.evaluate import run_trial
+
+    ctrl = load_controller("c1")
+    env = ctrl.make_env(task="free", level=0)  # 1.2-1.5 m goals within +-10 deg
+    coms = []
+    trial = run_trial(env, ctrl, seed=0, on_reset=lambda i: coms.append(i["com"]),
+                      on_step=lambda i, r: coms.append(i["com"]))
+    env.close()
+    assert trial.outcome == "success"
+    net = float(np.hypot(*(coms[-1] - coms[0])))
+    assert net > 0.5  # it went somewhere
+    assert net <= trial.path_length_m < 1.05 * net
+    steps = np.diff(np.asarray(coms), axis=0)
+    assert trial.path_length_m == pytest.approx(np.hypot(steps[:, 0], steps[:, 1]).sum())
 
 
 def test_eval_without_the_jam_rule(tmp_path):

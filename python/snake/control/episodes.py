@@ -13,6 +13,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
+
 __all__ = ["STOP_RULES", "EpisodeResult", "run_episode", "step_outcome"]
 
 #: When :func:`run_episode` stops (besides the step limit and termination/truncation):
@@ -50,6 +52,9 @@ class EpisodeResult:
         Control steps run.
     total_reward : float
         Undiscounted return.
+    path_length : float
+        Length of the path of the robot's centre of mass [m] (``info["com"]``, summed over
+        the control steps).
     n_success, n_failure : int
         The env's goal counters at the end.
     terminated, truncated : bool
@@ -64,6 +69,7 @@ class EpisodeResult:
     time: float = 0.0
     steps: int = 0
     total_reward: float = 0.0
+    path_length: float = 0.0
     n_success: int = 0
     n_failure: int = 0
     terminated: bool = False
@@ -108,9 +114,13 @@ def run_episode(env, controller, seed: int, max_steps: int | None = None, until:
     if on_reset is not None:
         on_reset(info)
     result = EpisodeResult(seed=seed)
+    com = np.asarray(info["com"], float)
     while result.steps < limit:
         obs, reward, terminated, truncated, info = env.step(controller.act(obs, info))
         result.steps += 1
+        com_next = np.asarray(info["com"], float)
+        result.path_length += float(np.hypot(*(com_next - com)))
+        com = com_next
         result.terminated, result.truncated = bool(terminated), bool(truncated)
         result.total_reward += float(reward)
         if on_step is not None:

@@ -45,11 +45,18 @@ __all__ = [
 @dataclass
 class Trial:
     """Outcome of one goal: ``outcome`` in {"success", "jammed", "backward", "diverged",
-    "timeout"}, ``time`` [s] at the end of the trial."""
+    "timeout"}, ``time`` [s] at the end of the trial, ``path_length_m`` the length of the
+    centre of mass's path [m] and ``mean_speed_mps`` that length over the time [m/s]."""
 
     seed: int
     outcome: str
     time: float
+    path_length_m: float = float("nan")
+
+    @property
+    def mean_speed_mps(self) -> float:
+        """Mean speed along the path [m/s] (nan for a trial of no time)."""
+        return self.path_length_m / self.time if self.time > 0 else float("nan")
 
 
 @dataclass
@@ -80,13 +87,21 @@ class EvalResult:
         times = [t.time for t in self.trials if t.outcome == "success"]
         return float(np.mean(times)) if times else float("nan")
 
+    @property
+    def mean_speed(self) -> float:
+        """Mean over the trials of each trial's mean speed [m/s] (nan if none)."""
+        speeds = [t.mean_speed_mps for t in self.trials if np.isfinite(t.mean_speed_mps)]
+        return float(np.mean(speeds)) if speeds else float("nan")
+
     def summary(self) -> dict:
         """Counts and rates as a JSON-friendly dict."""
         return {"method": self.method, "task": self.task, "episodes": self.n,
                 "success_rate": self.success_rate, "mean_time_to_goal_s": self.mean_time_to_goal,
                 "jammed": self.count("jammed"), "backward": self.count("backward"),
                 "diverged": self.count("diverged"), "timeout": self.count("timeout"),
-                "trials": [asdict(t) for t in self.trials]}
+                "mean_speed_mps": self.mean_speed,
+                "trials": [{**asdict(t), "mean_speed_mps": t.mean_speed_mps}
+                           for t in self.trials]}
 
 
 def run_trial(env, controller, seed: int, max_steps: int | None = None,
@@ -102,7 +117,7 @@ def run_trial(env, controller, seed: int, max_steps: int | None = None,
     ep = run_episode(env, controller, seed, max_steps, until="goal", on_step=on_step,
                      on_reset=on_reset)
     log.debug("%s trial %d: %s at %.2f s", controller.method, ep.seed, ep.outcome, ep.time)
-    return Trial(ep.seed, ep.outcome, ep.time)
+    return Trial(ep.seed, ep.outcome, ep.time, ep.path_length)
 
 
 def evaluate_controller(controller, episodes: int = 50, seed: int = 0, task: str = "maze",
@@ -181,13 +196,14 @@ def evaluate(method: str, episodes: int = 50, seed: int = 0, task: str = "maze",
 
 
 def format_table(results: list[EvalResult]) -> str:
-    """Plain-text table: method, task, episodes, success, mean time to goal, failures."""
+    """Plain-text table: method, task, episodes, success, mean time to goal, mean speed,
+    failures."""
     head = (f"{'method':<14}{'task':<6}{'episodes':>9}{'success':>9}{'time [s]':>10}"
-            f"{'jammed':>8}{'backward':>9}{'timeout':>8}{'diverged':>9}")
+            f"{'speed [m/s]':>12}{'jammed':>8}{'backward':>9}{'timeout':>8}{'diverged':>9}")
     rows = [head, "-" * len(head)]
     for r in results:
         rows.append(f"{r.method:<14}{r.task:<6}{r.n:>9d}{100 * r.success_rate:>8.0f}%"
-                    f"{r.mean_time_to_goal:>10.1f}{r.count('jammed'):>8d}"
+                    f"{r.mean_time_to_goal:>10.1f}{r.mean_speed:>12.3f}{r.count('jammed'):>8d}"
                     f"{r.count('backward'):>9d}{r.count('timeout'):>8d}"
                     f"{r.count('diverged'):>9d}")
     return "\n".join(rows)
