@@ -14,7 +14,7 @@ from snake.experiments.config import dump_config, load_config, settle, shipped_c
 RUNNERS = {"maze": "run_maze", "escape": "run_escape", "waypoints": "run_waypoints",
            "training": "run_training", "af-vs-mpf": "run_af_vs_mpf", "bias": "run_bias",
            "contact-traces": "run_contact_traces", "headroom": "run_headroom",
-           "stability": "run_stability"}
+           "stability": "run_stability", "feedback-scale": "run_feedback_scale"}
 
 
 def _sub(name):

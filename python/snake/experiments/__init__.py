@@ -12,6 +12,7 @@ name                reproduces                                            module
 ``contact-traces``  per-link N, p, z of one escape run per method         :mod:`.contact_traces`
 ``headroom``        C1 alone, fixed feedback rules, their per-goal oracle  :mod:`.headroom`
 ``stability``       blow-up scan: every task, method and physics          :mod:`.stability`
+``feedback-scale``  the local reflex per feedback gain: the scale choice  :mod:`.feedback_scale`
 ==================  ====================================================  =====================
 
 Every experiment takes ``--quick`` (a run of a few seconds), ``--seed`` and ``--out``
@@ -40,6 +41,7 @@ EXPERIMENTS = {
     "contact-traces": "contact_traces",
     "headroom": "headroom",
     "stability": "stability",
+    "feedback-scale": "feedback_scale",
 }
 
 

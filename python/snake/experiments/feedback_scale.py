@@ -1,0 +1,240 @@
+"""``snake experiment feedback-scale``: the feedback scale chosen in closed loop.
+
+The CPG receives ``feedback_gain * p`` (:class:`snake.control.settings.ControllerSettings`),
+with p in [0, 1] from the local reflex or R2's decoder. This experiment runs the local
+reflex in both feedback forms (AF-local, MPF-local) at each gain of ``gains``, C1 driving
+the tonic inputs, on the validation goals (seeds from
+:data:`snake.training.validation.VALIDATION_SEED`; disjoint from training and from the seeds
+of docs/results) at each obstacle level of ``levels``, and C1 alone (p = 0) on the same
+goals.
+
+**The rule**, fixed before the scan: the chosen gain is the one whose AF-local and MPF-local
+trials, pooled over forms and levels, reach the most goals; a tie goes to the smaller gain
+(the smaller bend). R2 then acts on that scale: with the independent mapping it can still
+choose any p in [0, 1] of it, zero included.
+
+Outputs in ``--out``: ``feedback_scale_trials.csv`` (gain, form, level, seed, outcome,
+time_s), ``feedback_scale_summary.csv`` (per gain and form, pooled and per level: success
+with its Wilson 95 % interval, failures, mean time to goal, the gain over C1 alone),
+``chosen.json`` (the chosen gain and the pooled rates it was chosen on) and
+``feedback_scale.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from snake.analysis.stats import wilson_interval
+from snake.argtypes import nonnegative_int, positive_float, positive_int
+from snake.envs.curriculum import OBSTACLE_CURRICULUM
+from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.runner import (
+    add_common_args,
+    add_dr_argument,
+    dr_env_kwargs,
+    save_figure,
+    write_csv,
+)
+from snake.progress import progress_bar
+from snake.training.parallel import EvalJob, evaluate_jobs
+from snake.training.train_tasks import obstacle_level_kwargs
+
+log = logging.getLogger(__name__)
+
+__all__ = ["FORMS", "SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_parser", "choose_gain",
+           "run_feedback_scale", "summarize"]
+
+#: Feedback forms scanned (the local reflex in each); "none" is C1 alone (gain irrelevant).
+FORMS = ("af", "mpf")
+ALL_LEVELS = "all"
+TRIAL_COLUMNS = ("gain", "form", "level", "seed", "outcome", "time_s")
+SUMMARY_COLUMNS = ("gain", "form", "level", "goals", "successes", "success_rate", "wilson_low",
+                   "wilson_high", "gain_over_c1", "mean_time_to_goal_s", "jammed", "backward",
+                   "timeout", "diverged")
+
+
+def _job(form: str, gain: float, level: int, goals: int, seed: int, max_steps: int | None,
+         extra: dict, c1: str | None) -> EvalJob:
+    env_kwargs = {**obstacle_level_kwargs(level), **extra}
+    if form != "none":
+        env_kwargs["feedback_gain"] = float(gain)
+    method = "c1" if form == "none" else f"{form}-local"
+    return EvalJob(method, goals, seed, "maze", max_steps, env_kwargs,
+                   {"model_path": c1} if c1 else {})
+
+
+def _summary_row(gain, form, level, trials: list[dict], base_successes: int) -> dict:
+    k = sum(t["outcome"] == "success" for t in trials)
+    n = len(trials)
+    low, high = wilson_interval(k, n)
+    times = [t["time_s"] for t in trials if t["outcome"] == "success"]
+    return {"gain": gain, "form": form, "level": level, "goals": n, "successes": k,
+            "success_rate": round(k / n, 4), "wilson_low": round(low, 4),
+            "wilson_high": round(high, 4), "gain_over_c1": round((k - base_successes) / n, 4),
+            "mean_time_to_goal_s": round(float(np.mean(times)), 2) if times else "",
+            **{o: sum(t["outcome"] == o for t in trials)
+               for o in ("jammed", "backward", "timeout", "diverged")}}
+
+
+def summarize(rows: list[dict]) -> list[dict]:
+    """Per (gain, form): a row per level and one pooled over levels (``level == "all"``).
+
+    C1 alone appears as form ``"none"`` with gain ``""``; ``gain_over_c1`` compares with it
+    on the same goals.
+    """
+    levels = sorted({r["level"] for r in rows})
+    base = {lv: [r for r in rows if r["form"] == "none" and r["level"] == lv] for lv in levels}
+    base_k = {lv: sum(t["outcome"] == "success" for t in ts) for lv, ts in base.items()}
+    out = []
+    keys = sorted({(r["gain"], r["form"]) for r in rows if r["form"] != "none"})
+    for gain, form in [("", "none"), *keys]:
+        mine = [r for r in rows if r["form"] == form and (form == "none" or r["gain"] == gain)]
+        for lv in levels:
+            out.append(_summary_row(gain, form, lv, [r for r in mine if r["level"] == lv],
+                                    base_k[lv]))
+        out.append(_summary_row(gain, form, ALL_LEVELS, mine, sum(base_k.values())))
+    return out
+
+
+def choose_gain(summary: list[dict]) -> dict:
+    """The gain whose reflex trials (both forms, all levels) reach the most goals.
+
+    Returns
+    -------
+    dict
+        ``gain`` (the smaller one on a tie) and ``pooled``: gain -> pooled success rate.
+    """
+    pooled: dict[float, list[int]] = {}
+    for s in summary:
+        if s["form"] != "none" and s["level"] == ALL_LEVELS:
+            k_n = pooled.setdefault(float(s["gain"]), [0, 0])
+            k_n[0] += s["successes"]
+            k_n[1] += s["goals"]
+    if not pooled:
+        raise ValueError("no reflex trials to choose a gain from")
+    rates = {g: k / n for g, (k, n) in pooled.items()}
+    best = max(sorted(rates), key=lambda g: rates[g])  # max keeps the first (smallest) of ties
+    return {"gain": best, "pooled": {str(g): round(r, 4) for g, r in sorted(rates.items())}}
+
+
+def _figure(summary: list[dict], title: str, chosen: float) -> Figure:
+    fig = Figure(figsize=(7.0, 3.6), layout="constrained")
+    ax = fig.subplots()
+    pooled = [s for s in summary if s["level"] == ALL_LEVELS]
+    c1 = next(s for s in pooled if s["form"] == "none")
+    ax.axhspan(100 * c1["wilson_low"], 100 * c1["wilson_high"], color="0.85",
+               label=f"C1 alone {100 * c1['success_rate']:.0f} %")
+    for form, colour in zip(FORMS, ("tab:blue", "tab:red"), strict=True):
+        rows = sorted((s for s in pooled if s["form"] == form), key=lambda s: s["gain"])
+        g = np.array([s["gain"] for s in rows], float)
+        rate = np.array([s["success_rate"] for s in rows]) * 100
+        err = np.array([[s["success_rate"] - s["wilson_low"], s["wilson_high"] - s["success_rate"]]
+                        for s in rows]).T * 100
+        ax.errorbar(g, rate, yerr=err, marker="o", capsize=3, color=colour,
+                    label=f"{form.upper()}-local")
+    ax.axvline(chosen, color="k", ls="--", lw=1, label=f"chosen gain {chosen:g}")
+    ax.set_xscale("log")
+    ax.set_xlabel("feedback gain (CPG receives gain * p)")
+    ax.set_ylabel("validation goals reached [%]")
+    ax.set_ylim(0, 100)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, loc="lower left")
+    return fig
+
+
+def run_feedback_scale(out: str | Path, seed: int | None = None, quick: bool = False,
+                       goals: int | None = None, levels: Sequence[int] | None = None,
+                       gains: Sequence[float] | None = None, c1: str | None = None,
+                       dr: bool | None = None, workers: int | None = None,
+                       max_steps: int | None = None) -> dict:
+    """Scan the feedback gain of the local reflex in closed loop; return the choice.
+
+    Parameters
+    ----------
+    out : str or pathlib.Path
+    seed, goals, levels, gains, c1, dr, workers, max_steps : optional
+        Settings; ``None`` takes the shipped value
+        (``snake/configs/experiments/feedback_scale.yml``).
+    quick : bool
+        The config's ``quick`` values (a pipeline check).
+
+    Returns
+    -------
+    dict
+        :func:`choose_gain`'s result.
+    """
+    settings = settle("feedback-scale", quick,
+                      {"seed": seed, "goals": goals, "levels": levels, "gains": gains, "c1": c1,
+                       "dr": dr, "workers": workers, "max_steps": max_steps})
+    seed, goals = settings["seed"], settings["goals"]
+    bad = [lv for lv in settings["levels"] if not 0 <= lv < len(OBSTACLE_CURRICULUM)]
+    if bad:
+        raise ValueError(f"obstacle levels must be in 0..{len(OBSTACLE_CURRICULUM) - 1}, "
+                         f"got {bad}")
+    if not settings["gains"] or any(not g > 0 for g in settings["gains"]):
+        raise ValueError(f"gains must be positive numbers, got {settings['gains']}")
+    write_config(out, "feedback-scale", settings, quick)
+    extra = dr_env_kwargs(settings["dr"])
+    keys = [("", "none", lv) for lv in settings["levels"]]
+    keys += [(float(g), form, lv) for g in settings["gains"] for form in FORMS
+             for lv in settings["levels"]]
+    jobs = [_job(form, g or 0.0, lv, goals, seed, settings["max_steps"], extra, settings["c1"])
+            for g, form, lv in keys]
+    with progress_bar(len(jobs) * goals, "feedback-scale", unit="goals") as bar:
+        results = evaluate_jobs(jobs, settings["workers"],
+                                on_trial=lambda _m, _t: bar.advance(1))
+    rows = [{"gain": g, "form": form, "level": lv, "seed": t.seed, "outcome": t.outcome,
+             "time_s": round(t.time, 3)}
+            for (g, form, lv), result in zip(keys, results, strict=True) for t in result.trials]
+    summary = summarize(rows)
+    chosen = choose_gain(summary)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(out / "feedback_scale_trials.csv", rows, TRIAL_COLUMNS)
+    write_csv(out / "feedback_scale_summary.csv", summary, SUMMARY_COLUMNS)
+    (out / "chosen.json").write_text(json.dumps(chosen, indent=2) + "\n")
+    title = (f"feedback scale: {goals} validation goals per level x {len(settings['levels'])} "
+             f"levels, seeds {seed}-{seed + goals - 1}"
+             + (", Table II randomization" if settings["dr"] else ", nominal physics"))
+    save_figure(_figure(summary, title, chosen["gain"]), out / "feedback_scale.png")
+    for s in summary:
+        if s["level"] == ALL_LEVELS:
+            log.info("gain %-4s %-4s %5.1f %% [%4.1f, %4.1f] of %d goals", s["gain"], s["form"],
+                     100 * s["success_rate"], 100 * s["wilson_low"], 100 * s["wilson_high"],
+                     s["goals"])
+    print(f"chosen feedback gain: {chosen['gain']:g} (pooled reflex success per gain: "
+          f"{chosen['pooled']})")
+    print(f"wrote {out}/{{feedback_scale_trials.csv, feedback_scale_summary.csv, chosen.json, "
+          f"feedback_scale.png}}")
+    return chosen
+
+
+def _run(args: argparse.Namespace, settings: dict) -> int:
+    run_feedback_scale(args.out, quick=args.quick, **settings)
+    return 0
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``snake experiment feedback-scale``."""
+    p = sub.add_parser("feedback-scale", help="the local reflex at each feedback gain on the "
+                                              "validation goals: the closed-loop scale choice",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_common_args(p, "feedback-scale")
+    p.add_argument("--goals", type=positive_int, help="validation goals per level")
+    p.add_argument("--levels", type=nonnegative_int, nargs="+", metavar="LEVEL",
+                   help=f"obstacle levels (0..{len(OBSTACLE_CURRICULUM) - 1})")
+    p.add_argument("--gains", type=positive_float, nargs="+", metavar="GAIN",
+                   help="feedback gains to scan")
+    p.add_argument("--c1", help="C1 policy file (default: the shipped C1)")
+    add_dr_argument(p)
+    p.add_argument("--workers", type=positive_int, help="parallel worker processes")
+    p.add_argument("--max-steps", type=positive_int, help="control steps per goal")
+    add_config_arguments(p, "feedback-scale")
+    p.set_defaults(func=config_command(p, "feedback-scale", _run))
