@@ -1,13 +1,15 @@
 """``snake``: command line entry point of the snake stack.
 
-Each sub-command lives next to the code it drives and registers itself here
-through an ``add_parser(subparsers)`` function that sets ``func`` on its parser.
+Each sub-command is a module that registers itself through an ``add_parser(subparsers)``
+function setting ``func`` on its parser; :data:`COMMANDS` maps the names to the modules,
+and only the module of the command that runs is imported (:mod:`snake.commands`).
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import importlib
 import logging
 import os
 import re
@@ -17,110 +19,72 @@ import textwrap
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from typing import NamedTuple
 
 import snake
+from snake.commands import add_commands
 from snake.reproducibility import portable_math_active, portable_math_env
 
 log = logging.getLogger("snake")
 
 
-def _demo_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake import demo
+class Command(NamedTuple):
+    """A ``snake`` sub-command: its module and its line in ``snake --help``."""
 
-    demo.add_parser(subparsers)
-
-
-def _calibrate_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake import calibration
-
-    calibration.add_parser(subparsers)
+    #: Dotted module path; its ``add_parser(subparsers)`` registers the full parser (a
+    #: command group's ``add_parser(subparsers, words)`` loads only the sub-command named).
+    module: str
+    help: str
+    group: bool = False
 
 
-def _train_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.commands import train
-
-    train.add_parser(subparsers)
-
-
-def _eval_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.commands import evaluate
-
-    evaluate.add_parser(subparsers)
-
-
-def _sweep_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.commands import sweep
-
-    sweep.add_parser(subparsers)
-
-
-def _run_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.hw import run_command
-
-    run_command.add_parser(subparsers)
-
-
-def _experiment_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake import experiments
-
-    experiments.add_parser(subparsers)
-
-
-def _envelope_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.experiments import envelope
-
-    envelope.add_parser(subparsers)
+#: ``snake`` sub-commands in ``--help`` order (rl-baselines3-zoo style: name -> module, the
+#: module imported only when its command runs).
+COMMANDS: dict[str, Command] = {
+    "demo": Command("snake.demo", "AF-local controller in a maze (GIF + trajectory PNG); "
+                                  "--cpg: AF vs MPF CPG demo"),
+    "calibrate": Command("snake.calibration.command",
+                         "fit tactile force models from load-cell calibration CSV files"),
+    "train": Command("snake.commands.train", "train or resume a controller (c1, r2, c1+)"),
+    "eval": Command("snake.commands.evaluate", "evaluate controllers (success, time, jams)"),
+    "sweep": Command("snake.commands.sweep",
+                     "seeds x methods x DR settings on Ray (train, eval)"),
+    "run": Command("snake.hw.run_command",
+                   "run a controller on the robot or the sim (host loop)"),
+    "experiment": Command("snake.experiments",
+                          "reproduce the paper's experiments (figures, tables)"),
+    "envelope": Command("snake.experiments.envelope",
+                        "measure the simulator's (or a recorded robot's) locomotion envelope"),
+    "markers": Command("snake.commands.markers",
+                       "write printable marker sheets (body, goal, floor, ChArUco board)"),
+    "camera": Command("snake.commands.camera", "camera intrinsics and floor pose"),
+    "track": Command("snake.commands.track",
+                     "run the camera tracker with a live/recorded overlay"),
+    "keygen": Command("snake.commands.keygen", "new link key for the robot (authenticated UDP)"),
+    "fwsim": Command("snake.commands.fwsim", "run the firmware simulator as a UDP robot"),
+    "sensors": Command("snake.commands.sensors",
+                       "live tactile readings of the robot (bring-up)"),
+    "replay": Command("snake.commands.replay", "plot a run recorded by snake run --record"),
+}
 
 
-def _markers_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.commands import markers
-
-    markers.add_parser(subparsers)
-
-
-def _camera_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.commands import camera
-
-    camera.add_parser(subparsers)
+def _add_command(subparsers: argparse._SubParsersAction, name: str,
+                 rest: Sequence[str] | None) -> None:
+    command = COMMANDS[name]
+    module = importlib.import_module(command.module)
+    if command.group:
+        module.add_parser(subparsers, rest)
+    else:
+        module.add_parser(subparsers)
 
 
-def _track_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.commands import track
+def command_words(argv: Sequence[str]) -> list[str]:
+    """The words of a command line that are not options: the command path comes first.
 
-    track.add_parser(subparsers)
-
-
-def _keygen_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.commands import keygen
-
-    keygen.add_parser(subparsers)
-
-
-def _fwsim_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.commands import fwsim
-
-    fwsim.add_parser(subparsers)
-
-
-def _sensors_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.commands import sensors
-
-    sensors.add_parser(subparsers)
-
-
-def _replay_parser(subparsers: argparse._SubParsersAction) -> None:
-    from snake.commands import replay
-
-    replay.add_parser(subparsers)
-
-
-# Sub-command registrations, in the order they appear in --help.
-_COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [
-    _demo_parser, _calibrate_parser, _train_parser, _eval_parser, _sweep_parser,
-    _run_parser,
-    _experiment_parser, _envelope_parser,
-    _markers_parser, _camera_parser, _track_parser, _keygen_parser, _fwsim_parser,
-    _sensors_parser, _replay_parser]
+    The top-level options are flags (no values), so ``snake -v experiment maze --quick``
+    gives ``["experiment", "maze"]``.
+    """
+    return [word for word in argv if not word.startswith("-")]
 
 
 #: reStructuredText roles of the docstrings: ``:func:`~a.b``` -> ``b``, ``:mod:`a.b``` -> ``a.b``.
@@ -245,7 +209,13 @@ def _with_progress(func: Callable[[argparse.Namespace], int], text: str, unit: s
     return run
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(words: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The ``snake`` parser.
+
+    ``words`` are the command words of the command line (:func:`command_words`): only the
+    named command's module is imported and gets its full parser, the other commands are
+    listed by name and help line. None: every command's full parser (the whole tree).
+    """
     parser = argparse.ArgumentParser(
         prog="snake",
         description="Contact-aware soft snake robot stack (CPG, reflexes, tactile sensing).",
@@ -257,8 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
                              "run gives the same trajectories on any x86-64 host "
                              "(docs/sim.md, Reproducibility)")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for register in _COMMANDS:
-        register(subparsers)
+    add_commands(subparsers, {name: c.help for name, c in COMMANDS.items()}, _add_command,
+                 words)
     for p in _walk_parsers(parser):
         p.formatter_class = HelpFormatter
         func = p.get_default("func")
@@ -269,7 +239,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``snake`` command; returns the process exit code."""
-    parser = build_parser()
+    words = command_words(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(words)
     args = parser.parse_args(argv)
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.INFO,
