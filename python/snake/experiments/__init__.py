@@ -13,6 +13,7 @@ name                reproduces                                            module
 ``headroom``        C1 alone, fixed feedback rules, their per-goal oracle  :mod:`.headroom`
 ``stability``       blow-up scan: every task, method and physics          :mod:`.stability`
 ``feedback-scale``  the local reflex per feedback gain: the scale choice  :mod:`.feedback_scale`
+``summary``         the paper's claims table (docs/results.md)            :mod:`.summary`
 ==================  ====================================================  =====================
 
 Every experiment takes ``--quick`` (a run of a few seconds), ``--seed`` and ``--out``
@@ -28,7 +29,7 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["EXPERIMENTS", "add_parser"]
+__all__ = ["EXPERIMENTS", "REPORTS", "add_parser"]
 
 #: Sub-command name -> module (under ``snake.experiments``).
 EXPERIMENTS = {
@@ -43,6 +44,8 @@ EXPERIMENTS = {
     "stability": "stability",
     "feedback-scale": "feedback_scale",
 }
+#: Sub-commands that read result files instead of running an experiment (no settings file).
+REPORTS = {"summary": "summary"}
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -53,6 +56,6 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "experiment", help="reproduce the paper's experiments (figures, tables)",
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="experiment", metavar="NAME")
-    for module in EXPERIMENTS.values():
+    for module in (*EXPERIMENTS.values(), *REPORTS.values()):
         importlib.import_module(f"snake.experiments.{module}").add_parser(sub)
     parser.set_defaults(func=lambda _args: parser.print_help() or 2)

@@ -1,0 +1,187 @@
+# The paper's claims against this repository's result files: the spec of docs/results.md.
+# Regenerate the page with `snake experiment summary` (snake.experiments.summary; format in
+# its docstring). Each "here" measure names a file of docs/results/<result>/, the rows to
+# count (where) and what to count; numbers are never written here. A verdict is the
+# reading of the current files: revise it when a rerun changes them.
+
+# Result folders of the simulator before compliant contact (2026-12-25) or of policies
+# trained on it: shown as "being regenerated" until a rerun replaces them and its name is
+# taken off this list.
+invalidated:
+  - maze
+  - maze-dr
+  - maze-1M
+  - maze-1M-kf035
+  - maze-c1plus-kf035
+  - maze-failure-rule
+  - maze-r2-learning
+  - maze-r2-learning-kf035
+  - maze-r2-lr3e-4
+  - r2-af-1M
+  - r2-paired
+  - reflex-gates
+  - reflex-outcomes
+  - physics-step
+  - escape
+  - escape-dr
+  - contact-traces
+  - waypoints
+  - waypoints-seeds
+  - waypoints-seeds-dr
+  - waypoints-replication
+  - waypoints-replication-dr
+  - waypoints-replication-seeds
+  - waypoints-replication-seeds-dr
+  - training
+  - training-kf035
+  - training-kf035-alone
+
+notes:
+  - "here: rates in % with their Wilson 95 % interval and the number of trials; a learned
+    method over its training seeds as mean ± std of the seeds' rates. Nominal physics unless
+    a row says Table II. Each folder's README gives its command line, settings
+    (config.yml), figure and verdict; docs/README.md indexes every page; the investigations
+    behind the verdicts are in docs/history/ (the page before this one:
+    docs/history/results-until-2026-12-25.md)."
+
+claims:
+  - claim: "Remark 1: MPF overshoots and recovers later than AF"
+    paper: "the same contact pulses into both forms: MPF's extra input disturbs the output (Fig. 4)"
+    result: af-vs-mpf
+    command: snake experiment af-vs-mpf --out docs/results/af-vs-mpf
+    page: results/af-vs-mpf/README.md
+    verdict: reproduced
+    here:
+      - {label: "overshoot AF", file: remark1_summary.csv, where: {side: e, form: af}, value: mean_overshoot, format: "{:.2f}"}
+      - {label: "MPF", file: remark1_summary.csv, where: {side: e, form: mpf}, value: mean_overshoot, format: "{:.2f}"}
+      - {label: "recovery AF", file: remark1_summary.csv, where: {side: e, form: af}, value: mean_recovery_delay_s, format: "{:.1f}", unit: " s"}
+      - {label: "MPF", file: remark1_summary.csv, where: {side: e, form: mpf}, value: mean_recovery_delay_s, format: "{:.1f}", unit: " s"}
+
+  - claim: "Proposition 1: bias(z) linear in bias(u) and bias(p)"
+    paper: "bias(z) = k_u bias(u) + k_p bias(p), k_p > k_u (AF form)"
+    result: bias
+    command: snake experiment bias --out docs/results/bias
+    page: results/bias/README.md
+    verdict: reproduced (coefficients under the formula's)
+    here:
+      - {label: "R²", file: proposition1_summary.csv, value: r_squared, format: "{:.4f}"}
+      - {label: "k_u fitted", file: proposition1_summary.csv, value: fit_u, format: "{:.3f}"}
+      - {label: "formula", file: proposition1_summary.csv, value: theory_u, format: "{:.3f}"}
+      - {label: "k_p fitted", file: proposition1_summary.csv, value: fit_p, format: "{:.3f}"}
+      - {label: "formula", file: proposition1_summary.csv, value: theory_p, format: "{:.3f}"}
+
+  - claim: "Maze: contact feedback beats goal tracking alone; AF beats MPF; AF-learning best"
+    paper: "AF-learning reaches the goals most, AF-local next (Sec. VI)"
+    result: maze
+    command: snake experiment maze --seed 2000 --goals 200 --out docs/results/maze
+    page: results/maze/README.md
+    verdict: not reproduced
+    here:
+      - {label: C1, file: maze_trials.csv, where: {method: c1}, count: {outcome: success}}
+      - {label: AF-local, file: maze_trials.csv, where: {method: af-local}, count: {outcome: success}}
+      - {label: MPF-local, file: maze_trials.csv, where: {method: mpf-local}, count: {outcome: success}}
+      - {label: AF-learning, file: maze_trials.csv, where: {method: af-learning}, count: {outcome: success}, per: policy}
+      - {label: MPF-learning, file: maze_trials.csv, where: {method: mpf-learning}, count: {outcome: success}, per: policy}
+      - {label: C1+, file: maze_trials.csv, where: {method: c1+}, count: {outcome: success}, per: policy}
+
+  - claim: "Maze with Table II randomization: the same ranking"
+    paper: "controllers trained and run under Table II's ranges"
+    result: maze-dr
+    command: snake experiment maze --seed 2000 --goals 200 --dr --out docs/results/maze-dr
+    page: results/maze-dr/README.md
+    verdict: partly (every feedback method above C1, MPF-local only beyond chance)
+    here:
+      - {label: C1, file: maze_trials.csv, where: {method: c1}, count: {outcome: success}}
+      - {label: AF-local, file: maze_trials.csv, where: {method: af-local}, count: {outcome: success}}
+      - {label: MPF-local, file: maze_trials.csv, where: {method: mpf-local}, count: {outcome: success}}
+      - {label: AF-learning, file: maze_trials.csv, where: {method: af-learning}, count: {outcome: success}, per: policy}
+
+  - claim: "Escape: AF-local and AF-learning fastest and most stable; c has little effect"
+    paper: "finishing times of 5 trials x c in {0.2, 0.5} (Fig. 9)"
+    result: escape
+    command: snake experiment escape --out docs/results/escape
+    page: results/escape/README.md
+    verdict: not reproduced (no controller leaves the closed pocket)
+    here:
+      - {label: AF-local, file: escape_trials.csv, where: {method: af-local}, count: {success: 1}}
+      - {label: AF-learning, file: escape_trials.csv, where: {method: af-learning}, count: {success: 1}}
+      - {label: MPF-local, file: escape_trials.csv, where: {method: mpf-local}, count: {success: 1}}
+      - {label: MPF-learning, file: escape_trials.csv, where: {method: mpf-learning}, count: {success: 1}}
+
+  - claim: "Joint-space traces: MPF's outputs overshoot under contact"
+    paper: "MPF-local / -learning outputs disturbed on contact, AF's follow the reflex (Figs. 10-12)"
+    result: contact-traces
+    command: snake experiment contact-traces --out docs/results/contact-traces
+    page: results/contact-traces/README.md
+    verdict: reproduced
+    here:
+      - {label: "max |z| in contact AF-local", file: traces_summary.csv, where: {method: af-local}, value: max_abs_z_in_contact, format: "{:.2f}"}
+      - {label: "MPF-local", file: traces_summary.csv, where: {method: mpf-local}, value: max_abs_z_in_contact, format: "{:.2f}"}
+      - {label: "AF-learning", file: traces_summary.csv, where: {method: af-learning}, value: max_abs_z_in_contact, format: "{:.2f}"}
+      - {label: "MPF-learning", file: traces_summary.csv, where: {method: mpf-learning}, value: max_abs_z_in_contact, format: "{:.2f}"}
+
+  - claim: "Waypoints in a dense obstacle array: the AF methods reach every target"
+    paper: "AF-local and AF-learning complete the square and the triangle (Figs. 13-14)"
+    result: waypoints-seeds
+    command: snake experiment waypoints --seed 5000 --trials 100 --out docs/results/waypoints-seeds
+    page: results/waypoints-seeds/README.md
+    verdict: reproduced, and contact feedback beats C1
+    here:
+      - {label: C1, file: waypoints.csv, where: {method: c1}, count: {completed: 1}}
+      - {label: AF-local, file: waypoints.csv, where: {method: af-local}, count: {completed: 1}}
+      - {label: AF-learning, file: waypoints.csv, where: {method: af-learning}, count: {completed: 1}, per: policy}
+      - {label: MPF-local, file: waypoints.csv, where: {method: mpf-local}, count: {completed: 1}}
+
+  - claim: "Waypoints in free space: goal tracking alone completes the figures"
+    paper: "C1 of the authors' earlier work (T-RO 2023) tracks the targets"
+    result: waypoints-free
+    command: snake experiment waypoints --methods c1 af-local af-learning --cans none --out docs/results/waypoints-free
+    page: results/waypoints-free/README.md
+    verdict: reproduced
+    here:
+      - {label: C1, file: waypoints.csv, where: {method: c1}, count: {completed: 1}}
+      - {label: AF-local, file: waypoints.csv, where: {method: af-local}, count: {completed: 1}}
+      - {label: AF-learning, file: waypoints.csv, where: {method: af-learning}, count: {completed: 1}}
+
+  - claim: "Training: AF-learning scores highest and keeps improving"
+    paper: "training scores of the learned methods against the local ones' (Fig. 8)"
+    result: training
+    command: snake experiment training --runs-root runs --out docs/results/training
+    page: results/training/README.md
+    verdict: not reproduced (AF-learning's return flat)
+    here:
+      - {label: "AF-learning start", file: training_summary.csv, where: {method: af-learning}, value: initial_score_mean, format: "{:.0f}"}
+      - {label: "end", file: training_summary.csv, where: {method: af-learning}, value: final_score_mean, std: final_score_std, format: "{:.0f}"}
+      - {label: "MPF-learning end", file: training_summary.csv, where: {method: mpf-learning}, value: final_score_mean, std: final_score_std, format: "{:.0f}"}
+      - {label: "C1+ end", file: training_summary.csv, where: {method: c1+}, value: final_score_mean, std: final_score_std, format: "{:.0f}"}
+
+  - claim: "Headroom for R2: fixed feedback rules against C1 alone (maze, level 0)"
+    paper: "— (not measured in the paper)"
+    result: headroom
+    command: snake experiment headroom --goals 100 --levels 0 2 4 --out docs/results/headroom
+    page: results/headroom/README.md
+    verdict: no fixed rule beats C1; the per-goal oracle does
+    here:
+      - {label: C1 alone, file: headroom_summary.csv, where: {level: 0, behaviour: none}, successes: successes, trials: goals}
+      - {label: reflex, file: headroom_summary.csv, where: {level: 0, behaviour: reflex}, successes: successes, trials: goals}
+      - {label: oracle, file: headroom_summary.csv, where: {level: 0, behaviour: oracle}, successes: successes, trials: goals}
+
+  - claim: "The simulator does not blow up (body speed over 2 m/s)"
+    paper: "— (a check of the model)"
+    result: stability
+    command: snake experiment stability --out docs/results/stability
+    page: results/stability/README.md
+    verdict: "nominal physics: none; Table II: free-space flailing"
+    here:
+      - {label: nominal, file: stability_summary.csv, where: {physics: nominal}, successes: blow_ups, trials: trials}
+      - {label: Table II, file: stability_summary.csv, where: {physics: dr}, successes: blow_ups, trials: trials}
+
+  - claim: "The model's free gait moves at the robot's speed"
+    paper: "the robot's free serpentine 0.12-0.14 m/s (T-RO 2023)"
+    result: envelope
+    command: snake envelope --out docs/results/envelope
+    page: results/envelope/README.md
+    verdict: "in the band ± 15 % at K_f 0.5-0.75"
+    here:
+      - {label: "K_f 0.5", file: envelope.json, records: speed_vs_kf, where: {kf: 0.5}, value: speed_mps, format: "{:.3f}", unit: " m/s"}
+      - {label: "K_f 0.75", file: envelope.json, records: speed_vs_kf, where: {kf: 0.75}, value: speed_mps, format: "{:.3f}", unit: " m/s"}
