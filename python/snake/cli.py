@@ -41,15 +41,15 @@ class Command(NamedTuple):
 #: ``snake`` sub-commands in ``--help`` order (rl-baselines3-zoo style: name -> module, the
 #: module imported only when its command runs).
 COMMANDS: dict[str, Command] = {
-    "demo": Command("snake.demo", "AF-local controller in a maze (GIF + trajectory PNG); "
+    "demo": Command("snake.commands.demo", "AF-local controller in a maze (GIF + trajectory PNG); "
                                   "--cpg: AF vs MPF CPG demo"),
-    "calibrate": Command("snake.calibration.command",
+    "calibrate": Command("snake.commands.calibrate",
                          "fit tactile force models from load-cell calibration CSV files"),
     "train": Command("snake.commands.train", "train or resume a controller (c1, r2, c1+)"),
     "eval": Command("snake.commands.evaluate", "evaluate controllers (success, time, jams)"),
     "sweep": Command("snake.commands.sweep",
                      "seeds x methods x DR settings on Ray (train, eval)"),
-    "run": Command("snake.hw.run_command",
+    "run": Command("snake.commands.run",
                    "run a controller on the robot or the sim (host loop)"),
     "experiment": Command("snake.experiments",
                           "reproduce the paper's experiments (figures, tables)"),

@@ -25,7 +25,7 @@ import pytest
 
 import snake
 from snake.calibration import calibrate, read_samples
-from snake.calibration import command as cal_command
+from snake.calibration import fit as cal_fit
 from snake.calibration.samples import MAX_SENSOR_IDS, parse_sensor_ids
 from snake.cli import main
 from snake.tactile import TactileModel
@@ -258,11 +258,11 @@ def test_calibration_drops_non_physical_samples(tmp_path):
 def test_sanity_check_refuses_a_model_that_misfits_its_data(model_doc):
     doc, s = model_doc
     model = TactileModel.from_dict(doc)
-    cal_command.sanity_check(model, s.B, s.F, None, "x.csv: sensor 0")
+    cal_fit.sanity_check(model, s.B, s.F, None, "x.csv: sensor 0")
     with pytest.raises(ValueError, match=r"x\.csv: sensor 0: training RMSE"):
-        cal_command.sanity_check(model, s.B, 100.0 * s.F, None, "x.csv: sensor 0")
+        cal_fit.sanity_check(model, s.B, 100.0 * s.F, None, "x.csv: sensor 0")
     with pytest.raises(ValueError, match="predicts"):
-        cal_command.sanity_check(model, s.B, 0.01 * s.F, None, "x.csv: sensor 0")
+        cal_fit.sanity_check(model, s.B, 0.01 * s.F, None, "x.csv: sensor 0")
 
 
 def _snapshot(directory: Path) -> dict[str, bytes]:
@@ -294,7 +294,7 @@ def test_failed_write_leaves_the_old_directory_whole(previous_out, monkeypatch):
             raise OSError(28, "No space left on device")
         real_fsync(fd)
 
-    monkeypatch.setattr(cal_command.os, "fsync", failing_fsync)
+    monkeypatch.setattr(cal_fit.os, "fsync", failing_fsync)
     with pytest.raises(OSError, match="No space"):
         calibrate([EXAMPLE], previous_out, method="poly", plots=False)
     monkeypatch.undo()
@@ -313,7 +313,7 @@ def test_failed_swap_restores_the_old_directory(previous_out, monkeypatch):
             raise OSError(5, "Input/output error")
         real_replace(src, dst)
 
-    monkeypatch.setattr(cal_command.os, "replace", failing_replace)
+    monkeypatch.setattr(cal_fit.os, "replace", failing_replace)
     with pytest.raises(OSError, match="Input/output"):
         calibrate([EXAMPLE], previous_out, method="poly", plots=False)
     monkeypatch.undo()

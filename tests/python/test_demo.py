@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import snake.cli
-from snake.demo import run_demo
+from snake.commands.demo import run_demo
 
 
 def test_demo_command_writes_png_and_prints_table(tmp_path, capsys):

@@ -178,7 +178,7 @@ def test_episode_scores_count_goals_of_whole_episodes():
 def test_demo_default_maze_seed_is_the_documented_one(tmp_path, monkeypatch, capsys):
     """``snake demo`` runs MAZE_DEMO_SEED unless --seed is given; --cpg keeps seed 0."""
     import snake.control.maze_demo as maze_demo
-    from snake import demo
+    from snake.commands import demo
 
     seen = []
 

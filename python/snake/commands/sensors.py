@@ -21,13 +21,13 @@ from rich.table import Table
 
 from snake._core import Mlx90393Config
 from snake.argtypes import input_file, number
+from snake.commands.run import EXIT_LINK_LOST
 from snake.hw import protocol as p
 from snake.hw import secoc
 from snake.hw.link import LinkError
 from snake.hw.loop import CpgDriver, HostLoop
 from snake.hw.policies import make_policy
 from snake.hw.robot import LinkRobot, open_robot
-from snake.hw.run_command import EXIT_LINK_LOST
 from snake.hw.tactile_frontend import TactileFrontEnd
 from snake.tactile import TactileModel
 

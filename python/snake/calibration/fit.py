@@ -1,6 +1,6 @@
-"""``snake calibrate``: fit every tactile sensor from load-cell CSV data.
+"""Fit every tactile sensor from load-cell CSV data (:func:`calibrate`, ``snake calibrate``).
 
-Usable from Python as :func:`calibrate`. All input is read and validated, samples
+All input is read and validated, samples
 outside the load-cell and field ranges are dropped (and counted), every sensor is
 fitted and its model checked on its own data before anything is written. The output
 directory then changes as one transaction: everything is built in a temporary sibling
@@ -9,7 +9,6 @@ directory (with ``manifest.json``) which replaces the old one in a rename.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import logging
 import math
@@ -23,10 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from snake._core import Mlx90393Config, tactile_basis_size
-from snake.argtypes import input_file, nonnegative_int, number, output_dir, positive_float
 from snake.calibration import report
 from snake.calibration.metrics import heldout_metrics
-from snake.calibration.samples import MAX_FIELD_UT, SensorSamples, parse_sensor_ids, read_samples
+from snake.calibration.samples import MAX_FIELD_UT, SensorSamples, read_samples
 from snake.progress import expect, tick
 from snake.tactile.model import TactileModel, dumps_json, loads_json
 from snake.tactile.selection import DEFAULT_ORDER_CANDIDATES, block_split
@@ -296,111 +294,3 @@ def _replace_dir(out: Path, files: dict[str, bytes], sensors: list[int],
     if stale:
         log.warning("%s: the previous models of sensor(s) %s were removed: these sensors are "
                     "absent from the new data", out, ", ".join(map(str, stale)))
-
-
-_ORDER = number(0, 8, integer=True)
-_RADIUS = number(0.0, 100.0, lo_open=True)
-
-
-def _order_arg(text: str) -> int | str:
-    return text if text == "auto" else _ORDER(text)
-
-
-def _h_arg(text: str) -> float | str:
-    return text if text == "auto" else _RADIUS(text)
-
-
-def _hallconf_arg(text: str) -> int:
-    try:
-        return int(text, 0)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer such as 0xC, got {text!r}") from None
-
-
-def _sensors_arg(text: str) -> list[int]:
-    try:
-        return parse_sensor_ids(text)
-    except ValueError as err:
-        raise argparse.ArgumentTypeError(str(err)) from None
-
-
-def _run(args: argparse.Namespace) -> int:
-    config = Mlx90393Config(
-        gain_sel=args.gain_sel,
-        res_x=args.res,
-        res_y=args.res,
-        res_z=args.res_z,
-        hallconf=args.hallconf,
-        osr=args.osr,
-        dig_filt=args.dig_filt,
-    )
-    results = calibrate(
-        args.csv,
-        args.out,
-        method=args.method,
-        order=args.order,
-        h=args.h,
-        weight=args.weight,
-        sensor_ids=args.sensors,
-        config=config,
-        full_scale=args.full_scale,
-        n_blocks=args.blocks,
-        holdout_every=args.holdout_every,
-        alpha=args.alpha,
-        plots=not args.no_plots,
-        force_range=args.force_range,
-    )
-    print(report.table(results))
-    print(f"models and report written to {args.out}")
-    return 0
-
-
-def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``snake calibrate``."""
-    p = subparsers.add_parser(
-        "calibrate",
-        help="fit tactile force models from load-cell calibration CSV files",
-        description="Fit one force model per tactile sensor from CSV samples (fields and "
-        "load-cell forces), score it on held-out blocks of time, write sensor_<id>.json "
-        "models, report.md / report.json and plots. Format: docs/tactile.md.",
-    )
-    p.add_argument("csv", nargs="+", type=input_file, help="calibration CSV file(s)")
-    p.add_argument("-o", "--out", required=True, type=output_dir,
-                   help="output directory (replaced as a whole; see manifest.json)")
-    p.add_argument("--method", choices=("mls", "poly"), default="mls")
-    p.add_argument("--order", type=_order_arg, default=3, help="polynomial order or 'auto'")
-    p.add_argument("--h", type=_h_arg, default="auto", help="MLS radius (normalized) or 'auto'")
-    p.add_argument("--weight", choices=("wendland", "gaussian"), default="wendland")
-    p.add_argument("--sensors", type=_sensors_arg, default="0-11",
-                   help="accepted sensor ids, e.g. 0-11 or 0,3,5")
-    p.add_argument(
-        "--full-scale",
-        type=positive_float,
-        nargs=3,
-        metavar=("FX", "FY", "FZ"),
-        help="per-axis full scale in N (default: max |F| of the training data)",
-    )
-    p.add_argument("--blocks", type=number(2, 10_000, integer=True), default=10,
-                   help="time blocks of the split")
-    p.add_argument("--holdout-every", type=number(2, 10_000, integer=True), default=5,
-                   help="hold out every k-th block")
-    p.add_argument("--force-range", type=positive_float, default=DEFAULT_FORCE_RANGE_N,
-                   help="rated per-axis load-cell range in N; samples beyond it are dropped "
-                        f"and counted (default {DEFAULT_FORCE_RANGE_N:g})")
-    p.add_argument(
-        "--alpha",
-        type=number(-0.1, 0.1),
-        default=0.0,
-        help="field temperature coefficient 1/degC (NdFeB: -0.0012)",
-    )
-    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    chip = p.add_argument_group("MLX90393 settings (raw-word input; recorded in the models)")
-    robot = Mlx90393Config()  # defaults: the robot's one configuration (sensor_config.h)
-    chip.add_argument("--gain-sel", type=nonnegative_int, default=robot.gain_sel)
-    chip.add_argument("--res", type=nonnegative_int, default=robot.res_x, help="RES_X = RES_Y")
-    chip.add_argument("--res-z", type=nonnegative_int, default=robot.res_z)
-    chip.add_argument("--hallconf", type=_hallconf_arg, default=hex(robot.hallconf),
-                      help="0xC or 0x0")
-    chip.add_argument("--osr", type=nonnegative_int, default=robot.osr)
-    chip.add_argument("--dig-filt", type=nonnegative_int, default=robot.dig_filt)
-    p.set_defaults(func=_run)
