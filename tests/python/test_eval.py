@@ -120,6 +120,19 @@ def test_trial_path_length_is_the_com_path():
     assert net <= trial.path_length_m < 1.05 * net
     steps = np.diff(np.asarray(coms), axis=0)
     assert trial.path_length_m == pytest.approx(np.hypot(steps[:, 0], steps[:, 1]).sum())
+    # every control step ran at one of C1's K_f options, each change counted
+    options = {f"{k:g}" for k in ctrl.settings.kf_options}
+    assert set(trial.kf_steps) <= options and sum(trial.kf_steps.values()) == len(coms) - 1
+    assert 0 <= trial.kf_switches < len(coms) - 1
+
+
+def test_option_usage_summary():
+    r = EvalResult("c1", "free", [Trial(0, "success", 1.0, 0.1, {"0.5": 20, "0.75": 10}, 2),
+                                  Trial(1, "success", 1.0, 0.1, {"0.5": 30}, 0)])
+    assert r.kf_share == {"0.5": pytest.approx(50 / 60, abs=1e-4),  # rounded to 4 places
+                          "0.75": pytest.approx(10 / 60, abs=1e-4)}
+    assert r.kf_switches_per_goal == 1.0
+    assert r.summary()["kf_share"]["0.5"] == pytest.approx(0.8333, abs=1e-4)
 
 
 def test_eval_without_the_jam_rule(tmp_path):

@@ -55,6 +55,10 @@ class EpisodeResult:
     path_length : float
         Length of the path of the robot's centre of mass [m] (``info["com"]``, summed over
         the control steps).
+    kf_steps : dict
+        K_f -> control steps run at it (``info["kf"]``: the option C1 chose).
+    kf_switches : int
+        Changes of K_f between consecutive control steps.
     n_success, n_failure : int
         The env's goal counters at the end.
     terminated, truncated : bool
@@ -70,6 +74,8 @@ class EpisodeResult:
     steps: int = 0
     total_reward: float = 0.0
     path_length: float = 0.0
+    kf_steps: dict = field(default_factory=dict)
+    kf_switches: int = 0
     n_success: int = 0
     n_failure: int = 0
     terminated: bool = False
@@ -115,12 +121,17 @@ def run_episode(env, controller, seed: int, max_steps: int | None = None, until:
         on_reset(info)
     result = EpisodeResult(seed=seed)
     com = np.asarray(info["com"], float)
+    kf = info.get("kf")
     while result.steps < limit:
         obs, reward, terminated, truncated, info = env.step(controller.act(obs, info))
         result.steps += 1
         com_next = np.asarray(info["com"], float)
         result.path_length += float(np.hypot(*(com_next - com)))
         com = com_next
+        if "kf" in info:
+            result.kf_steps[info["kf"]] = result.kf_steps.get(info["kf"], 0) + 1
+            result.kf_switches += result.steps > 1 and info["kf"] != kf
+            kf = info["kf"]
         result.terminated, result.truncated = bool(terminated), bool(truncated)
         result.total_reward += float(reward)
         if on_step is not None:

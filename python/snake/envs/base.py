@@ -321,6 +321,7 @@ class SnakeEnv(gymnasium.Env):
             "sensor_forces": self.sim.tactile.readings.reshape(-1).copy(),
             "pressure": self.sim.pneumatics.pressure.copy(),
             "cpg_output": self.z.copy(),
+            "kf": self.kf,
         }
 
     # ------------------------------------------------------------- gym API
@@ -337,6 +338,7 @@ class SnakeEnv(gymnasium.Env):
         self.z = np.zeros(snake.NUM_LINKS)
         self.prev_alpha = np.zeros(snake.NUM_LINKS)
         self.prev_option = float(cfg.options[len(cfg.options) // 2])
+        self.kf = self.prev_option
         self.prev_termination = 0.0
         self.n_success = 0
         self.n_failure = 0
@@ -354,6 +356,7 @@ class SnakeEnv(gymnasium.Env):
 
     def step(self, action):
         tonic, kf, p_e, p_f = self._preprocess_action(action)
+        self.kf = float(kf)
         psi = self.actuator.step(self.config.sim.control_dt, tonic, kf, p_e, p_f)
         self.z = self.actuator.z
         self.sim.step(psi)

@@ -20,6 +20,7 @@ randomization) and the controller.
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
@@ -46,12 +47,16 @@ __all__ = [
 class Trial:
     """Outcome of one goal: ``outcome`` in {"success", "jammed", "backward", "diverged",
     "timeout"}, ``time`` [s] at the end of the trial, ``path_length_m`` the length of the
-    centre of mass's path [m] and ``mean_speed_mps`` that length over the time [m/s]."""
+    centre of mass's path [m] and ``mean_speed_mps`` that length over the time [m/s];
+    ``kf_steps`` the control steps at each K_f (``"0.5": 212``) and ``kf_switches`` the K_f
+    changes between steps (how C1 used its options)."""
 
     seed: int
     outcome: str
     time: float
     path_length_m: float = float("nan")
+    kf_steps: dict = field(default_factory=dict)
+    kf_switches: int = 0
 
     @property
     def mean_speed_mps(self) -> float:
@@ -93,13 +98,30 @@ class EvalResult:
         speeds = [t.mean_speed_mps for t in self.trials if np.isfinite(t.mean_speed_mps)]
         return float(np.mean(speeds)) if speeds else float("nan")
 
+    @property
+    def kf_share(self) -> dict[str, float]:
+        """Share of all the trials' control steps at each K_f (how C1 used its options)."""
+        steps: dict[str, int] = {}
+        for t in self.trials:
+            for k, n in t.kf_steps.items():
+                steps[k] = steps.get(k, 0) + n
+        total = sum(steps.values())
+        return {k: round(n / total, 4) for k, n in sorted(steps.items(), key=lambda kv:
+                                                          float(kv[0]))} if total else {}
+
+    @property
+    def kf_switches_per_goal(self) -> float:
+        """Mean K_f changes per trial (nan if none)."""
+        return float(np.mean([t.kf_switches for t in self.trials])) if self.trials else math.nan
+
     def summary(self) -> dict:
         """Counts and rates as a JSON-friendly dict."""
         return {"method": self.method, "task": self.task, "episodes": self.n,
                 "success_rate": self.success_rate, "mean_time_to_goal_s": self.mean_time_to_goal,
                 "jammed": self.count("jammed"), "backward": self.count("backward"),
                 "diverged": self.count("diverged"), "timeout": self.count("timeout"),
-                "mean_speed_mps": self.mean_speed,
+                "mean_speed_mps": self.mean_speed, "kf_share": self.kf_share,
+                "kf_switches_per_goal": self.kf_switches_per_goal,
                 "trials": [{**asdict(t), "mean_speed_mps": t.mean_speed_mps}
                            for t in self.trials]}
 
@@ -117,7 +139,8 @@ def run_trial(env, controller, seed: int, max_steps: int | None = None,
     ep = run_episode(env, controller, seed, max_steps, until="goal", on_step=on_step,
                      on_reset=on_reset)
     log.debug("%s trial %d: %s at %.2f s", controller.method, ep.seed, ep.outcome, ep.time)
-    return Trial(ep.seed, ep.outcome, ep.time, ep.path_length)
+    return Trial(ep.seed, ep.outcome, ep.time, ep.path_length,
+                 {f"{k:g}": n for k, n in sorted(ep.kf_steps.items())}, ep.kf_switches)
 
 
 def evaluate_controller(controller, episodes: int = 50, seed: int = 0, task: str = "maze",
