@@ -84,8 +84,10 @@ def test_shipped_c1_reaches_obstacle_free_goals():
 
 def test_eval_command_prints_table_and_json(tmp_path, capsys):
     out = tmp_path / "r.json"
+    # --workers 1: the trials run in this process (a pool of fresh interpreters costs more
+    # than the trials; test_parallel_eval.py checks that a pool gives the same JSON)
     code = snake.cli.main(["eval", "--method", "af-local", "--episodes", "2", "--seed", "3",
-                           "--max-steps", "150", "--json", str(out)])
+                           "--max-steps", "150", "--workers", "1", "--json", str(out)])
     assert code == 0
     text = capsys.readouterr().out
     assert "af-local" in text and "success" in text and "jammed" in text
@@ -151,7 +153,8 @@ def test_eval_without_the_jam_rule(tmp_path):
     env.close()
     out = tmp_path / "r.json"
     assert snake.cli.main(["eval", "--method", "af-local", "--episodes", "2", "--seed", "3",
-                           "--max-steps", "150", "--no-jam-rule", "--json", str(out)]) == 0
+                           "--max-steps", "150", "--no-jam-rule", "--workers", "1",
+                           "--json", str(out)]) == 0
     trials = json.loads(out.read_text())[0]["trials"]
     assert len(trials) == 2 and all(t["outcome"] != "jammed" for t in trials)
 
