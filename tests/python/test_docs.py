@@ -1,6 +1,7 @@
 """The docs agree with the code: commands, defaults, layout, links and paths they quote.
 
-Everything is read from the checkout (README.md, docs/*.md, firmware/esp32/README.md) and
+Everything is read from the checkout (README.md, docs/*.md, the result folders' READMEs,
+firmware/esp32/README.md; not docs/history/, a record of what was run then) and
 compared with the real parser of the ``snake`` command (``snake.cli.build_parser``), the
 ``--help`` text of each sub-command and the files on disk, so a renamed option, a moved
 module or a new subpackage that the docs do not follow fails here.
@@ -22,6 +23,7 @@ from snake.cli import build_parser
 
 REPO = Path(__file__).resolve().parents[2]
 DOCS = sorted([REPO / "README.md", *(REPO / "docs").glob("*.md"),
+               *(REPO / "docs" / "results").glob("*/README.md"),
                REPO / "firmware" / "esp32" / "README.md"])
 #: Top-level folders a repository path in the docs starts with.
 REPO_DIRS = ("cpp", "python", "firmware", "tests", "tools", "examples", "docs")
@@ -319,15 +321,61 @@ def test_no_reference_to_files_outside_the_repository():
     assert not hits, hits
 
 
-def test_readme_public_api_table_is_the_package_namespace():
-    """Every name in README "Public API" exists in ``snake``, and every export is listed."""
+def test_public_api_table_is_the_package_namespace():
+    """Every name in docs/api.md's table exists in ``snake``, and every export is listed."""
     import snake
 
-    readme = (REPO / "README.md").read_text()
-    section = readme.split("\n## Public API\n", 1)[1].split("\n## ", 1)[0]
+    section = (REPO / "docs" / "api.md").read_text()
     names = {re.match(r"[A-Za-z_]\w*", code).group(0)
              for row in re.findall(r"^\| (.+?) \| ", section, re.M)
              for code in re.findall(r"`([^`]+)`", row)}
     names.discard("name")  # the header row
     assert names <= set(dir(snake)), names - set(dir(snake))
     assert set(snake.__all__) - {"__version__"} <= names
+
+
+def test_results_md_is_what_the_summary_command_generates():
+    """docs/results.md is generated from the result files (``snake experiment summary``):
+    a hand edit, a new result file or a changed spec that was not regenerated fails here."""
+    from snake.experiments.summary import generate
+
+    spec = REPO / "docs" / "results" / "claims.yml"
+    assert (REPO / "docs" / "results.md").read_text() == generate(spec), \
+        "docs/results.md is stale: run `snake experiment summary`"
+
+
+def test_every_result_folder_has_a_readme_with_command_settings_figure_verdict():
+    for folder in sorted(p for p in (REPO / "docs" / "results").iterdir() if p.is_dir()):
+        readme = folder / "README.md"
+        assert readme.is_file(), f"{_rel(folder)} has no README.md"
+        text = readme.read_text()
+        headings = re.findall(r"^## (.+)$", text, re.M)
+        assert headings == ["Command", "Settings", "Figure", "Verdict"], (_rel(readme), headings)
+        assert _code_blocks(text.split("## Command", 1)[1]), f"{_rel(readme)}: no command"
+        verdict = text.split("## Verdict", 1)[1].strip().splitlines()
+        assert len(verdict) == 3, f"{_rel(readme)}: the verdict is {len(verdict)} lines, not 3"
+        for png in folder.glob("*.png"):
+            assert f"]({png.name})" in text, f"{_rel(readme)} does not show {png.name}"
+        if (folder / "config.yml").is_file():
+            assert "](config.yml)" in text, f"{_rel(readme)} does not link its config.yml"
+
+
+def test_readme_claims_table_is_generated_and_the_readme_short():
+    from snake.experiments.summary import load_spec, render_readme_table, replace_readme_table
+
+    readme = (REPO / "README.md").read_text()
+    table = render_readme_table(load_spec(REPO / "docs" / "results" / "claims.yml"))
+    assert replace_readme_table(readme, table) == readme, \
+        "README's claims table is stale: run `snake experiment summary`"
+    # near the top: before the install instructions
+    assert readme.index("## Paper claims") < readme.index("## Prerequisites")
+    assert len(readme.splitlines()) < 250
+
+
+def test_docs_index_lists_every_page():
+    index = (REPO / "docs" / "README.md").read_text()
+    linked = set(_links(index))
+    pages = {p.relative_to(REPO / "docs").as_posix()
+             for p in [*(REPO / "docs").glob("*.md"), *(REPO / "docs" / "history").glob("*.md")]
+             if p.name != "README.md"}
+    assert pages <= linked, f"docs/README.md does not list {sorted(pages - linked)}"

@@ -14,7 +14,17 @@ from pathlib import Path
 import pytest
 
 from snake.cli import main
-from snake.experiments.summary import INVALIDATED, SpecError, generate, measure_cell
+from snake.experiments.summary import (
+    INVALIDATED,
+    README_END,
+    README_START,
+    SpecError,
+    generate,
+    load_spec,
+    measure_cell,
+    render_readme_table,
+    replace_readme_table,
+)
 
 Z = 1.959964  # the normal quantile of a two-sided 95 % interval
 
@@ -169,12 +179,39 @@ def test_bad_measures_are_one_clear_error(results, measure, message):
         measure_cell(results / "maze", measure)
 
 
-def test_command_writes_and_checks_the_page(results, tmp_path):
+def test_readme_table_gives_verdicts_and_pending(results):
+    table = render_readme_table(load_spec(results / "claims.yml"))
+    rows = [r for r in table.splitlines() if r.startswith("| ")][1:]
+    assert rows == [
+        "| Maze: feedback beats C1 | **not reproduced** | [maze](docs/results/maze/README.md) |",
+        "| Escape: AF fastest | **pending: being regenerated** "
+        "| [escape](docs/results/escape/README.md) |",
+        "| Free speed |  | [envelope](docs/results/envelope/README.md) |"]
+    readme = f"# x\n\nintro\n{README_START}\nold\n{README_END}\nrest\n"
+    assert replace_readme_table(readme, table) == \
+        f"# x\n\nintro\n{README_START}\n{table}{README_END}\nrest\n"
+    with pytest.raises(SpecError, match=r"no .* block"):
+        replace_readme_table("# x\n", table)
+
+
+def test_command_writes_and_checks_the_page_and_the_readme(results, tmp_path):
     out = tmp_path / "results.md"
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# x\n{README_START}\n{README_END}\n")
     spec = results / "claims.yml"
-    assert main(["experiment", "summary", "--spec", str(spec), "--out", str(out), "--check"]) == 1
-    assert main(["experiment", "summary", "--spec", str(spec), "--out", str(out)]) == 0
+    argv = ["experiment", "summary", "--spec", str(spec), "--out", str(out),
+            "--readme", str(readme)]
+    assert main([*argv, "--check"]) == 1
+    assert main(argv) == 0
     assert out.read_text() == generate(spec)
-    assert main(["experiment", "summary", "--spec", str(spec), "--out", str(out), "--check"]) == 0
+    assert "**not reproduced**" in readme.read_text()
+    assert main([*argv, "--check"]) == 0
     out.write_text(out.read_text().replace("70.0", "71.0"))
-    assert main(["experiment", "summary", "--spec", str(spec), "--out", str(out), "--check"]) == 1
+    assert main([*argv, "--check"]) == 1
+    assert main(argv) == 0
+    readme.write_text(readme.read_text().replace("not reproduced", "reproduced"))
+    assert main([*argv, "--check"]) == 1
+    # --no-readme: the page only; a README without the block is an error, not a silent skip
+    readme.write_text("# x\n")
+    assert main([*argv[:-2], "--no-readme", "--check"]) == 0
+    assert main(argv) == 2
