@@ -3,8 +3,8 @@
 In the chain of coupled Matsuoka oscillators a tonic bias on one link shifts its
 neighbours' outputs the other way (same-side inhibition through the coupling). The
 same bias on every link therefore gives alternating link offsets, and the robot's body
-takes a zig-zag mean shape instead of an arc (measured with the envs' head-leading
-coupling at K_f 0.5: mean z of L1..L4 = 0.007 / 0.090 / -0.008 / 0.109 at alpha = 1).
+takes a zig-zag mean shape instead of an arc (docs/sim.md; the numbers:
+docs/history/measurements-in-docstrings.md).
 :func:`bias_gain_matrix` measures the small-signal map ``mean z = G alpha`` on the compiled
 network; :func:`steering_pattern` is the bias direction ``G^-1 t`` whose output shifts follow a
 chosen profile ``t`` along the body, so that a steering command bends the body into an arc.

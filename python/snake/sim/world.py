@@ -33,10 +33,9 @@ class MazeSpec:
         Obstacles along / across the start-goal axis (5 x 6). The paper's "6 x 5"
         does not say which way round; with 6 columns along the 1.5 m axis the grid
         spans ~1.25 m and its first column stands 0.06-0.15 m in front of the head
-        at the start, so most trials began with a head-on collision before the robot
-        moved (measured: a steering P-controller reached 17 % of 30 goals with
-        6 along, 53 % with 5 along; C1 10 % and 13 %). With 5 along the first column
-        is ~0.25 m ahead and the grid is 6 cans (~1.2 m) wide across the axis.
+        at the start, so most trials would begin with a head-on collision before the
+        robot moves (docs/history/measurements-in-docstrings.md). With 5 along the first
+        column is ~0.25 m ahead and the grid is 6 cans (~1.2 m) wide across the axis.
     gap : tuple of float
         Range of the edge-to-edge clearance between neighbours [m].
     noise_clip : float

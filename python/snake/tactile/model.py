@@ -246,7 +246,7 @@ SENSOR_SCHEMA: dict[str, Any] = {
     "gain_sel": _integer(0, 7), "res_x": _integer(0, 3), "res_y": _integer(0, 3),
     "res_z": _integer(0, 3), "hallconf": _integer(0, 15), "osr": _integer(0, 3),
     "dig_filt": _integer(0, 7), "tref": _number(0.0, 65535.0),
-    # added by the MLX90393 configuration record (issue 22); older files lack them
+    # optional: a model file without the MLX90393 configuration record lacks them
     "osr2": may_be_absent(_integer(0, 3)), "burst_data_rate": may_be_absent(_integer(0, 63)),
 }
 

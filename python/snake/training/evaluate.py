@@ -9,9 +9,8 @@ One **trial** is one goal: the episode runs from ``reset(seed)`` until the first
 * ``"timeout"`` -- ``max_steps`` control steps (default: the env's time limit).
 
 Start-up: the controllers' envs set the ``jam_grace`` of their policy's settings (3 s,
-:class:`snake.control.settings.ControllerSettings`): starting from rest the robot cannot move
-the 1 cm per 0.9 s of the jam rule for 2-3 s, and without the grace the env reported
-``"jammed"`` at 0.9 s or 1.8 s in 9 of 12 trials of an early C1.
+:class:`snake.control.settings.ControllerSettings`), so that no trial counts as jammed while
+the robot gets going from rest (docs/controllers.md, "Jam grace").
 
 Trial ``i`` uses seed ``seed + i`` for the env (maze layout, start pose, domain
 randomization) and the controller.

@@ -134,10 +134,10 @@ C1_TEACHER_GAIN = 2.0
 TRAINING_ENV_EXTRAS: dict[str, Any] = {"randomization": None}
 #: EnvConfig fields every env of the learned controllers is trained with.
 C1_ENV_OVERRIDES: dict[str, Any] = {**TRAINING_SETTINGS.env_overrides(), **TRAINING_ENV_EXTRAS}
-#: Executed-action noise of C1's steering demonstrations (DART-style): a plain clone partly
-#: copies its previous-action input, which PPOC's exploration noise then feeds back; with
-#: N(0, 0.3^2) on the executed action that copying fell from +0.08 to +0.016 per +0.2
-#: (docs/controllers.md, "Status").
+#: Executed-action noise of C1's steering demonstrations (DART-style): the labels stay the
+#: clean teacher's, so the clone sees the states its own errors lead to and copies its
+#: previous-action input less, which PPOC's exploration noise would feed back (the
+#: measurement: docs/history/measurements-in-docstrings.md).
 C1_CLONE_NOISE = 0.3
 #: Executed-action noise of R2's reflex demonstrations (DART-style), the std of R2's
 #: PPOC exploration at the recipe's log std -1.5, so the clone has seen those states.

@@ -1,22 +1,19 @@
 """Behaviour-cloning warm starts (C1 from a steering law, R2 from the local reflex).
 
-Why (C1): trained from scratch, PPOC finds a C1 that tracks obstacle-free goals well (98 % at
-curriculum level 6) by pumping saturated, per-link different tonic inputs in time with
-the body wave at K_f = 0.6, and that C1 jams on 3 of 4 maze goals. A steering
-P-controller (:class:`snake.envs.tonic.HeadingTonicPolicy`, the same bias
-``clip(-2 theta_g, -1, 1)`` on every link) at K_f = 0.35 reaches 100 % of the level-6 free
-goals and 66 % of 50 maze goals; at K_f = 0.6 it too reaches only 27 % of 30 maze goals
-(67 % at K_f 0.35), so the frequency C1 settles on matters most. Starting PPOC from a policy that
-imitates this teacher keeps C1 in the teacher's basin (steering bias at the teacher's K_f)
-while fine-tuning on the curriculum's reward.
+PPOC starts from a policy that imitates a teacher, then fine-tunes on the recipe's reward
+(noisy behaviour cloning: M. Laskey et al., "DART: Noise Injection for Robust Imitation
+Learning", CoRL 2017):
 
-Why (R2): PPO from random weights starts R2 at the decoder's neutral output
-(``p_e = p_f = 0.5`` on the triggered links), which costs the AF network maze goals, and
-has not found a better map in 0.66 M steps. :class:`ReflexTeacher` is the paper's local
-reflex written as an R2 action of the env's mapping (:func:`snake.encode_regulator_action`,
-exact with the independent mapping); cloned, it gives
-PPO a start at the reflex's success rate (with the per-link trigger, see
-:func:`snake.regulator_feedback`).
+* C1's teacher is the steering law along the CPG's steering pattern at one K_f option
+  (:func:`snake.training.train_tasks.c1_teacher`), so the clone starts in the teacher's
+  basin: a steering bias at the teacher's K_f.
+* R2's teacher, :class:`ReflexTeacher`, is the paper's local reflex written as an R2 action
+  of the env's mapping (:func:`snake.encode_regulator_action`, exact with the independent
+  mapping), so PPO starts at the reflex's behaviour on the triggered links (see
+  :func:`snake.regulator_feedback`) instead of the decoder's neutral output.
+
+Why these two starts (what PPOC from random weights reached): docs/controllers.md,
+"Training"; the measurements: docs/history/measurements-in-docstrings.md.
 
 What is fitted (:func:`behaviour_clone`), on states the teacher visits in the learner's own
 training env (:func:`collect_demonstrations`, optionally with noise on the executed action,
