@@ -75,7 +75,8 @@ claims:
     result: maze
     command: snake experiment maze --seed 2000 --goals 200 --out docs/results/maze
     page: results/maze/README.md
-    verdict: not reproduced
+    # the reading of the files before the model change (2026-12-25): not reproduced
+    verdict: to be judged on the regenerated files
     here:
       - {label: C1, file: maze_trials.csv, where: {method: c1}, count: {outcome: success}}
       - {label: AF-local, file: maze_trials.csv, where: {method: af-local}, count: {outcome: success}}
@@ -89,7 +90,8 @@ claims:
     result: maze-dr
     command: snake experiment maze --seed 2000 --goals 200 --dr --out docs/results/maze-dr
     page: results/maze-dr/README.md
-    verdict: partly (every feedback method above C1, MPF-local only beyond chance)
+    # the reading of the files before the model change (2026-12-25): partly (every feedback method above C1, MPF-local only beyond chance)
+    verdict: to be judged on the regenerated files
     here:
       - {label: C1, file: maze_trials.csv, where: {method: c1}, count: {outcome: success}}
       - {label: AF-local, file: maze_trials.csv, where: {method: af-local}, count: {outcome: success}}
@@ -101,7 +103,8 @@ claims:
     result: escape
     command: snake experiment escape --out docs/results/escape
     page: results/escape/README.md
-    verdict: not reproduced (no controller leaves the closed pocket)
+    # the reading of the files before the model change (2026-12-25): not reproduced (no controller leaves the closed pocket)
+    verdict: to be judged on the regenerated files
     here:
       - {label: AF-local, file: escape_trials.csv, where: {method: af-local}, count: {success: 1}}
       - {label: AF-learning, file: escape_trials.csv, where: {method: af-learning}, count: {success: 1}}
@@ -113,7 +116,8 @@ claims:
     result: contact-traces
     command: snake experiment contact-traces --out docs/results/contact-traces
     page: results/contact-traces/README.md
-    verdict: reproduced
+    # the reading of the files before the model change (2026-12-25): reproduced
+    verdict: to be judged on the regenerated files
     here:
       - {label: "max |z| in contact AF-local", file: traces_summary.csv, where: {method: af-local}, value: max_abs_z_in_contact, format: "{:.2f}"}
       - {label: "MPF-local", file: traces_summary.csv, where: {method: mpf-local}, value: max_abs_z_in_contact, format: "{:.2f}"}
@@ -125,7 +129,8 @@ claims:
     result: waypoints-seeds
     command: snake experiment waypoints --seed 5000 --trials 100 --out docs/results/waypoints-seeds
     page: results/waypoints-seeds/README.md
-    verdict: reproduced, and contact feedback beats C1
+    # the reading of the files before the model change (2026-12-25): reproduced, and contact feedback beats C1
+    verdict: to be judged on the regenerated files
     here:
       - {label: C1, file: waypoints.csv, where: {method: c1}, count: {completed: 1}}
       - {label: AF-local, file: waypoints.csv, where: {method: af-local}, count: {completed: 1}}
@@ -148,7 +153,8 @@ claims:
     result: training
     command: snake experiment training --runs-root runs --out docs/results/training
     page: results/training/README.md
-    verdict: not reproduced (AF-learning's return flat)
+    # the reading of the files before the model change (2026-12-25): not reproduced (AF-learning's return flat)
+    verdict: to be judged on the regenerated files
     here:
       - {label: "AF-learning start", file: training_summary.csv, where: {method: af-learning}, value: initial_score_mean, format: "{:.0f}"}
       - {label: "end", file: training_summary.csv, where: {method: af-learning}, value: final_score_mean, std: final_score_std, format: "{:.0f}"}
