@@ -46,7 +46,7 @@ notes:
 
 claims:
   - claim: "Remark 1: MPF overshoots and recovers later than AF"
-    paper: "the same contact pulses into both forms: MPF's extra input disturbs the output (Fig. 4)"
+    paper: "Remark 1 and its pulse test: MPF's extra input τ_a b dp/dt disturbs the output, AF's does not"
     result: af-vs-mpf
     command: snake experiment af-vs-mpf --out docs/results/af-vs-mpf
     page: results/af-vs-mpf/README.md
@@ -58,7 +58,7 @@ claims:
       - {label: "MPF", file: remark1_summary.csv, where: {side: e, form: mpf}, value: mean_recovery_delay_s, format: "{:.1f}", unit: " s"}
 
   - claim: "Proposition 1: bias(z) linear in bias(u) and bias(p)"
-    paper: "bias(z) = k_u bias(u) + k_p bias(p), k_p > k_u (AF form)"
+    paper: "Proposition 1 (proof in the appendix): bias(z) = k_u bias(u) + k_p bias(p), k_p > k_u"
     result: bias
     command: snake experiment bias --out docs/results/bias
     page: results/bias/README.md
@@ -71,7 +71,7 @@ claims:
       - {label: "formula", file: proposition1_summary.csv, value: theory_p, format: "{:.3f}"}
 
   - claim: "Maze: contact feedback beats goal tracking alone; AF beats MPF; AF-learning best"
-    paper: "AF-learning reaches the goals most, AF-local next (Sec. VI)"
+    paper: "the training maze: AF-learning's score highest, AF-local next (\"Simulated Training and Evaluation\"; no success rate given)"
     result: maze
     command: snake experiment maze --seed 2000 --goals 200 --out docs/results/maze
     page: results/maze/README.md
@@ -86,7 +86,7 @@ claims:
       - {label: C1+, file: maze_trials.csv, where: {method: c1+}, count: {outcome: success}, per: policy}
 
   - claim: "Maze with Table II randomization: the same ranking"
-    paper: "controllers trained and run under Table II's ranges"
+    paper: "Table II: the ranges of domain randomization"
     result: maze-dr
     command: snake experiment maze --seed 2000 --goals 200 --dr --out docs/results/maze-dr
     page: results/maze-dr/README.md
@@ -99,7 +99,7 @@ claims:
       - {label: AF-learning, file: maze_trials.csv, where: {method: af-learning}, count: {outcome: success}, per: policy}
 
   - claim: "Escape: AF-local and AF-learning fastest and most stable; c has little effect"
-    paper: "finishing times of 5 trials x c in {0.2, 0.5} (Fig. 9)"
+    paper: "\"Escaping experiment\": AF methods outperform in speed and stability; c 0.2 -> 0.5 changes little"
     result: escape
     command: snake experiment escape --out docs/results/escape
     page: results/escape/README.md
@@ -112,7 +112,7 @@ claims:
       - {label: MPF-learning, file: escape_trials.csv, where: {method: mpf-learning}, count: {success: 1}}
 
   - claim: "Joint-space traces: MPF's outputs overshoot under contact"
-    paper: "MPF-local / -learning outputs disturbed on contact, AF's follow the reflex (Figs. 10-12)"
+    paper: "escape traces of each method: MPF's outputs disturbed on contact, AF's follow the reflex"
     result: contact-traces
     command: snake experiment contact-traces --out docs/results/contact-traces
     page: results/contact-traces/README.md
@@ -125,7 +125,7 @@ claims:
       - {label: "MPF-learning", file: traces_summary.csv, where: {method: mpf-learning}, value: max_abs_z_in_contact, format: "{:.2f}"}
 
   - claim: "Waypoints in a dense obstacle array: the AF methods reach every target"
-    paper: "AF-local and AF-learning complete the square and the triangle (Figs. 13-14)"
+    paper: "\"General performance of AF series methods\": AF-local and AF-learning traverse the square and the triangle (one run each)"
     result: waypoints-seeds
     command: snake experiment waypoints --seed 5000 --trials 100 --out docs/results/waypoints-seeds
     page: results/waypoints-seeds/README.md
@@ -149,7 +149,7 @@ claims:
       - {label: AF-learning, file: waypoints.csv, where: {method: af-learning}, count: {completed: 1}}
 
   - claim: "Training: AF-learning scores highest and keeps improving"
-    paper: "training scores of the learned methods against the local ones' (Fig. 8)"
+    paper: "\"Training Score Comparison\": AF-learning highest, the only learner that keeps improving"
     result: training
     command: snake experiment training --runs-root runs --out docs/results/training
     page: results/training/README.md
