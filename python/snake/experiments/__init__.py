@@ -20,16 +20,15 @@ Every experiment takes ``--quick`` (a run of a few seconds), ``--seed`` and ``--
 (default ``out/experiments/<name>``) and is deterministic for a seed on one machine. Its
 settings come from ``snake/configs/experiments/<name>.yml``, with ``--config FILE``,
 ``--set key=value`` and ``--print-config`` (:mod:`.config`); each run writes the effective
-ones to ``<out>/config.yml``. Shared code
+ones to ``<out>/config.yml``. The command line (one registration for all of them) is
+:mod:`snake.commands.experiment`. Shared code
 (controllers, task envs, episodes, CSV) is in :mod:`.runner`. Results and the
 comparison with the paper: ``docs/results.md``.
 """
 
 from __future__ import annotations
 
-import argparse
-
-__all__ = ["EXPERIMENTS", "REPORTS", "add_parser"]
+__all__ = ["EXPERIMENTS", "REPORTS"]
 
 #: Sub-command name -> module (under ``snake.experiments``).
 EXPERIMENTS = {
@@ -46,16 +45,3 @@ EXPERIMENTS = {
 }
 #: Sub-commands that read result files instead of running an experiment (no settings file).
 REPORTS = {"summary": "summary"}
-
-
-def add_parser(subparsers: argparse._SubParsersAction) -> None:
-    """Register ``snake experiment`` and its sub-commands on the top-level parser."""
-    import importlib
-
-    parser = subparsers.add_parser(
-        "experiment", help="reproduce the paper's experiments (figures, tables)",
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = parser.add_subparsers(dest="experiment", metavar="NAME")
-    for module in (*EXPERIMENTS.values(), *REPORTS.values()):
-        importlib.import_module(f"snake.experiments.{module}").add_parser(sub)
-    parser.set_defaults(func=lambda _args: parser.print_help() or 2)

@@ -22,12 +22,12 @@ import numpy as np
 import snake
 from snake.analysis import run_remark1, write_remark1_figure
 from snake.argtypes import finite_float, positive_float
-from snake.experiments.config import add_config_arguments, config_command, settle
-from snake.experiments.runner import add_common_args, write_csv
+from snake.experiments.config import settle
+from snake.experiments.runner import write_csv
 
 log = logging.getLogger(__name__)
 
-__all__ = ["PULSE_COLUMNS", "SIDES", "SUMMARY_COLUMNS", "add_parser", "run_af_vs_mpf"]
+__all__ = ["PULSE_COLUMNS", "SIDES", "SUMMARY_COLUMNS", "add_arguments", "main", "run_af_vs_mpf"]
 
 SIDES = ("e", "f", "both")
 PULSE_COLUMNS = ("side", "form", "pulse", "onset_s", "offset_s", "peak", "settled",
@@ -86,7 +86,8 @@ def run_af_vs_mpf(out: str | Path, seed: int | None = None, quick: bool = False,
     return {"pulses": pulses, "summary": summary, "files": files}
 
 
-def _run(args: argparse.Namespace, settings: dict) -> int:
+def main(args: argparse.Namespace, settings: dict) -> int:
+    """``snake experiment af-vs-mpf`` with its effective settings; returns the exit code."""
     res = run_af_vs_mpf(args.out, quick=args.quick, **settings)
     by = {(r["side"], r["form"]): r for r in res["summary"]}
     for side in dict.fromkeys(r["side"] for r in res["summary"]):
@@ -97,13 +98,9 @@ def _run(args: argparse.Namespace, settings: dict) -> int:
     return 0 if np.isfinite([r["mean_overshoot"] for r in res["summary"]]).all() else 1
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``snake experiment af-vs-mpf``."""
-    p = sub.add_parser("af-vs-mpf", help="Remark 1: AF vs MPF response to contact pulses",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_common_args(p, "af-vs-mpf")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``snake experiment af-vs-mpf``, its settings (the shared ones:
+    :mod:`snake.commands.experiment`)."""
     p.add_argument("--sides", nargs="+", choices=SIDES, help="contact sides of the pulses")
     p.add_argument("--c", type=finite_float, help="free-response input c (the task's: Table I)")
     p.add_argument("--duration", type=positive_float, help="simulated time [s]")
-    add_config_arguments(p, "af-vs-mpf")
-    p.set_defaults(func=config_command(p, "af-vs-mpf", _run))

@@ -24,12 +24,12 @@ import numpy as np
 import snake
 from snake.analysis import run_proposition1, write_proposition1_figure
 from snake.argtypes import finite_float, nonnegative_float, positive_float, positive_int
-from snake.experiments.config import add_config_arguments, config_command, settle
-from snake.experiments.runner import add_common_args, write_csv
+from snake.experiments.config import settle
+from snake.experiments.runner import write_csv
 
 log = logging.getLogger(__name__)
 
-__all__ = ["RUN_COLUMNS", "SUMMARY_COLUMNS", "add_parser", "run_bias"]
+__all__ = ["RUN_COLUMNS", "SUMMARY_COLUMNS", "add_arguments", "main", "run_bias"]
 
 RUN_COLUMNS = ("duty_u", "duty_p", "bias_u", "bias_p", "bias_z", "bias_x", "period_s",
                "amplitude", "alignment")
@@ -82,20 +82,17 @@ def run_bias(out: str | Path, seed: int | None = None, quick: bool = False,
     return {"runs": runs, "summary": summary, "files": files}
 
 
-def _run(args: argparse.Namespace, settings: dict) -> int:
+def main(args: argparse.Namespace, settings: dict) -> int:
+    """``snake experiment bias`` with its effective settings; returns the exit code."""
     run_bias(args.out, quick=args.quick, **settings)
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``snake experiment bias``."""
-    p = sub.add_parser("bias", help="Proposition 1: output bias vs tonic / feedback bias",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_common_args(p, "bias")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``snake experiment bias``, its settings (the shared ones:
+    :mod:`snake.commands.experiment`)."""
     p.add_argument("--c", type=finite_float, help="free-response input c (the task's: Table I)")
     p.add_argument("--duties", type=positive_int, help="grid points per axis")
     p.add_argument("--duration", type=positive_float, help="simulated time of each run [s]")
     p.add_argument("--transient", type=nonnegative_float,
                    help="start-up time left out of the averages [s]")
-    add_config_arguments(p, "bias")
-    p.set_defaults(func=config_command(p, "bias", _run))

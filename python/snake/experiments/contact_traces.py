@@ -24,10 +24,9 @@ from matplotlib.figure import Figure
 
 from snake.argtypes import finite_float, positive_int
 from snake.control.controllers import METHODS
-from snake.experiments.config import add_config_arguments, config_command, settle
+from snake.experiments.config import settle
 from snake.experiments.runner import (
     NOT_TRAINED,
-    add_common_args,
     format_rows,
     load_method,
     make_task_env,
@@ -40,7 +39,7 @@ from snake.experiments.runner import (
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SUMMARY_COLUMNS", "add_parser", "run_contact_traces", "trace_columns"]
+__all__ = ["SUMMARY_COLUMNS", "add_arguments", "main", "run_contact_traces", "trace_columns"]
 
 SUMMARY_COLUMNS = ("method", "status", "seed", "c", "success", "time_s", "contact_fraction",
                    "mean_abs_p", "max_abs_z", "max_abs_z_in_contact", "max_abs_z_free")
@@ -169,21 +168,18 @@ def run_contact_traces(out: str | Path, seed: int | None = None, quick: bool = F
     return {"summary": summary, "files": files}
 
 
-def _run(args: argparse.Namespace, settings: dict) -> int:
+def main(args: argparse.Namespace, settings: dict) -> int:
+    """``snake experiment contact-traces`` with its effective settings; returns the exit code."""
     res = run_contact_traces(args.out, quick=args.quick, **settings)
     print(format_rows(res["summary"]))
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``snake experiment contact-traces``."""
-    p = sub.add_parser("contact-traces", help="per-link N, p and z of one escape run per method",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_common_args(p, "contact-traces")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``snake experiment contact-traces``, its settings (the shared ones:
+    :mod:`snake.commands.experiment`)."""
     p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
                    help="methods to run")
     p.add_argument("--c", type=finite_float, help="free-response input c of the CPG")
     p.add_argument("--max-steps", type=positive_int, help="control steps per run")
     p.add_argument("--every", type=positive_int, help="CSV decimation")
-    add_config_arguments(p, "contact-traces")
-    p.set_defaults(func=config_command(p, "contact-traces", _run))

@@ -31,10 +31,9 @@ from snake.argtypes import finite_float, positive_int
 from snake.control.controllers import METHODS
 from snake.control.registry import policy_path
 from snake.control.settings import policy_settings
-from snake.experiments.config import add_config_arguments, config_command, settle
+from snake.experiments.config import settle
 from snake.experiments.runner import (
     NOT_TRAINED,
-    add_common_args,
     add_dr_argument,
     dr_env_kwargs,
     format_rows,
@@ -49,7 +48,7 @@ from snake.experiments.runner import (
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_parser", "run_escape"]
+__all__ = ["SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_arguments", "main", "run_escape"]
 
 TRIAL_COLUMNS = ("method", "c", "trial", "seed", "status", "success", "finish_time_s",
                  "sim_time_s", "n_failures", "min_distance_m", "final_distance_m",
@@ -181,17 +180,16 @@ def write_escape_figure(rows: list[dict], methods, c_values, time_limit: float,
     return save_figure(fig, path)
 
 
-def _run(args: argparse.Namespace, settings: dict) -> int:
+def main(args: argparse.Namespace, settings: dict) -> int:
+    """``snake experiment escape`` with its effective settings; returns the exit code."""
     res = run_escape(args.out, quick=args.quick, **settings)
     print(format_rows(res["summary"]))
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``snake experiment escape``."""
-    p = sub.add_parser("escape", help="escaping task: finishing time per method and c",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_common_args(p, "escape")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``snake experiment escape``, its settings (the shared ones:
+    :mod:`snake.commands.experiment`)."""
     p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
                    help="methods to run")
     p.add_argument("--c", nargs="+", type=finite_float, dest="c_values", metavar="C",
@@ -199,5 +197,3 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--trials", type=positive_int, help="trials per method and c")
     p.add_argument("--max-steps", type=positive_int, help="control steps per trial")
     add_dr_argument(p)
-    add_config_arguments(p, "escape")
-    p.set_defaults(func=config_command(p, "escape", _run))

@@ -34,9 +34,8 @@ from matplotlib.figure import Figure
 from snake.analysis.stats import wilson_interval
 from snake.argtypes import nonnegative_int, positive_float, positive_int
 from snake.envs.curriculum import OBSTACLE_CURRICULUM
-from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.config import settle, write_config
 from snake.experiments.runner import (
-    add_common_args,
     add_dr_argument,
     dr_env_kwargs,
     save_figure,
@@ -48,8 +47,16 @@ from snake.training.train_tasks import obstacle_level_kwargs
 
 log = logging.getLogger(__name__)
 
-__all__ = ["FORMS", "SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_parser", "choose_gain",
-           "run_feedback_scale", "summarize"]
+__all__ = [
+    "FORMS",
+    "SUMMARY_COLUMNS",
+    "TRIAL_COLUMNS",
+    "add_arguments",
+    "choose_gain",
+    "main",
+    "run_feedback_scale",
+    "summarize",
+]
 
 #: Feedback forms scanned (the local reflex in each); "none" is C1 alone (gain irrelevant).
 FORMS = ("af", "mpf")
@@ -216,17 +223,15 @@ def run_feedback_scale(out: str | Path, seed: int | None = None, quick: bool = F
     return chosen
 
 
-def _run(args: argparse.Namespace, settings: dict) -> int:
+def main(args: argparse.Namespace, settings: dict) -> int:
+    """``snake experiment feedback-scale`` with its effective settings; returns the exit code."""
     run_feedback_scale(args.out, quick=args.quick, **settings)
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``snake experiment feedback-scale``."""
-    p = sub.add_parser("feedback-scale", help="the local reflex at each feedback gain on the "
-                                              "validation goals: the closed-loop scale choice",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_common_args(p, "feedback-scale")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``snake experiment feedback-scale``, its settings (the shared ones:
+    :mod:`snake.commands.experiment`)."""
     p.add_argument("--goals", type=positive_int, help="validation goals per level")
     p.add_argument("--levels", type=nonnegative_int, nargs="+", metavar="LEVEL",
                    help=f"obstacle levels (0..{len(OBSTACLE_CURRICULUM) - 1})")
@@ -236,5 +241,3 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_dr_argument(p)
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
     p.add_argument("--max-steps", type=positive_int, help="control steps per goal")
-    add_config_arguments(p, "feedback-scale")
-    p.set_defaults(func=config_command(p, "feedback-scale", _run))

@@ -39,9 +39,8 @@ from snake.analysis.stats import mcnemar_exact, wilson_interval
 from snake.argtypes import nonnegative_int, positive_int
 from snake.envs.contact_maze import FEEDBACK_RULES
 from snake.envs.curriculum import OBSTACLE_CURRICULUM
-from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.config import settle, write_config
 from snake.experiments.runner import (
-    add_common_args,
     add_dr_argument,
     dr_env_kwargs,
     save_figure,
@@ -53,8 +52,8 @@ from snake.training.train_tasks import obstacle_level_kwargs
 
 log = logging.getLogger(__name__)
 
-__all__ = ["BEHAVIOURS", "SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_parser", "run_headroom",
-           "summarize"]
+__all__ = ["BEHAVIOURS", "SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_arguments", "main",
+           "run_headroom", "summarize"]
 
 #: The fixed feedback behaviours the oracle picks from (``none`` = C1 alone).
 BEHAVIOURS = ("none", *FEEDBACK_RULES)
@@ -208,17 +207,15 @@ def run_headroom(out: str | Path, seed: int | None = None, quick: bool = False,
     return summary
 
 
-def _run(args: argparse.Namespace, settings: dict) -> int:
+def main(args: argparse.Namespace, settings: dict) -> int:
+    """``snake experiment headroom`` with its effective settings; returns the exit code."""
     run_headroom(args.out, quick=args.quick, **settings)
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``snake experiment headroom``."""
-    p = sub.add_parser("headroom", help="C1 alone, fixed feedback rules and their per-goal "
-                                        "oracle on the validation goals",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_common_args(p, "headroom")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``snake experiment headroom``, its settings (the shared ones:
+    :mod:`snake.commands.experiment`)."""
     p.add_argument("--goals", type=positive_int, help="validation goals per level")
     p.add_argument("--levels", type=nonnegative_int, nargs="+", metavar="LEVEL",
                    help=f"obstacle levels (0..{len(OBSTACLE_CURRICULUM) - 1})")
@@ -226,5 +223,3 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_dr_argument(p)
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
     p.add_argument("--max-steps", type=positive_int, help="control steps per goal")
-    add_config_arguments(p, "headroom")
-    p.set_defaults(func=config_command(p, "headroom", _run))

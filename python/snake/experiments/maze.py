@@ -27,9 +27,8 @@ from matplotlib.figure import Figure
 from snake.analysis.stats import wilson_interval
 from snake.argtypes import positive_int
 from snake.control.controllers import METHODS
-from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.config import settle, write_config
 from snake.experiments.runner import (
-    add_common_args,
     add_dr_argument,
     add_policy_run_argument,
     dr_env_kwargs,
@@ -43,7 +42,7 @@ from snake.training.parallel import EvalJob, evaluate_jobs
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_parser", "run_maze"]
+__all__ = ["SUMMARY_COLUMNS", "TRIAL_COLUMNS", "add_arguments", "main", "run_maze"]
 
 TRIAL_COLUMNS = ("method", "policy", "seed", "outcome", "time_s")
 SUMMARY_COLUMNS = ("method", "policies", "goals", "successes", "success_rate", "wilson_low",
@@ -162,16 +161,15 @@ def run_maze(out: str | Path, seed: int | None = None, quick: bool = False,
     return summary
 
 
-def _run(args: argparse.Namespace, settings: dict) -> int:
+def main(args: argparse.Namespace, settings: dict) -> int:
+    """``snake experiment maze`` with its effective settings; returns the exit code."""
     run_maze(args.out, quick=args.quick, **settings)
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``snake experiment maze``."""
-    p = sub.add_parser("maze", help="maze success of every method with Wilson intervals",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_common_args(p, "maze")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``snake experiment maze``, its settings (the shared ones:
+    :mod:`snake.commands.experiment`)."""
     p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
                    help=f"methods to run: {', '.join(METHODS)}")
     p.add_argument("--goals", type=positive_int, help="goals per policy")
@@ -179,5 +177,3 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     add_dr_argument(p)
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
     p.add_argument("--max-steps", type=positive_int, help="control steps per goal")
-    add_config_arguments(p, "maze")
-    p.set_defaults(func=config_command(p, "maze", _run))

@@ -24,7 +24,6 @@ from pathlib import Path
 
 import numpy as np
 
-from snake.argtypes import nonnegative_int
 from snake.control.controllers import METHODS, Controller, load_controller, maze_env_kwargs
 from snake.control.episodes import run_episode as run_controller_episode
 from snake.control.registry import policy_path
@@ -40,7 +39,6 @@ __all__ = [
     "NOT_TRAINED",
     "TASK_SECONDS",
     "Episode",
-    "add_common_args",
     "add_dr_argument",
     "add_policy_run_argument",
     "dr_env_kwargs",
@@ -375,12 +373,3 @@ def save_figure(fig, path: str | Path, dpi: int = 90) -> Path:
     FigureCanvasAgg(fig)
     fig.savefig(path, dpi=dpi)
     return path
-
-
-def add_common_args(parser: argparse.ArgumentParser, name: str) -> None:
-    """``--quick``, ``--seed`` and ``--out`` (default ``out/experiments/<name>``)."""
-    parser.add_argument("--quick", action="store_true",
-                        help="small run (a few seconds) that checks the whole pipeline")
-    parser.add_argument("--seed", type=nonnegative_int, help="base seed")
-    parser.add_argument("--out", type=Path, default=Path("out/experiments") / name,
-                        help=f"output directory (default out/experiments/{name})")

@@ -33,10 +33,9 @@ from snake.analysis.stats import wilson_interval
 from snake.argtypes import positive_float, positive_int
 from snake.control.controllers import METHODS, load_controller
 from snake.control.episodes import run_episode
-from snake.experiments.config import add_config_arguments, config_command, settle, write_config
+from snake.experiments.config import settle, write_config
 from snake.experiments.runner import (
     TASK_SECONDS,
-    add_common_args,
     dr_env_kwargs,
     format_rows,
     make_task_env,
@@ -50,7 +49,7 @@ from snake.training.parallel import run_in_processes, worker_env
 
 log = logging.getLogger(__name__)
 
-__all__ = ["PHYSICS", "SUMMARY_COLUMNS", "TASKS", "TRIAL_COLUMNS", "add_parser",
+__all__ = ["PHYSICS", "SUMMARY_COLUMNS", "TASKS", "TRIAL_COLUMNS", "add_arguments", "main",
            "run_stability", "stability_trial", "summarize"]
 
 #: Tasks of the scan.
@@ -240,16 +239,15 @@ def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
     return {"trials": rows, "summary": summary, "blow_ups": blow_ups}
 
 
-def _run(args: argparse.Namespace, settings: dict) -> int:
+def main(args: argparse.Namespace, settings: dict) -> int:
+    """``snake experiment stability`` with its effective settings; returns the exit code."""
     run_stability(args.out, quick=args.quick, resume=args.resume, **settings)
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``snake experiment stability``."""
-    p = sub.add_parser("stability", help="blow-up scan: every task, method and physics",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_common_args(p, "stability")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``snake experiment stability``, its settings (the shared ones:
+    :mod:`snake.commands.experiment`)."""
     p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
                    help=f"methods to run: {', '.join(METHODS)}")
     p.add_argument("--tasks", nargs="+", choices=TASKS, metavar="TASK",
@@ -265,6 +263,3 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
     p.add_argument("--resume", action="store_true",
                    help="go on with the stopped scan in --out (same settings)")
-    add_config_arguments(p, "stability")
-    p.set_defaults(func=config_command(p, "stability", _run))
-

@@ -52,10 +52,9 @@ from snake.control.episodes import run_episode
 from snake.control.registry import policy_path
 from snake.envs import ENV_SPECS
 from snake.envs.contact_maze import ContactMazeEnv
-from snake.experiments.config import add_config_arguments, config_command, settle
+from snake.experiments.config import settle
 from snake.experiments.runner import (
     NOT_TRAINED,
-    add_common_args,
     load_method,
     make_task_env,
     method_label,
@@ -71,8 +70,18 @@ from snake.training.validation import read_evaluations
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CURVE_COLUMNS", "SUCCESS_COLUMNS", "SUMMARY_COLUMNS", "add_parser", "find_runs",
-           "goal_statistics", "read_curve", "read_success", "run_training"]
+__all__ = [
+    "CURVE_COLUMNS",
+    "SUCCESS_COLUMNS",
+    "SUMMARY_COLUMNS",
+    "add_arguments",
+    "find_runs",
+    "goal_statistics",
+    "main",
+    "read_curve",
+    "read_success",
+    "run_training",
+]
 
 LEARNED = ("af-learning", "mpf-learning", "c1+")
 LOCAL = ("af-local", "mpf-local")
@@ -436,7 +445,8 @@ def _success_panel(ax, success: dict) -> None:
     ax.legend(fontsize=8)
 
 
-def _run(args: argparse.Namespace, settings: dict) -> int:
+def main(args: argparse.Namespace, settings: dict) -> int:
+    """``snake experiment training`` with its effective settings; returns the exit code."""
     res = run_training(args.out, quick=args.quick, **settings)
     for row in res["summary"]:
         log.info("training summary %s", {k: v for k, v in row.items()
@@ -444,11 +454,9 @@ def _run(args: argparse.Namespace, settings: dict) -> int:
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``snake experiment training``."""
-    p = sub.add_parser("training", help="training score curves of the five methods",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_common_args(p, "training")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``snake experiment training``, its settings (the shared ones:
+    :mod:`snake.commands.experiment`)."""
     p.add_argument("--runs-root", type=Path,
                    help="where to look for <stem>[_seed<k>] run dirs (snake train puts them "
                         "under runs)")
@@ -456,5 +464,3 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="run dir of a learned method (repeat for more seeds)")
     p.add_argument("--eval-episodes", type=positive_int,
                    help="evaluation episodes of AF-/MPF-local")
-    add_config_arguments(p, "training")
-    p.set_defaults(func=config_command(p, "training", _run))

@@ -43,14 +43,11 @@ from snake.argtypes import finite_float, positive_float, positive_int
 from snake.control.controllers import METHODS, load_controller
 from snake.envs.contact_maze import ContactMazeEnv
 from snake.experiments.config import (
-    add_config_arguments,
-    config_command,
     settle,
     write_config,
 )
 from snake.experiments.runner import (
     NOT_TRAINED,
-    add_common_args,
     add_dr_argument,
     add_policy_run_argument,
     dr_env_kwargs,
@@ -70,8 +67,19 @@ from snake.training.parallel import run_in_processes
 
 log = logging.getLogger(__name__)
 
-__all__ = ["CANS", "COLUMNS", "SUMMARY_COLUMNS", "DenseWaypointEnv", "WaypointSetup",
-           "add_parser", "dense_obstacles", "run_one", "run_waypoints", "summarize"]
+__all__ = [
+    "CANS",
+    "COLUMNS",
+    "SUMMARY_COLUMNS",
+    "DenseWaypointEnv",
+    "WaypointSetup",
+    "add_arguments",
+    "dense_obstacles",
+    "main",
+    "run_one",
+    "run_waypoints",
+    "summarize",
+]
 
 COLUMNS = ("task", "method", "seed", "status", "targets", "targets_reached", "completed",
            "time_s", "n_failures", "path_length_m", "contact_fraction", "n_obstacles",
@@ -469,18 +477,17 @@ def write_paths_figure(runs: dict, methods, tasks, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
-def _run(args: argparse.Namespace, settings: dict) -> int:
+def main(args: argparse.Namespace, settings: dict) -> int:
+    """``snake experiment waypoints`` with its effective settings; returns the exit code."""
     res = run_waypoints(args.out, quick=args.quick, **settings)
     # one seed: the runs themselves; more: the per-method summary
     print(format_rows(res["rows"] if settings["trials"] == 1 else res["summary"]))
     return 0
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``snake experiment waypoints``."""
-    p = sub.add_parser("waypoints", help="square / triangle targets in a dense can array",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_common_args(p, "waypoints")
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The flags of ``snake experiment waypoints``, its settings (the shared ones:
+    :mod:`snake.commands.experiment`)."""
     p.add_argument("--methods", nargs="+", choices=METHODS, metavar="METHOD",
                    help="methods to run")
     p.add_argument("--tasks", nargs="+", choices=TASKS, help="waypoint figures")
@@ -494,5 +501,3 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=positive_int, help="parallel worker processes")
     add_policy_run_argument(p)
     add_dr_argument(p)
-    add_config_arguments(p, "waypoints")
-    p.set_defaults(func=config_command(p, "waypoints", _run))
