@@ -80,8 +80,7 @@ class ControllerSettings:
         model's envelope before any controller was evaluated (``case1_vs_scale`` of
         ``snake envelope``, docs/controllers.md "Feedback scale"): the largest scale of the
         grid (0.1, 0.2, 0.5, 1) whose Case I keeps >= 0.5 of the free speed with L1 off its
-        80 deg bend limit (< 60 deg): 0.77 at 38 deg; at 0.5 and 1 the link sits on the
-        limit (79 deg) and the robot keeps 0.50 / 0.49.
+        80 deg bend limit (< 60 deg).
     trigger : {"global", "link"}
         Event trigger of R2's feedback (``EnvConfig.regulator_trigger``).
     jam_grace : float
