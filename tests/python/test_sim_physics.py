@@ -281,3 +281,36 @@ def test_contact_parameters_go_together():
         RobotParams(contact_stiffness=None)
     with pytest.raises(ValueError, match="contact_damping"):
         RobotParams(contact_damping=-1.0)
+
+
+@pytest.mark.parametrize("clamp", [100.0, 1.0e4])
+def test_velocity_clamp_clips_the_unconstrained_prediction(clamp):
+    """One physics step from rest under a zig-zag torque on L1's middle segment.
+
+    The step's velocities are ``M^-1 tau dt`` (no contact, no velocity-product terms at
+    rest). tau = +-0.2 N m on the segment's two joints predicts 260 rad/s there (the
+    segments' fastest mode, smallest mass-matrix eigenvalue about 1.5e-6 kg m^2): PyBullet's
+    default clamp (100) clips it coordinate by coordinate, a clamp out of reach does not.
+    """
+    from snake.sim import SimConfig
+
+    robot = RobotParams(max_joint_velocity=clamp)
+    sim = SnakeSimulator(SimConfig(control_dt=1 / 30, physics_substeps=13))
+    sim.reset(PhysicsParams(robot=robot), np.zeros((0, 2)), (0.0, 0.0), 0.0)
+    rob, pb = sim.robot, sim.client
+    q = [s[0] for s in pb.getJointStates(rob.body_id, rob.all_joints)]
+    mass = np.array(pb.calculateMassMatrix(rob.body_id, q))
+    tau = np.zeros(len(rob.all_joints))
+    tau[4], tau[5] = 0.2, -0.2  # DOFs 4, 5: the joints at both ends of L1's middle segment
+    expected = np.linalg.solve(mass, tau) * sim.config.physics_dt
+    rob.set_all_torques(forces=tau.tolist())
+    pb.stepSimulation()
+    qd = np.array([s[1] for s in pb.getJointStates(rob.body_id, rob.all_joints)])
+    sim.close()
+    assert np.abs(expected).max() > 150.0
+    if clamp > np.abs(expected).max():
+        # same dynamics: only the order of floating-point operations differs
+        np.testing.assert_allclose(qd, expected, rtol=1e-6, atol=1e-9)
+    else:
+        assert np.abs(qd).max() == pytest.approx(clamp)
+        assert np.abs(qd - expected).max() > 50.0

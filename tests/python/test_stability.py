@@ -96,3 +96,44 @@ def test_resume_refuses_a_foreign_partial_file(tmp_path):
     with pytest.raises(ValueError, match="do not run"):
         stability.run_stability(out, quick=True, methods=["c1"], tasks=["maze"],
                                 seconds=0.3, resume=True)
+
+
+def _escape_top_speed(method: str, seed: int, robot, randomization: bool, seconds: float):
+    """The largest rigid-body speed [m/s] after any control step of one escape trial."""
+    import numpy as np
+
+    from snake.control.controllers import load_controller
+    from snake.control.episodes import run_episode
+    from snake.experiments.runner import dr_env_kwargs, make_task_env
+    from snake.sim.randomization import PhysicsParams
+
+    ctrl = load_controller(method)
+    env = make_task_env(ctrl, "escape", c=stability.ESCAPE_C, physics=PhysicsParams(robot=robot),
+                        **dr_env_kwargs(randomization))
+    speeds = []
+
+    def on_step(_info, _reward):
+        speeds.append(float(np.hypot(*env.sim.robot.state.vel.T).max()))
+
+    try:
+        run_episode(env, ctrl, seed, round(seconds * 30), until="success", on_step=on_step)
+    finally:
+        env.close()
+    return max(speeds)
+
+
+def test_velocity_clamp_out_of_reach_removes_the_traced_dr_divergence():
+    """Escape seed 50002 with its Table II draw (10.7 psi, ground friction 0.30), MPF-local.
+
+    With the model's clamp (PyBullet's default, 100 rad/s) the trial diverges at 0.87 s
+    (6.65 m/s, docs/history/2026-12-25-dr-divergence-trace.md): the clamp clips one
+    sub-joint's unconstrained prediction and the chain behind it whips. With the clamp out
+    of reach (1e4) the same 1.5 s stay a gait (1.49 m/s measured).
+    """
+    from snake.sim.robot import RobotParams
+
+    clamped = _escape_top_speed("mpf-local", 50002, RobotParams(), True, 1.5)
+    free = _escape_top_speed("mpf-local", 50002, RobotParams(max_joint_velocity=1.0e4), True,
+                             1.5)
+    assert clamped > 5.0  # the divergence reproduces (measured here; bits differ across hosts)
+    assert free < 2.0

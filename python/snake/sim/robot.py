@@ -85,6 +85,13 @@ class RobotParams:
     #: contact damping ratio of 0.5 (docs/sim.md, "Contact").
     contact_stiffness: float | None = 3000.0
     contact_damping: float | None = 10.0
+    #: PyBullet's clamp on every generalized velocity [rad/s; m/s for the two sliders],
+    #: applied after each velocity update of a physics step, the unconstrained prediction
+    #: ``qd + M^-1 tau dt`` included. The model keeps PyBullet's default, 100; clipping one
+    #: sub-joint's prediction injects energy into the chain behind it, the cause of the
+    #: randomized blow-ups, and a clamp out of reach (1e4) removes them but changes some
+    #: nominal trajectories (docs/sim.md, "Contact").
+    max_joint_velocity: float = 100.0
 
     def __post_init__(self) -> None:
         if self.n_segments < 3:
@@ -315,6 +322,8 @@ class SnakeRobot:
         pb.resetJointState(self.body_id, head, float(heading))
         self.n_joints = len(self.joint_ids)
         self.joints_per_link = pr.n_segments + 1
+        # body-wide in PyBullet (btMultiBody::setMaxCoordinateVelocity)
+        pb.changeDynamics(self.body_id, -1, maxJointVelocity=pr.max_joint_velocity)
         for link in range(2, n):
             pb.changeDynamics(
                 self.body_id,
