@@ -34,17 +34,18 @@ def test_seed_ranges():
 
 
 def test_eval_sweep_equals_snake_eval(local_ray, tmp_path):
-    # 2 seeds x 2 DR settings of the shipped C1 on obstacle-free level 6 goals (trials end
-    # at seed-dependent times, 8.8-11.7 s measured): each task's trials must be exactly
-    # those of `snake eval`'s evaluation of the same trial seeds (the same code and seeds)
+    # Sweep seed 1 x 2 DR settings of the shipped C1 on obstacle-free level 6 goals, 2
+    # episodes of 60 control steps each (2 s: all time out, but each trial's path length is
+    # a seed- and physics-dependent float): each task's trials must be exactly those of
+    # `snake eval`'s evaluation of the same trial seeds, 2 and 3 (sweep seed x episodes)
     out = tmp_path / "sweep"
     assert snake.cli.main(["sweep", "eval", "--method", "c1", "--task", "free", "--level", "6",
-                           "--seeds", "0-1", "--episodes", "1", "--dr", "both", "--out",
-                           str(out), "--no-progress"]) == 0
+                           "--seeds", "1", "--episodes", "2", "--dr", "both",
+                           "--max-steps", "60", "--out", str(out), "--no-progress"]) == 0
     with open(out / "summary.csv", newline="") as f:
         rows = list(csv.DictReader(f))
     assert [(r["method"], r["seed"], r["dr"]) for r in rows] == [
-        ("c1", "0", "False"), ("c1", "0", "True"), ("c1", "1", "False"), ("c1", "1", "True")]
+        ("c1", "1", "False"), ("c1", "1", "True")]
     data = json.loads((out / "summary.json").read_text())
     for dr in (False, True):
         env_kwargs = {"level": 6}
@@ -52,13 +53,14 @@ def test_eval_sweep_equals_snake_eval(local_ray, tmp_path):
             from snake.sim.randomization import DomainRandomization
 
             env_kwargs["randomization"] = DomainRandomization()
-        ref = evaluate("c1", episodes=2, seed=0, task="free", env_kwargs=env_kwargs)
+        ref = evaluate("c1", episodes=2, seed=2, task="free", max_steps=60,
+                       env_kwargs=env_kwargs)
         got = [t for r in data if r["dr"] == dr for t in r["trials"]]
-        assert got == [{"seed": t.seed, "outcome": t.outcome, "time": t.time}
-                       for t in ref.trials]
+        assert got == ref.summary()["trials"]
+        assert len({t["path_length_m"] for t in got}) == 2  # two seeds, two episodes
     # DR changes the physics: the same seeds do not give the same episodes
-    times = {r["dr"]: [t["time"] for t in r["trials"]] for r in data if r["seed"] == 0}
-    assert times[True] != times[False]
+    paths = {r["dr"]: [t["path_length_m"] for t in r["trials"]] for r in data}
+    assert paths[True] != paths[False]
     assert (out / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
