@@ -178,9 +178,18 @@ def test_read_recording_rejects_bad_files(tmp_path, text, match):
         envelope.read_recording(path)
 
 
-def test_envelope_command_writes_strict_json(tmp_path):
+def test_envelope_command_writes_strict_json(quick_envelope, tmp_path, monkeypatch):
+    import snake.commands.envelope as command
     from snake.cli import main
+    from snake.sim.randomization import PhysicsParams
 
+    def measured(physics, settings):
+        # the command's measurement is the fixture's (the nominal physics, quick trials):
+        # the trials run once per session, the command writes what they gave
+        assert physics == PhysicsParams() and settings == envelope.EnvelopeSettings.quick()
+        return quick_envelope
+
+    monkeypatch.setattr(command, "measure_envelope", measured)
     out = tmp_path / "env"
     assert main(["envelope", "--quick", "--out", str(out)]) == 0
     data = json.loads((out / "envelope.json").read_text())  # strict: no NaN/Infinity
