@@ -497,8 +497,8 @@ def test_run_recipe_trains_in_an_env_with_the_recipes_failure_rule(tmp_path):
 # ------------------------------------------------------------------ 9. file modes
 @pytest.mark.parametrize("mask", [0o022, 0o077, 0o002])
 def test_written_files_follow_the_umask(mask, run_checkpoint, tmp_path):
+    from snake.fileio import atomic_write_text
     from snake.learning.train import _atomic_save
-    from snake.tactile.model import atomic_write_text
 
     old = os.umask(mask)
     try:

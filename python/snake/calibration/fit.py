@@ -25,8 +25,9 @@ from snake._core import Mlx90393Config, tactile_basis_size
 from snake.calibration import report
 from snake.calibration.metrics import heldout_metrics
 from snake.calibration.samples import MAX_FIELD_UT, SensorSamples, read_samples
+from snake.fileio import dumps_json, loads_json
 from snake.progress import expect, tick
-from snake.tactile.model import TactileModel, dumps_json, loads_json
+from snake.tactile.model import TactileModel
 from snake.tactile.selection import DEFAULT_ORDER_CANDIDATES, block_split
 
 log = logging.getLogger(__name__)

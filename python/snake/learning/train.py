@@ -21,7 +21,6 @@ import importlib.util
 import logging
 import os
 import re
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -35,7 +34,7 @@ from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.logger import Logger, configure
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv
 
-from snake.fileio import follow_umask
+from snake.fileio import atomic_open
 from snake.learning.grouped_vec_env import GroupedSubprocVecEnv
 from snake.learning.ppoc import PPOC
 
@@ -90,20 +89,10 @@ class TrainConfig:
 
 
 def _atomic_save(model: BaseAlgorithm, path: Path) -> None:
-    """Save ``model`` to ``path`` via a temp file in the same folder and ``os.replace``."""
+    """Save ``model`` to ``path`` in one step (:func:`snake.fileio.atomic_open`)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp_", suffix=".zip", dir=path.parent)
-    try:
-        follow_umask(fd)  # mkstemp's 0600 would outlive the rename
-        with os.fdopen(fd, "wb") as f:
-            model.save(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_open(path, "wb") as f:
+        model.save(f)
 
 
 def list_checkpoints(checkpoint_dir: str | os.PathLike) -> list[tuple[int, Path]]:

@@ -23,7 +23,7 @@ from snake.tactile.dipole import (
     design_field_envelope,
     press_sequence,
 )
-from snake.tactile.model import TactileModel, atomic_write_text
+from snake.tactile.model import TactileModel
 from snake.tactile.selection import block_split, full_scale, relative_rmse, select_hyperparameters
 
 __all__ = [
@@ -37,7 +37,6 @@ __all__ = [
     "TactileConditioning",
     "TactileForceModel",
     "TactileModel",
-    "atomic_write_text",
     "block_split",
     "default_sensor_config",
     "design_field_envelope",

@@ -9,19 +9,16 @@ temperatures in degC. Files are versioned JSON (see ``docs/tactile.md``).
 
 from __future__ import annotations
 
-import json
 import logging
 import os
-import tempfile
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from snake import _core
 from snake._core import Mlx90393Config, TactileConditioning, TactileForceModel
-from snake.fileio import follow_umask
+from snake.fileio import atomic_write_text, dumps_json, loads_json, read_text
 from snake.tactile.selection import (
     DEFAULT_H_CANDIDATES,
     DEFAULT_ORDER_CANDIDATES,
@@ -69,58 +66,6 @@ def _optional_vector(name: str, value: Any, m: int) -> np.ndarray | None:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} contains NaN or inf")
     return arr
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file in the same directory and rename.
-
-    An existing file is replaced in one step (``os.replace``) and never left
-    half-written; on error the temporary file is removed. The file's mode follows the
-    umask (:func:`snake.fileio.follow_umask`).
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        follow_umask(fd)  # mkstemp's 0600 would outlive the rename
-        with os.fdopen(fd, "w", encoding="utf-8") as out:
-            out.write(text)
-            out.flush()
-            os.fsync(out.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def dumps_json(data: Any) -> str:
-    """Strict JSON text (indented, trailing newline): NaN / Infinity raise ValueError."""
-    return json.dumps(data, indent=1, allow_nan=False) + "\n"
-
-
-def _reject_constant(name: str) -> None:
-    raise ValueError(f"{name} is not valid JSON (non-finite numbers are not allowed)")
-
-
-def loads_json(text: str) -> Any:
-    """Parse strict JSON: ValueError on syntax errors, NaN / Infinity and deep nesting."""
-    try:
-        return json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as err:
-        raise ValueError(f"invalid JSON: {err}") from None
-    except RecursionError:
-        raise ValueError("invalid JSON: nested too deeply") from None
-
-
-def read_text(path: str | os.PathLike) -> str:
-    """UTF-8 text of a file; ValueError (one line, no traceback) if it cannot be read."""
-    try:
-        return Path(path).read_text(encoding="utf-8")
-    except IsADirectoryError:
-        raise ValueError("is a directory, expected a file") from None
-    except OSError as err:
-        raise ValueError(f"cannot read: {err.strerror or err}") from None
-    except UnicodeDecodeError as err:
-        raise ValueError(f"not UTF-8 text (byte {err.start})") from None
 
 
 # ---- strict schema of the model file ------------------------------------------------

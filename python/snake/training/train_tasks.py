@@ -59,6 +59,7 @@ from snake.envs.contact_maze import ContactMazeEnv
 from snake.envs.curriculum import OBSTACLE_CURRICULUM
 from snake.envs.goal_tracking import GoalTrackingEnv, make_config
 from snake.envs.tonic import GivenTonic, HeadingTonicPolicy
+from snake.fileio import atomic_write_text
 from snake.learning.interface import option_action_space
 from snake.learning.policy_file import load_policy
 from snake.learning.ppoc import PPOC
@@ -410,9 +411,8 @@ class CurriculumCallback(BaseCallback):
         self._save()
 
     def _save(self) -> None:
-        tmp = self.state_file.with_suffix(".tmp")
-        tmp.write_text(json.dumps({"level": self.level, "num_timesteps": self.num_timesteps}))
-        os.replace(tmp, self.state_file)
+        atomic_write_text(self.state_file, json.dumps({"level": self.level,
+                                                       "num_timesteps": self.num_timesteps}))
 
 
 #: Success rate of the last 200 goals at which the obstacle curriculum goes one level denser.

@@ -38,6 +38,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from snake.analysis.stats import wilson_interval
 from snake.control.controllers import load_controller
+from snake.fileio import atomic_write_text
 from snake.learning.train import _atomic_save, checkpoint_path
 from snake.training.evaluate import EvalResult, evaluate_controller
 from snake.training.parallel import EvalJob, evaluate_jobs
@@ -200,9 +201,7 @@ class ValidationCallback(BaseCallback):
             self.best = {**row, "validation_seeds": [self.seed, self.seed + self.goals - 1],
                          "task": self.task, "method": self.method,
                          "env_kwargs": json.loads(json.dumps(self.env_kwargs, default=str))}
-            tmp = self.run_dir / f".{BEST_FILE}.tmp"
-            tmp.write_text(json.dumps(self.best, indent=2) + "\n")
-            os.replace(tmp, self.run_dir / BEST_FILE)
+            atomic_write_text(self.run_dir / BEST_FILE, json.dumps(self.best, indent=2) + "\n")
         self._last = n
         log.info("validation at %d steps: %d / %d goals (%.0f %%, Wilson %.2f-%.2f), %d "
                  "jammed; best %s", n, row["successes"], row["goals"], 100 * row["success_rate"],

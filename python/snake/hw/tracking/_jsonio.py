@@ -7,26 +7,24 @@ a default), numbers must be finite and arrays must have the documented shape.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
+
+from snake.fileio import read_json
 
 #: Larger tracking files are refused (they are a few kB).
 MAX_BYTES = 1 << 20
 
 
 def read_object(path: str | Path, required: set[str], optional: set[str]) -> dict:
-    """The JSON object in ``path`` with exactly the allowed keys; ValueError otherwise."""
-    p = Path(path)
-    if p.stat().st_size > MAX_BYTES:
-        raise ValueError(f"{p}: larger than {MAX_BYTES} bytes")
-    try:
-        data = json.loads(p.read_text())
-    except (UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ValueError(f"{p}: not valid JSON ({err})") from None
-    return check_keys(data, required, optional, str(p))
+    """The JSON object in ``path`` with exactly the allowed keys; ValueError otherwise.
+
+    NaN is read (an unknown RMS is written as NaN); :func:`number` refuses it elsewhere.
+    """
+    data = read_json(path, max_bytes=MAX_BYTES, allow_nan=True)
+    return check_keys(data, required, optional, str(path))
 
 
 def check_keys(data: object, required: set[str], optional: set[str], where: str) -> dict:
