@@ -172,6 +172,19 @@ claims:
       - {label: reflex, file: headroom_summary.csv, where: {level: 0, behaviour: reflex}, successes: successes, trials: goals}
       - {label: oracle, file: headroom_summary.csv, where: {level: 0, behaviour: oracle}, successes: successes, trials: goals}
 
+  - claim: "Feedback scale: the gain on p chosen in closed loop"
+    paper: "p enters the CPG at scale 1"
+    result: feedback-scale
+    command: snake experiment feedback-scale --workers 2 --out docs/results/feedback-scale
+    page: results/feedback-scale/README.md
+    verdict: "0.2 chosen; the paper's 1 reaches the fewest validation goals"
+    here:
+      - {label: C1 alone, file: feedback_scale_summary.csv, where: {form: none, level: all}, successes: successes, trials: goals}
+      - {label: "reflex AF at 0.2", file: feedback_scale_summary.csv, where: {form: af, level: all, gain: "0.2"}, successes: successes, trials: goals}
+      - {label: "MPF at 0.2", file: feedback_scale_summary.csv, where: {form: mpf, level: all, gain: "0.2"}, successes: successes, trials: goals}
+      - {label: "AF at 1", file: feedback_scale_summary.csv, where: {form: af, level: all, gain: "1"}, successes: successes, trials: goals}
+      - {label: "MPF at 1", file: feedback_scale_summary.csv, where: {form: mpf, level: all, gain: "1"}, successes: successes, trials: goals}
+
   - claim: "The simulator does not blow up (body speed over 2 m/s)"
     paper: "— (a check of the model)"
     result: stability

@@ -76,11 +76,9 @@ class ControllerSettings:
         envelope``); one bias of 2 on every link stops it, so C1's actions take the pattern's
         shape from its teacher. (0.5 for the policies of the model before identification.)
     feedback_gain : float
-        The CPG receives ``feedback_gain * p`` (the paper: 1). 0.2, chosen on the frozen
-        model's envelope before any controller was evaluated (``case1_vs_scale`` of
-        ``snake envelope``, docs/controllers.md "Feedback scale"): the largest scale of the
-        grid (0.1, 0.2, 0.5, 1) whose Case I keeps >= 0.5 of the free speed with L1 off its
-        80 deg bend limit (< 60 deg).
+        The CPG receives ``feedback_gain * p`` (the paper: 1). 0.2: the gain of the grid
+        (0.1, 0.2, 0.5, 1) whose local reflex reaches the most validation goals in closed
+        loop (``snake experiment feedback-scale``, docs/controllers.md "Feedback scale").
     trigger : {"global", "link"}
         Event trigger of R2's feedback (``EnvConfig.regulator_trigger``).
     jam_grace : float
