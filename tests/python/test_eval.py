@@ -208,3 +208,22 @@ def test_demo_default_maze_seed_is_the_documented_one(tmp_path, monkeypatch, cap
     assert snake.cli.main(["demo", "--out", str(tmp_path), "--no-gif", "--seed", "7"]) == 0
     assert seen == [demo.MAZE_DEMO_SEED, 7]
     assert f"(seed {demo.MAZE_DEMO_SEED})" in capsys.readouterr().out
+
+
+def test_table_prints_a_dash_for_a_mean_over_no_trials():
+    # no success: no time to goal; a trial of no time: no speed
+    r = EvalResult("c1", "maze", [Trial(0, "jammed", 0.0, 0.0)])
+    row = format_table([r]).splitlines()[2].split()
+    assert row[:4] == ["c1", "maze", "1", "0%"]
+    assert row[4] == "\u2013" and row[5] == "\u2013" and "nan" not in format_table([r])
+
+
+def test_eval_all_lists_c1_first(capsys):
+    # 15 control steps (0.5 s) from rest: no method reaches a goal, so every time is "\u2013"
+    code = snake.cli.main(["eval", "--all", "--episodes", "1", "--max-steps", "15",
+                           "--workers", "1", "--no-progress"])
+    assert code == 0
+    rows = capsys.readouterr().out.splitlines()[2:]
+    assert [r.split()[0] for r in rows] == ["c1", "af-local", "mpf-local", "af-learning",
+                                            "mpf-learning", "c1+"]
+    assert all(r.split()[4] == "\u2013" for r in rows)

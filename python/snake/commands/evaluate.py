@@ -34,8 +34,8 @@ from snake.envs.curriculum import CURRICULUM
 
 log = logging.getLogger(__name__)
 
-#: Methods of ``--all`` (the paper's five maze controllers).
-ALL_METHODS = ("af-local", "mpf-local", "af-learning", "mpf-learning", "c1+")
+#: Methods of ``--all``: the baseline C1 first, then the paper's five maze controllers.
+ALL_METHODS = ("c1", "af-local", "mpf-local", "af-learning", "mpf-learning", "c1+")
 
 
 #: Jam window of ``--no-jam-rule`` [s]: longer than any episode.
@@ -206,8 +206,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("eval", help="evaluate controllers (success, time, jams)",
                               description=__doc__,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--method", choices=["c1", *ALL_METHODS], default=None)
-    p.add_argument("--all", action="store_true", help="the five maze methods")
+    p.add_argument("--method", choices=ALL_METHODS, default=None,
+                   help="controller to evaluate (c1: the goal tracker without feedback)")
+    p.add_argument("--all", action="store_true",
+                   help="every method: the baseline c1 first, then the five maze methods")
     p.add_argument("--episodes", type=number(1, 1_000_000, integer=True), default=50)
     p.add_argument("--seed", type=nonnegative_int, default=0)
     p.add_argument("--task", choices=["maze", "free"], default="maze")

@@ -263,6 +263,8 @@ def plot_summary(rows: list[dict], png: Path) -> Path:
 
 def run_from_args(args: argparse.Namespace) -> int:
     """Run the sweep and print the path of its summary."""
+    from snake.training.evaluate import format_mean
+
     try:
         import ray  # noqa: F401
     except ImportError:
@@ -279,7 +281,7 @@ def run_from_args(args: argparse.Namespace) -> int:
     for r in rows:
         print(f"{r['method']:<14}{r['seed']:>5d}{'on' if r['dr'] else 'off':>5}"
               f"{r['episodes']:>8d}{100 * r['success_rate']:>8.0f}%"
-              f"{r['mean_time_to_goal_s']:>10.1f}")
+              f"{format_mean(r['mean_time_to_goal_s'], '.1f'):>10}")
     print(f"wrote {Path(args.out) / 'summary.csv'} and summary.png")
     return 0
 

@@ -31,12 +31,16 @@ from snake.progress import tick
 
 log = logging.getLogger(__name__)
 
+#: Table cell of a mean over no trials (an en dash).
+NO_VALUE = "\u2013"
+
 __all__ = [
     "EvalResult",
     "Trial",
     "episode_scores",
     "evaluate",
     "evaluate_controller",
+    "format_mean",
     "format_table",
     "run_trial",
 ]
@@ -219,13 +223,19 @@ def evaluate(method: str, episodes: int = 50, seed: int = 0, task: str = "maze",
 
 def format_table(results: list[EvalResult]) -> str:
     """Plain-text table: method, task, episodes, success, mean time to goal, mean speed,
-    failures."""
+    failures; "–" where a mean has no trials (no success, no time)."""
     head = (f"{'method':<14}{'task':<6}{'episodes':>9}{'success':>9}{'time [s]':>10}"
             f"{'speed [m/s]':>12}{'jammed':>8}{'backward':>9}{'timeout':>8}{'diverged':>9}")
     rows = [head, "-" * len(head)]
     for r in results:
         rows.append(f"{r.method:<14}{r.task:<6}{r.n:>9d}{100 * r.success_rate:>8.0f}%"
-                    f"{r.mean_time_to_goal:>10.1f}{r.mean_speed:>12.3f}{r.count('jammed'):>8d}"
+                    f"{format_mean(r.mean_time_to_goal, '.1f'):>10}"
+                    f"{format_mean(r.mean_speed, '.3f'):>12}{r.count('jammed'):>8d}"
                     f"{r.count('backward'):>9d}{r.count('timeout'):>8d}"
                     f"{r.count('diverged'):>9d}")
     return "\n".join(rows)
+
+
+def format_mean(value: float, spec: str) -> str:
+    """``value`` formatted with ``spec``, or "–" for the nan of a mean over no trials."""
+    return NO_VALUE if math.isnan(value) else format(value, spec)
