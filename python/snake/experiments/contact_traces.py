@@ -31,7 +31,7 @@ from snake.experiments.runner import (
     load_method,
     make_task_env,
     method_label,
-    run_episode,
+    run_traced_episode,
     save_figure,
     task_step_limit,
     write_csv,
@@ -141,7 +141,7 @@ def run_contact_traces(out: str | Path, seed: int | None = None, quick: bool = F
             continue
         env = make_task_env(ctrl, "escape", c=float(c))
         try:
-            ep = run_episode(ctrl, env, seed, max_steps, record=True)
+            ep = run_traced_episode(env, ctrl, seed, max_steps, record=True)
         finally:
             env.close()
         tr = ep.trace

@@ -40,7 +40,7 @@ from snake.experiments.runner import (
     load_method,
     make_task_env,
     method_label,
-    run_episode,
+    run_traced_episode,
     save_figure,
     task_step_limit,
     write_csv,
@@ -100,7 +100,7 @@ def run_escape(out: str | Path, seed: int | None = None, quick: bool = False,
             eps = []
             try:
                 for k in range(trials):
-                    ep = run_episode(ctrl, env, seed + k, max_steps)
+                    ep = run_traced_episode(env, ctrl, seed + k, max_steps)
                     eps.append(ep)
                     log.info("escape %s c=%.1f trial %d/%d: %s at %.1f s (%d failures, "
                              "closest %.2f m)", method, c, k + 1, trials,

@@ -5,7 +5,7 @@ logged message if its policy is not trained), builds the task env with
 :func:`make_task_env` (the method's maze setup of
 :func:`snake.control.controllers.maze_env_kwargs`, the paper's free-response input ``c``
 as :class:`snake.envs.base.EnvConfig` field ``c``) and runs seeded episodes with
-:func:`run_episode`, which returns the outcome and, on request, every control step's
+:func:`run_traced_episode`, which returns the outcome and, on request, every control step's
 signals (contact vector N, feedback p, CPG output z, tonic action, head position).
 
 Episode ``k`` of an experiment uses seed ``seed + k`` for the env (layout, start pose)
@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from snake.control.controllers import METHODS, Controller, load_controller, maze_env_kwargs
-from snake.control.episodes import run_episode as run_controller_episode
+from snake.control.episodes import run_episode
 from snake.control.registry import policy_path
 from snake.control.settings import policy_settings
 from snake.envs.contact_maze import ContactMazeEnv
@@ -48,7 +48,7 @@ __all__ = [
     "method_label",
     "policy_run_arg",
     "policy_run_spec",
-    "run_episode",
+    "run_traced_episode",
     "save_figure",
     "task_step_limit",
     "write_csv",
@@ -186,7 +186,7 @@ def make_task_env(controller, task: str, env_cls=None, **overrides):
     Returns
     -------
     snake.envs.contact_maze.ContactMazeEnv
-        Unwrapped: :func:`run_episode` applies the step limit.
+        Unwrapped: :func:`run_traced_episode` applies the step limit.
     """
     env_cls = env_cls or ContactMazeEnv
     # the env of the controller's policy settings (K_f options, tonic map, period, ...)
@@ -246,14 +246,15 @@ class Episode:
         return self.n_success > 0
 
 
-def run_episode(controller, env, seed: int, max_steps: int, record: bool = False,
-                stop_on_success: bool = True) -> Episode:
-    """Run one seeded episode of ``controller`` in ``env``.
+def run_traced_episode(env, controller, seed: int, max_steps: int, record: bool = False,
+                       stop_on_success: bool = True) -> Episode:
+    """Run one seeded episode (:func:`snake.control.episodes.run_episode`) and collect what
+    the experiments report: times, distances, contact fraction and, on request, the trace.
 
     Parameters
     ----------
-    controller : snake.control.controllers.Controller
     env : snake.envs.contact_maze.ContactMazeEnv
+    controller : snake.control.controllers.Controller
     seed : int
         Seed of ``env.reset`` and ``controller.reset``.
     max_steps : int
@@ -293,7 +294,7 @@ def run_episode(controller, env, seed: int, max_steps: int, record: bool = False
             ep.pocket_exit_time = float(info["time"])
         ep.n_success = int(info["n_success"])
 
-    res = run_controller_episode(env, controller, seed, max_steps,
+    res = run_episode(env, controller, seed, max_steps,
                       until="success" if stop_on_success else "end", on_step=on_step)
     info = res.info
     ep.steps = res.steps

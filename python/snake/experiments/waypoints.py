@@ -56,7 +56,7 @@ from snake.experiments.runner import (
     load_policy_runs,
     make_task_env,
     method_label,
-    run_episode,
+    run_traced_episode,
     save_figure,
     task_step_limit,
     write_csv,
@@ -235,7 +235,8 @@ def run_one(method: str, policy: str | None, task: str, seed: int, setup: Waypoi
                         c=float(setup.c), **extra)
     try:
         # always recorded: the path length is measured on the head's trace
-        ep = run_episode(ctrl, env, seed, setup.max_steps, record=True, stop_on_success=False)
+        ep = run_traced_episode(env, ctrl, seed, setup.max_steps, record=True,
+                                stop_on_success=False)
         pts = env.waypoints.copy()
         obstacles = np.asarray(env.sim.obstacles.centers, float).reshape(-1, 2)
     finally:
@@ -255,7 +256,7 @@ def run_one(method: str, policy: str | None, task: str, seed: int, setup: Waypoi
 def _run_jobs(jobs: list[tuple], setup: WaypointSetup, workers: int) -> list[tuple]:
     """:func:`run_one` of every ``(method, policy, task, seed, record)``, in ``jobs``' order."""
     with progress_bar(len(jobs), "waypoints", unit="runs") as bar:
-        if workers <= 1:  # run_episode ticks the open bar once per run
+        if workers <= 1:  # run_traced_episode ticks the open bar once per run
             return [run_one(*job[:4], setup, record=job[4]) for job in jobs]
         return run_in_processes(run_one, [(*job[:4], setup, job[4]) for job in jobs],
                                 workers, lambda _i, _r: bar.advance(1))
