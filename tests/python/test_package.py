@@ -73,7 +73,9 @@ def test_bare_import_registers_every_id_without_pybullet_or_torch(tmp_path):
 @pytest.mark.slow
 def test_plain_sb3_ppo_trains_on_every_id_in_subprocess_workers(tmp_path):
     # a user's script: `import snake`, then SB3's own make_vec_env with SubprocVecEnv (its
-    # workers only find the ids if they register on import) and plain PPO, 256 steps per id
+    # workers only find the ids if they register on import) and plain PPO: per id one
+    # worker (each starts a fresh interpreter, the test's main cost) and 128 steps, two
+    # rollouts of 64 with a PPO update between them
     res = _run("""
         import gymnasium
         from stable_baselines3 import PPO
@@ -84,10 +86,10 @@ def test_plain_sb3_ppo_trains_on_every_id_in_subprocess_workers(tmp_path):
 
         if __name__ == "__main__":
             for env_id in sorted(k for k in gymnasium.registry if k.startswith("snake/")):
-                venv = make_vec_env(env_id, n_envs=2, seed=0, vec_env_cls=SubprocVecEnv)
+                venv = make_vec_env(env_id, n_envs=1, seed=0, vec_env_cls=SubprocVecEnv)
                 model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1,
                             seed=0, device="cpu")
-                model.learn(256)
+                model.learn(128)
                 print(env_id, venv.action_space.shape, model.num_timesteps, flush=True)
                 venv.close()
     """, tmp_path)
@@ -95,7 +97,7 @@ def test_plain_sb3_ppo_trains_on_every_id_in_subprocess_workers(tmp_path):
     # (PyBullet prints its banner to stdout too)
     rows = [line.split() for line in res.stdout.splitlines() if line.startswith("snake/")]
     assert [r[0] for r in rows] == IDS
-    assert all(int(r[-1]) >= 256 for r in rows)
+    assert all(int(r[-1]) >= 128 for r in rows)
     shapes = {r[0]: r[1] for r in rows}
     assert shapes["snake/GoalTracking-v0"] == "(5,)"  # 4 tonic actions + the option
     # R2's actions in the training preset's independent mapping: [p_e (4), p_f (4)]
