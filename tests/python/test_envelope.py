@@ -139,8 +139,10 @@ def test_recording_without_headings_cannot_call_a_turn_usable(quick_envelope):
 
 def test_turn_sweep_goes_on_until_a_command_is_not_usable():
     """From s = 2 in steps of 2: each command is run until one fails the usable rule."""
+    # 10 s trials (6 s scored): measured s = 2, 4 usable (0.078, 0.063 m/s), s = 6 too slow
+    # (0.045 m/s), as with 14 s trials (0.079, 0.063, 0.046 m/s)
     settings = envelope.EnvelopeSettings(
-        kf_values=(), steer_values=(2.0,), steer_step=2.0, steer_limit=12.0, duration_s=14.0,
+        kf_values=(), steer_values=(2.0,), steer_step=2.0, steer_limit=12.0, duration_s=10.0,
         settle_s=4.0, uturn_limit_s=1.0, case1_scales=(1.0,))
     env, _ = envelope.measure_envelope(settings=settings)
     rows = env["turn_vs_bias"]
