@@ -8,6 +8,7 @@
 # trained on it: shown as "being regenerated" until a rerun replaces them and its name is
 # taken off this list.
 invalidated:
+  - headroom
   - maze
   - maze-dr
   - maze-1M
@@ -184,6 +185,7 @@ claims:
       - {label: "MPF at 0.2", file: feedback_scale_summary.csv, where: {form: mpf, level: all, gain: "0.2"}, successes: successes, trials: goals}
       - {label: "AF at 1", file: feedback_scale_summary.csv, where: {form: af, level: all, gain: "1"}, successes: successes, trials: goals}
       - {label: "MPF at 1", file: feedback_scale_summary.csv, where: {form: mpf, level: all, gain: "1"}, successes: successes, trials: goals}
+      - {label: "per-goal oracle of C1, AF, MPF at 0.2", file: feedback_scale_summary.csv, where: {form: oracle, level: all}, successes: successes, trials: goals}
 
   - claim: "The simulator does not blow up (body speed over 2 m/s)"
     paper: "— (a check of the model)"

@@ -8,7 +8,7 @@ import json
 import pytest
 
 import snake.cli
-from snake.experiments.feedback_scale import ALL_LEVELS, choose_gain, summarize
+from snake.experiments.feedback_scale import ALL_LEVELS, choose_gain, oracle_trials, summarize
 
 
 def _rows(gain, form, level, outcomes):
@@ -41,6 +41,22 @@ def test_summary_pools_forms_and_levels_and_compares_with_c1():
     # pooled reflex success: gain 0.2 (5 + 3) / 16, gain 1.0 (6 + 0) / 16
     chosen = choose_gain(summary)
     assert chosen["gain"] == 0.2 and chosen["pooled"] == {"0.2": 0.5, "1.0": 0.375}
+
+
+def test_oracle_takes_per_goal_the_best_of_c1_and_the_reflexes_at_the_gain():
+    rows = (_rows("", "none", 0, ["success", "jammed", "jammed", "jammed"])
+            + _rows(0.2, "af", 0, ["jammed", "success", "jammed", "jammed"])
+            + _rows(0.2, "mpf", 0, ["success", "jammed", "jammed", "backward"])
+            + _rows(1.0, "af", 0, ["jammed", "jammed", "success", "jammed"]))
+    rows[8]["time_s"] = 5.0  # MPF reaches goal 0 faster than C1 alone (10 s)
+    oracle = oracle_trials(rows, 0.2)
+    # goals 0 and 1 reached (gain 1.0's goal 2 is not in the oracle's set)
+    assert [t["outcome"] for t in oracle] == ["success", "success", "jammed", "jammed"]
+    assert oracle[0]["time_s"] == 5.0 and {t["form"] for t in oracle} == {"oracle"}
+    summary = summarize(rows + oracle)
+    pooled = {(s["gain"], s["form"]): s for s in summary if s["level"] == ALL_LEVELS}
+    assert pooled[(0.2, "oracle")]["gain_over_c1"] == pytest.approx(0.25)
+    assert choose_gain(summary)["gain"] == 0.2  # the oracle takes no part in the choice
 
 
 def test_a_tie_goes_to_the_smaller_gain():

@@ -16,7 +16,8 @@ choose any p in [0, 1] of it, zero included.
 Outputs in ``--out``: ``feedback_scale_trials.csv`` (gain, form, level, seed, outcome,
 time_s), ``feedback_scale_summary.csv`` (per gain and form, pooled and per level: success
 with its Wilson 95 % interval, failures, mean time to goal, the gain over C1 alone),
-``chosen.json`` (the chosen gain and the pooled rates it was chosen on) and
+``chosen.json`` (the chosen gain and the pooled rates it was chosen on; the summary's form
+``oracle`` is :func:`oracle_trials` at that gain) and
 ``feedback_scale.png``.
 """
 
@@ -54,6 +55,7 @@ __all__ = [
     "add_arguments",
     "choose_gain",
     "main",
+    "oracle_trials",
     "run_feedback_scale",
     "summarize",
 ]
@@ -61,6 +63,7 @@ __all__ = [
 #: Feedback forms scanned (the local reflex in each); "none" is C1 alone (gain irrelevant).
 FORMS = ("af", "mpf")
 ALL_LEVELS = "all"
+ORACLE = "oracle"
 TRIAL_COLUMNS = ("gain", "form", "level", "seed", "outcome", "time_s")
 SUMMARY_COLUMNS = ("gain", "form", "level", "goals", "successes", "success_rate", "wilson_low",
                    "wilson_high", "gain_over_c1", "mean_time_to_goal_s", "jammed", "backward",
@@ -110,6 +113,25 @@ def summarize(rows: list[dict]) -> list[dict]:
     return out
 
 
+def oracle_trials(rows: list[dict], gain: float) -> list[dict]:
+    """Per goal the best of C1 alone, AF-local and MPF-local at ``gain`` (form ``"oracle"``).
+
+    A goal counts as reached when any of the three reached it, in the fastest one's time: the
+    success a regulator choosing per goal among no feedback and the two reflexes could reach,
+    the headroom over C1 alone.
+    """
+    per_goal: dict[tuple, list[dict]] = {}
+    for r in rows:
+        if r["form"] == "none" or (r["form"] in FORMS and float(r["gain"]) == float(gain)):
+            per_goal.setdefault((r["level"], r["seed"]), []).append(r)
+    out = []
+    for (level, seed), trials in sorted(per_goal.items()):
+        reached = [t for t in trials if t["outcome"] == "success"]
+        best = min(reached, key=lambda t: t["time_s"]) if reached else trials[0]
+        out.append({**best, "gain": gain, "form": ORACLE, "level": level, "seed": seed})
+    return out
+
+
 def choose_gain(summary: list[dict]) -> dict:
     """The gain whose reflex trials (both forms, all levels) reach the most goals.
 
@@ -120,7 +142,7 @@ def choose_gain(summary: list[dict]) -> dict:
     """
     pooled: dict[float, list[int]] = {}
     for s in summary:
-        if s["form"] != "none" and s["level"] == ALL_LEVELS:
+        if s["form"] in FORMS and s["level"] == ALL_LEVELS:
             k_n = pooled.setdefault(float(s["gain"]), [0, 0])
             k_n[0] += s["successes"]
             k_n[1] += s["goals"]
@@ -129,6 +151,13 @@ def choose_gain(summary: list[dict]) -> dict:
     rates = {g: k / n for g, (k, n) in pooled.items()}
     best = max(sorted(rates), key=lambda g: rates[g])  # max keeps the first (smallest) of ties
     return {"gain": best, "pooled": {str(g): round(r, 4) for g, r in sorted(rates.items())}}
+
+
+def feedback_scale_title(goals: int, levels: Sequence[int], dr: bool) -> str:
+    """The figure's title: goals, levels, physics."""
+    return (f"feedback scale: {goals} validation goals x obstacle levels "
+            f"{', '.join(str(lv) for lv in levels)}, "
+            + ("Table II randomization" if dr else "nominal physics"))
 
 
 def _figure(summary: list[dict], title: str, chosen: float) -> Figure:
@@ -146,6 +175,11 @@ def _figure(summary: list[dict], title: str, chosen: float) -> Figure:
                         for s in rows]).T * 100
         ax.errorbar(g, rate, yerr=err, marker="o", capsize=3, color=colour,
                     label=f"{form.upper()}-local")
+    oracle = [s for s in pooled if s["form"] == ORACLE]
+    if oracle:
+        ax.plot([chosen], [100 * oracle[0]["success_rate"]], "g*", ms=12,
+                label=f"oracle (best of C1 alone, AF, MPF per goal) "
+                      f"{100 * oracle[0]['success_rate']:.0f} %")
     ax.axvline(chosen, color="k", ls="--", lw=1, label=f"chosen gain {chosen:g}")
     ax.set_xscale("log")
     ax.set_xlabel("feedback gain (CPG receives gain * p)")
@@ -200,16 +234,14 @@ def run_feedback_scale(out: str | Path, seed: int | None = None, quick: bool = F
     rows = [{"gain": g, "form": form, "level": lv, "seed": t.seed, "outcome": t.outcome,
              "time_s": round(t.time, 3)}
             for (g, form, lv), result in zip(keys, results, strict=True) for t in result.trials]
-    summary = summarize(rows)
-    chosen = choose_gain(summary)
+    chosen = choose_gain(summarize(rows))
+    summary = summarize(rows + oracle_trials(rows, chosen["gain"]))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "feedback_scale_trials.csv", rows, TRIAL_COLUMNS)
     write_csv(out / "feedback_scale_summary.csv", summary, SUMMARY_COLUMNS)
     (out / "chosen.json").write_text(json.dumps(chosen, indent=2) + "\n")
-    title = (f"feedback scale: {goals} validation goals per level x {len(settings['levels'])} "
-             f"levels, seeds {seed}-{seed + goals - 1}"
-             + (", Table II randomization" if settings["dr"] else ", nominal physics"))
+    title = feedback_scale_title(goals, settings["levels"], settings["dr"])
     save_figure(_figure(summary, title, chosen["gain"]), out / "feedback_scale.png")
     for s in summary:
         if s["level"] == ALL_LEVELS:
