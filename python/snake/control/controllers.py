@@ -33,6 +33,7 @@ control period), never from the current training recipe.
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 import os
 from pathlib import Path
@@ -46,7 +47,7 @@ from snake.control.adapters import scale_observation
 from snake.control.frozen_c1 import FrozenC1Tonic
 from snake.control.option_policy import OptionPolicy
 from snake.control.registry import policy_path
-from snake.control.settings import ControllerSettings, policy_settings
+from snake.control.settings import ControllerSettings, policy_records, policy_settings
 from snake.envs.goal_tracking import make_config
 
 log = logging.getLogger(__name__)
@@ -57,8 +58,10 @@ __all__ = [
     "Controller",
     "LearnedRegulatorController",
     "TonicController",
+    "check_policy_kind",
     "load_controller",
     "maze_env_kwargs",
+    "policy_kind",
 ]
 
 #: Methods accepted by :func:`load_controller`, in report order.
@@ -74,6 +77,88 @@ MAZE_SETUP = {
     "mpf-learning": ("mpf", "regulator"),
     "c1+": ("none", "none"),
 }
+
+
+#: Kind of policy file each method's ``model_path`` takes: the training task of its learned
+#: part (``snake train c1|c1+|r2``), R2's with the CPG form it was trained in.
+METHOD_POLICY_KIND = {"c1": "c1", "af-local": "c1", "mpf-local": "c1", "c1+": "c1+",
+                      "af-learning": "r2 af", "mpf-learning": "r2 mpf"}
+#: Observations of the policies of each training task (C1: GoalTracking's 13; the maze's 19).
+POLICY_OBS_DIM = {"c1": 13, "c1+": 19, "r2": 19}
+#: What to pass a policy of each kind to, for the one-line error of a mismatch.
+_KIND_USE = {"c1": "--method c1, af-local or mpf-local (or --c1 of the learning methods)",
+             "c1+": "--method c1+", "r2": "--method af-learning or mpf-learning",
+             "r2 af": "--method af-learning", "r2 mpf": "--method mpf-learning"}
+
+
+def _kind_label(kind: str) -> str:
+    """``"an R2 (AF)"``, ``"a C1"``: the kind with its article."""
+    task, _, feedback = kind.partition(" ")
+    article = "an" if task == "r2" else "a"
+    return f"{article} {task.upper()} ({feedback.upper()})" if feedback else \
+        f"{article} {task.upper()}"
+
+
+def _recorded_kind(model_path: Path) -> str | None:
+    """The training task (and R2's feedback form) recorded with a policy file, if any."""
+    for meta, _, recipe_key in policy_records(model_path):
+        if not meta.is_file():
+            continue
+        try:
+            data = json.loads(meta.read_text())
+        except (OSError, json.JSONDecodeError):
+            return None  # policy_settings has reported the unreadable record
+        recipe = data.get(recipe_key) if recipe_key and isinstance(data, dict) else data
+        if isinstance(recipe, dict) and recipe.get("task") in POLICY_OBS_DIM:
+            feedback = recipe.get("feedback")
+            if recipe["task"] == "r2" and feedback in ("af", "mpf"):
+                return f"r2 {feedback}"
+            return str(recipe["task"])
+    return None
+
+
+def policy_kind(model_path: str | os.PathLike, policy: OptionPolicy) -> str:
+    """The kind of a loaded policy file: ``"c1"``, ``"c1+"``, ``"r2 af"``, ``"r2 mpf"`` (or
+    ``"r2"`` without a record of its form).
+
+    The recorded training task (shipped metadata, a run's ``recipe.json``) must agree with
+    the network: 13 observations for C1, 19 for C1+ and R2, one option for R2 only.
+
+    Raises
+    ------
+    ValueError
+        If the network fits no kind, or contradicts its record.
+    """
+    path = Path(model_path)
+    if policy.obs_dim == POLICY_OBS_DIM["c1"] and policy.n_options > 1:
+        shape_kind = "c1"
+    elif policy.obs_dim == POLICY_OBS_DIM["r2"]:
+        shape_kind = "r2" if policy.n_options == 1 else "c1+"
+    else:
+        raise ValueError(f"{path.name} observes {policy.obs_dim} values with "
+                         f"{policy.n_options} option(s): not a C1 (13 observations), C1+ or "
+                         "R2 (19) policy")
+    recorded = _recorded_kind(path)
+    if recorded is None:
+        return shape_kind
+    if recorded.partition(" ")[0] != shape_kind:
+        raise ValueError(f"{path.name} is recorded as {_kind_label(recorded)} policy but its "
+                         f"network ({policy.obs_dim} observations, {policy.n_options} "
+                         f"option(s)) is {_kind_label(shape_kind)} one")
+    return recorded
+
+
+def check_policy_kind(expected: str, model_path: str | os.PathLike, policy: OptionPolicy,
+                      flag: str) -> None:
+    """Raise a one-line ``ValueError`` unless the policy is of kind ``expected``
+    (:data:`METHOD_POLICY_KIND`); ``flag`` names the option that gave the file."""
+    kind = policy_kind(model_path, policy)
+    if kind == expected or (kind == "r2" and expected.startswith("r2")):
+        return
+    name = Path(model_path).name
+    if flag == "--c1":
+        raise ValueError(f"--c1 {name} is {_kind_label(kind)} policy; --c1 takes a C1 policy")
+    raise ValueError(f"{flag} {name} is {_kind_label(kind)} policy; use {_KIND_USE[kind]}")
 
 
 #: EnvConfig fields of the controllers' evaluation envs that are not policy settings:
@@ -176,6 +261,7 @@ class TonicController(Controller):
         self.model_path = Path(model_path) if model_path else policy_path(default)
         self.settings = policy_settings(self.model_path)
         self.policy = OptionPolicy(self.model_path, deterministic, trust)
+        check_policy_kind(METHOD_POLICY_KIND[method], self.model_path, self.policy, "--model")
         self.scale = self.settings.obs_scale(self.policy.obs_dim)
         # C1+ was trained with zeta_14 = 0 (PPOC does not hand beta to the env), C1 never
         # sees it; the local-reflex methods report C1's beta there.
@@ -221,7 +307,12 @@ class LearnedRegulatorController(Controller):
         self.c1_path = Path(c1_path) if c1_path else policy_path("c1")
         # R2's settings rule the env (its frozen C1 was trained with the same options)
         self.settings = policy_settings(self.model_path)
+        self.policy = OptionPolicy(self.model_path, deterministic, trust)
+        check_policy_kind(METHOD_POLICY_KIND[method], self.model_path, self.policy, "--model")
         c1_settings = policy_settings(self.c1_path)
+        self.tonic = FrozenC1Tonic(self.c1_path, deterministic,
+                                   scale=c1_settings.obs_scale(13), trust=trust)
+        check_policy_kind("c1", self.c1_path, self.tonic.policy, "--c1")
         if c1_settings.kf_options != self.settings.kf_options:
             raise ValueError(f"C1 {self.c1_path.name} has K_f options {c1_settings.kf_options}, "
                              f"R2 {self.model_path.name} was trained with "
@@ -230,14 +321,11 @@ class LearnedRegulatorController(Controller):
             log.warning("C1 %s was trained at a control period of %.4f s, R2 %s at %.4f s",
                         self.c1_path.name, c1_settings.control_dt, self.model_path.name,
                         self.settings.control_dt)
-        self.policy = OptionPolicy(self.model_path, deterministic, trust)
         n_actions = snake.regulator_action_size(self.settings.regulator_action)
         if self.policy.net.primitive_dim != n_actions:
             raise ValueError(f"R2 {self.model_path.name} acts with {self.policy.net.primitive_dim} "
                              f"values, its settings' regulator_action "
                              f"{self.settings.regulator_action!r} decodes {n_actions}")
-        self.tonic = FrozenC1Tonic(self.c1_path, deterministic,
-                                   scale=c1_settings.obs_scale(13), trust=trust)
         self.scale = self.settings.obs_scale(19)
 
     @property

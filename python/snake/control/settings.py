@@ -33,6 +33,7 @@ __all__ = [
     "REGULATOR_ACTIONS",
     "TRIGGERS",
     "ControllerSettings",
+    "policy_records",
     "policy_settings",
 ]
 
@@ -274,9 +275,14 @@ class ControllerSettings:
                    force_gain=float(overrides.get("force_gain", 4.0)))
 
 
-def _records(model_path: Path):
-    """Metadata files of a policy file: ``<stem>.json`` (shipped), ``../recipe.json`` (a run)."""
+def policy_records(model_path: str | Path) -> tuple[tuple[Path, str, str | None], ...]:
+    """Metadata files of a policy file, with their settings key and the key of the training
+    recipe inside them (None: the file is the recipe): ``<stem>.json`` (shipped or exported),
+    ``recipe.json`` of its run (a run's ``final_model.zip``) and ``../recipe.json``
+    (``checkpoints/ckpt_<N>.zip``)."""
+    model_path = Path(model_path)
     return ((model_path.with_suffix(".json"), "settings", "recipe"),
+            (model_path.parent / "recipe.json", "settings", None),
             (model_path.parent.parent / "recipe.json", "settings", None))
 
 
@@ -284,7 +290,8 @@ def policy_settings(model_path: str | Path) -> ControllerSettings:
     """The :class:`ControllerSettings` a policy file (``.safetensors``, ``.zip``) was trained with.
 
     Reads the ``settings`` object of its shipped metadata (``<stem>.json``) or of its run's
-    ``recipe.json`` (one folder up from ``checkpoints/ckpt_<N>.zip``); a record of a run
+    ``recipe.json`` (next to ``final_model.zip``, one folder up from
+    ``checkpoints/ckpt_<N>.zip``); a record of a run
     without ``settings`` gives :meth:`ControllerSettings.from_env_overrides` of its
     ``env_overrides`` at the 50 Hz period of that time. A zip without any record gets the
     defaults, with a warning.
@@ -295,7 +302,7 @@ def policy_settings(model_path: str | Path) -> ControllerSettings:
         If a record exists but its settings are malformed.
     """
     path = Path(model_path)
-    for meta, key, legacy_key in _records(path):
+    for meta, key, legacy_key in policy_records(path):
         if not meta.is_file():
             continue
         try:
@@ -312,5 +319,6 @@ def policy_settings(model_path: str | Path) -> ControllerSettings:
         recipe = data.get(legacy_key, {}) if legacy_key else data
         if isinstance(recipe, dict) and isinstance(recipe.get("env_overrides"), dict):
             return ControllerSettings.from_env_overrides(recipe["env_overrides"])
-    log.warning("no recorded settings for %s: using the defaults %s", path, ControllerSettings())
+    log.warning("no recorded settings for %s (no %s next to it, no recipe.json of a run): "
+                "using the ControllerSettings defaults", path, path.with_suffix(".json").name)
     return ControllerSettings()

@@ -12,9 +12,9 @@ A shipped or exported policy is two files with one stem:
   shapes and dtypes exactly.
 
 SB3 zips (:meth:`PPOC.load`) unpickle their contents, so a crafted zip runs code. They
-remain the training checkpoints of a run directory (``<run>/checkpoints/*.zip`` next to
-``<run>/recipe.json``, owned by the current user, not writable by others:
-:func:`is_run_checkpoint`); any other zip is refused unless the caller trusts it
+remain the training checkpoints of a run directory (``<run>/checkpoints/*.zip`` and
+``<run>/final_model.zip``, with ``<run>/recipe.json``, owned by the current user, not
+writable by others: :func:`is_run_checkpoint`); any other zip is refused unless the caller trusts it
 (``trust=True``, the ``--trust`` flag of the commands).
 """
 
@@ -37,6 +37,7 @@ from snake.learning.policies import ACTION_DISTRIBUTIONS, OptionCriticPolicy
 from snake.learning.ppoc import PPOC
 
 __all__ = [
+    "FINAL_MODEL",
     "NETWORK_FORMAT",
     "POLICY_SUFFIX",
     "UntrustedPolicyError",
@@ -49,6 +50,8 @@ __all__ = [
 
 #: ``network.format`` of the JSON metadata.
 NETWORK_FORMAT = "snake-option-critic/1"
+#: File name of a run's last model, next to its ``recipe.json`` (written by the training loop).
+FINAL_MODEL = "final_model.zip"
 #: Suffix of the weights file.
 POLICY_SUFFIX = ".safetensors"
 #: Activations a network spec may name.
@@ -230,13 +233,20 @@ def _load_weights(path: Path) -> OptionCriticPolicy:
 def is_run_checkpoint(path: str | os.PathLike) -> bool:
     """Whether ``path`` is a checkpoint of one of the user's own training runs.
 
-    True for ``<run>/checkpoints/<file>.zip`` with ``<run>/recipe.json`` present, the zip
-    owned by the current user and writable by nobody else.
+    True for ``<run>/checkpoints/<file>.zip`` and ``<run>/final_model.zip`` with
+    ``<run>/recipe.json`` present, the zip owned by the current user and writable by nobody
+    else.
     """
     p = Path(path).resolve()
-    if p.suffix != ".zip" or p.parent.name != "checkpoints":
+    if p.suffix != ".zip":
         return False
-    if not (p.parent.parent / "recipe.json").is_file():
+    if p.parent.name == "checkpoints":
+        run = p.parent.parent
+    elif p.name == FINAL_MODEL:
+        run = p.parent
+    else:
+        return False
+    if not (run / "recipe.json").is_file():
         return False
     st = p.stat()
     return st.st_uid == os.getuid() and not st.st_mode & stat.S_IWOTH
@@ -272,8 +282,9 @@ def load_policy(path: str | os.PathLike, trust: bool = False) -> OptionCriticPol
         raise UntrustedPolicyError(
             f"refusing to load {p}: an SB3 zip is a pickle and can run code when loaded. "
             "Zips load without --trust only as checkpoints of your own run directory "
-            "(<run>/checkpoints/ next to <run>/recipe.json). Pass --trust if you made this "
-            "file or trust its source, or convert it to safetensors "
+            "(<run>/checkpoints/*.zip or <run>/final_model.zip, with <run>/recipe.json). "
+            "Pass --trust if you made this file or trust its source, or convert it to "
+            "safetensors "
             "(tools/convert_policies.py).")
     policy = PPOC.load(str(p), device="cpu").policy
     policy.set_training_mode(False)
