@@ -173,7 +173,15 @@ def test_unknown_method_is_rejected():
         load_controller("af-global")
 
 
-def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog):
+def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog, monkeypatch):
+    import functools
+
+    from snake.training import train_tasks
+    from snake.training.warm_start import SteeringWarmStart
+
+    # 1000 teacher steps per level (the default: 3000) keep the smoke run short
+    monkeypatch.setattr(train_tasks, "SteeringWarmStart",
+                        functools.partial(SteeringWarmStart, steps_per_level=1000))
     run = tmp_path / "c1"
     with caplog.at_level(logging.INFO, logger="snake.training.warm_start"):
         # max_level 2: 3 levels of demonstrations keep the smoke run short (the recipe: 0-12)
@@ -196,7 +204,7 @@ def test_c1_smoke_training_writes_checkpoints_and_resumes(tmp_path, caplog):
     from snake.training import ship
 
     warm = json.loads((run / "warm_start.json").read_text())
-    assert warm["samples"] == 3 * 3000 and len(warm["losses"]) == warm["epochs"]
+    assert warm["samples"] == 3 * 1000 and len(warm["losses"]) == warm["epochs"]
     assert warm["losses"][-1]["mean_mse"] < 0.1 * warm["losses"][0]["mean_mse"]
     dest = tmp_path / "policies"
     dest.mkdir()
