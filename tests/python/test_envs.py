@@ -270,7 +270,9 @@ def test_regulator_trigger_decides_which_links_get_r2(trigger, mapping):
     d_e, d_f = snake.decode_regulator_action(base.config.regulator_scale * action, mapping)
     eps = base.config.contact_eps
     touched = partial = 0
-    for _ in range(900):
+    # 300 steps (6 s): measured 120 / 97 / 109 steps with R2's p on (global-paper,
+    # link-paper, link-independent), 0 / 97 / 106 of them on some links only
+    for _ in range(300):
         # R2 acts on the readings it observed (the previous step's)
         sigma_left, sigma_right = base.sigma_left.copy(), base.sigma_right.copy()
         *_, info = env.step(action)
@@ -287,7 +289,7 @@ def test_regulator_trigger_decides_which_links_get_r2(trigger, mapping):
         partial += bool(fired.any() and not fired.all())
     env.close()
     assert touched > 50  # R2's p was on for a part of the run, off for the rest
-    assert touched < 900
+    assert touched < 300
     if trigger == "link":
         assert partial > 10  # contacts on some links only: the per-link rule was exercised
 
