@@ -92,7 +92,12 @@ def test_file_of_another_experiment_is_refused(tmp_path, capsys):
     cfg.write_text("escape:\n  trials: 2\n")
     with pytest.raises(SystemExit):
         main(["experiment", "maze", "--config", str(cfg), "--print-config"])
-    assert "expected one mapping entry 'maze'" in capsys.readouterr().err
+    assert "expected a mapping with the entry 'maze'" in capsys.readouterr().err
+    # the file of the experiment with a second one in it: one reader (snake.configfile)
+    cfg.write_text("maze:\n  goals: 2\nescape:\n  trials: 2\n")
+    with pytest.raises(SystemExit):
+        main(["experiment", "maze", "--config", str(cfg), "--print-config"])
+    assert "unknown entries ['escape']" in capsys.readouterr().err
 
 
 def test_print_config_round_trips_through_config(tmp_path, capsys):

@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from snake.configfile import parse_assignment
 from snake.control.option_policy import OptionPolicy
 from snake.control.registry import POLICY_NAMES, available_policies, policy_path
 from snake.control.settings import ControllerSettings, policy_settings
@@ -34,7 +35,7 @@ from snake.learning.policy_file import (
     parse_network_spec,
     save_policy,
 )
-from snake.training.configs import dump_config, load_recipe, parse_assignment, record_run
+from snake.training.configs import dump_config, load_recipe, record_run
 from snake.training.registered_envs import PAPER_SETTINGS, preset_overrides
 from snake.training.ship import convert_policy
 from snake.training.train_tasks import (

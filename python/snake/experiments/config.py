@@ -34,8 +34,8 @@ from typing import Any
 
 import yaml
 
+from snake.configfile import parse_assignment, read_entry
 from snake.reproducibility import host_facts
-from snake.training.configs import parse_assignment
 
 log = logging.getLogger(__name__)
 
@@ -57,16 +57,8 @@ def _file_name(name: str) -> str:
 
 def _read(path: str, text: str, name: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """``(settings, quick settings)`` of the ``name`` entry of a config file's text."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ValueError(f"{path}: not valid YAML: {err}") from err
     # a results folder's config.yml also holds the run's host facts (not settings)
-    if (not isinstance(data, dict) or set(data) - {HOST_KEY} != {name}
-            or not isinstance(data[name], dict)):
-        raise ValueError(f"{path}: expected one mapping entry {name!r} "
-                         "(rl-baselines3-zoo layout, docs/configs.md)")
-    entry = dict(data[name])
+    entry = read_entry(path, text, name, others=(HOST_KEY,))
     quick = entry.pop("quick", {}) or {}
     if not isinstance(quick, dict):
         raise ValueError(f"{path}: {name}.quick must be a mapping")

@@ -29,7 +29,6 @@ import datetime as _dt
 import json
 import math
 import os
-import re
 import sys
 from collections.abc import Sequence
 from importlib import resources
@@ -38,6 +37,7 @@ from typing import Any
 
 import yaml
 
+from snake.configfile import parse_assignment, read_entry
 from snake.control.settings import ControllerSettings
 from snake.envs.base import FAILURE_RULES
 from snake.envs.curriculum import OBSTACLE_CURRICULUM
@@ -51,7 +51,6 @@ __all__ = [
     "IDENTITY_KEYS",
     "dump_config",
     "load_recipe",
-    "parse_assignment",
     "record_run",
 ]
 
@@ -70,7 +69,6 @@ _RUN_KEYS = ("env_id", "algo", "policy", "n_envs", "n_timesteps", "checkpoint_ev
 #: Values of the maze recipes' ``episode``: one goal in a fresh obstacle field of the
 #: obstacle curriculum, or the paper's episode (goals resampled in one maze).
 EPISODES = ("goal", "paper")
-_FLOAT = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
 
 def _is_number(v: Any) -> bool:
@@ -173,21 +171,8 @@ _POLICY_KWARGS = {"log_std_init": _num(-20.0, 2.0), "net_arch": _net_arch,
 
 
 def _read_yaml(path: Path | str, text: str, task: str) -> dict[str, Any]:
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ValueError(f"{path}: not valid YAML: {err}") from err
-    if not isinstance(data, dict) or task not in data:
-        raise ValueError(f"{path}: expected a mapping with the entry {task!r} "
-                         "(rl-baselines3-zoo layout, docs/configs.md)")
-    others = set(data) - set(CONFIG_FILES)
-    if others:
-        raise ValueError(f"{path}: unknown recipes {sorted(others)} (choose from "
-                         f"{sorted(CONFIG_FILES)})")
-    entry = data[task]
-    if not isinstance(entry, dict):
-        raise ValueError(f"{path}: {task!r} must be a mapping")
-    return entry
+    # a recipe file may hold the other recipes' entries too
+    return read_entry(str(path), text, task, others=CONFIG_FILES)
 
 
 def _merge(base: dict, over: dict) -> dict:
@@ -196,29 +181,6 @@ def _merge(base: dict, over: dict) -> dict:
         out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) \
             else v
     return out
-
-
-def parse_assignment(text: str) -> tuple[list[str], Any]:
-    """``"a.b=value"`` -> ``(["a", "b"], value)``; the value is YAML (``1e-4`` is a float).
-
-    Raises
-    ------
-    ValueError
-        Without ``=`` or with an empty key.
-    """
-    key, sep, value = text.partition("=")
-    parts = key.strip().split(".")
-    if not sep or not all(re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", p) for p in parts):
-        raise ValueError(f"--set expects key=value with a dotted key, got {text!r}")
-    value = value.strip()
-    if _FLOAT.match(value):  # YAML 1.1 reads 1e-4 as a string
-        parsed: Any = float(value) if any(c in value for c in ".eE") else int(value)
-    else:
-        try:
-            parsed = yaml.safe_load(value)
-        except yaml.YAMLError as err:
-            raise ValueError(f"--set {key}: value is not valid YAML: {err}") from err
-    return parts, parsed
 
 
 def _check(task: str, entry: dict[str, Any], source: str) -> dict[str, Any]:
