@@ -22,6 +22,7 @@ from snake.experiments.summary import (
     generate,
     load_spec,
     measure_cell,
+    read_rows,
     render_readme_table,
     replace_readme_table,
 )
@@ -215,3 +216,16 @@ def test_command_writes_and_checks_the_page_and_the_readme(results, tmp_path):
     readme.write_text("# x\n")
     assert main([*argv[:-2], "--no-readme", "--check"]) == 0
     assert main(argv) == 2
+
+
+def test_eval_json_trials_are_records(tmp_path):
+    """``snake eval --json`` writes a list of one summary; its trials count as the records."""
+    path = tmp_path / "eval.json"
+    trials = [{"seed": 7000 + i, "outcome": o} for i, o in
+              enumerate(["success", "backward", "success", "success"])]
+    path.write_text(json.dumps([{"method": "c1", "episodes": 4, "trials": trials}]))
+    assert read_rows(path, "trials") == trials
+    assert read_rows(path)[0]["method"] == "c1"  # without records: the summaries
+    m = {"label": "C1", "file": "eval.json", "records": "trials", "count": {"outcome": "success"}}
+    low, high = _wilson(3, 4)
+    assert measure_cell(tmp_path, m) == f"C1 75.0 % [{100 * low:.1f}, {100 * high:.1f}] of 4"

@@ -89,6 +89,8 @@ def read_rows(path: Path, records: str | None = None) -> list[dict[str, Any]]:
 
     A JSON file is a list of objects, or an object: then its list ``records`` (e.g.
     ``speed_vs_kf`` of ``envelope.json``), or, without ``records``, the object as one record.
+    A list of one object with ``records`` (``snake eval --json``: ``[{..., "trials": [...]}]``)
+    gives that object's list.
     """
     if path.suffix == ".csv":
         with path.open(newline="") as f:
@@ -97,6 +99,8 @@ def read_rows(path: Path, records: str | None = None) -> list[dict[str, Any]]:
         return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     if path.suffix == ".json":
         data = json.loads(path.read_text())
+        if isinstance(data, list) and len(data) == 1 and records is not None:
+            data = data[0]
         if isinstance(data, dict):
             data = [data] if records is None else data.get(records)
         if isinstance(data, list) and all(isinstance(r, dict) for r in data):
