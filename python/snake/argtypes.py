@@ -90,6 +90,18 @@ def input_file(text: str) -> str:
     return text
 
 
+def input_file_from(command: str):
+    """:func:`input_file` whose error for a missing file names the ``command`` that makes it
+    (``input_file_from("snake camera calibrate")``)."""
+
+    def check(text: str) -> str:
+        if not Path(text).exists():
+            raise argparse.ArgumentTypeError(f"{text!r} does not exist: make it with {command}")
+        return input_file(text)
+
+    return check
+
+
 def output_dir(text: str) -> Path:
     """A directory to create or reuse: refused if it exists as a file."""
     if Path(text).exists() and not Path(text).is_dir():

@@ -20,7 +20,14 @@ from pathlib import Path
 
 from snake._core import Mlx90393Config
 from snake.actuation import ActuationConfig
-from snake.argtypes import input_file, json_text, nonnegative_int, number, output_file
+from snake.argtypes import (
+    input_file,
+    input_file_from,
+    json_text,
+    nonnegative_int,
+    number,
+    output_file,
+)
 from snake.control.settings import ControllerSettings
 from snake.hw import secoc
 from snake.hw.link import LinkError
@@ -28,7 +35,7 @@ from snake.hw.loop import CpgDriver, HostLoop
 from snake.hw.observers import load_camera
 from snake.hw.policies import LEARNED_METHODS, METHODS, make_policy
 from snake.hw.recording import RunRecorder
-from snake.hw.robot import LinkRobot, open_robot
+from snake.hw.robot import LinkRobot, open_robot, robot_url
 from snake.hw.tactile_frontend import TactileFrontEnd
 from snake.tactile import TactileModel
 
@@ -40,7 +47,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     ap = subparsers.add_parser(
         "run", help="run a controller on the robot or the sim (host loop)",
         description=__doc__.splitlines()[0])
-    ap.add_argument("--robot", default="sim",
+    ap.add_argument("--robot", type=robot_url, default="sim",
                     help="sim | sim:realtime | fwsim | udp://HOST[:PORT] (port 9750 by "
                          "default; IPv6 as udp://[ADDR]:PORT) | can://INTERFACE/CHANNEL")
     ap.add_argument("--key", type=input_file, default=None, metavar="FILE",
@@ -72,9 +79,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     help="TactileModel file; once for all sensors or 12 times (protocol order)")
     ap.add_argument("--camera", default=None, metavar="DEV|VIDEO_FILE",
                     help="camera index / device or a video file played back in real time")
-    ap.add_argument("--calib", type=input_file, default=None, metavar="camera.json")
-    ap.add_argument("--floor-pose", type=input_file, default=None, metavar="floor_pose.json")
-    ap.add_argument("--layout", type=input_file, default=None, metavar="layout.json")
+    ap.add_argument("--calib", type=input_file_from("snake camera calibrate"), default=None,
+                    metavar="camera.json",
+                    help="--camera: camera intrinsics (snake camera calibrate)")
+    ap.add_argument("--floor-pose", type=input_file_from("snake camera floor"), default=None,
+                    metavar="floor_pose.json",
+                    help="--camera: camera pose over the floor (snake camera floor)")
+    ap.add_argument("--layout", type=input_file_from("snake markers --write-layout"),
+                    default=None, metavar="layout.json",
+                    help="--camera: marker layout (snake markers --write-layout; default: the "
+                         "built-in layout)")
     ap.add_argument("--goal", type=number(-1.0e3, 1.0e3), nargs=2, default=(1.5, 0.5),
                     metavar=("X", "Y"),
                     help="goal [m] of the sim's ground-truth observation (no camera)")

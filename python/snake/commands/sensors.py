@@ -27,7 +27,7 @@ from snake.hw import secoc
 from snake.hw.link import LinkError
 from snake.hw.loop import CpgDriver, HostLoop
 from snake.hw.policies import make_policy
-from snake.hw.robot import LinkRobot, open_robot
+from snake.hw.robot import LinkRobot, open_robot, robot_url
 from snake.hw.tactile_frontend import TactileFrontEnd
 from snake.tactile import TactileModel
 
@@ -42,7 +42,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register ``snake sensors``."""
     ap = subparsers.add_parser("sensors", help="live tactile readings of the robot (bring-up)",
                                description=__doc__.splitlines()[0])
-    ap.add_argument("--robot", default="fwsim",
+    ap.add_argument("--robot", type=robot_url, default="fwsim",
                     help="fwsim | sim | udp://HOST[:PORT] | can://INTERFACE/CHANNEL")
     ap.add_argument("--key", type=input_file, default=None, metavar="FILE",
                     help="link key file of a UDP robot (snake keygen)")

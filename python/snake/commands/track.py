@@ -26,6 +26,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from snake.argtypes import input_file_from
 from snake.hw.tracking.calibration import CameraCalibration
 from snake.hw.tracking.homography import FloorProjector
 from snake.hw.tracking.layout import NUM_BODIES, MarkerLayout
@@ -43,9 +44,16 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                                description=__doc__.splitlines()[0])
     ap.add_argument("--camera", nargs="+", required=True, metavar="DEV|VIDEO|IMAGE",
                     help="camera index / device, a video file, or image files")
-    ap.add_argument("--calib", required=True, metavar="camera.json")
-    ap.add_argument("--floor-pose", required=True, metavar="floor_pose.json")
-    ap.add_argument("--layout", metavar="layout.json", help="default layout if omitted")
+    ap.add_argument("--calib", required=True, metavar="camera.json",
+                    type=input_file_from("snake camera calibrate"),
+                    help="camera intrinsics (snake camera calibrate)")
+    ap.add_argument("--floor-pose", required=True, metavar="floor_pose.json",
+                    type=input_file_from("snake camera floor"),
+                    help="camera pose over the floor (snake camera floor)")
+    ap.add_argument("--layout", metavar="layout.json",
+                    type=input_file_from("snake markers --write-layout"),
+                    help="marker layout (snake markers --write-layout; default: the "
+                         "built-in layout)")
     ap.add_argument("--show", action="store_true", help="show the overlay in a window (q quits)")
     ap.add_argument("--out", metavar="overlay.mp4|overlay.avi|overlay.png",
                     help="write the overlay as a video, or one PNG per frame")

@@ -28,7 +28,9 @@ watchdog and idle reports always run on the wall clock (they guard host silence)
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import difflib
 import logging
 import time
 from abc import ABC, abstractmethod
@@ -533,6 +535,29 @@ class FirmwareSimRobot(LinkRobot):
             self.process.stop()
 
 
+#: Robots :func:`open_robot` opens without a URL.
+NAMED_ROBOTS = ("sim", "sim:lockstep", "sim:realtime", "fwsim")
+#: The robot URLs of :func:`open_robot`, for help texts and errors.
+ROBOT_URLS = "sim, sim:realtime, fwsim, udp://HOST[:PORT] or can://INTERFACE/CHANNEL"
+
+
+def check_robot_url(url: str) -> str:
+    """``url`` if :func:`open_robot` takes it, else a ``ValueError`` naming the choices."""
+    if url in NAMED_ROBOTS or url.startswith(("udp://", "can://")):
+        return url
+    close = difflib.get_close_matches(url, NAMED_ROBOTS, n=1)
+    hint = f" (did you mean {close[0]}?)" if close else ""
+    raise ValueError(f"unknown robot {url!r}: choose {ROBOT_URLS}{hint}")
+
+
+def robot_url(text: str) -> str:
+    """argparse type of ``--robot`` (:func:`check_robot_url`)."""
+    try:
+        return check_robot_url(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 def open_robot(url: str, rate_hz: float = 30.0, key: bytes | None = None,
                bind: str | None = None, insecure: bool = False, takeover: bool = False,
                **sim_kwargs) -> Robot:
@@ -551,6 +576,7 @@ def open_robot(url: str, rate_hz: float = 30.0, key: bytes | None = None,
     **sim_kwargs
         For ``sim``: passed to :class:`SimRobotNode`.
     """
+    check_robot_url(url)
     if url in ("sim", "sim:lockstep", "sim:realtime"):
         mode = "realtime" if url.endswith("realtime") else "lockstep"
         return SimRobot(rate_hz, mode=mode, **sim_kwargs)

@@ -345,8 +345,10 @@ def train(
         for steps, path in reversed(list_checkpoints(ckpt_dir)):
             try:
                 model = algo_class.load(path, env=venv, device=model.device)
-            except Exception:  # a truncated/corrupt file: fall back to an older one
-                logger.exception("cannot read checkpoint %s, trying an older one", path)
+            except Exception as err:  # a truncated/corrupt file: fall back to an older one
+                # one line (the cause's own message), no traceback: it is the file, not a bug
+                logger.error("cannot read checkpoint %s (%s: %s), trying an older one", path,
+                             type(err).__name__, err)
                 continue
             logger.info("resuming from %s at %d env steps", path, model.num_timesteps)
             latest_steps = steps
