@@ -233,8 +233,9 @@ def test_waypoints_summary_pairs_methods_with_c1_on_shared_seeds():
 def test_waypoints_trials_in_workers_match_serial_runs(tmp_path):
     if not _trained("af-local"):
         pytest.skip("C1 not shipped")
+    # 60 control steps per run (quick: 150): the runs only have to be the same numbers
     common = ("waypoints", "--quick", "--seed", "4", "--trials", "2", "--tasks", "square",
-              "--methods", "c1", "af-local")
+              "--methods", "c1", "af-local", "--max-steps", "60")
     _run(*common, "--workers", "2", "--out", str(tmp_path / "pool"))
     _run(*common, "--out", str(tmp_path / "serial"))
     _, rows = _read(tmp_path / "pool" / "waypoints.csv")
