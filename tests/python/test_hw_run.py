@@ -225,9 +225,11 @@ def test_regulator_feedback_follows_the_trigger():
     class FakeRegulator:  # stands in for the policy files: fixed R2 action and C1 output
         def __init__(self):
             self.seen = []
-            # the paper's mapping, as the shipped R2 policies record it
+            # the paper's mapping and five K_f options, as the R2 policies shipped until
+            # 2026-12-25 record them
             self.settings = ControllerSettings(control_dt=0.02, trigger="global",
-                                               regulator_action="paper", regulator_scale=6.0)
+                                               regulator_action="paper", regulator_scale=6.0,
+                                               kf_options=(0.25, 0.35, 0.5, 0.6, 0.75))
 
         def reset(self, seed=None):
             pass

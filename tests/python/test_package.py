@@ -165,7 +165,7 @@ def test_box_action_maps_its_last_entry_to_the_option():
         options = env.unwrapped.config.options
         assert env.action_space.high[-1] == len(options) - 1
         env.reset(seed=0)
-        for raw, index in ((3.4, 3), (0.6, 1), (9.0, len(options) - 1), (-2.0, 0)):
+        for raw, index in ((1.4, 1), (0.6, 1), (9.0, len(options) - 1), (-2.0, 0)):
             obs, *_ = env.step(np.array([0, 0, 0, 0, raw], np.float32))
             assert obs[12] == pytest.approx(options[index])  # zeta_13: the K_f in use
     finally:
@@ -177,8 +177,9 @@ def test_dict_action_is_a_constructor_option():
     try:
         assert isinstance(env.action_space, gym.spaces.Dict)
         env.reset(seed=0)
-        obs, *_ = env.step({"tonic": np.zeros(4, np.float32), "option": 4})
-        assert obs[12] == pytest.approx(env.unwrapped.config.options[4])
+        last = len(env.unwrapped.config.options) - 1
+        obs, *_ = env.step({"tonic": np.zeros(4, np.float32), "option": last})
+        assert obs[12] == pytest.approx(env.unwrapped.config.options[last])
     finally:
         env.close()
 
@@ -385,12 +386,12 @@ def test_config_file_and_set_override_in_order(tmp_path):
             load_recipe(task, None, ["mask_unused_actions=true"])
     # C1's teacher K_f: a key of the c1 recipe, one of the options C1 can select
     assert RECIPES["c1"]["teacher_kf"] == C1_TEACHER_KF
-    assert load_recipe("c1", None, ["teacher_kf=0.35"])["teacher_kf"] == 0.35
+    assert load_recipe("c1", None, ["teacher_kf=0.6"])["teacher_kf"] == 0.6
     with pytest.raises(ValueError, match="teacher_kf must be one of C1's K_f options"):
         load_recipe("c1", None, ["teacher_kf=0.3"])
     for task in ("r2", "c1+"):
         with pytest.raises(ValueError, match="unknown keys"):
-            load_recipe(task, None, ["teacher_kf=0.35"])
+            load_recipe(task, None, ["teacher_kf=0.6"])
     cfg.write_text("c1:\n  n_epochs: 2\n")
     with pytest.raises(ValueError, match="expected a mapping with the entry 'r2'"):
         load_recipe("r2", cfg)
