@@ -17,7 +17,9 @@ from snake.training.train_tasks import TaskLevel, make_c1_env, make_r2_env
 
 @pytest.mark.parametrize(("in_main", "poll_seconds"), [(True, 0.005), (False, 0.0)])
 def test_same_trajectories_as_a_dummy_vec_env(in_main: bool, poll_seconds: float) -> None:
-    n, steps = 5, 80
+    # 3 envs on 2 workers: a group of two and a group of one (the calling process's with
+    # in_main)
+    n, steps = 3, 80
     fn = functools.partial(make_r2_env, str(policy_path("c1")), "af", True)
     plain = make_vec_env(fn, n_envs=n, seed=11, vec_env_cls=DummyVecEnv)
     grouped = make_vec_env(fn, n_envs=n, seed=11, vec_env_cls=GroupedSubprocVecEnv,
