@@ -173,6 +173,18 @@ claims:
       - {label: reflex, file: headroom_summary.csv, where: {level: 0, behaviour: reflex}, successes: successes, trials: goals}
       - {label: oracle, file: headroom_summary.csv, where: {level: 0, behaviour: oracle}, successes: successes, trials: goals}
 
+  - claim: "C1 (PPOC over K_f options) at the robot's gait: level 11 >= 95 %, level 12 >= 90 %"
+    paper: "C1 of the authors' earlier work tracks goals with the PPOC option-critic; the robot moves at 0.12-0.14 m/s"
+    result: c1-gait
+    command: snake train c1 --seed 0 --steps 196608 --level 10 --eval-every 49152 --eval-goals 100 --eval-workers 2
+    page: results/c1-gait/README.md
+    verdict: "shipped seed meets both; the gain over the clone is within the seed spread"
+    here:
+      - {label: "shipped, level 11", file: best_s0_L11.json, records: trials, count: {outcome: success}}
+      - {label: "level 12", file: best_s0_L12.json, records: trials, count: {outcome: success}}
+      - {label: "its clone, level 11", file: clone_s0_L11.json, records: trials, count: {outcome: success}}
+      - {label: "level 12", file: clone_s0_L12.json, records: trials, count: {outcome: success}}
+
   - claim: "Feedback scale: the gain on p chosen in closed loop"
     paper: "p enters the CPG at scale 1"
     result: feedback-scale
