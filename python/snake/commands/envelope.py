@@ -15,6 +15,7 @@ import numpy as np
 
 import snake.experiments.envelope as envelope_module
 from snake.argtypes import input_file, nonnegative_int, number, output_dir, output_file
+from snake.commands.experiment import written_line
 from snake.experiments.envelope import (
     ENVELOPE_KEYS,
     EnvelopeSettings,
@@ -95,11 +96,19 @@ def run_command(args: argparse.Namespace) -> int:
         result["contact"] = args.contact
     result["command"] = _command_line(args)
     result["outside_robot_band"] = band_verdicts(envelope)
+    # the result on stdout (logs go to stderr): the envelope, the band verdicts, the files
     for line in _summary_lines(envelope) + result["outside_robot_band"]:
-        log.info("%s", line)
+        print(line)
     json_path = Path(args.json) if args.json else out / "envelope.json"
     json_path.write_text(json.dumps(json_safe(result), indent=2, allow_nan=False) + "\n")
-    log.info("wrote %s", json_path)
+    written = [f for f in (out / "envelope_recording.csv", out / "envelope.png")
+               if f.is_file() and not args.from_recording and not args.dr]
+    if json_path.parent.resolve() == out.resolve():
+        print(written_line(out, [*written, json_path]))
+    else:
+        if written:
+            print(written_line(out, written))
+        print(f"wrote {json_path}")
     return 0
 
 

@@ -21,7 +21,7 @@ from snake.commands import add_commands
 from snake.experiments import EXPERIMENTS, REPORTS
 from snake.experiments.config import add_config_arguments, config_command
 
-__all__ = ["HELP", "add_common_args", "add_parser"]
+__all__ = ["HELP", "add_common_args", "add_parser", "written_line"]
 
 #: ``snake experiment NAME`` -> its line in ``snake experiment --help``, in that order.
 HELP = {
@@ -61,7 +61,34 @@ def _add_experiment(sub: argparse._SubParsersAction, name: str,
     add_common_args(p, name)
     module.add_arguments(p)
     add_config_arguments(p, name)
-    p.set_defaults(func=config_command(p, name, module.main))
+    p.set_defaults(func=config_command(p, name, _reporting_written(module.main)))
+
+
+def _files(out: Path) -> dict[Path, int]:
+    """Files under ``out`` with their modification times [ns]."""
+    return {f: f.stat().st_mtime_ns for f in out.rglob("*") if f.is_file()} \
+        if out.is_dir() else {}
+
+
+def written_line(out: Path, files: Sequence[Path]) -> str:
+    """``wrote OUT/{a.csv, b.png}``: the one line of a command's written files."""
+    names = ", ".join(str(Path(f).relative_to(out)) for f in sorted(files))
+    return f"wrote {out}/{{{names}}}"
+
+
+def _reporting_written(main):
+    """``main(args, settings)`` that also prints the files it wrote (new or changed under
+    ``--out``) as one :func:`written_line` on stdout."""
+    def run(args: argparse.Namespace, settings: dict) -> int:
+        out = Path(args.out)
+        before = _files(out)
+        code = main(args, settings)
+        written = [f for f, mtime in _files(out).items() if before.get(f) != mtime]
+        if written:
+            print(written_line(out, written))
+        return code
+
+    return run
 
 
 def add_parser(subparsers: argparse._SubParsersAction,

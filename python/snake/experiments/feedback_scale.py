@@ -250,8 +250,6 @@ def run_feedback_scale(out: str | Path, seed: int | None = None, quick: bool = F
                      s["goals"])
     print(f"chosen feedback gain: {chosen['gain']:g} (pooled reflex success per gain: "
           f"{chosen['pooled']})")
-    print(f"wrote {out}/{{feedback_scale_trials.csv, feedback_scale_summary.csv, chosen.json, "
-          f"feedback_scale.png}}")
     return chosen
 
 

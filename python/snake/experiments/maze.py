@@ -32,6 +32,7 @@ from snake.experiments.runner import (
     add_dr_argument,
     add_policy_run_argument,
     dr_env_kwargs,
+    format_rows,
     load_policy_runs,
     method_label,
     save_figure,
@@ -163,7 +164,10 @@ def run_maze(out: str | Path, seed: int | None = None, quick: bool = False,
 
 def main(args: argparse.Namespace, settings: dict) -> int:
     """``snake experiment maze`` with its effective settings; returns the exit code."""
-    run_maze(args.out, quick=args.quick, **settings)
+    summary = run_maze(args.out, quick=args.quick, **settings)
+    print(format_rows([{k: s[k] for k in ("method", "policies", "goals", "successes",
+                                          "success_rate", "wilson_low", "wilson_high",
+                                          "mean_time_to_goal_s")} for s in summary]))
     return 0
 
 

@@ -235,7 +235,6 @@ def run_stability(out: str | Path, seed: int | None = None, quick: bool = False,
     print(f"{blow_ups} of {len(rows)} trials exceeded {settings['speed_limit']:g} m/s "
           f"({settings['contact']} contact)")
     partial.unlink()
-    print(f"wrote {out}/{{stability_trials.csv,stability_summary.csv,config.yml}}")
     return {"trials": rows, "summary": summary, "blow_ups": blow_ups}
 
 
