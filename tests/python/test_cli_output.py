@@ -31,7 +31,8 @@ def test_every_help_is_plain_text_with_defaults(monkeypatch):
     assert n >= 15  # every sub-command was walked (19 in December 2026)
     sub = {a.dest: a for a in parser._actions}["command"].choices
     help_eval = sub["eval"].format_help()
-    assert "--episodes EPISODES   default: 50" in help_eval
+    assert "--episodes EPISODES trials (goals) per method (default: 50)" in " ".join(
+        help_eval.split())
     assert "(default: maze)" in " ".join(help_eval.split()) or "default: maze" in help_eval
     # a store_true flag and an option with a None default show no "(default: ...)"
     assert "(default: False)" not in help_eval and "default: None" not in help_eval

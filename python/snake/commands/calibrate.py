@@ -83,10 +83,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("csv", nargs="+", type=input_file, help="calibration CSV file(s)")
     p.add_argument("-o", "--out", required=True, type=output_dir,
                    help="output directory (replaced as a whole; see manifest.json)")
-    p.add_argument("--method", choices=("mls", "poly"), default="mls")
+    p.add_argument("--method", choices=("mls", "poly"), default="mls",
+                   help="force model: moving least squares or a global polynomial")
     p.add_argument("--order", type=_order_arg, default=3, help="polynomial order or 'auto'")
     p.add_argument("--h", type=_h_arg, default="auto", help="MLS radius (normalized) or 'auto'")
-    p.add_argument("--weight", choices=("wendland", "gaussian"), default="wendland")
+    p.add_argument("--weight", choices=("wendland", "gaussian"), default="wendland",
+                   help="mls: weight function of the neighbours")
     p.add_argument("--sensors", type=_sensors_arg, default="0-11",
                    help="accepted sensor ids, e.g. 0-11 or 0,3,5")
     p.add_argument(
@@ -102,7 +104,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="hold out every k-th block")
     p.add_argument("--force-range", type=positive_float, default=DEFAULT_FORCE_RANGE_N,
                    help="rated per-axis load-cell range in N; samples beyond it are dropped "
-                        f"and counted (default {DEFAULT_FORCE_RANGE_N:g})")
+                        f"and counted (default: {DEFAULT_FORCE_RANGE_N:g})")
     p.add_argument(
         "--alpha",
         type=number(-0.1, 0.1),
@@ -112,11 +114,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     chip = p.add_argument_group("MLX90393 settings (raw-word input; recorded in the models)")
     robot = Mlx90393Config()  # defaults: the robot's one configuration (sensor_config.h)
-    chip.add_argument("--gain-sel", type=nonnegative_int, default=robot.gain_sel)
+    chip.add_argument("--gain-sel", type=nonnegative_int, default=robot.gain_sel,
+                      help="MLX90393 GAIN_SEL")
     chip.add_argument("--res", type=nonnegative_int, default=robot.res_x, help="RES_X = RES_Y")
-    chip.add_argument("--res-z", type=nonnegative_int, default=robot.res_z)
+    chip.add_argument("--res-z", type=nonnegative_int, default=robot.res_z,
+                      help="MLX90393 RES_Z")
     chip.add_argument("--hallconf", type=_hallconf_arg, default=hex(robot.hallconf),
                       help="0xC or 0x0")
-    chip.add_argument("--osr", type=nonnegative_int, default=robot.osr)
-    chip.add_argument("--dig-filt", type=nonnegative_int, default=robot.dig_filt)
+    chip.add_argument("--osr", type=nonnegative_int, default=robot.osr,
+                      help="MLX90393 OSR (oversampling)")
+    chip.add_argument("--dig-filt", type=nonnegative_int, default=robot.dig_filt,
+                      help="MLX90393 DIG_FILT (digital filter)")
     p.set_defaults(func=_run)

@@ -55,8 +55,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     cal.add_argument("--source", metavar="DEV|VIDEO",
                      help="camera index / device or video file to take views from")
     cal.add_argument("--views", type=int, default=20,
-                     help="views to collect from --source (default 20)")
-    cal.add_argument("-o", "--out", required=True, metavar="camera.json")
+                     help="views to collect from --source (default: 20)")
+    cal.add_argument("-o", "--out", required=True, metavar="camera.json",
+                     help="where to write the intrinsics (--calib of snake track / run)")
     cal.add_argument("--checkerboard", type=parse_grid, metavar="COLSxROWS",
                      help="use a checkerboard with this many inner corners instead of ChArUco")
     add_board_arguments(cal)
@@ -70,14 +71,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     help="frames with the floor markers in view; or use --source")
     fl.add_argument("--source", metavar="DEV|VIDEO", help="camera index / device or video file")
     fl.add_argument("--frames", type=int, default=30,
-                    help="frames to try from --source (default 30); the best fit is kept")
+                    help="frames to try from --source (default: 30); the best fit is kept")
     fl.add_argument("--camera", "--calib", dest="calib", required=True, metavar="camera.json",
                     help="intrinsics from 'snake camera calibrate'")
     fl.add_argument("--layout", required=True, metavar="layout.json",
                     help="layout with the surveyed floor_markers")
     fl.add_argument("--expect-height", type=float, metavar="M",
                     help="measured camera height above the floor [m], checked to 10 %%")
-    fl.add_argument("-o", "--out", required=True, metavar="floor_pose.json")
+    fl.add_argument("-o", "--out", required=True, metavar="floor_pose.json",
+                    help="where to write the floor pose (--floor-pose of snake track / run)")
     fl.add_argument("--force", action="store_true",
                     help="write the result even if the verdict is bad")
     fl.set_defaults(func=run_floor)

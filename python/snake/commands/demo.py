@@ -304,7 +304,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--c", type=number(-1.0e3, 1.0e3), default=0.5,
                         help="--cpg: free-response tonic input c")
     parser.add_argument("--seed", type=nonnegative_int, default=None,
-                        help=f"seed of the maze (default {MAZE_DEMO_SEED}, a maze the shipped "
+                        help=f"seed of the maze (default: {MAZE_DEMO_SEED}, a maze the shipped "
                         "AF-local completes; `snake eval` gives success rates over many "
-                        "seeds) or of the --cpg contact sequence (default 0)")
+                        "seeds) or of the --cpg contact sequence (default: 0)")
     parser.set_defaults(func=run_from_args)

@@ -118,13 +118,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
         "envelope", help="measure the simulator's (or a recorded robot's) locomotion envelope",
         description=envelope_module.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", metavar="FILE", type=output_file,
-                        help="JSON output (default OUT/envelope.json)")
+                        help="JSON output (default: OUT/envelope.json)")
     parser.add_argument("--dr", action="store_true",
                         help="over Table II domain randomization draws (mean and std)")
     parser.add_argument("--samples", type=number(1, 1000, integer=True), default=5,
-                        help="draws with --dr (default 5)")
+                        help="draws with --dr (default: 5)")
     parser.add_argument("--seed", type=nonnegative_int, default=0,
-                        help="seed of the --dr draws (default 0)")
+                        help="seed of the --dr draws (default: 0)")
     parser.add_argument("--from-recording", metavar="FILE", type=input_file,
                         help="score a recorded run (envelope_recording.csv format) instead")
     parser.add_argument("--quick", action="store_true", help="short trials (seconds)")
@@ -132,5 +132,5 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         help="robot-can contact: the model's compliant one, or PyBullet's "
                              "rigid contact (the model before it) (default: compliant)")
     parser.add_argument("--out", type=output_dir, default=Path("out/envelope"),
-                        help="output directory (default out/envelope)")
+                        help="output directory (default: out/envelope)")
     parser.set_defaults(func=run_command)

@@ -210,9 +210,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="controller to evaluate (c1: the goal tracker without feedback)")
     p.add_argument("--all", action="store_true",
                    help="every method: the baseline c1 first, then the five maze methods")
-    p.add_argument("--episodes", type=number(1, 1_000_000, integer=True), default=50)
-    p.add_argument("--seed", type=nonnegative_int, default=0)
-    p.add_argument("--task", choices=["maze", "free"], default="maze")
+    p.add_argument("--episodes", type=number(1, 1_000_000, integer=True), default=50,
+                   help="trials (goals) per method")
+    p.add_argument("--seed", type=nonnegative_int, default=0,
+                   help="trial i uses seed SEED + i")
+    p.add_argument("--task", choices=["maze", "free"], default="maze",
+                   help="the maze, or obstacle-free goal tracking (c1 only)")
     p.add_argument("--level", type=number(0, len(CURRICULUM) - 1, integer=True), default=None,
                    help=f"curriculum level of --task free: 0-{len(CURRICULUM) - 2} the "
                         f"paper's table, {len(CURRICULUM) - 1} goals at any bearing")
@@ -230,7 +233,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="mean return of whole 60 s episodes (goals resampled), like the "
                         "paper's training-score comparison, instead of per-goal trials")
     p.add_argument("--dr", action="store_true",
-                   help="domain randomization on (Table II ranges); default nominal physics")
+                   help="domain randomization on (Table II ranges; default: nominal physics)")
     p.add_argument("--no-jam-rule", action="store_true",
                    help="without the paper's 900 ms jam rule: time to the goal of every trial")
     p.add_argument("--json", type=output_file, default=None,

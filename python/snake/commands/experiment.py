@@ -47,7 +47,7 @@ def add_common_args(parser: argparse.ArgumentParser, name: str) -> None:
                         help="small run (a few seconds) that checks the whole pipeline")
     parser.add_argument("--seed", type=nonnegative_int, help="base seed")
     parser.add_argument("--out", type=Path, default=Path("out/experiments") / name,
-                        help=f"output directory (default out/experiments/{name})")
+                        help=f"output directory (default: out/experiments/{name})")
 
 
 def _add_experiment(sub: argparse._SubParsersAction, name: str,
@@ -91,13 +91,21 @@ def _reporting_written(main):
     return run
 
 
+def _without_tables(doc: str) -> str:
+    """``doc`` without its reStructuredText tables (the NAME list of ``--help`` says the same,
+    aligned)."""
+    paragraphs = [par for par in doc.strip().split("\n\n") if not par.lstrip().startswith("==")]
+    return "\n\n".join(paragraphs)
+
+
 def add_parser(subparsers: argparse._SubParsersAction,
                words: Sequence[str] | None = None) -> None:
     """Register ``snake experiment``; ``words``: the command words after ``experiment``
     (only that experiment's module is imported; None: every experiment's)."""
     parser = subparsers.add_parser(
         "experiment", help="reproduce the paper's experiments (figures, tables)",
-        description=snake.experiments.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+        description=_without_tables(snake.experiments.__doc__),
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="experiment", metavar="NAME")
     names = (*EXPERIMENTS, *REPORTS)  # a name missing from HELP fails here, in every test
     add_commands(sub, {name: HELP[name] for name in names}, _add_experiment, words)

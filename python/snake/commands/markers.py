@@ -39,13 +39,13 @@ def parse_grid(text: str) -> tuple[int, int]:
 def add_board_arguments(ap: argparse.ArgumentParser) -> None:
     """The ChArUco board options shared by ``snake markers`` and ``snake camera calibrate``."""
     ap.add_argument("--charuco", type=parse_grid, default=(7, 5), metavar="COLSxROWS",
-                    help="ChArUco squares (default 7x5, fits A4)")
+                    help="ChArUco squares (default: 7x5, fits A4)")
     ap.add_argument("--square", type=float, default=35.0, metavar="MM",
-                    help="board square side [mm] (default 35)")
+                    help="board square side [mm] (default: 35)")
     ap.add_argument("--marker", type=float, default=26.0, metavar="MM",
-                    help="ChArUco marker side [mm] (default 26)")
+                    help="ChArUco marker side [mm] (default: 26)")
     ap.add_argument("--dictionary", default="DICT_5X5_50",
-                    help="ChArUco dictionary (default DICT_5X5_50, unlike the robot's markers)")
+                    help="ChArUco dictionary (default: DICT_5X5_50, unlike the robot's markers)")
 
 
 def board_from_args(args: argparse.Namespace) -> cv2.aruco.CharucoBoard:
@@ -63,9 +63,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     ap.add_argument("--out", required=True, metavar="sheet.pdf|sheet.png",
                     help="PDF (vector, print at 100 %%) or PNG (one file per page)")
     ap.add_argument("--layout", metavar="layout.json",
-                    help="marker ids and sizes (default layout with 4 floor markers)")
-    ap.add_argument("--paper", choices=("a4", "letter", "a3"), default="a4")
-    ap.add_argument("--dpi", type=float, default=300.0, help="PNG resolution (default 300)")
+                    help="marker ids and sizes (default: layout with 4 floor markers)")
+    ap.add_argument("--paper", choices=("a4", "letter", "a3"), default="a4",
+                    help="paper size of the PDF pages")
+    ap.add_argument("--dpi", type=float, default=300.0, help="PNG resolution (default: 300)")
     ap.add_argument("--no-board", action="store_true", help="leave out the ChArUco board")
     ap.add_argument("--write-layout", metavar="layout.json",
                     help="also write the layout the sheets show (edit the floor survey in it)")

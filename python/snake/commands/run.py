@@ -94,8 +94,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     help="goal [m] of the sim's ground-truth observation (no camera)")
     ap.add_argument("--seed", type=nonnegative_int, default=0, help="sim chip-noise seed")
     ap.add_argument("--no-tare", action="store_true",
-                    help="keep the force models' baselines (default on a real or firmware-"
-                         "simulated robot: re-zero every sensor from 0.5 s at rest, vented, "
+                    help="keep the force models' baselines (without it, a real or firmware-"
+                         "simulated robot re-zeroes every sensor from 0.5 s at rest, vented, "
                          "before the run; refused under contact)")
     ap.add_argument("--json", type=output_file, default=None, metavar="PATH",
                     help="write the statistics as JSON")

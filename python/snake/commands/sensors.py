@@ -48,7 +48,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     help="link key file of a UDP robot (snake keygen)")
     ap.add_argument("--insecure", action="store_true",
                     help="plain, unauthenticated UDP: only for a local simulator")
-    ap.add_argument("--bind", default=None, metavar="ADDR[:PORT]")
+    ap.add_argument("--bind", default=None, metavar="ADDR[:PORT]",
+                    help="local address of the UDP link (default: any)")
     ap.add_argument("--tactile-model", type=input_file, default=None, metavar="JSON",
                     help="TactileModel file for all sensors (default: the built-in model)")
     ap.add_argument("--duration", type=number(0.0, 1.0e6, lo_open=True), default=10.0,

@@ -302,7 +302,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--dr", choices=list(DR_SETTINGS), default="off",
                    help="domain randomization of the trials: off, on or both settings")
     p.add_argument("--out", type=output_dir, default="out/sweep", help="output directory")
-    p.add_argument("--task", choices=["maze", "free"], default="maze")
+    p.add_argument("--task", choices=["maze", "free"], default="maze",
+                   help="eval: the maze, or obstacle-free goal tracking (c1 only)")
     p.add_argument("--level", type=nonnegative_int, default=None,
                    help="curriculum level of the --task free trials")
     p.add_argument("--max-steps", type=positive_int, default=None,

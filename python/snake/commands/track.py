@@ -59,7 +59,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                     help="write the overlay as a video, or one PNG per frame")
     ap.add_argument("--frames", type=int, default=None, help="stop after this many frames")
     ap.add_argument("--fps", type=float, default=30.0,
-                    help="frame rate of image lists and of the written video (default 30)")
+                    help="frame rate of image lists and of the written video (default: 30)")
     ap.set_defaults(func=run)
 
 

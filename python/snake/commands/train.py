@@ -92,7 +92,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                         "start afresh; needed when none of them can be read")
     p.add_argument("--steps", type=positive_int, default=None,
                    help="final env-step count (default: the recipe's)")
-    p.add_argument("--seed", type=nonnegative_int, default=0)
+    p.add_argument("--seed", type=nonnegative_int, default=0,
+                   help="seed of the model, the envs and the warm start")
     p.add_argument("--config", type=input_file, default=None,
                    help="YAML file overriding the shipped config of the recipe "
                         "(same layout: {task: {key: value}})")
@@ -102,15 +103,19 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--print-config", action="store_true",
                    help="print the effective config as YAML and exit")
     p.add_argument("--n-envs", type=number(1, 256, integer=True), default=None,
-                   help="parallel simulated robots (default 4, the config's n_envs)")
+                   help="parallel simulated robots (default: the config's n_envs, see "
+                        "--print-config)")
     p.add_argument("--c1", type=input_file, default=None,
                    help="frozen C1 policy file for r2/c1+ (default: shipped)")
     p.add_argument("--trust", action="store_true",
                    help="allow a --c1 SB3 zip from outside a run directory (zips are "
                         "pickles and can run code when loaded)")
     p.add_argument("--feedback", choices=["af", "mpf"], default="af", help="CPG form for r2")
-    p.add_argument("--checkpoint-every", type=positive_int, default=None)
-    p.add_argument("--vec-env", choices=["subproc", "dummy"], default="subproc")
+    p.add_argument("--checkpoint-every", type=positive_int, default=None, metavar="STEPS",
+                   help="env steps between checkpoints (default: the config's "
+                        "checkpoint_every, see --print-config)")
+    p.add_argument("--vec-env", choices=["subproc", "dummy"], default="subproc",
+                   help="envs in worker processes (subproc) or in this one (dummy)")
     p.add_argument("--level", type=nonnegative_int, default=None,
                    help="C1: start curriculum level")
     p.add_argument("--max-level", type=nonnegative_int, default=None,
@@ -128,7 +133,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
                    help="validation goals per evaluation (seeds 1e9 .. 1e9 + N - 1; "
                         "default: the recipe's eval_goals)")
     p.add_argument("--eval-workers", type=positive_int, default=1, metavar="N",
-                   help="processes running the validation trials (same scores; default 1: "
-                        "in the training process)")
+                   help="processes running the validation trials (same scores; 1: in the "
+                        "training process)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run_from_args)
