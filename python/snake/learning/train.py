@@ -41,6 +41,7 @@ from snake.learning.ppoc import PPOC
 __all__ = [
     "AtomicCheckpointCallback",
     "LoggingProgressCallback",
+    "TotalStepsProgressBar",
     "TrainConfig",
     "available_cpus",
     "checkpoint_path",
@@ -166,6 +167,36 @@ class AtomicCheckpointCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+class TotalStepsProgressBar(BaseCallback):
+    """A tqdm bar of the run's total env steps: a resumed run starts at its checkpoint's
+    count (SB3's own bar counts only the steps of this call).
+
+    Parameters
+    ----------
+    total_timesteps : int
+        Target ``num_timesteps`` at the end of training.
+    """
+
+    def __init__(self, total_timesteps: int) -> None:
+        super().__init__()
+        self.total_timesteps = int(total_timesteps)
+        self.bar = None
+
+    def _on_training_start(self) -> None:
+        from tqdm.rich import tqdm
+
+        self.bar = tqdm(total=self.total_timesteps, initial=self.model.num_timesteps,
+                        unit="steps")
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.model.num_timesteps - self.bar.n)
+        return True
+
+    def _on_training_end(self) -> None:
+        self.bar.refresh()
+        self.bar.close()
 
 
 class LoggingProgressCallback(BaseCallback):
@@ -377,9 +408,9 @@ def train(
     rollout = int(getattr(model, "n_steps", 1)) * venv.num_envs
     interval = max(rollout, -(-int(checkpoint_every) // rollout) * rollout)
     cb: list[BaseCallback] = [AtomicCheckpointCallback(interval, ckpt_dir, keep_checkpoints)]
-    use_bar = progress and has_progress_bar()
-    if progress and not use_bar:
-        cb.append(LoggingProgressCallback(int(total_timesteps)))
+    if progress:
+        cb.append(TotalStepsProgressBar(int(total_timesteps)) if has_progress_bar()
+                  else LoggingProgressCallback(int(total_timesteps)))
     cb.extend(callbacks)
 
     try:
@@ -387,7 +418,6 @@ def train(
             remaining,
             callback=CallbackList(cb),
             reset_num_timesteps=latest is None,
-            progress_bar=use_bar,
         )
         if model.num_timesteps >= total_timesteps:
             cb[0].save_now()  # type: ignore[attr-defined]
