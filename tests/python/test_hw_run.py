@@ -286,9 +286,12 @@ def test_cpg_driver_applies_the_feedback_gain():
         CpgDriver(reflex="both")
 
 
-def test_bad_robot_url_and_camera_options_fail_cleanly(caplog):
-    assert cli.main(["run", "--robot", "tcp://127.0.0.1:1", "--duration", "0.1"]) == 1
-    assert "unknown robot URL" in caplog.text
+def test_bad_robot_url_and_camera_options_fail_cleanly(caplog, capsys):
+    # a bad --robot is a usage error (exit 2) before anything opens, naming the choices
+    with pytest.raises(SystemExit) as err:
+        cli.main(["run", "--robot", "tcp://127.0.0.1:1", "--duration", "0.1"])
+    assert err.value.code == 2
+    assert "unknown robot 'tcp://127.0.0.1:1': choose sim" in capsys.readouterr().err
     assert cli.main(["run", "--robot", "sim", "--camera", "x.avi", "--duration", "0.1"]) == 1
     assert "--camera needs --calib" in caplog.text
 
@@ -306,4 +309,4 @@ def test_learned_regulator_uses_the_training_trigger():
     recorded = policy_metadata("r2_af")["settings"]
     assert policy.trigger == recorded["trigger"] == "link"
     assert policy.settings.kf_options == tuple(recorded["kf_options"])
-    assert policy.prev_kf == 0.5  # the env's start: the middle option
+    assert policy.prev_kf == 0.6  # the env's start: the middle option of 0.5, 0.6, 0.75
