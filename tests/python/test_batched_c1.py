@@ -79,8 +79,10 @@ def test_batched_option_policy_acts_as_the_learner_deterministically() -> None:
         if k == 100:
             batch.reset(2)
             starts[2] = True
-        # wide observations, so options end and are re-selected (C1 has 5)
-        obs = (2.0 * rng.normal(size=(n, batch.obs_dim))).astype(np.float32)
+        # wide observations, so options end and are re-selected: the shipped C1 keeps
+        # K_f 0.5 on its goals, and switches 2 times in these 200 steps at a scale of 2,
+        # 26 times at 30
+        obs = (30.0 * rng.normal(size=(n, batch.obs_dim))).astype(np.float32)
         actions, options, beta = batch(obs)
         with th.no_grad():
             step = batch.net.act(th.as_tensor(obs), prev, starts, deterministic=True)

@@ -21,15 +21,16 @@ from snake.hw.policies import LEARNED_METHODS, make_policy
 from snake.hw.robot import SimRobot
 from snake.tactile import DipoleTactileSensor
 
-#: 3.47 s at the shipped policies' 30 Hz. On seed 2 the body first touches a cylinder at
-#: step 91 and 7 steps have |N| > 0.05 before the runs drift apart at step 107 (af-local and
-#: af-learning alike): a contact ends one step earlier in one of them, since the host's
-#: forces come through the chip model and the stiff tactile fields (1564 N/m) turn tiny
-#: differences into contact timing. So the comparison includes the contact reflexes / R2.
-STEPS = 104
+#: 2.47 s at the shipped policies' 30 Hz. On seed 3 the body first touches a cylinder at
+#: step 56 (the C1 of 2026-12-25, K_f 0.5) and the runs drift apart by more than the duty
+#: rounding at step 74 (af-learning; af-local at 91): a contact ends one step earlier in one
+#: of them, since the host's forces come through the chip model and the stiff tactile fields
+#: (1564 N/m) turn tiny differences into contact timing. So the comparison includes 18 steps
+#: of the contact reflexes / R2.
+STEPS = 74
 #: Step of the first contact: up to it the runs differ by the duty rounding only.
-FIRST_CONTACT = 91
-SEED = 2
+FIRST_CONTACT = 56
+SEED = 3
 
 
 def _env_duties(method: str):
@@ -71,12 +72,12 @@ def test_env_and_host_loop_send_the_same_valve_commands(method: str):
     stats = loop.run(STEPS / settings.rate_hz, record=True)
     host_duty = np.array([row["duty"] for row in loop.log])
     assert host_duty.shape == env_duty.shape == (STEPS, 4)
-    # the comparison covers contact, not only free crawling (measured: 7 steps)
+    # the comparison covers contact, not only free crawling (measured: 18 steps)
     touching = [np.abs(row["contact"]).max() > 0.05 for row in loop.log]
     assert sum(touching) >= 5 and stats.contact_steps >= 5
     # The env drives its chambers with the exact psi, the host's sim with psi rounded to the
     # per-mille duty (<= 0.5 / 1000 of psi_full), so a command may differ by one count of
-    # that rounding (measured on seed 2: max 1 for af-local and af-learning). Any
+    # that rounding (measured on seed 3: max 1 for af-local and af-learning). Any
     # difference of the two pipelines shows at once: the chips' noise alone (~0.004 N)
     # moves af-local's duties by 10-50 per-mille within 3 steps.
     np.testing.assert_array_less(np.abs(host_duty - env_duty)[:FIRST_CONTACT], 2)

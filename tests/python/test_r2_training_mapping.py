@@ -1,14 +1,15 @@
 """New R2 training uses the training settings' action mapping (independent), not its C1's.
 
-The shipped C1's record carries the paper's mapping (it predates the choice); the R2 recipe's
-env, its reflex-clone teacher and the run's recorded settings must all use the independent
-one, while the shipped R2 policies keep loading as the paper's.
+Whatever R2 fields a C1's record carries, the R2 recipe's env, its reflex-clone teacher and
+the run's recorded settings all use the training defaults (the independent mapping), as the
+shipped R2 policies do.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,21 +26,29 @@ from snake.training.warm_start import ReflexTeacher
 C1 = str(policy_path("c1"))
 
 
-def test_r2_settings_take_the_regulator_fields_from_the_training_defaults():
-    c1 = policy_settings(C1)
-    assert (c1.regulator_action, c1.regulator_scale) == ("paper", 6.0)  # the shipped C1's
+def test_r2_settings_take_the_regulator_fields_from_the_training_defaults(tmp_path):
+    # a C1 whose record carries other R2 fields (the paper's mapping, the global trigger):
+    # R2 and C1+ runs on it still take R2's fields from the training defaults
+    meta = json.loads(Path(C1).with_suffix(".json").read_text())
+    meta["settings"].update(regulator_action="paper", regulator_scale=6.0, trigger="global")
+    other = tmp_path / "c1.json"
+    other.write_text(json.dumps(meta))
+    (tmp_path / "c1.safetensors").write_bytes(Path(C1).read_bytes())
+    c1_path = str(tmp_path / "c1.safetensors")
+    c1 = policy_settings(c1_path)
+    assert (c1.regulator_action, c1.regulator_scale, c1.trigger) == ("paper", 6.0, "global")
     defaults = ControllerSettings()
     for task in ("r2", "c1+"):
-        s = task_settings(task, C1)
+        s = task_settings(task, c1_path)
         assert (s.regulator_action, s.regulator_scale, s.trigger) == ("independent", 2.0,
                                                                       "link")
         # everything C1 acts with stays the C1's
         assert s == dataclasses.replace(c1, trigger=defaults.trigger,
                                         regulator_action=defaults.regulator_action,
                                         regulator_scale=defaults.regulator_scale)
-    # the shipped R2 policies were trained with the paper's mapping and still load so
+    # the shipped R2 policies were trained with the independent mapping
     shipped = policy_settings(policy_path("r2_af"))
-    assert (shipped.regulator_action, shipped.regulator_scale) == ("paper", 6.0)
+    assert (shipped.regulator_action, shipped.regulator_scale) == ("independent", 2.0)
 
 
 def test_teacher_actions_decode_to_the_reflex_where_the_trigger_fires():

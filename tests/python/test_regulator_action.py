@@ -111,24 +111,34 @@ def test_new_settings_default_to_the_independent_mapping_and_round_trip():
 
 
 @pytest.mark.parametrize("name", ["r2_af", "r2_mpf"])
-def test_shipped_r2_policies_run_with_the_paper_mapping(name):
+def test_shipped_r2_policies_run_with_the_independent_mapping(name):
     path = policy_path(name)
     meta = json.loads(path.with_suffix(".json").read_text())
-    assert "regulator_action" not in meta["settings"]  # recorded before the choice existed
+    assert meta["settings"]["regulator_action"] == "independent"  # trained after the choice
     settings = policy_settings(path)
-    assert (settings.regulator_action, settings.regulator_scale) == ("paper", 6.0)
+    assert (settings.regulator_action, settings.regulator_scale) == ("independent", 2.0)
     controller = load_controller("af-learning" if name == "r2_af" else "mpf-learning",
                                  model_path=path)
     env = controller.make_env("maze")
     try:
-        assert env.unwrapped.config.regulator_action == "paper"
-        assert env.action_space.shape == (4,) == (controller.policy.net.primitive_dim,)
+        assert env.unwrapped.config.regulator_action == "independent"
+        assert env.action_space.shape == (8,) == (controller.policy.net.primitive_dim,)
         obs, info = env.reset(seed=5)
         controller.reset(seed=5)
         for _ in range(20):
             obs, *_ = env.step(controller.act(obs, info))
     finally:
         env.close()
+
+
+def test_a_record_without_the_mapping_loads_as_the_papers(tmp_path):
+    """Policies recorded before the choice existed (no ``regulator_action``) are the paper's."""
+    meta = json.loads(policy_path("r2_af").with_suffix(".json").read_text())
+    del meta["settings"]["regulator_action"], meta["settings"]["regulator_scale"]
+    old = tmp_path / "old_r2.json"
+    old.write_text(json.dumps(meta))
+    settings = policy_settings(old)
+    assert (settings.regulator_action, settings.regulator_scale) == ("paper", 6.0)
 
 
 def test_the_robot_host_decodes_the_mapping_of_the_policys_settings():

@@ -32,7 +32,7 @@ def _backward_failure_time(control_dt: float) -> float:
         env.goal = env.head - 3.0 * np.array([np.cos(env.heading), np.sin(env.heading)])
         env._update_kinematics(first=True)
         env._start_goal()
-        action = {"tonic": np.zeros(4, np.float32), "option": 2}
+        action = {"tonic": np.zeros(4, np.float32), "option": 0}  # K_f 0.5
         for _ in range(3000):
             _, _, _, _, info = env.step(action)
             if info["failure"] is not None:
