@@ -161,4 +161,4 @@ def test_validation_in_worker_processes_gives_the_same_scores(c1plus_run, tmp_pa
     row = callback.evaluate()
     assert row["timesteps"] == serial["timesteps"]
     for key in ("successes", "jammed", "backward", "timeout", "mean_time_to_goal_s"):
-        assert row[key] == pytest.approx(serial[key]), key
+        assert row[key] == pytest.approx(serial[key], nan_ok=True), key  # nan: no success
