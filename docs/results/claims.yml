@@ -23,7 +23,6 @@ invalidated:
   - reflex-gates
   - reflex-outcomes
   - physics-step
-  - escape
   - escape-dr
   - contact-traces
   - waypoints
@@ -104,8 +103,7 @@ claims:
     result: escape
     command: snake experiment escape --out docs/results/escape
     page: results/escape/README.md
-    # the reading of the files before the model change (2026-12-25): not reproduced (no controller leaves the closed pocket)
-    verdict: to be judged on the regenerated files
+    verdict: "not reproduced: only AF-learning escapes (3 / 5 at c = 0.5)"
     here:
       - {label: AF-local, file: escape_trials.csv, where: {method: af-local}, count: {success: 1}}
       - {label: AF-learning, file: escape_trials.csv, where: {method: af-learning}, count: {success: 1}}
