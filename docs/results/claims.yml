@@ -9,7 +9,6 @@
 # taken off this list.
 invalidated:
   - headroom
-  - maze
   - maze-dr
   - maze-1M
   - maze-1M-kf035
@@ -73,10 +72,9 @@ claims:
   - claim: "Maze: contact feedback beats goal tracking alone; AF beats MPF; AF-learning best"
     paper: "the training maze: AF-learning's score highest, AF-local next (\"Simulated Training and Evaluation\"; no success rate given)"
     result: maze
-    command: snake experiment maze --seed 2000 --goals 200 --out docs/results/maze
+    command: snake experiment maze --seed 2000 --goals 300 --workers 2 --out docs/results/maze
     page: results/maze/README.md
-    # the reading of the files before the model change (2026-12-25): not reproduced
-    verdict: to be judged on the regenerated files
+    verdict: "not reproduced: MPF beats AF; R2 adds nothing over its reflex"
     here:
       - {label: C1, file: maze_trials.csv, where: {method: c1}, count: {outcome: success}}
       - {label: AF-local, file: maze_trials.csv, where: {method: af-local}, count: {outcome: success}}
