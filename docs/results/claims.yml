@@ -22,7 +22,6 @@ invalidated:
   - reflex-gates
   - reflex-outcomes
   - physics-step
-  - escape-dr
   - contact-traces
   - waypoints
   - waypoints-seeds

@@ -7,3 +7,20 @@ escape:
   trials: 5
   max_steps: null
   dr: true
+host:
+  cpu: AMD EPYC
+  cpu_flags:
+  - fma
+  - avx
+  - avx2
+  - avx512f
+  machine: x86_64
+  libc: glibc 2.36
+  python: 3.11.7
+  packages:
+    soft-snake-cpg: 0.1.0
+    pybullet: 3.2.7
+    numpy: 2.4.6
+    torch: 2.13.0+cpu
+    stable-baselines3: 2.9.2
+  portable_math: false
