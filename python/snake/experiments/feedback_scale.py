@@ -32,13 +32,14 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from snake.analysis.stats import wilson_interval
-from snake.argtypes import nonnegative_int, positive_float, positive_int
-from snake.envs.curriculum import OBSTACLE_CURRICULUM
+from snake.argtypes import positive_float
 from snake.experiments.config import settle, write_config
 from snake.experiments.runner import (
-    add_dr_argument,
+    add_validation_goal_arguments,
+    best_trial,
+    check_obstacle_levels,
     dr_env_kwargs,
+    goal_trial_summary,
     save_figure,
     write_csv,
 )
@@ -81,16 +82,10 @@ def _job(form: str, gain: float, level: int, goals: int, seed: int, max_steps: i
 
 
 def _summary_row(gain, form, level, trials: list[dict], base_successes: int) -> dict:
-    k = sum(t["outcome"] == "success" for t in trials)
-    n = len(trials)
-    low, high = wilson_interval(k, n)
-    times = [t["time_s"] for t in trials if t["outcome"] == "success"]
-    return {"gain": gain, "form": form, "level": level, "goals": n, "successes": k,
-            "success_rate": round(k / n, 4), "wilson_low": round(low, 4),
-            "wilson_high": round(high, 4), "gain_over_c1": round((k - base_successes) / n, 4),
-            "mean_time_to_goal_s": round(float(np.mean(times)), 2) if times else "",
-            **{o: sum(t["outcome"] == o for t in trials)
-               for o in ("jammed", "backward", "timeout", "diverged")}}
+    row = {"gain": gain, "form": form, "level": level, **goal_trial_summary(trials),
+           "gain_over_c1": round((sum(t["outcome"] == "success" for t in trials)
+                                  - base_successes) / len(trials), 4)}
+    return {c: row[c] for c in SUMMARY_COLUMNS}
 
 
 def summarize(rows: list[dict]) -> list[dict]:
@@ -126,9 +121,8 @@ def oracle_trials(rows: list[dict], gain: float) -> list[dict]:
             per_goal.setdefault((r["level"], r["seed"]), []).append(r)
     out = []
     for (level, seed), trials in sorted(per_goal.items()):
-        reached = [t for t in trials if t["outcome"] == "success"]
-        best = min(reached, key=lambda t: t["time_s"]) if reached else trials[0]
-        out.append({**best, "gain": gain, "form": ORACLE, "level": level, "seed": seed})
+        out.append({**best_trial(trials), "gain": gain, "form": ORACLE, "level": level,
+                    "seed": seed})
     return out
 
 
@@ -215,10 +209,7 @@ def run_feedback_scale(out: str | Path, seed: int | None = None, quick: bool = F
                       {"seed": seed, "goals": goals, "levels": levels, "gains": gains, "c1": c1,
                        "dr": dr, "workers": workers, "max_steps": max_steps})
     seed, goals = settings["seed"], settings["goals"]
-    bad = [lv for lv in settings["levels"] if not 0 <= lv < len(OBSTACLE_CURRICULUM)]
-    if bad:
-        raise ValueError(f"obstacle levels must be in 0..{len(OBSTACLE_CURRICULUM) - 1}, "
-                         f"got {bad}")
+    check_obstacle_levels(settings["levels"])
     if not settings["gains"] or any(not g > 0 for g in settings["gains"]):
         raise ValueError(f"gains must be positive numbers, got {settings['gains']}")
     write_config(out, "feedback-scale", settings, quick)
@@ -262,12 +253,6 @@ def main(args: argparse.Namespace, settings: dict) -> int:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The flags of ``snake experiment feedback-scale``, its settings (the shared ones:
     :mod:`snake.commands.experiment`)."""
-    p.add_argument("--goals", type=positive_int, help="validation goals per level")
-    p.add_argument("--levels", type=nonnegative_int, nargs="+", metavar="LEVEL",
-                   help=f"obstacle levels (0..{len(OBSTACLE_CURRICULUM) - 1})")
+    add_validation_goal_arguments(p)
     p.add_argument("--gains", type=positive_float, nargs="+", metavar="GAIN",
                    help="feedback gains to scan")
-    p.add_argument("--c1", help="C1 policy file (default: the shipped C1)")
-    add_dr_argument(p)
-    p.add_argument("--workers", type=positive_int, help="parallel worker processes")
-    p.add_argument("--max-steps", type=positive_int, help="control steps per goal")

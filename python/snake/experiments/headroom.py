@@ -35,14 +35,16 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from snake.analysis.stats import mcnemar_exact, wilson_interval
-from snake.argtypes import nonnegative_int, positive_int
+from snake.analysis.stats import mcnemar_exact
 from snake.envs.contact_maze import FEEDBACK_RULES
 from snake.envs.curriculum import OBSTACLE_CURRICULUM
 from snake.experiments.config import settle, write_config
 from snake.experiments.runner import (
-    add_dr_argument,
+    add_validation_goal_arguments,
+    best_trial,
+    check_obstacle_levels,
     dr_env_kwargs,
+    goal_trial_summary,
     save_figure,
     write_csv,
 )
@@ -78,9 +80,7 @@ def _oracle(trials: dict[str, list[dict]]) -> list[dict]:
     """Per goal the best behaviour's trial: reached by any, the fastest of those."""
     out = []
     for per_goal in zip(*(trials[b] for b in BEHAVIOURS if b in trials), strict=True):
-        reached = [t for t in per_goal if t["outcome"] == "success"]
-        best = min(reached, key=lambda t: t["time_s"]) if reached else per_goal[0]
-        out.append({**best, "behaviour": ORACLE})
+        out.append({**best_trial(per_goal), "behaviour": ORACLE})
     return out
 
 
@@ -100,21 +100,16 @@ def summarize(rows: list[dict]) -> list[dict]:
                 continue
             ts = trials[behaviour]
             ok = [t["outcome"] == "success" for t in ts]
-            k = sum(ok)
-            low, high = wilson_interval(k, len(ts))
             only_this = sum(a and not b for a, b in zip(ok, base, strict=True))
             only_c1 = sum(b and not a for a, b in zip(ok, base, strict=True))
-            times = [t["time_s"] for t in ts if t["outcome"] == "success"]
-            out.append({
-                "level": level, "gap_mm": f"{1000 * spec.gap[0]:.0f}-{1000 * spec.gap[1]:.0f}",
-                "pocket_share": spec.pocket_share, "behaviour": behaviour, "goals": len(ts),
-                "successes": k, "success_rate": round(k / len(ts), 4),
-                "wilson_low": round(low, 4), "wilson_high": round(high, 4),
-                "gain_over_c1": round((k - sum(base)) / len(ts), 4), "only_this": only_this,
-                "only_c1": only_c1, "mcnemar_p": round(mcnemar_exact(only_this, only_c1), 4),
-                "mean_time_to_goal_s": round(float(np.mean(times)), 2) if times else "",
-                **{o: sum(t["outcome"] == o for t in ts)
-                   for o in ("jammed", "backward", "timeout", "diverged")}})
+            row = {"level": level,
+                   "gap_mm": f"{1000 * spec.gap[0]:.0f}-{1000 * spec.gap[1]:.0f}",
+                   "pocket_share": spec.pocket_share, "behaviour": behaviour,
+                   **goal_trial_summary(ts),
+                   "gain_over_c1": round((sum(ok) - sum(base)) / len(ts), 4),
+                   "only_this": only_this, "only_c1": only_c1,
+                   "mcnemar_p": round(mcnemar_exact(only_this, only_c1), 4)}
+            out.append({c: row[c] for c in SUMMARY_COLUMNS})
     return out
 
 
@@ -176,10 +171,7 @@ def run_headroom(out: str | Path, seed: int | None = None, quick: bool = False,
                                            "c1": c1, "dr": dr, "workers": workers,
                                            "max_steps": max_steps})
     seed, goals = settings["seed"], settings["goals"]
-    bad = [lv for lv in settings["levels"] if not 0 <= lv < len(OBSTACLE_CURRICULUM)]
-    if bad:
-        raise ValueError(f"obstacle levels must be in 0..{len(OBSTACLE_CURRICULUM) - 1}, "
-                         f"got {bad}")
+    check_obstacle_levels(settings["levels"])
     write_config(out, "headroom", settings, quick)
     extra = dr_env_kwargs(settings["dr"])
     pairs = [(lv, b) for lv in settings["levels"] for b in BEHAVIOURS]
@@ -216,10 +208,4 @@ def main(args: argparse.Namespace, settings: dict) -> int:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The flags of ``snake experiment headroom``, its settings (the shared ones:
     :mod:`snake.commands.experiment`)."""
-    p.add_argument("--goals", type=positive_int, help="validation goals per level")
-    p.add_argument("--levels", type=nonnegative_int, nargs="+", metavar="LEVEL",
-                   help=f"obstacle levels (0..{len(OBSTACLE_CURRICULUM) - 1})")
-    p.add_argument("--c1", help="C1 policy file (default: the shipped C1)")
-    add_dr_argument(p)
-    p.add_argument("--workers", type=positive_int, help="parallel worker processes")
-    p.add_argument("--max-steps", type=positive_int, help="control steps per goal")
+    add_validation_goal_arguments(p)

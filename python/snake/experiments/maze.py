@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from snake.analysis.stats import wilson_interval
 from snake.argtypes import positive_int
 from snake.control.controllers import METHODS
 from snake.experiments.config import settle, write_config
@@ -33,6 +32,7 @@ from snake.experiments.runner import (
     add_policy_run_argument,
     dr_env_kwargs,
     format_rows,
+    goal_trial_summary,
     load_policy_runs,
     method_label,
     save_figure,
@@ -60,18 +60,11 @@ def summarize(rows: list[dict]) -> list[dict]:
     for method in (m for m in METHODS if m in by_method):
         policies = by_method[method]
         trials = [t for ts in policies.values() for t in ts]
-        k = sum(t["outcome"] == "success" for t in trials)
-        low, high = wilson_interval(k, len(trials))
         rates = [np.mean([t["outcome"] == "success" for t in ts]) for ts in policies.values()]
-        times = [t["time_s"] for t in trials if t["outcome"] == "success"]
-        out.append({
-            "method": method, "policies": len(policies), "goals": len(trials), "successes": k,
-            "success_rate": round(k / len(trials), 4), "wilson_low": round(low, 4),
-            "wilson_high": round(high, 4), "policy_mean": round(float(np.mean(rates)), 4),
-            "policy_std": round(float(np.std(rates)), 4) if len(rates) > 1 else "",
-            "mean_time_to_goal_s": round(float(np.mean(times)), 2) if times else "",
-            **{o: sum(t["outcome"] == o for t in trials)
-               for o in ("jammed", "backward", "timeout", "diverged")}})
+        row = {"method": method, "policies": len(policies), **goal_trial_summary(trials),
+               "policy_mean": round(float(np.mean(rates)), 4),
+               "policy_std": round(float(np.std(rates)), 4) if len(rates) > 1 else ""}
+        out.append({c: row[c] for c in SUMMARY_COLUMNS})
     return out
 
 

@@ -24,24 +24,32 @@ from pathlib import Path
 
 import numpy as np
 
+from snake.analysis.stats import wilson_interval
+from snake.argtypes import nonnegative_int, positive_int
 from snake.control.controllers import METHODS, Controller, load_controller, maze_env_kwargs
 from snake.control.episodes import run_episode
 from snake.control.registry import policy_path
 from snake.control.settings import policy_settings
 from snake.envs.contact_maze import ContactMazeEnv
+from snake.envs.curriculum import OBSTACLE_CURRICULUM
 from snake.progress import tick
 from snake.sim.randomization import DomainRandomization
 
 log = logging.getLogger(__name__)
 
 __all__ = [
+    "FAILURE_OUTCOMES",
     "FIVE_METHODS",
     "NOT_TRAINED",
     "TASK_SECONDS",
     "Episode",
     "add_dr_argument",
     "add_policy_run_argument",
+    "add_validation_goal_arguments",
+    "best_trial",
+    "check_obstacle_levels",
     "dr_env_kwargs",
+    "goal_trial_summary",
     "load_method",
     "load_policy_runs",
     "make_task_env",
@@ -103,6 +111,57 @@ def add_dr_argument(parser: argparse.ArgumentParser) -> None:
 def dr_env_kwargs(dr: bool) -> dict:
     """The env arguments of the setting ``dr``: a Table II draw per episode, from its seed."""
     return {"randomization": DomainRandomization()} if dr else {}
+
+
+def add_validation_goal_arguments(parser: argparse.ArgumentParser) -> None:
+    """The flags of an experiment on the validation goals per obstacle level: ``--goals``,
+    ``--levels``, ``--c1``, ``--dr``, ``--workers`` and ``--max-steps`` (its settings)."""
+    parser.add_argument("--goals", type=positive_int, help="validation goals per level")
+    parser.add_argument("--levels", type=nonnegative_int, nargs="+", metavar="LEVEL",
+                        help=f"obstacle levels (0..{len(OBSTACLE_CURRICULUM) - 1})")
+    parser.add_argument("--c1", help="C1 policy file (default: the shipped C1)")
+    add_dr_argument(parser)
+    parser.add_argument("--workers", type=positive_int, help="parallel worker processes")
+    parser.add_argument("--max-steps", type=positive_int, help="control steps per goal")
+
+
+def check_obstacle_levels(levels: Sequence[int]) -> None:
+    """Raise ValueError naming the levels that are not of the obstacle curriculum."""
+    bad = [lv for lv in levels if not 0 <= lv < len(OBSTACLE_CURRICULUM)]
+    if bad:
+        raise ValueError(f"obstacle levels must be in 0..{len(OBSTACLE_CURRICULUM) - 1}, "
+                         f"got {bad}")
+
+
+#: The ways a goal trial fails (:mod:`snake.training.evaluate`), counted in the summaries.
+FAILURE_OUTCOMES = ("jammed", "backward", "timeout", "diverged")
+
+
+def goal_trial_summary(trials: Sequence[Mapping]) -> dict:
+    """The success columns of goal trials (rows with ``outcome`` and ``time_s``).
+
+    Returns
+    -------
+    dict
+        ``goals``, ``successes``, ``success_rate`` and its Wilson 95 % ``wilson_low`` /
+        ``wilson_high`` (4 places), ``mean_time_to_goal_s`` of the successes (2 places; ""
+        if none) and a count per :data:`FAILURE_OUTCOMES`.
+    """
+    n = len(trials)
+    k = sum(t["outcome"] == "success" for t in trials)
+    low, high = wilson_interval(k, n)
+    times = [t["time_s"] for t in trials if t["outcome"] == "success"]
+    return {"goals": n, "successes": k, "success_rate": round(k / n, 4),
+            "wilson_low": round(low, 4), "wilson_high": round(high, 4),
+            "mean_time_to_goal_s": round(float(np.mean(times)), 2) if times else "",
+            **{o: sum(t["outcome"] == o for t in trials) for o in FAILURE_OUTCOMES}}
+
+
+def best_trial(trials: Sequence[Mapping]) -> Mapping:
+    """A per-goal oracle's pick among one goal's trials: the fastest of those that reached
+    it, else the first."""
+    reached = [t for t in trials if t["outcome"] == "success"]
+    return min(reached, key=lambda t: t["time_s"]) if reached else trials[0]
 
 
 def add_policy_run_argument(parser: argparse.ArgumentParser) -> None:

@@ -574,17 +574,17 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     last_obstacles = int(recipe.get("max_obstacle_level", 0)) if episode == "goal" else None
     # the env of the PPOC run: reward, goal timeout and (maze) one goal per episode in a
     # fresh obstacle field
-    maze: dict[str, Any] = {}
+    task_env: dict[str, Any] = {}
     default_reward = (GoalTrackingEnv if task == "c1" else ContactMazeEnv).default_config().reward
     reward_cfg = dataclasses.replace(default_reward, kind=reward_kind,
                                      gamma=float(ppoc_kwargs.get("gamma", 0.99)))
     if attract_weight is not None:
         reward_cfg = dataclasses.replace(reward_cfg, w_att=float(attract_weight))
-    maze["reward"] = reward_cfg
+    task_env["reward"] = reward_cfg
     if goal_timeout is not None:
-        maze["goal_timeout"] = float(goal_timeout)
+        task_env["goal_timeout"] = float(goal_timeout)
     if episode == "goal":
-        maze.update(one_goal=True, obstacle_levels=True)
+        task_env.update(one_goal=True, obstacle_levels=True)
     eval_every = int(recipe.get("eval_every", 0) if eval_every is None else eval_every)
     eval_goals = int(recipe.get("eval_goals", 50) if eval_goals is None else eval_goals)
     if task != "c1" and c1_path is None:
@@ -601,7 +601,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
         state = root / "curriculum.json"
         if level is not None and not state.exists():
             state.write_text(json.dumps({"level": int(level), "num_timesteps": 0}))
-        env_fn = functools.partial(make_c1_env, 0, **maze)
+        env_fn = functools.partial(make_c1_env, 0, **task_env)
         if warm_start == "steering":
             teacher = c1_teacher(recipe.get("teacher_kf", C1_TEACHER_KF))
             config = SteeringWarmStart(env_fn, C1_OBS_SCALE, ppoc_kwargs,
@@ -617,7 +617,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
             raise ValueError(f"feedback must be 'af' or 'mpf', got {feedback!r}")
         # the frozen C1 runs once per step for all envs in this process (batched_c1)
         env_fn = functools.partial(make_r2_env, str(c1_path), feedback, True, trust,
-                                   **failure, **maze)
+                                   **failure, **task_env)
         vec_wrapper = functools.partial(BatchedC1VecEnv, c1_path=str(c1_path),
                                         scale=task_settings(task, c1_path).obs_scale(13),
                                         trust=trust)
@@ -626,7 +626,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
             # demonstrations in one env that runs its own C1, with the run's reward and
             # episodes (the clone's critic is fitted to their returns)
             demo_env_fn = functools.partial(make_r2_env, str(c1_path), feedback, trust=trust,
-                                            **maze)
+                                            **task_env)
             config = ReflexWarmStart(demo_env_fn, MAZE_OBS_SCALE, ppoc_kwargs,
                                      regulator_scale=settings.regulator_scale,
                                      regulator_action=settings.regulator_action,
@@ -638,7 +638,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
     else:
         env_fn = functools.partial(make_maze_agent_env, "none", "none",
                                    **task_env_overrides(task_settings(task, c1_path)), **failure,
-                                   **maze)
+                                   **task_env)
         config = _WarmStartFromC1(str(c1_path), ppoc_kwargs, trust,
                                   checkpoint_dir=root / "checkpoints")
     # the controller settings travel with the run's checkpoints (snake.control.settings)
@@ -650,7 +650,7 @@ def run_recipe(task: str, run_dir: str | os.PathLike, total_timesteps: int | Non
               "warm_start": warm_start, "max_level": last_level, "failure": failure_rule,
               "teacher_kf": recipe.get("teacher_kf") if task == "c1" else None,
               "attract_weight": attract_weight, "episode": episode, "reward": reward_kind,
-              "gamma_shaping": maze["reward"].gamma if "reward" in maze else None,
+              "gamma_shaping": reward_cfg.gamma,
               "goal_timeout": goal_timeout, "max_obstacle_level": last_obstacles,
               "eval": {"every": eval_every, "goals": eval_goals, "seed": VALIDATION_SEED}
               if eval_every else None}
